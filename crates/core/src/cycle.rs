@@ -1,0 +1,347 @@
+//! Drive cycles (speed traces with optional road grade) and their statistics.
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::units::mps_to_kmh;
+
+/// Road grade along the route, as a function of distance travelled.
+///
+/// Grade is looked up by the vehicle's achieved distance, not by time, so a
+/// vehicle that falls behind the trace still meets each hill where it is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GradeProfile {
+    /// The same grade everywhere (rise over run, 0.03 = 3 %).
+    Constant(f64),
+    /// Piecewise-constant grade: `grade[i]` holds from `distance_m[i]` up to
+    /// `distance_m[i + 1]` (the last value holds beyond). Distances strictly increase.
+    ByDistance { distance_m: Vec<f64>, grade: Vec<f64> },
+}
+
+impl GradeProfile {
+    pub fn is_flat(&self) -> bool {
+        match self {
+            GradeProfile::Constant(g) => *g == 0.0,
+            GradeProfile::ByDistance { grade, .. } => grade.iter().all(|g| *g == 0.0),
+        }
+    }
+
+    /// Grade at `distance`, advancing `cursor` (a segment index kept by the caller,
+    /// so a monotone walk costs O(1) per step).
+    #[inline]
+    pub fn at(&self, distance: f64, cursor: &mut usize) -> f64 {
+        match self {
+            GradeProfile::Constant(g) => *g,
+            GradeProfile::ByDistance { distance_m, grade } => {
+                let n = distance_m.len();
+                while *cursor + 1 < n && distance_m[*cursor + 1] <= distance {
+                    *cursor += 1;
+                }
+                while *cursor > 0 && distance_m[*cursor] > distance {
+                    *cursor -= 1;
+                }
+                grade[*cursor]
+            }
+        }
+    }
+}
+
+/// A speed trace sampled at increasing times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cycle {
+    pub name: String,
+    pub time_s: Vec<f64>,
+    pub speed_mps: Vec<f64>,
+    pub grade: GradeProfile,
+}
+
+/// What is wrong with a trace, by sample index (0-based).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CycleError {
+    #[error("a cycle needs at least 2 samples, got {0}")]
+    TooShort(usize),
+    #[error("time and speed have different lengths ({time} and {speed})")]
+    LengthMismatch { time: usize, speed: usize },
+    #[error("sample {index}: time {time_s} s is not greater than the previous time {previous_s} s; time must increase strictly")]
+    TimeNotIncreasing { index: usize, time_s: f64, previous_s: f64 },
+    #[error("sample {index}: time {time_s} is not a finite number")]
+    TimeNotFinite { index: usize, time_s: f64 },
+    #[error("sample {index}: speed {speed} is not allowed; speed must be a finite number, 0 or greater")]
+    BadSpeed { index: usize, speed: f64 },
+    #[error("sample {index}: grade {grade} is not allowed; grade must be finite and between -100 % and 100 %")]
+    BadGrade { index: usize, grade: f64 },
+}
+
+/// Cumulative distance by the trapezoidal rule, the same rule the engine
+/// integrates position with.
+pub fn cumulative_distance(time_s: &[f64], speed_mps: &[f64]) -> Vec<f64> {
+    let mut d = Vec::with_capacity(time_s.len());
+    let mut acc = 0.0;
+    d.push(0.0);
+    for i in 1..time_s.len() {
+        acc += 0.5 * (speed_mps[i - 1] + speed_mps[i]) * (time_s[i] - time_s[i - 1]);
+        d.push(acc);
+    }
+    d
+}
+
+impl Cycle {
+    /// A flat cycle from times and speeds, checked.
+    pub fn new(name: impl Into<String>, time_s: Vec<f64>, speed_mps: Vec<f64>) -> Result<Self, CycleError> {
+        let c = Cycle { name: name.into(), time_s, speed_mps, grade: GradeProfile::Constant(0.0) };
+        c.check()?;
+        Ok(c)
+    }
+
+    /// Attach a grade given per time sample (rise over run); sample `i`'s grade holds
+    /// from where the trace is at `time_s[i]` to where it is at `time_s[i + 1]`.
+    pub fn with_grade_per_sample(mut self, grade: &[f64]) -> Result<Self, CycleError> {
+        for (index, &g) in grade.iter().enumerate() {
+            if !g.is_finite() || g.abs() > 1.0 {
+                return Err(CycleError::BadGrade { index, grade: g * 100.0 });
+            }
+        }
+        let d = cumulative_distance(&self.time_s, &self.speed_mps);
+        self.grade = compress_profile(&d, grade);
+        Ok(self)
+    }
+
+    /// Attach a grade derived from elevation per time sample: over each stretch
+    /// where the trace moves, sin(angle) = rise / distance along the road.
+    pub fn with_elevation(self, elevation_m: &[f64]) -> Result<Self, CycleError> {
+        let d = cumulative_distance(&self.time_s, &self.speed_mps);
+        let n = d.len();
+        let mut grade = vec![0.0; n];
+        let mut last = 0.0;
+        // Walk backwards so a stop takes the grade of the stretch it starts.
+        for i in (0..n).rev() {
+            if i + 1 < n && d[i + 1] > d[i] {
+                let sin = ((elevation_m[i + 1] - elevation_m[i]) / (d[i + 1] - d[i])).clamp(-0.7, 0.7);
+                last = sin / (1.0 - sin * sin).sqrt();
+            }
+            grade[i] = last;
+        }
+        self.with_grade_per_sample(&grade)
+    }
+
+    pub fn with_constant_grade(mut self, grade: f64) -> Self {
+        self.grade = GradeProfile::Constant(grade);
+        self
+    }
+
+    pub fn check(&self) -> Result<(), CycleError> {
+        let n = self.time_s.len();
+        if n != self.speed_mps.len() {
+            return Err(CycleError::LengthMismatch { time: n, speed: self.speed_mps.len() });
+        }
+        if n < 2 {
+            return Err(CycleError::TooShort(n));
+        }
+        for i in 0..n {
+            let t = self.time_s[i];
+            if !t.is_finite() {
+                return Err(CycleError::TimeNotFinite { index: i, time_s: t });
+            }
+            if i > 0 && t <= self.time_s[i - 1] {
+                return Err(CycleError::TimeNotIncreasing { index: i, time_s: t, previous_s: self.time_s[i - 1] });
+            }
+            let v = self.speed_mps[i];
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(CycleError::BadSpeed { index: i, speed: v });
+            }
+        }
+        Ok(())
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.time_s[self.time_s.len() - 1] - self.time_s[0]
+    }
+
+    pub fn distance_m(&self) -> f64 {
+        cumulative_distance(&self.time_s, &self.speed_mps).last().copied().unwrap_or(0.0)
+    }
+
+    pub fn stats(&self) -> CycleStats {
+        CycleStats::of(self)
+    }
+}
+
+/// Keep only the points where distance strictly increases, so the profile is a
+/// function of distance; a stop keeps the grade of the stretch that follows it.
+fn compress_profile(distance: &[f64], grade: &[f64]) -> GradeProfile {
+    if grade.iter().all(|g| *g == grade[0]) {
+        return GradeProfile::Constant(grade[0]);
+    }
+    let mut ds = Vec::with_capacity(distance.len());
+    let mut gs = Vec::with_capacity(distance.len());
+    for i in 0..distance.len() {
+        match ds.last() {
+            Some(&last) if distance[i] <= last => {
+                // Same place as the previous point: the later sample's grade wins.
+                *gs.last_mut().expect("gs follows ds") = grade[i];
+            }
+            _ => {
+                ds.push(distance[i]);
+                gs.push(grade[i]);
+            }
+        }
+    }
+    GradeProfile::ByDistance { distance_m: ds, grade: gs }
+}
+
+/// Statistics of a speed trace. Accelerations come from forward differences
+/// between samples; "moving" means either end of an interval has speed > 0.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleStats {
+    pub duration_s: f64,
+    pub distance_km: f64,
+    pub max_speed_kmh: f64,
+    /// Distance over the whole duration.
+    pub mean_speed_kmh: f64,
+    /// Distance over the time spent moving.
+    pub mean_moving_speed_kmh: f64,
+    pub idle_time_s: f64,
+    pub idle_share_pct: f64,
+    /// Times the trace comes to rest after moving (the final stop included).
+    pub stops: usize,
+    pub max_acceleration_mps2: f64,
+    pub max_deceleration_mps2: f64,
+    /// Root mean square of the acceleration over the whole duration.
+    pub rms_acceleration_mps2: f64,
+    /// Positive kinetic energy per unit distance, sum(max(0, v1^2 - v0^2)) / distance (m/s^2).
+    pub positive_kinetic_energy_mps2: f64,
+    /// Characteristic acceleration over aerodynamic speed squared (O'Keefe et al., 2007), 1/km.
+    pub kinetic_intensity_per_km: f64,
+    pub elevation_gain_m: f64,
+}
+
+impl CycleStats {
+    pub fn of(c: &Cycle) -> Self {
+        let n = c.time_s.len();
+        let mut dist = 0.0;
+        let mut idle = 0.0;
+        let mut stops = 0;
+        let mut max_acc: f64 = 0.0;
+        let mut max_dec: f64 = 0.0;
+        let mut sum_a2_dt = 0.0;
+        let mut pke = 0.0;
+        let mut cube = 0.0;
+        let mut max_v: f64 = 0.0;
+        let mut gain = 0.0;
+        let mut cursor = 0;
+        for i in 0..n {
+            max_v = max_v.max(c.speed_mps[i]);
+            if i + 1 == n {
+                break;
+            }
+            let dt = c.time_s[i + 1] - c.time_s[i];
+            let (v0, v1) = (c.speed_mps[i], c.speed_mps[i + 1]);
+            let step = 0.5 * (v0 + v1) * dt;
+            let g = c.grade.at(dist, &mut cursor);
+            gain += (step * g / (1.0 + g * g).sqrt()).max(0.0);
+            dist += step;
+            if v0 == 0.0 && v1 == 0.0 {
+                idle += dt;
+            }
+            if v0 > 0.0 && v1 == 0.0 {
+                stops += 1;
+            }
+            let a = (v1 - v0) / dt;
+            max_acc = max_acc.max(a);
+            max_dec = max_dec.min(a);
+            sum_a2_dt += a * a * dt;
+            pke += (v1 * v1 - v0 * v0).max(0.0);
+            // Mean of v^3 over the interval for linear v(t).
+            cube += 0.25 * (v0 + v1) * (v0 * v0 + v1 * v1) * dt;
+        }
+        let duration = c.duration_s();
+        let moving = duration - idle;
+        let (pke_per_m, ki) = if dist > 0.0 {
+            let a_char = 0.5 * pke / dist;
+            let v_aero2 = cube / dist;
+            (pke / dist, if v_aero2 > 0.0 { a_char / v_aero2 * 1000.0 } else { 0.0 })
+        } else {
+            (0.0, 0.0)
+        };
+        CycleStats {
+            duration_s: duration,
+            distance_km: dist / 1000.0,
+            max_speed_kmh: mps_to_kmh(max_v),
+            mean_speed_kmh: mps_to_kmh(dist / duration),
+            mean_moving_speed_kmh: if moving > 0.0 { mps_to_kmh(dist / moving) } else { 0.0 },
+            idle_time_s: idle,
+            idle_share_pct: 100.0 * idle / duration,
+            stops,
+            max_acceleration_mps2: max_acc,
+            max_deceleration_mps2: -max_dec,
+            rms_acceleration_mps2: (sum_a2_dt / duration).sqrt(),
+            positive_kinetic_energy_mps2: pke_per_m,
+            kinetic_intensity_per_km: ki,
+            elevation_gain_m: gain,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trapezoid() -> Cycle {
+        // 0 -> 10 m/s in 10 s, hold 10 s, -> 0 in 5 s, rest 5 s.
+        let mut t = vec![];
+        let mut v = vec![];
+        for i in 0..=30 {
+            t.push(i as f64);
+            let s = match i {
+                0..=10 => i as f64,
+                11..=20 => 10.0,
+                21..=25 => 10.0 - 2.0 * (i - 20) as f64,
+                _ => 0.0,
+            };
+            v.push(s);
+        }
+        Cycle::new("trap", t, v).unwrap()
+    }
+
+    #[test]
+    fn statistics_of_a_trapezoid_match_hand_values() {
+        let s = trapezoid().stats();
+        // 50 m + 100 m + 25 m
+        assert!((s.distance_km - 0.175).abs() < 1e-12);
+        assert_eq!(s.max_speed_kmh, 36.0);
+        assert_eq!(s.idle_time_s, 5.0);
+        assert_eq!(s.stops, 1);
+        assert!((s.max_acceleration_mps2 - 1.0).abs() < 1e-12);
+        assert!((s.max_deceleration_mps2 - 2.0).abs() < 1e-12);
+        // a^2 dt: 10 s at 1 + 5 s at 4 = 30 over 30 s
+        assert!((s.rms_acceleration_mps2 - 1.0).abs() < 1e-12);
+        assert!((s.positive_kinetic_energy_mps2 - 100.0 / 175.0).abs() < 1e-12);
+        assert!((s.mean_moving_speed_kmh - 175.0 / 25.0 * 3.6).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bad_traces_are_named_by_sample() {
+        assert_eq!(
+            Cycle::new("x", vec![0.0, 1.0, 1.0], vec![0.0, 1.0, 2.0]),
+            Err(CycleError::TimeNotIncreasing { index: 2, time_s: 1.0, previous_s: 1.0 })
+        );
+        assert_eq!(
+            Cycle::new("x", vec![0.0, 1.0], vec![0.0, -1.0]),
+            Err(CycleError::BadSpeed { index: 1, speed: -1.0 })
+        );
+        assert_eq!(Cycle::new("x", vec![0.0], vec![0.0]), Err(CycleError::TooShort(1)));
+    }
+
+    #[test]
+    fn grade_from_elevation_gives_rise_over_road_distance() {
+        let c = trapezoid();
+        let d = cumulative_distance(&c.time_s, &c.speed_mps);
+        // A steady 5 % rise along the road (sin = 0.05).
+        let h: Vec<f64> = d.iter().map(|x| 0.05 * x).collect();
+        let c = c.with_elevation(&h).unwrap();
+        let mut cur = 0;
+        let g = c.grade.at(60.0, &mut cur);
+        assert!((g / (1.0 + g * g).sqrt() - 0.05).abs() < 1e-12);
+        assert!((c.stats().elevation_gain_m - 0.05 * 175.0).abs() < 1e-9);
+    }
+}

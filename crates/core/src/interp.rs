@@ -1,0 +1,84 @@
+//! Lookup tables: piecewise-linear in one variable, bilinear in two.
+//!
+//! Outside the breakpoints both hold the edge value (no extrapolation): a map
+//! measured up to 300 Nm says nothing reliable about 350 Nm, and holding the
+//! edge keeps losses bounded and monotone where a linear extension could turn
+//! negative.
+
+/// Index `i` with `xs[i] <= x < xs[i+1]`, clamped to `0..=len-2`. `xs` must be
+/// strictly increasing with at least two points (checked when params are validated).
+#[inline]
+fn segment(xs: &[f64], x: f64) -> usize {
+    let n = xs.len();
+    if x <= xs[0] {
+        return 0;
+    }
+    if x >= xs[n - 1] {
+        return n - 2;
+    }
+    // partition_point: first index whose breakpoint is > x.
+    xs.partition_point(|&b| b <= x).saturating_sub(1).min(n - 2)
+}
+
+/// Weight of the upper breakpoint, clamped to [0, 1].
+#[inline]
+fn weight(x0: f64, x1: f64, x: f64) -> f64 {
+    ((x - x0) / (x1 - x0)).clamp(0.0, 1.0)
+}
+
+/// y(x) by linear interpolation, edge values held outside the range.
+#[inline]
+pub fn lerp_table(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    if xs.len() == 1 {
+        return ys[0];
+    }
+    let i = segment(xs, x);
+    let w = weight(xs[i], xs[i + 1], x);
+    ys[i] + w * (ys[i + 1] - ys[i])
+}
+
+/// z(x, y) by bilinear interpolation on a grid stored as rows, `rows[iy][ix]`
+/// (one row per `ys` value): linear along the two bracketing rows, then between
+/// them; edge values held outside the grid.
+#[inline]
+pub fn bilinear(xs: &[f64], ys: &[f64], rows: &[Vec<f64>], x: f64, y: f64) -> f64 {
+    let iy = segment(ys, y);
+    let wy = weight(ys[iy], ys[iy + 1], y);
+    let lo = lerp_table(xs, &rows[iy], x);
+    let hi = lerp_table(xs, &rows[iy + 1], x);
+    lo + wy * (hi - lo)
+}
+
+/// True when `xs` has at least `min_len` finite, strictly increasing values.
+pub fn strictly_increasing(xs: &[f64], min_len: usize) -> bool {
+    xs.len() >= min_len && xs.iter().all(|x| x.is_finite()) && xs.windows(2).all(|w| w[1] > w[0])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linear_inside_and_held_outside() {
+        let xs = [0.0, 1.0, 3.0];
+        let ys = [10.0, 20.0, 0.0];
+        assert_eq!(lerp_table(&xs, &ys, 0.5), 15.0);
+        assert_eq!(lerp_table(&xs, &ys, 2.0), 10.0);
+        assert_eq!(lerp_table(&xs, &ys, -5.0), 10.0);
+        assert_eq!(lerp_table(&xs, &ys, 9.0), 0.0);
+        assert_eq!(lerp_table(&xs, &ys, 1.0), 20.0);
+        assert_eq!(lerp_table(&xs, &ys, 3.0), 0.0);
+    }
+
+    #[test]
+    fn bilinear_reproduces_a_plane_and_holds_edges() {
+        let xs = [0.0, 2.0, 4.0];
+        let ys = [0.0, 1.0];
+        // z = x + 10 y
+        let z = vec![vec![0.0, 2.0, 4.0], vec![10.0, 12.0, 14.0]];
+        assert!((bilinear(&xs, &ys, &z, 1.0, 0.5) - 6.0).abs() < 1e-12);
+        assert!((bilinear(&xs, &ys, &z, 3.0, 0.25) - 5.5).abs() < 1e-12);
+        assert_eq!(bilinear(&xs, &ys, &z, 10.0, 10.0), 14.0);
+        assert_eq!(bilinear(&xs, &ys, &z, -1.0, -1.0), 0.0);
+    }
+}

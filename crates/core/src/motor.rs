@@ -1,0 +1,231 @@
+//! Quasi-static electric machine: a torque-speed envelope for motoring and
+//! generating, and losses from an efficiency map, a loss polynomial or a
+//! constant efficiency; plus the inverter efficiency.
+
+use serde::{Deserialize, Serialize};
+
+use crate::check::{self, Checked, ParamError};
+use crate::interp::{bilinear, strictly_increasing};
+use crate::units::{serde_kw, serde_kw_opt, serde_rpm, serde_rpm_vec};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotorParams {
+    /// Peak torque while motoring, N m.
+    pub peak_torque_nm: f64,
+    /// Peak mechanical power while motoring (file: kW).
+    #[serde(rename = "peak_power_kw", with = "serde_kw")]
+    pub peak_power_w: f64,
+    /// Highest shaft speed (file: rpm); no torque above it.
+    #[serde(rename = "max_speed_rpm", with = "serde_rpm")]
+    pub max_speed_rad_s: f64,
+    /// Peak braking torque while generating, N m. Default: the motoring peak.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regen_peak_torque_nm: Option<f64>,
+    /// Peak mechanical power while generating (file: kW). Default: the motoring peak.
+    #[serde(rename = "regen_peak_power_kw", with = "serde_kw_opt", default, skip_serializing_if = "Option::is_none")]
+    pub regen_peak_power_w: Option<f64>,
+    /// Rotor inertia, kg m^2 (counts in the vehicle's rotating mass). Default 0.
+    #[serde(default)]
+    pub inertia_kg_m2: f64,
+    /// DC-to-AC efficiency of the inverter or chopper, both directions.
+    pub inverter_efficiency: f64,
+    pub losses: MotorLosses,
+}
+
+/// How the machine's losses are described.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MotorLosses {
+    /// Efficiency over speed x torque, bilinear, edge values held outside the grid.
+    /// With a torque axis of non-negative values the map serves generating as well (by |T|).
+    EfficiencyMap {
+        #[serde(rename = "speed_rpm", with = "serde_rpm_vec")]
+        speed_rad_s: Vec<f64>,
+        torque_nm: Vec<f64>,
+        /// One row per torque breakpoint, one column per speed breakpoint.
+        efficiency: Vec<Vec<f64>>,
+    },
+    /// P_loss = kc T^2 + ki |w| + kw |w|^3 + c (seed 002 eq. 13), with c only
+    /// while the machine turns or carries torque.
+    Polynomial { kc_w_per_nm2: f64, ki_w_per_rad_s: f64, kw_w_per_rad3_s3: f64, c_w: f64 },
+    /// One efficiency everywhere.
+    ConstantEfficiency { efficiency: f64 },
+}
+
+impl MotorLosses {
+    /// Electrical minus mechanical power, W (>= 0), at torque `t` (N m) and speed `w` (rad/s).
+    #[inline]
+    pub fn loss(&self, t: f64, w: f64) -> f64 {
+        let p_mech = t * w;
+        match self {
+            MotorLosses::EfficiencyMap { speed_rad_s, torque_nm, efficiency } => {
+                let t_key = if torque_nm[0] >= 0.0 { t.abs() } else { t };
+                let eta = bilinear(speed_rad_s, torque_nm, efficiency, w.abs(), t_key);
+                loss_from_efficiency(p_mech, eta)
+            }
+            MotorLosses::Polynomial { kc_w_per_nm2, ki_w_per_rad_s, kw_w_per_rad3_s3, c_w } => {
+                if t == 0.0 && w == 0.0 {
+                    0.0
+                } else {
+                    let wa = w.abs();
+                    kc_w_per_nm2 * t * t + ki_w_per_rad_s * wa + kw_w_per_rad3_s3 * wa * wa * wa + c_w
+                }
+            }
+            MotorLosses::ConstantEfficiency { efficiency } => loss_from_efficiency(p_mech, *efficiency),
+        }
+    }
+
+    pub fn validate(&self) -> Checked {
+        match self {
+            MotorLosses::EfficiencyMap { speed_rad_s, torque_nm, efficiency } => {
+                if !strictly_increasing(speed_rad_s, 2) {
+                    return Err(ParamError::new(
+                        "speed_rpm",
+                        "must hold at least 2 finite speeds in strictly increasing order",
+                    ));
+                }
+                check::breakpoints("torque_nm", torque_nm, 2)?;
+                check::same_len("efficiency", efficiency.len(), torque_nm.len(), "torque_nm (one row per torque)")?;
+                for (i, row) in efficiency.iter().enumerate() {
+                    let field = format!("efficiency[{i}]");
+                    check::same_len(&field, row.len(), speed_rad_s.len(), "speed_rpm (one column per speed)")?;
+                    for (j, &e) in row.iter().enumerate() {
+                        check::efficiency(&format!("efficiency[{i}][{j}]"), e)?;
+                    }
+                }
+                Ok(())
+            }
+            MotorLosses::Polynomial { kc_w_per_nm2, ki_w_per_rad_s, kw_w_per_rad3_s3, c_w } => {
+                check::in_range("kc_w_per_nm2", *kc_w_per_nm2, 0.0, 100.0)?;
+                check::in_range("ki_w_per_rad_s", *ki_w_per_rad_s, 0.0, 1000.0)?;
+                check::in_range("kw_w_per_rad3_s3", *kw_w_per_rad3_s3, 0.0, 1.0)?;
+                check::in_range("c_w", *c_w, 0.0, 100_000.0)
+            }
+            MotorLosses::ConstantEfficiency { efficiency } => check::efficiency("efficiency", *efficiency),
+        }
+    }
+}
+
+/// Losses from an efficiency: P_mech (1/eta - 1) motoring, |P_mech| (1 - eta) generating.
+#[inline]
+fn loss_from_efficiency(p_mech: f64, eta: f64) -> f64 {
+    if p_mech >= 0.0 {
+        p_mech * (1.0 / eta - 1.0)
+    } else {
+        -p_mech * (1.0 - eta)
+    }
+}
+
+impl MotorParams {
+    fn regen_peak_torque(&self) -> f64 {
+        self.regen_peak_torque_nm.unwrap_or(self.peak_torque_nm)
+    }
+    fn regen_peak_power_w(&self) -> f64 {
+        self.regen_peak_power_w.unwrap_or(self.peak_power_w)
+    }
+
+    /// Largest motoring torque at shaft speed `w` (rad/s): peak torque up to the
+    /// base speed, constant power above, nothing beyond the maximum speed.
+    #[inline]
+    pub fn max_torque(&self, w: f64) -> f64 {
+        envelope(self.peak_torque_nm, self.peak_power_w, self.max_speed_rad_s, w)
+    }
+
+    /// Largest braking torque (a positive number) while generating at speed `w`.
+    #[inline]
+    pub fn max_regen_torque(&self, w: f64) -> f64 {
+        envelope(self.regen_peak_torque(), self.regen_peak_power_w(), self.max_speed_rad_s, w)
+    }
+
+    /// Electrical power at the machine terminals (AC side), W: mechanical power plus losses.
+    #[inline]
+    pub fn electrical_power(&self, t: f64, w: f64) -> f64 {
+        t * w + self.losses.loss(t, w)
+    }
+
+    /// DC power drawn by the inverter for a given AC power (negative when generating).
+    #[inline]
+    pub fn dc_power(&self, p_ac: f64) -> f64 {
+        if p_ac >= 0.0 {
+            p_ac / self.inverter_efficiency
+        } else {
+            p_ac * self.inverter_efficiency
+        }
+    }
+
+    pub fn validate(&self) -> Checked {
+        check::positive("peak_torque_nm", self.peak_torque_nm)?;
+        check::positive("peak_power_kw", self.peak_power_w / 1e3)?;
+        check::in_range("max_speed_rpm", crate::units::rad_s_to_rpm(self.max_speed_rad_s), 1.0, 100_000.0)?;
+        if let Some(t) = self.regen_peak_torque_nm {
+            check::non_negative("regen_peak_torque_nm", t)?;
+        }
+        if let Some(p) = self.regen_peak_power_w {
+            check::non_negative("regen_peak_power_kw", p / 1e3)?;
+        }
+        check::in_range("inertia_kg_m2", self.inertia_kg_m2, 0.0, 10.0)?;
+        check::efficiency("inverter_efficiency", self.inverter_efficiency)?;
+        self.losses.validate().map_err(|e| e.within("losses"))
+    }
+}
+
+#[inline]
+fn envelope(peak_torque: f64, peak_power: f64, max_speed: f64, w: f64) -> f64 {
+    let w = w.abs();
+    if w > max_speed {
+        0.0
+    } else if w * peak_torque <= peak_power {
+        peak_torque
+    } else {
+        peak_power / w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn motor(losses: MotorLosses) -> MotorParams {
+        MotorParams {
+            peak_torque_nm: 200.0,
+            peak_power_w: 100e3,
+            max_speed_rad_s: 1000.0,
+            regen_peak_torque_nm: None,
+            regen_peak_power_w: Some(50e3),
+            inertia_kg_m2: 0.0,
+            inverter_efficiency: 0.97,
+            losses,
+        }
+    }
+
+    #[test]
+    fn envelope_has_constant_torque_then_constant_power() {
+        let m = motor(MotorLosses::ConstantEfficiency { efficiency: 0.9 });
+        assert_eq!(m.max_torque(100.0), 200.0);
+        assert_eq!(m.max_torque(1000.0), 100.0);
+        assert_eq!(m.max_torque(1000.1), 0.0);
+        assert_eq!(m.max_regen_torque(500.0), 100.0);
+    }
+
+    #[test]
+    fn efficiency_map_losses_are_bilinear_in_efficiency() {
+        let m = MotorLosses::EfficiencyMap {
+            speed_rad_s: vec![0.0, 100.0],
+            torque_nm: vec![0.0, 100.0],
+            efficiency: vec![vec![0.8, 0.9], vec![0.8, 0.9]],
+        };
+        // eta = 0.85 at 50 rad/s; 50 N m -> 2500 W mech.
+        assert!((m.loss(50.0, 50.0) - 2500.0 * (1.0 / 0.85 - 1.0)).abs() < 1e-9);
+        assert!((m.loss(-50.0, 50.0) - 2500.0 * 0.15).abs() < 1e-9);
+        // Beyond the grid: edge value held.
+        assert!((m.loss(50.0, 400.0) - 20000.0 * (1.0 / 0.9 - 1.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn polynomial_losses() {
+        let m = MotorLosses::Polynomial { kc_w_per_nm2: 0.1, ki_w_per_rad_s: 1.0, kw_w_per_rad3_s3: 1e-6, c_w: 50.0 };
+        assert_eq!(m.loss(0.0, 0.0), 0.0);
+        assert!((m.loss(10.0, 100.0) - (10.0 + 100.0 + 1.0 + 50.0)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,541 @@
+//! The quasi-static (backward-facing) engine.
+//!
+//! Each step asks what force the trace needs, carries it back through wheel,
+//! driveline, motor, inverter and battery, and checks every limit. Where a limit
+//! binds, the achieved speed at the end of the step is the highest one the
+//! powertrain can deliver (found by bisection, since demand rises monotonically
+//! with end speed): the vehicle falls behind and catches up when it can. Braking
+//! beyond what regeneration may take goes to the friction brakes. Nothing aborts.
+//!
+//! Kinematics per step: constant acceleration from `v0` to `v1`; forces use the
+//! mean speed; distance is the trapezoid. Energy per step is force x distance,
+//! so the inertial term is exactly the change in kinetic energy and the grade
+//! term exactly the change in potential energy: the balance closes by construction.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::check::ParamError;
+use crate::cycle::{Cycle, CycleError, GradeProfile};
+use crate::environment::Environment;
+use crate::results::{Limit, Row, SimResult, Summary, TimeSeries};
+use crate::road_load::RoadLoadCoefficients;
+use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH};
+use crate::vehicle::VehicleParams;
+
+/// Knobs of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimOptions {
+    /// A step counts as "below the trace" when the achieved speed is lower than
+    /// the target by more than this (file: km/h). Default 0.1 km/h.
+    #[serde(rename = "trace_tolerance_kmh", with = "serde_kmh", default = "default_tolerance")]
+    pub trace_tolerance_mps: f64,
+    /// Record the full time series (otherwise only the summary). Default true.
+    #[serde(default = "yes")]
+    pub record_timeseries: bool,
+}
+
+fn default_tolerance() -> f64 {
+    0.1 / 3.6
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions { trace_tolerance_mps: default_tolerance(), record_timeseries: true }
+    }
+}
+
+impl SimOptions {
+    pub fn validate(&self) -> crate::check::Checked {
+        crate::check::in_range("trace_tolerance_kmh", self.trace_tolerance_mps * 3.6, 0.0, 50.0)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    #[error("invalid parameter {0}")]
+    Param(#[from] ParamError),
+    #[error("invalid cycle: {0}")]
+    Cycle(#[from] CycleError),
+}
+
+/// Run `vehicle` over `cycle`. Parameters are validated first; a limit reached
+/// during the run never makes it fail.
+pub fn simulate(
+    vehicle: &VehicleParams,
+    environment: &Environment,
+    cycle: &Cycle,
+    options: &SimOptions,
+) -> Result<SimResult, SimError> {
+    vehicle.validate().map_err(|e| e.within("vehicle"))?;
+    environment.validate().map_err(|e| e.within("environment"))?;
+    options.validate().map_err(|e| e.within("options"))?;
+    cycle.check()?;
+    let plant = Plant::new(vehicle, environment);
+    Ok(plant.run(cycle, environment, options))
+}
+
+/// Constants of a run, derived once from the parameters.
+struct Plant<'a> {
+    v: &'a VehicleParams,
+    mass: f64,
+    m_eff: f64,
+    radius: f64,
+    ratio: f64,
+    road: RoadLoadCoefficients,
+    headwind: f64,
+    aux_w: f64,
+}
+
+/// Kinematics of one step.
+#[derive(Debug, Clone, Copy)]
+struct Motion {
+    v0: f64,
+    v1: f64,
+    /// Time spent moving: the whole step, or less when the vehicle stops early.
+    duration: f64,
+    distance: f64,
+    v_avg: f64,
+}
+
+impl Motion {
+    fn full_step(v0: f64, v1: f64, dt: f64) -> Self {
+        let v_avg = 0.5 * (v0 + v1);
+        Motion { v0, v1, duration: dt, distance: v_avg * dt, v_avg }
+    }
+}
+
+/// Forces of one step and what they ask of the motor.
+#[derive(Debug, Clone, Copy, Default)]
+struct Demand {
+    inertia: f64,
+    rolling: f64,
+    aero: f64,
+    grade: f64,
+    total: f64,
+    wheel_torque: f64,
+    wheel_speed: f64,
+    motor_speed: f64,
+    /// Motor torque that would deliver `total` with no friction braking.
+    motor_torque: f64,
+}
+
+/// Grade as cos and sin of the road angle.
+#[derive(Debug, Clone, Copy)]
+struct Slope {
+    cos: f64,
+    sin: f64,
+}
+
+impl<'a> Plant<'a> {
+    fn new(v: &'a VehicleParams, env: &Environment) -> Self {
+        let mass = v.total_mass_kg();
+        Plant {
+            v,
+            mass,
+            m_eff: v.effective_mass_kg(),
+            radius: v.wheel_radius_m,
+            ratio: v.driveline.gear_ratio,
+            road: v.road_load.coefficients(mass, env.air_density()),
+            headwind: env.headwind_mps,
+            aux_w: v.aux_power_w(),
+        }
+    }
+
+    /// Resistive forces at mean speed `v_avg` while moving.
+    #[inline]
+    fn resistance(&self, v_avg: f64, slope: Slope) -> (f64, f64, f64) {
+        let rolling = self.road.f0_n * slope.cos + self.road.f1_n_per_mps * v_avg;
+        let air = v_avg + self.headwind;
+        let aero = self.road.f2_n_per_mps2 * air * air.abs();
+        let grade = self.mass * G * slope.sin;
+        (rolling, aero, grade)
+    }
+
+    #[inline]
+    fn demand(&self, m: &Motion, slope: Slope) -> Demand {
+        if m.distance <= 0.0 {
+            // Standing still: brakes hold the vehicle, nothing turns, no work.
+            return Demand::default();
+        }
+        let inertia = self.m_eff * (m.v1 - m.v0) / m.duration;
+        let (rolling, aero, grade) = self.resistance(m.v_avg, slope);
+        let total = inertia + rolling + aero + grade;
+        let wheel_torque = total * self.radius;
+        let wheel_speed = m.v_avg / self.radius;
+        Demand {
+            inertia,
+            rolling,
+            aero,
+            grade,
+            total,
+            wheel_torque,
+            wheel_speed,
+            motor_speed: wheel_speed * self.ratio,
+            motor_torque: self.v.driveline.motor_torque_for(wheel_torque),
+        }
+    }
+
+    /// The limit that stops the motor delivering `d.motor_torque` within a DC
+    /// power budget, or `None` when it can.
+    #[inline]
+    fn traction_limit(&self, d: &Demand, dc_budget_w: f64) -> Option<Limit> {
+        let t = d.motor_torque;
+        if t <= 0.0 {
+            return None;
+        }
+        let motor = &self.v.motor;
+        let w = d.motor_speed;
+        let t_max = motor.max_torque(w);
+        if t > t_max {
+            return Some(if w > motor.max_speed_rad_s {
+                Limit::MotorSpeed
+            } else if t_max < motor.peak_torque_nm {
+                Limit::MotorPower
+            } else {
+                Limit::MotorTorque
+            });
+        }
+        let p_dc = motor.dc_power(motor.electrical_power(t, w));
+        (p_dc > dc_budget_w).then_some(Limit::BatteryDischarge)
+    }
+
+    /// The fastest feasible end speed when `v_target` is not: bisection on `v1`
+    /// in [0, v_target]. Returns the motion, or a stop within the step when even
+    /// ending at rest needs more than the powertrain has (e.g. a hill too steep).
+    fn limited_motion(&self, v0: f64, v_target: f64, dt: f64, slope: Slope, budget: f64) -> Motion {
+        let feasible = |v1: f64| {
+            let m = Motion::full_step(v0, v1, dt);
+            self.traction_limit(&self.demand(&m, slope), budget).is_none()
+        };
+        if !feasible(0.0) {
+            return self.stop_early(v0, dt, slope);
+        }
+        let (mut lo, mut hi) = (0.0, v_target);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if feasible(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-12 * v_target.max(1.0) {
+                break;
+            }
+        }
+        Motion::full_step(v0, lo, dt)
+    }
+
+    /// Coasting to rest with the motor off, before the step ends: constant
+    /// deceleration under the resistance at mean speed v0 / 2.
+    fn stop_early(&self, v0: f64, dt: f64, slope: Slope) -> Motion {
+        let v_avg = 0.5 * v0;
+        let (rolling, aero, grade) = self.resistance(v_avg, slope);
+        let driveline_drag = -self.v.driveline.wheel_torque_from(0.0) / self.radius;
+        let resist = rolling + aero + grade + driveline_drag;
+        let duration = if resist > 0.0 { (self.m_eff * v0 / resist).min(dt) } else { dt };
+        Motion { v0, v1: 0.0, duration, distance: v_avg * duration, v_avg }
+    }
+
+    /// Motor torque while braking: the regeneration share of the request,
+    /// within the generating envelope and the battery's charge limit.
+    fn regen_torque(&self, d: &Demand, soc: f64, v_avg: f64, dc_floor_w: f64) -> (f64, Limit) {
+        let motor = &self.v.motor;
+        let w = d.motor_speed;
+        let request = d.motor_torque * self.v.regen.share(v_avg, soc);
+        let envelope = -motor.max_regen_torque(w);
+        let mut limit = Limit::None;
+        let mut t = request;
+        if t < envelope {
+            t = envelope;
+            limit = Limit::RegenMotor;
+        }
+        let p_dc = |t: f64| motor.dc_power(motor.electrical_power(t, w));
+        // Regenerating must return more than idling would; otherwise leave it to the brakes.
+        if t < 0.0 && p_dc(t) >= p_dc(0.0) {
+            return (0.0, Limit::None);
+        }
+        if p_dc(t) < dc_floor_w {
+            // Bisection on torque in [t, 0]: p_dc(0) >= 0 >= floor is feasible.
+            let (mut lo, mut hi) = (t, 0.0);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if p_dc(mid) >= dc_floor_w {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+                if hi - lo <= 1e-12 * t.abs().max(1.0) {
+                    break;
+                }
+            }
+            t = hi;
+            limit = Limit::RegenBattery;
+        }
+        (t, limit)
+    }
+
+    fn run(&self, cycle: &Cycle, env: &Environment, opts: &SimOptions) -> SimResult {
+        let v = self.v;
+        let motor = &v.motor;
+        let battery = &v.battery;
+        let n = cycle.time_s.len();
+        let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
+        let grade_profile = override_grade.as_ref().unwrap_or(&cycle.grade);
+        let mut grade_cursor = 0usize;
+
+        let mut ts = opts.record_timeseries.then(|| TimeSeries::with_rows(n));
+        let mut state = battery.initial_state();
+        let mut speed = cycle.speed_mps[0];
+        let mut distance = 0.0;
+        let mut trace_distance = 0.0;
+        let mut acc = Totals::default();
+
+        let first_ocv = battery.ocv(&state);
+        if let Some(ts) = ts.as_mut() {
+            let mut row: Row = [0.0; crate::results::NCOLS];
+            row[0] = cycle.time_s[0];
+            row[1] = mps_to_kmh(cycle.speed_mps[0]);
+            row[2] = mps_to_kmh(speed);
+            row[5] = 100.0 * grade_profile.at(0.0, &mut 0);
+            row[21] = first_ocv;
+            row[22] = first_ocv;
+            row[25] = 100.0 * state.soc;
+            ts.push(&row);
+        }
+        acc.min_voltage = first_ocv;
+
+        for k in 1..n {
+            let dt = cycle.time_s[k] - cycle.time_s[k - 1];
+            let v_target = cycle.speed_mps[k];
+            trace_distance += 0.5 * (cycle.speed_mps[k - 1] + v_target) * dt;
+            let g = grade_profile.at(distance, &mut grade_cursor);
+            let cos = 1.0 / (1.0 + g * g).sqrt();
+            let slope = Slope { cos, sin: g * cos };
+
+            let limits = battery.limits(&state);
+            let dc_budget = (limits.discharge_w - self.aux_w).max(0.0);
+            let dc_floor = -(limits.charge_w + self.aux_w);
+
+            let mut motion = Motion::full_step(speed, v_target, dt);
+            let mut d = self.demand(&motion, slope);
+            let mut limit = Limit::None;
+            if let Some(l) = self.traction_limit(&d, dc_budget) {
+                limit = l;
+                motion = self.limited_motion(speed, v_target, dt, slope, dc_budget);
+                d = self.demand(&motion, slope);
+            }
+
+            // Motor torque actually applied, and what the friction brakes take.
+            let (t_motor, friction_torque) = if d.motor_torque < 0.0 {
+                let (t, l) = self.regen_torque(&d, state.soc, motion.v_avg, dc_floor);
+                if l != Limit::None {
+                    limit = l;
+                }
+                (t, d.wheel_torque - v.driveline.wheel_torque_from(t))
+            } else {
+                (d.motor_torque, 0.0)
+            };
+            let w_m = d.motor_speed;
+            let wheel_torque_motor = d.wheel_torque - friction_torque;
+
+            // Energies over the step, J.
+            let tau = motion.duration;
+            let e_mech = t_motor * w_m * tau;
+            let p_elec = if d.wheel_speed > 0.0 || t_motor != 0.0 { motor.electrical_power(t_motor, w_m) } else { 0.0 };
+            let e_elec = p_elec * tau;
+            let e_dc = motor.dc_power(p_elec) * tau;
+            let e_wheel_motor = wheel_torque_motor * d.wheel_speed * tau;
+            let e_friction = -friction_torque * d.wheel_speed * tau;
+
+            let p_bus = e_dc / dt + self.aux_w;
+            let op = battery.operate(&state, p_bus);
+            battery.update(&mut state, op.current_a, dt);
+
+            speed = motion.v1;
+            distance += motion.distance;
+
+            // Accumulate.
+            let e_bus = p_bus * dt;
+            if e_bus >= 0.0 {
+                acc.out_j += e_bus;
+                acc.out_c += op.current_a * dt;
+            } else {
+                acc.in_j -= e_bus;
+                acc.in_c -= op.current_a * dt;
+            }
+            if e_dc < 0.0 {
+                acc.regen_j -= e_dc;
+            }
+            if e_wheel_motor >= 0.0 {
+                acc.wheel_traction_j += e_wheel_motor;
+            } else {
+                acc.wheel_regen_j -= e_wheel_motor;
+            }
+            acc.friction_j += e_friction;
+            acc.aux_j += self.aux_w * dt;
+            acc.rolling_j += d.rolling * motion.distance;
+            acc.aero_j += d.aero * motion.distance;
+            acc.kinetic_j += d.inertia * motion.distance;
+            acc.potential_j += d.grade * motion.distance;
+            acc.motor_loss_j += e_elec - e_mech;
+            acc.inverter_loss_j += e_dc - e_elec;
+            acc.driveline_loss_j += e_mech - e_wheel_motor;
+            acc.battery_loss_j += op.loss_w * dt;
+            acc.max_battery_w = acc.max_battery_w.max(p_bus);
+            acc.max_regen_w = acc.max_regen_w.max(-e_dc / dt);
+            acc.max_current = acc.max_current.max(op.current_a);
+            acc.min_voltage = acc.min_voltage.min(op.terminal_v);
+            acc.max_motor_w = acc.max_motor_w.max(e_mech / dt);
+            acc.saturated += op.saturated as usize;
+            match limit {
+                Limit::None => {}
+                Limit::MotorTorque | Limit::MotorPower | Limit::MotorSpeed => acc.motor_limited_s += dt,
+                Limit::BatteryDischarge => acc.battery_limited_s += dt,
+                Limit::RegenMotor | Limit::RegenBattery => acc.regen_limited_s += dt,
+            }
+            let deficit = v_target - speed;
+            acc.max_deficit = acc.max_deficit.max(deficit);
+            if deficit > opts.trace_tolerance_mps {
+                acc.below_trace_s += dt;
+            }
+
+            if let Some(ts) = ts.as_mut() {
+                ts.push(&[
+                    cycle.time_s[k],
+                    mps_to_kmh(v_target),
+                    mps_to_kmh(speed),
+                    (motion.v1 - motion.v0) / dt,
+                    distance,
+                    100.0 * g,
+                    d.inertia,
+                    d.rolling,
+                    d.aero,
+                    d.grade,
+                    d.total,
+                    d.wheel_torque,
+                    rad_s_to_rpm(d.wheel_speed),
+                    t_motor * tau / dt,
+                    rad_s_to_rpm(w_m),
+                    e_mech / dt,
+                    e_elec / dt,
+                    (e_elec - e_mech) / dt,
+                    (e_dc - e_elec) / dt,
+                    (e_mech - e_wheel_motor) / dt,
+                    op.current_a,
+                    op.terminal_v,
+                    op.ocv_v,
+                    p_bus,
+                    op.loss_w,
+                    100.0 * state.soc,
+                    (-e_dc / dt).max(0.0),
+                    e_friction / dt,
+                    self.aux_w,
+                    limit as u8 as f64,
+                    mps_to_kmh(deficit.max(0.0)),
+                ]);
+            }
+        }
+
+        let kwh = |j: f64| j / J_PER_KWH;
+        let distance_km = distance / 1000.0;
+        let net_j = acc.out_j - acc.in_j;
+        let accounted = acc.motor_loss_j
+            + acc.inverter_loss_j
+            + acc.driveline_loss_j
+            + acc.aux_j
+            + acc.friction_j
+            + acc.rolling_j
+            + acc.aero_j
+            + acc.kinetic_j
+            + acc.potential_j;
+        let duration = cycle.duration_s();
+        let summary = Summary {
+            vehicle: v.name.clone(),
+            cycle: cycle.name.clone(),
+            duration_s: duration,
+            distance_km,
+            trace_distance_km: trace_distance / 1000.0,
+            battery_energy_out_kwh: kwh(acc.out_j),
+            battery_energy_in_kwh: kwh(acc.in_j),
+            battery_net_energy_kwh: kwh(net_j),
+            energy_wh_per_km: if distance > 0.0 { net_j / 3600.0 / distance_km } else { 0.0 },
+            energy_kwh_per_100km: if distance > 0.0 { kwh(net_j) / distance_km * 100.0 } else { 0.0 },
+            initial_soc: battery.initial_soc,
+            final_soc: state.soc,
+            charge_out_ah: acc.out_c / C_PER_AH,
+            charge_in_ah: acc.in_c / C_PER_AH,
+            ah_throughput: (acc.out_c + acc.in_c) / C_PER_AH,
+            kwh_throughput: kwh(acc.out_j + acc.in_j),
+            regen_energy_kwh: kwh(acc.regen_j),
+            friction_brake_energy_kwh: kwh(acc.friction_j),
+            aux_energy_kwh: kwh(acc.aux_j),
+            aux_energy_by_load_kwh: v.aux_loads.iter().fold(Default::default(), |mut m, a| {
+                *m.entry(a.name.clone()).or_insert(0.0) += kwh(a.power_w * duration);
+                m
+            }),
+            wheel_traction_energy_kwh: kwh(acc.wheel_traction_j),
+            wheel_regen_energy_kwh: kwh(acc.wheel_regen_j),
+            rolling_resistance_energy_kwh: kwh(acc.rolling_j),
+            aero_drag_energy_kwh: kwh(acc.aero_j),
+            kinetic_energy_change_kwh: kwh(acc.kinetic_j),
+            potential_energy_change_kwh: kwh(acc.potential_j),
+            motor_loss_kwh: kwh(acc.motor_loss_j),
+            inverter_loss_kwh: kwh(acc.inverter_loss_j),
+            driveline_loss_kwh: kwh(acc.driveline_loss_j),
+            battery_loss_kwh: kwh(acc.battery_loss_j),
+            energy_balance_residual_kwh: kwh(net_j - accounted),
+            max_speed_deficit_kmh: mps_to_kmh(acc.max_deficit.max(0.0)),
+            time_below_trace_s: acc.below_trace_s,
+            distance_lost_km: (trace_distance - distance) / 1000.0,
+            max_battery_power_kw: acc.max_battery_w / 1e3,
+            max_regen_power_kw: acc.max_regen_w / 1e3,
+            max_battery_current_a: acc.max_current,
+            min_battery_voltage_v: acc.min_voltage,
+            max_motor_power_kw: acc.max_motor_w / 1e3,
+            time_motor_limited_s: acc.motor_limited_s,
+            time_battery_limited_s: acc.battery_limited_s,
+            time_regen_limited_s: acc.regen_limited_s,
+            battery_saturated_steps: acc.saturated,
+        };
+        SimResult { summary, timeseries: ts }
+    }
+}
+
+/// Running totals of a run (J, C, W, s).
+#[derive(Debug, Default)]
+struct Totals {
+    out_j: f64,
+    in_j: f64,
+    out_c: f64,
+    in_c: f64,
+    regen_j: f64,
+    friction_j: f64,
+    aux_j: f64,
+    wheel_traction_j: f64,
+    wheel_regen_j: f64,
+    rolling_j: f64,
+    aero_j: f64,
+    kinetic_j: f64,
+    potential_j: f64,
+    motor_loss_j: f64,
+    inverter_loss_j: f64,
+    driveline_loss_j: f64,
+    battery_loss_j: f64,
+    max_battery_w: f64,
+    max_regen_w: f64,
+    max_current: f64,
+    min_voltage: f64,
+    max_motor_w: f64,
+    saturated: usize,
+    motor_limited_s: f64,
+    battery_limited_s: f64,
+    regen_limited_s: f64,
+    max_deficit: f64,
+    below_trace_s: f64,
+}
+

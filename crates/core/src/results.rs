@@ -1,0 +1,168 @@
+//! Run results: a time series of named columns (units in every name) stored
+//! column-major in one preallocated buffer, and a summary.
+
+use serde::Serialize;
+
+/// Why the powertrain could not give what the trace asked for in a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+#[repr(u8)]
+pub enum Limit {
+    None = 0,
+    MotorTorque = 1,
+    MotorPower = 2,
+    MotorSpeed = 3,
+    BatteryDischarge = 4,
+    /// Regeneration capped by the motor's generating envelope.
+    RegenMotor = 5,
+    /// Regeneration capped by the battery's charge current, voltage or power limit.
+    RegenBattery = 6,
+}
+
+/// Column names of the time series, in storage order. Row 0 is the initial
+/// state; row k > 0 describes the step from sample k-1 to sample k: speeds and
+/// SOC at its end, forces while moving, powers averaged over the step.
+pub const COLUMNS: [&str; 31] = [
+    "time_s",
+    "target_speed_kmh",
+    "speed_kmh",
+    "acceleration_mps2",
+    "distance_m",
+    "grade_pct",
+    "force_inertia_n",
+    "force_rolling_n",
+    "force_aero_n",
+    "force_grade_n",
+    "wheel_force_n",
+    "wheel_torque_nm",
+    "wheel_speed_rpm",
+    "motor_torque_nm",
+    "motor_speed_rpm",
+    "motor_mech_power_w",
+    "motor_elec_power_w",
+    "motor_loss_w",
+    "inverter_loss_w",
+    "driveline_loss_w",
+    "battery_current_a",
+    "battery_voltage_v",
+    "battery_ocv_v",
+    "battery_power_w",
+    "battery_loss_w",
+    "soc_pct",
+    "regen_power_w",
+    "friction_brake_power_w",
+    "aux_power_w",
+    "limit_code",
+    "speed_deficit_kmh",
+];
+
+pub const NCOLS: usize = COLUMNS.len();
+
+/// One row, in the order of [`COLUMNS`].
+pub type Row = [f64; NCOLS];
+
+/// Struct-of-arrays time series: column `c` occupies `data[c * rows .. (c + 1) * rows]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeSeries {
+    rows: usize,
+    filled: usize,
+    data: Vec<f64>,
+}
+
+impl TimeSeries {
+    pub fn with_rows(rows: usize) -> Self {
+        TimeSeries { rows, filled: 0, data: vec![0.0; rows * NCOLS] }
+    }
+
+    #[inline]
+    pub fn push(&mut self, row: &Row) {
+        let k = self.filled;
+        debug_assert!(k < self.rows);
+        for (c, v) in row.iter().enumerate() {
+            self.data[c * self.rows + k] = *v;
+        }
+        self.filled += 1;
+    }
+
+    pub fn len(&self) -> usize {
+        self.filled
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.filled == 0
+    }
+
+    pub fn names(&self) -> &'static [&'static str] {
+        &COLUMNS
+    }
+
+    /// The column with this name, if there is one.
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        COLUMNS.iter().position(|c| *c == name).map(|c| self.column_at(c))
+    }
+
+    pub fn column_at(&self, c: usize) -> &[f64] {
+        &self.data[c * self.rows..c * self.rows + self.filled]
+    }
+}
+
+/// Totals of one run. Energies in kWh, positive numbers unless named "change".
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Summary {
+    pub vehicle: String,
+    pub cycle: String,
+    pub duration_s: f64,
+    pub distance_km: f64,
+    pub trace_distance_km: f64,
+    /// Energy out of the battery terminals while discharging.
+    pub battery_energy_out_kwh: f64,
+    /// Energy into the battery terminals while charging (regeneration).
+    pub battery_energy_in_kwh: f64,
+    pub battery_net_energy_kwh: f64,
+    /// Net battery energy per km driven.
+    pub energy_wh_per_km: f64,
+    pub energy_kwh_per_100km: f64,
+    pub initial_soc: f64,
+    pub final_soc: f64,
+    pub charge_out_ah: f64,
+    pub charge_in_ah: f64,
+    pub ah_throughput: f64,
+    pub kwh_throughput: f64,
+    /// Energy the motor path returned to the DC bus while braking.
+    pub regen_energy_kwh: f64,
+    pub friction_brake_energy_kwh: f64,
+    pub aux_energy_kwh: f64,
+    pub aux_energy_by_load_kwh: std::collections::BTreeMap<String, f64>,
+    pub wheel_traction_energy_kwh: f64,
+    pub wheel_regen_energy_kwh: f64,
+    pub rolling_resistance_energy_kwh: f64,
+    pub aero_drag_energy_kwh: f64,
+    pub kinetic_energy_change_kwh: f64,
+    pub potential_energy_change_kwh: f64,
+    pub motor_loss_kwh: f64,
+    pub inverter_loss_kwh: f64,
+    pub driveline_loss_kwh: f64,
+    pub battery_loss_kwh: f64,
+    /// Battery net energy minus the sum of where it went; zero up to rounding.
+    pub energy_balance_residual_kwh: f64,
+    pub max_speed_deficit_kmh: f64,
+    pub time_below_trace_s: f64,
+    pub distance_lost_km: f64,
+    pub max_battery_power_kw: f64,
+    pub max_regen_power_kw: f64,
+    pub max_battery_current_a: f64,
+    pub min_battery_voltage_v: f64,
+    pub max_motor_power_kw: f64,
+    pub time_motor_limited_s: f64,
+    pub time_battery_limited_s: f64,
+    pub time_regen_limited_s: f64,
+    /// Steps where even the auxiliary loads asked for more than the pack can transfer.
+    pub battery_saturated_steps: usize,
+}
+
+/// A finished run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimResult {
+    pub summary: Summary,
+    pub timeseries: Option<TimeSeries>,
+}
