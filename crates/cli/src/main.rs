@@ -1,0 +1,204 @@
+//! `tractive`: electric-vehicle powertrain simulation from the command line.
+//! A thin layer over `tractive-io` and `tractive-core`.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use tractive_core::Summary;
+use tractive_io::{cycles, output, presets, Overrides};
+
+#[derive(Parser)]
+#[command(name = "tractive", version, about = "Electric-vehicle powertrain modelling and simulation")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (the bundled default when none is given) and print its summary.
+    Run {
+        /// Scenario TOML file.
+        scenario: Option<PathBuf>,
+        /// Use this vehicle preset instead of the scenario's vehicle.
+        #[arg(long)]
+        vehicle: Option<String>,
+        /// Use this bundled cycle or CSV file instead of the scenario's cycle.
+        #[arg(long)]
+        cycle: Option<String>,
+        /// Write DIR/timeseries.csv and DIR/summary.json.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print the summary as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The drive-cycle library.
+    Cycles {
+        #[command(subcommand)]
+        command: CyclesCommand,
+    },
+    /// The bundled vehicle presets.
+    Vehicles {
+        #[command(subcommand)]
+        command: VehiclesCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum CyclesCommand {
+    /// Name, duration and distance of every bundled cycle.
+    List,
+    /// Statistics of a bundled cycle or a cycle CSV file.
+    Show {
+        name_or_file: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum VehiclesCommand {
+    /// Every bundled vehicle preset.
+    List,
+    /// A preset's full definition, as TOML you can copy into a scenario.
+    Show { name: String },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let mut out = String::new();
+    let result = run(cli, &mut out);
+    // A closed pipe (`tractive cycles list | head`) is not an error worth a panic.
+    let _ = std::io::stdout().lock().write_all(out.as_bytes());
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Print into the command's output buffer.
+macro_rules! say {
+    ($out:expr, $($arg:tt)*) => {
+        let _ = writeln!($out, $($arg)*);
+    };
+}
+
+fn run(cli: Cli, out: &mut String) -> Result<(), String> {
+    match cli.command {
+        Command::Run { scenario, vehicle, cycle, out: out_dir, json } => {
+            let overrides = Overrides { vehicle, cycle };
+            let sc = match &scenario {
+                Some(path) => tractive_io::load_file(path, &overrides),
+                None => tractive_io::load_default(&overrides),
+            }
+            .map_err(|e| e.to_string())?;
+            let result = sc.run().map_err(|e| e.to_string())?;
+            if let Some(dir) = &out_dir {
+                output::write_run(dir, &result.summary, result.timeseries.as_ref())
+                    .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+            }
+            if json {
+                out.push_str(&output::summary_json(&result.summary));
+            } else {
+                print_summary(out, &result.summary);
+                if let Some(dir) = &out_dir {
+                    say!(out, "\nwrote {}/timeseries.csv and {}/summary.json", dir.display(), dir.display());
+                }
+            }
+            Ok(())
+        }
+        Command::Cycles { command: CyclesCommand::List } => {
+            say!(out, "{:<22} {:>10} {:>13} {:>13}", "name", "duration_s", "distance_km", "max_speed_kmh");
+            for name in cycles::bundled_names() {
+                let c = cycles::bundled(name).ok_or("bundled cycle missing")?;
+                let s = c.stats();
+                say!(out, "{:<22} {:>10.0} {:>13.3} {:>13.2}", name, s.duration_s, s.distance_km, s.max_speed_kmh);
+            }
+            Ok(())
+        }
+        Command::Cycles { command: CyclesCommand::Show { name_or_file, json } } => {
+            let c = cycles::resolve(&name_or_file, std::path::Path::new(".")).map_err(|e| e.to_string())?;
+            let s = c.stats();
+            if json {
+                say!(out, "{}", serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?);
+            } else {
+                say!(out, "cycle                       {}", c.name);
+                say!(out, "samples                     {}", c.time_s.len());
+                say!(out, "duration                    {:.0} s", s.duration_s);
+                say!(out, "distance                    {:.4} km", s.distance_km);
+                say!(out, "max speed                   {:.2} km/h", s.max_speed_kmh);
+                say!(out, "mean speed (with stops)     {:.2} km/h", s.mean_speed_kmh);
+                say!(out, "mean speed (moving)         {:.2} km/h", s.mean_moving_speed_kmh);
+                say!(out, "idle time                   {:.0} s ({:.1} %)", s.idle_time_s, s.idle_share_pct);
+                say!(out, "stops                       {}", s.stops);
+                say!(out, "max acceleration            {:.3} m/s^2", s.max_acceleration_mps2);
+                say!(out, "max deceleration            {:.3} m/s^2", s.max_deceleration_mps2);
+                say!(out, "RMS acceleration            {:.3} m/s^2", s.rms_acceleration_mps2);
+                say!(out, "positive kinetic energy     {:.4} m/s^2", s.positive_kinetic_energy_mps2);
+                say!(out, "kinetic intensity           {:.4} 1/km", s.kinetic_intensity_per_km);
+                say!(out, "elevation gain              {:.1} m", s.elevation_gain_m);
+            }
+            Ok(())
+        }
+        Command::Vehicles { command: VehiclesCommand::List } => {
+            say!(out, "{:<20} description", "name");
+            for name in presets::names() {
+                let v = tractive_io::preset(name).map_err(|e| e.to_string())?;
+                say!(out, "{:<20} {}", name, v.description);
+            }
+            Ok(())
+        }
+        Command::Vehicles { command: VehiclesCommand::Show { name } } => {
+            let text = presets::text(&name).ok_or_else(|| {
+                let similar = presets::similar(&name);
+                let hint = if similar.is_empty() {
+                    format!("available: {}", presets::names().collect::<Vec<_>>().join(", "))
+                } else {
+                    format!("did you mean {}?", similar.join(" or "))
+                };
+                format!("unknown vehicle preset `{name}`; {hint}")
+            })?;
+            out.push_str(text);
+            Ok(())
+        }
+    }
+}
+
+fn print_summary(out: &mut String, s: &Summary) {
+    say!(out, "{} on {}", s.vehicle, s.cycle);
+    let mut row = |label: &str, value: String| {
+        say!(out, "  {label:<38} {value}");
+    };
+    row("distance", format!("{:.3} km (trace {:.3} km)", s.distance_km, s.trace_distance_km));
+    row("duration", format!("{:.0} s", s.duration_s));
+    row("battery energy out / in / net", format!(
+        "{:.4} / {:.4} / {:.4} kWh",
+        s.battery_energy_out_kwh, s.battery_energy_in_kwh, s.battery_net_energy_kwh
+    ));
+    row("consumption", format!("{:.1} Wh/km ({:.2} kWh/100 km)", s.energy_wh_per_km, s.energy_kwh_per_100km));
+    row("SOC", format!("{:.2} % -> {:.2} %", 100.0 * s.initial_soc, 100.0 * s.final_soc));
+    row("regen returned to DC bus", format!("{:.4} kWh", s.regen_energy_kwh));
+    row("friction brakes", format!("{:.4} kWh", s.friction_brake_energy_kwh));
+    row("aux loads", format!("{:.4} kWh", s.aux_energy_kwh));
+    row("losses: motor / inverter", format!("{:.4} / {:.4} kWh", s.motor_loss_kwh, s.inverter_loss_kwh));
+    row("losses: driveline / battery", format!("{:.4} / {:.4} kWh", s.driveline_loss_kwh, s.battery_loss_kwh));
+    row("road load: rolling / aero", format!(
+        "{:.4} / {:.4} kWh",
+        s.rolling_resistance_energy_kwh, s.aero_drag_energy_kwh
+    ));
+    row("peak battery power / regen", format!("{:.1} / {:.1} kW", s.max_battery_power_kw, s.max_regen_power_kw));
+    row("battery current max / voltage min", format!("{:.1} A / {:.1} V", s.max_battery_current_a, s.min_battery_voltage_v));
+    row("trace: max speed deficit", format!("{:.2} km/h", s.max_speed_deficit_kmh));
+    row("trace: time below / distance lost", format!("{:.0} s / {:.3} km", s.time_below_trace_s, s.distance_lost_km));
+    row("time limited: motor / battery / regen", format!(
+        "{:.0} / {:.0} / {:.0} s",
+        s.time_motor_limited_s, s.time_battery_limited_s, s.time_regen_limited_s
+    ));
+}

@@ -1,0 +1,296 @@
+//! Drive cycles: the bundled library and custom CSV files.
+//!
+//! A cycle CSV has a header row. Recognised columns (case and spaces ignored,
+//! extra columns ignored):
+//! - time in seconds: `time_s`, `time`, `t`, `time (s)`;
+//! - speed with its unit in the name: `speed_kmh` / `speed (km/h)` / `speed_kph`,
+//!   `speed_mps` / `speed (m/s)`, or `speed_mph`;
+//! - optional grade in percent: `grade_pct` / `grade (%)`, or elevation in metres:
+//!   `elevation_m` / `altitude_m` (grade is then derived over distance).
+
+use std::path::Path;
+
+use thiserror::Error;
+use tractive_core::units::{kmh_to_mps, MPS_PER_MPH};
+use tractive_core::{Cycle, CycleStats};
+
+/// The cycles built into the binary: (name, CSV text). Copied from the
+/// project's `data/cycles` (see `data/cycles/SOURCES.md` for provenance).
+pub const BUNDLED: &[(&str, &str)] = &[
+    ("artemis_motorway130", include_str!("../../../data/cycles/artemis_motorway130.csv")),
+    ("artemis_motorway150", include_str!("../../../data/cycles/artemis_motorway150.csv")),
+    ("artemis_rural", include_str!("../../../data/cycles/artemis_rural.csv")),
+    ("artemis_urban", include_str!("../../../data/cycles/artemis_urban.csv")),
+    ("cltc_p", include_str!("../../../data/cycles/cltc_p.csv")),
+    ("ece15", include_str!("../../../data/cycles/ece15.csv")),
+    ("eudc", include_str!("../../../data/cycles/eudc.csv")),
+    ("ftp75", include_str!("../../../data/cycles/ftp75.csv")),
+    ("hd_udds", include_str!("../../../data/cycles/hd_udds.csv")),
+    ("hwfet", include_str!("../../../data/cycles/hwfet.csv")),
+    ("jc08", include_str!("../../../data/cycles/jc08.csv")),
+    ("jp10_15", include_str!("../../../data/cycles/jp10_15.csv")),
+    ("la92", include_str!("../../../data/cycles/la92.csv")),
+    ("nedc", include_str!("../../../data/cycles/nedc.csv")),
+    ("nycc", include_str!("../../../data/cycles/nycc.csv")),
+    ("sc03", include_str!("../../../data/cycles/sc03.csv")),
+    ("udds", include_str!("../../../data/cycles/udds.csv")),
+    ("us06", include_str!("../../../data/cycles/us06.csv")),
+    ("wltc_class1", include_str!("../../../data/cycles/wltc_class1.csv")),
+    ("wltc_class2", include_str!("../../../data/cycles/wltc_class2.csv")),
+    ("wltc_class3a", include_str!("../../../data/cycles/wltc_class3a.csv")),
+    ("wltc_class3b", include_str!("../../../data/cycles/wltc_class3b.csv")),
+];
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CycleFileError {
+    #[error("{file}: {message}")]
+    File { file: String, message: String },
+    #[error("{file}, line {line}, column '{column}': {message}")]
+    Cell { file: String, line: u64, column: String, message: String },
+}
+
+/// A bundled cycle by name (case-insensitive; `-` and `_` are interchangeable).
+pub fn bundled(name: &str) -> Option<Cycle> {
+    let key = name.trim().to_ascii_lowercase().replace('-', "_");
+    BUNDLED.iter().find(|(n, _)| *n == key).map(|(n, text)| {
+        parse_csv(n, text).unwrap_or_else(|e| unreachable!("bundled cycle {n} is malformed: {e}"))
+    })
+}
+
+pub fn bundled_names() -> impl Iterator<Item = &'static str> {
+    BUNDLED.iter().map(|(n, _)| *n)
+}
+
+/// A bundled cycle name, or else a CSV file (relative paths against `base_dir`).
+pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, CycleFileError> {
+    if let Some(c) = bundled(name_or_file) {
+        return Ok(c);
+    }
+    let path = base_dir.join(name_or_file);
+    let display = path.display().to_string();
+    if !path.exists() {
+        let close: Vec<&str> = bundled_names()
+            .filter(|n| strsim::jaro_winkler(n, &name_or_file.to_ascii_lowercase()) > 0.85)
+            .collect();
+        let hint = if close.is_empty() {
+            "run `tractive cycles list` for the bundled cycles".to_string()
+        } else {
+            format!("did you mean {}?", close.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(" or "))
+        };
+        return Err(CycleFileError::File {
+            file: name_or_file.to_string(),
+            message: format!("not a bundled cycle and no such file; {hint}"),
+        });
+    }
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CycleFileError::File { file: display.clone(), message: format!("cannot read: {e}") })?;
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    parse_csv_named(&stem, &display, &text)
+}
+
+pub fn stats(c: &Cycle) -> CycleStats {
+    c.stats()
+}
+
+/// Parse cycle CSV text; `name` names the cycle and the file in errors.
+pub fn parse_csv(name: &str, text: &str) -> Result<Cycle, CycleFileError> {
+    parse_csv_named(name, name, text)
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum SpeedUnit {
+    Kmh,
+    Mps,
+    Mph,
+}
+
+enum Role {
+    Time,
+    Speed(SpeedUnit),
+    GradePct,
+    ElevationM,
+}
+
+/// Normalise a header: lower case, no spaces, units in brackets joined with '_'.
+fn normalise(h: &str) -> String {
+    h.trim()
+        .trim_start_matches('\u{feff}')
+        .to_ascii_lowercase()
+        .replace(['(', '['], "_")
+        .replace([')', ']', ' '], "")
+        .replace("__", "_")
+}
+
+fn role_of(header: &str) -> Result<Option<Role>, String> {
+    let h = normalise(header);
+    let (base, unit) = match h.split_once('_') {
+        Some((b, u)) => (b.to_string(), u.to_string()),
+        None => (h.clone(), String::new()),
+    };
+    let role = match base.as_str() {
+        "time" | "t" => match unit.as_str() {
+            "" | "s" | "sec" | "secs" => Role::Time,
+            other => return Err(format!("time must be in seconds (time_s); unit '{other}' is not supported")),
+        },
+        "speed" | "velocity" | "v" => match unit.as_str() {
+            "kmh" | "km/h" | "kph" => Role::Speed(SpeedUnit::Kmh),
+            "mps" | "m/s" | "ms" => Role::Speed(SpeedUnit::Mps),
+            "mph" => Role::Speed(SpeedUnit::Mph),
+            "" => return Err("the speed column must name its unit: speed_kmh, speed_mps or speed_mph".into()),
+            other => return Err(format!("speed unit '{other}' is not supported; use km/h, m/s or mph")),
+        },
+        "grade" | "slope" => match unit.as_str() {
+            "pct" | "%" | "percent" => Role::GradePct,
+            "" => return Err("the grade column must name its unit: grade_pct".into()),
+            other => return Err(format!("grade unit '{other}' is not supported; use grade_pct (percent)")),
+        },
+        "elevation" | "altitude" => match unit.as_str() {
+            "m" => Role::ElevationM,
+            "" => return Err("the elevation column must name its unit: elevation_m".into()),
+            other => return Err(format!("elevation unit '{other}' is not supported; use elevation_m")),
+        },
+        _ => return Ok(None),
+    };
+    Ok(Some(role))
+}
+
+fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFileError> {
+    let file_err = |message: String| CycleFileError::File { file: file.to_string(), message };
+    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
+    let headers = rdr.headers().map_err(|e| file_err(format!("cannot read the header row: {e}")))?.clone();
+    let (mut time_col, mut speed_col, mut grade_col, mut elev_col) = (None, None, None, None);
+    for (i, h) in headers.iter().enumerate() {
+        let cell = |message: String| CycleFileError::Cell { file: file.to_string(), line: 1, column: h.to_string(), message };
+        let slot = match role_of(h).map_err(cell)? {
+            None => continue,
+            Some(Role::Time) => &mut time_col,
+            Some(Role::Speed(u)) => {
+                if speed_col.is_some() {
+                    return Err(cell("a second speed column; keep one".into()));
+                }
+                speed_col = Some((i, u));
+                continue;
+            }
+            Some(Role::GradePct) => &mut grade_col,
+            Some(Role::ElevationM) => &mut elev_col,
+        };
+        if slot.is_some() {
+            return Err(cell("this column appears twice".into()));
+        }
+        *slot = Some(i);
+    }
+    let found = headers.iter().collect::<Vec<_>>().join(", ");
+    let time_col = time_col.ok_or_else(|| file_err(format!("no time column (time_s) in the header; found: {found}")))?;
+    let (speed_col, unit) = speed_col
+        .ok_or_else(|| file_err(format!("no speed column (speed_kmh, speed_mps or speed_mph) in the header; found: {found}")))?;
+    if grade_col.is_some() && elev_col.is_some() {
+        return Err(file_err("give either a grade column or an elevation column, not both".into()));
+    }
+
+    let mut time = Vec::new();
+    let mut speed = Vec::new();
+    let mut extra = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map(|p| p.line()).unwrap_or(0);
+            CycleFileError::Cell { file: file.to_string(), line, column: "*".into(), message: e.to_string() }
+        })?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let get = |col: usize| -> Result<f64, CycleFileError> {
+            let raw = rec.get(col).unwrap_or("");
+            let cell = |message: String| CycleFileError::Cell {
+                file: file.to_string(),
+                line,
+                column: headers[col].to_string(),
+                message,
+            };
+            let v: f64 = raw.parse().map_err(|_| cell(format!("'{raw}' is not a number")))?;
+            if !v.is_finite() {
+                return Err(cell(format!("'{raw}' is not a finite number")));
+            }
+            Ok(v)
+        };
+        let t = get(time_col)?;
+        if let Some(&prev) = time.last() {
+            if t <= prev {
+                return Err(CycleFileError::Cell {
+                    file: file.to_string(),
+                    line,
+                    column: headers[time_col].to_string(),
+                    message: format!("time {t} s is not greater than the previous row's {prev} s; time must increase strictly"),
+                });
+            }
+        }
+        let v = get(speed_col)?;
+        if v < 0.0 {
+            return Err(CycleFileError::Cell {
+                file: file.to_string(),
+                line,
+                column: headers[speed_col].to_string(),
+                message: format!("speed {v} is negative; speeds must be 0 or greater"),
+            });
+        }
+        time.push(t);
+        speed.push(match unit {
+            SpeedUnit::Kmh => kmh_to_mps(v),
+            SpeedUnit::Mps => v,
+            SpeedUnit::Mph => v * MPS_PER_MPH,
+        });
+        if let Some(c) = grade_col.or(elev_col) {
+            let x = get(c)?;
+            if grade_col.is_some() && x.abs() > 100.0 {
+                return Err(CycleFileError::Cell {
+                    file: file.to_string(),
+                    line,
+                    column: headers[c].to_string(),
+                    message: format!("grade {x} % is out of range; allowed -100 to 100"),
+                });
+            }
+            extra.push(x);
+        }
+    }
+    if time.len() < 2 {
+        return Err(file_err(format!("a cycle needs at least 2 data rows, found {}", time.len())));
+    }
+    let cycle = Cycle::new(name, time, speed).map_err(|e| file_err(e.to_string()))?;
+    let cycle = if grade_col.is_some() {
+        let g: Vec<f64> = extra.iter().map(|p| p / 100.0).collect();
+        cycle.with_grade_per_sample(&g)
+    } else if elev_col.is_some() {
+        cycle.with_elevation(&extra)
+    } else {
+        Ok(cycle)
+    };
+    cycle.map_err(|e| file_err(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_in_headers_are_honoured() {
+        let kmh = parse_csv("a", "time_s,speed_kmh\n0,0\n1,36\n").unwrap();
+        let mps = parse_csv("a", "Time (s), Speed (m/s)\n0,0\n1,10\n").unwrap();
+        let mph = parse_csv("a", "t,speed_mph\n0,0\n1,22.369362920544\n").unwrap();
+        assert!((kmh.speed_mps[1] - 10.0).abs() < 1e-12);
+        assert_eq!(mps.speed_mps[1], 10.0);
+        assert!((mph.speed_mps[1] - 10.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn errors_name_line_and_column() {
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1,-3\n").unwrap_err().to_string();
+        assert_eq!(e, "f.csv, line 3, column 'speed_kmh': speed -3 is negative; speeds must be 0 or greater");
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n0,3\n").unwrap_err().to_string();
+        assert!(e.starts_with("f.csv, line 3, column 'time_s': time 0 s is not greater"), "{e}");
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1,abc\n").unwrap_err().to_string();
+        assert_eq!(e, "f.csv, line 3, column 'speed_kmh': 'abc' is not a number");
+        let e = parse_csv("f.csv", "time_s,speed\n0,0\n").unwrap_err().to_string();
+        assert!(e.contains("must name its unit"), "{e}");
+        let e = parse_csv("f.csv", "time_s,grade_pct\n0,0\n").unwrap_err().to_string();
+        assert!(e.contains("no speed column"), "{e}");
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1\n").unwrap_err().to_string();
+        assert!(e.contains("line 3"), "{e}");
+    }
+}

@@ -1,0 +1,13 @@
+//! # tractive-io
+//!
+//! Everything between files and the engine: bundled drive cycles and vehicle
+//! presets, custom cycle CSVs, scenario files with located errors, and the
+//! result writers.
+
+pub mod cycles;
+pub mod locate;
+pub mod output;
+pub mod presets;
+pub mod scenario;
+
+pub use scenario::{load_default, load_file, load_str, preset, Overrides, Scenario, ScenarioError};

@@ -1,0 +1,91 @@
+//! Find where a dotted config path (`vehicle.motor.peak_torque_nm`) sits in a
+//! TOML text, as line and column, using the parser's spans.
+
+use toml::de::{DeTable, DeValue};
+
+/// One step of a config path.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Segment {
+    Key(String),
+    Index(usize),
+}
+
+/// Split `a.b[2].c` into segments.
+pub fn parse_path(path: &str) -> Vec<Segment> {
+    let mut out = Vec::new();
+    for part in path.split('.') {
+        let mut rest = part;
+        if let Some(i) = rest.find('[') {
+            if i > 0 {
+                out.push(Segment::Key(rest[..i].to_string()));
+            }
+            rest = &rest[i..];
+            while let Some(stripped) = rest.strip_prefix('[') {
+                let end = stripped.find(']').unwrap_or(stripped.len());
+                if let Ok(n) = stripped[..end].parse() {
+                    out.push(Segment::Index(n));
+                }
+                rest = stripped.get(end + 1..).unwrap_or("");
+            }
+        } else if !rest.is_empty() {
+            out.push(Segment::Key(rest.to_string()));
+        }
+    }
+    out
+}
+
+/// 1-based line and column of a byte offset.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+    (line, col)
+}
+
+/// Where the path is found in `text`: the span of the last key found (or of the
+/// array element), and how many segments matched.
+pub fn locate(text: &str, path: &[Segment]) -> Option<(usize, std::ops::Range<usize>)> {
+    let root = DeTable::parse(text).ok()?;
+    let mut table: Option<&DeTable> = Some(root.get_ref());
+    let mut value: Option<&DeValue> = None;
+    let mut best: Option<(usize, std::ops::Range<usize>)> = None;
+    for (depth, seg) in path.iter().enumerate() {
+        match seg {
+            Segment::Key(k) => {
+                let t = table.or_else(|| value.and_then(|v| v.as_table()))?;
+                let (key, v) = t.iter().find(|(key, _)| key.get_ref().as_ref() == k.as_str())?;
+                best = Some((depth + 1, key.span()));
+                value = Some(v.get_ref());
+                table = None;
+            }
+            Segment::Index(i) => {
+                let arr = value?.as_array()?;
+                let v = arr.get(*i)?;
+                best = Some((depth + 1, v.span()));
+                value = Some(v.get_ref());
+                table = None;
+            }
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_nested_keys_and_array_items() {
+        let text = "a = 1\n[vehicle]\nmass_kg = 3\n[vehicle.motor]\npeak = [1, 2,\n 3]\n[[vehicle.aux]]\nname = \"x\"\n";
+        let (n, span) = locate(text, &parse_path("vehicle.motor.peak[2]")).unwrap();
+        assert_eq!(n, 4);
+        assert_eq!(line_col(text, span.start), (6, 2));
+        let (_, span) = locate(text, &parse_path("vehicle.mass_kg")).unwrap();
+        assert_eq!(line_col(text, span.start), (3, 1));
+        let (_, span) = locate(text, &parse_path("vehicle.aux[0].name")).unwrap();
+        assert_eq!(line_col(text, span.start), (8, 1));
+        let (n, _) = locate(text, &parse_path("vehicle.battery.cell")).unwrap();
+        assert_eq!(n, 1);
+    }
+}

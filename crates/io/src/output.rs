@@ -1,0 +1,62 @@
+//! Result writers. Each file is written to a temporary name beside its target
+//! and renamed into place, so a reader sees the whole file or none of it.
+
+use std::io::Write;
+use std::path::Path;
+
+use tractive_core::{Summary, TimeSeries};
+
+/// Write `bytes` to `path` atomically (temporary file + rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// The time series as CSV text: a header of column names (units in each), one row per sample.
+pub fn timeseries_csv(ts: &TimeSeries) -> String {
+    let names = ts.names();
+    let mut out = String::with_capacity(ts.len() * names.len() * 10);
+    out.push_str(&names.join(","));
+    out.push('\n');
+    let cols: Vec<&[f64]> = (0..names.len()).map(|c| ts.column_at(c)).collect();
+    for r in 0..ts.len() {
+        for (c, col) in cols.iter().enumerate() {
+            if c > 0 {
+                out.push(',');
+            }
+            let v = col[r];
+            // Shortest text that reads back to the same number; integers without ".0".
+            if v == v.trunc() && v.abs() < 1e15 {
+                out.push_str(&format!("{}", v as i64));
+            } else {
+                out.push_str(&format!("{v}"));
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+pub fn summary_json(summary: &Summary) -> String {
+    serde_json::to_string_pretty(summary).unwrap_or_else(|e| unreachable!("summary serialises: {e}")) + "\n"
+}
+
+/// Write `DIR/timeseries.csv` (when recorded) and `DIR/summary.json`, creating DIR.
+pub fn write_run(dir: &Path, summary: &Summary, ts: Option<&TimeSeries>) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    if let Some(ts) = ts {
+        write_atomic(&dir.join("timeseries.csv"), timeseries_csv(ts).as_bytes())?;
+    }
+    write_atomic(&dir.join("summary.json"), summary_json(summary).as_bytes())
+}

@@ -1,0 +1,301 @@
+//! Scenario files: vehicle (a preset, optionally with overrides, or a full
+//! table), cycle, environment and options, in TOML.
+//!
+//! Loading happens in two stages: serde reads the file into the validated
+//! domain types (`deny_unknown_fields` everywhere), then each component's
+//! `validate` checks ranges. Either stage yields a dotted field path, which is
+//! mapped back to the file's line and column through the TOML parser's spans.
+//! This keeps one set of types (no raw twins) while errors still point at the
+//! offending key.
+//!
+//! ```toml
+//! cycle = "udds"            # a bundled cycle or a CSV file next to the scenario
+//! [vehicle]
+//! preset = "nissan_leaf_2013"
+//! payload_kg = 160          # any preset key can be overridden
+//! [environment]
+//! ambient_temp_c = 5
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use thiserror::Error;
+use tractive_core::{Cycle, Environment, SimOptions, VehicleParams};
+
+use crate::cycles::{self, CycleFileError};
+use crate::locate::{self, line_col, parse_path};
+use crate::presets;
+
+/// The bundled default scenario.
+pub const DEFAULT_SCENARIO: &str = include_str!("../../../data/scenarios/default.toml");
+
+/// A loaded, validated scenario, ready to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub description: String,
+    pub vehicle: VehicleParams,
+    pub cycle: Cycle,
+    pub environment: Environment,
+    pub options: SimOptions,
+}
+
+impl Scenario {
+    pub fn run(&self) -> Result<tractive_core::SimResult, tractive_core::SimError> {
+        tractive_core::simulate(&self.vehicle, &self.environment, &self.cycle, &self.options)
+    }
+}
+
+/// What the command line may change after the file is read.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// A preset name replacing the scenario's vehicle.
+    pub vehicle: Option<String>,
+    /// A bundled cycle or CSV path (relative to the working directory) replacing the scenario's cycle.
+    pub cycle: Option<String>,
+}
+
+/// A scenario problem, located as precisely as the input allows.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub struct ScenarioError {
+    pub file: String,
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    /// Dotted path of the offending key, e.g. `vehicle.motor.peak_power_kw`.
+    pub field: Option<String>,
+    pub message: String,
+}
+
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let (Some(l), Some(c)) = (self.line, self.column) {
+            write!(f, ":{l}:{c}")?;
+        }
+        write!(f, ": ")?;
+        if let Some(field) = &self.field {
+            write!(f, "{field}: ")?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioDoc {
+    #[serde(default)]
+    name: String,
+    #[serde(default)]
+    description: String,
+    vehicle: VehicleParams,
+    cycle: String,
+    #[serde(default)]
+    environment: Environment,
+    #[serde(default)]
+    options: SimOptions,
+}
+
+/// Load a scenario file from disk; cycle files are found relative to it.
+pub fn load_file(path: &Path, overrides: &Overrides) -> Result<Scenario, ScenarioError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        file: file.clone(),
+        line: None,
+        column: None,
+        field: None,
+        message: format!("cannot read: {e}"),
+    })?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    load_str(&file, &text, &base, overrides)
+}
+
+/// The bundled default scenario.
+pub fn load_default(overrides: &Overrides) -> Result<Scenario, ScenarioError> {
+    load_str("<default scenario>", DEFAULT_SCENARIO, Path::new("."), overrides)
+}
+
+/// Load a scenario from text; `file` names it in errors, `base_dir` anchors cycle paths.
+pub fn load_str(file: &str, text: &str, base_dir: &Path, overrides: &Overrides) -> Result<Scenario, ScenarioError> {
+    let ctx = Ctx { file, text, preset: None };
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| {
+        let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
+        ctx.err(line, column, None, e.message().trim().to_string())
+    })?;
+
+    if let Some(v) = &overrides.vehicle {
+        table.insert("vehicle".into(), toml::Value::String(v.clone()));
+    }
+    let mut cycle_base = base_dir.to_path_buf();
+    if let Some(c) = &overrides.cycle {
+        table.insert("cycle".into(), toml::Value::String(c.clone()));
+        cycle_base = PathBuf::from(".");
+    }
+    let (vehicle, preset) = resolve_vehicle(&ctx, table.remove("vehicle"))?;
+    table.insert("vehicle".into(), vehicle);
+    let ctx = Ctx { preset, ..ctx };
+
+    let doc: ScenarioDoc = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let path = e.path().to_string();
+        let message = with_suggestion(&e.inner().to_string());
+        let path = if path == "." { String::new() } else { path };
+        let path = match unknown_name(&message) {
+            Some(name) if !path.ends_with(&name) => {
+                if path.is_empty() { name } else { format!("{path}.{name}") }
+            }
+            _ => path,
+        };
+        ctx.at(&path, message)
+    })?;
+
+    doc.vehicle.validate().map_err(|e| ctx.at(&format!("vehicle.{}", e.field), e.message))?;
+    doc.environment.validate().map_err(|e| ctx.at(&format!("environment.{}", e.field), e.message))?;
+    doc.options.validate().map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
+    let cycle = cycles::resolve(&doc.cycle, &cycle_base).map_err(|e| match e {
+        CycleFileError::File { .. } if overrides.cycle.is_none() => ctx.at("cycle", e.to_string()),
+        _ => ScenarioError { file: file.to_string(), line: None, column: None, field: Some("cycle".into()), message: e.to_string() },
+    })?;
+    Ok(Scenario {
+        name: doc.name,
+        description: doc.description,
+        vehicle: doc.vehicle,
+        cycle,
+        environment: doc.environment,
+        options: doc.options,
+    })
+}
+
+/// A vehicle preset by name, parsed and validated.
+pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
+    let text = format!("cycle = \"udds\"\nvehicle = {}\n", toml::Value::String(name.to_string()));
+    load_str("<preset>", &text, Path::new("."), &Overrides::default()).map(|s| s.vehicle)
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+    text: &'a str,
+    /// The preset the vehicle started from, if any: (name, its TOML text).
+    preset: Option<(String, &'static str)>,
+}
+
+impl Ctx<'_> {
+    fn err(&self, line: Option<usize>, column: Option<usize>, field: Option<String>, message: String) -> ScenarioError {
+        ScenarioError { file: self.file.to_string(), line, column, field, message }
+    }
+
+    /// An error at a dotted path: in the scenario when the key is written there,
+    /// else in the preset it came from, else at the nearest enclosing key.
+    fn at(&self, path: &str, message: String) -> ScenarioError {
+        let field = (!path.is_empty()).then(|| path.to_string());
+        let segs = parse_path(path);
+        let here = locate::locate(self.text, &segs);
+        if let Some((n, span)) = &here {
+            if *n == segs.len() {
+                let (l, c) = line_col(self.text, span.start);
+                return self.err(Some(l), Some(c), field, message);
+            }
+        }
+        if let (Some((name, ptext)), Some(rest)) = (&self.preset, path.strip_prefix("vehicle.")) {
+            let psegs = parse_path(rest);
+            if let Some((n, span)) = locate::locate(ptext, &psegs) {
+                if n == psegs.len() {
+                    let (l, c) = line_col(ptext, span.start);
+                    return ScenarioError {
+                        file: format!("{} (vehicle preset `{name}`, data/vehicles/{name}.toml)", self.file),
+                        line: Some(l),
+                        column: Some(c),
+                        field,
+                        message,
+                    };
+                }
+            }
+        }
+        match here {
+            Some((_, span)) => {
+                let (l, c) = line_col(self.text, span.start);
+                self.err(Some(l), Some(c), field, message)
+            }
+            None => self.err(None, None, field, message),
+        }
+    }
+}
+
+/// The scenario's `vehicle` as a full table: a preset name, a table with
+/// `preset = NAME` and overrides merged onto it, or a complete table.
+fn resolve_vehicle(
+    ctx: &Ctx,
+    value: Option<toml::Value>,
+) -> Result<(toml::Value, Option<(String, &'static str)>), ScenarioError> {
+    let Some(value) = value else {
+        return Err(ctx.err(None, None, Some("vehicle".into()), "missing; give a preset name (vehicle = \"tesla_model3_rwd\") or a [vehicle] table; `tractive vehicles list` shows the presets".into()));
+    };
+    let (name, overrides) = match value {
+        toml::Value::String(s) => (Some(s), toml::Table::new()),
+        toml::Value::Table(mut t) => match t.remove("preset") {
+            Some(toml::Value::String(s)) => (Some(s), t),
+            Some(other) => {
+                return Err(ctx.at("vehicle.preset", format!("expected a preset name (a string), found {}", other.type_str())))
+            }
+            None => (None, t),
+        },
+        other => return Err(ctx.at("vehicle", format!("expected a preset name or a table, found {}", other.type_str()))),
+    };
+    let Some(name) = name else {
+        return Ok((toml::Value::Table(overrides), None));
+    };
+    let Some(text) = presets::text(&name) else {
+        let similar = presets::similar(&name);
+        let hint = if similar.is_empty() {
+            format!("available: {}", presets::names().collect::<Vec<_>>().join(", "))
+        } else {
+            format!("did you mean {}?", similar.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(" or "))
+        };
+        let path = if ctx.text.contains("preset") { "vehicle.preset" } else { "vehicle" };
+        return Err(ctx.at(path, format!("unknown vehicle preset `{name}`; {hint}")));
+    };
+    let mut base: toml::Table = toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled preset {name}: {e}"));
+    merge(&mut base, overrides);
+    let canonical = presets::names().find(|n| presets::text(n) == Some(text)).unwrap_or("").to_string();
+    Ok((toml::Value::Table(base), Some((canonical, text))))
+}
+
+/// Deep merge: tables merge key by key, anything else replaces.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// The unknown field or variant named in a serde message, if any.
+fn unknown_name(message: &str) -> Option<String> {
+    let rest = message.strip_prefix("unknown field `")?;
+    Some(rest.split('`').next()?.to_string())
+}
+
+/// Append "did you mean `x`?" to serde's unknown-field and unknown-variant messages.
+fn with_suggestion(message: &str) -> String {
+    let (kind_prefix, rest) = if let Some(r) = message.strip_prefix("unknown field `") {
+        ("field", r)
+    } else if let Some(r) = message.strip_prefix("unknown variant `") {
+        ("variant", r)
+    } else {
+        return message.to_string();
+    };
+    let Some((got, tail)) = rest.split_once('`') else { return message.to_string() };
+    let expected: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+    let best = expected
+        .iter()
+        .map(|e| (strsim::jaro_winkler(got, e), *e))
+        .filter(|(score, _)| *score > 0.7)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let _ = kind_prefix;
+    match best {
+        Some((_, e)) => format!("{message}; did you mean `{e}`?"),
+        None => message.to_string(),
+    }
+}
