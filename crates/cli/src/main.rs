@@ -11,7 +11,11 @@ use tractive_core::Summary;
 use tractive_io::{cycles, output, presets, Overrides};
 
 #[derive(Parser)]
-#[command(name = "tractive", version, about = "Electric-vehicle powertrain modelling and simulation")]
+#[command(
+    name = "tractive",
+    version,
+    about = "Electric-vehicle powertrain modelling and simulation"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -92,7 +96,13 @@ macro_rules! say {
 
 fn run(cli: Cli, out: &mut String) -> Result<(), String> {
     match cli.command {
-        Command::Run { scenario, vehicle, cycle, out: out_dir, json } => {
+        Command::Run {
+            scenario,
+            vehicle,
+            cycle,
+            out: out_dir,
+            json,
+        } => {
             let overrides = Overrides { vehicle, cycle };
             let sc = match &scenario {
                 Some(path) => tractive_io::load_file(path, &overrides),
@@ -109,45 +119,116 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             } else {
                 print_summary(out, &result.summary);
                 if let Some(dir) = &out_dir {
-                    say!(out, "\nwrote {}/timeseries.csv and {}/summary.json", dir.display(), dir.display());
+                    say!(
+                        out,
+                        "\nwrote {}/timeseries.csv and {}/summary.json",
+                        dir.display(),
+                        dir.display()
+                    );
                 }
             }
             Ok(())
         }
-        Command::Cycles { command: CyclesCommand::List } => {
-            say!(out, "{:<22} {:>10} {:>13} {:>13}", "name", "duration_s", "distance_km", "max_speed_kmh");
+        Command::Cycles {
+            command: CyclesCommand::List,
+        } => {
+            say!(
+                out,
+                "{:<22} {:>10} {:>13} {:>13}",
+                "name",
+                "duration_s",
+                "distance_km",
+                "max_speed_kmh"
+            );
             for name in cycles::bundled_names() {
                 let c = cycles::bundled(name).ok_or("bundled cycle missing")?;
                 let s = c.stats();
-                say!(out, "{:<22} {:>10.0} {:>13.3} {:>13.2}", name, s.duration_s, s.distance_km, s.max_speed_kmh);
+                say!(
+                    out,
+                    "{:<22} {:>10.0} {:>13.3} {:>13.2}",
+                    name,
+                    s.duration_s,
+                    s.distance_km,
+                    s.max_speed_kmh
+                );
             }
             Ok(())
         }
-        Command::Cycles { command: CyclesCommand::Show { name_or_file, json } } => {
-            let c = cycles::resolve(&name_or_file, std::path::Path::new(".")).map_err(|e| e.to_string())?;
+        Command::Cycles {
+            command: CyclesCommand::Show { name_or_file, json },
+        } => {
+            let c = cycles::resolve(&name_or_file, std::path::Path::new("."))
+                .map_err(|e| e.to_string())?;
             let s = c.stats();
             if json {
-                say!(out, "{}", serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?);
+                say!(
+                    out,
+                    "{}",
+                    serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
+                );
             } else {
                 say!(out, "cycle                       {}", c.name);
                 say!(out, "samples                     {}", c.time_s.len());
                 say!(out, "duration                    {:.0} s", s.duration_s);
                 say!(out, "distance                    {:.4} km", s.distance_km);
-                say!(out, "max speed                   {:.2} km/h", s.max_speed_kmh);
-                say!(out, "mean speed (with stops)     {:.2} km/h", s.mean_speed_kmh);
-                say!(out, "mean speed (moving)         {:.2} km/h", s.mean_moving_speed_kmh);
-                say!(out, "idle time                   {:.0} s ({:.1} %)", s.idle_time_s, s.idle_share_pct);
+                say!(
+                    out,
+                    "max speed                   {:.2} km/h",
+                    s.max_speed_kmh
+                );
+                say!(
+                    out,
+                    "mean speed (with stops)     {:.2} km/h",
+                    s.mean_speed_kmh
+                );
+                say!(
+                    out,
+                    "mean speed (moving)         {:.2} km/h",
+                    s.mean_moving_speed_kmh
+                );
+                say!(
+                    out,
+                    "idle time                   {:.0} s ({:.1} %)",
+                    s.idle_time_s,
+                    s.idle_share_pct
+                );
                 say!(out, "stops                       {}", s.stops);
-                say!(out, "max acceleration            {:.3} m/s^2", s.max_acceleration_mps2);
-                say!(out, "max deceleration            {:.3} m/s^2", s.max_deceleration_mps2);
-                say!(out, "RMS acceleration            {:.3} m/s^2", s.rms_acceleration_mps2);
-                say!(out, "positive kinetic energy     {:.4} m/s^2", s.positive_kinetic_energy_mps2);
-                say!(out, "kinetic intensity           {:.4} 1/km", s.kinetic_intensity_per_km);
-                say!(out, "elevation gain              {:.1} m", s.elevation_gain_m);
+                say!(
+                    out,
+                    "max acceleration            {:.3} m/s^2",
+                    s.max_acceleration_mps2
+                );
+                say!(
+                    out,
+                    "max deceleration            {:.3} m/s^2",
+                    s.max_deceleration_mps2
+                );
+                say!(
+                    out,
+                    "RMS acceleration            {:.3} m/s^2",
+                    s.rms_acceleration_mps2
+                );
+                say!(
+                    out,
+                    "positive kinetic energy     {:.4} m/s^2",
+                    s.positive_kinetic_energy_mps2
+                );
+                say!(
+                    out,
+                    "kinetic intensity           {:.4} 1/km",
+                    s.kinetic_intensity_per_km
+                );
+                say!(
+                    out,
+                    "elevation gain              {:.1} m",
+                    s.elevation_gain_m
+                );
             }
             Ok(())
         }
-        Command::Vehicles { command: VehiclesCommand::List } => {
+        Command::Vehicles {
+            command: VehiclesCommand::List,
+        } => {
             say!(out, "{:<20} description", "name");
             for name in presets::names() {
                 let v = tractive_io::preset(name).map_err(|e| e.to_string())?;
@@ -155,11 +236,16 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Vehicles { command: VehiclesCommand::Show { name } } => {
+        Command::Vehicles {
+            command: VehiclesCommand::Show { name },
+        } => {
             let text = presets::text(&name).ok_or_else(|| {
                 let similar = presets::similar(&name);
                 let hint = if similar.is_empty() {
-                    format!("available: {}", presets::names().collect::<Vec<_>>().join(", "))
+                    format!(
+                        "available: {}",
+                        presets::names().collect::<Vec<_>>().join(", ")
+                    )
                 } else {
                     format!("did you mean {}?", similar.join(" or "))
                 };
@@ -176,29 +262,93 @@ fn print_summary(out: &mut String, s: &Summary) {
     let mut row = |label: &str, value: String| {
         say!(out, "  {label:<38} {value}");
     };
-    row("distance", format!("{:.3} km (trace {:.3} km)", s.distance_km, s.trace_distance_km));
+    row(
+        "distance",
+        format!(
+            "{:.3} km (trace {:.3} km)",
+            s.distance_km, s.trace_distance_km
+        ),
+    );
     row("duration", format!("{:.0} s", s.duration_s));
-    row("battery energy out / in / net", format!(
-        "{:.4} / {:.4} / {:.4} kWh",
-        s.battery_energy_out_kwh, s.battery_energy_in_kwh, s.battery_net_energy_kwh
-    ));
-    row("consumption", format!("{:.1} Wh/km ({:.2} kWh/100 km)", s.energy_wh_per_km, s.energy_kwh_per_100km));
-    row("SOC", format!("{:.2} % -> {:.2} %", 100.0 * s.initial_soc, 100.0 * s.final_soc));
-    row("regen returned to DC bus", format!("{:.4} kWh", s.regen_energy_kwh));
-    row("friction brakes", format!("{:.4} kWh", s.friction_brake_energy_kwh));
+    row(
+        "battery energy out / in / net",
+        format!(
+            "{:.4} / {:.4} / {:.4} kWh",
+            s.battery_energy_out_kwh, s.battery_energy_in_kwh, s.battery_net_energy_kwh
+        ),
+    );
+    row(
+        "consumption",
+        format!(
+            "{:.1} Wh/km ({:.2} kWh/100 km)",
+            s.energy_wh_per_km, s.energy_kwh_per_100km
+        ),
+    );
+    row(
+        "SOC",
+        format!(
+            "{:.2} % -> {:.2} %",
+            100.0 * s.initial_soc,
+            100.0 * s.final_soc
+        ),
+    );
+    row(
+        "regen returned to DC bus",
+        format!("{:.4} kWh", s.regen_energy_kwh),
+    );
+    row(
+        "friction brakes",
+        format!("{:.4} kWh", s.friction_brake_energy_kwh),
+    );
     row("aux loads", format!("{:.4} kWh", s.aux_energy_kwh));
-    row("losses: motor / inverter", format!("{:.4} / {:.4} kWh", s.motor_loss_kwh, s.inverter_loss_kwh));
-    row("losses: driveline / battery", format!("{:.4} / {:.4} kWh", s.driveline_loss_kwh, s.battery_loss_kwh));
-    row("road load: rolling / aero", format!(
-        "{:.4} / {:.4} kWh",
-        s.rolling_resistance_energy_kwh, s.aero_drag_energy_kwh
-    ));
-    row("peak battery power / regen", format!("{:.1} / {:.1} kW", s.max_battery_power_kw, s.max_regen_power_kw));
-    row("battery current max / voltage min", format!("{:.1} A / {:.1} V", s.max_battery_current_a, s.min_battery_voltage_v));
-    row("trace: max speed deficit", format!("{:.2} km/h", s.max_speed_deficit_kmh));
-    row("trace: time below / distance lost", format!("{:.0} s / {:.3} km", s.time_below_trace_s, s.distance_lost_km));
-    row("time limited: motor / battery / regen", format!(
-        "{:.0} / {:.0} / {:.0} s",
-        s.time_motor_limited_s, s.time_battery_limited_s, s.time_regen_limited_s
-    ));
+    row(
+        "losses: motor / inverter",
+        format!("{:.4} / {:.4} kWh", s.motor_loss_kwh, s.inverter_loss_kwh),
+    );
+    row(
+        "losses: driveline / battery",
+        format!(
+            "{:.4} / {:.4} kWh",
+            s.driveline_loss_kwh, s.battery_loss_kwh
+        ),
+    );
+    row(
+        "road load: rolling / aero",
+        format!(
+            "{:.4} / {:.4} kWh",
+            s.rolling_resistance_energy_kwh, s.aero_drag_energy_kwh
+        ),
+    );
+    row(
+        "peak battery power / regen",
+        format!(
+            "{:.1} / {:.1} kW",
+            s.max_battery_power_kw, s.max_regen_power_kw
+        ),
+    );
+    row(
+        "battery current max / voltage min",
+        format!(
+            "{:.1} A / {:.1} V",
+            s.max_battery_current_a, s.min_battery_voltage_v
+        ),
+    );
+    row(
+        "trace: max speed deficit",
+        format!("{:.2} km/h", s.max_speed_deficit_kmh),
+    );
+    row(
+        "trace: time below / distance lost",
+        format!(
+            "{:.0} s / {:.3} km",
+            s.time_below_trace_s, s.distance_lost_km
+        ),
+    );
+    row(
+        "time limited: motor / battery / regen",
+        format!(
+            "{:.0} / {:.0} / {:.0} s",
+            s.time_motor_limited_s, s.time_battery_limited_s, s.time_regen_limited_s
+        ),
+    );
 }

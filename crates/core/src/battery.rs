@@ -27,9 +27,19 @@ pub struct BatteryParams {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_charge_current_a: Option<f64>,
     /// Pack power limits at the terminals (file: kW).
-    #[serde(rename = "max_discharge_power_kw", with = "serde_kw_opt", default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        rename = "max_discharge_power_kw",
+        with = "serde_kw_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
     pub max_discharge_power_w: Option<f64>,
-    #[serde(rename = "max_charge_power_kw", with = "serde_kw_opt", default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        rename = "max_charge_power_kw",
+        with = "serde_kw_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
     pub max_charge_power_w: Option<f64>,
     pub cell: CellModel,
 }
@@ -106,7 +116,9 @@ impl BatteryParams {
     }
 
     pub fn initial_state(&self) -> BatteryState {
-        BatteryState { soc: self.initial_soc }
+        BatteryState {
+            soc: self.initial_soc,
+        }
     }
 
     /// Pack open-circuit voltage, V.
@@ -167,7 +179,10 @@ impl BatteryParams {
             let p = ocv * i + i * i * r_chg;
             self.max_charge_power_w.map_or(p, |lim| p.min(lim))
         };
-        PowerLimits { discharge_w, charge_w }
+        PowerLimits {
+            discharge_w,
+            charge_w,
+        }
     }
 
     /// Terminal voltage and current for a terminal power `p_w` (positive
@@ -201,20 +216,42 @@ impl BatteryParams {
 
     pub fn validate(&self) -> Checked {
         if self.cells_in_series == 0 || self.cells_in_series > 10_000 {
-            return Err(ParamError::new("cells_in_series", format!("{} is out of range; allowed 1 to 10000", self.cells_in_series)));
+            return Err(ParamError::new(
+                "cells_in_series",
+                format!(
+                    "{} is out of range; allowed 1 to 10000",
+                    self.cells_in_series
+                ),
+            ));
         }
         if self.cells_in_parallel == 0 || self.cells_in_parallel > 10_000 {
-            return Err(ParamError::new("cells_in_parallel", format!("{} is out of range; allowed 1 to 10000", self.cells_in_parallel)));
+            return Err(ParamError::new(
+                "cells_in_parallel",
+                format!(
+                    "{} is out of range; allowed 1 to 10000",
+                    self.cells_in_parallel
+                ),
+            ));
         }
         check::in_range("soc_min", self.soc_min, 0.0, 1.0)?;
-        check::in_range("soc_max", self.soc_max, self.soc_min, 1.0)
-            .map_err(|e| ParamError::new(e.field, format!("{} (soc_max must not be below soc_min)", e.message)))?;
+        check::in_range("soc_max", self.soc_max, self.soc_min, 1.0).map_err(|e| {
+            ParamError::new(
+                e.field,
+                format!("{} (soc_max must not be below soc_min)", e.message),
+            )
+        })?;
         check::in_range("initial_soc", self.initial_soc, 0.0, 1.0)?;
         for (key, v) in [
             ("max_discharge_current_a", self.max_discharge_current_a),
             ("max_charge_current_a", self.max_charge_current_a),
-            ("max_discharge_power_kw", self.max_discharge_power_w.map(|w| w / 1e3)),
-            ("max_charge_power_kw", self.max_charge_power_w.map(|w| w / 1e3)),
+            (
+                "max_discharge_power_kw",
+                self.max_discharge_power_w.map(|w| w / 1e3),
+            ),
+            (
+                "max_charge_power_kw",
+                self.max_charge_power_w.map(|w| w / 1e3),
+            ),
         ] {
             if let Some(v) = v {
                 check::non_negative(key, v)?;
@@ -240,8 +277,21 @@ impl RintCell {
             check::in_range(&format!("ocv_v[{i}]"), v, 0.01, 1000.0)?;
         }
         check::in_range("min_voltage_v", self.min_voltage_v, 0.0, 1000.0)?;
-        check::in_range("max_voltage_v", self.max_voltage_v, self.min_voltage_v, 1000.0)
-            .map_err(|e| ParamError::new(e.field, format!("{} (max_voltage_v must not be below min_voltage_v)", e.message)))
+        check::in_range(
+            "max_voltage_v",
+            self.max_voltage_v,
+            self.min_voltage_v,
+            1000.0,
+        )
+        .map_err(|e| {
+            ParamError::new(
+                e.field,
+                format!(
+                    "{} (max_voltage_v must not be below min_voltage_v)",
+                    e.message
+                ),
+            )
+        })
     }
 }
 

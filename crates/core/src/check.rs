@@ -14,7 +14,10 @@ pub struct ParamError {
 
 impl ParamError {
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self { field: field.into(), message: message.into() }
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
     }
 
     /// Prefix the field path with the enclosing table's key.
@@ -45,7 +48,10 @@ pub fn in_range(field: &str, v: f64, lo: f64, hi: f64) -> Checked {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("{} is out of range; allowed {lo} to {hi}", fmt_value(v))))
+        Err(ParamError::new(
+            field,
+            format!("{} is out of range; allowed {lo} to {hi}", fmt_value(v)),
+        ))
     }
 }
 
@@ -54,7 +60,10 @@ pub fn positive(field: &str, v: f64) -> Checked {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("{} is not allowed; must be greater than 0", fmt_value(v))))
+        Err(ParamError::new(
+            field,
+            format!("{} is not allowed; must be greater than 0", fmt_value(v)),
+        ))
     }
 }
 
@@ -63,7 +72,10 @@ pub fn non_negative(field: &str, v: f64) -> Checked {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("{} is not allowed; must be 0 or greater", fmt_value(v))))
+        Err(ParamError::new(
+            field,
+            format!("{} is not allowed; must be 0 or greater", fmt_value(v)),
+        ))
     }
 }
 
@@ -72,7 +84,13 @@ pub fn efficiency(field: &str, v: f64) -> Checked {
     if v.is_finite() && v > 0.0 && v <= 1.0 {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("{} is out of range; allowed greater than 0 up to 1", fmt_value(v))))
+        Err(ParamError::new(
+            field,
+            format!(
+                "{} is out of range; allowed greater than 0 up to 1",
+                fmt_value(v)
+            ),
+        ))
     }
 }
 
@@ -81,7 +99,10 @@ pub fn finite(field: &str, v: f64) -> Checked {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("{} is not allowed; must be a finite number", fmt_value(v))))
+        Err(ParamError::new(
+            field,
+            format!("{} is not allowed; must be a finite number", fmt_value(v)),
+        ))
     }
 }
 
@@ -102,6 +123,9 @@ pub fn same_len(field: &str, a: usize, b: usize, other: &str) -> Checked {
     if a == b {
         Ok(())
     } else {
-        Err(ParamError::new(field, format!("has {a} values but {other} has {b}; they must have the same length")))
+        Err(ParamError::new(
+            field,
+            format!("has {a} values but {other} has {b}; they must have the same length"),
+        ))
     }
 }

@@ -15,7 +15,10 @@ pub enum GradeProfile {
     Constant(f64),
     /// Piecewise-constant grade: `grade[i]` holds from `distance_m[i]` up to
     /// `distance_m[i + 1]` (the last value holds beyond). Distances strictly increase.
-    ByDistance { distance_m: Vec<f64>, grade: Vec<f64> },
+    ByDistance {
+        distance_m: Vec<f64>,
+        grade: Vec<f64>,
+    },
 }
 
 impl GradeProfile {
@@ -63,10 +66,16 @@ pub enum CycleError {
     #[error("time and speed have different lengths ({time} and {speed})")]
     LengthMismatch { time: usize, speed: usize },
     #[error("sample {index}: time {time_s} s is not greater than the previous time {previous_s} s; time must increase strictly")]
-    TimeNotIncreasing { index: usize, time_s: f64, previous_s: f64 },
+    TimeNotIncreasing {
+        index: usize,
+        time_s: f64,
+        previous_s: f64,
+    },
     #[error("sample {index}: time {time_s} is not a finite number")]
     TimeNotFinite { index: usize, time_s: f64 },
-    #[error("sample {index}: speed {speed} is not allowed; speed must be a finite number, 0 or greater")]
+    #[error(
+        "sample {index}: speed {speed} is not allowed; speed must be a finite number, 0 or greater"
+    )]
     BadSpeed { index: usize, speed: f64 },
     #[error("sample {index}: grade {grade} is not allowed; grade must be finite and between -100 % and 100 %")]
     BadGrade { index: usize, grade: f64 },
@@ -87,8 +96,17 @@ pub fn cumulative_distance(time_s: &[f64], speed_mps: &[f64]) -> Vec<f64> {
 
 impl Cycle {
     /// A flat cycle from times and speeds, checked.
-    pub fn new(name: impl Into<String>, time_s: Vec<f64>, speed_mps: Vec<f64>) -> Result<Self, CycleError> {
-        let c = Cycle { name: name.into(), time_s, speed_mps, grade: GradeProfile::Constant(0.0) };
+    pub fn new(
+        name: impl Into<String>,
+        time_s: Vec<f64>,
+        speed_mps: Vec<f64>,
+    ) -> Result<Self, CycleError> {
+        let c = Cycle {
+            name: name.into(),
+            time_s,
+            speed_mps,
+            grade: GradeProfile::Constant(0.0),
+        };
         c.check()?;
         Ok(c)
     }
@@ -98,7 +116,10 @@ impl Cycle {
     pub fn with_grade_per_sample(mut self, grade: &[f64]) -> Result<Self, CycleError> {
         for (index, &g) in grade.iter().enumerate() {
             if !g.is_finite() || g.abs() > 1.0 {
-                return Err(CycleError::BadGrade { index, grade: g * 100.0 });
+                return Err(CycleError::BadGrade {
+                    index,
+                    grade: g * 100.0,
+                });
             }
         }
         let d = cumulative_distance(&self.time_s, &self.speed_mps);
@@ -116,7 +137,8 @@ impl Cycle {
         // Walk backwards so a stop takes the grade of the stretch it starts.
         for i in (0..n).rev() {
             if i + 1 < n && d[i + 1] > d[i] {
-                let sin = ((elevation_m[i + 1] - elevation_m[i]) / (d[i + 1] - d[i])).clamp(-0.7, 0.7);
+                let sin =
+                    ((elevation_m[i + 1] - elevation_m[i]) / (d[i + 1] - d[i])).clamp(-0.7, 0.7);
                 last = sin / (1.0 - sin * sin).sqrt();
             }
             grade[i] = last;
@@ -132,7 +154,10 @@ impl Cycle {
     pub fn check(&self) -> Result<(), CycleError> {
         let n = self.time_s.len();
         if n != self.speed_mps.len() {
-            return Err(CycleError::LengthMismatch { time: n, speed: self.speed_mps.len() });
+            return Err(CycleError::LengthMismatch {
+                time: n,
+                speed: self.speed_mps.len(),
+            });
         }
         if n < 2 {
             return Err(CycleError::TooShort(n));
@@ -140,10 +165,17 @@ impl Cycle {
         for i in 0..n {
             let t = self.time_s[i];
             if !t.is_finite() {
-                return Err(CycleError::TimeNotFinite { index: i, time_s: t });
+                return Err(CycleError::TimeNotFinite {
+                    index: i,
+                    time_s: t,
+                });
             }
             if i > 0 && t <= self.time_s[i - 1] {
-                return Err(CycleError::TimeNotIncreasing { index: i, time_s: t, previous_s: self.time_s[i - 1] });
+                return Err(CycleError::TimeNotIncreasing {
+                    index: i,
+                    time_s: t,
+                    previous_s: self.time_s[i - 1],
+                });
             }
             let v = self.speed_mps[i];
             if !(v.is_finite() && v >= 0.0) {
@@ -158,7 +190,10 @@ impl Cycle {
     }
 
     pub fn distance_m(&self) -> f64 {
-        cumulative_distance(&self.time_s, &self.speed_mps).last().copied().unwrap_or(0.0)
+        cumulative_distance(&self.time_s, &self.speed_mps)
+            .last()
+            .copied()
+            .unwrap_or(0.0)
     }
 
     pub fn stats(&self) -> CycleStats {
@@ -186,7 +221,10 @@ fn compress_profile(distance: &[f64], grade: &[f64]) -> GradeProfile {
             }
         }
     }
-    GradeProfile::ByDistance { distance_m: ds, grade: gs }
+    GradeProfile::ByDistance {
+        distance_m: ds,
+        grade: gs,
+    }
 }
 
 /// Statistics of a speed trace. Accelerations come from forward differences
@@ -259,7 +297,14 @@ impl CycleStats {
         let (pke_per_m, ki) = if dist > 0.0 {
             let a_char = 0.5 * pke / dist;
             let v_aero2 = cube / dist;
-            (pke / dist, if v_aero2 > 0.0 { a_char / v_aero2 * 1000.0 } else { 0.0 })
+            (
+                pke / dist,
+                if v_aero2 > 0.0 {
+                    a_char / v_aero2 * 1000.0
+                } else {
+                    0.0
+                },
+            )
         } else {
             (0.0, 0.0)
         };
@@ -268,7 +313,11 @@ impl CycleStats {
             distance_km: dist / 1000.0,
             max_speed_kmh: mps_to_kmh(max_v),
             mean_speed_kmh: mps_to_kmh(dist / duration),
-            mean_moving_speed_kmh: if moving > 0.0 { mps_to_kmh(dist / moving) } else { 0.0 },
+            mean_moving_speed_kmh: if moving > 0.0 {
+                mps_to_kmh(dist / moving)
+            } else {
+                0.0
+            },
             idle_time_s: idle,
             idle_share_pct: 100.0 * idle / duration,
             stops,
@@ -323,13 +372,23 @@ mod tests {
     fn bad_traces_are_named_by_sample() {
         assert_eq!(
             Cycle::new("x", vec![0.0, 1.0, 1.0], vec![0.0, 1.0, 2.0]),
-            Err(CycleError::TimeNotIncreasing { index: 2, time_s: 1.0, previous_s: 1.0 })
+            Err(CycleError::TimeNotIncreasing {
+                index: 2,
+                time_s: 1.0,
+                previous_s: 1.0
+            })
         );
         assert_eq!(
             Cycle::new("x", vec![0.0, 1.0], vec![0.0, -1.0]),
-            Err(CycleError::BadSpeed { index: 1, speed: -1.0 })
+            Err(CycleError::BadSpeed {
+                index: 1,
+                speed: -1.0
+            })
         );
-        assert_eq!(Cycle::new("x", vec![0.0], vec![0.0]), Err(CycleError::TooShort(1)));
+        assert_eq!(
+            Cycle::new("x", vec![0.0], vec![0.0]),
+            Err(CycleError::TooShort(1))
+        );
     }
 
     #[test]

@@ -54,7 +54,11 @@ mod tests {
 
     #[test]
     fn wheel_and_motor_torque_invert_each_other() {
-        let d = Driveline { gear_ratio: 9.0, efficiency: 0.95, coulomb_torque_nm: 0.7 };
+        let d = Driveline {
+            gear_ratio: 9.0,
+            efficiency: 0.95,
+            coulomb_torque_nm: 0.7,
+        };
         for tw in [-900.0, -10.0, -0.1, 0.0, 0.3, 50.0, 2000.0] {
             let tm = d.motor_torque_for(tw);
             assert!((d.wheel_torque_from(tm) - tw).abs() < 1e-9, "{tw}");

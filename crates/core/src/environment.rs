@@ -12,7 +12,11 @@ pub const SEA_LEVEL_PA: f64 = 101_325.0;
 #[serde(deny_unknown_fields)]
 pub struct Environment {
     /// Ambient air temperature (file: degrees C; struct: K). Default 20 C.
-    #[serde(rename = "ambient_temp_c", with = "serde_celsius", default = "default_temp_k")]
+    #[serde(
+        rename = "ambient_temp_c",
+        with = "serde_celsius",
+        default = "default_temp_k"
+    )]
     pub ambient_temp_k: f64,
     /// Static air pressure, Pa. When absent it follows from `altitude_m` by the
     /// ISA barometric formula (sea level 101 325 Pa).
@@ -64,7 +68,12 @@ impl Environment {
     }
 
     pub fn validate(&self) -> Checked {
-        check::in_range("ambient_temp_c", self.ambient_temp_k - ZERO_CELSIUS_K, -60.0, 70.0)?;
+        check::in_range(
+            "ambient_temp_c",
+            self.ambient_temp_k - ZERO_CELSIUS_K,
+            -60.0,
+            70.0,
+        )?;
         if let Some(p) = self.pressure_pa {
             check::in_range("pressure_pa", p, 30_000.0, 120_000.0)?;
         }
@@ -91,9 +100,15 @@ mod tests {
 
     #[test]
     fn standard_air() {
-        let e = Environment { ambient_temp_k: 15.0 + ZERO_CELSIUS_K, ..Default::default() };
+        let e = Environment {
+            ambient_temp_k: 15.0 + ZERO_CELSIUS_K,
+            ..Default::default()
+        };
         assert!((e.air_density() - 1.2250).abs() < 5e-4);
-        let high = Environment { altitude_m: 2000.0, ..e.clone() };
+        let high = Environment {
+            altitude_m: 2000.0,
+            ..e.clone()
+        };
         // ISA: 79 495 Pa at 2000 m.
         assert!((high.pressure() - 79_495.0).abs() < 10.0);
     }

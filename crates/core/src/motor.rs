@@ -23,7 +23,12 @@ pub struct MotorParams {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub regen_peak_torque_nm: Option<f64>,
     /// Peak mechanical power while generating (file: kW). Default: the motoring peak.
-    #[serde(rename = "regen_peak_power_kw", with = "serde_kw_opt", default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        rename = "regen_peak_power_kw",
+        with = "serde_kw_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
     pub regen_peak_power_w: Option<f64>,
     /// Rotor inertia, kg m^2 (counts in the vehicle's rotating mass). Default 0.
     #[serde(default)]
@@ -48,7 +53,12 @@ pub enum MotorLosses {
     },
     /// P_loss = kc T^2 + ki |w| + kw |w|^3 + c (seed 002 eq. 13), with c only
     /// while the machine turns or carries torque.
-    Polynomial { kc_w_per_nm2: f64, ki_w_per_rad_s: f64, kw_w_per_rad3_s3: f64, c_w: f64 },
+    Polynomial {
+        kc_w_per_nm2: f64,
+        ki_w_per_rad_s: f64,
+        kw_w_per_rad3_s3: f64,
+        c_w: f64,
+    },
     /// One efficiency everywhere.
     ConstantEfficiency { efficiency: f64 },
 }
@@ -59,26 +69,44 @@ impl MotorLosses {
     pub fn loss(&self, t: f64, w: f64) -> f64 {
         let p_mech = t * w;
         match self {
-            MotorLosses::EfficiencyMap { speed_rad_s, torque_nm, efficiency } => {
+            MotorLosses::EfficiencyMap {
+                speed_rad_s,
+                torque_nm,
+                efficiency,
+            } => {
                 let t_key = if torque_nm[0] >= 0.0 { t.abs() } else { t };
                 let eta = bilinear(speed_rad_s, torque_nm, efficiency, w.abs(), t_key);
                 loss_from_efficiency(p_mech, eta)
             }
-            MotorLosses::Polynomial { kc_w_per_nm2, ki_w_per_rad_s, kw_w_per_rad3_s3, c_w } => {
+            MotorLosses::Polynomial {
+                kc_w_per_nm2,
+                ki_w_per_rad_s,
+                kw_w_per_rad3_s3,
+                c_w,
+            } => {
                 if t == 0.0 && w == 0.0 {
                     0.0
                 } else {
                     let wa = w.abs();
-                    kc_w_per_nm2 * t * t + ki_w_per_rad_s * wa + kw_w_per_rad3_s3 * wa * wa * wa + c_w
+                    kc_w_per_nm2 * t * t
+                        + ki_w_per_rad_s * wa
+                        + kw_w_per_rad3_s3 * wa * wa * wa
+                        + c_w
                 }
             }
-            MotorLosses::ConstantEfficiency { efficiency } => loss_from_efficiency(p_mech, *efficiency),
+            MotorLosses::ConstantEfficiency { efficiency } => {
+                loss_from_efficiency(p_mech, *efficiency)
+            }
         }
     }
 
     pub fn validate(&self) -> Checked {
         match self {
-            MotorLosses::EfficiencyMap { speed_rad_s, torque_nm, efficiency } => {
+            MotorLosses::EfficiencyMap {
+                speed_rad_s,
+                torque_nm,
+                efficiency,
+            } => {
                 if !strictly_increasing(speed_rad_s, 2) {
                     return Err(ParamError::new(
                         "speed_rpm",
@@ -86,23 +114,40 @@ impl MotorLosses {
                     ));
                 }
                 check::breakpoints("torque_nm", torque_nm, 2)?;
-                check::same_len("efficiency", efficiency.len(), torque_nm.len(), "torque_nm (one row per torque)")?;
+                check::same_len(
+                    "efficiency",
+                    efficiency.len(),
+                    torque_nm.len(),
+                    "torque_nm (one row per torque)",
+                )?;
                 for (i, row) in efficiency.iter().enumerate() {
                     let field = format!("efficiency[{i}]");
-                    check::same_len(&field, row.len(), speed_rad_s.len(), "speed_rpm (one column per speed)")?;
+                    check::same_len(
+                        &field,
+                        row.len(),
+                        speed_rad_s.len(),
+                        "speed_rpm (one column per speed)",
+                    )?;
                     for (j, &e) in row.iter().enumerate() {
                         check::efficiency(&format!("efficiency[{i}][{j}]"), e)?;
                     }
                 }
                 Ok(())
             }
-            MotorLosses::Polynomial { kc_w_per_nm2, ki_w_per_rad_s, kw_w_per_rad3_s3, c_w } => {
+            MotorLosses::Polynomial {
+                kc_w_per_nm2,
+                ki_w_per_rad_s,
+                kw_w_per_rad3_s3,
+                c_w,
+            } => {
                 check::in_range("kc_w_per_nm2", *kc_w_per_nm2, 0.0, 100.0)?;
                 check::in_range("ki_w_per_rad_s", *ki_w_per_rad_s, 0.0, 1000.0)?;
                 check::in_range("kw_w_per_rad3_s3", *kw_w_per_rad3_s3, 0.0, 1.0)?;
                 check::in_range("c_w", *c_w, 0.0, 100_000.0)
             }
-            MotorLosses::ConstantEfficiency { efficiency } => check::efficiency("efficiency", *efficiency),
+            MotorLosses::ConstantEfficiency { efficiency } => {
+                check::efficiency("efficiency", *efficiency)
+            }
         }
     }
 }
@@ -129,13 +174,23 @@ impl MotorParams {
     /// base speed, constant power above, nothing beyond the maximum speed.
     #[inline]
     pub fn max_torque(&self, w: f64) -> f64 {
-        envelope(self.peak_torque_nm, self.peak_power_w, self.max_speed_rad_s, w)
+        envelope(
+            self.peak_torque_nm,
+            self.peak_power_w,
+            self.max_speed_rad_s,
+            w,
+        )
     }
 
     /// Largest braking torque (a positive number) while generating at speed `w`.
     #[inline]
     pub fn max_regen_torque(&self, w: f64) -> f64 {
-        envelope(self.regen_peak_torque(), self.regen_peak_power_w(), self.max_speed_rad_s, w)
+        envelope(
+            self.regen_peak_torque(),
+            self.regen_peak_power_w(),
+            self.max_speed_rad_s,
+            w,
+        )
     }
 
     /// Electrical power at the machine terminals (AC side), W: mechanical power plus losses.
@@ -157,7 +212,12 @@ impl MotorParams {
     pub fn validate(&self) -> Checked {
         check::positive("peak_torque_nm", self.peak_torque_nm)?;
         check::positive("peak_power_kw", self.peak_power_w / 1e3)?;
-        check::in_range("max_speed_rpm", crate::units::rad_s_to_rpm(self.max_speed_rad_s), 1.0, 100_000.0)?;
+        check::in_range(
+            "max_speed_rpm",
+            crate::units::rad_s_to_rpm(self.max_speed_rad_s),
+            1.0,
+            100_000.0,
+        )?;
         if let Some(t) = self.regen_peak_torque_nm {
             check::non_negative("regen_peak_torque_nm", t)?;
         }
@@ -224,7 +284,12 @@ mod tests {
 
     #[test]
     fn polynomial_losses() {
-        let m = MotorLosses::Polynomial { kc_w_per_nm2: 0.1, ki_w_per_rad_s: 1.0, kw_w_per_rad3_s3: 1e-6, c_w: 50.0 };
+        let m = MotorLosses::Polynomial {
+            kc_w_per_nm2: 0.1,
+            ki_w_per_rad_s: 1.0,
+            kw_w_per_rad3_s3: 1e-6,
+            c_w: 50.0,
+        };
         assert_eq!(m.loss(0.0, 0.0), 0.0);
         assert!((m.loss(10.0, 100.0) - (10.0 + 100.0 + 1.0 + 50.0)).abs() < 1e-12);
     }

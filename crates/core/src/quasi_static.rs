@@ -29,7 +29,11 @@ use crate::vehicle::VehicleParams;
 pub struct SimOptions {
     /// A step counts as "below the trace" when the achieved speed is lower than
     /// the target by more than this (file: km/h). Default 0.1 km/h.
-    #[serde(rename = "trace_tolerance_kmh", with = "serde_kmh", default = "default_tolerance")]
+    #[serde(
+        rename = "trace_tolerance_kmh",
+        with = "serde_kmh",
+        default = "default_tolerance"
+    )]
     pub trace_tolerance_mps: f64,
     /// Record the full time series (otherwise only the summary). Default true.
     #[serde(default = "yes")]
@@ -45,13 +49,21 @@ fn yes() -> bool {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { trace_tolerance_mps: default_tolerance(), record_timeseries: true }
+        SimOptions {
+            trace_tolerance_mps: default_tolerance(),
+            record_timeseries: true,
+        }
     }
 }
 
 impl SimOptions {
     pub fn validate(&self) -> crate::check::Checked {
-        crate::check::in_range("trace_tolerance_kmh", self.trace_tolerance_mps * 3.6, 0.0, 50.0)
+        crate::check::in_range(
+            "trace_tolerance_kmh",
+            self.trace_tolerance_mps * 3.6,
+            0.0,
+            50.0,
+        )
     }
 }
 
@@ -72,7 +84,9 @@ pub fn simulate(
     options: &SimOptions,
 ) -> Result<SimResult, SimError> {
     vehicle.validate().map_err(|e| e.within("vehicle"))?;
-    environment.validate().map_err(|e| e.within("environment"))?;
+    environment
+        .validate()
+        .map_err(|e| e.within("environment"))?;
     options.validate().map_err(|e| e.within("options"))?;
     cycle.check()?;
     let plant = Plant::new(vehicle, environment);
@@ -105,7 +119,13 @@ struct Motion {
 impl Motion {
     fn full_step(v0: f64, v1: f64, dt: f64) -> Self {
         let v_avg = 0.5 * (v0 + v1);
-        Motion { v0, v1, duration: dt, distance: v_avg * dt, v_avg }
+        Motion {
+            v0,
+            v1,
+            duration: dt,
+            distance: v_avg * dt,
+            v_avg,
+        }
     }
 }
 
@@ -205,20 +225,28 @@ impl<'a> Plant<'a> {
     }
 
     /// The fastest feasible end speed when `v_target` is not: bisection on `v1`
-    /// in [0, v_target]. Returns the motion, or a stop within the step when even
-    /// ending at rest needs more than the powertrain has (e.g. a hill too steep).
-    fn limited_motion(&self, v0: f64, v_target: f64, dt: f64, slope: Slope, budget: f64) -> Motion {
-        let feasible = |v1: f64| {
+    /// in [0, v_target]. Returns the motion and the limit that binds just above
+    /// it, or a stop within the step when even ending at rest needs more than
+    /// the powertrain has (e.g. a hill too steep).
+    fn limited_motion(
+        &self,
+        v0: f64,
+        v_target: f64,
+        dt: f64,
+        slope: Slope,
+        budget: f64,
+    ) -> (Motion, Limit) {
+        let limit_at = |v1: f64| {
             let m = Motion::full_step(v0, v1, dt);
-            self.traction_limit(&self.demand(&m, slope), budget).is_none()
+            self.traction_limit(&self.demand(&m, slope), budget)
         };
-        if !feasible(0.0) {
-            return self.stop_early(v0, dt, slope);
+        if let Some(l) = limit_at(0.0) {
+            return (self.stop_early(v0, dt, slope), l);
         }
         let (mut lo, mut hi) = (0.0, v_target);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
-            if feasible(mid) {
+            if limit_at(mid).is_none() {
                 lo = mid;
             } else {
                 hi = mid;
@@ -227,7 +255,10 @@ impl<'a> Plant<'a> {
                 break;
             }
         }
-        Motion::full_step(v0, lo, dt)
+        (
+            Motion::full_step(v0, lo, dt),
+            limit_at(hi).unwrap_or(Limit::None),
+        )
     }
 
     /// Coasting to rest with the motor off, before the step ends: constant
@@ -237,8 +268,18 @@ impl<'a> Plant<'a> {
         let (rolling, aero, grade) = self.resistance(v_avg, slope);
         let driveline_drag = -self.v.driveline.wheel_torque_from(0.0) / self.radius;
         let resist = rolling + aero + grade + driveline_drag;
-        let duration = if resist > 0.0 { (self.m_eff * v0 / resist).min(dt) } else { dt };
-        Motion { v0, v1: 0.0, duration, distance: v_avg * duration, v_avg }
+        let duration = if resist > 0.0 {
+            (self.m_eff * v0 / resist).min(dt)
+        } else {
+            dt
+        };
+        Motion {
+            v0,
+            v1: 0.0,
+            duration,
+            distance: v_avg * duration,
+            v_avg,
+        }
     }
 
     /// Motor torque while braking: the regeneration share of the request,
@@ -324,9 +365,8 @@ impl<'a> Plant<'a> {
             let mut motion = Motion::full_step(speed, v_target, dt);
             let mut d = self.demand(&motion, slope);
             let mut limit = Limit::None;
-            if let Some(l) = self.traction_limit(&d, dc_budget) {
-                limit = l;
-                motion = self.limited_motion(speed, v_target, dt, slope, dc_budget);
+            if self.traction_limit(&d, dc_budget).is_some() {
+                (motion, limit) = self.limited_motion(speed, v_target, dt, slope, dc_budget);
                 d = self.demand(&motion, slope);
             }
 
@@ -346,7 +386,11 @@ impl<'a> Plant<'a> {
             // Energies over the step, J.
             let tau = motion.duration;
             let e_mech = t_motor * w_m * tau;
-            let p_elec = if d.wheel_speed > 0.0 || t_motor != 0.0 { motor.electrical_power(t_motor, w_m) } else { 0.0 };
+            let p_elec = if d.wheel_speed > 0.0 || t_motor != 0.0 {
+                motor.electrical_power(t_motor, w_m)
+            } else {
+                0.0
+            };
             let e_elec = p_elec * tau;
             let e_dc = motor.dc_power(p_elec) * tau;
             let e_wheel_motor = wheel_torque_motor * d.wheel_speed * tau;
@@ -394,7 +438,9 @@ impl<'a> Plant<'a> {
             acc.saturated += op.saturated as usize;
             match limit {
                 Limit::None => {}
-                Limit::MotorTorque | Limit::MotorPower | Limit::MotorSpeed => acc.motor_limited_s += dt,
+                Limit::MotorTorque | Limit::MotorPower | Limit::MotorSpeed => {
+                    acc.motor_limited_s += dt
+                }
                 Limit::BatteryDischarge => acc.battery_limited_s += dt,
                 Limit::RegenMotor | Limit::RegenBattery => acc.regen_limited_s += dt,
             }
@@ -463,8 +509,16 @@ impl<'a> Plant<'a> {
             battery_energy_out_kwh: kwh(acc.out_j),
             battery_energy_in_kwh: kwh(acc.in_j),
             battery_net_energy_kwh: kwh(net_j),
-            energy_wh_per_km: if distance > 0.0 { net_j / 3600.0 / distance_km } else { 0.0 },
-            energy_kwh_per_100km: if distance > 0.0 { kwh(net_j) / distance_km * 100.0 } else { 0.0 },
+            energy_wh_per_km: if distance > 0.0 {
+                net_j / 3600.0 / distance_km
+            } else {
+                0.0
+            },
+            energy_kwh_per_100km: if distance > 0.0 {
+                kwh(net_j) / distance_km * 100.0
+            } else {
+                0.0
+            },
             initial_soc: battery.initial_soc,
             final_soc: state.soc,
             charge_out_ah: acc.out_c / C_PER_AH,
@@ -502,7 +556,10 @@ impl<'a> Plant<'a> {
             time_regen_limited_s: acc.regen_limited_s,
             battery_saturated_steps: acc.saturated,
         };
-        SimResult { summary, timeseries: ts }
+        SimResult {
+            summary,
+            timeseries: ts,
+        }
     }
 }
 
@@ -538,4 +595,3 @@ struct Totals {
     max_deficit: f64,
     below_trace_s: f64,
 }
-

@@ -18,10 +18,18 @@ pub struct RegenParams {
     #[serde(default = "one")]
     pub fraction: f64,
     /// Regeneration fades linearly from `fraction` at this speed (file: km/h)...
-    #[serde(rename = "fade_start_kmh", with = "serde_kmh", default = "default_fade_start")]
+    #[serde(
+        rename = "fade_start_kmh",
+        with = "serde_kmh",
+        default = "default_fade_start"
+    )]
     pub fade_start_mps: f64,
     /// ...to nothing at this speed (file: km/h). Defaults: see `Default`.
-    #[serde(rename = "fade_end_kmh", with = "serde_kmh", default = "default_fade_end")]
+    #[serde(
+        rename = "fade_end_kmh",
+        with = "serde_kmh",
+        default = "default_fade_end"
+    )]
     pub fade_end_mps: f64,
 }
 
@@ -97,12 +105,22 @@ mod tests {
 
     #[test]
     fn share_fades_with_speed_and_stops_at_high_soc() {
-        let r = RegenParams { fraction: 0.8, ..Default::default() };
+        let r = RegenParams {
+            fraction: 0.8,
+            ..Default::default()
+        };
         assert_eq!(r.share(20.0, 0.5), 0.8);
         assert_eq!(r.share(0.5, 0.5), 0.0);
         let mid = 0.5 * (r.fade_start_mps + r.fade_end_mps);
         assert!((r.share(mid, 0.5) - 0.4).abs() < 1e-12);
         assert_eq!(r.share(20.0, 0.95), 0.0);
-        assert_eq!(RegenParams { enabled: false, ..r }.share(20.0, 0.5), 0.0);
+        assert_eq!(
+            RegenParams {
+                enabled: false,
+                ..r
+            }
+            .share(20.0, 0.5),
+            0.0
+        );
     }
 }

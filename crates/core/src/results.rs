@@ -71,7 +71,11 @@ pub struct TimeSeries {
 
 impl TimeSeries {
     pub fn with_rows(rows: usize) -> Self {
-        TimeSeries { rows, filled: 0, data: vec![0.0; rows * NCOLS] }
+        TimeSeries {
+            rows,
+            filled: 0,
+            data: vec![0.0; rows * NCOLS],
+        }
     }
 
     #[inline]
@@ -98,7 +102,10 @@ impl TimeSeries {
 
     /// The column with this name, if there is one.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
-        COLUMNS.iter().position(|c| *c == name).map(|c| self.column_at(c))
+        COLUMNS
+            .iter()
+            .position(|c| *c == name)
+            .map(|c| self.column_at(c))
     }
 
     pub fn column_at(&self, c: usize) -> &[f64] {

@@ -19,9 +19,17 @@ pub enum RoadLoad {
     },
     /// Coast-down coefficients in SI: F = A + B v + C v^2 on the flat (v in m/s, F in N).
     /// A is scaled by cos(angle) on a grade; the C term uses the airspeed.
-    Coastdown { a_n: f64, b_n_per_mps: f64, c_n_per_mps2: f64 },
+    Coastdown {
+        a_n: f64,
+        b_n_per_mps: f64,
+        c_n_per_mps2: f64,
+    },
     /// EPA target coefficients as published: F (lbf) = A + B v + C v^2 with v in mph.
-    CoastdownImperial { a_lbf: f64, b_lbf_per_mph: f64, c_lbf_per_mph2: f64 },
+    CoastdownImperial {
+        a_lbf: f64,
+        b_lbf_per_mph: f64,
+        c_lbf_per_mph2: f64,
+    },
 }
 
 /// The road load reduced to three SI coefficients, computed once per run:
@@ -39,15 +47,29 @@ pub struct RoadLoadCoefficients {
 impl RoadLoad {
     pub fn coefficients(&self, mass_kg: f64, air_density: f64) -> RoadLoadCoefficients {
         match *self {
-            RoadLoad::Physical { crr, cd, frontal_area_m2 } => RoadLoadCoefficients {
+            RoadLoad::Physical {
+                crr,
+                cd,
+                frontal_area_m2,
+            } => RoadLoadCoefficients {
                 f0_n: crr * mass_kg * crate::units::G,
                 f1_n_per_mps: 0.0,
                 f2_n_per_mps2: 0.5 * air_density * cd * frontal_area_m2,
             },
-            RoadLoad::Coastdown { a_n, b_n_per_mps, c_n_per_mps2 } => {
-                RoadLoadCoefficients { f0_n: a_n, f1_n_per_mps: b_n_per_mps, f2_n_per_mps2: c_n_per_mps2 }
-            }
-            RoadLoad::CoastdownImperial { a_lbf, b_lbf_per_mph, c_lbf_per_mph2 } => RoadLoadCoefficients {
+            RoadLoad::Coastdown {
+                a_n,
+                b_n_per_mps,
+                c_n_per_mps2,
+            } => RoadLoadCoefficients {
+                f0_n: a_n,
+                f1_n_per_mps: b_n_per_mps,
+                f2_n_per_mps2: c_n_per_mps2,
+            },
+            RoadLoad::CoastdownImperial {
+                a_lbf,
+                b_lbf_per_mph,
+                c_lbf_per_mph2,
+            } => RoadLoadCoefficients {
                 f0_n: a_lbf * N_PER_LBF,
                 f1_n_per_mps: b_lbf_per_mph * N_PER_LBF / MPS_PER_MPH,
                 f2_n_per_mps2: c_lbf_per_mph2 * N_PER_LBF / (MPS_PER_MPH * MPS_PER_MPH),
@@ -57,17 +79,29 @@ impl RoadLoad {
 
     pub fn validate(&self) -> Checked {
         match *self {
-            RoadLoad::Physical { crr, cd, frontal_area_m2 } => {
+            RoadLoad::Physical {
+                crr,
+                cd,
+                frontal_area_m2,
+            } => {
                 check::in_range("crr", crr, 0.0, 0.1)?;
                 check::in_range("cd", cd, 0.0, 2.0)?;
                 check::in_range("frontal_area_m2", frontal_area_m2, 0.0, 20.0)
             }
-            RoadLoad::Coastdown { a_n, b_n_per_mps, c_n_per_mps2 } => {
+            RoadLoad::Coastdown {
+                a_n,
+                b_n_per_mps,
+                c_n_per_mps2,
+            } => {
                 check::in_range("a_n", a_n, 0.0, 10_000.0)?;
                 check::in_range("b_n_per_mps", b_n_per_mps, -500.0, 500.0)?;
                 check::in_range("c_n_per_mps2", c_n_per_mps2, 0.0, 50.0)
             }
-            RoadLoad::CoastdownImperial { a_lbf, b_lbf_per_mph, c_lbf_per_mph2 } => {
+            RoadLoad::CoastdownImperial {
+                a_lbf,
+                b_lbf_per_mph,
+                c_lbf_per_mph2,
+            } => {
                 check::in_range("a_lbf", a_lbf, 0.0, 2_000.0)?;
                 check::in_range("b_lbf_per_mph", b_lbf_per_mph, -50.0, 50.0)?;
                 check::in_range("c_lbf_per_mph2", c_lbf_per_mph2, 0.0, 2.0)
@@ -82,7 +116,11 @@ mod tests {
 
     #[test]
     fn imperial_coastdown_converts_to_si() {
-        let rl = RoadLoad::CoastdownImperial { a_lbf: 27.02, b_lbf_per_mph: 0.2873, c_lbf_per_mph2: 0.0122 };
+        let rl = RoadLoad::CoastdownImperial {
+            a_lbf: 27.02,
+            b_lbf_per_mph: 0.2873,
+            c_lbf_per_mph2: 0.0122,
+        };
         let c = rl.coefficients(0.0, 1.2);
         // At 50 mph: 27.02 + 14.365 + 30.5 = 71.885 lbf.
         let v = 50.0 * MPS_PER_MPH;

@@ -61,7 +61,11 @@ pub mod serde_kw_opt {
     }
 }
 scaled_serde!(serde_kmh, 1.0 / 3.6, "File in km/h, struct in m/s.");
-scaled_serde!(serde_rpm, std::f64::consts::PI / 30.0, "File in rpm, struct in rad/s.");
+scaled_serde!(
+    serde_rpm,
+    std::f64::consts::PI / 30.0,
+    "File in rpm, struct in rad/s."
+);
 scaled_serde!(serde_ah, 3600.0, "File in Ah, struct in coulombs.");
 
 /// Vectors in rpm (file) and rad/s (struct).
@@ -72,7 +76,10 @@ pub mod serde_rpm_vec {
         v.iter().map(|x| x / F).collect::<Vec<_>>().serialize(s)
     }
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-        Ok(Vec::<f64>::deserialize(d)?.into_iter().map(|x| x * F).collect())
+        Ok(Vec::<f64>::deserialize(d)?
+            .into_iter()
+            .map(|x| x * F)
+            .collect())
     }
 }
 

@@ -73,7 +73,8 @@ impl VehicleParams {
             RotatingInertia::MassFactor { factor } => factor * m,
             RotatingInertia::Components { wheels_kg_m2 } => {
                 let n = self.driveline.gear_ratio;
-                m + (self.motor.inertia_kg_m2 * n * n + wheels_kg_m2) / (self.wheel_radius_m * self.wheel_radius_m)
+                m + (self.motor.inertia_kg_m2 * n * n + wheels_kg_m2)
+                    / (self.wheel_radius_m * self.wheel_radius_m)
             }
         }
     }
@@ -89,11 +90,17 @@ impl VehicleParams {
         check::in_range("wheel_radius_m", self.wheel_radius_m, 0.05, 2.0)?;
         match self.rotating_inertia {
             RotatingInertia::MassFactor { factor } => check::in_range("factor", factor, 1.0, 2.0),
-            RotatingInertia::Components { wheels_kg_m2 } => check::in_range("wheels_kg_m2", wheels_kg_m2, 0.0, 1000.0),
+            RotatingInertia::Components { wheels_kg_m2 } => {
+                check::in_range("wheels_kg_m2", wheels_kg_m2, 0.0, 1000.0)
+            }
         }
         .map_err(|e| e.within("rotating_inertia"))?;
-        self.road_load.validate().map_err(|e| e.within("road_load"))?;
-        self.driveline.validate().map_err(|e| e.within("driveline"))?;
+        self.road_load
+            .validate()
+            .map_err(|e| e.within("road_load"))?;
+        self.driveline
+            .validate()
+            .map_err(|e| e.within("driveline"))?;
         self.motor.validate().map_err(|e| e.within("motor"))?;
         self.battery.validate().map_err(|e| e.within("battery"))?;
         self.regen.validate().map_err(|e| e.within("regen"))?;

@@ -17,10 +17,22 @@ use tractive_core::{Cycle, CycleStats};
 /// The cycles built into the binary: (name, CSV text). Copied from the
 /// project's `data/cycles` (see `data/cycles/SOURCES.md` for provenance).
 pub const BUNDLED: &[(&str, &str)] = &[
-    ("artemis_motorway130", include_str!("../../../data/cycles/artemis_motorway130.csv")),
-    ("artemis_motorway150", include_str!("../../../data/cycles/artemis_motorway150.csv")),
-    ("artemis_rural", include_str!("../../../data/cycles/artemis_rural.csv")),
-    ("artemis_urban", include_str!("../../../data/cycles/artemis_urban.csv")),
+    (
+        "artemis_motorway130",
+        include_str!("../../../data/cycles/artemis_motorway130.csv"),
+    ),
+    (
+        "artemis_motorway150",
+        include_str!("../../../data/cycles/artemis_motorway150.csv"),
+    ),
+    (
+        "artemis_rural",
+        include_str!("../../../data/cycles/artemis_rural.csv"),
+    ),
+    (
+        "artemis_urban",
+        include_str!("../../../data/cycles/artemis_urban.csv"),
+    ),
     ("cltc_p", include_str!("../../../data/cycles/cltc_p.csv")),
     ("ece15", include_str!("../../../data/cycles/ece15.csv")),
     ("eudc", include_str!("../../../data/cycles/eudc.csv")),
@@ -35,10 +47,22 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ("sc03", include_str!("../../../data/cycles/sc03.csv")),
     ("udds", include_str!("../../../data/cycles/udds.csv")),
     ("us06", include_str!("../../../data/cycles/us06.csv")),
-    ("wltc_class1", include_str!("../../../data/cycles/wltc_class1.csv")),
-    ("wltc_class2", include_str!("../../../data/cycles/wltc_class2.csv")),
-    ("wltc_class3a", include_str!("../../../data/cycles/wltc_class3a.csv")),
-    ("wltc_class3b", include_str!("../../../data/cycles/wltc_class3b.csv")),
+    (
+        "wltc_class1",
+        include_str!("../../../data/cycles/wltc_class1.csv"),
+    ),
+    (
+        "wltc_class2",
+        include_str!("../../../data/cycles/wltc_class2.csv"),
+    ),
+    (
+        "wltc_class3a",
+        include_str!("../../../data/cycles/wltc_class3a.csv"),
+    ),
+    (
+        "wltc_class3b",
+        include_str!("../../../data/cycles/wltc_class3b.csv"),
+    ),
 ];
 
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -46,7 +70,12 @@ pub enum CycleFileError {
     #[error("{file}: {message}")]
     File { file: String, message: String },
     #[error("{file}, line {line}, column '{column}': {message}")]
-    Cell { file: String, line: u64, column: String, message: String },
+    Cell {
+        file: String,
+        line: u64,
+        column: String,
+        message: String,
+    },
 }
 
 /// A bundled cycle by name (case-insensitive; `-` and `_` are interchangeable).
@@ -75,16 +104,28 @@ pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, CycleFileEr
         let hint = if close.is_empty() {
             "run `tractive cycles list` for the bundled cycles".to_string()
         } else {
-            format!("did you mean {}?", close.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(" or "))
+            format!(
+                "did you mean {}?",
+                close
+                    .iter()
+                    .map(|c| format!("`{c}`"))
+                    .collect::<Vec<_>>()
+                    .join(" or ")
+            )
         };
         return Err(CycleFileError::File {
             file: name_or_file.to_string(),
             message: format!("not a bundled cycle and no such file; {hint}"),
         });
     }
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| CycleFileError::File { file: display.clone(), message: format!("cannot read: {e}") })?;
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let text = std::fs::read_to_string(&path).map_err(|e| CycleFileError::File {
+        file: display.clone(),
+        message: format!("cannot read: {e}"),
+    })?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     parse_csv_named(&stem, &display, &text)
 }
 
@@ -130,24 +171,44 @@ fn role_of(header: &str) -> Result<Option<Role>, String> {
     let role = match base.as_str() {
         "time" | "t" => match unit.as_str() {
             "" | "s" | "sec" | "secs" => Role::Time,
-            other => return Err(format!("time must be in seconds (time_s); unit '{other}' is not supported")),
+            other => {
+                return Err(format!(
+                    "time must be in seconds (time_s); unit '{other}' is not supported"
+                ))
+            }
         },
         "speed" | "velocity" | "v" => match unit.as_str() {
             "kmh" | "km/h" | "kph" => Role::Speed(SpeedUnit::Kmh),
             "mps" | "m/s" | "ms" => Role::Speed(SpeedUnit::Mps),
             "mph" => Role::Speed(SpeedUnit::Mph),
-            "" => return Err("the speed column must name its unit: speed_kmh, speed_mps or speed_mph".into()),
-            other => return Err(format!("speed unit '{other}' is not supported; use km/h, m/s or mph")),
+            "" => {
+                return Err(
+                    "the speed column must name its unit: speed_kmh, speed_mps or speed_mph".into(),
+                )
+            }
+            other => {
+                return Err(format!(
+                    "speed unit '{other}' is not supported; use km/h, m/s or mph"
+                ))
+            }
         },
         "grade" | "slope" => match unit.as_str() {
             "pct" | "%" | "percent" => Role::GradePct,
             "" => return Err("the grade column must name its unit: grade_pct".into()),
-            other => return Err(format!("grade unit '{other}' is not supported; use grade_pct (percent)")),
+            other => {
+                return Err(format!(
+                    "grade unit '{other}' is not supported; use grade_pct (percent)"
+                ))
+            }
         },
         "elevation" | "altitude" => match unit.as_str() {
             "m" => Role::ElevationM,
             "" => return Err("the elevation column must name its unit: elevation_m".into()),
-            other => return Err(format!("elevation unit '{other}' is not supported; use elevation_m")),
+            other => {
+                return Err(format!(
+                    "elevation unit '{other}' is not supported; use elevation_m"
+                ))
+            }
         },
         _ => return Ok(None),
     };
@@ -155,12 +216,26 @@ fn role_of(header: &str) -> Result<Option<Role>, String> {
 }
 
 fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFileError> {
-    let file_err = |message: String| CycleFileError::File { file: file.to_string(), message };
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
-    let headers = rdr.headers().map_err(|e| file_err(format!("cannot read the header row: {e}")))?.clone();
+    let file_err = |message: String| CycleFileError::File {
+        file: file.to_string(),
+        message,
+    };
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| file_err(format!("cannot read the header row: {e}")))?
+        .clone();
     let (mut time_col, mut speed_col, mut grade_col, mut elev_col) = (None, None, None, None);
     for (i, h) in headers.iter().enumerate() {
-        let cell = |message: String| CycleFileError::Cell { file: file.to_string(), line: 1, column: h.to_string(), message };
+        let cell = |message: String| CycleFileError::Cell {
+            file: file.to_string(),
+            line: 1,
+            column: h.to_string(),
+            message,
+        };
         let slot = match role_of(h).map_err(cell)? {
             None => continue,
             Some(Role::Time) => &mut time_col,
@@ -180,11 +255,20 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
         *slot = Some(i);
     }
     let found = headers.iter().collect::<Vec<_>>().join(", ");
-    let time_col = time_col.ok_or_else(|| file_err(format!("no time column (time_s) in the header; found: {found}")))?;
-    let (speed_col, unit) = speed_col
-        .ok_or_else(|| file_err(format!("no speed column (speed_kmh, speed_mps or speed_mph) in the header; found: {found}")))?;
+    let time_col = time_col.ok_or_else(|| {
+        file_err(format!(
+            "no time column (time_s) in the header; found: {found}"
+        ))
+    })?;
+    let (speed_col, unit) = speed_col.ok_or_else(|| {
+        file_err(format!(
+            "no speed column (speed_kmh, speed_mps or speed_mph) in the header; found: {found}"
+        ))
+    })?;
     if grade_col.is_some() && elev_col.is_some() {
-        return Err(file_err("give either a grade column or an elevation column, not both".into()));
+        return Err(file_err(
+            "give either a grade column or an elevation column, not both".into(),
+        ));
     }
 
     let mut time = Vec::new();
@@ -193,7 +277,12 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
     for rec in rdr.records() {
         let rec = rec.map_err(|e| {
             let line = e.position().map(|p| p.line()).unwrap_or(0);
-            CycleFileError::Cell { file: file.to_string(), line, column: "*".into(), message: e.to_string() }
+            CycleFileError::Cell {
+                file: file.to_string(),
+                line,
+                column: "*".into(),
+                message: e.to_string(),
+            }
         })?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
         let get = |col: usize| -> Result<f64, CycleFileError> {
@@ -204,7 +293,9 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
                 column: headers[col].to_string(),
                 message,
             };
-            let v: f64 = raw.parse().map_err(|_| cell(format!("'{raw}' is not a number")))?;
+            let v: f64 = raw
+                .parse()
+                .map_err(|_| cell(format!("'{raw}' is not a number")))?;
             if !v.is_finite() {
                 return Err(cell(format!("'{raw}' is not a finite number")));
             }
@@ -250,7 +341,10 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
         }
     }
     if time.len() < 2 {
-        return Err(file_err(format!("a cycle needs at least 2 data rows, found {}", time.len())));
+        return Err(file_err(format!(
+            "a cycle needs at least 2 data rows, found {}",
+            time.len()
+        )));
     }
     let cycle = Cycle::new(name, time, speed).map_err(|e| file_err(e.to_string()))?;
     let cycle = if grade_col.is_some() {
@@ -280,17 +374,38 @@ mod tests {
 
     #[test]
     fn errors_name_line_and_column() {
-        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1,-3\n").unwrap_err().to_string();
-        assert_eq!(e, "f.csv, line 3, column 'speed_kmh': speed -3 is negative; speeds must be 0 or greater");
-        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n0,3\n").unwrap_err().to_string();
-        assert!(e.starts_with("f.csv, line 3, column 'time_s': time 0 s is not greater"), "{e}");
-        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1,abc\n").unwrap_err().to_string();
-        assert_eq!(e, "f.csv, line 3, column 'speed_kmh': 'abc' is not a number");
-        let e = parse_csv("f.csv", "time_s,speed\n0,0\n").unwrap_err().to_string();
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1,-3\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "f.csv, line 3, column 'speed_kmh': speed -3 is negative; speeds must be 0 or greater"
+        );
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n0,3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("f.csv, line 3, column 'time_s': time 0 s is not greater"),
+            "{e}"
+        );
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1,abc\n")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "f.csv, line 3, column 'speed_kmh': 'abc' is not a number"
+        );
+        let e = parse_csv("f.csv", "time_s,speed\n0,0\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("must name its unit"), "{e}");
-        let e = parse_csv("f.csv", "time_s,grade_pct\n0,0\n").unwrap_err().to_string();
+        let e = parse_csv("f.csv", "time_s,grade_pct\n0,0\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no speed column"), "{e}");
-        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1\n").unwrap_err().to_string();
+        let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 3"), "{e}");
     }
 }

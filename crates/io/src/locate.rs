@@ -39,7 +39,12 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());
     let before = &text[..offset];
     let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, col)
 }
 
@@ -54,7 +59,9 @@ pub fn locate(text: &str, path: &[Segment]) -> Option<(usize, std::ops::Range<us
         match seg {
             Segment::Key(k) => {
                 let t = table.or_else(|| value.and_then(|v| v.as_table()))?;
-                let (key, v) = t.iter().find(|(key, _)| key.get_ref().as_ref() == k.as_str())?;
+                let (key, v) = t
+                    .iter()
+                    .find(|(key, _)| key.get_ref().as_ref() == k.as_str())?;
                 best = Some((depth + 1, key.span()));
                 value = Some(v.get_ref());
                 table = None;

@@ -8,8 +8,14 @@ use tractive_core::{Summary, TimeSeries};
 
 /// Write `bytes` to `path` atomically (temporary file + rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -49,7 +55,9 @@ pub fn timeseries_csv(ts: &TimeSeries) -> String {
 }
 
 pub fn summary_json(summary: &Summary) -> String {
-    serde_json::to_string_pretty(summary).unwrap_or_else(|e| unreachable!("summary serialises: {e}")) + "\n"
+    serde_json::to_string_pretty(summary)
+        .unwrap_or_else(|e| unreachable!("summary serialises: {e}"))
+        + "\n"
 }
 
 /// Write `DIR/timeseries.csv` (when recorded) and `DIR/summary.json`, creating DIR.

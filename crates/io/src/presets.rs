@@ -2,12 +2,30 @@
 
 /// (name, TOML text) of every bundled vehicle.
 pub const BUNDLED: &[(&str, &str)] = &[
-    ("bench_light_ev", include_str!("../../../data/vehicles/bench_light_ev.toml")),
-    ("bradley_muev", include_str!("../../../data/vehicles/bradley_muev.toml")),
-    ("nissan_leaf_2013", include_str!("../../../data/vehicles/nissan_leaf_2013.toml")),
-    ("seed002_pmsm_car", include_str!("../../../data/vehicles/seed002_pmsm_car.toml")),
-    ("tesla_model3_rwd", include_str!("../../../data/vehicles/tesla_model3_rwd.toml")),
-    ("vw_ecrafter_leaf", include_str!("../../../data/vehicles/vw_ecrafter_leaf.toml")),
+    (
+        "bench_light_ev",
+        include_str!("../../../data/vehicles/bench_light_ev.toml"),
+    ),
+    (
+        "bradley_muev",
+        include_str!("../../../data/vehicles/bradley_muev.toml"),
+    ),
+    (
+        "nissan_leaf_2013",
+        include_str!("../../../data/vehicles/nissan_leaf_2013.toml"),
+    ),
+    (
+        "seed002_pmsm_car",
+        include_str!("../../../data/vehicles/seed002_pmsm_car.toml"),
+    ),
+    (
+        "tesla_model3_rwd",
+        include_str!("../../../data/vehicles/tesla_model3_rwd.toml"),
+    ),
+    (
+        "vw_ecrafter_leaf",
+        include_str!("../../../data/vehicles/vw_ecrafter_leaf.toml"),
+    ),
 ];
 
 pub fn names() -> impl Iterator<Item = &'static str> {
@@ -23,5 +41,7 @@ pub fn text(name: &str) -> Option<&'static str> {
 /// Bundled names close to `name`, for "did you mean" hints.
 pub fn similar(name: &str) -> Vec<&'static str> {
     let key = name.to_ascii_lowercase();
-    names().filter(|n| strsim::jaro_winkler(n, &key) > 0.8 || n.contains(&key)).collect()
+    names()
+        .filter(|n| strsim::jaro_winkler(n, &key) > 0.8 || n.contains(&key))
+        .collect()
 }

@@ -112,12 +112,26 @@ pub fn load_file(path: &Path, overrides: &Overrides) -> Result<Scenario, Scenari
 
 /// The bundled default scenario.
 pub fn load_default(overrides: &Overrides) -> Result<Scenario, ScenarioError> {
-    load_str("<default scenario>", DEFAULT_SCENARIO, Path::new("."), overrides)
+    load_str(
+        "<default scenario>",
+        DEFAULT_SCENARIO,
+        Path::new("."),
+        overrides,
+    )
 }
 
 /// Load a scenario from text; `file` names it in errors, `base_dir` anchors cycle paths.
-pub fn load_str(file: &str, text: &str, base_dir: &Path, overrides: &Overrides) -> Result<Scenario, ScenarioError> {
-    let ctx = Ctx { file, text, preset: None };
+pub fn load_str(
+    file: &str,
+    text: &str,
+    base_dir: &Path,
+    overrides: &Overrides,
+) -> Result<Scenario, ScenarioError> {
+    let ctx = Ctx {
+        file,
+        text,
+        preset: None,
+    };
     let mut table: toml::Table = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
         ctx.err(line, column, None, e.message().trim().to_string())
@@ -135,25 +149,42 @@ pub fn load_str(file: &str, text: &str, base_dir: &Path, overrides: &Overrides) 
     table.insert("vehicle".into(), vehicle);
     let ctx = Ctx { preset, ..ctx };
 
-    let doc: ScenarioDoc = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-        let path = e.path().to_string();
-        let message = with_suggestion(&e.inner().to_string());
-        let path = if path == "." { String::new() } else { path };
-        let path = match unknown_name(&message) {
-            Some(name) if !path.ends_with(&name) => {
-                if path.is_empty() { name } else { format!("{path}.{name}") }
-            }
-            _ => path,
-        };
-        ctx.at(&path, message)
-    })?;
+    let doc: ScenarioDoc =
+        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let path = e.path().to_string();
+            let message = with_suggestion(&e.inner().to_string());
+            let path = if path == "." { String::new() } else { path };
+            let path = match unknown_name(&message) {
+                Some(name) if !path.ends_with(&name) => {
+                    if path.is_empty() {
+                        name
+                    } else {
+                        format!("{path}.{name}")
+                    }
+                }
+                _ => path,
+            };
+            ctx.at(&path, message)
+        })?;
 
-    doc.vehicle.validate().map_err(|e| ctx.at(&format!("vehicle.{}", e.field), e.message))?;
-    doc.environment.validate().map_err(|e| ctx.at(&format!("environment.{}", e.field), e.message))?;
-    doc.options.validate().map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
+    doc.vehicle
+        .validate()
+        .map_err(|e| ctx.at(&format!("vehicle.{}", e.field), e.message))?;
+    doc.environment
+        .validate()
+        .map_err(|e| ctx.at(&format!("environment.{}", e.field), e.message))?;
+    doc.options
+        .validate()
+        .map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
     let cycle = cycles::resolve(&doc.cycle, &cycle_base).map_err(|e| match e {
         CycleFileError::File { .. } if overrides.cycle.is_none() => ctx.at("cycle", e.to_string()),
-        _ => ScenarioError { file: file.to_string(), line: None, column: None, field: Some("cycle".into()), message: e.to_string() },
+        _ => ScenarioError {
+            file: file.to_string(),
+            line: None,
+            column: None,
+            field: Some("cycle".into()),
+            message: e.to_string(),
+        },
     })?;
     Ok(Scenario {
         name: doc.name,
@@ -167,7 +198,10 @@ pub fn load_str(file: &str, text: &str, base_dir: &Path, overrides: &Overrides) 
 
 /// A vehicle preset by name, parsed and validated.
 pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
-    let text = format!("cycle = \"udds\"\nvehicle = {}\n", toml::Value::String(name.to_string()));
+    let text = format!(
+        "cycle = \"udds\"\nvehicle = {}\n",
+        toml::Value::String(name.to_string())
+    );
     load_str("<preset>", &text, Path::new("."), &Overrides::default()).map(|s| s.vehicle)
 }
 
@@ -179,8 +213,20 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    fn err(&self, line: Option<usize>, column: Option<usize>, field: Option<String>, message: String) -> ScenarioError {
-        ScenarioError { file: self.file.to_string(), line, column, field, message }
+    fn err(
+        &self,
+        line: Option<usize>,
+        column: Option<usize>,
+        field: Option<String>,
+        message: String,
+    ) -> ScenarioError {
+        ScenarioError {
+            file: self.file.to_string(),
+            line,
+            column,
+            field,
+            message,
+        }
     }
 
     /// An error at a dotted path: in the scenario when the key is written there,
@@ -201,7 +247,10 @@ impl Ctx<'_> {
                 if n == psegs.len() {
                     let (l, c) = line_col(ptext, span.start);
                     return ScenarioError {
-                        file: format!("{} (vehicle preset `{name}`, data/vehicles/{name}.toml)", self.file),
+                        file: format!(
+                            "{} (vehicle preset `{name}`, data/vehicles/{name}.toml)",
+                            self.file
+                        ),
                         line: Some(l),
                         column: Some(c),
                         field,
@@ -234,11 +283,25 @@ fn resolve_vehicle(
         toml::Value::Table(mut t) => match t.remove("preset") {
             Some(toml::Value::String(s)) => (Some(s), t),
             Some(other) => {
-                return Err(ctx.at("vehicle.preset", format!("expected a preset name (a string), found {}", other.type_str())))
+                return Err(ctx.at(
+                    "vehicle.preset",
+                    format!(
+                        "expected a preset name (a string), found {}",
+                        other.type_str()
+                    ),
+                ))
             }
             None => (None, t),
         },
-        other => return Err(ctx.at("vehicle", format!("expected a preset name or a table, found {}", other.type_str()))),
+        other => {
+            return Err(ctx.at(
+                "vehicle",
+                format!(
+                    "expected a preset name or a table, found {}",
+                    other.type_str()
+                ),
+            ))
+        }
     };
     let Some(name) = name else {
         return Ok((toml::Value::Table(overrides), None));
@@ -246,16 +309,34 @@ fn resolve_vehicle(
     let Some(text) = presets::text(&name) else {
         let similar = presets::similar(&name);
         let hint = if similar.is_empty() {
-            format!("available: {}", presets::names().collect::<Vec<_>>().join(", "))
+            format!(
+                "available: {}",
+                presets::names().collect::<Vec<_>>().join(", ")
+            )
         } else {
-            format!("did you mean {}?", similar.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(" or "))
+            format!(
+                "did you mean {}?",
+                similar
+                    .iter()
+                    .map(|s| format!("`{s}`"))
+                    .collect::<Vec<_>>()
+                    .join(" or ")
+            )
         };
-        let path = if ctx.text.contains("preset") { "vehicle.preset" } else { "vehicle" };
+        let path = if ctx.text.contains("preset") {
+            "vehicle.preset"
+        } else {
+            "vehicle"
+        };
         return Err(ctx.at(path, format!("unknown vehicle preset `{name}`; {hint}")));
     };
-    let mut base: toml::Table = toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled preset {name}: {e}"));
+    let mut base: toml::Table =
+        toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled preset {name}: {e}"));
     merge(&mut base, overrides);
-    let canonical = presets::names().find(|n| presets::text(n) == Some(text)).unwrap_or("").to_string();
+    let canonical = presets::names()
+        .find(|n| presets::text(n) == Some(text))
+        .unwrap_or("")
+        .to_string();
     Ok((toml::Value::Table(base), Some((canonical, text))))
 }
 
@@ -286,7 +367,9 @@ fn with_suggestion(message: &str) -> String {
     } else {
         return message.to_string();
     };
-    let Some((got, tail)) = rest.split_once('`') else { return message.to_string() };
+    let Some((got, tail)) = rest.split_once('`') else {
+        return message.to_string();
+    };
     let expected: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
     let best = expected
         .iter()

@@ -1,0 +1,255 @@
+//! The real `tractive` binary, as a user runs it.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn tractive(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tractive"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tractive-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn run_with_no_arguments_runs_the_default_scenario() {
+    let o = tractive(&["run"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.starts_with("tesla_model3_rwd on udds"), "{out}");
+    assert!(out.contains("Wh/km"));
+}
+
+#[test]
+fn run_writes_timeseries_and_summary() {
+    let dir = temp_dir("out");
+    let o = tractive(&[
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--cycle",
+        "ece15",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in [
+        "time_s",
+        "target_speed_kmh",
+        "speed_kmh",
+        "acceleration_mps2",
+        "distance_m",
+        "grade_pct",
+        "force_rolling_n",
+        "force_aero_n",
+        "force_grade_n",
+        "force_inertia_n",
+        "wheel_torque_nm",
+        "wheel_speed_rpm",
+        "motor_torque_nm",
+        "motor_speed_rpm",
+        "motor_elec_power_w",
+        "motor_loss_w",
+        "battery_current_a",
+        "battery_voltage_v",
+        "battery_power_w",
+        "battery_loss_w",
+        "soc_pct",
+        "regen_power_w",
+        "friction_brake_power_w",
+        "aux_power_w",
+    ] {
+        assert!(header.contains(&col), "missing column {col}");
+    }
+    assert_eq!(csv.lines().count(), 197, "header + 196 samples");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "distance_km",
+        "battery_energy_out_kwh",
+        "battery_energy_in_kwh",
+        "battery_net_energy_kwh",
+        "energy_wh_per_km",
+        "final_soc",
+        "friction_brake_energy_kwh",
+        "aux_energy_kwh",
+        "max_speed_deficit_kmh",
+        "motor_loss_kwh",
+        "inverter_loss_kwh",
+        "driveline_loss_kwh",
+        "battery_loss_kwh",
+    ] {
+        assert!(
+            json.get(key).and_then(|v| v.as_f64()).is_some(),
+            "summary lacks {key}"
+        );
+    }
+    assert_eq!(json["cycle"], "ece15");
+    // No temporary files left behind.
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn json_summary_equals_the_written_file() {
+    let dir = temp_dir("json");
+    let o = tractive(&["run", "--json", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert_eq!(
+        stdout(&o),
+        std::fs::read_to_string(dir.join("summary.json")).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cycles_list_and_show() {
+    let o = tractive(&["cycles", "list"]);
+    assert!(o.status.success());
+    let out = stdout(&o);
+    assert_eq!(out.lines().count(), 23, "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("udds ") && l.contains("11.990")),
+        "{out}"
+    );
+    let o = tractive(&["cycles", "show", "hwfet"]);
+    let out = stdout(&o);
+    assert!(
+        out.contains("16.5065 km") && out.contains("96.40 km/h"),
+        "{out}"
+    );
+    let o = tractive(&["cycles", "show", "udds", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["stops"], 17);
+}
+
+#[test]
+fn cycles_show_reads_a_csv_file() {
+    let dir = temp_dir("csv");
+    let f = dir.join("c.csv");
+    std::fs::write(
+        &f,
+        "time_s,speed_mps,elevation_m\n0,0,100\n10,10,100\n20,10,105\n30,0,105\n",
+    )
+    .unwrap();
+    let o = tractive(&["cycles", "show", f.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("elevation gain              5.0 m"),
+        "{}",
+        stdout(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn vehicles_list_and_show() {
+    let out = stdout(&tractive(&["vehicles", "list"]));
+    for name in [
+        "bradley_muev",
+        "vw_ecrafter_leaf",
+        "bench_light_ev",
+        "seed002_pmsm_car",
+        "tesla_model3_rwd",
+        "nissan_leaf_2013",
+    ] {
+        assert!(out.contains(name), "{name} missing from\n{out}");
+    }
+    let out = stdout(&tractive(&["vehicles", "show", "bench_light_ev"]));
+    assert!(out.contains("wheel_radius_m = 0.278"), "{out}");
+    let o = tractive(&["vehicles", "show", "tesla"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("did you mean tesla_model3_rwd?"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn bad_input_gives_a_located_error_and_no_panic() {
+    let dir = temp_dir("bad");
+    let cases: Vec<(String, &str)> = vec![
+        (
+            "cycle = \"udds\"\n[vehicle]\npreset = \"bench_light_ev\"\nmass_kg = -1\n".into(),
+            "bad.toml:4:1: vehicle.mass_kg: -1 is out of range",
+        ),
+        (
+            "cycle = \"udds\"\nvehicle = \"bench_light_ev\"\n[options]\ntrace_tol = 1\n".into(),
+            "did you mean `trace_tolerance_kmh`?",
+        ),
+        ("\u{0}\u{1}garbage[[[".into(), "bad.toml:1:"),
+        (
+            "cycle = \"missing.csv\"\nvehicle = \"bench_light_ev\"\n".into(),
+            "missing.csv: not a bundled cycle and no such file",
+        ),
+    ];
+    for (text, expect) in cases {
+        let f = dir.join("bad.toml");
+        std::fs::write(&f, &text).unwrap();
+        let o = tractive(&["run", f.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{text}");
+        let err = stderr(&o);
+        assert!(err.contains(expect), "expected '{expect}' in: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    for args in [
+        vec!["run", "/nonexistent/s.toml"],
+        vec!["run", "--cycle", "nope"],
+        vec!["run", "--vehicle", "nope"],
+        vec!["cycles", "show", "/dev/null"],
+        vec!["run", "--out", "/proc/forbidden"],
+    ] {
+        let o = tractive(&args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert!(
+            stderr(&o).starts_with("error: "),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+        assert!(!stderr(&o).contains("panicked"));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_closed_pipe_is_not_a_panic() {
+    use std::io::Read;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tractive"))
+        .args(["cycles", "list"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    child.wait().unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+}

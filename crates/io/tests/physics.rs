@@ -1,0 +1,368 @@
+//! Physics invariants and closed-form reference cases, over the real presets.
+
+use tractive_core::battery::CellModel;
+use tractive_core::road_load::RoadLoad;
+use tractive_core::units::{G, J_PER_KWH};
+use tractive_core::vehicle::RotatingInertia;
+use tractive_core::{simulate, Cycle, Environment, SimOptions, SimResult, VehicleParams};
+use tractive_io::{cycles, presets};
+
+fn preset(name: &str) -> VehicleParams {
+    tractive_io::preset(name).unwrap()
+}
+
+fn run(v: &VehicleParams, env: &Environment, c: &Cycle) -> SimResult {
+    simulate(v, env, c, &SimOptions::default()).unwrap()
+}
+
+fn col<'a>(r: &'a SimResult, name: &str) -> &'a [f64] {
+    r.timeseries.as_ref().unwrap().column(name).unwrap()
+}
+
+/// The invariants every run must satisfy.
+fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
+    let s = &r.summary;
+    let label = format!("{} on {}", v.name, c.name);
+    // Energy balance: battery terminal energy = road load + every loss + aux +
+    // friction brakes + change in kinetic and potential energy. 1e-6 relative
+    // is far above f64 rounding over ~2000 steps (~1e-13) and far below any
+    // modelling term, so a missing or double-counted flow fails it.
+    let parts = s.rolling_resistance_energy_kwh
+        + s.aero_drag_energy_kwh
+        + s.motor_loss_kwh
+        + s.inverter_loss_kwh
+        + s.driveline_loss_kwh
+        + s.aux_energy_kwh
+        + s.friction_brake_energy_kwh
+        + s.kinetic_energy_change_kwh
+        + s.potential_energy_change_kwh;
+    let scale = s.battery_energy_out_kwh + s.battery_energy_in_kwh;
+    assert!(
+        (s.battery_net_energy_kwh - parts).abs() <= 1e-6 * scale.max(1e-9),
+        "{label}: battery {} kWh vs accounted {parts} kWh",
+        s.battery_net_energy_kwh
+    );
+    // Kinetic energy change from the end speeds alone (independent of the step sums).
+    let speed = col(r, "speed_kmh");
+    let v0 = speed[0] / 3.6;
+    let v1 = speed[speed.len() - 1] / 3.6;
+    let dke = 0.5 * v.effective_mass_kg() * (v1 * v1 - v0 * v0) / J_PER_KWH;
+    assert!(
+        (s.kinetic_energy_change_kwh - dke).abs() <= 1e-9 * (1.0 + dke.abs()),
+        "{label}: KE {dke}"
+    );
+    // The wheels: traction minus regeneration at the wheel equals road work.
+    let wheel =
+        s.wheel_traction_energy_kwh - s.wheel_regen_energy_kwh - s.friction_brake_energy_kwh;
+    let road = s.rolling_resistance_energy_kwh
+        + s.aero_drag_energy_kwh
+        + s.kinetic_energy_change_kwh
+        + s.potential_energy_change_kwh;
+    assert!(
+        (wheel - road).abs() <= 1e-6 * scale.max(1e-9),
+        "{label}: wheel {wheel} vs road {road}"
+    );
+    // Chemical energy: terminal energy plus I^2R equals OCV x I integrated.
+    let ts = r.timeseries.as_ref().unwrap();
+    let (i, ocv, p, loss) = (
+        ts.column("battery_current_a").unwrap(),
+        ts.column("battery_ocv_v").unwrap(),
+        ts.column("battery_power_w").unwrap(),
+        ts.column("battery_loss_w").unwrap(),
+    );
+    for k in 1..i.len() {
+        assert!(
+            (ocv[k] * i[k] - loss[k] - p[k]).abs() <= 1e-6 * p[k].abs().max(1.0),
+            "{label}: step {k}"
+        );
+    }
+    // No power from nothing: every loss and brake term is non-negative.
+    for name in [
+        "motor_loss_w",
+        "inverter_loss_w",
+        "driveline_loss_w",
+        "battery_loss_w",
+        "friction_brake_power_w",
+        "regen_power_w",
+    ] {
+        assert!(
+            col(r, name).iter().all(|x| *x >= -1e-9),
+            "{label}: negative {name}"
+        );
+    }
+    // SOC stays in [soc_min, soc_max] (aux loads may draw slightly below soc_min, never above max).
+    let b = &v.battery;
+    for soc in col(r, "soc_pct") {
+        assert!(
+            *soc <= 100.0 * b.soc_max.max(b.initial_soc) + 1e-9,
+            "{label}: SOC {soc}"
+        );
+        assert!(*soc >= 100.0 * b.soc_min - 1.0, "{label}: SOC {soc}");
+    }
+    // Coulomb counting agrees with the charge totals.
+    let cap_ah = b.capacity_c() / 3600.0;
+    let expect = b.initial_soc - (s.charge_out_ah - s.charge_in_ah) / cap_ah;
+    assert!(
+        (s.final_soc - expect).abs() < 1e-9,
+        "{label}: SOC {} vs {expect}",
+        s.final_soc
+    );
+    // Regeneration never exceeds the charge limits.
+    if let Some(max_i) = b.max_charge_current_a {
+        assert!(
+            i.iter().all(|x| *x >= -max_i * (1.0 + 1e-9)),
+            "{label}: charge current over {max_i} A"
+        );
+    }
+    if let Some(max_p) = b.max_charge_power_w {
+        assert!(
+            p.iter().all(|x| *x >= -max_p * (1.0 + 1e-9)),
+            "{label}: charge power over {max_p} W"
+        );
+    }
+    // Never faster than the trace.
+    let target = col(r, "target_speed_kmh");
+    assert!(
+        speed.iter().zip(target).all(|(a, t)| *a <= *t + 1e-9),
+        "{label}: ahead of trace"
+    );
+    assert!(s.max_speed_deficit_kmh >= 0.0 && s.distance_lost_km >= -1e-12);
+    assert!(s.battery_saturated_steps == 0, "{label}: battery saturated");
+}
+
+#[test]
+fn energy_balance_closes_on_every_preset_and_cycle() {
+    let env = Environment::default();
+    for name in presets::names() {
+        let v = preset(name);
+        for cname in cycles::bundled_names() {
+            let c = cycles::bundled(cname).unwrap();
+            check_invariants(&v, &c, &run(&v, &env, &c));
+        }
+    }
+}
+
+#[test]
+fn energy_balance_closes_with_grade_wind_and_cold_air() {
+    let env = Environment {
+        ambient_temp_k: 263.15,
+        altitude_m: 1500.0,
+        headwind_mps: 5.0,
+        ..Default::default()
+    };
+    let base = cycles::bundled("wltc_class3b").unwrap();
+    // A rolling road: elevation as a sine of distance, +-30 m.
+    let d = tractive_core::cycle::cumulative_distance(&base.time_s, &base.speed_mps);
+    let h: Vec<f64> = d.iter().map(|x| 30.0 * (x / 1500.0).sin()).collect();
+    let hilly = base.clone().with_elevation(&h).unwrap();
+    for name in presets::names() {
+        let v = preset(name);
+        let r = run(&v, &env, &hilly);
+        check_invariants(&v, &hilly, &r);
+        // A vehicle that follows the trace climbs exactly the profile's net height.
+        if r.summary.distance_lost_km.abs() < 1e-12 {
+            let dpe = v.total_mass_kg() * G * (h[h.len() - 1] - h[0]) / J_PER_KWH;
+            assert!(
+                (r.summary.potential_energy_change_kwh - dpe).abs() < 1e-9,
+                "{name}: PE {dpe}"
+            );
+        }
+    }
+}
+
+/// A full battery on a long steep descent: no regeneration is allowed, so the
+/// friction brakes hold the trace, and the run finishes.
+#[test]
+fn full_battery_on_a_steep_downhill_finishes_on_the_friction_brakes() {
+    let mut v = preset("nissan_leaf_2013");
+    v.battery.initial_soc = 1.0;
+    let c = cycles::bundled("udds").unwrap();
+    let env = Environment {
+        grade_pct: Some(-8.0),
+        ..Default::default()
+    };
+    let r = run(&v, &env, &c);
+    check_invariants(&v, &c, &r);
+    assert_eq!(r.summary.battery_energy_in_kwh, 0.0);
+    assert!(r.summary.friction_brake_energy_kwh > 1.0);
+    assert_eq!(r.summary.max_speed_deficit_kmh, 0.0);
+    // Falling 8 % over 12 km releases m g h of potential energy.
+    let h = 11990.2 * 0.08 / (1.0f64 + 0.0064).sqrt();
+    assert!(
+        (r.summary.potential_energy_change_kwh + v.total_mass_kg() * G * h / J_PER_KWH).abs()
+            < 1e-3
+    );
+}
+
+/// A motor far too small for the cycle: the vehicle falls behind, reports it, and finishes.
+#[test]
+fn undersized_motor_falls_behind_and_reports_the_shortfall() {
+    let mut v = preset("nissan_leaf_2013");
+    v.motor.peak_power_w = 8e3;
+    let c = cycles::bundled("us06").unwrap();
+    let r = run(&v, &Environment::default(), &c);
+    check_invariants(&v, &c, &r);
+    let s = &r.summary;
+    assert!(
+        s.max_speed_deficit_kmh > 20.0,
+        "{}",
+        s.max_speed_deficit_kmh
+    );
+    assert!(s.time_below_trace_s > 100.0);
+    assert!(s.distance_lost_km > 1.0);
+    assert!(s.time_motor_limited_s > 100.0);
+    assert!((s.trace_distance_km - s.distance_km - s.distance_lost_km).abs() < 1e-12);
+    // Where it is limited, the motor runs on its power envelope.
+    let p = col(&r, "motor_mech_power_w");
+    assert!(p.iter().cloned().fold(0.0, f64::max) <= 8e3 * (1.0 + 1e-9));
+}
+
+/// A hill the motor cannot climb: the vehicle stops and stays, the run finishes.
+#[test]
+fn impossible_hill_stops_the_vehicle_without_aborting() {
+    let mut v = preset("bench_light_ev");
+    v.motor.peak_torque_nm = 20.0;
+    let c = cycles::bundled("ece15").unwrap();
+    let env = Environment {
+        grade_pct: Some(40.0),
+        ..Default::default()
+    };
+    let r = run(&v, &env, &c);
+    check_invariants(&v, &c, &r);
+    assert!(r.summary.distance_km < 0.05, "{}", r.summary.distance_km);
+    assert!(r.summary.max_speed_deficit_kmh > 45.0);
+}
+
+/// An empty battery: no traction power below soc_min; the vehicle coasts and the run finishes.
+#[test]
+fn empty_battery_gives_no_traction() {
+    let mut v = preset("bradley_muev");
+    v.battery.initial_soc = v.battery.soc_min;
+    v.regen.enabled = false;
+    let c = cycles::bundled("ece15").unwrap();
+    let r = run(&v, &Environment::default(), &c);
+    assert_eq!(r.summary.distance_km, 0.0);
+    assert!(r.summary.time_battery_limited_s > 100.0, "{:?}", r.summary);
+}
+
+/// Constant speed on the flat: the wheel force is crr m g + 1/2 rho cd A v^2,
+/// and the battery power follows by hand through driveline, motor, inverter,
+/// aux and the Rint quadratic.
+#[test]
+fn constant_speed_matches_hand_computed_road_load() {
+    let v = preset("seed002_pmsm_car");
+    let speed = 25.0; // m/s
+    let n = 101;
+    let c = Cycle::new("const", (0..n).map(|i| i as f64).collect(), vec![speed; n]).unwrap();
+    let env = Environment::default();
+    let r = run(&v, &env, &c);
+    let RoadLoad::Physical {
+        crr,
+        cd,
+        frontal_area_m2,
+    } = v.road_load
+    else {
+        panic!()
+    };
+    let m = v.total_mass_kg();
+    let rho = env.air_density();
+    let f = crr * m * G + 0.5 * rho * cd * frontal_area_m2 * speed * speed;
+    let wheel = col(&r, "wheel_force_n");
+    assert!((wheel[50] - f).abs() < 1e-9 * f, "{} vs {f}", wheel[50]);
+
+    let dl = &v.driveline;
+    let w_wheel = speed / v.wheel_radius_m;
+    let t_motor = f * v.wheel_radius_m / (dl.gear_ratio * dl.efficiency) + dl.coulomb_torque_nm;
+    let w_motor = w_wheel * dl.gear_ratio;
+    let tractive_core::motor::MotorLosses::Polynomial {
+        kc_w_per_nm2,
+        ki_w_per_rad_s,
+        kw_w_per_rad3_s3,
+        c_w,
+    } = v.motor.losses
+    else {
+        panic!()
+    };
+    let loss = kc_w_per_nm2 * t_motor * t_motor
+        + ki_w_per_rad_s * w_motor
+        + kw_w_per_rad3_s3 * w_motor.powi(3)
+        + c_w;
+    let p_bus = (t_motor * w_motor + loss) / v.motor.inverter_efficiency + v.aux_power_w();
+    let p = col(&r, "battery_power_w");
+    assert!((p[1] - p_bus).abs() < 1e-9 * p_bus, "{} vs {p_bus}", p[1]);
+    // Rint: P = (OCV - I R) I at the first step's OCV.
+    let CellModel::Rint(cell) = &v.battery.cell;
+    let ocv = v.battery.ocv(&v.battery.initial_state());
+    let rp = cell.r_discharge_ohm * v.battery.cells_in_series as f64
+        / v.battery.cells_in_parallel as f64;
+    let i = (ocv - (ocv * ocv - 4.0 * rp * p_bus).sqrt()) / (2.0 * rp);
+    assert!((col(&r, "battery_current_a")[1] - i).abs() < 1e-9 * i);
+}
+
+/// Coasting with no powertrain on coast-down coefficients: m dv/dt = -(A + C v^2),
+/// v(t) = sqrt(A/C) tan(atan(v0 sqrt(C/A)) - sqrt(A C) t / m).
+/// The engine's step (mean-speed forces, constant acceleration) is second-order
+/// accurate, so the error must fall about 4x when the step halves; at 1 s it is
+/// a few 1e-4 m/s for this case.
+#[test]
+fn coast_down_matches_the_analytic_solution() {
+    let mut v = preset("tesla_model3_rwd");
+    let (a, cc) = (150.0, 0.45);
+    v.road_load = RoadLoad::Coastdown {
+        a_n: a,
+        b_n_per_mps: 0.0,
+        c_n_per_mps2: cc,
+    };
+    v.rotating_inertia = RotatingInertia::MassFactor { factor: 1.0 };
+    v.driveline.coulomb_torque_nm = 0.0;
+    v.motor.max_speed_rad_s = 0.11; // about 1 rpm: no torque at any road speed, a powertrain that is not there
+    v.regen.enabled = false;
+    v.aux_loads.clear();
+    let m = v.total_mass_kg();
+    let v0 = 30.0;
+    let exact = |t: f64| {
+        (a / cc).sqrt() * (((v0 * (cc / a).sqrt()).atan()) - (a * cc).sqrt() * t / m).tan()
+    };
+    let max_err = |dt: f64| {
+        let n = (60.0 / dt).round() as usize + 1;
+        let time: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        // The trace asks to hold 30 m/s; the vehicle cannot, and coasts.
+        let c = Cycle::new("coast", time.clone(), vec![v0; n]).unwrap();
+        let r = run(&v, &Environment::default(), &c);
+        let s = col(&r, "speed_kmh");
+        time.iter()
+            .zip(s)
+            .map(|(t, s)| (s / 3.6 - exact(*t)).abs())
+            .fold(0.0, f64::max)
+    };
+    let e1 = max_err(1.0);
+    let e_half = max_err(0.5);
+    assert!(e1 < 1e-3, "error at 1 s steps: {e1} m/s");
+    let order = (e1 / e_half).log2();
+    assert!(
+        (order - 2.0).abs() < 0.2,
+        "convergence order {order} (errors {e1}, {e_half})"
+    );
+}
+
+/// A stationary vehicle with a constant aux load on a pack with flat OCV:
+/// constant-power discharge, I = (V - sqrt(V^2 - 4 R P)) / 2R, SOC falls as I t / Q.
+#[test]
+fn constant_power_discharge_matches_closed_form() {
+    let mut v = preset("nissan_leaf_2013");
+    let CellModel::Rint(cell) = &mut v.battery.cell;
+    cell.ocv_v = vec![3.7; cell.ocv_soc.len()];
+    v.aux_loads = vec![tractive_core::vehicle::AuxLoad {
+        name: "heater".into(),
+        power_w: 5000.0,
+    }];
+    let n = 3601;
+    let c = Cycle::new("parked", (0..n).map(|i| i as f64).collect(), vec![0.0; n]).unwrap();
+    let r = run(&v, &Environment::default(), &c);
+    let vp: f64 = 3.7 * 96.0;
+    let rp = 0.0015 * 96.0 / 2.0;
+    let i = (vp - (vp * vp - 4.0 * rp * 5000.0).sqrt()) / (2.0 * rp);
+    let q = 66.2 * 3600.0;
+    assert!((r.summary.final_soc - (v.battery.initial_soc - i * 3600.0 / q)).abs() < 1e-12);
+    assert!((r.summary.battery_loss_kwh - i * i * rp * 3600.0 / J_PER_KWH).abs() < 1e-12);
+}

@@ -1,0 +1,196 @@
+//! Scenario files: overrides work, and every kind of bad input is reported
+//! with file, line, column, field and what is allowed.
+
+use std::path::Path;
+
+use tractive_io::{load_str, Overrides, ScenarioError};
+
+fn load(text: &str) -> Result<tractive_io::Scenario, ScenarioError> {
+    load_str("s.toml", text, Path::new("."), &Overrides::default())
+}
+
+fn err(text: &str) -> String {
+    load(text).unwrap_err().to_string()
+}
+
+#[test]
+fn preset_with_overrides_and_environment() {
+    let s = load(
+        "cycle = \"ECE15\"\n[vehicle]\npreset = \"bench_light_ev\"\npayload_kg = 50\n[vehicle.regen]\nenabled = false\n[environment]\ngrade_pct = 3\nair_density_kg_m3 = 1.2\n",
+    )
+    .unwrap();
+    assert_eq!(s.vehicle.payload_kg, 50.0);
+    assert!(!s.vehicle.regen.enabled);
+    assert_eq!(s.vehicle.mass_kg, 200.0);
+    assert_eq!(s.environment.grade_pct, Some(3.0));
+    assert_eq!(s.cycle.name, "ece15");
+    let r = s.run().unwrap();
+    assert_eq!(r.summary.battery_energy_in_kwh, 0.0);
+}
+
+#[test]
+fn the_default_scenario_loads_and_cli_overrides_replace_vehicle_and_cycle() {
+    let s = tractive_io::load_default(&Overrides::default()).unwrap();
+    assert_eq!(s.vehicle.name, "tesla_model3_rwd");
+    assert_eq!(s.cycle.name, "udds");
+    let o = Overrides {
+        vehicle: Some("bradley_muev".into()),
+        cycle: Some("nycc".into()),
+    };
+    let s = tractive_io::load_default(&o).unwrap();
+    assert_eq!(
+        (s.vehicle.name.as_str(), s.cycle.name.as_str()),
+        ("bradley_muev", "nycc")
+    );
+}
+
+#[test]
+fn unknown_key_is_located_and_the_nearest_name_suggested() {
+    let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\nmas_kg = 1200\n")
+        .unwrap_err();
+    assert_eq!((e.line, e.column), (Some(4), Some(1)));
+    assert_eq!(e.field.as_deref(), Some("vehicle.mas_kg"));
+    assert!(e.message.contains("unknown field `mas_kg`"), "{e}");
+    assert!(e.message.ends_with("did you mean `mass_kg`?"), "{e}");
+    let e =
+        err("cycle = \"udds\"\nvehicle = \"nissan_leaf_2013\"\n[environment]\nambient_temp = 5\n");
+    assert!(
+        e.starts_with("s.toml:4:1: environment.ambient_temp: unknown field"),
+        "{e}"
+    );
+    assert!(e.contains("did you mean `ambient_temp_c`?"), "{e}");
+    let e = err("cycle = \"udds\"\nvehicle = \"nissan_leaf_2013\"\ncycles = 3\n");
+    assert!(e.starts_with("s.toml:3:1: cycles: unknown field"), "{e}");
+}
+
+#[test]
+fn wrong_type_is_located() {
+    let e =
+        load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\nmass_kg = \"heavy\"\n")
+            .unwrap_err();
+    assert_eq!((e.line, e.column), (Some(4), Some(1)));
+    assert_eq!(e.field.as_deref(), Some("vehicle.mass_kg"));
+    assert!(e.message.contains("invalid type"), "{e}");
+}
+
+#[test]
+fn out_of_range_values_name_the_allowed_range() {
+    let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\nmass_kg = -5\n")
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "s.toml:4:1: vehicle.mass_kg: -5 is out of range; allowed 1 to 100000"
+    );
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.driveline]\nefficiency = 1.2\n");
+    assert_eq!(e, "s.toml:5:1: vehicle.driveline.efficiency: 1.2 is out of range; allowed greater than 0 up to 1");
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.motor]\ninverter_efficiency = nan\n");
+    assert!(
+        e.contains("vehicle.motor.inverter_efficiency: NaN (not a finite number)"),
+        "{e}"
+    );
+    let e = err(
+        "cycle = \"udds\"\nvehicle = \"nissan_leaf_2013\"\n[environment]\nambient_temp_c = 300\n",
+    );
+    assert_eq!(
+        e,
+        "s.toml:4:1: environment.ambient_temp_c: 300 is out of range; allowed -60 to 70"
+    );
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery]\nsoc_min = 0.5\nsoc_max = 0.4\n");
+    assert!(
+        e.starts_with("s.toml:6:1: vehicle.battery.soc_max: 0.4 is out of range"),
+        "{e}"
+    );
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery.cell]\nocv_v = [3.0, 4.0]\n");
+    assert!(
+        e.contains("vehicle.battery.cell.ocv_v: has 2 values but ocv_soc has 12"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_value_kept_from_the_preset_is_located_in_the_preset() {
+    // soc_min 0.05 comes from the preset; the override makes soc_max fall below it.
+    let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery]\nsoc_max = 0.01\n").unwrap_err();
+    assert_eq!(e.line, Some(5));
+    // min_voltage_v set here makes the preset's max_voltage_v (4.2 V) fall below it.
+    let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery.cell]\nmin_voltage_v = 4.3\n").unwrap_err();
+    assert_eq!(
+        e.field.as_deref(),
+        Some("vehicle.battery.cell.max_voltage_v")
+    );
+    let line = tractive_io::presets::text("nissan_leaf_2013")
+        .unwrap()
+        .lines()
+        .position(|l| l.starts_with("max_voltage_v"))
+        .unwrap()
+        + 1;
+    assert_eq!(e.line, Some(line));
+    assert!(
+        e.file.contains("data/vehicles/nissan_leaf_2013.toml"),
+        "{e}"
+    );
+}
+
+#[test]
+fn wrong_variant_and_missing_pieces() {
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.road_load]\nkind = \"physicl\"\n");
+    assert!(
+        e.contains("unknown variant `physicl`") && e.contains("did you mean `physical`?"),
+        "{e}"
+    );
+    let e = err("cycle = \"udds\"\nvehicle = \"nisan_leaf_2013\"\n");
+    assert!(e.starts_with("s.toml:2:1: vehicle: unknown vehicle preset `nisan_leaf_2013`; did you mean `nissan_leaf_2013`?"), "{e}");
+    let e = err("cycle = \"udds\"\n");
+    assert!(e.contains("vehicle: missing"), "{e}");
+    let e = err("vehicle = \"nissan_leaf_2013\"\n");
+    assert!(e.contains("missing field `cycle`"), "{e}");
+    let e = err("cycle = \"udsd\"\nvehicle = \"nissan_leaf_2013\"\n");
+    assert!(
+        e.starts_with(
+            "s.toml:1:1: cycle: udsd: not a bundled cycle and no such file; did you mean `udds`?"
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn syntax_errors_are_located() {
+    let e = load("cycle = \"udds\"\n[vehicle\npreset = 3\n").unwrap_err();
+    assert_eq!(e.line, Some(2), "{e}");
+    assert!(e.column.is_some());
+}
+
+#[test]
+fn cycle_files_resolve_next_to_the_scenario_and_report_rows() {
+    let dir = std::env::temp_dir().join(format!("tractive-scn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("mine.csv"),
+        "time_s,speed_mph,grade_pct\n0,0,0\n1,10,2\n2,20,2\n3,0,2\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("bad.csv"), "time_s,speed_kmh\n0,0\n1,x\n").unwrap();
+    let ok = dir.join("ok.toml");
+    std::fs::write(
+        &ok,
+        "cycle = \"mine.csv\"\nvehicle = \"nissan_leaf_2013\"\n",
+    )
+    .unwrap();
+    let s = tractive_io::load_file(&ok, &Overrides::default()).unwrap();
+    assert!((s.cycle.speed_mps[2] - 20.0 * 0.44704).abs() < 1e-12);
+    assert!(!s.cycle.grade.is_flat());
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "cycle = \"bad.csv\"\nvehicle = \"nissan_leaf_2013\"\n",
+    )
+    .unwrap();
+    let e = tractive_io::load_file(&bad, &Overrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.csv, line 3, column 'speed_kmh': 'x' is not a number"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
