@@ -168,7 +168,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 );
             } else {
                 say!(out, "cycle                       {}", c.name);
-                say!(out, "samples                     {}", c.time_s.len());
+                say!(out, "samples                     {}", c.len());
                 say!(out, "duration                    {:.0} s", s.duration_s);
                 say!(out, "distance                    {:.4} km", s.distance_km);
                 say!(

@@ -5,7 +5,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::check::{self, Checked, ParamError};
-use crate::interp::lerp_table;
+use crate::interp::{lerp_table, Table};
+use crate::num::{fmax, fmin};
 use crate::units::{serde_ah, serde_kw_opt};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -80,6 +81,8 @@ pub struct RintCell {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BatteryState {
     pub soc: f64,
+    /// Segment of the OCV table the SOC was last found in (a lookup hint only).
+    pub ocv_segment: usize,
 }
 
 /// The most the pack can deliver or accept now, at its terminals, W (both >= 0).
@@ -87,6 +90,119 @@ pub struct BatteryState {
 pub struct PowerLimits {
     pub discharge_w: f64,
     pub charge_w: f64,
+}
+
+/// A pack ready to step: everything a step needs, in pack units, with the
+/// divisions done once. Built by [`BatteryParams::pack`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pack {
+    ocv: Table,
+    r_discharge: f64,
+    r_charge: f64,
+    inv_r_discharge: f64,
+    inv_r_charge: f64,
+    min_voltage_v: f64,
+    max_voltage_v: f64,
+    max_discharge_current_a: f64,
+    max_charge_current_a: f64,
+    max_discharge_power_w: f64,
+    max_charge_power_w: f64,
+    soc_min: f64,
+    soc_max: f64,
+    inv_capacity_c: f64,
+}
+
+impl Pack {
+    /// Open-circuit voltage and resistances now, moving the state's table hint along.
+    #[inline]
+    pub fn now(&self, s: &mut BatteryState) -> PackNow {
+        PackNow {
+            soc: s.soc,
+            ocv: self.ocv.at(s.soc, &mut s.ocv_segment),
+            r_discharge: self.r_discharge,
+            r_charge: self.r_charge,
+        }
+    }
+
+    /// Power limits from current, voltage, power and SOC limits. Discharge power
+    /// is also capped at the maximum-power point OCV^2 / 4R.
+    #[inline]
+    pub fn limits(&self, now: &PackNow) -> PowerLimits {
+        let PackNow {
+            soc,
+            ocv,
+            r_discharge: r_dis,
+            r_charge: r_chg,
+        } = *now;
+        let discharge_w = if soc <= self.soc_min {
+            0.0
+        } else {
+            // Current at V_min, but never past the maximum-power point at OCV / 2.
+            let i = fmin(
+                fmin(fmax(ocv - self.min_voltage_v, 0.0), 0.5 * ocv) * self.inv_r_discharge,
+                self.max_discharge_current_a,
+            );
+            fmin(ocv * i - i * i * r_dis, self.max_discharge_power_w)
+        };
+        let charge_w = if soc >= self.soc_max {
+            0.0
+        } else {
+            let i = fmin(
+                fmax(self.max_voltage_v - ocv, 0.0) * self.inv_r_charge,
+                self.max_charge_current_a,
+            );
+            fmin(ocv * i + i * i * r_chg, self.max_charge_power_w)
+        };
+        PowerLimits {
+            discharge_w,
+            charge_w,
+        }
+    }
+
+    /// Terminal voltage and current for a terminal power `p_w` (positive
+    /// discharging): the root of R I^2 - OCV I + P = 0 nearer to zero current,
+    /// I = (OCV - sqrt(OCV^2 - 4 R P)) / 2R. (The subtraction loses relative
+    /// precision only as 4RP/OCV^2 -> 0: at 1 W on a 350 V pack it is still
+    /// 1e-10; the form keeps a division off the step-to-step SOC chain.)
+    #[inline]
+    pub fn operate(&self, now: &PackNow, p_w: f64) -> BatteryOperating {
+        let ocv = now.ocv;
+        let (r, half_inv_r) = if p_w >= 0.0 {
+            (now.r_discharge, 0.5 * self.inv_r_discharge)
+        } else {
+            (now.r_charge, 0.5 * self.inv_r_charge)
+        };
+        let disc = ocv * ocv - 4.0 * r * p_w;
+        let (current, saturated) = if disc >= 0.0 {
+            ((ocv - disc.sqrt()) * half_inv_r, false)
+        } else {
+            (ocv * half_inv_r, true)
+        };
+        BatteryOperating {
+            current_a: current,
+            terminal_v: ocv - current * r,
+            ocv_v: ocv,
+            loss_w: current * current * r,
+            saturated,
+        }
+    }
+
+    /// Coulomb counting over `dt` at constant current.
+    #[inline]
+    pub fn update(&self, s: &mut BatteryState, current_a: f64, dt: f64) {
+        s.soc -= current_a * dt * self.inv_capacity_c;
+    }
+}
+
+/// The pack's state-dependent electrical values at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackNow {
+    pub soc: f64,
+    /// Pack open-circuit voltage, V.
+    pub ocv: f64,
+    /// Pack resistance while discharging and while charging, ohm.
+    pub r_discharge: f64,
+    pub r_charge: f64,
 }
 
 /// The pack's operating point for one step.
@@ -118,6 +234,7 @@ impl BatteryParams {
     pub fn initial_state(&self) -> BatteryState {
         BatteryState {
             soc: self.initial_soc,
+            ocv_segment: 0,
         }
     }
 
@@ -129,7 +246,6 @@ impl BatteryParams {
     }
 
     /// Pack resistances (discharge, charge), ohm.
-    #[inline]
     fn resistances(&self) -> (f64, f64) {
         let c = self.rint();
         let k = self.cells_in_series as f64 / self.cells_in_parallel as f64;
@@ -144,74 +260,38 @@ impl BatteryParams {
         (0..n)
             .map(|i| {
                 let soc = self.soc_min + span * (i as f64 + 0.5) / n as f64;
-                self.ocv(&BatteryState { soc }) * q * span / n as f64
+                self.ocv(&BatteryState {
+                    soc,
+                    ocv_segment: 0,
+                }) * q
+                    * span
+                    / n as f64
             })
             .sum()
     }
 
-    /// Power limits from current, voltage, power and SOC limits. Discharge power
-    /// is also capped at the maximum-power point OCV^2 / 4R.
-    #[inline]
-    pub fn limits(&self, s: &BatteryState) -> PowerLimits {
+    /// The pack prepared for a run: pack-level voltages, resistances and
+    /// limits with their reciprocals, computed once.
+    pub fn pack(&self) -> Pack {
         let c = self.rint();
         let ns = self.cells_in_series as f64;
-        let (r_dis, r_chg) = self.resistances();
-        let ocv = self.ocv(s);
-
-        let discharge_w = if s.soc <= self.soc_min {
-            0.0
-        } else {
-            let mut i = (ocv - c.min_voltage_v * ns).max(0.0) / r_dis;
-            i = i.min(ocv / (2.0 * r_dis));
-            if let Some(lim) = self.max_discharge_current_a {
-                i = i.min(lim);
-            }
-            let p = ocv * i - i * i * r_dis;
-            self.max_discharge_power_w.map_or(p, |lim| p.min(lim))
-        };
-        let charge_w = if s.soc >= self.soc_max {
-            0.0
-        } else {
-            let mut i = (c.max_voltage_v * ns - ocv).max(0.0) / r_chg;
-            if let Some(lim) = self.max_charge_current_a {
-                i = i.min(lim);
-            }
-            let p = ocv * i + i * i * r_chg;
-            self.max_charge_power_w.map_or(p, |lim| p.min(lim))
-        };
-        PowerLimits {
-            discharge_w,
-            charge_w,
+        let (r_discharge, r_charge) = self.resistances();
+        Pack {
+            ocv: Table::new(&c.ocv_soc, &c.ocv_v, ns),
+            r_discharge,
+            r_charge,
+            inv_r_discharge: 1.0 / r_discharge,
+            inv_r_charge: 1.0 / r_charge,
+            min_voltage_v: c.min_voltage_v * ns,
+            max_voltage_v: c.max_voltage_v * ns,
+            max_discharge_current_a: self.max_discharge_current_a.unwrap_or(f64::INFINITY),
+            max_charge_current_a: self.max_charge_current_a.unwrap_or(f64::INFINITY),
+            max_discharge_power_w: self.max_discharge_power_w.unwrap_or(f64::INFINITY),
+            max_charge_power_w: self.max_charge_power_w.unwrap_or(f64::INFINITY),
+            soc_min: self.soc_min,
+            soc_max: self.soc_max,
+            inv_capacity_c: 1.0 / self.capacity_c(),
         }
-    }
-
-    /// Terminal voltage and current for a terminal power `p_w` (positive
-    /// discharging): the root of R I^2 - OCV I + P = 0 nearer to zero current.
-    #[inline]
-    pub fn operate(&self, s: &BatteryState, p_w: f64) -> BatteryOperating {
-        let ocv = self.ocv(s);
-        let (r_dis, r_chg) = self.resistances();
-        let r = if p_w >= 0.0 { r_dis } else { r_chg };
-        let disc = ocv * ocv - 4.0 * r * p_w;
-        let (current, saturated) = if disc >= 0.0 {
-            // 2P / (OCV + sqrt(disc)) is the same root without cancellation at small P.
-            (2.0 * p_w / (ocv + disc.sqrt()), false)
-        } else {
-            (ocv / (2.0 * r), true)
-        };
-        BatteryOperating {
-            current_a: current,
-            terminal_v: ocv - current * r,
-            ocv_v: ocv,
-            loss_w: current * current * r,
-            saturated,
-        }
-    }
-
-    /// Coulomb counting over `dt` at constant current.
-    #[inline]
-    pub fn update(&self, s: &mut BatteryState, current_a: f64, dt: f64) {
-        s.soc -= current_a * dt / self.capacity_c();
     }
 
     pub fn validate(&self) -> Checked {
@@ -270,12 +350,8 @@ impl RintCell {
         check::in_range("r_charge_ohm", self.r_charge_ohm, 1e-6, 10.0)?;
         check::breakpoints("ocv_soc", &self.ocv_soc, 2)?;
         check::same_len("ocv_v", self.ocv_v.len(), self.ocv_soc.len(), "ocv_soc")?;
-        for (i, &s) in self.ocv_soc.iter().enumerate() {
-            check::in_range(&format!("ocv_soc[{i}]"), s, 0.0, 1.0)?;
-        }
-        for (i, &v) in self.ocv_v.iter().enumerate() {
-            check::in_range(&format!("ocv_v[{i}]"), v, 0.01, 1000.0)?;
-        }
+        check::all_in_range("ocv_soc", &self.ocv_soc, 0.0, 1.0)?;
+        check::all_in_range("ocv_v", &self.ocv_v, 0.01, 1000.0)?;
         check::in_range("min_voltage_v", self.min_voltage_v, 0.0, 1000.0)?;
         check::in_range(
             "max_voltage_v",
@@ -325,9 +401,10 @@ mod tests {
     #[test]
     fn power_balances_at_the_terminals() {
         let b = pack();
-        let s = b.initial_state();
+        let pack = b.pack();
+        let now = pack.now(&mut b.initial_state());
         for p in [-30e3, -1.0, 0.0, 1.0, 50e3, 150e3] {
-            let op = b.operate(&s, p);
+            let op = pack.operate(&now, p);
             assert!((op.terminal_v * op.current_a - p).abs() < 1e-6 * p.abs().max(1.0));
             assert!((op.ocv_v * op.current_a - op.loss_w - p).abs() < 1e-6 * p.abs().max(1.0));
         }
@@ -336,15 +413,19 @@ mod tests {
     #[test]
     fn limits_follow_current_and_voltage() {
         let b = pack();
-        let s = b.initial_state();
+        let mut s = b.initial_state();
         let ocv = b.ocv(&s); // 100 * (3.4 + 0.8 * 0.7) = 396 V
         assert!((ocv - 396.0).abs() < 1e-9);
-        let l = b.limits(&s);
+        let pack = b.pack();
+        let l = pack.limits(&pack.now(&mut s));
         // 400 A at 0.1 ohm pack: 396*400 - 400^2*0.1
         assert!((l.discharge_w - (396.0 * 400.0 - 16000.0)).abs() < 1e-6);
         assert!((l.charge_w - 30e3).abs() < 1e-9);
-        let empty = BatteryState { soc: 0.1 };
-        assert_eq!(b.limits(&empty).discharge_w, 0.0);
+        let mut empty = BatteryState {
+            soc: 0.1,
+            ocv_segment: 0,
+        };
+        assert_eq!(pack.limits(&pack.now(&mut empty)).discharge_w, 0.0);
     }
 
     #[test]
@@ -352,10 +433,14 @@ mod tests {
         // 60 Ah pack at 30 A: 2 h from full to empty.
         let mut b = pack();
         b.soc_min = 0.0;
-        let mut s = BatteryState { soc: 1.0 };
+        let pack = b.pack();
+        let mut s = BatteryState {
+            soc: 1.0,
+            ocv_segment: 0,
+        };
         let mut t = 0.0;
         while s.soc > 1e-12 {
-            b.update(&mut s, 30.0, 1.0);
+            pack.update(&mut s, 30.0, 1.0);
             t += 1.0;
         }
         assert_eq!(t, 7200.0);

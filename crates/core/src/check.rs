@@ -118,6 +118,26 @@ pub fn breakpoints(field: &str, xs: &[f64], min_len: usize) -> Checked {
     }
 }
 
+/// Every element of `values` within `lo..=hi`; the error names `field[i]`.
+pub fn all_in_range(field: &str, values: &[f64], lo: f64, hi: f64) -> Checked {
+    for (i, &v) in values.iter().enumerate() {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            return in_range(&format!("{field}[{i}]"), v, lo, hi);
+        }
+    }
+    Ok(())
+}
+
+/// Every element an efficiency (`0 < v <= 1`); the error names `field[i]`.
+pub fn all_efficiencies(field: &str, values: &[f64]) -> Checked {
+    for (i, &v) in values.iter().enumerate() {
+        if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+            return efficiency(&format!("{field}[{i}]"), v);
+        }
+    }
+    Ok(())
+}
+
 /// Two arrays that must have the same length.
 pub fn same_len(field: &str, a: usize, b: usize, other: &str) -> Checked {
     if a == b {

@@ -49,13 +49,16 @@ impl GradeProfile {
     }
 }
 
-/// A speed trace sampled at increasing times.
+/// A speed trace sampled at increasing times. Built only through the checked
+/// constructors, so a `Cycle` is always valid (times finite and strictly
+/// increasing, speeds finite and non-negative, at least two samples) and the
+/// engine does not check it again on every run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cycle {
     pub name: String,
-    pub time_s: Vec<f64>,
-    pub speed_mps: Vec<f64>,
-    pub grade: GradeProfile,
+    time_s: Vec<f64>,
+    speed_mps: Vec<f64>,
+    grade: GradeProfile,
 }
 
 /// What is wrong with a trace, by sample index (0-based).
@@ -146,12 +149,29 @@ impl Cycle {
         self.with_grade_per_sample(&grade)
     }
 
-    pub fn with_constant_grade(mut self, grade: f64) -> Self {
-        self.grade = GradeProfile::Constant(grade);
-        self
+    /// Sample times, s.
+    pub fn time_s(&self) -> &[f64] {
+        &self.time_s
     }
 
-    pub fn check(&self) -> Result<(), CycleError> {
+    /// Target speeds, m/s.
+    pub fn speed_mps(&self) -> &[f64] {
+        &self.speed_mps
+    }
+
+    pub fn grade(&self) -> &GradeProfile {
+        &self.grade
+    }
+
+    pub fn len(&self) -> usize {
+        self.time_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.time_s.is_empty()
+    }
+
+    fn check(&self) -> Result<(), CycleError> {
         let n = self.time_s.len();
         if n != self.speed_mps.len() {
             return Err(CycleError::LengthMismatch {

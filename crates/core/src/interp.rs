@@ -37,6 +37,54 @@ pub fn lerp_table(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     ys[i] + w * (ys[i + 1] - ys[i])
 }
 
+/// A piecewise-linear table prepared for repeated lookups of a slowly moving
+/// argument (SOC, distance): slopes computed once, and a segment index kept by
+/// the caller, so a lookup costs a comparison or two and a multiply instead of
+/// a binary search and a division. Edge values are held outside the range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    slopes: Vec<f64>,
+}
+
+impl Table {
+    /// `xs` strictly increasing (checked when params are validated), `ys` as long, `scale` applied to `ys`.
+    pub fn new(xs: &[f64], ys: &[f64], scale: f64) -> Self {
+        let ys: Vec<f64> = ys.iter().map(|y| y * scale).collect();
+        let slopes = xs
+            .windows(2)
+            .zip(ys.windows(2))
+            .map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0]))
+            .collect();
+        Table {
+            xs: xs.to_vec(),
+            ys,
+            slopes,
+        }
+    }
+
+    #[inline]
+    pub fn at(&self, x: f64, cursor: &mut usize) -> f64 {
+        let n = self.xs.len();
+        if n == 1 || x <= self.xs[0] {
+            return self.ys[0];
+        }
+        if x >= self.xs[n - 1] {
+            return self.ys[n - 1];
+        }
+        let mut i = (*cursor).min(n - 2);
+        while x >= self.xs[i + 1] {
+            i += 1;
+        }
+        while x < self.xs[i] {
+            i -= 1;
+        }
+        *cursor = i;
+        self.ys[i] + (x - self.xs[i]) * self.slopes[i]
+    }
+}
+
 /// z(x, y) by bilinear interpolation on a grid stored as rows, `rows[iy][ix]`
 /// (one row per `ys` value): linear along the two bracketing rows, then between
 /// them; edge values held outside the grid.
@@ -68,6 +116,20 @@ mod tests {
         assert_eq!(lerp_table(&xs, &ys, 9.0), 0.0);
         assert_eq!(lerp_table(&xs, &ys, 1.0), 20.0);
         assert_eq!(lerp_table(&xs, &ys, 3.0), 0.0);
+    }
+
+    #[test]
+    fn prepared_table_equals_plain_lookup() {
+        let xs = [0.0, 0.1, 0.5, 0.9, 1.0];
+        let ys = [3.0, 3.4, 3.7, 4.0, 4.2];
+        let t = Table::new(&xs, &ys, 2.0);
+        let mut cursor = 0;
+        for x in [
+            -1.0, 0.0, 0.05, 0.95, 0.3, 0.1, 1.0, 2.0, 0.5, 0.49, 0.0, 0.9,
+        ] {
+            let plain = 2.0 * lerp_table(&xs, &ys, x);
+            assert!((t.at(x, &mut cursor) - plain).abs() < 1e-12, "{x}");
+        }
     }
 
     #[test]

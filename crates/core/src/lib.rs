@@ -16,6 +16,7 @@ pub mod driveline;
 pub mod environment;
 pub mod interp;
 pub mod motor;
+pub mod num;
 pub mod quasi_static;
 pub mod regen;
 pub mod results;

@@ -16,8 +16,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::check::ParamError;
-use crate::cycle::{Cycle, CycleError, GradeProfile};
+use crate::cycle::{Cycle, GradeProfile};
 use crate::environment::Environment;
+use crate::num::{fmax, fmin};
 use crate::results::{Limit, Row, SimResult, Summary, TimeSeries};
 use crate::road_load::RoadLoadCoefficients;
 use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH};
@@ -71,8 +72,6 @@ impl SimOptions {
 pub enum SimError {
     #[error("invalid parameter {0}")]
     Param(#[from] ParamError),
-    #[error("invalid cycle: {0}")]
-    Cycle(#[from] CycleError),
 }
 
 /// Run `vehicle` over `cycle`. Parameters are validated first; a limit reached
@@ -88,7 +87,6 @@ pub fn simulate(
         .validate()
         .map_err(|e| e.within("environment"))?;
     options.validate().map_err(|e| e.within("options"))?;
-    cycle.check()?;
     let plant = Plant::new(vehicle, environment);
     Ok(plant.run(cycle, environment, options))
 }
@@ -142,6 +140,16 @@ struct Demand {
     motor_speed: f64,
     /// Motor torque that would deliver `total` with no friction braking.
     motor_torque: f64,
+}
+
+/// The motor's operating point in a step.
+#[derive(Debug, Clone, Copy)]
+struct MotorPoint {
+    torque: f64,
+    /// Electrical power at the machine terminals, W.
+    p_ac: f64,
+    /// Power drawn from the DC bus by the inverter, W (negative when generating).
+    p_dc: f64,
 }
 
 /// Grade as cos and sin of the road angle.
@@ -200,19 +208,33 @@ impl<'a> Plant<'a> {
         }
     }
 
-    /// The limit that stops the motor delivering `d.motor_torque` within a DC
-    /// power budget, or `None` when it can.
+    /// The motor at torque `t` and speed `w`, with its AC and DC power.
     #[inline]
-    fn traction_limit(&self, d: &Demand, dc_budget_w: f64) -> Option<Limit> {
-        let t = d.motor_torque;
-        if t <= 0.0 {
-            return None;
+    fn motor_point(&self, t: f64, w: f64) -> MotorPoint {
+        let motor = &self.v.motor;
+        // Nothing turns and nothing pushes: the inverter idles.
+        let p_ac = if w > 0.0 || t != 0.0 {
+            motor.electrical_power(t, w)
+        } else {
+            0.0
+        };
+        MotorPoint {
+            torque: t,
+            p_ac,
+            p_dc: motor.dc_power(p_ac),
         }
+    }
+
+    /// The motor point delivering `d.motor_torque` (>= 0) within a DC power
+    /// budget, or the limit that stops it.
+    #[inline]
+    fn traction(&self, d: &Demand, dc_budget_w: f64) -> Result<MotorPoint, Limit> {
+        let t = d.motor_torque;
         let motor = &self.v.motor;
         let w = d.motor_speed;
         let t_max = motor.max_torque(w);
         if t > t_max {
-            return Some(if w > motor.max_speed_rad_s {
+            return Err(if w > motor.max_speed_rad_s {
                 Limit::MotorSpeed
             } else if t_max < motor.peak_torque_nm {
                 Limit::MotorPower
@@ -220,8 +242,11 @@ impl<'a> Plant<'a> {
                 Limit::MotorTorque
             });
         }
-        let p_dc = motor.dc_power(motor.electrical_power(t, w));
-        (p_dc > dc_budget_w).then_some(Limit::BatteryDischarge)
+        let point = self.motor_point(t, w);
+        if t > 0.0 && point.p_dc > dc_budget_w {
+            return Err(Limit::BatteryDischarge);
+        }
+        Ok(point)
     }
 
     /// The fastest feasible end speed when `v_target` is not: bisection on `v1`
@@ -237,8 +262,11 @@ impl<'a> Plant<'a> {
         budget: f64,
     ) -> (Motion, Limit) {
         let limit_at = |v1: f64| {
-            let m = Motion::full_step(v0, v1, dt);
-            self.traction_limit(&self.demand(&m, slope), budget)
+            let d = self.demand(&Motion::full_step(v0, v1, dt), slope);
+            if d.motor_torque <= 0.0 {
+                return None;
+            }
+            self.traction(&d, budget).err()
         };
         if let Some(l) = limit_at(0.0) {
             return (self.stop_early(v0, dt, slope), l);
@@ -282,30 +310,32 @@ impl<'a> Plant<'a> {
         }
     }
 
-    /// Motor torque while braking: the regeneration share of the request,
-    /// within the generating envelope and the battery's charge limit.
-    fn regen_torque(&self, d: &Demand, soc: f64, v_avg: f64, dc_floor_w: f64) -> (f64, Limit) {
-        let motor = &self.v.motor;
+    /// The motor while braking: the regeneration share of the request, within
+    /// the generating envelope and the battery's charge limit (`dc_floor_w`, the
+    /// most negative DC power allowed).
+    fn regen(&self, d: &Demand, soc: f64, v_avg: f64, dc_floor_w: f64) -> (MotorPoint, Limit) {
         let w = d.motor_speed;
         let request = d.motor_torque * self.v.regen.share(v_avg, soc);
-        let envelope = -motor.max_regen_torque(w);
-        let mut limit = Limit::None;
-        let mut t = request;
-        if t < envelope {
-            t = envelope;
-            limit = Limit::RegenMotor;
-        }
-        let p_dc = |t: f64| motor.dc_power(motor.electrical_power(t, w));
+        let envelope = -self.v.motor.max_regen_torque(w);
+        let (t, mut limit) = if request < envelope {
+            (envelope, Limit::RegenMotor)
+        } else {
+            (request, Limit::None)
+        };
+        let mut point = self.motor_point(t, w);
         // Regenerating must return more than idling would; otherwise leave it to the brakes.
-        if t < 0.0 && p_dc(t) >= p_dc(0.0) {
-            return (0.0, Limit::None);
+        if point.p_dc >= 0.0 {
+            let idle = self.motor_point(0.0, w);
+            if t == 0.0 || point.p_dc >= idle.p_dc {
+                return (idle, Limit::None);
+            }
         }
-        if p_dc(t) < dc_floor_w {
-            // Bisection on torque in [t, 0]: p_dc(0) >= 0 >= floor is feasible.
+        if point.p_dc < dc_floor_w {
+            // Bisection on torque in [t, 0]: at 0, p_dc >= 0 >= floor is feasible.
             let (mut lo, mut hi) = (t, 0.0);
             for _ in 0..60 {
                 let mid = 0.5 * (lo + hi);
-                if p_dc(mid) >= dc_floor_w {
+                if self.motor_point(mid, w).p_dc >= dc_floor_w {
                     hi = mid;
                 } else {
                     lo = mid;
@@ -314,24 +344,25 @@ impl<'a> Plant<'a> {
                     break;
                 }
             }
-            t = hi;
+            point = self.motor_point(hi, w);
             limit = Limit::RegenBattery;
         }
-        (t, limit)
+        (point, limit)
     }
 
     fn run(&self, cycle: &Cycle, env: &Environment, opts: &SimOptions) -> SimResult {
         let v = self.v;
-        let motor = &v.motor;
+        let (time, trace) = (cycle.time_s(), cycle.speed_mps());
         let battery = &v.battery;
-        let n = cycle.time_s.len();
+        let pack_model = battery.pack();
+        let n = time.len();
         let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
-        let grade_profile = override_grade.as_ref().unwrap_or(&cycle.grade);
+        let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
         let mut grade_cursor = 0usize;
 
         let mut ts = opts.record_timeseries.then(|| TimeSeries::with_rows(n));
         let mut state = battery.initial_state();
-        let mut speed = cycle.speed_mps[0];
+        let mut speed = trace[0];
         let mut distance = 0.0;
         let mut trace_distance = 0.0;
         let mut acc = Totals::default();
@@ -339,8 +370,8 @@ impl<'a> Plant<'a> {
         let first_ocv = battery.ocv(&state);
         if let Some(ts) = ts.as_mut() {
             let mut row: Row = [0.0; crate::results::NCOLS];
-            row[0] = cycle.time_s[0];
-            row[1] = mps_to_kmh(cycle.speed_mps[0]);
+            row[0] = time[0];
+            row[1] = mps_to_kmh(trace[0]);
             row[2] = mps_to_kmh(speed);
             row[5] = 100.0 * grade_profile.at(0.0, &mut 0);
             row[21] = first_ocv;
@@ -351,90 +382,98 @@ impl<'a> Plant<'a> {
         acc.min_voltage = first_ocv;
 
         for k in 1..n {
-            let dt = cycle.time_s[k] - cycle.time_s[k - 1];
-            let v_target = cycle.speed_mps[k];
-            trace_distance += 0.5 * (cycle.speed_mps[k - 1] + v_target) * dt;
+            let dt = time[k] - time[k - 1];
+            let inv_dt = 1.0 / dt;
+            let v_target = trace[k];
+            trace_distance += 0.5 * (trace[k - 1] + v_target) * dt;
             let g = grade_profile.at(distance, &mut grade_cursor);
             let cos = 1.0 / (1.0 + g * g).sqrt();
             let slope = Slope { cos, sin: g * cos };
 
-            let limits = battery.limits(&state);
-            let dc_budget = (limits.discharge_w - self.aux_w).max(0.0);
+            let pack = pack_model.now(&mut state);
+            let limits = pack_model.limits(&pack);
+            let dc_budget = fmax(limits.discharge_w - self.aux_w, 0.0);
             let dc_floor = -(limits.charge_w + self.aux_w);
 
             let mut motion = Motion::full_step(speed, v_target, dt);
             let mut d = self.demand(&motion, slope);
             let mut limit = Limit::None;
-            if self.traction_limit(&d, dc_budget).is_some() {
-                (motion, limit) = self.limited_motion(speed, v_target, dt, slope, dc_budget);
-                d = self.demand(&motion, slope);
-            }
-
-            // Motor torque actually applied, and what the friction brakes take.
-            let (t_motor, friction_torque) = if d.motor_torque < 0.0 {
-                let (t, l) = self.regen_torque(&d, state.soc, motion.v_avg, dc_floor);
-                if l != Limit::None {
-                    limit = l;
+            let mut point = None;
+            if d.motor_torque >= 0.0 {
+                match self.traction(&d, dc_budget) {
+                    Ok(p) => point = Some(p),
+                    Err(_) => {
+                        (motion, limit) =
+                            self.limited_motion(speed, v_target, dt, slope, dc_budget);
+                        d = self.demand(&motion, slope);
+                    }
                 }
-                (t, d.wheel_torque - v.driveline.wheel_torque_from(t))
-            } else {
-                (d.motor_torque, 0.0)
+            }
+            // Motor point actually used, and the wheel torque the friction brakes take.
+            let (point, friction_torque) = match point {
+                Some(p) => (p, 0.0),
+                None if d.motor_torque >= 0.0 => {
+                    (self.motor_point(d.motor_torque, d.motor_speed), 0.0)
+                }
+                None => {
+                    let (p, l) = self.regen(&d, state.soc, motion.v_avg, dc_floor);
+                    if l != Limit::None {
+                        limit = l;
+                    }
+                    (p, d.wheel_torque - v.driveline.wheel_torque_from(p.torque))
+                }
             };
+            let t_motor = point.torque;
             let w_m = d.motor_speed;
             let wheel_torque_motor = d.wheel_torque - friction_torque;
 
-            // Energies over the step, J.
-            let tau = motion.duration;
-            let e_mech = t_motor * w_m * tau;
-            let p_elec = if d.wheel_speed > 0.0 || t_motor != 0.0 {
-                motor.electrical_power(t_motor, w_m)
-            } else {
-                0.0
-            };
-            let e_elec = p_elec * tau;
-            let e_dc = motor.dc_power(p_elec) * tau;
-            let e_wheel_motor = wheel_torque_motor * d.wheel_speed * tau;
-            let e_friction = -friction_torque * d.wheel_speed * tau;
+            // Powers while moving, then averaged over the step (`share` < 1 only
+            // when the vehicle stops early).
+            let share = motion.duration * inv_dt;
+            let p_mech = t_motor * w_m * share;
+            let p_elec = point.p_ac * share;
+            let p_dc = point.p_dc * share;
+            let p_wheel_motor = wheel_torque_motor * d.wheel_speed * share;
+            let p_friction = -friction_torque * d.wheel_speed * share;
 
-            let p_bus = e_dc / dt + self.aux_w;
-            let op = battery.operate(&state, p_bus);
-            battery.update(&mut state, op.current_a, dt);
+            let p_bus = p_dc + self.aux_w;
+            let op = pack_model.operate(&pack, p_bus);
+            pack_model.update(&mut state, op.current_a, dt);
 
             speed = motion.v1;
             distance += motion.distance;
 
-            // Accumulate.
-            let e_bus = p_bus * dt;
-            if e_bus >= 0.0 {
-                acc.out_j += e_bus;
+            // Accumulate energies (J) and extremes.
+            if p_bus >= 0.0 {
+                acc.out_j += p_bus * dt;
                 acc.out_c += op.current_a * dt;
             } else {
-                acc.in_j -= e_bus;
+                acc.in_j -= p_bus * dt;
                 acc.in_c -= op.current_a * dt;
             }
-            if e_dc < 0.0 {
-                acc.regen_j -= e_dc;
+            if p_dc < 0.0 {
+                acc.regen_j -= p_dc * dt;
             }
-            if e_wheel_motor >= 0.0 {
-                acc.wheel_traction_j += e_wheel_motor;
+            if p_wheel_motor >= 0.0 {
+                acc.wheel_traction_j += p_wheel_motor * dt;
             } else {
-                acc.wheel_regen_j -= e_wheel_motor;
+                acc.wheel_regen_j -= p_wheel_motor * dt;
             }
-            acc.friction_j += e_friction;
+            acc.friction_j += p_friction * dt;
             acc.aux_j += self.aux_w * dt;
             acc.rolling_j += d.rolling * motion.distance;
             acc.aero_j += d.aero * motion.distance;
             acc.kinetic_j += d.inertia * motion.distance;
             acc.potential_j += d.grade * motion.distance;
-            acc.motor_loss_j += e_elec - e_mech;
-            acc.inverter_loss_j += e_dc - e_elec;
-            acc.driveline_loss_j += e_mech - e_wheel_motor;
+            acc.motor_loss_j += (p_elec - p_mech) * dt;
+            acc.inverter_loss_j += (p_dc - p_elec) * dt;
+            acc.driveline_loss_j += (p_mech - p_wheel_motor) * dt;
             acc.battery_loss_j += op.loss_w * dt;
-            acc.max_battery_w = acc.max_battery_w.max(p_bus);
-            acc.max_regen_w = acc.max_regen_w.max(-e_dc / dt);
-            acc.max_current = acc.max_current.max(op.current_a);
-            acc.min_voltage = acc.min_voltage.min(op.terminal_v);
-            acc.max_motor_w = acc.max_motor_w.max(e_mech / dt);
+            acc.max_battery_w = fmax(acc.max_battery_w, p_bus);
+            acc.max_regen_w = fmax(acc.max_regen_w, -p_dc);
+            acc.max_current = fmax(acc.max_current, op.current_a);
+            acc.min_voltage = fmin(acc.min_voltage, op.terminal_v);
+            acc.max_motor_w = fmax(acc.max_motor_w, p_mech);
             acc.saturated += op.saturated as usize;
             match limit {
                 Limit::None => {}
@@ -445,17 +484,17 @@ impl<'a> Plant<'a> {
                 Limit::RegenMotor | Limit::RegenBattery => acc.regen_limited_s += dt,
             }
             let deficit = v_target - speed;
-            acc.max_deficit = acc.max_deficit.max(deficit);
+            acc.max_deficit = fmax(acc.max_deficit, deficit);
             if deficit > opts.trace_tolerance_mps {
                 acc.below_trace_s += dt;
             }
 
             if let Some(ts) = ts.as_mut() {
                 ts.push(&[
-                    cycle.time_s[k],
+                    time[k],
                     mps_to_kmh(v_target),
                     mps_to_kmh(speed),
-                    (motion.v1 - motion.v0) / dt,
+                    (motion.v1 - motion.v0) * inv_dt,
                     distance,
                     100.0 * g,
                     d.inertia,
@@ -465,24 +504,24 @@ impl<'a> Plant<'a> {
                     d.total,
                     d.wheel_torque,
                     rad_s_to_rpm(d.wheel_speed),
-                    t_motor * tau / dt,
+                    t_motor * share,
                     rad_s_to_rpm(w_m),
-                    e_mech / dt,
-                    e_elec / dt,
-                    (e_elec - e_mech) / dt,
-                    (e_dc - e_elec) / dt,
-                    (e_mech - e_wheel_motor) / dt,
+                    p_mech,
+                    p_elec,
+                    p_elec - p_mech,
+                    p_dc - p_elec,
+                    p_mech - p_wheel_motor,
                     op.current_a,
                     op.terminal_v,
                     op.ocv_v,
                     p_bus,
                     op.loss_w,
                     100.0 * state.soc,
-                    (-e_dc / dt).max(0.0),
-                    e_friction / dt,
+                    fmax(-p_dc, 0.0),
+                    p_friction,
                     self.aux_w,
                     limit as u8 as f64,
-                    mps_to_kmh(deficit.max(0.0)),
+                    mps_to_kmh(fmax(deficit, 0.0)),
                 ]);
             }
         }

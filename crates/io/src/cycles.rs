@@ -367,9 +367,9 @@ mod tests {
         let kmh = parse_csv("a", "time_s,speed_kmh\n0,0\n1,36\n").unwrap();
         let mps = parse_csv("a", "Time (s), Speed (m/s)\n0,0\n1,10\n").unwrap();
         let mph = parse_csv("a", "t,speed_mph\n0,0\n1,22.369362920544\n").unwrap();
-        assert!((kmh.speed_mps[1] - 10.0).abs() < 1e-12);
-        assert_eq!(mps.speed_mps[1], 10.0);
-        assert!((mph.speed_mps[1] - 10.0).abs() < 1e-9);
+        assert!((kmh.speed_mps()[1] - 10.0).abs() < 1e-12);
+        assert_eq!(mps.speed_mps()[1], 10.0);
+        assert!((mph.speed_mps()[1] - 10.0).abs() < 1e-9);
     }
 
     #[test]

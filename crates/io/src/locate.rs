@@ -58,17 +58,21 @@ pub fn locate(text: &str, path: &[Segment]) -> Option<(usize, std::ops::Range<us
     for (depth, seg) in path.iter().enumerate() {
         match seg {
             Segment::Key(k) => {
-                let t = table.or_else(|| value.and_then(|v| v.as_table()))?;
-                let (key, v) = t
-                    .iter()
-                    .find(|(key, _)| key.get_ref().as_ref() == k.as_str())?;
+                let found = table
+                    .or_else(|| value.and_then(|v| v.as_table()))
+                    .and_then(|t| {
+                        t.iter()
+                            .find(|(key, _)| key.get_ref().as_ref() == k.as_str())
+                    });
+                let Some((key, v)) = found else { return best };
                 best = Some((depth + 1, key.span()));
                 value = Some(v.get_ref());
                 table = None;
             }
             Segment::Index(i) => {
-                let arr = value?.as_array()?;
-                let v = arr.get(*i)?;
+                let Some(v) = value.and_then(|v| v.as_array()).and_then(|a| a.get(*i)) else {
+                    return best;
+                };
                 best = Some((depth + 1, v.span()));
                 value = Some(v.get_ref());
                 table = None;

@@ -35,13 +35,11 @@ pub fn timeseries_csv(ts: &TimeSeries) -> String {
     let mut out = String::with_capacity(ts.len() * names.len() * 10);
     out.push_str(&names.join(","));
     out.push('\n');
-    let cols: Vec<&[f64]> = (0..names.len()).map(|c| ts.column_at(c)).collect();
-    for r in 0..ts.len() {
-        for (c, col) in cols.iter().enumerate() {
+    for row in ts.rows() {
+        for (c, &v) in row.iter().enumerate() {
             if c > 0 {
                 out.push(',');
             }
-            let v = col[r];
             // Shortest text that reads back to the same number; integers without ".0".
             if v == v.trunc() && v.abs() < 1e15 {
                 out.push_str(&format!("{}", v as i64));

@@ -15,7 +15,7 @@ fn run(v: &VehicleParams, env: &Environment, c: &Cycle) -> SimResult {
     simulate(v, env, c, &SimOptions::default()).unwrap()
 }
 
-fn col<'a>(r: &'a SimResult, name: &str) -> &'a [f64] {
+fn col(r: &SimResult, name: &str) -> Vec<f64> {
     r.timeseries.as_ref().unwrap().column(name).unwrap()
 }
 
@@ -92,7 +92,7 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
     }
     // SOC stays in [soc_min, soc_max] (aux loads may draw slightly below soc_min, never above max).
     let b = &v.battery;
-    for soc in col(r, "soc_pct") {
+    for soc in &col(r, "soc_pct") {
         assert!(
             *soc <= 100.0 * b.soc_max.max(b.initial_soc) + 1e-9,
             "{label}: SOC {soc}"
@@ -123,7 +123,7 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
     // Never faster than the trace.
     let target = col(r, "target_speed_kmh");
     assert!(
-        speed.iter().zip(target).all(|(a, t)| *a <= *t + 1e-9),
+        speed.iter().zip(&target).all(|(a, t)| *a <= *t + 1e-9),
         "{label}: ahead of trace"
     );
     assert!(s.max_speed_deficit_kmh >= 0.0 && s.distance_lost_km >= -1e-12);
@@ -152,7 +152,7 @@ fn energy_balance_closes_with_grade_wind_and_cold_air() {
     };
     let base = cycles::bundled("wltc_class3b").unwrap();
     // A rolling road: elevation as a sine of distance, +-30 m.
-    let d = tractive_core::cycle::cumulative_distance(&base.time_s, &base.speed_mps);
+    let d = tractive_core::cycle::cumulative_distance(base.time_s(), base.speed_mps());
     let h: Vec<f64> = d.iter().map(|x| 30.0 * (x / 1500.0).sin()).collect();
     let hilly = base.clone().with_elevation(&h).unwrap();
     for name in presets::names() {

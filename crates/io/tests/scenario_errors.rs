@@ -177,8 +177,8 @@ fn cycle_files_resolve_next_to_the_scenario_and_report_rows() {
     )
     .unwrap();
     let s = tractive_io::load_file(&ok, &Overrides::default()).unwrap();
-    assert!((s.cycle.speed_mps[2] - 20.0 * 0.44704).abs() < 1e-12);
-    assert!(!s.cycle.grade.is_flat());
+    assert!((s.cycle.speed_mps()[2] - 20.0 * 0.44704).abs() < 1e-12);
+    assert!(!s.cycle.grade().is_flat());
     let bad = dir.join("bad.toml");
     std::fs::write(
         &bad,
