@@ -190,7 +190,8 @@ impl Pack {
     /// Coulomb counting over `dt` at constant current.
     #[inline]
     pub fn update(&self, s: &mut BatteryState, current_a: f64, dt: f64) {
-        s.soc -= current_a * dt * self.inv_capacity_c;
+        // dt / Q first: it does not depend on the current, so the SOC chain has one multiply.
+        s.soc -= current_a * (dt * self.inv_capacity_c);
     }
 }
 

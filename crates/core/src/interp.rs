@@ -46,21 +46,29 @@ pub struct Table {
     xs: Vec<f64>,
     ys: Vec<f64>,
     slopes: Vec<f64>,
+    /// y = intercept + slope x on each segment: one multiply and one add per lookup.
+    intercepts: Vec<f64>,
 }
 
 impl Table {
     /// `xs` strictly increasing (checked when params are validated), `ys` as long, `scale` applied to `ys`.
     pub fn new(xs: &[f64], ys: &[f64], scale: f64) -> Self {
         let ys: Vec<f64> = ys.iter().map(|y| y * scale).collect();
-        let slopes = xs
+        let slopes: Vec<f64> = xs
             .windows(2)
             .zip(ys.windows(2))
             .map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0]))
+            .collect();
+        let intercepts = slopes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| ys[i] - s * xs[i])
             .collect();
         Table {
             xs: xs.to_vec(),
             ys,
             slopes,
+            intercepts,
         }
     }
 
@@ -81,7 +89,7 @@ impl Table {
             i -= 1;
         }
         *cursor = i;
-        self.ys[i] + (x - self.xs[i]) * self.slopes[i]
+        self.intercepts[i] + x * self.slopes[i]
     }
 }
 

@@ -65,7 +65,7 @@ pub enum MotorLosses {
 
 impl MotorLosses {
     /// Electrical minus mechanical power, W (>= 0), at torque `t` (N m) and speed `w` (rad/s).
-    #[inline]
+    #[inline(always)]
     pub fn loss(&self, t: f64, w: f64) -> f64 {
         let p_mech = t * w;
         match self {

@@ -97,6 +97,7 @@ struct Plant<'a> {
     mass: f64,
     m_eff: f64,
     radius: f64,
+    inv_radius: f64,
     ratio: f64,
     road: RoadLoadCoefficients,
     headwind: f64,
@@ -159,6 +160,17 @@ struct Slope {
     sin: f64,
 }
 
+impl Slope {
+    /// From a grade (rise over run).
+    fn of(grade: f64) -> Self {
+        let cos = 1.0 / (1.0 + grade * grade).sqrt();
+        Slope {
+            cos,
+            sin: grade * cos,
+        }
+    }
+}
+
 impl<'a> Plant<'a> {
     fn new(v: &'a VehicleParams, env: &Environment) -> Self {
         let mass = v.total_mass_kg();
@@ -167,6 +179,7 @@ impl<'a> Plant<'a> {
             mass,
             m_eff: v.effective_mass_kg(),
             radius: v.wheel_radius_m,
+            inv_radius: 1.0 / v.wheel_radius_m,
             ratio: v.driveline.gear_ratio,
             road: v.road_load.coefficients(mass, env.air_density()),
             headwind: env.headwind_mps,
@@ -194,7 +207,7 @@ impl<'a> Plant<'a> {
         let (rolling, aero, grade) = self.resistance(m.v_avg, slope);
         let total = inertia + rolling + aero + grade;
         let wheel_torque = total * self.radius;
-        let wheel_speed = m.v_avg / self.radius;
+        let wheel_speed = m.v_avg * self.inv_radius;
         Demand {
             inertia,
             rolling,
@@ -227,7 +240,7 @@ impl<'a> Plant<'a> {
 
     /// The motor point delivering `d.motor_torque` (>= 0) within a DC power
     /// budget, or the limit that stops it.
-    #[inline]
+    #[inline(always)]
     fn traction(&self, d: &Demand, dc_budget_w: f64) -> Result<MotorPoint, Limit> {
         let t = d.motor_torque;
         let motor = &self.v.motor;
@@ -359,6 +372,9 @@ impl<'a> Plant<'a> {
         let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
         let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
         let mut grade_cursor = 0usize;
+        // cos and sin of the road angle change only when the grade does.
+        let mut last_grade = 0.0;
+        let mut slope = Slope::of(0.0);
 
         let mut ts = opts.record_timeseries.then(|| TimeSeries::with_rows(n));
         let mut state = battery.initial_state();
@@ -387,8 +403,10 @@ impl<'a> Plant<'a> {
             let v_target = trace[k];
             trace_distance += 0.5 * (trace[k - 1] + v_target) * dt;
             let g = grade_profile.at(distance, &mut grade_cursor);
-            let cos = 1.0 / (1.0 + g * g).sqrt();
-            let slope = Slope { cos, sin: g * cos };
+            if g != last_grade {
+                last_grade = g;
+                slope = Slope::of(g);
+            }
 
             let pack = pack_model.now(&mut state);
             let limits = pack_model.limits(&pack);
@@ -460,7 +478,6 @@ impl<'a> Plant<'a> {
                 acc.wheel_regen_j -= p_wheel_motor * dt;
             }
             acc.friction_j += p_friction * dt;
-            acc.aux_j += self.aux_w * dt;
             acc.rolling_j += d.rolling * motion.distance;
             acc.aero_j += d.aero * motion.distance;
             acc.kinetic_j += d.inertia * motion.distance;
@@ -475,14 +492,7 @@ impl<'a> Plant<'a> {
             acc.min_voltage = fmin(acc.min_voltage, op.terminal_v);
             acc.max_motor_w = fmax(acc.max_motor_w, p_mech);
             acc.saturated += op.saturated as usize;
-            match limit {
-                Limit::None => {}
-                Limit::MotorTorque | Limit::MotorPower | Limit::MotorSpeed => {
-                    acc.motor_limited_s += dt
-                }
-                Limit::BatteryDischarge => acc.battery_limited_s += dt,
-                Limit::RegenMotor | Limit::RegenBattery => acc.regen_limited_s += dt,
-            }
+            acc.limited_s[limit as usize] += dt;
             let deficit = v_target - speed;
             acc.max_deficit = fmax(acc.max_deficit, deficit);
             if deficit > opts.trace_tolerance_mps {
@@ -529,16 +539,19 @@ impl<'a> Plant<'a> {
         let kwh = |j: f64| j / J_PER_KWH;
         let distance_km = distance / 1000.0;
         let net_j = acc.out_j - acc.in_j;
+        let duration = cycle.duration_s();
+        // Constant loads over the whole run.
+        let aux_j = self.aux_w * duration;
         let accounted = acc.motor_loss_j
             + acc.inverter_loss_j
             + acc.driveline_loss_j
-            + acc.aux_j
+            + aux_j
             + acc.friction_j
             + acc.rolling_j
             + acc.aero_j
             + acc.kinetic_j
             + acc.potential_j;
-        let duration = cycle.duration_s();
+
         let summary = Summary {
             vehicle: v.name.clone(),
             cycle: cycle.name.clone(),
@@ -566,7 +579,7 @@ impl<'a> Plant<'a> {
             kwh_throughput: kwh(acc.out_j + acc.in_j),
             regen_energy_kwh: kwh(acc.regen_j),
             friction_brake_energy_kwh: kwh(acc.friction_j),
-            aux_energy_kwh: kwh(acc.aux_j),
+            aux_energy_kwh: kwh(aux_j),
             aux_energy_by_load_kwh: v.aux_loads.iter().fold(Default::default(), |mut m, a| {
                 *m.entry(a.name.clone()).or_insert(0.0) += kwh(a.power_w * duration);
                 m
@@ -590,9 +603,12 @@ impl<'a> Plant<'a> {
             max_battery_current_a: acc.max_current,
             min_battery_voltage_v: acc.min_voltage,
             max_motor_power_kw: acc.max_motor_w / 1e3,
-            time_motor_limited_s: acc.motor_limited_s,
-            time_battery_limited_s: acc.battery_limited_s,
-            time_regen_limited_s: acc.regen_limited_s,
+            time_motor_limited_s: acc.limited_s[Limit::MotorTorque as usize]
+                + acc.limited_s[Limit::MotorPower as usize]
+                + acc.limited_s[Limit::MotorSpeed as usize],
+            time_battery_limited_s: acc.limited_s[Limit::BatteryDischarge as usize],
+            time_regen_limited_s: acc.limited_s[Limit::RegenMotor as usize]
+                + acc.limited_s[Limit::RegenBattery as usize],
             battery_saturated_steps: acc.saturated,
         };
         SimResult {
@@ -611,7 +627,6 @@ struct Totals {
     in_c: f64,
     regen_j: f64,
     friction_j: f64,
-    aux_j: f64,
     wheel_traction_j: f64,
     wheel_regen_j: f64,
     rolling_j: f64,
@@ -628,9 +643,8 @@ struct Totals {
     min_voltage: f64,
     max_motor_w: f64,
     saturated: usize,
-    motor_limited_s: f64,
-    battery_limited_s: f64,
-    regen_limited_s: f64,
+    /// Time spent under each limit, indexed by `Limit as usize`.
+    limited_s: [f64; 7],
     max_deficit: f64,
     below_trace_s: f64,
 }

@@ -9,7 +9,7 @@ fn main() {
     let c = tractive_io::cycles::bundled("udds").unwrap();
     let env = Default::default();
     let opts = tractive_core::SimOptions {
-        record_timeseries: std::env::var("NO_TS").is_err(),
+        record_timeseries: std::env::args().nth(2).as_deref() != Some("summary"),
         ..Default::default()
     };
     let mut soc = 0.0;
