@@ -38,58 +38,68 @@ pub fn lerp_table(xs: &[f64], ys: &[f64], x: f64) -> f64 {
 }
 
 /// A piecewise-linear table prepared for repeated lookups of a slowly moving
-/// argument (SOC, distance): slopes computed once, and a segment index kept by
-/// the caller, so a lookup costs a comparison or two and a multiply instead of
-/// a binary search and a division. Edge values are held outside the range.
+/// argument (SOC, distance): each segment stores its line y = intercept +
+/// slope x, and the caller keeps the index of the segment last used, so a
+/// lookup usually costs two comparisons, a multiply and an add instead of a
+/// binary search and a division. Edge values are held outside the range.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table {
-    xs: Vec<f64>,
-    ys: Vec<f64>,
-    slopes: Vec<f64>,
-    /// y = intercept + slope x on each segment: one multiply and one add per lookup.
-    intercepts: Vec<f64>,
+    segments: Vec<Segment>,
+    first: f64,
+    last: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Segment {
+    x_lo: f64,
+    x_hi: f64,
+    slope: f64,
+    intercept: f64,
 }
 
 impl Table {
-    /// `xs` strictly increasing (checked when params are validated), `ys` as long, `scale` applied to `ys`.
+    /// `xs` strictly increasing with at least two points (checked when params
+    /// are validated), `ys` as long; `scale` multiplies every `y`.
     pub fn new(xs: &[f64], ys: &[f64], scale: f64) -> Self {
-        let ys: Vec<f64> = ys.iter().map(|y| y * scale).collect();
-        let slopes: Vec<f64> = xs
+        let segments = xs
             .windows(2)
             .zip(ys.windows(2))
-            .map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0]))
-            .collect();
-        let intercepts = slopes
-            .iter()
-            .enumerate()
-            .map(|(i, s)| ys[i] - s * xs[i])
+            .map(|(x, y)| {
+                let slope = scale * (y[1] - y[0]) / (x[1] - x[0]);
+                Segment {
+                    x_lo: x[0],
+                    x_hi: x[1],
+                    slope,
+                    intercept: scale * y[0] - slope * x[0],
+                }
+            })
             .collect();
         Table {
-            xs: xs.to_vec(),
-            ys,
-            slopes,
-            intercepts,
+            segments,
+            first: scale * ys[0],
+            last: scale * ys[ys.len() - 1],
         }
     }
 
     #[inline]
     pub fn at(&self, x: f64, cursor: &mut usize) -> f64 {
-        let n = self.xs.len();
-        if n == 1 || x <= self.xs[0] {
-            return self.ys[0];
+        let segs = &self.segments;
+        let n = segs.len();
+        if x <= segs[0].x_lo {
+            return self.first;
         }
-        if x >= self.xs[n - 1] {
-            return self.ys[n - 1];
+        if x >= segs[n - 1].x_hi {
+            return self.last;
         }
-        let mut i = (*cursor).min(n - 2);
-        while x >= self.xs[i + 1] {
+        let mut i = (*cursor).min(n - 1);
+        while x >= segs[i].x_hi {
             i += 1;
         }
-        while x < self.xs[i] {
+        while x < segs[i].x_lo {
             i -= 1;
         }
         *cursor = i;
-        self.intercepts[i] + x * self.slopes[i]
+        segs[i].intercept + x * segs[i].slope
     }
 }
 

@@ -393,7 +393,7 @@ impl<'a> Plant<'a> {
             row[21] = first_ocv;
             row[22] = first_ocv;
             row[25] = 100.0 * state.soc;
-            ts.push(&row);
+            ts.push(row);
         }
         acc.min_voltage = first_ocv;
 
@@ -500,7 +500,7 @@ impl<'a> Plant<'a> {
             }
 
             if let Some(ts) = ts.as_mut() {
-                ts.push(&[
+                ts.push([
                     time[k],
                     mps_to_kmh(v_target),
                     mps_to_kmh(speed),

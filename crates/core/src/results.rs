@@ -78,9 +78,10 @@ impl TimeSeries {
         }
     }
 
-    #[inline]
-    pub fn push(&mut self, row: &Row) {
-        self.rows.push(*row);
+    /// Append a row (by value, so it can be built in place).
+    #[inline(always)]
+    pub fn push(&mut self, row: Row) {
+        self.rows.push(row);
     }
 
     pub fn len(&self) -> usize {
