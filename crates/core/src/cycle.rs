@@ -386,6 +386,8 @@ mod tests {
         assert!((s.rms_acceleration_mps2 - 1.0).abs() < 1e-12);
         assert!((s.positive_kinetic_energy_mps2 - 100.0 / 175.0).abs() < 1e-12);
         assert!((s.mean_moving_speed_kmh - 175.0 / 25.0 * 3.6).abs() < 1e-9);
+        // Kinetic intensity: (0.5 * 100 / 175) / ((2500 + 10000 + 1250) / 175) per m.
+        assert!((s.kinetic_intensity_per_km - (50.0 / 13750.0) * 1000.0).abs() < 1e-12);
     }
 
     #[test]
