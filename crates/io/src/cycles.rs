@@ -69,7 +69,8 @@ pub const BUNDLED: &[(&str, &str)] = &[
 pub enum CycleFileError {
     #[error("{file}: {message}")]
     File { file: String, message: String },
-    #[error("{file}, line {line}, column '{column}': {message}")]
+    /// `line` counts from 1 at the header, so the data row is `line - 1`.
+    #[error("{file}, line {line} (data row {}), column '{column}': {message}", line.saturating_sub(1))]
     Cell {
         file: String,
         line: u64,
@@ -379,13 +380,13 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "f.csv, line 3, column 'speed_kmh': speed -3 is negative; speeds must be 0 or greater"
+            "f.csv, line 3 (data row 2), column 'speed_kmh': speed -3 is negative; speeds must be 0 or greater"
         );
         let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n0,3\n")
             .unwrap_err()
             .to_string();
         assert!(
-            e.starts_with("f.csv, line 3, column 'time_s': time 0 s is not greater"),
+            e.starts_with("f.csv, line 3 (data row 2), column 'time_s': time 0 s is not greater"),
             "{e}"
         );
         let e = parse_csv("f.csv", "time_s,speed_kmh\n0,0\n1,abc\n")
@@ -393,7 +394,7 @@ mod tests {
             .to_string();
         assert_eq!(
             e,
-            "f.csv, line 3, column 'speed_kmh': 'abc' is not a number"
+            "f.csv, line 3 (data row 2), column 'speed_kmh': 'abc' is not a number"
         );
         let e = parse_csv("f.csv", "time_s,speed\n0,0\n")
             .unwrap_err()

@@ -208,8 +208,8 @@ pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
 struct Ctx<'a> {
     file: &'a str,
     text: &'a str,
-    /// The preset the vehicle started from, if any: (name, its TOML text).
-    preset: Option<(String, &'static str)>,
+    /// The preset the vehicle started from, if any.
+    preset: PresetSource,
 }
 
 impl Ctx<'_> {
@@ -269,12 +269,15 @@ impl Ctx<'_> {
     }
 }
 
+/// A preset a vehicle table started from: its canonical name and TOML text.
+type PresetSource = Option<(String, &'static str)>;
+
 /// The scenario's `vehicle` as a full table: a preset name, a table with
 /// `preset = NAME` and overrides merged onto it, or a complete table.
 fn resolve_vehicle(
     ctx: &Ctx,
     value: Option<toml::Value>,
-) -> Result<(toml::Value, Option<(String, &'static str)>), ScenarioError> {
+) -> Result<(toml::Value, PresetSource), ScenarioError> {
     let Some(value) = value else {
         return Err(ctx.err(None, None, Some("vehicle".into()), "missing; give a preset name (vehicle = \"tesla_model3_rwd\") or a [vehicle] table; `tractive vehicles list` shows the presets".into()));
     };

@@ -189,7 +189,7 @@ fn cycle_files_resolve_next_to_the_scenario_and_report_rows() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("bad.csv, line 3, column 'speed_kmh': 'x' is not a number"),
+        e.contains("bad.csv, line 3 (data row 2), column 'speed_kmh': 'x' is not a number"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
