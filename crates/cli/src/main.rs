@@ -239,18 +239,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
         Command::Vehicles {
             command: VehiclesCommand::Show { name },
         } => {
-            let text = presets::text(&name).ok_or_else(|| {
-                let similar = presets::similar(&name);
-                let hint = if similar.is_empty() {
-                    format!(
-                        "available: {}",
-                        presets::names().collect::<Vec<_>>().join(", ")
-                    )
-                } else {
-                    format!("did you mean {}?", similar.join(" or "))
-                };
-                format!("unknown vehicle preset `{name}`; {hint}")
-            })?;
+            let text = presets::text(&name).ok_or_else(|| presets::unknown(&name))?;
             out.push_str(text);
             Ok(())
         }

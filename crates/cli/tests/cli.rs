@@ -181,7 +181,7 @@ fn vehicles_list_and_show() {
     let o = tractive(&["vehicles", "show", "tesla"]);
     assert!(!o.status.success());
     assert!(
-        stderr(&o).contains("did you mean tesla_model3_rwd?"),
+        stderr(&o).contains("did you mean `tesla_model3_rwd`?"),
         "{}",
         stderr(&o)
     );

@@ -99,21 +99,9 @@ pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, CycleFileEr
     let path = base_dir.join(name_or_file);
     let display = path.display().to_string();
     if !path.exists() {
-        let close: Vec<&str> = bundled_names()
-            .filter(|n| strsim::jaro_winkler(n, &name_or_file.to_ascii_lowercase()) > 0.85)
-            .collect();
-        let hint = if close.is_empty() {
+        let hint = crate::suggest::hint(name_or_file, bundled_names(), 0.85, || {
             "run `tractive cycles list` for the bundled cycles".to_string()
-        } else {
-            format!(
-                "did you mean {}?",
-                close
-                    .iter()
-                    .map(|c| format!("`{c}`"))
-                    .collect::<Vec<_>>()
-                    .join(" or ")
-            )
-        };
+        });
         return Err(CycleFileError::File {
             file: name_or_file.to_string(),
             message: format!("not a bundled cycle and no such file; {hint}"),

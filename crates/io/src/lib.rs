@@ -9,5 +9,6 @@ pub mod locate;
 pub mod output;
 pub mod presets;
 pub mod scenario;
+pub mod suggest;
 
 pub use scenario::{load_default, load_file, load_str, preset, Overrides, Scenario, ScenarioError};

@@ -38,10 +38,10 @@ pub fn text(name: &str) -> Option<&'static str> {
     BUNDLED.iter().find(|(n, _)| *n == key).map(|(_, t)| *t)
 }
 
-/// Bundled names close to `name`, for "did you mean" hints.
-pub fn similar(name: &str) -> Vec<&'static str> {
-    let key = name.to_ascii_lowercase();
-    names()
-        .filter(|n| strsim::jaro_winkler(n, &key) > 0.8 || n.contains(&key))
-        .collect()
+/// The message for a preset name that is not bundled, with the nearest names.
+pub fn unknown(name: &str) -> String {
+    let hint = crate::suggest::hint(name, names(), 0.8, || {
+        format!("available: {}", names().collect::<Vec<_>>().join(", "))
+    });
+    format!("unknown vehicle preset `{name}`; {hint}")
 }

@@ -310,28 +310,12 @@ fn resolve_vehicle(
         return Ok((toml::Value::Table(overrides), None));
     };
     let Some(text) = presets::text(&name) else {
-        let similar = presets::similar(&name);
-        let hint = if similar.is_empty() {
-            format!(
-                "available: {}",
-                presets::names().collect::<Vec<_>>().join(", ")
-            )
-        } else {
-            format!(
-                "did you mean {}?",
-                similar
-                    .iter()
-                    .map(|s| format!("`{s}`"))
-                    .collect::<Vec<_>>()
-                    .join(" or ")
-            )
-        };
         let path = if ctx.text.contains("preset") {
             "vehicle.preset"
         } else {
             "vehicle"
         };
-        return Err(ctx.at(path, format!("unknown vehicle preset `{name}`; {hint}")));
+        return Err(ctx.at(path, presets::unknown(&name)));
     };
     let mut base: toml::Table =
         toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled preset {name}: {e}"));
