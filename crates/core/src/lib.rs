@@ -21,6 +21,7 @@ pub mod quasi_static;
 pub mod regen;
 pub mod results;
 pub mod road_load;
+pub mod root;
 pub mod units;
 pub mod vehicle;
 

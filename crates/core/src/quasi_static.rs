@@ -21,6 +21,7 @@ use crate::environment::Environment;
 use crate::num::{fmax, fmin};
 use crate::results::{Limit, Row, SimResult, Summary, TimeSeries};
 use crate::road_load::RoadLoadCoefficients;
+use crate::root;
 use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH};
 use crate::vehicle::VehicleParams;
 
@@ -284,22 +285,43 @@ impl<'a> Plant<'a> {
         if let Some(l) = limit_at(0.0) {
             return (self.stop_early(v0, dt, slope), l);
         }
-        let (mut lo, mut hi) = (0.0, v_target);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if limit_at(mid).is_none() {
-                lo = mid;
-            } else {
-                hi = mid;
+        // Margin to the nearest traction limit, scaled by the motor's peaks:
+        // <= 0 exactly where `traction` accepts the demand, rising with v1.
+        let motor = &self.v.motor;
+        let margin = |v1: f64| {
+            let d = self.demand(&Motion::full_step(v0, v1, dt), slope);
+            if d.motor_torque <= 0.0 {
+                return d.motor_torque / motor.peak_torque_nm;
             }
-            if hi - lo <= 1e-12 * v_target.max(1.0) {
-                break;
+            let torque = (d.motor_torque - motor.max_torque(d.motor_speed)) / motor.peak_torque_nm;
+            let power = (self.motor_point(d.motor_torque, d.motor_speed).p_dc - budget)
+                / motor.peak_power_w;
+            fmax(torque, power)
+        };
+        // The motor's maximum speed caps the mean speed, so the end speed is at
+        // most 2 v_max - v0: search below that cap, where the margin has no jump.
+        let v_cap = 2.0 * motor.max_speed_rad_s * self.radius / self.ratio - v0;
+        let mut upper = v_target;
+        if v_cap > 0.0 && v_cap < v_target {
+            if margin(v_cap) <= 0.0 {
+                return (Motion::full_step(v0, v_cap, dt), Limit::MotorSpeed);
             }
+            upper = v_cap;
         }
-        (
-            Motion::full_step(v0, lo, dt),
-            limit_at(hi).unwrap_or(Limit::None),
-        )
+        let (ok, bad) = root::boundary(
+            (0.0, margin(0.0)),
+            (upper, margin(upper)),
+            1e-12 * fmax(upper, 1.0),
+            1e-12,
+            margin,
+        );
+        // Name the limit just past the boundary (the far end of the bracket may
+        // sit behind a different limit).
+        let probe = fmin(ok + 1e-9 * fmax(upper, 1.0), bad);
+        let limit = limit_at(probe)
+            .or_else(|| limit_at(bad))
+            .unwrap_or(Limit::None);
+        (Motion::full_step(v0, ok, dt), limit)
     }
 
     /// Coasting to rest with the motor off, before the step ends: constant
@@ -344,20 +366,18 @@ impl<'a> Plant<'a> {
             }
         }
         if point.p_dc < dc_floor_w {
-            // Bisection on torque in [t, 0]: at 0, p_dc >= 0 >= floor is feasible.
-            let (mut lo, mut hi) = (t, 0.0);
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if self.motor_point(mid, w).p_dc >= dc_floor_w {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-                if hi - lo <= 1e-12 * t.abs().max(1.0) {
-                    break;
-                }
-            }
-            point = self.motor_point(hi, w);
+            // Between the request (charging too hard) and no torque (feasible:
+            // p_dc >= 0 >= floor), the torque where the charge limit binds.
+            let scale = self.v.motor.peak_power_w;
+            let margin = |t: f64| (dc_floor_w - self.motor_point(t, w).p_dc) / scale;
+            let (ok, _) = root::boundary(
+                (0.0, margin(0.0)),
+                (t, margin(t)),
+                1e-12 * fmax(-t, 1.0),
+                1e-12,
+                margin,
+            );
+            point = self.motor_point(ok, w);
             limit = Limit::RegenBattery;
         }
         (point, limit)
