@@ -1,7 +1,8 @@
 //! Result writers. Each file is written to a temporary name beside its target
 //! and renamed into place, so a reader sees the whole file or none of it.
 
-use std::io::Write;
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 
 use tractive_core::{Summary, TimeSeries};
@@ -35,16 +36,19 @@ pub fn timeseries_csv(ts: &TimeSeries) -> String {
     let mut out = String::with_capacity(ts.len() * names.len() * 10);
     out.push_str(&names.join(","));
     out.push('\n');
+    let mut floats = ryu::Buffer::new();
     for row in ts.rows() {
         for (c, &v) in row.iter().enumerate() {
             if c > 0 {
                 out.push(',');
             }
-            // Shortest text that reads back to the same number; integers without ".0".
+            // Shortest text that reads back to the same number (ryu); integers without ".0".
             if v == v.trunc() && v.abs() < 1e15 {
-                out.push_str(&format!("{}", v as i64));
+                let _ = write!(out, "{}", v as i64);
+            } else if v.is_finite() {
+                out.push_str(floats.format_finite(v));
             } else {
-                out.push_str(&format!("{v}"));
+                out.push_str("NaN");
             }
         }
         out.push('\n');
