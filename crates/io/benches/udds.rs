@@ -1,5 +1,9 @@
 //! One UDDS run of a production-BEV preset with the full time series recorded.
 //! `cargo bench -p tractive-io --bench udds`
+//!
+//! `udds_cycle_stats` is a same-run baseline (one pass of arithmetic over the
+//! same trace): on a shared, noisy machine report the run's median and its
+//! ratio to this baseline.
 
 use tractive_core::{simulate, SimOptions};
 use tractive_io::{cycles, preset};
@@ -27,4 +31,10 @@ fn udds_summary_only(bencher: divan::Bencher) {
         ..Default::default()
     };
     bencher.bench(|| simulate(divan::black_box(&v), &env, &c, &opts).unwrap());
+}
+
+#[divan::bench]
+fn udds_cycle_stats(bencher: divan::Bencher) {
+    let c = cycles::bundled("udds").unwrap();
+    bencher.bench(|| divan::black_box(&c).stats());
 }
