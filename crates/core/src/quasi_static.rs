@@ -22,7 +22,7 @@ use crate::num::{fmax, fmin};
 use crate::results::{Limit, Row, SimResult, Summary, TimeSeries};
 use crate::road_load::RoadLoadCoefficients;
 use crate::root;
-use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH};
+use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
 
 /// Knobs of a run.
@@ -387,7 +387,7 @@ impl<'a> Plant<'a> {
         let v = self.v;
         let (time, trace) = (cycle.time_s(), cycle.speed_mps());
         let battery = &v.battery;
-        let pack_model = battery.pack();
+        let pack_model = battery.pack(env.ambient_temp_k);
         let n = time.len();
         let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
         let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
@@ -397,13 +397,13 @@ impl<'a> Plant<'a> {
         let mut slope = Slope::of(0.0);
 
         let mut ts = opts.record_timeseries.then(|| TimeSeries::with_rows(n));
-        let mut state = battery.initial_state();
+        let mut state = battery.initial_state(env.ambient_temp_k);
         let mut speed = trace[0];
         let mut distance = 0.0;
         let mut trace_distance = 0.0;
         let mut acc = Totals::default();
 
-        let first_ocv = battery.ocv(&state);
+        let first_ocv = battery.ocv_at(state.soc);
         if let Some(ts) = ts.as_mut() {
             let mut row: Row = [0.0; crate::results::NCOLS];
             row[0] = time[0];
@@ -412,7 +412,8 @@ impl<'a> Plant<'a> {
             row[5] = 100.0 * grade_profile.at(0.0, &mut 0);
             row[21] = first_ocv;
             row[22] = first_ocv;
-            row[25] = 100.0 * state.soc;
+            row[26] = state.temperature_k - ZERO_CELSIUS_K;
+            row[27] = 100.0 * state.soc;
             ts.push(row);
         }
         acc.min_voltage = first_ocv;
@@ -428,7 +429,7 @@ impl<'a> Plant<'a> {
                 slope = Slope::of(g);
             }
 
-            let pack = pack_model.now(&mut state);
+            let pack = pack_model.now(&mut state, dt);
             let limits = pack_model.limits(&pack);
             let dc_budget = fmax(limits.discharge_w - self.aux_w, 0.0);
             let dc_floor = -(limits.charge_w + self.aux_w);
@@ -475,8 +476,8 @@ impl<'a> Plant<'a> {
             let p_friction = -friction_torque * d.wheel_speed * share;
 
             let p_bus = p_dc + self.aux_w;
-            let op = pack_model.operate(&pack, p_bus);
-            pack_model.update(&mut state, op.current_a, dt);
+            let mut op = pack_model.operate(&pack, p_bus);
+            pack_model.update(&mut state, &pack, &mut op, dt);
 
             speed = motion.v1;
             distance += motion.distance;
@@ -506,6 +507,8 @@ impl<'a> Plant<'a> {
             acc.inverter_loss_j += (p_dc - p_elec) * dt;
             acc.driveline_loss_j += (p_mech - p_wheel_motor) * dt;
             acc.battery_loss_j += op.loss_w * dt;
+            acc.battery_stored_j += op.stored_w * dt;
+            acc.max_temp_k = fmax(acc.max_temp_k, state.temperature_k);
             acc.max_battery_w = fmax(acc.max_battery_w, p_bus);
             acc.max_regen_w = fmax(acc.max_regen_w, -p_dc);
             acc.max_current = fmax(acc.max_current, op.current_a);
@@ -546,6 +549,8 @@ impl<'a> Plant<'a> {
                     op.ocv_v,
                     p_bus,
                     op.loss_w,
+                    op.stored_w,
+                    state.temperature_k - ZERO_CELSIUS_K,
                     100.0 * state.soc,
                     fmax(-p_dc, 0.0),
                     p_friction,
@@ -614,6 +619,13 @@ impl<'a> Plant<'a> {
             inverter_loss_kwh: kwh(acc.inverter_loss_j),
             driveline_loss_kwh: kwh(acc.driveline_loss_j),
             battery_loss_kwh: kwh(acc.battery_loss_j),
+            battery_stored_energy_change_kwh: kwh(acc.battery_stored_j),
+            battery_final_temp_c: state.temperature_k - ZERO_CELSIUS_K,
+            battery_max_temp_c: fmax(
+                acc.max_temp_k,
+                battery.initial_state(env.ambient_temp_k).temperature_k,
+            ) - ZERO_CELSIUS_K,
+            battery_mass_kg: battery.pack_mass_kg(),
             energy_balance_residual_kwh: kwh(net_j - accounted),
             max_speed_deficit_kmh: mps_to_kmh(acc.max_deficit.max(0.0)),
             time_below_trace_s: acc.below_trace_s,
@@ -657,6 +669,8 @@ struct Totals {
     inverter_loss_j: f64,
     driveline_loss_j: f64,
     battery_loss_j: f64,
+    battery_stored_j: f64,
+    max_temp_k: f64,
     max_battery_w: f64,
     max_regen_w: f64,
     max_current: f64,

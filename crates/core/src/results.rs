@@ -22,7 +22,7 @@ pub enum Limit {
 /// Column names of the time series, in storage order. Row 0 is the initial
 /// state; row k > 0 describes the step from sample k-1 to sample k: speeds and
 /// SOC at its end, forces while moving, powers averaged over the step.
-pub const COLUMNS: [&str; 31] = [
+pub const COLUMNS: [&str; 33] = [
     "time_s",
     "target_speed_kmh",
     "speed_kmh",
@@ -48,6 +48,8 @@ pub const COLUMNS: [&str; 31] = [
     "battery_ocv_v",
     "battery_power_w",
     "battery_loss_w",
+    "battery_stored_power_w",
+    "battery_temp_c",
     "soc_pct",
     "regen_power_w",
     "friction_brake_power_w",
@@ -154,6 +156,12 @@ pub struct Summary {
     pub inverter_loss_kwh: f64,
     pub driveline_loss_kwh: f64,
     pub battery_loss_kwh: f64,
+    /// Change of the energy held in the cells' RC branches or polarisation (not a loss).
+    pub battery_stored_energy_change_kwh: f64,
+    pub battery_final_temp_c: f64,
+    pub battery_max_temp_c: f64,
+    /// Pack mass, given or from the chemistry's specific energy.
+    pub battery_mass_kg: Option<f64>,
     /// Battery net energy minus the sum of where it went; zero up to rounding.
     pub energy_balance_residual_kwh: f64,
     pub max_speed_deficit_kmh: f64,

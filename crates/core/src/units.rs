@@ -93,3 +93,17 @@ pub mod serde_celsius {
         Ok(f64::deserialize(d)? + super::ZERO_CELSIUS_K)
     }
 }
+
+/// Optional temperatures: file in degrees Celsius, struct in kelvin.
+pub mod serde_celsius_opt {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(k) => s.serialize_some(&(k - super::ZERO_CELSIUS_K)),
+            None => s.serialize_none(),
+        }
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.map(|c| c + super::ZERO_CELSIUS_K))
+    }
+}

@@ -152,7 +152,7 @@ pub fn load_str(
     let doc: ScenarioDoc =
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let path = e.path().to_string();
-            let message = with_suggestion(&e.inner().to_string());
+            let message = with_suggestion(&one_line(&e.inner().to_string()));
             let path = if path == "." { String::new() } else { path };
             let path = match unknown_name(&message) {
                 Some(name) if !path.ends_with(&name) => {
@@ -337,6 +337,17 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
             }
         }
     }
+}
+
+/// A serde message without the "in `path`" lines toml appends (the path is
+/// reported separately).
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("in `"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The unknown field or variant named in a serde message, if any.

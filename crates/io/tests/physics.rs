@@ -291,8 +291,10 @@ fn constant_speed_matches_hand_computed_road_load() {
     let p = col(&r, "battery_power_w");
     assert!((p[1] - p_bus).abs() < 1e-9 * p_bus, "{} vs {p_bus}", p[1]);
     // Rint: P = (OCV - I R) I at the first step's OCV.
-    let CellModel::Rint(cell) = &v.battery.cell;
-    let ocv = v.battery.ocv(&v.battery.initial_state());
+    let CellModel::Rint(cell) = &v.battery.cell else {
+        panic!("seed002 preset is Rint")
+    };
+    let ocv = v.battery.ocv_at(v.battery.initial_soc);
     let rp = cell.r_discharge_ohm * v.battery.cells_in_series as f64
         / v.battery.cells_in_parallel as f64;
     let i = (ocv - (ocv * ocv - 4.0 * rp * p_bus).sqrt()) / (2.0 * rp);
@@ -350,8 +352,10 @@ fn coast_down_matches_the_analytic_solution() {
 #[test]
 fn constant_power_discharge_matches_closed_form() {
     let mut v = preset("nissan_leaf_2013");
-    let CellModel::Rint(cell) = &mut v.battery.cell;
-    cell.ocv_v = vec![3.7; cell.ocv_soc.len()];
+    let CellModel::Rint(cell) = &mut v.battery.cell else {
+        panic!("the Leaf preset is Rint")
+    };
+    cell.ocv.voltage_v = vec![3.7; cell.ocv.soc.len()];
     v.aux_loads = vec![tractive_core::vehicle::AuxLoad {
         name: "heater".into(),
         power_w: 5000.0,

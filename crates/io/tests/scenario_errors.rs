@@ -100,9 +100,15 @@ fn out_of_range_values_name_the_allowed_range() {
         e.starts_with("s.toml:6:1: vehicle.battery.soc_max: 0.4 is out of range"),
         "{e}"
     );
-    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery.cell]\nocv_v = [3.0, 4.0]\n");
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery.cell.ocv]\nvoltage_v = [3.0, 4.0]\n");
     assert!(
-        e.contains("vehicle.battery.cell.ocv_v: has 2 values but ocv_soc has 12"),
+        e.contains("vehicle.battery.cell.ocv.voltage_v: has 2 values but soc has 12"),
+        "{e}"
+    );
+    // An error inside a tagged enum keeps its one-line form.
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery.cell]\nocv_v = 3\n");
+    assert!(
+        e.ends_with("unknown field `ocv_v`, expected one of `r_discharge_ohm`, `r_charge_ohm`, `ocv`; did you mean `ocv`?"),
         "{e}"
     );
 }
@@ -112,16 +118,16 @@ fn a_value_kept_from_the_preset_is_located_in_the_preset() {
     // soc_min 0.05 comes from the preset; the override makes soc_max fall below it.
     let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery]\nsoc_max = 0.01\n").unwrap_err();
     assert_eq!(e.line, Some(5));
-    // min_voltage_v set here makes the preset's max_voltage_v (4.2 V) fall below it.
-    let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery.cell]\nmin_voltage_v = 4.3\n").unwrap_err();
+    // cell_min_voltage_v set here makes the preset's cell_max_voltage_v (4.2 V) fall below it.
+    let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery]\ncell_min_voltage_v = 4.3\n").unwrap_err();
     assert_eq!(
         e.field.as_deref(),
-        Some("vehicle.battery.cell.max_voltage_v")
+        Some("vehicle.battery.cell_max_voltage_v")
     );
-    let line = tractive_io::presets::text("nissan_leaf_2013")
-        .unwrap()
+    let text = tractive_io::presets::text("nissan_leaf_2013").unwrap();
+    let line = text
         .lines()
-        .position(|l| l.starts_with("max_voltage_v"))
+        .position(|l| l.starts_with("cell_max_voltage_v"))
         .unwrap()
         + 1;
     assert_eq!(e.line, Some(line));

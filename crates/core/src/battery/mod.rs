@@ -1,0 +1,789 @@
+//! Traction battery: a pack of identical cells in series x parallel, a cell
+//! model (`CellModel`: Rint, Thevenin 2-RC, Shepherd/Tremblay), Peukert
+//! capacity, a lumped thermal state with temperature-dependent resistance and
+//! capacity, and the limits a battery management system applies.
+//!
+//! Every model reduces, for one step of constant current, to the same two
+//! "lines" (one for discharge, one for charge): the step-average terminal
+//! voltage is `V = e - r I`. The engine solves `P = V I` on the right line
+//! whatever the model, and [`Pack::update`] then advances the model's states
+//! exactly for that current.
+
+mod models;
+pub mod profile;
+
+use serde::{Deserialize, Serialize};
+
+pub use models::{Chemistry, OcvCurve, RintCell, ShepherdCell, TheveninCell};
+
+use crate::check::{self, Checked, ParamError};
+use crate::interp::{bilinear, Table};
+use crate::num::{fmax, fmin};
+use crate::units::{serde_ah, serde_celsius, serde_celsius_opt, serde_kw_opt, ZERO_CELSIUS_K};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BatteryParams {
+    pub cells_in_series: u32,
+    #[serde(default = "one")]
+    pub cells_in_parallel: u32,
+    /// Rated capacity of one cell (file: Ah; struct: C).
+    #[serde(rename = "cell_capacity_ah", with = "serde_ah")]
+    pub cell_capacity_c: f64,
+    /// Cell terminal voltage limits, V: the BMS reduces current to stay within them.
+    pub cell_min_voltage_v: f64,
+    pub cell_max_voltage_v: f64,
+    /// State of charge at the start of a run, 0..1.
+    pub initial_soc: f64,
+    /// Usable window: no traction power at or below `soc_min`, no charging at or above `soc_max`.
+    #[serde(default)]
+    pub soc_min: f64,
+    #[serde(default = "one_f")]
+    pub soc_max: f64,
+    /// Pack current limits, A (absent = no limit beyond the voltage limits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_discharge_current_a: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_charge_current_a: Option<f64>,
+    /// Pack power limits at the terminals (file: kW).
+    #[serde(
+        rename = "max_discharge_power_kw",
+        with = "serde_kw_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max_discharge_power_w: Option<f64>,
+    #[serde(
+        rename = "max_charge_power_kw",
+        with = "serde_kw_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max_charge_power_w: Option<f64>,
+    /// Current and power limits scaled over SOC and temperature, as a BMS does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub derating: Option<Derating>,
+    /// Peukert's law: discharge capacity falls at high currents.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peukert: Option<Peukert>,
+    /// The pack's own temperature (lumped) and its effect on resistance and capacity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<PackThermal>,
+    /// Cell chemistry, for the pack mass when `mass_kg` is not given (seed 003 Table 5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chemistry: Option<Chemistry>,
+    /// Pack mass, kg (reported; the vehicle's `mass_kg` already includes it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
+    pub cell: CellModel,
+}
+
+fn one() -> u32 {
+    1
+}
+fn one_f() -> f64 {
+    1.0
+}
+
+/// The cell's electrical model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case", deny_unknown_fields)]
+pub enum CellModel {
+    /// OCV(SOC) behind one resistance, separate for discharge and charge
+    /// (seed 002 Table 1, seed 004 eq. 7).
+    Rint(RintCell),
+    /// OCV(SOC), a series resistance and two RC branches (seed 000 eqs. 6-9).
+    #[serde(rename = "thevenin_2rc")]
+    Thevenin2Rc(TheveninCell),
+    /// The Shepherd / Tremblay generic battery model built from data-sheet points
+    /// (seed 001 slide 40, seed 003 eqs. 29-31).
+    Shepherd(ShepherdCell),
+}
+
+/// Limits scaled by factors over SOC (columns) and temperature (rows).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Derating {
+    pub soc: Vec<f64>,
+    pub temperature_c: Vec<f64>,
+    /// Factors 0..1 on the discharge current and power limits.
+    pub discharge: Vec<Vec<f64>>,
+    /// Factors 0..1 on the charge current and power limits.
+    pub charge: Vec<Vec<f64>>,
+}
+
+/// Q(I) = Q (I_ref / I)^(k - 1) for discharge currents above I_ref (seed 004 eq. 8);
+/// never more than the rated capacity.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Peukert {
+    /// Peukert exponent k (1 = ideal; lead-acid 1.1 to 1.3).
+    pub exponent: f64,
+    /// Pack current at which the rated capacity holds, A (typically the 20-hour rate).
+    pub reference_current_a: f64,
+}
+
+/// Lumped pack temperature: C dT/dt = heat - G (T - T_ambient), heat = the
+/// cells' losses (I^2 R and the RC branches' dissipation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackThermal {
+    pub heat_capacity_j_per_k: f64,
+    /// Conductance to ambient air, W/K (convection over the pack surface).
+    pub conductance_w_per_k: f64,
+    /// Temperature at the start (file: C). Default: ambient.
+    #[serde(
+        rename = "initial_temp_c",
+        with = "serde_celsius_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub initial_temp_k: Option<f64>,
+    /// Where the cell parameters were measured (file: C). Default 25 C.
+    #[serde(
+        rename = "reference_temp_c",
+        with = "serde_celsius",
+        default = "default_reference_temp"
+    )]
+    pub reference_temp_k: f64,
+    /// Resistances scale by exp(-a (T - T_ref)): a > 0 raises resistance in the cold.
+    #[serde(default)]
+    pub resistance_coefficient_per_k: f64,
+    /// Capacity scales by 1 + b (T - T_ref), kept within 0.2..1.2.
+    #[serde(default)]
+    pub capacity_coefficient_per_k: f64,
+}
+
+fn default_reference_temp() -> f64 {
+    25.0 + ZERO_CELSIUS_K
+}
+
+/// What changes during a run: plain numbers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BatteryState {
+    pub soc: f64,
+    /// Cell temperature, K.
+    pub temperature_k: f64,
+    /// Voltages across the two RC branches (Thevenin), V per cell.
+    pub v_rc: [f64; 2],
+    /// Low-pass filtered current (Shepherd's i*), A per cell.
+    pub i_filtered: f64,
+    /// Segment of the OCV table the SOC was last found in (a lookup hint only).
+    pub ocv_segment: usize,
+}
+
+/// The most the pack can deliver or accept now, at its terminals, W (both >= 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PowerLimits {
+    pub discharge_w: f64,
+    pub charge_w: f64,
+}
+
+/// Step-average terminal voltage as a function of current on one branch:
+/// V = e - r I (pack level).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Line {
+    pub e_v: f64,
+    pub r_ohm: f64,
+}
+
+/// The pack for one step: everything the power solve and the state update need.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackNow {
+    pub soc: f64,
+    /// Pack open-circuit voltage (for Shepherd: the voltage at zero current and no polarisation), V.
+    pub ocv_v: f64,
+    pub discharge: Line,
+    pub charge: Line,
+    /// Ohmic (R0) resistance of the pack for each direction, ohm.
+    r0_discharge: f64,
+    r0_charge: f64,
+    /// Per RC branch (or the Shepherd filter in slot 0): decay over the step,
+    /// and the share g = tau/dt (1 - decay) used for step averages.
+    decay: [f64; 2],
+    share: [f64; 2],
+    /// Pack-level RC resistances, ohm, and the cells' capacitances, F.
+    r_rc: [f64; 2],
+    c_rc: [f64; 2],
+    /// Shepherd: polarisation resistance multiplying the filtered current, per direction, ohm.
+    k_pol: [f64; 2],
+    capacity_c: f64,
+    discharge_factor: f64,
+    charge_factor: f64,
+}
+
+/// The pack's operating point for one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BatteryOperating {
+    /// Positive discharging, A.
+    pub current_a: f64,
+    /// Step-average terminal voltage, V.
+    pub terminal_v: f64,
+    pub ocv_v: f64,
+    /// Heat released in the cells, W (>= 0).
+    pub loss_w: f64,
+    /// Rate of change of energy held in the RC branches or the polarisation, W.
+    pub stored_w: f64,
+    /// The power asked for was beyond what the pack can transfer at all
+    /// (more than e^2 / 4r); the pack delivered its maximum instead.
+    pub saturated: bool,
+}
+
+/// A pack ready to step, built once per run by [`BatteryParams::pack`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pack {
+    params: BatteryParams,
+    ns: f64,
+    np: f64,
+    ocv: Option<Table>,
+    /// Shepherd's E0, K, A, B, computed once.
+    shepherd: Option<models::ShepherdConstants>,
+    ambient_k: f64,
+    min_voltage_v: f64,
+    max_voltage_v: f64,
+    max_discharge_current_a: f64,
+    max_charge_current_a: f64,
+    max_discharge_power_w: f64,
+    max_charge_power_w: f64,
+}
+
+impl BatteryParams {
+    /// Pack capacity at the reference temperature, C.
+    pub fn capacity_c(&self) -> f64 {
+        self.cell_capacity_c * self.cells_in_parallel as f64
+    }
+
+    pub fn initial_state(&self, ambient_k: f64) -> BatteryState {
+        BatteryState {
+            soc: self.initial_soc,
+            temperature_k: self
+                .thermal
+                .as_ref()
+                .and_then(|t| t.initial_temp_k)
+                .unwrap_or(ambient_k),
+            v_rc: [0.0; 2],
+            i_filtered: 0.0,
+            ocv_segment: 0,
+        }
+    }
+
+    /// Pack open-circuit voltage at a SOC, V.
+    pub fn ocv_at(&self, soc: f64) -> f64 {
+        self.cells_in_series as f64 * self.cell.ocv(soc, self.cell_capacity_c)
+    }
+
+    /// Energy between `soc_min` and `soc_max` at open-circuit voltage, J.
+    pub fn usable_energy_j(&self) -> f64 {
+        let n = 1000;
+        let span = self.soc_max - self.soc_min;
+        let q = self.capacity_c();
+        (0..n)
+            .map(|i| {
+                self.ocv_at(self.soc_min + span * (i as f64 + 0.5) / n as f64) * q * span / n as f64
+            })
+            .sum()
+    }
+
+    /// Pack mass, kg: given, or from the rated energy and the chemistry's specific energy.
+    pub fn pack_mass_kg(&self) -> Option<f64> {
+        self.mass_kg.or_else(|| {
+            let energy_wh = self.ocv_at(0.5) * self.capacity_c() / 3600.0;
+            self.chemistry
+                .map(|c| energy_wh / c.properties().specific_energy_wh_per_kg)
+        })
+    }
+
+    /// The pack prepared for a run at an ambient temperature (K).
+    pub fn pack(&self, ambient_k: f64) -> Pack {
+        let ns = self.cells_in_series as f64;
+        Pack {
+            ns,
+            np: self.cells_in_parallel as f64,
+            ocv: self
+                .cell
+                .ocv_curve()
+                .map(|c| Table::new(&c.soc, &c.voltage_v, ns)),
+            shepherd: match &self.cell {
+                CellModel::Shepherd(c) => Some(c.constants(self.cell_capacity_c)),
+                _ => None,
+            },
+            ambient_k,
+            min_voltage_v: self.cell_min_voltage_v * ns,
+            max_voltage_v: self.cell_max_voltage_v * ns,
+            max_discharge_current_a: self.max_discharge_current_a.unwrap_or(f64::INFINITY),
+            max_charge_current_a: self.max_charge_current_a.unwrap_or(f64::INFINITY),
+            max_discharge_power_w: self.max_discharge_power_w.unwrap_or(f64::INFINITY),
+            max_charge_power_w: self.max_charge_power_w.unwrap_or(f64::INFINITY),
+            params: self.clone(),
+        }
+    }
+
+    pub fn validate(&self) -> Checked {
+        if self.cells_in_series == 0 || self.cells_in_series > 10_000 {
+            return Err(ParamError::new(
+                "cells_in_series",
+                format!(
+                    "{} is out of range; allowed 1 to 10000",
+                    self.cells_in_series
+                ),
+            ));
+        }
+        if self.cells_in_parallel == 0 || self.cells_in_parallel > 10_000 {
+            return Err(ParamError::new(
+                "cells_in_parallel",
+                format!(
+                    "{} is out of range; allowed 1 to 10000",
+                    self.cells_in_parallel
+                ),
+            ));
+        }
+        check::in_range("cell_capacity_ah", self.cell_capacity_c / 3600.0, 1e-3, 1e5)?;
+        check::in_range("cell_min_voltage_v", self.cell_min_voltage_v, 0.0, 1000.0)?;
+        check::in_range(
+            "cell_max_voltage_v",
+            self.cell_max_voltage_v,
+            self.cell_min_voltage_v,
+            1000.0,
+        )
+        .map_err(|e| {
+            ParamError::new(
+                e.field,
+                format!(
+                    "{} (cell_max_voltage_v must not be below cell_min_voltage_v)",
+                    e.message
+                ),
+            )
+        })?;
+        check::in_range("soc_min", self.soc_min, 0.0, 1.0)?;
+        check::in_range("soc_max", self.soc_max, self.soc_min, 1.0).map_err(|e| {
+            ParamError::new(
+                e.field,
+                format!("{} (soc_max must not be below soc_min)", e.message),
+            )
+        })?;
+        check::in_range("initial_soc", self.initial_soc, 0.0, 1.0)?;
+        for (key, v) in [
+            ("max_discharge_current_a", self.max_discharge_current_a),
+            ("max_charge_current_a", self.max_charge_current_a),
+            (
+                "max_discharge_power_kw",
+                self.max_discharge_power_w.map(|w| w / 1e3),
+            ),
+            (
+                "max_charge_power_kw",
+                self.max_charge_power_w.map(|w| w / 1e3),
+            ),
+            ("mass_kg", self.mass_kg),
+        ] {
+            if let Some(v) = v {
+                check::non_negative(key, v)?;
+            }
+        }
+        if let Some(d) = &self.derating {
+            d.validate().map_err(|e| e.within("derating"))?;
+        }
+        if let Some(p) = &self.peukert {
+            check::in_range("exponent", p.exponent, 1.0, 2.0).map_err(|e| e.within("peukert"))?;
+            check::positive("reference_current_a", p.reference_current_a)
+                .map_err(|e| e.within("peukert"))?;
+        }
+        if let Some(t) = &self.thermal {
+            t.validate().map_err(|e| e.within("thermal"))?;
+        }
+        self.cell
+            .validate(self.cell_capacity_c)
+            .map_err(|e| e.within("cell"))
+    }
+}
+
+impl Derating {
+    fn validate(&self) -> Checked {
+        check::breakpoints("soc", &self.soc, 2)?;
+        check::breakpoints("temperature_c", &self.temperature_c, 2)?;
+        for (name, table) in [("discharge", &self.discharge), ("charge", &self.charge)] {
+            check::same_len(
+                name,
+                table.len(),
+                self.temperature_c.len(),
+                "temperature_c (one row per temperature)",
+            )?;
+            for (i, row) in table.iter().enumerate() {
+                let field = format!("{name}[{i}]");
+                check::same_len(
+                    &field,
+                    row.len(),
+                    self.soc.len(),
+                    "soc (one column per SOC)",
+                )?;
+                check::all_in_range(&field, row, 0.0, 1.0)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// (discharge, charge) factors at a SOC and temperature (K).
+    fn factors(&self, soc: f64, temperature_k: f64) -> (f64, f64) {
+        let t = temperature_k - ZERO_CELSIUS_K;
+        (
+            bilinear(&self.soc, &self.temperature_c, &self.discharge, soc, t),
+            bilinear(&self.soc, &self.temperature_c, &self.charge, soc, t),
+        )
+    }
+}
+
+impl PackThermal {
+    fn validate(&self) -> Checked {
+        check::positive("heat_capacity_j_per_k", self.heat_capacity_j_per_k)?;
+        check::non_negative("conductance_w_per_k", self.conductance_w_per_k)?;
+        if let Some(t) = self.initial_temp_k {
+            check::in_range("initial_temp_c", t - ZERO_CELSIUS_K, -60.0, 100.0)?;
+        }
+        check::in_range(
+            "reference_temp_c",
+            self.reference_temp_k - ZERO_CELSIUS_K,
+            -60.0,
+            100.0,
+        )?;
+        check::in_range(
+            "resistance_coefficient_per_k",
+            self.resistance_coefficient_per_k,
+            -0.2,
+            0.2,
+        )?;
+        check::in_range(
+            "capacity_coefficient_per_k",
+            self.capacity_coefficient_per_k,
+            -0.05,
+            0.05,
+        )
+    }
+
+    /// (resistance factor, capacity factor) at a temperature (K).
+    fn factors(&self, temperature_k: f64) -> (f64, f64) {
+        let dt = temperature_k - self.reference_temp_k;
+        (
+            (-self.resistance_coefficient_per_k * dt).exp(),
+            (1.0 + self.capacity_coefficient_per_k * dt).clamp(0.2, 1.2),
+        )
+    }
+}
+
+impl Pack {
+    pub fn params(&self) -> &BatteryParams {
+        &self.params
+    }
+
+    /// The pack for a step of `dt` seconds from state `s` (moves the OCV lookup hint).
+    #[inline]
+    pub fn now(&self, s: &mut BatteryState, dt: f64) -> PackNow {
+        let p = &self.params;
+        let (r_factor, q_factor) = p
+            .thermal
+            .as_ref()
+            .map_or((1.0, 1.0), |t| t.factors(s.temperature_k));
+        let (discharge_factor, charge_factor) = p
+            .derating
+            .as_ref()
+            .map_or((1.0, 1.0), |d| d.factors(s.soc, s.temperature_k));
+        let capacity_c = p.cell_capacity_c * self.np * q_factor;
+        // Pack resistance = cell resistance x series / parallel.
+        let k = r_factor * self.ns / self.np;
+        let mut now = PackNow {
+            soc: s.soc,
+            ocv_v: 0.0,
+            discharge: Line {
+                e_v: 0.0,
+                r_ohm: 0.0,
+            },
+            charge: Line {
+                e_v: 0.0,
+                r_ohm: 0.0,
+            },
+            r0_discharge: 0.0,
+            r0_charge: 0.0,
+            decay: [0.0; 2],
+            share: [0.0; 2],
+            r_rc: [0.0; 2],
+            c_rc: [0.0; 2],
+            k_pol: [0.0; 2],
+            capacity_c,
+            discharge_factor,
+            charge_factor,
+        };
+        match &p.cell {
+            CellModel::Rint(c) => {
+                let ocv = self.ocv_table().at(s.soc, &mut s.ocv_segment);
+                now.ocv_v = ocv;
+                now.r0_discharge = c.r_discharge_ohm * k;
+                now.r0_charge = c.r_charge_ohm * k;
+                now.discharge = Line {
+                    e_v: ocv,
+                    r_ohm: now.r0_discharge,
+                };
+                now.charge = Line {
+                    e_v: ocv,
+                    r_ohm: now.r0_charge,
+                };
+            }
+            CellModel::Thevenin2Rc(c) => {
+                let ocv = self.ocv_table().at(s.soc, &mut s.ocv_segment);
+                now.ocv_v = ocv;
+                let b = c.branches(s.soc, s.temperature_k);
+                now.r0_discharge = b.r0_discharge * k;
+                now.r0_charge = b.r0_charge * k;
+                // Each branch over a step of constant current I (pack level):
+                // v_end = v0 d + R I (1 - d), mean = v0 g + R (1 - g) I, g = tau/dt (1 - d).
+                let mut e = ocv;
+                let mut r_extra = 0.0;
+                for (i, (r_cell, c_cell)) in b.rc.iter().enumerate() {
+                    now.c_rc[i] = *c_cell;
+                    let tau = r_cell * r_factor * c_cell;
+                    let d = (-dt / tau).exp();
+                    let g = tau / dt * (1.0 - d);
+                    now.decay[i] = d;
+                    now.share[i] = g;
+                    now.r_rc[i] = r_cell * k;
+                    e -= s.v_rc[i] * self.ns * g;
+                    r_extra += now.r_rc[i] * (1.0 - g);
+                }
+                now.discharge = Line {
+                    e_v: e,
+                    r_ohm: now.r0_discharge + r_extra,
+                };
+                now.charge = Line {
+                    e_v: e,
+                    r_ohm: now.r0_charge + r_extra,
+                };
+            }
+            CellModel::Shepherd(c) => {
+                let sh = self
+                    .shepherd
+                    .unwrap_or_else(|| unreachable!("Shepherd packs carry their constants"));
+                let q = sh.q_ah * q_factor;
+                // Extracted charge, kept below the capacity where the model diverges.
+                let it = ((1.0 - s.soc) * q).clamp(0.0, 0.999 * q);
+                let e_oc = sh.e0 - sh.k * q / (q - it) * it + sh.a * (-sh.b * it).exp();
+                let d = (-dt / c.filter_time_s).exp();
+                let g = c.filter_time_s / dt * (1.0 - d);
+                now.decay[0] = d;
+                now.share[0] = g;
+                // Polarisation resistance, discharge and charge forms (cell level, ohm).
+                let k_dis = sh.k * q / (q - it);
+                let k_chg = sh.k * q / (it + 0.1 * q);
+                let r = sh.r_ohm * r_factor;
+                // Mean filtered current = i*0 g + (1 - g) I; at pack level the
+                // cell current is I / np and the voltage ns times the cell's.
+                let i0 = s.i_filtered;
+                now.ocv_v = e_oc * self.ns;
+                now.k_pol = [k_dis * self.ns / self.np, k_chg * self.ns / self.np];
+                now.r0_discharge = r * self.ns / self.np;
+                now.r0_charge = now.r0_discharge;
+                now.discharge = Line {
+                    e_v: (e_oc - k_dis * i0 * g) * self.ns,
+                    r_ohm: now.r0_discharge + now.k_pol[0] * (1.0 - g),
+                };
+                now.charge = Line {
+                    e_v: (e_oc - k_chg * i0 * g) * self.ns,
+                    r_ohm: now.r0_charge + now.k_pol[1] * (1.0 - g),
+                };
+            }
+        }
+        now
+    }
+
+    /// Terminal voltage at this instant for a pack current (no step averaging):
+    /// what a logger would read at the end of a step.
+    pub fn instant_voltage(&self, s: &mut BatteryState, current_a: f64) -> f64 {
+        let p = &self.params;
+        let r_factor = p
+            .thermal
+            .as_ref()
+            .map_or(1.0, |t| t.factors(s.temperature_k).0);
+        let k = r_factor * self.ns / self.np;
+        match &p.cell {
+            CellModel::Rint(c) => {
+                let r = if current_a >= 0.0 {
+                    c.r_discharge_ohm
+                } else {
+                    c.r_charge_ohm
+                };
+                self.ocv_table().at(s.soc, &mut s.ocv_segment) - r * k * current_a
+            }
+            CellModel::Thevenin2Rc(c) => {
+                let b = c.branches(s.soc, s.temperature_k);
+                let r0 = if current_a >= 0.0 {
+                    b.r0_discharge
+                } else {
+                    b.r0_charge
+                };
+                self.ocv_table().at(s.soc, &mut s.ocv_segment)
+                    - r0 * k * current_a
+                    - (s.v_rc[0] + s.v_rc[1]) * self.ns
+            }
+            CellModel::Shepherd(_) => {
+                let sh = self
+                    .shepherd
+                    .unwrap_or_else(|| unreachable!("Shepherd packs carry their constants"));
+                let q_factor = p
+                    .thermal
+                    .as_ref()
+                    .map_or(1.0, |t| t.factors(s.temperature_k).1);
+                let q = sh.q_ah * q_factor;
+                let it = ((1.0 - s.soc) * q).clamp(0.0, 0.999 * q);
+                let pol = if current_a >= 0.0 {
+                    sh.k * q / (q - it)
+                } else {
+                    sh.k * q / (it + 0.1 * q)
+                };
+                let i_cell = current_a / self.np;
+                let e_oc = sh.e0 - sh.k * q / (q - it) * it + sh.a * (-sh.b * it).exp();
+                (e_oc - pol * s.i_filtered - sh.r_ohm * r_factor * i_cell) * self.ns
+            }
+        }
+    }
+
+    fn ocv_table(&self) -> &Table {
+        self.ocv
+            .as_ref()
+            .unwrap_or_else(|| unreachable!("OCV-table models have a table"))
+    }
+
+    /// Power limits from current, voltage, power and SOC limits (derated over
+    /// SOC and temperature). Discharge power is also capped at the
+    /// maximum-power point e^2 / 4r.
+    #[inline]
+    pub fn limits(&self, now: &PackNow) -> PowerLimits {
+        let p = &self.params;
+        let discharge_w = if now.soc <= p.soc_min {
+            0.0
+        } else {
+            let Line { e_v: e, r_ohm: r } = now.discharge;
+            // Current at V_min, but never past the maximum-power point at e / 2.
+            let i = fmin(
+                fmin(fmax(e - self.min_voltage_v, 0.0), 0.5 * e) / r,
+                self.max_discharge_current_a * now.discharge_factor,
+            );
+            fmin(
+                e * i - i * i * r,
+                self.max_discharge_power_w * now.discharge_factor,
+            )
+        };
+        let charge_w = if now.soc >= p.soc_max {
+            0.0
+        } else {
+            let Line { e_v: e, r_ohm: r } = now.charge;
+            let i = fmin(
+                fmax(self.max_voltage_v - e, 0.0) / r,
+                self.max_charge_current_a * now.charge_factor,
+            );
+            fmin(
+                e * i + i * i * r,
+                self.max_charge_power_w * now.charge_factor,
+            )
+        };
+        PowerLimits {
+            discharge_w,
+            charge_w,
+        }
+    }
+
+    /// Current and step-average terminal voltage for a terminal power `p_w`
+    /// (positive discharging): the root of r I^2 - e I + P = 0 nearer to zero.
+    #[inline]
+    pub fn operate(&self, now: &PackNow, p_w: f64) -> BatteryOperating {
+        let (line, r0) = if p_w >= 0.0 {
+            (now.discharge, now.r0_discharge)
+        } else {
+            (now.charge, now.r0_charge)
+        };
+        let Line { e_v: e, r_ohm: r } = line;
+        let disc = e * e - 4.0 * r * p_w;
+        let (current, saturated) = if disc >= 0.0 {
+            (2.0 * p_w / (e + disc.sqrt()), false)
+        } else {
+            (0.5 * e / r, true)
+        };
+        let terminal_v = e - current * r;
+        let (loss_w, stored_w) = self.split_heat(now, current, r0, terminal_v);
+        BatteryOperating {
+            current_a: current,
+            terminal_v,
+            ocv_v: now.ocv_v,
+            loss_w,
+            stored_w,
+            saturated,
+        }
+    }
+
+    /// Split OCV I - V I into heat (R0, RC resistors) and energy stored in the
+    /// RC capacitors or the polarisation, per model.
+    #[inline]
+    fn split_heat(&self, now: &PackNow, current: f64, r0: f64, terminal_v: f64) -> (f64, f64) {
+        let internal = (now.ocv_v - terminal_v) * current;
+        match &self.params.cell {
+            CellModel::Rint(_) => (internal, 0.0),
+            // The RC capacitors' energy change is computed exactly in `update`;
+            // here the ohmic part is heat and the rest is shared out there.
+            CellModel::Thevenin2Rc(_) => {
+                (r0 * current * current, internal - r0 * current * current)
+            }
+            CellModel::Shepherd(_) => (r0 * current * current, internal - r0 * current * current),
+        }
+    }
+
+    /// Advance the state over the step at the operating point: coulomb count
+    /// (Peukert while discharging), RC branches and filtered current exactly,
+    /// pack temperature exactly. Returns the heat of the step (W), which for the
+    /// Thevenin model includes its RC resistors' dissipation.
+    #[inline]
+    pub fn update(&self, s: &mut BatteryState, now: &PackNow, op: &mut BatteryOperating, dt: f64) {
+        let p = &self.params;
+        let i = op.current_a;
+        let capacity = match &p.peukert {
+            Some(pk) if i > pk.reference_current_a => {
+                now.capacity_c * (pk.reference_current_a / i).powf(pk.exponent - 1.0)
+            }
+            _ => now.capacity_c,
+        };
+        s.soc -= i * (dt / capacity);
+        match &p.cell {
+            CellModel::Rint(_) => {}
+            CellModel::Thevenin2Rc(_) => {
+                let i_cell = i / self.np;
+                let mut stored_j = 0.0;
+                for b in 0..2 {
+                    let r_cell = now.r_rc[b] / self.ns * self.np;
+                    let v0 = s.v_rc[b];
+                    let v_inf = r_cell * i_cell;
+                    let v1 = v_inf + (v0 - v_inf) * now.decay[b];
+                    s.v_rc[b] = v1;
+                    // 1/2 C (v1^2 - v0^2) per cell, times the cell count.
+                    stored_j += 0.5 * now.c_rc[b] * (v1 * v1 - v0 * v0) * self.ns * self.np;
+                }
+                // Whatever of (OCV - V) I is not stored in the capacitors is heat in R1, R2.
+                let stored_w = stored_j / dt;
+                op.loss_w += op.stored_w - stored_w;
+                op.stored_w = stored_w;
+            }
+            CellModel::Shepherd(_) => {
+                let i_cell = i / self.np;
+                s.i_filtered = i_cell + (s.i_filtered - i_cell) * now.decay[0];
+            }
+        }
+        if let Some(t) = &p.thermal {
+            // C dT/dt = Q - G (T - Ta), exact for constant Q.
+            let g = t.conductance_w_per_k;
+            let heat = op.loss_w;
+            if g > 0.0 {
+                let t_inf = self.ambient_k + heat / g;
+                s.temperature_k =
+                    t_inf + (s.temperature_k - t_inf) * (-g * dt / t.heat_capacity_j_per_k).exp();
+            } else {
+                s.temperature_k += heat * dt / t.heat_capacity_j_per_k;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
