@@ -238,17 +238,41 @@ pub struct ShepherdConstants {
     pub r_ohm: f64,
 }
 
+/// A typical discharge-curve shape per cell, relative to the nominal voltage
+/// and the rated capacity Q.
+#[derive(Debug, Clone, Copy)]
+struct Shape {
+    nominal_v: f64,
+    /// Full and exponential-zone voltage over the nominal voltage.
+    full: f64,
+    exponential_v: f64,
+    /// Exponential- and nominal-zone ends over Q.
+    exponential_q: f64,
+    nominal_q: f64,
+    /// Nominal current in C (A per Ah).
+    current_c: f64,
+    /// Internal resistance times Q, ohm Ah.
+    r_times_q: f64,
+}
+
 impl ShepherdPreset {
-    /// Typical discharge-curve shape per cell, as fractions of the nominal
-    /// voltage and the rated capacity (Q): (nominal V, full, exponential V,
-    /// exponential Q, nominal Q, nominal current in C, R x Q in ohm Ah).
-    /// Chosen from typical manufacturer curves; documented in the user guide.
-    fn shape(self) -> (f64, f64, f64, f64, f64, f64, f64) {
-        match self {
-            ShepherdPreset::LeadAcid => (2.0, 1.070, 1.035, 0.03, 0.90, 0.05, 0.040),
-            ShepherdPreset::LiIonNmc => (3.6, 1.1636, 1.0804, 0.0491, 0.9043, 0.4348, 0.036),
-            ShepherdPreset::Lfp => (3.2, 1.109, 1.047, 0.05, 0.90, 0.2, 0.026),
-            ShepherdPreset::Nimh => (1.2, 1.16, 1.07, 0.05, 0.85, 0.2, 0.014),
+    /// Chosen from typical manufacturer curves; listed in the user guide.
+    fn shape(self) -> Shape {
+        let (nominal_v, full, exponential_v, exponential_q, nominal_q, current_c, r_times_q) =
+            match self {
+                ShepherdPreset::LeadAcid => (2.0, 1.070, 1.035, 0.03, 0.90, 0.05, 0.040),
+                ShepherdPreset::LiIonNmc => (3.6, 1.1636, 1.0804, 0.0491, 0.9043, 0.4348, 0.036),
+                ShepherdPreset::Lfp => (3.2, 1.109, 1.047, 0.05, 0.90, 0.2, 0.026),
+                ShepherdPreset::Nimh => (1.2, 1.16, 1.07, 0.05, 0.85, 0.2, 0.014),
+            };
+        Shape {
+            nominal_v,
+            full,
+            exponential_v,
+            exponential_q,
+            nominal_q,
+            current_c,
+            r_times_q,
         }
     }
 }
@@ -258,33 +282,34 @@ impl ShepherdCell {
     pub fn datasheet(&self, capacity_c: f64) -> Result<ShepherdDatasheet, ParamError> {
         let q = capacity_c / 3600.0;
         let shape = self.preset.map(|p| p.shape());
-        let pick =
-            |field: &str,
-             given: Option<f64>,
-             from_preset: &dyn Fn((f64, f64, f64, f64, f64, f64, f64)) -> f64| {
-                given.or_else(|| shape.map(from_preset)).ok_or_else(|| {
+        let pick = |field: &str, given: Option<f64>, from_preset: &dyn Fn(Shape) -> f64| {
+            given.or_else(|| shape.map(from_preset)).ok_or_else(|| {
                 ParamError::new(field, "missing; give it, or a `preset` (lead_acid, li_ion_nmc, lfp, nimh) to take typical values from")
             })
-            };
-        let nominal = pick("nominal_voltage_v", self.nominal_voltage_v, &|s| s.0)?;
+        };
+        let nominal = pick("nominal_voltage_v", self.nominal_voltage_v, &|s| {
+            s.nominal_v
+        })?;
         Ok(ShepherdDatasheet {
-            full_voltage_v: pick("full_voltage_v", self.full_voltage_v, &|s| s.1 * nominal)?,
+            full_voltage_v: pick("full_voltage_v", self.full_voltage_v, &|s| s.full * nominal)?,
             exponential_voltage_v: pick(
                 "exponential_voltage_v",
                 self.exponential_voltage_v,
-                &|s| s.2 * nominal,
+                &|s| s.exponential_v * nominal,
             )?,
             exponential_capacity_ah: pick(
                 "exponential_capacity_ah",
                 self.exponential_capacity_ah,
-                &|s| s.3 * q,
+                &|s| s.exponential_q * q,
             )?,
             nominal_voltage_v: nominal,
             nominal_capacity_ah: pick("nominal_capacity_ah", self.nominal_capacity_ah, &|s| {
-                s.4 * q
+                s.nominal_q * q
             })?,
-            nominal_current_a: pick("nominal_current_a", self.nominal_current_a, &|s| s.5 * q)?,
-            r_ohm: pick("r_ohm", self.r_ohm, &|s| s.6 / q)?,
+            nominal_current_a: pick("nominal_current_a", self.nominal_current_a, &|s| {
+                s.current_c * q
+            })?,
+            r_ohm: pick("r_ohm", self.r_ohm, &|s| s.r_times_q / q)?,
             capacity_ah: q,
         })
     }
