@@ -1,4 +1,6 @@
-//! Bundled vehicle presets (TOML files in the project's `data/vehicles`).
+//! Bundled presets: vehicles (TOML files in the project's `data/vehicles`)
+//! and battery packs (`data/batteries`), usable as `vehicle = "NAME"` or
+//! `[vehicle] preset = "NAME"`, and `[vehicle.battery] preset = "NAME"`.
 
 /// (name, TOML text) of every bundled vehicle.
 pub const BUNDLED: &[(&str, &str)] = &[
@@ -28,14 +30,54 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ),
 ];
 
+/// (name, TOML text) of every bundled battery pack.
+pub const BATTERIES: &[(&str, &str)] = &[
+    (
+        "gel_12v60ah_6s",
+        include_str!("../../../data/batteries/gel_12v60ah_6s.toml"),
+    ),
+    (
+        "interstate_sla1161_3s",
+        include_str!("../../../data/batteries/interstate_sla1161_3s.toml"),
+    ),
+    (
+        "nissan_leaf_2011_24kwh",
+        include_str!("../../../data/batteries/nissan_leaf_2011_24kwh.toml"),
+    ),
+];
+
+fn find(list: &'static [(&'static str, &'static str)], name: &str) -> Option<&'static str> {
+    let key = name.trim().to_ascii_lowercase().replace('-', "_");
+    list.iter().find(|(n, _)| *n == key).map(|(_, t)| *t)
+}
+
+pub fn battery_names() -> impl Iterator<Item = &'static str> {
+    BATTERIES.iter().map(|(n, _)| *n)
+}
+
+/// The TOML text of a battery preset (case-insensitive name).
+pub fn battery_text(name: &str) -> Option<&'static str> {
+    find(BATTERIES, name)
+}
+
+/// The message for a battery preset name that is not bundled.
+pub fn unknown_battery(name: &str) -> String {
+    let hint = crate::suggest::hint(name, battery_names(), 0.8, || {
+        format!(
+            "available: {}",
+            battery_names().collect::<Vec<_>>().join(", ")
+        )
+    });
+    format!("unknown battery preset `{name}`; {hint}")
+}
+
 pub fn names() -> impl Iterator<Item = &'static str> {
     BUNDLED.iter().map(|(n, _)| *n)
 }
 
 /// The TOML text of a preset (case-insensitive name).
 pub fn text(name: &str) -> Option<&'static str> {
-    let key = name.trim().to_ascii_lowercase().replace('-', "_");
-    BUNDLED.iter().find(|(n, _)| *n == key).map(|(_, t)| *t)
+    find(BUNDLED, name)
 }
 
 /// The message for a preset name that is not bundled, with the nearest names.

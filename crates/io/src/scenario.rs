@@ -307,7 +307,9 @@ fn resolve_vehicle(
         }
     };
     let Some(name) = name else {
-        return Ok((toml::Value::Table(overrides), None));
+        let mut table = overrides;
+        resolve_battery(ctx, &mut table)?;
+        return Ok((toml::Value::Table(table), None));
     };
     let Some(text) = presets::text(&name) else {
         let path = if ctx.text.contains("preset") {
@@ -320,11 +322,39 @@ fn resolve_vehicle(
     let mut base: toml::Table =
         toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled preset {name}: {e}"));
     merge(&mut base, overrides);
+    resolve_battery(ctx, &mut base)?;
     let canonical = presets::names()
         .find(|n| presets::text(n) == Some(text))
         .unwrap_or("")
         .to_string();
     Ok((toml::Value::Table(base), Some((canonical, text))))
+}
+
+/// `[vehicle.battery] preset = "NAME"`: the bundled pack with the table's other keys merged onto it.
+fn resolve_battery(ctx: &Ctx, vehicle: &mut toml::Table) -> Result<(), ScenarioError> {
+    let Some(toml::Value::Table(battery)) = vehicle.get_mut("battery") else {
+        return Ok(());
+    };
+    let Some(preset) = battery.remove("preset") else {
+        return Ok(());
+    };
+    let toml::Value::String(name) = preset else {
+        return Err(ctx.at(
+            "vehicle.battery.preset",
+            format!(
+                "expected a battery preset name (a string), found {}",
+                preset.type_str()
+            ),
+        ));
+    };
+    let Some(text) = presets::battery_text(&name) else {
+        return Err(ctx.at("vehicle.battery.preset", presets::unknown_battery(&name)));
+    };
+    let mut base: toml::Table =
+        toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled battery {name}: {e}"));
+    merge(&mut base, std::mem::take(battery));
+    *battery = base;
+    Ok(())
 }
 
 /// Deep merge: tables merge key by key, anything else replaces.

@@ -62,18 +62,22 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
         (wheel - road).abs() <= 1e-6 * scale.max(1e-9),
         "{label}: wheel {wheel} vs road {road}"
     );
-    // Chemical energy: terminal energy plus I^2R equals OCV x I integrated.
+    // Inside the cells: OCV x I = terminal power + heat + power into the RC
+    // branches or the polarisation, every step.
     let ts = r.timeseries.as_ref().unwrap();
-    let (i, ocv, p, loss) = (
-        ts.column("battery_current_a").unwrap(),
-        ts.column("battery_ocv_v").unwrap(),
-        ts.column("battery_power_w").unwrap(),
-        ts.column("battery_loss_w").unwrap(),
+    let column = |name: &str| ts.column(name).unwrap();
+    let (i, ocv, p) = (
+        column("battery_current_a"),
+        column("battery_ocv_v"),
+        column("battery_power_w"),
     );
+    let (loss, stored) = (column("battery_loss_w"), column("battery_stored_power_w"));
     for k in 1..i.len() {
+        let lhs = ocv[k] * i[k];
+        let residual = lhs - loss[k] - stored[k] - p[k];
         assert!(
-            (ocv[k] * i[k] - loss[k] - p[k]).abs() <= 1e-6 * p[k].abs().max(1.0),
-            "{label}: step {k}"
+            residual.abs() <= 1e-6 * lhs.abs().max(1.0),
+            "{label}: step {k}: residual {residual} W"
         );
     }
     // No power from nothing: every loss and brake term is non-negative.
@@ -90,23 +94,42 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
             "{label}: negative {name}"
         );
     }
-    // SOC stays in [soc_min, soc_max] (aux loads may draw slightly below soc_min, never above max).
+    // SOC stays within [soc_min, soc_max]: traction stops at soc_min; only the
+    // auxiliary loads keep drawing there, at most aux power x duration at the
+    // lowest terminal voltage.
     let b = &v.battery;
+    let cap_ah = b.capacity_c() / 3600.0;
+    let aux_ah = v.aux_power_w() * s.duration_s / 3600.0 / s.min_battery_voltage_v.max(1.0);
+    let peukert = b.peukert.as_ref().map_or(1.0, |p| {
+        (s.max_battery_current_a / p.reference_current_a)
+            .max(1.0)
+            .powf(p.exponent - 1.0)
+    });
     for soc in &col(r, "soc_pct") {
         assert!(
             *soc <= 100.0 * b.soc_max.max(b.initial_soc) + 1e-9,
             "{label}: SOC {soc}"
         );
-        assert!(*soc >= 100.0 * b.soc_min - 1.0, "{label}: SOC {soc}");
+        assert!(
+            *soc >= 100.0 * (b.soc_min - 1.001 * peukert * aux_ah / cap_ah) - 1e-9,
+            "{label}: SOC {soc}"
+        );
     }
-    // Coulomb counting agrees with the charge totals.
-    let cap_ah = b.capacity_c() / 3600.0;
+    // Coulomb counting agrees with the charge totals (Peukert only makes SOC fall faster).
     let expect = b.initial_soc - (s.charge_out_ah - s.charge_in_ah) / cap_ah;
-    assert!(
-        (s.final_soc - expect).abs() < 1e-9,
-        "{label}: SOC {} vs {expect}",
-        s.final_soc
-    );
+    if b.peukert.is_none() && b.thermal.is_none() {
+        assert!(
+            (s.final_soc - expect).abs() < 1e-9,
+            "{label}: SOC {} vs {expect}",
+            s.final_soc
+        );
+    } else {
+        assert!(
+            s.final_soc <= expect + 1e-9,
+            "{label}: SOC {} above {expect}",
+            s.final_soc
+        );
+    }
     // Regeneration never exceeds the charge limits.
     if let Some(max_i) = b.max_charge_current_a {
         assert!(

@@ -210,6 +210,8 @@ pub struct PackNow {
     capacity_c: f64,
     discharge_factor: f64,
     charge_factor: f64,
+    /// The most current this step may draw before SOC would pass `soc_min`, A.
+    max_step_current_a: f64,
 }
 
 /// The pack's operating point for one step.
@@ -509,6 +511,7 @@ impl Pack {
             capacity_c,
             discharge_factor,
             charge_factor,
+            max_step_current_a: fmax(s.soc - p.soc_min, 0.0) * capacity_c / dt,
         };
         match &p.cell {
             CellModel::Rint(c) => {
