@@ -40,6 +40,47 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a battery on its own on a current or power profile, as on a test bench.
+    ///
+    /// The battery is a battery preset (--battery), a vehicle preset's (--vehicle),
+    /// a scenario's vehicle's, or the default scenario's.
+    Battery {
+        /// Scenario TOML file whose vehicle battery to use.
+        scenario: Option<PathBuf>,
+        /// Use this vehicle preset's battery.
+        #[arg(long)]
+        vehicle: Option<String>,
+        /// Use this battery preset (see `tractive batteries list`).
+        #[arg(long)]
+        battery: Option<String>,
+        /// cc:AMPS, cp:WATTS (or cp:5kW), pulses:AMPS,ON_S,OFF_S,COUNT, hppc, or a CSV
+        /// file with time_s and current_a, power_w or power_kw.
+        #[arg(long)]
+        profile: String,
+        /// Step, s.
+        #[arg(long, default_value_t = 1.0)]
+        dt: f64,
+        /// Initial state of charge, 0..1 (default: the battery's).
+        #[arg(long)]
+        soc: Option<f64>,
+        /// Ambient temperature, C (default: the scenario's).
+        #[arg(long)]
+        ambient_c: Option<f64>,
+        /// Longest run for constant profiles, s.
+        #[arg(long, default_value_t = 86_400.0)]
+        max_s: f64,
+        /// Write DIR/battery.csv and DIR/battery_summary.json.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print the summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The bundled battery packs.
+    Batteries {
+        #[command(subcommand)]
+        command: VehiclesCommand,
+    },
     /// The drive-cycle library.
     Cycles {
         #[command(subcommand)]
@@ -127,6 +168,169 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     );
                 }
             }
+            Ok(())
+        }
+        Command::Battery {
+            scenario,
+            vehicle,
+            battery,
+            profile,
+            dt,
+            soc,
+            ambient_c,
+            max_s,
+            out: out_dir,
+            json,
+        } => {
+            let overrides = Overrides {
+                vehicle,
+                cycle: None,
+            };
+            let sc = match &scenario {
+                Some(path) => tractive_io::load_file(path, &overrides),
+                None => tractive_io::load_default(&overrides),
+            }
+            .map_err(|e| e.to_string())?;
+            let mut params = match &battery {
+                Some(name) => tractive_io::battery_profile::battery_preset(name)?,
+                None => sc.vehicle.battery.clone(),
+            };
+            if let Some(soc) = soc {
+                if !(0.0..=1.0).contains(&soc) {
+                    return Err(format!("--soc {soc} is out of range; allowed 0 to 1"));
+                }
+                params.initial_soc = soc;
+            }
+            if !(dt > 0.0 && dt <= 3600.0) {
+                return Err(format!(
+                    "--dt {dt} is out of range; allowed greater than 0 up to 3600 s"
+                ));
+            }
+            if !(max_s > 0.0 && max_s <= 1e8) {
+                return Err(format!(
+                    "--max-s {max_s} is out of range; allowed greater than 0 up to 1e8 s"
+                ));
+            }
+            let ambient_k = match ambient_c {
+                Some(c) if (-60.0..=70.0).contains(&c) => c + tractive_core::units::ZERO_CELSIUS_K,
+                Some(c) => {
+                    return Err(format!(
+                        "--ambient-c {c} is out of range; allowed -60 to 70"
+                    ))
+                }
+                None => sc.environment.ambient_temp_k,
+            };
+            params.validate().map_err(|e| format!("battery: {e}"))?;
+            let capacity_ah = params.capacity_c() / 3600.0;
+            let prof = tractive_io::battery_profile::parse_profile(
+                &profile,
+                capacity_ah,
+                max_s,
+                std::path::Path::new("."),
+            )?;
+            let run = tractive_core::battery::profile::run(&params, &prof, ambient_k, dt);
+            let summary_json =
+                serde_json::to_string_pretty(&run.summary).map_err(|e| e.to_string())? + "\n";
+            if let Some(dir) = &out_dir {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                let csv = output::table_csv(&tractive_core::battery::profile::COLUMNS, &run.rows);
+                output::write_atomic(&dir.join("battery.csv"), csv.as_bytes())
+                    .and_then(|_| {
+                        output::write_atomic(
+                            &dir.join("battery_summary.json"),
+                            summary_json.as_bytes(),
+                        )
+                    })
+                    .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+            }
+            if json {
+                out.push_str(&summary_json);
+            } else {
+                let s = &run.summary;
+                say!(out, "battery run on {profile}");
+                say!(
+                    out,
+                    "  duration                {:.0} s ({:?})",
+                    s.duration_s,
+                    s.stop_reason
+                );
+                say!(
+                    out,
+                    "  charge out / in         {:.3} / {:.3} Ah",
+                    s.charge_out_ah,
+                    s.charge_in_ah
+                );
+                say!(
+                    out,
+                    "  energy out / in         {:.2} / {:.2} Wh",
+                    s.energy_out_wh,
+                    s.energy_in_wh
+                );
+                say!(out, "  heat                    {:.2} Wh", s.loss_wh);
+                say!(
+                    out,
+                    "  SOC                     {:.2} % -> {:.2} %",
+                    100.0 * s.initial_soc,
+                    100.0 * s.final_soc
+                );
+                say!(
+                    out,
+                    "  voltage min / max       {:.3} / {:.3} V",
+                    s.min_voltage_v,
+                    s.max_voltage_v
+                );
+                say!(
+                    out,
+                    "  max temperature         {:.1} C",
+                    s.max_temperature_c
+                );
+                if let Some(dir) = &out_dir {
+                    say!(
+                        out,
+                        "\nwrote {}/battery.csv and {}/battery_summary.json",
+                        dir.display(),
+                        dir.display()
+                    );
+                }
+            }
+            Ok(())
+        }
+        Command::Batteries {
+            command: VehiclesCommand::List,
+        } => {
+            say!(
+                out,
+                "{:<24} {:>8} {:>10} {:>9}  model",
+                "name",
+                "cells",
+                "energy_kwh",
+                "mass_kg"
+            );
+            for name in presets::battery_names() {
+                let b = tractive_io::battery_profile::battery_preset(name)?;
+                let model = match b.cell {
+                    tractive_core::battery::CellModel::Rint(_) => "rint",
+                    tractive_core::battery::CellModel::Thevenin2Rc(_) => "thevenin_2rc",
+                    tractive_core::battery::CellModel::Shepherd(_) => "shepherd",
+                };
+                say!(
+                    out,
+                    "{:<24} {:>8} {:>10.2} {:>9}  {model}",
+                    name,
+                    format!("{}s{}p", b.cells_in_series, b.cells_in_parallel),
+                    b.ocv_at(0.5) * b.capacity_c() / 3.6e6,
+                    b.pack_mass_kg()
+                        .map_or("-".to_string(), |m| format!("{m:.1}"))
+                );
+            }
+            Ok(())
+        }
+        Command::Batteries {
+            command: VehiclesCommand::Show { name },
+        } => {
+            out.push_str(
+                presets::battery_text(&name).ok_or_else(|| presets::unknown_battery(&name))?,
+            );
             Ok(())
         }
         Command::Cycles {

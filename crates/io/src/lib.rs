@@ -4,6 +4,7 @@
 //! presets, custom cycle CSVs, scenario files with located errors, and the
 //! result writers.
 
+pub mod battery_profile;
 pub mod cycles;
 pub mod locate;
 pub mod output;

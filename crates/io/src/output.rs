@@ -32,12 +32,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// The time series as CSV text: a header of column names (units in each), one row per sample.
 pub fn timeseries_csv(ts: &TimeSeries) -> String {
-    let names = ts.names();
-    let mut out = String::with_capacity(ts.len() * names.len() * 10);
+    table_csv(ts.names(), ts.rows())
+}
+
+/// Rows of numbers under a header as CSV text.
+pub fn table_csv<const N: usize>(names: &[&str], rows: &[[f64; N]]) -> String {
+    let mut out = String::with_capacity(rows.len() * names.len() * 10);
     out.push_str(&names.join(","));
     out.push('\n');
     let mut floats = ryu::Buffer::new();
-    for row in ts.rows() {
+    for row in rows {
         for (c, &v) in row.iter().enumerate() {
             if c > 0 {
                 out.push(',');

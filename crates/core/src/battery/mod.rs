@@ -9,12 +9,16 @@
 //! whatever the model, and [`Pack::update`] then advances the model's states
 //! exactly for that current.
 
+pub mod fit;
 mod models;
 pub mod profile;
 
 use serde::{Deserialize, Serialize};
 
-pub use models::{Chemistry, OcvCurve, RintCell, ShepherdCell, TheveninCell};
+pub use models::{
+    Chemistry, ChemistryProperties, OcvCurve, RintCell, ShepherdCell, ShepherdPreset, TheveninCell,
+    TheveninTables,
+};
 
 use crate::check::{self, Checked, ParamError};
 use crate::interp::{bilinear, Table};
@@ -789,4 +793,4 @@ impl Pack {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -56,8 +56,9 @@ impl Profile {
 
     /// A hybrid pulse power characterisation: at each SOC level from full down
     /// in steps of `soc_step`, rest `rest_s`, a 10 s discharge pulse at 1 C, 40 s
-    /// rest, a 10 s charge pulse at 0.75 C, 40 s rest, then a 1 C discharge of
-    /// `soc_step` of the capacity. `capacity_ah` is the pack's.
+    /// rest, a 10 s charge pulse at 0.75 C, 40 s rest, then a discharge at about
+    /// 1 C, for a whole number of seconds, that brings the level down by exactly
+    /// `soc_step`. `capacity_ah` is the pack's.
     pub fn hppc(capacity_ah: f64, soc_step: f64, levels: usize, rest_s: f64) -> Self {
         let one_c = capacity_ah;
         let mut time_s = Vec::new();
@@ -74,8 +75,9 @@ impl Profile {
             push(40.0, 0.0, &mut t);
             push(10.0, -0.75 * one_c, &mut t);
             push(40.0, 0.0, &mut t);
-            // The charge pulse put back 7.5 s worth of 1 C; take it out with the step.
-            push(soc_step * 3600.0 + 7.5 - 10.0, one_c, &mut t);
+            // The pulses took out a net 2.5 s worth of 1 C; the step takes the rest.
+            let seconds = (soc_step * 3600.0).round().max(1.0);
+            push(seconds, one_c * (soc_step * 3600.0 - 2.5) / seconds, &mut t);
         }
         push(rest_s, 0.0, &mut t);
         Profile {

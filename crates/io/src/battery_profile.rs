@@ -1,0 +1,153 @@
+//! Inputs of stand-alone battery runs (`tractive battery`): profile specs and
+//! profile CSV files, and battery presets on their own.
+
+use std::path::Path;
+
+use tractive_core::battery::profile::{Demand, Profile};
+use tractive_core::battery::BatteryParams;
+
+use crate::presets;
+
+/// A bundled battery preset, parsed and validated.
+pub fn battery_preset(name: &str) -> Result<BatteryParams, String> {
+    let text = presets::battery_text(name).ok_or_else(|| presets::unknown_battery(name))?;
+    let b: BatteryParams =
+        toml::from_str(text).map_err(|e| format!("battery preset {name}: {e}"))?;
+    b.validate()
+        .map_err(|e| format!("battery preset {name}: {e}"))?;
+    Ok(b)
+}
+
+/// A profile from a short spec or a CSV file:
+/// - `cc:CURRENT` constant current in A (positive discharging), e.g. `cc:30`;
+/// - `cp:POWER` constant power, `cp:5000` in W or `cp:5kW`;
+/// - `pulses:CURRENT,ON_S,OFF_S,COUNT`, e.g. `pulses:100,10,30,20`;
+/// - `hppc` a hybrid pulse test over the pack's capacity (10 % steps, 10 minutes' rest);
+/// - a CSV file with `time_s` and one of `current_a`, `power_w`, `power_kw`.
+///
+/// Constant profiles run until the pack reaches a limit (or `max_s`).
+pub fn parse_profile(
+    spec: &str,
+    capacity_ah: f64,
+    max_s: f64,
+    base: &Path,
+) -> Result<Profile, String> {
+    let bad = |what: &str| format!("profile `{spec}`: {what}");
+    let number = |s: &str, unit: &str| -> Result<f64, String> {
+        let t = s.trim();
+        let t = t.strip_suffix(unit).unwrap_or(t).trim();
+        let v: f64 = t
+            .parse()
+            .map_err(|_| bad(&format!("'{s}' is not a number")))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(bad(&format!("'{s}' is not a finite number")))
+        }
+    };
+    if let Some(rest) = spec.strip_prefix("cc:") {
+        return Ok(Profile::constant(
+            Demand::Current,
+            number(rest, "A")?,
+            max_s,
+        ));
+    }
+    if let Some(rest) = spec.strip_prefix("cp:") {
+        let r = rest.trim();
+        let watts = if let Some(kw) = r.strip_suffix("kW") {
+            number(kw, "")? * 1e3
+        } else {
+            number(r, "W")?
+        };
+        return Ok(Profile::constant(Demand::Power, watts, max_s));
+    }
+    if let Some(rest) = spec.strip_prefix("pulses:") {
+        let parts: Vec<&str> = rest.split(',').collect();
+        if parts.len() != 4 {
+            return Err(bad("expected pulses:CURRENT_A,ON_S,OFF_S,COUNT"));
+        }
+        let (i, on, off, count) = (
+            number(parts[0], "A")?,
+            number(parts[1], "s")?,
+            number(parts[2], "s")?,
+            number(parts[3], "")?,
+        );
+        if on <= 0.0 || off < 0.0 || count < 1.0 || count.fract() != 0.0 || count > 1e6 {
+            return Err(bad(
+                "ON_S must be > 0, OFF_S >= 0 and COUNT a whole number from 1 to 1000000",
+            ));
+        }
+        return Ok(Profile::pulse_train(i, on, off, count as usize));
+    }
+    if spec == "hppc" {
+        return Ok(Profile::hppc(capacity_ah, 0.1, 9, 600.0));
+    }
+    read_profile_csv(&base.join(spec))
+}
+
+/// A profile CSV: `time_s` and `current_a` (positive discharging), `power_w` or `power_kw`.
+/// Each row's value holds until the next row's time; the last row ends the profile.
+pub fn read_profile_csv(path: &Path) -> Result<Profile, String> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| format!("{file}: cannot read the header row: {e}"))?
+        .clone();
+    let find = |names: &[&str]| {
+        headers
+            .iter()
+            .position(|h| names.contains(&h.to_ascii_lowercase().as_str()))
+    };
+    let time_col =
+        find(&["time_s", "time", "t"]).ok_or_else(|| format!("{file}: no time_s column"))?;
+    let (value_col, demand, scale) = if let Some(c) = find(&["current_a", "current"]) {
+        (c, Demand::Current, 1.0)
+    } else if let Some(c) = find(&["power_w"]) {
+        (c, Demand::Power, 1.0)
+    } else if let Some(c) = find(&["power_kw"]) {
+        (c, Demand::Power, 1e3)
+    } else {
+        return Err(format!("{file}: no current_a, power_w or power_kw column"));
+    };
+    let mut time_s = Vec::new();
+    let mut value = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| format!("{file}: {e}"))?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let cell = |c: usize| -> Result<f64, String> {
+            let raw = rec.get(c).unwrap_or("");
+            raw.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+                format!("{file}, line {line} (data row {}), column '{}': '{raw}' is not a finite number", line - 1, &headers[c])
+            })
+        };
+        let t = cell(time_col)?;
+        if let Some(&prev) = time_s.last() {
+            if t <= prev {
+                return Err(format!(
+                    "{file}, line {line} (data row {}), column '{}': time {t} s is not greater than the previous row's {prev} s",
+                    line - 1,
+                    &headers[time_col]
+                ));
+            }
+        }
+        time_s.push(t);
+        value.push(cell(value_col)? * scale);
+    }
+    if time_s.len() < 2 {
+        return Err(format!("{file}: a profile needs at least 2 data rows"));
+    }
+    let end_s = *time_s.last().unwrap_or(&0.0);
+    time_s.pop();
+    value.pop();
+    Ok(Profile {
+        demand,
+        time_s,
+        value,
+        end_s,
+    })
+}
