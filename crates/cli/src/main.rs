@@ -76,6 +76,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Fit model parameters to measurements.
+    Fit {
+        #[command(subcommand)]
+        command: FitCommand,
+    },
     /// The bundled battery packs.
     Batteries {
         #[command(subcommand)]
@@ -90,6 +95,33 @@ enum Command {
     Vehicles {
         #[command(subcommand)]
         command: VehiclesCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum FitCommand {
+    /// Fit a battery cell model to a pulse test (HPPC-like) log: a CSV with
+    /// time_s, current_a (positive discharging) and voltage_v, each row's current
+    /// flowing over the interval ending at its time. Prints a scenario section.
+    Battery {
+        log: PathBuf,
+        /// The model to fit.
+        #[arg(long, value_parser = ["thevenin2rc"], default_value = "thevenin2rc")]
+        model: String,
+        /// Capacity of what was tested (cell or pack), Ah.
+        #[arg(long)]
+        capacity_ah: f64,
+        /// SOC at the start of the log, 0..1.
+        #[arg(long, default_value_t = 1.0)]
+        initial_soc: f64,
+        /// Cells in series and in parallel in what was tested, to give cell values.
+        #[arg(long, default_value_t = 1)]
+        cells_in_series: u32,
+        #[arg(long, default_value_t = 1)]
+        cells_in_parallel: u32,
+        /// Shortest rest that gives an OCV point, s.
+        #[arg(long, default_value_t = 300.0)]
+        min_rest_s: f64,
     },
 }
 
@@ -293,6 +325,68 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     );
                 }
             }
+            Ok(())
+        }
+        Command::Fit {
+            command:
+                FitCommand::Battery {
+                    log,
+                    model: _,
+                    capacity_ah,
+                    initial_soc,
+                    cells_in_series,
+                    cells_in_parallel,
+                    min_rest_s,
+                },
+        } => {
+            if !(capacity_ah > 0.0 && capacity_ah.is_finite()) {
+                return Err(format!(
+                    "--capacity-ah {capacity_ah} is not allowed; must be greater than 0"
+                ));
+            }
+            if !(0.0..=1.0).contains(&initial_soc) {
+                return Err(format!(
+                    "--initial-soc {initial_soc} is out of range; allowed 0 to 1"
+                ));
+            }
+            if cells_in_series == 0 || cells_in_parallel == 0 {
+                return Err("--cells-in-series and --cells-in-parallel must be at least 1".into());
+            }
+            let pulses = tractive_io::battery_profile::read_pulse_log(
+                &log,
+                cells_in_series,
+                cells_in_parallel,
+            )?;
+            let opts = tractive_core::battery::fit::FitOptions {
+                capacity_ah: capacity_ah / cells_in_parallel as f64,
+                initial_soc,
+                min_rest_s,
+            };
+            let fit = tractive_core::battery::fit::fit_thevenin(&pulses, &opts)
+                .map_err(|e| format!("{}: {e}", log.display()))?;
+            say!(
+                out,
+                "# Thevenin 2-RC cell fitted to {} ({} samples, {} model evaluations)",
+                log.display(),
+                fit.samples,
+                fit.evaluations
+            );
+            say!(
+                out,
+                "# voltage error per cell: RMS {:.3} mV, max {:.3} mV",
+                fit.rms_error_v * 1e3,
+                fit.max_error_v * 1e3
+            );
+            say!(
+                out,
+                "# time constants: tau1 = {:.2} s, tau2 = {:.1} s",
+                fit.cell.r1_ohm * fit.cell.c1_f,
+                fit.cell.r2_ohm * fit.cell.c2_f
+            );
+            out.push_str(
+                &tractive_io::battery_profile::cell_section(&fit.cell)
+                    .map_err(|e| e.to_string())?,
+            );
             Ok(())
         }
         Command::Batteries {

@@ -253,3 +253,103 @@ fn a_closed_pipe_is_not_a_panic() {
     child.wait().unwrap();
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn battery_runs_and_the_fit_recovers_the_cell() {
+    let dir = temp_dir("battery");
+    let scenario = dir.join("cell.toml");
+    // One Thevenin cell, no thermal model: the fit must give its parameters back.
+    std::fs::write(
+        &scenario,
+        r#"cycle = "udds"
+[vehicle]
+preset = "nissan_leaf_2013"
+[vehicle.battery]
+cells_in_series = 1
+cells_in_parallel = 1
+cell_capacity_ah = 20.0
+max_discharge_power_kw = 1.0
+max_charge_power_kw = 1.0
+[vehicle.battery.cell]
+model = "thevenin_2rc"
+r0_ohm = 0.002
+r1_ohm = 0.001
+c1_f = 5000.0
+r2_ohm = 0.0015
+c2_f = 200000.0
+[vehicle.battery.cell.ocv]
+soc = [0.0, 0.5, 1.0]
+voltage_v = [3.3, 3.7, 4.1]
+"#,
+    )
+    .unwrap();
+    let out = dir.join("hppc");
+    let o = tractive(&[
+        "battery",
+        scenario.to_str().unwrap(),
+        "--profile",
+        "hppc",
+        "--soc",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("EndOfProfile"), "{}", stdout(&o));
+    let header = std::fs::read_to_string(out.join("battery.csv")).unwrap();
+    assert!(header.starts_with("time_s,current_a,voltage_v,ocv_v,power_w,soc_pct,temperature_c"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("battery_summary.json")).unwrap())
+            .unwrap();
+    assert!(
+        (summary["charge_out_ah"].as_f64().unwrap()
+            - summary["charge_in_ah"].as_f64().unwrap()
+            - 18.0)
+            .abs()
+            < 1e-6
+    );
+
+    let o = tractive(&[
+        "fit",
+        "battery",
+        out.join("battery.csv").to_str().unwrap(),
+        "--capacity-ah",
+        "20",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let body: String = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let fitted: toml::Table = toml::from_str(&body).unwrap();
+    let cell = &fitted["vehicle"]["battery"]["cell"];
+    assert_eq!(cell["model"].as_str(), Some("thevenin_2rc"));
+    for (key, truth) in [
+        ("r0_ohm", 0.002),
+        ("r1_ohm", 0.001),
+        ("c1_f", 5000.0),
+        ("r2_ohm", 0.0015),
+        ("c2_f", 200000.0),
+    ] {
+        let v = cell[key].as_float().unwrap();
+        // Noise-free data: recovered to the solver's tolerance.
+        assert!((v - truth).abs() / truth < 1e-3, "{key}: {v} vs {truth}");
+    }
+
+    for bad in [
+        vec!["battery", "--profile", "cc:abc"],
+        vec!["battery", "--profile", "cc:10", "--dt", "0"],
+        vec!["fit", "battery", "/nonexistent.csv", "--capacity-ah", "1"],
+    ] {
+        let o = tractive(&bad);
+        assert_eq!(o.status.code(), Some(1), "{bad:?}");
+        assert!(
+            stderr(&o).starts_with("error: ") && !stderr(&o).contains("panicked"),
+            "{bad:?}: {}",
+            stderr(&o)
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -3,8 +3,9 @@
 
 use std::path::Path;
 
+use tractive_core::battery::fit::PulseLog;
 use tractive_core::battery::profile::{Demand, Profile};
-use tractive_core::battery::BatteryParams;
+use tractive_core::battery::{BatteryParams, CellModel, TheveninCell};
 
 use crate::presets;
 
@@ -150,4 +151,75 @@ pub fn read_profile_csv(path: &Path) -> Result<Profile, String> {
         value,
         end_s,
     })
+}
+
+/// A pulse-test log (`time_s`, `current_a`, `voltage_v`) scaled to one cell:
+/// voltage divided by the cells in series, current by the cells in parallel.
+pub fn read_pulse_log(
+    path: &Path,
+    cells_in_series: u32,
+    cells_in_parallel: u32,
+) -> Result<PulseLog, String> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| format!("{file}: cannot read the header row: {e}"))?
+        .clone();
+    let col = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h.eq_ignore_ascii_case(name))
+            .ok_or_else(|| {
+                format!(
+                    "{file}: no {name} column (found: {})",
+                    headers.iter().collect::<Vec<_>>().join(", ")
+                )
+            })
+    };
+    let (tc, ic, vc) = (col("time_s")?, col("current_a")?, col("voltage_v")?);
+    let mut log = PulseLog {
+        time_s: Vec::new(),
+        current_a: Vec::new(),
+        voltage_v: Vec::new(),
+    };
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| format!("{file}: {e}"))?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let cell = |c: usize| -> Result<f64, String> {
+            let raw = rec.get(c).unwrap_or("");
+            raw.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+                format!("{file}, line {line} (data row {}), column '{}': '{raw}' is not a finite number", line - 1, &headers[c])
+            })
+        };
+        let t = cell(tc)?;
+        if let Some(&prev) = log.time_s.last() {
+            if t <= prev {
+                return Err(format!(
+                    "{file}, line {line} (data row {}), column 'time_s': time {t} s is not greater than the previous row's {prev} s",
+                    line - 1
+                ));
+            }
+        }
+        log.time_s.push(t);
+        log.current_a.push(cell(ic)? / cells_in_parallel as f64);
+        log.voltage_v.push(cell(vc)? / cells_in_series as f64);
+    }
+    Ok(log)
+}
+
+/// A fitted cell as a scenario section, ready to paste.
+pub fn cell_section(cell: &TheveninCell) -> Result<String, toml::ser::Error> {
+    let value = toml::Value::try_from(CellModel::Thevenin2Rc(cell.clone()))?;
+    let mut battery = toml::Table::new();
+    battery.insert("cell".into(), value);
+    let mut vehicle = toml::Table::new();
+    vehicle.insert("battery".into(), toml::Value::Table(battery));
+    let mut root = toml::Table::new();
+    root.insert("vehicle".into(), toml::Value::Table(vehicle));
+    toml::to_string(&root)
 }

@@ -357,16 +357,26 @@ fn resolve_battery(ctx: &Ctx, vehicle: &mut toml::Table) -> Result<(), ScenarioE
     Ok(())
 }
 
-/// Deep merge: tables merge key by key, anything else replaces.
+/// Deep merge: tables merge key by key, anything else replaces. A table that
+/// names a different variant (`model = ...` or `kind = ...`) replaces the
+/// preset's table whole, since the other variant's keys do not apply.
 fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
         match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) if !changes_variant(b, &o) => {
+                merge(b, o)
+            }
             (_, v) => {
                 base.insert(k, v);
             }
         }
     }
+}
+
+fn changes_variant(base: &toml::Table, over: &toml::Table) -> bool {
+    ["model", "kind"]
+        .iter()
+        .any(|tag| matches!((base.get(*tag), over.get(*tag)), (Some(a), Some(b)) if a != b))
 }
 
 /// A serde message without the "in `path`" lines toml appends (the path is

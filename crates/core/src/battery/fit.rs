@@ -57,6 +57,7 @@ pub enum FitError {
 }
 
 /// The model's voltage trace for parameters `p` = [R0, R1, tau1, R2, tau2].
+#[allow(clippy::needless_range_loop)] // k indexes four parallel arrays and k - 1
 fn simulate(log: &PulseLog, soc: &[f64], ocv: &OcvCurve, p: &[f64; 5], out: &mut Vec<f64>) {
     out.clear();
     let mut v = [0.0f64; 2];
@@ -102,10 +103,11 @@ fn solve5(mut a: [[f64; 5]; 5], mut b: [f64; 5]) -> Option<[f64; 5]> {
         }
         a.swap(c, piv);
         b.swap(c, piv);
+        let pivot_row = a[c];
         for r in c + 1..5 {
-            let f = a[r][c] / a[c][c];
-            for k in c..5 {
-                a[r][k] -= f * a[c][k];
+            let f = a[r][c] / pivot_row[c];
+            for (x, p) in a[r][c..].iter_mut().zip(&pivot_row[c..]) {
+                *x -= f * p;
             }
             b[r] -= f * b[c];
         }
@@ -129,7 +131,7 @@ fn levenberg_marquardt(
     let mut x: [f64; 5] = start.map(f64::ln);
     let mut model = Vec::with_capacity(n);
     let mut evals = 0;
-    let mut residuals = |x: &[f64; 5], model: &mut Vec<f64>, evals: &mut usize| -> Vec<f64> {
+    let residuals = |x: &[f64; 5], model: &mut Vec<f64>, evals: &mut usize| -> Vec<f64> {
         *evals += 1;
         simulate(log, soc, ocv, &x.map(f64::exp), model);
         model
@@ -297,11 +299,23 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
     // Start: the edge R0 shared out, a short and a long time constant.
     let mut p = [0.8 * r0, 0.5 * r0, 10.0, 0.5 * r0, 300.0];
     let mut evaluations = 0;
-    for _ in 0..4 {
+    // Alternate: fit the dynamics on the current OCV points, then correct the
+    // points for the RC voltage the fit says is left at each rest's end; stop
+    // when the points move by less than 1 uV.
+    for _ in 0..30 {
         let (fitted, used) = levenberg_marquardt(log, &soc, &ocv, p);
         evaluations += used;
         p = fitted;
-        ocv = ocv_from(&rc_voltages(log, &p));
+        let next = ocv_from(&rc_voltages(log, &p));
+        let moved = next
+            .voltage_v
+            .iter()
+            .zip(&ocv.voltage_v)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        ocv = next;
+        if moved < 1e-6 {
+            break;
+        }
     }
     let (mut fitted, used) = levenberg_marquardt(log, &soc, &ocv, p);
     evaluations += used;

@@ -56,8 +56,9 @@ impl Profile {
 
     /// A hybrid pulse power characterisation: at each SOC level from full down
     /// in steps of `soc_step`, rest `rest_s`, a 10 s discharge pulse at 1 C, 40 s
-    /// rest, a 10 s charge pulse at 0.75 C, 40 s rest, then a discharge at about
-    /// 1 C, for a whole number of seconds, that brings the level down by exactly
+    /// rest, a 10 s charge pulse at 0.75 C (not at the first, full level, where
+    /// it would overcharge), 40 s rest, then a discharge at about 1 C, for a
+    /// whole number of seconds, that brings the level down by exactly
     /// `soc_step`. `capacity_ah` is the pack's.
     pub fn hppc(capacity_ah: f64, soc_step: f64, levels: usize, rest_s: f64) -> Self {
         let one_c = capacity_ah;
@@ -69,15 +70,21 @@ impl Profile {
             value.push(i);
             *t += d;
         };
-        for _ in 0..levels {
+        for level in 0..levels {
+            let charge = if level == 0 { 0.0 } else { 0.75 };
             push(rest_s, 0.0, &mut t);
             push(10.0, one_c, &mut t);
             push(40.0, 0.0, &mut t);
-            push(10.0, -0.75 * one_c, &mut t);
+            push(10.0, -charge * one_c, &mut t);
             push(40.0, 0.0, &mut t);
-            // The pulses took out a net 2.5 s worth of 1 C; the step takes the rest.
+            // The pulses took out a net (10 - 10 x charge) s worth of 1 C; the step takes the rest.
+            let net_s = 10.0 * (1.0 - charge);
             let seconds = (soc_step * 3600.0).round().max(1.0);
-            push(seconds, one_c * (soc_step * 3600.0 - 2.5) / seconds, &mut t);
+            push(
+                seconds,
+                one_c * (soc_step * 3600.0 - net_s) / seconds,
+                &mut t,
+            );
         }
         push(rest_s, 0.0, &mut t);
         Profile {
