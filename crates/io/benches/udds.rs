@@ -38,3 +38,40 @@ fn udds_cycle_stats(bencher: divan::Bencher) {
     let c = cycles::bundled("udds").unwrap();
     bencher.bench(|| divan::black_box(&c).stats());
 }
+
+/// The same vehicle (Nissan Leaf 2013) with each battery model: the issue's
+/// budget is 2-RC <= 1.5 x Rint.
+#[divan::bench(args = ["rint", "thevenin_2rc", "thevenin_2rc_thermal", "shepherd"])]
+fn udds_battery_model(bencher: divan::Bencher, model: &str) {
+    let mut v = preset("nissan_leaf_2013").unwrap();
+    let leaf_pack = tractive_io::battery_profile::battery_preset("nissan_leaf_2011_24kwh").unwrap();
+    match model {
+        "rint" => {}
+        "thevenin_2rc" => {
+            v.battery = tractive_core::battery::BatteryParams {
+                thermal: None,
+                ..leaf_pack
+            }
+        }
+        "thevenin_2rc_thermal" => v.battery = leaf_pack,
+        _ => {
+            v.battery.cell =
+                tractive_core::battery::CellModel::Shepherd(tractive_core::battery::ShepherdCell {
+                    preset: Some(tractive_core::battery::ShepherdPreset::LiIonNmc),
+                    full_voltage_v: None,
+                    exponential_voltage_v: None,
+                    exponential_capacity_ah: None,
+                    nominal_voltage_v: None,
+                    nominal_capacity_ah: None,
+                    nominal_current_a: None,
+                    r_ohm: None,
+                    filter_time_s: 30.0,
+                })
+        }
+    }
+    v.validate().unwrap();
+    let c = cycles::bundled("udds").unwrap();
+    let env = Default::default();
+    let opts = SimOptions::default();
+    bencher.bench(|| simulate(divan::black_box(&v), &env, &c, &opts).unwrap());
+}

@@ -174,6 +174,49 @@ pub struct BatteryState {
     pub i_filtered: f64,
     /// Segment of the OCV table the SOC was last found in (a lookup hint only).
     pub ocv_segment: usize,
+    /// The exponential factors of the last step, reused while the step and the
+    /// time constants stay the same (a cache only).
+    pub decay_cache: DecayCache,
+}
+
+/// exp(-dt / tau) and tau / dt (1 - exp(-dt / tau)) for up to two time
+/// constants, remembered with the (dt, tau1, tau2) they were computed for.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DecayCache {
+    key: [f64; 3],
+    decay: [f64; 2],
+    share: [f64; 2],
+    dt: f64,
+    inv_dt: f64,
+}
+
+impl DecayCache {
+    /// 1 / dt, remembered for the last dt.
+    #[inline]
+    fn inv_dt(&mut self, dt: f64) -> f64 {
+        if dt != self.dt {
+            self.dt = dt;
+            self.inv_dt = 1.0 / dt;
+        }
+        self.inv_dt
+    }
+
+    /// Decays and shares for `dt` and the time constants `tau` (0 = unused slot).
+    #[inline]
+    fn get(&mut self, dt: f64, tau: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+        let key = [dt, tau[0], tau[1]];
+        if key != self.key {
+            for i in 0..2 {
+                if tau[i] > 0.0 {
+                    let d = (-dt / tau[i]).exp();
+                    self.decay[i] = d;
+                    self.share[i] = tau[i] / dt * (1.0 - d);
+                }
+            }
+            self.key = key;
+        }
+        (self.decay, self.share)
+    }
 }
 
 /// The most the pack can deliver or accept now, at its terminals, W (both >= 0).
@@ -189,6 +232,19 @@ pub struct PowerLimits {
 pub struct Line {
     pub e_v: f64,
     pub r_ohm: f64,
+    /// 1 / r_ohm, kept so the per-step solve multiplies instead of dividing.
+    pub inv_r: f64,
+}
+
+impl Line {
+    #[inline]
+    fn new(e_v: f64, r_ohm: f64) -> Self {
+        Line {
+            e_v,
+            r_ohm,
+            inv_r: 1.0 / r_ohm,
+        }
+    }
 }
 
 /// The pack for one step: everything the power solve and the state update need.
@@ -202,20 +258,30 @@ pub struct PackNow {
     /// Ohmic (R0) resistance of the pack for each direction, ohm.
     r0_discharge: f64,
     r0_charge: f64,
-    /// Per RC branch (or the Shepherd filter in slot 0): decay over the step,
-    /// and the share g = tau/dt (1 - decay) used for step averages.
-    decay: [f64; 2],
-    share: [f64; 2],
-    /// Pack-level RC resistances, ohm, and the cells' capacitances, F.
-    r_rc: [f64; 2],
-    c_rc: [f64; 2],
-    /// Shepherd: polarisation resistance multiplying the filtered current, per direction, ohm.
-    k_pol: [f64; 2],
+    /// What the model's state update needs.
+    model: ModelNow,
     capacity_c: f64,
     discharge_factor: f64,
     charge_factor: f64,
     /// The most current this step may draw before SOC would pass `soc_min`, A.
     max_step_current_a: f64,
+    inv_capacity_c: f64,
+}
+
+/// The model-specific part of [`PackNow`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ModelNow {
+    Rint,
+    /// Per RC branch: decay over the step, pack-level resistance (ohm), cell capacitance (F).
+    Thevenin {
+        decay: [f64; 2],
+        r_rc: [f64; 2],
+        c_rc: [f64; 2],
+    },
+    /// Decay of the current filter over the step.
+    Shepherd {
+        decay: f64,
+    },
 }
 
 /// The pack's operating point for one step.
@@ -251,6 +317,11 @@ pub struct Pack {
     max_charge_current_a: f64,
     max_discharge_power_w: f64,
     max_charge_power_w: f64,
+    /// Rint: pack 1/R for discharge and charge at the reference temperature.
+    inv_r_rint: (f64, f64),
+    /// Cells in series over cells in parallel: pack resistance per cell resistance.
+    series_over_parallel: f64,
+    inv_capacity_c: f64,
 }
 
 impl BatteryParams {
@@ -270,6 +341,7 @@ impl BatteryParams {
             v_rc: [0.0; 2],
             i_filtered: 0.0,
             ocv_segment: 0,
+            decay_cache: DecayCache::default(),
         }
     }
 
@@ -320,6 +392,15 @@ impl BatteryParams {
             max_charge_current_a: self.max_charge_current_a.unwrap_or(f64::INFINITY),
             max_discharge_power_w: self.max_discharge_power_w.unwrap_or(f64::INFINITY),
             max_charge_power_w: self.max_charge_power_w.unwrap_or(f64::INFINITY),
+            inv_r_rint: match &self.cell {
+                CellModel::Rint(c) => {
+                    let k = ns / self.cells_in_parallel as f64;
+                    (1.0 / (c.r_discharge_ohm * k), 1.0 / (c.r_charge_ohm * k))
+                }
+                _ => (0.0, 0.0),
+            },
+            inv_capacity_c: 1.0 / self.capacity_c(),
+            series_over_parallel: ns / self.cells_in_parallel as f64,
             params: self.clone(),
         }
     }
@@ -480,7 +561,7 @@ impl Pack {
     }
 
     /// The pack for a step of `dt` seconds from state `s` (moves the OCV lookup hint).
-    #[inline]
+    #[inline(always)]
     pub fn now(&self, s: &mut BatteryState, dt: f64) -> PackNow {
         let p = &self.params;
         let (r_factor, q_factor) = p
@@ -493,29 +574,34 @@ impl Pack {
             .map_or((1.0, 1.0), |d| d.factors(s.soc, s.temperature_k));
         let capacity_c = p.cell_capacity_c * self.np * q_factor;
         // Pack resistance = cell resistance x series / parallel.
-        let k = r_factor * self.ns / self.np;
+        let k = r_factor * self.series_over_parallel;
         let mut now = PackNow {
             soc: s.soc,
             ocv_v: 0.0,
             discharge: Line {
                 e_v: 0.0,
                 r_ohm: 0.0,
+                inv_r: 0.0,
             },
             charge: Line {
                 e_v: 0.0,
                 r_ohm: 0.0,
+                inv_r: 0.0,
             },
             r0_discharge: 0.0,
             r0_charge: 0.0,
-            decay: [0.0; 2],
-            share: [0.0; 2],
-            r_rc: [0.0; 2],
-            c_rc: [0.0; 2],
-            k_pol: [0.0; 2],
+            model: ModelNow::Rint,
             capacity_c,
             discharge_factor,
             charge_factor,
-            max_step_current_a: fmax(s.soc - p.soc_min, 0.0) * capacity_c / dt,
+            max_step_current_a: fmax(s.soc - p.soc_min, 0.0)
+                * capacity_c
+                * s.decay_cache.inv_dt(dt),
+            inv_capacity_c: if q_factor == 1.0 {
+                self.inv_capacity_c
+            } else {
+                1.0 / capacity_c
+            },
         };
         match &p.cell {
             CellModel::Rint(c) => {
@@ -523,13 +609,21 @@ impl Pack {
                 now.ocv_v = ocv;
                 now.r0_discharge = c.r_discharge_ohm * k;
                 now.r0_charge = c.r_charge_ohm * k;
+                // Constant resistances: the inverses were computed with the pack.
+                let (inv_d, inv_c) = if p.thermal.is_none() {
+                    self.inv_r_rint
+                } else {
+                    (self.inv_r_rint.0 / r_factor, self.inv_r_rint.1 / r_factor)
+                };
                 now.discharge = Line {
                     e_v: ocv,
                     r_ohm: now.r0_discharge,
+                    inv_r: inv_d,
                 };
                 now.charge = Line {
                     e_v: ocv,
                     r_ohm: now.r0_charge,
+                    inv_r: inv_c,
                 };
             }
             CellModel::Thevenin2Rc(c) => {
@@ -540,27 +634,22 @@ impl Pack {
                 now.r0_charge = b.r0_charge * k;
                 // Each branch over a step of constant current I (pack level):
                 // v_end = v0 d + R I (1 - d), mean = v0 g + R (1 - g) I, g = tau/dt (1 - d).
+                let tau = b.rc.map(|(r, c)| r * r_factor * c);
+                let (decay, share) = s.decay_cache.get(dt, tau);
+                let r_rc = b.rc.map(|(r, _)| r * k);
                 let mut e = ocv;
                 let mut r_extra = 0.0;
-                for (i, (r_cell, c_cell)) in b.rc.iter().enumerate() {
-                    now.c_rc[i] = *c_cell;
-                    let tau = r_cell * r_factor * c_cell;
-                    let d = (-dt / tau).exp();
-                    let g = tau / dt * (1.0 - d);
-                    now.decay[i] = d;
-                    now.share[i] = g;
-                    now.r_rc[i] = r_cell * k;
-                    e -= s.v_rc[i] * self.ns * g;
-                    r_extra += now.r_rc[i] * (1.0 - g);
+                for i in 0..2 {
+                    e -= s.v_rc[i] * self.ns * share[i];
+                    r_extra += r_rc[i] * (1.0 - share[i]);
                 }
-                now.discharge = Line {
-                    e_v: e,
-                    r_ohm: now.r0_discharge + r_extra,
+                now.model = ModelNow::Thevenin {
+                    decay,
+                    r_rc,
+                    c_rc: b.rc.map(|(_, c)| c),
                 };
-                now.charge = Line {
-                    e_v: e,
-                    r_ohm: now.r0_charge + r_extra,
-                };
+                now.discharge = Line::new(e, now.r0_discharge + r_extra);
+                now.charge = Line::new(e, now.r0_charge + r_extra);
             }
             CellModel::Shepherd(c) => {
                 let sh = self
@@ -570,10 +659,9 @@ impl Pack {
                 // Extracted charge, kept below the capacity where the model diverges.
                 let it = ((1.0 - s.soc) * q).clamp(0.0, 0.999 * q);
                 let e_oc = sh.e0 - sh.k * q / (q - it) * it + sh.a * (-sh.b * it).exp();
-                let d = (-dt / c.filter_time_s).exp();
-                let g = c.filter_time_s / dt * (1.0 - d);
-                now.decay[0] = d;
-                now.share[0] = g;
+                let (decay, share) = s.decay_cache.get(dt, [c.filter_time_s, 0.0]);
+                let g = share[0];
+                now.model = ModelNow::Shepherd { decay: decay[0] };
                 // Polarisation resistance, discharge and charge forms (cell level, ohm).
                 let k_dis = sh.k * q / (q - it);
                 let k_chg = sh.k * q / (it + 0.1 * q);
@@ -582,17 +670,17 @@ impl Pack {
                 // cell current is I / np and the voltage ns times the cell's.
                 let i0 = s.i_filtered;
                 now.ocv_v = e_oc * self.ns;
-                now.k_pol = [k_dis * self.ns / self.np, k_chg * self.ns / self.np];
-                now.r0_discharge = r * self.ns / self.np;
+                let pack = self.series_over_parallel;
+                now.r0_discharge = r * pack;
                 now.r0_charge = now.r0_discharge;
-                now.discharge = Line {
-                    e_v: (e_oc - k_dis * i0 * g) * self.ns,
-                    r_ohm: now.r0_discharge + now.k_pol[0] * (1.0 - g),
-                };
-                now.charge = Line {
-                    e_v: (e_oc - k_chg * i0 * g) * self.ns,
-                    r_ohm: now.r0_charge + now.k_pol[1] * (1.0 - g),
-                };
+                now.discharge = Line::new(
+                    (e_oc - k_dis * i0 * g) * self.ns,
+                    now.r0_discharge + k_dis * pack * (1.0 - g),
+                );
+                now.charge = Line::new(
+                    (e_oc - k_chg * i0 * g) * self.ns,
+                    now.r0_charge + k_chg * pack * (1.0 - g),
+                );
             }
         }
         now
@@ -606,7 +694,7 @@ impl Pack {
             .thermal
             .as_ref()
             .map_or(1.0, |t| t.factors(s.temperature_k).0);
-        let k = r_factor * self.ns / self.np;
+        let k = r_factor * self.series_over_parallel;
         match &p.cell {
             CellModel::Rint(c) => {
                 let r = if current_a >= 0.0 {
@@ -664,10 +752,14 @@ impl Pack {
         let discharge_w = if now.soc <= p.soc_min {
             0.0
         } else {
-            let Line { e_v: e, r_ohm: r } = now.discharge;
+            let Line {
+                e_v: e,
+                r_ohm: r,
+                inv_r,
+            } = now.discharge;
             // Current at V_min, but never past the maximum-power point at e / 2.
             let i = fmin(
-                fmin(fmax(e - self.min_voltage_v, 0.0), 0.5 * e) / r,
+                fmin(fmax(e - self.min_voltage_v, 0.0), 0.5 * e) * inv_r,
                 self.max_discharge_current_a * now.discharge_factor,
             );
             fmin(
@@ -678,9 +770,13 @@ impl Pack {
         let charge_w = if now.soc >= p.soc_max {
             0.0
         } else {
-            let Line { e_v: e, r_ohm: r } = now.charge;
+            let Line {
+                e_v: e,
+                r_ohm: r,
+                inv_r,
+            } = now.charge;
             let i = fmin(
-                fmax(self.max_voltage_v - e, 0.0) / r,
+                fmax(self.max_voltage_v - e, 0.0) * inv_r,
                 self.max_charge_current_a * now.charge_factor,
             );
             fmin(
@@ -703,14 +799,47 @@ impl Pack {
         } else {
             (now.charge, now.r0_charge)
         };
-        let Line { e_v: e, r_ohm: r } = line;
+        let Line {
+            e_v: e,
+            r_ohm: r,
+            inv_r,
+        } = line;
         let disc = e * e - 4.0 * r * p_w;
+        // 2P / (e + sqrt(e^2 - 4 r P)): the root without cancellation, whatever r.
         let (current, saturated) = if disc >= 0.0 {
             (2.0 * p_w / (e + disc.sqrt()), false)
         } else {
-            (0.5 * e / r, true)
+            (0.5 * e * inv_r, true)
         };
-        let terminal_v = e - current * r;
+        self.at_current(now, current, r, r0, saturated)
+    }
+
+    /// The operating point at a given pack current (positive discharging).
+    #[inline]
+    pub fn operate_current(&self, now: &PackNow, current_a: f64) -> BatteryOperating {
+        let (line, r0) = if current_a >= 0.0 {
+            (now.discharge, now.r0_discharge)
+        } else {
+            (now.charge, now.r0_charge)
+        };
+        self.at_current(now, current_a, line.r_ohm, r0, false)
+    }
+
+    #[inline]
+    fn at_current(
+        &self,
+        now: &PackNow,
+        current: f64,
+        r: f64,
+        r0: f64,
+        saturated: bool,
+    ) -> BatteryOperating {
+        let line = if current >= 0.0 {
+            now.discharge
+        } else {
+            now.charge
+        };
+        let terminal_v = line.e_v - current * r;
         let (loss_w, stored_w) = self.split_heat(now, current, r0, terminal_v);
         BatteryOperating {
             current_a: current,
@@ -727,54 +856,55 @@ impl Pack {
     #[inline]
     fn split_heat(&self, now: &PackNow, current: f64, r0: f64, terminal_v: f64) -> (f64, f64) {
         let internal = (now.ocv_v - terminal_v) * current;
-        match &self.params.cell {
-            CellModel::Rint(_) => (internal, 0.0),
-            // The RC capacitors' energy change is computed exactly in `update`;
-            // here the ohmic part is heat and the rest is shared out there.
-            CellModel::Thevenin2Rc(_) => {
+        match now.model {
+            ModelNow::Rint => (internal, 0.0),
+            // The ohmic part is heat. For Thevenin the rest is split exactly in
+            // `update` (capacitor energy vs. heat in R1, R2); for Shepherd it is
+            // the polarisation's.
+            ModelNow::Thevenin { .. } | ModelNow::Shepherd { .. } => {
                 (r0 * current * current, internal - r0 * current * current)
             }
-            CellModel::Shepherd(_) => (r0 * current * current, internal - r0 * current * current),
         }
     }
 
     /// Advance the state over the step at the operating point: coulomb count
     /// (Peukert while discharging), RC branches and filtered current exactly,
-    /// pack temperature exactly. Returns the heat of the step (W), which for the
-    /// Thevenin model includes its RC resistors' dissipation.
+    /// pack temperature exactly. For the Thevenin model it moves the RC
+    /// resistors' dissipation from `op.stored_w` into `op.loss_w`.
     #[inline]
     pub fn update(&self, s: &mut BatteryState, now: &PackNow, op: &mut BatteryOperating, dt: f64) {
         let p = &self.params;
         let i = op.current_a;
-        let capacity = match &p.peukert {
+        // dt / Q does not depend on the current: one multiply on the SOC chain.
+        let dt_over_q = match &p.peukert {
             Some(pk) if i > pk.reference_current_a => {
-                now.capacity_c * (pk.reference_current_a / i).powf(pk.exponent - 1.0)
+                dt * now.inv_capacity_c * (i / pk.reference_current_a).powf(pk.exponent - 1.0)
             }
-            _ => now.capacity_c,
+            _ => dt * now.inv_capacity_c,
         };
-        s.soc -= i * (dt / capacity);
-        match &p.cell {
-            CellModel::Rint(_) => {}
-            CellModel::Thevenin2Rc(_) => {
+        s.soc -= i * dt_over_q;
+        match now.model {
+            ModelNow::Rint => {}
+            ModelNow::Thevenin { decay, r_rc, c_rc } => {
                 let i_cell = i / self.np;
                 let mut stored_j = 0.0;
                 for b in 0..2 {
-                    let r_cell = now.r_rc[b] / self.ns * self.np;
+                    let r_cell = r_rc[b] / self.ns * self.np;
                     let v0 = s.v_rc[b];
                     let v_inf = r_cell * i_cell;
-                    let v1 = v_inf + (v0 - v_inf) * now.decay[b];
+                    let v1 = v_inf + (v0 - v_inf) * decay[b];
                     s.v_rc[b] = v1;
                     // 1/2 C (v1^2 - v0^2) per cell, times the cell count.
-                    stored_j += 0.5 * now.c_rc[b] * (v1 * v1 - v0 * v0) * self.ns * self.np;
+                    stored_j += 0.5 * c_rc[b] * (v1 * v1 - v0 * v0) * self.ns * self.np;
                 }
                 // Whatever of (OCV - V) I is not stored in the capacitors is heat in R1, R2.
                 let stored_w = stored_j / dt;
                 op.loss_w += op.stored_w - stored_w;
                 op.stored_w = stored_w;
             }
-            CellModel::Shepherd(_) => {
+            ModelNow::Shepherd { decay } => {
                 let i_cell = i / self.np;
-                s.i_filtered = i_cell + (s.i_filtered - i_cell) * now.decay[0];
+                s.i_filtered = i_cell + (s.i_filtered - i_cell) * decay;
             }
         }
         if let Some(t) = &p.thermal {
