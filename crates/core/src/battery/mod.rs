@@ -206,11 +206,10 @@ impl DecayCache {
     fn get(&mut self, dt: f64, tau: [f64; 2]) -> ([f64; 2], [f64; 2]) {
         let key = [dt, tau[0], tau[1]];
         if key != self.key {
-            for i in 0..2 {
-                if tau[i] > 0.0 {
-                    let d = (-dt / tau[i]).exp();
-                    self.decay[i] = d;
-                    self.share[i] = tau[i] / dt * (1.0 - d);
+            for ((t, decay), share) in tau.iter().zip(&mut self.decay).zip(&mut self.share) {
+                if *t > 0.0 {
+                    *decay = (-dt / t).exp();
+                    *share = t / dt * (1.0 - *decay);
                 }
             }
             self.key = key;
