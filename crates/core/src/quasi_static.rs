@@ -15,6 +15,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::battery::{kind, Pack};
 use crate::check::ParamError;
 use crate::cycle::{Cycle, GradeProfile};
 use crate::environment::Environment;
@@ -384,10 +385,25 @@ impl<'a> Plant<'a> {
     }
 
     fn run(&self, cycle: &Cycle, env: &Environment, opts: &SimOptions) -> SimResult {
+        // One copy of the loop per battery model: no model dispatch per step.
+        let pack = self.v.battery.pack(env.ambient_temp_k);
+        match pack.kind() {
+            kind::RINT => self.run_k::<{ kind::RINT }>(&pack, cycle, env, opts),
+            kind::THEVENIN => self.run_k::<{ kind::THEVENIN }>(&pack, cycle, env, opts),
+            _ => self.run_k::<{ kind::SHEPHERD }>(&pack, cycle, env, opts),
+        }
+    }
+
+    fn run_k<const K: u8>(
+        &self,
+        pack_model: &Pack,
+        cycle: &Cycle,
+        env: &Environment,
+        opts: &SimOptions,
+    ) -> SimResult {
         let v = self.v;
         let (time, trace) = (cycle.time_s(), cycle.speed_mps());
         let battery = &v.battery;
-        let pack_model = battery.pack(env.ambient_temp_k);
         let n = time.len();
         let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
         let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
@@ -429,7 +445,7 @@ impl<'a> Plant<'a> {
                 slope = Slope::of(g);
             }
 
-            let pack = pack_model.now(&mut state, dt);
+            let pack = pack_model.now_k::<K>(&mut state, dt);
             let limits = pack_model.limits(&pack);
             let dc_budget = fmax(limits.discharge_w - self.aux_w, 0.0);
             let dc_floor = -(limits.charge_w + self.aux_w);
@@ -476,8 +492,8 @@ impl<'a> Plant<'a> {
             let p_friction = -friction_torque * d.wheel_speed * share;
 
             let p_bus = p_dc + self.aux_w;
-            let mut op = pack_model.operate(&pack, p_bus);
-            pack_model.update(&mut state, &pack, &mut op, dt);
+            let mut op = pack_model.operate_k::<K>(&pack, p_bus);
+            pack_model.update_k::<K>(&mut state, &pack, &mut op, dt);
 
             speed = motion.v1;
             distance += motion.distance;

@@ -267,15 +267,24 @@ pub struct PackNow {
     inv_capacity_c: f64,
 }
 
+/// Which cell model the per-step functions are compiled for: the engine
+/// dispatches on it once per run (`Pack::kind`), so the step itself carries no
+/// model `match` (static dispatch, one copy of the loop per model).
+pub mod kind {
+    pub const RINT: u8 = 0;
+    pub const THEVENIN: u8 = 1;
+    pub const SHEPHERD: u8 = 2;
+}
+
 /// The model-specific part of [`PackNow`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum ModelNow {
     Rint,
-    /// Per RC branch: decay over the step, pack-level resistance (ohm), cell capacitance (F).
+    /// Per RC branch: decay over the step, cell resistance (ohm, temperature included) and capacitance (F).
     Thevenin {
         decay: [f64; 2],
-        r_rc: [f64; 2],
-        c_rc: [f64; 2],
+        r_cell: [f64; 2],
+        c_cell: [f64; 2],
     },
     /// Decay of the current filter over the step.
     Shepherd {
@@ -320,6 +329,7 @@ pub struct Pack {
     inv_r_rint: (f64, f64),
     /// Cells in series over cells in parallel: pack resistance per cell resistance.
     series_over_parallel: f64,
+    inv_np: f64,
     inv_capacity_c: f64,
 }
 
@@ -400,6 +410,7 @@ impl BatteryParams {
             },
             inv_capacity_c: 1.0 / self.capacity_c(),
             series_over_parallel: ns / self.cells_in_parallel as f64,
+            inv_np: 1.0 / self.cells_in_parallel as f64,
             params: self.clone(),
         }
     }
@@ -559,9 +570,27 @@ impl Pack {
         &self.params
     }
 
+    /// The model kind of this pack (see [`kind`]).
+    pub fn kind(&self) -> u8 {
+        match self.params.cell {
+            CellModel::Rint(_) => kind::RINT,
+            CellModel::Thevenin2Rc(_) => kind::THEVENIN,
+            CellModel::Shepherd(_) => kind::SHEPHERD,
+        }
+    }
+
     /// The pack for a step of `dt` seconds from state `s` (moves the OCV lookup hint).
-    #[inline(always)]
     pub fn now(&self, s: &mut BatteryState, dt: f64) -> PackNow {
+        match self.kind() {
+            kind::RINT => self.now_k::<{ kind::RINT }>(s, dt),
+            kind::THEVENIN => self.now_k::<{ kind::THEVENIN }>(s, dt),
+            _ => self.now_k::<{ kind::SHEPHERD }>(s, dt),
+        }
+    }
+
+    /// [`Pack::now`] compiled for one model kind `K` (which must be `self.kind()`).
+    #[inline(always)]
+    pub fn now_k<const K: u8>(&self, s: &mut BatteryState, dt: f64) -> PackNow {
         let p = &self.params;
         let (r_factor, q_factor) = p
             .thermal
@@ -602,8 +631,8 @@ impl Pack {
                 1.0 / capacity_c
             },
         };
-        match &p.cell {
-            CellModel::Rint(c) => {
+        match (K, &p.cell) {
+            (kind::RINT, CellModel::Rint(c)) => {
                 let ocv = self.ocv_table().at(s.soc, &mut s.ocv_segment);
                 now.ocv_v = ocv;
                 now.r0_discharge = c.r_discharge_ohm * k;
@@ -625,7 +654,7 @@ impl Pack {
                     inv_r: inv_c,
                 };
             }
-            CellModel::Thevenin2Rc(c) => {
+            (kind::THEVENIN, CellModel::Thevenin2Rc(c)) => {
                 let ocv = self.ocv_table().at(s.soc, &mut s.ocv_segment);
                 now.ocv_v = ocv;
                 let b = c.branches(s.soc, s.temperature_k);
@@ -635,7 +664,9 @@ impl Pack {
                 // v_end = v0 d + R I (1 - d), mean = v0 g + R (1 - g) I, g = tau/dt (1 - d).
                 let tau = b.rc.map(|(r, c)| r * r_factor * c);
                 let (decay, share) = s.decay_cache.get(dt, tau);
+                // Pack-level branch resistances for the line, cell-level for the update.
                 let r_rc = b.rc.map(|(r, _)| r * k);
+                let r_cell = b.rc.map(|(r, _)| r * r_factor);
                 let mut e = ocv;
                 let mut r_extra = 0.0;
                 for i in 0..2 {
@@ -644,13 +675,13 @@ impl Pack {
                 }
                 now.model = ModelNow::Thevenin {
                     decay,
-                    r_rc,
-                    c_rc: b.rc.map(|(_, c)| c),
+                    r_cell,
+                    c_cell: b.rc.map(|(_, c)| c),
                 };
                 now.discharge = Line::new(e, now.r0_discharge + r_extra);
                 now.charge = Line::new(e, now.r0_charge + r_extra);
             }
-            CellModel::Shepherd(c) => {
+            (_, CellModel::Shepherd(c)) => {
                 let sh = self
                     .shepherd
                     .unwrap_or_else(|| unreachable!("Shepherd packs carry their constants"));
@@ -681,6 +712,7 @@ impl Pack {
                     now.r0_charge + k_chg * pack * (1.0 - g),
                 );
             }
+            _ => unreachable!("now_k::<{K}> called on a pack of another kind"),
         }
         now
     }
@@ -793,6 +825,16 @@ impl Pack {
     /// (positive discharging): the root of r I^2 - e I + P = 0 nearer to zero.
     #[inline]
     pub fn operate(&self, now: &PackNow, p_w: f64) -> BatteryOperating {
+        match self.kind() {
+            kind::RINT => self.operate_k::<{ kind::RINT }>(now, p_w),
+            kind::THEVENIN => self.operate_k::<{ kind::THEVENIN }>(now, p_w),
+            _ => self.operate_k::<{ kind::SHEPHERD }>(now, p_w),
+        }
+    }
+
+    /// [`Pack::operate`] compiled for one model kind.
+    #[inline(always)]
+    pub fn operate_k<const K: u8>(&self, now: &PackNow, p_w: f64) -> BatteryOperating {
         let (line, r0) = if p_w >= 0.0 {
             (now.discharge, now.r0_discharge)
         } else {
@@ -803,29 +845,39 @@ impl Pack {
             r_ohm: r,
             inv_r,
         } = line;
-        let disc = e * e - 4.0 * r * p_w;
-        // 2P / (e + sqrt(e^2 - 4 r P)): the root without cancellation, whatever r.
-        let (current, saturated) = if disc >= 0.0 {
-            (2.0 * p_w / (e + disc.sqrt()), false)
-        } else {
+        // The root nearer zero. (e - sqrt(disc)) / 2r keeps a division off the
+        // step-to-step SOC chain, but cancels when 4rP << e^2: its relative
+        // error is about 2 eps e^2 / (4rP), so below 4rP = 1e-4 e^2 (error
+        // above 2e-12) the cancellation-free 2P / (e + sqrt(disc)) is used.
+        let four_rp = 4.0 * r * p_w;
+        let disc = e * e - four_rp;
+        let (current, saturated) = if disc < 0.0 {
             (0.5 * e * inv_r, true)
+        } else if four_rp.abs() >= 1e-4 * e * e {
+            ((e - disc.sqrt()) * 0.5 * inv_r, false)
+        } else {
+            (2.0 * p_w / (e + disc.sqrt()), false)
         };
-        self.at_current(now, current, r, r0, saturated)
+        self.at_current::<K>(now, current, r, r0, saturated)
     }
 
     /// The operating point at a given pack current (positive discharging).
-    #[inline]
     pub fn operate_current(&self, now: &PackNow, current_a: f64) -> BatteryOperating {
         let (line, r0) = if current_a >= 0.0 {
             (now.discharge, now.r0_discharge)
         } else {
             (now.charge, now.r0_charge)
         };
-        self.at_current(now, current_a, line.r_ohm, r0, false)
+        // Only Rint's heat split differs; the other models share theirs.
+        if self.kind() == kind::RINT {
+            self.at_current::<{ kind::RINT }>(now, current_a, line.r_ohm, r0, false)
+        } else {
+            self.at_current::<{ kind::THEVENIN }>(now, current_a, line.r_ohm, r0, false)
+        }
     }
 
     #[inline]
-    fn at_current(
+    fn at_current<const K: u8>(
         &self,
         now: &PackNow,
         current: f64,
@@ -839,7 +891,15 @@ impl Pack {
             now.charge
         };
         let terminal_v = line.e_v - current * r;
-        let (loss_w, stored_w) = self.split_heat(now, current, r0, terminal_v);
+        let internal = (now.ocv_v - terminal_v) * current;
+        // The ohmic part is heat. For Thevenin the rest is split exactly in
+        // `update` (capacitor energy vs. heat in R1, R2); for Shepherd it is
+        // the polarisation's.
+        let (loss_w, stored_w) = if K == kind::RINT {
+            (internal, 0.0)
+        } else {
+            (r0 * current * current, internal - r0 * current * current)
+        };
         BatteryOperating {
             current_a: current,
             terminal_v,
@@ -850,28 +910,27 @@ impl Pack {
         }
     }
 
-    /// Split OCV I - V I into heat (R0, RC resistors) and energy stored in the
-    /// RC capacitors or the polarisation, per model.
-    #[inline]
-    fn split_heat(&self, now: &PackNow, current: f64, r0: f64, terminal_v: f64) -> (f64, f64) {
-        let internal = (now.ocv_v - terminal_v) * current;
-        match now.model {
-            ModelNow::Rint => (internal, 0.0),
-            // The ohmic part is heat. For Thevenin the rest is split exactly in
-            // `update` (capacitor energy vs. heat in R1, R2); for Shepherd it is
-            // the polarisation's.
-            ModelNow::Thevenin { .. } | ModelNow::Shepherd { .. } => {
-                (r0 * current * current, internal - r0 * current * current)
-            }
-        }
-    }
-
     /// Advance the state over the step at the operating point: coulomb count
     /// (Peukert while discharging), RC branches and filtered current exactly,
     /// pack temperature exactly. For the Thevenin model it moves the RC
     /// resistors' dissipation from `op.stored_w` into `op.loss_w`.
-    #[inline]
     pub fn update(&self, s: &mut BatteryState, now: &PackNow, op: &mut BatteryOperating, dt: f64) {
+        match self.kind() {
+            kind::RINT => self.update_k::<{ kind::RINT }>(s, now, op, dt),
+            kind::THEVENIN => self.update_k::<{ kind::THEVENIN }>(s, now, op, dt),
+            _ => self.update_k::<{ kind::SHEPHERD }>(s, now, op, dt),
+        }
+    }
+
+    /// [`Pack::update`] compiled for one model kind.
+    #[inline(always)]
+    pub fn update_k<const K: u8>(
+        &self,
+        s: &mut BatteryState,
+        now: &PackNow,
+        op: &mut BatteryOperating,
+        dt: f64,
+    ) {
         let p = &self.params;
         let i = op.current_a;
         // dt / Q does not depend on the current: one multiply on the SOC chain.
@@ -883,28 +942,31 @@ impl Pack {
         };
         s.soc -= i * dt_over_q;
         match now.model {
-            ModelNow::Rint => {}
-            ModelNow::Thevenin { decay, r_rc, c_rc } => {
-                let i_cell = i / self.np;
+            ModelNow::Thevenin {
+                decay,
+                r_cell,
+                c_cell,
+            } if K == kind::THEVENIN => {
+                let i_cell = i * self.inv_np;
                 let mut stored_j = 0.0;
                 for b in 0..2 {
-                    let r_cell = r_rc[b] / self.ns * self.np;
                     let v0 = s.v_rc[b];
-                    let v_inf = r_cell * i_cell;
+                    let v_inf = r_cell[b] * i_cell;
                     let v1 = v_inf + (v0 - v_inf) * decay[b];
                     s.v_rc[b] = v1;
                     // 1/2 C (v1^2 - v0^2) per cell, times the cell count.
-                    stored_j += 0.5 * c_rc[b] * (v1 * v1 - v0 * v0) * self.ns * self.np;
+                    stored_j += 0.5 * c_cell[b] * (v1 * v1 - v0 * v0) * self.ns * self.np;
                 }
                 // Whatever of (OCV - V) I is not stored in the capacitors is heat in R1, R2.
-                let stored_w = stored_j / dt;
+                let stored_w = stored_j * s.decay_cache.inv_dt(dt);
                 op.loss_w += op.stored_w - stored_w;
                 op.stored_w = stored_w;
             }
-            ModelNow::Shepherd { decay } => {
-                let i_cell = i / self.np;
+            ModelNow::Shepherd { decay } if K == kind::SHEPHERD => {
+                let i_cell = i * self.inv_np;
                 s.i_filtered = i_cell + (s.i_filtered - i_cell) * decay;
             }
+            _ => {}
         }
         if let Some(t) = &p.thermal {
             // C dT/dt = Q - G (T - Ta), exact for constant Q.
