@@ -517,7 +517,6 @@ impl<'a> Plant<'a> {
             acc.friction_j += p_friction * dt;
             acc.rolling_j += d.rolling * motion.distance;
             acc.aero_j += d.aero * motion.distance;
-            acc.kinetic_j += d.inertia * motion.distance;
             acc.potential_j += d.grade * motion.distance;
             acc.motor_loss_j += (p_elec - p_mech) * dt;
             acc.inverter_loss_j += (p_dc - p_elec) * dt;
@@ -581,6 +580,10 @@ impl<'a> Plant<'a> {
         let distance_km = distance / 1000.0;
         let net_j = acc.out_j - acc.in_j;
         let duration = cycle.duration_s();
+        // The inertial work of every step is exactly its change of kinetic
+        // energy (constant acceleration, mean-speed forces), so the sum is the
+        // change between the first and the last speed.
+        let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
         // Constant loads over the whole run.
         let aux_j = self.aux_w * duration;
         let accounted = acc.motor_loss_j
@@ -590,7 +593,7 @@ impl<'a> Plant<'a> {
             + acc.friction_j
             + acc.rolling_j
             + acc.aero_j
-            + acc.kinetic_j
+            + kinetic_j
             + acc.potential_j;
 
         let summary = Summary {
@@ -629,7 +632,7 @@ impl<'a> Plant<'a> {
             wheel_regen_energy_kwh: kwh(acc.wheel_regen_j),
             rolling_resistance_energy_kwh: kwh(acc.rolling_j),
             aero_drag_energy_kwh: kwh(acc.aero_j),
-            kinetic_energy_change_kwh: kwh(acc.kinetic_j),
+            kinetic_energy_change_kwh: kwh(kinetic_j),
             potential_energy_change_kwh: kwh(acc.potential_j),
             motor_loss_kwh: kwh(acc.motor_loss_j),
             inverter_loss_kwh: kwh(acc.inverter_loss_j),
@@ -679,7 +682,6 @@ struct Totals {
     wheel_regen_j: f64,
     rolling_j: f64,
     aero_j: f64,
-    kinetic_j: f64,
     potential_j: f64,
     motor_loss_j: f64,
     inverter_loss_j: f64,

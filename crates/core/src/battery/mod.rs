@@ -188,6 +188,8 @@ pub struct DecayCache {
     share: [f64; 2],
     dt: f64,
     inv_dt: f64,
+    /// (r, 1/r) of the discharge and charge lines of the last step.
+    inv_r: [(f64, f64); 2],
 }
 
 impl DecayCache {
@@ -236,12 +238,17 @@ pub struct Line {
 }
 
 impl Line {
+    /// A line whose 1/r comes from `cache` when r has not changed since the
+    /// last step (constant resistances: no division per step).
     #[inline]
-    fn new(e_v: f64, r_ohm: f64) -> Self {
+    fn new(e_v: f64, r_ohm: f64, cache: &mut (f64, f64)) -> Self {
+        if cache.0 != r_ohm {
+            *cache = (r_ohm, 1.0 / r_ohm);
+        }
         Line {
             e_v,
             r_ohm,
-            inv_r: 1.0 / r_ohm,
+            inv_r: cache.1,
         }
     }
 }
@@ -667,19 +674,19 @@ impl Pack {
                 // Pack-level branch resistances for the line, cell-level for the update.
                 let r_rc = b.rc.map(|(r, _)| r * k);
                 let r_cell = b.rc.map(|(r, _)| r * r_factor);
-                let mut e = ocv;
-                let mut r_extra = 0.0;
-                for i in 0..2 {
-                    e -= s.v_rc[i] * self.ns * share[i];
-                    r_extra += r_rc[i] * (1.0 - share[i]);
-                }
+                // The two branches' mean voltages added first (independent of each
+                // other), then taken from the OCV: a shorter dependency chain.
+                let drop = (s.v_rc[0] * share[0] + s.v_rc[1] * share[1]) * self.ns;
+                let e = ocv - drop;
+                let r_extra = r_rc[0] * (1.0 - share[0]) + r_rc[1] * (1.0 - share[1]);
                 now.model = ModelNow::Thevenin {
                     decay,
                     r_cell,
                     c_cell: b.rc.map(|(_, c)| c),
                 };
-                now.discharge = Line::new(e, now.r0_discharge + r_extra);
-                now.charge = Line::new(e, now.r0_charge + r_extra);
+                now.discharge =
+                    Line::new(e, now.r0_discharge + r_extra, &mut s.decay_cache.inv_r[0]);
+                now.charge = Line::new(e, now.r0_charge + r_extra, &mut s.decay_cache.inv_r[1]);
             }
             (_, CellModel::Shepherd(c)) => {
                 let sh = self
@@ -706,10 +713,12 @@ impl Pack {
                 now.discharge = Line::new(
                     (e_oc - k_dis * i0 * g) * self.ns,
                     now.r0_discharge + k_dis * pack * (1.0 - g),
+                    &mut s.decay_cache.inv_r[0],
                 );
                 now.charge = Line::new(
                     (e_oc - k_chg * i0 * g) * self.ns,
                     now.r0_charge + k_chg * pack * (1.0 - g),
+                    &mut s.decay_cache.inv_r[1],
                 );
             }
             _ => unreachable!("now_k::<{K}> called on a pack of another kind"),
