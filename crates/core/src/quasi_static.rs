@@ -349,6 +349,7 @@ impl<'a> Plant<'a> {
     /// The motor while braking: the regeneration share of the request, within
     /// the generating envelope and the battery's charge limit (`dc_floor_w`, the
     /// most negative DC power allowed).
+    #[inline(always)]
     fn regen(&self, d: &Demand, soc: f64, v_avg: f64, dc_floor_w: f64) -> (MotorPoint, Limit) {
         let w = d.motor_speed;
         let request = d.motor_torque * self.v.regen.share(v_avg, soc);
@@ -446,12 +447,15 @@ impl<'a> Plant<'a> {
             }
 
             let pack = pack_model.now_k::<K>(&mut state, dt);
-            let limits = pack_model.limits(&pack);
-            let dc_budget = fmax(limits.discharge_w - self.aux_w, 0.0);
-            let dc_floor = -(limits.charge_w + self.aux_w);
-
             let mut motion = Motion::full_step(speed, v_target, dt);
             let mut d = self.demand(&motion, slope);
+            // The pack's limits, only where a step needs them: the discharge
+            // budget when the motor must push, the charge floor when it brakes.
+            let dc_budget = if d.motor_torque > 0.0 {
+                fmax(pack_model.discharge_limit(&pack) - self.aux_w, 0.0)
+            } else {
+                f64::INFINITY
+            };
             let mut limit = Limit::None;
             let mut point = None;
             if d.motor_torque >= 0.0 {
@@ -471,6 +475,7 @@ impl<'a> Plant<'a> {
                     (self.motor_point(d.motor_torque, d.motor_speed), 0.0)
                 }
                 None => {
+                    let dc_floor = -(pack_model.charge_limit(&pack) + self.aux_w);
                     let (p, l) = self.regen(&d, state.soc, motion.v_avg, dc_floor);
                     if l != Limit::None {
                         limit = l;

@@ -42,7 +42,8 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
         "{label}: battery {} kWh vs accounted {parts} kWh",
         s.battery_net_energy_kwh
     );
-    // Kinetic energy change from the end speeds alone (independent of the step sums).
+    // The summary's kinetic energy change comes from the end speeds; the
+    // inertial force times the distance of each step must add up to it.
     let speed = col(r, "speed_kmh");
     let v0 = speed[0] / 3.6;
     let v1 = speed[speed.len() - 1] / 3.6;
@@ -50,6 +51,18 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
     assert!(
         (s.kinetic_energy_change_kwh - dke).abs() <= 1e-9 * (1.0 + dke.abs()),
         "{label}: KE {dke}"
+    );
+    let (inertia, dist) = (col(r, "force_inertia_n"), col(r, "distance_m"));
+    let work: f64 = (1..dist.len())
+        .map(|k| inertia[k] * (dist[k] - dist[k - 1]))
+        .sum::<f64>()
+        / J_PER_KWH;
+    let scale_ke =
+        0.5 * v.effective_mass_kg() * speed.iter().fold(0.0f64, |m, x| m.max(x / 3.6)).powi(2)
+            / J_PER_KWH;
+    assert!(
+        (work - dke).abs() <= 1e-9 * scale_ke.max(1e-9) * dist.len() as f64,
+        "{label}: inertial work {work} vs KE {dke}"
     );
     // The wheels: traction minus regeneration at the wheel equals road work.
     let wheel =

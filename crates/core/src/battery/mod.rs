@@ -788,46 +788,55 @@ impl Pack {
     /// maximum-power point e^2 / 4r.
     #[inline]
     pub fn limits(&self, now: &PackNow) -> PowerLimits {
-        let p = &self.params;
-        let discharge_w = if now.soc <= p.soc_min {
-            0.0
-        } else {
-            let Line {
-                e_v: e,
-                r_ohm: r,
-                inv_r,
-            } = now.discharge;
-            // Current at V_min, but never past the maximum-power point at e / 2.
-            let i = fmin(
-                fmin(fmax(e - self.min_voltage_v, 0.0), 0.5 * e) * inv_r,
-                self.max_discharge_current_a * now.discharge_factor,
-            );
-            fmin(
-                e * i - i * i * r,
-                self.max_discharge_power_w * now.discharge_factor,
-            )
-        };
-        let charge_w = if now.soc >= p.soc_max {
-            0.0
-        } else {
-            let Line {
-                e_v: e,
-                r_ohm: r,
-                inv_r,
-            } = now.charge;
-            let i = fmin(
-                fmax(self.max_voltage_v - e, 0.0) * inv_r,
-                self.max_charge_current_a * now.charge_factor,
-            );
-            fmin(
-                e * i + i * i * r,
-                self.max_charge_power_w * now.charge_factor,
-            )
-        };
         PowerLimits {
-            discharge_w,
-            charge_w,
+            discharge_w: self.discharge_limit(now),
+            charge_w: self.charge_limit(now),
         }
+    }
+
+    /// The most power the pack can deliver this step, W.
+    #[inline]
+    pub fn discharge_limit(&self, now: &PackNow) -> f64 {
+        if now.soc <= self.params.soc_min {
+            return 0.0;
+        }
+        let Line {
+            e_v: e,
+            r_ohm: r,
+            inv_r,
+        } = now.discharge;
+        // Current at V_min, but never past the maximum-power point at e / 2,
+        // and never so much that SOC would pass soc_min within the step.
+        let i = fmin(
+            fmin(fmax(e - self.min_voltage_v, 0.0), 0.5 * e) * inv_r,
+            self.max_discharge_current_a * now.discharge_factor,
+        );
+        let i = fmin(i, now.max_step_current_a);
+        fmin(
+            e * i - i * i * r,
+            self.max_discharge_power_w * now.discharge_factor,
+        )
+    }
+
+    /// The most power the pack can accept this step, W.
+    #[inline]
+    pub fn charge_limit(&self, now: &PackNow) -> f64 {
+        if now.soc >= self.params.soc_max {
+            return 0.0;
+        }
+        let Line {
+            e_v: e,
+            r_ohm: r,
+            inv_r,
+        } = now.charge;
+        let i = fmin(
+            fmax(self.max_voltage_v - e, 0.0) * inv_r,
+            self.max_charge_current_a * now.charge_factor,
+        );
+        fmin(
+            e * i + i * i * r,
+            self.max_charge_power_w * now.charge_factor,
+        )
     }
 
     /// Current and step-average terminal voltage for a terminal power `p_w`
