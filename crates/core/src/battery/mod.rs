@@ -287,11 +287,11 @@ pub mod kind {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum ModelNow {
     Rint,
-    /// Per RC branch: decay over the step, cell resistance (ohm, temperature included) and capacitance (F).
+    /// Per RC branch: decay d over the step, gain R (1 - d) on the cell current (ohm), and 1/2 C times the number of cells (F).
     Thevenin {
         decay: [f64; 2],
-        r_cell: [f64; 2],
-        c_cell: [f64; 2],
+        gain: [f64; 2],
+        half_c: [f64; 2],
     },
     /// Decay of the current filter over the step.
     Shepherd {
@@ -673,16 +673,23 @@ impl Pack {
                 let (decay, share) = s.decay_cache.get(dt, tau);
                 // Pack-level branch resistances for the line, cell-level for the update.
                 let r_rc = b.rc.map(|(r, _)| r * k);
-                let r_cell = b.rc.map(|(r, _)| r * r_factor);
+                // v_end = v d + (R (1 - d)) I per cell: the gain multiplies the
+                // cell current in `update`.
+                let gain = [
+                    b.rc[0].0 * r_factor * (1.0 - decay[0]),
+                    b.rc[1].0 * r_factor * (1.0 - decay[1]),
+                ];
                 // The two branches' mean voltages added first (independent of each
                 // other), then taken from the OCV: a shorter dependency chain.
-                let drop = (s.v_rc[0] * share[0] + s.v_rc[1] * share[1]) * self.ns;
+                let drop = s.v_rc[0] * (share[0] * self.ns) + s.v_rc[1] * (share[1] * self.ns);
                 let e = ocv - drop;
                 let r_extra = r_rc[0] * (1.0 - share[0]) + r_rc[1] * (1.0 - share[1]);
+                // 1/2 C over all cells, for the capacitors' energy in `update`.
+                let cells = self.ns * self.np;
                 now.model = ModelNow::Thevenin {
                     decay,
-                    r_cell,
-                    c_cell: b.rc.map(|(_, c)| c),
+                    gain,
+                    half_c: b.rc.map(|(_, c)| 0.5 * c * cells),
                 };
                 now.discharge =
                     Line::new(e, now.r0_discharge + r_extra, &mut s.decay_cache.inv_r[0]);
@@ -962,18 +969,17 @@ impl Pack {
         match now.model {
             ModelNow::Thevenin {
                 decay,
-                r_cell,
-                c_cell,
+                gain,
+                half_c,
             } if K == kind::THEVENIN => {
                 let i_cell = i * self.inv_np;
                 let mut stored_j = 0.0;
                 for b in 0..2 {
                     let v0 = s.v_rc[b];
-                    let v_inf = r_cell[b] * i_cell;
-                    let v1 = v_inf + (v0 - v_inf) * decay[b];
+                    let v1 = v0 * decay[b] + gain[b] * i_cell;
                     s.v_rc[b] = v1;
                     // 1/2 C (v1^2 - v0^2) per cell, times the cell count.
-                    stored_j += 0.5 * c_cell[b] * (v1 * v1 - v0 * v0) * self.ns * self.np;
+                    stored_j += half_c[b] * (v1 * v1 - v0 * v0);
                 }
                 // Whatever of (OCV - V) I is not stored in the capacitors is heat in R1, R2.
                 let stored_w = stored_j * s.decay_cache.inv_dt(dt);
