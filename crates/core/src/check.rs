@@ -138,6 +138,36 @@ pub fn all_efficiencies(field: &str, values: &[f64]) -> Checked {
     Ok(())
 }
 
+/// A table stored as rows: `rows.len() == n_rows` (one row per `rows_axis`
+/// value), each row `n_cols` long (one per `cols_axis` value), every value
+/// within `lo..=hi`. Errors name `field[i]`.
+pub fn grid(
+    field: &str,
+    rows: &[Vec<f64>],
+    (n_rows, rows_axis): (usize, &str),
+    (n_cols, cols_axis): (usize, &str),
+    lo: f64,
+    hi: f64,
+) -> Checked {
+    same_len(
+        field,
+        rows.len(),
+        n_rows,
+        &format!("{rows_axis} (one row per value)"),
+    )?;
+    for (i, row) in rows.iter().enumerate() {
+        let f = format!("{field}[{i}]");
+        same_len(
+            &f,
+            row.len(),
+            n_cols,
+            &format!("{cols_axis} (one column per value)"),
+        )?;
+        all_in_range(&f, row, lo, hi)?;
+    }
+    Ok(())
+}
+
 /// Two arrays that must have the same length.
 pub fn same_len(field: &str, a: usize, b: usize, other: &str) -> Checked {
     if a == b {

@@ -8,6 +8,7 @@ use tractive_core::battery::profile::{Demand, Profile};
 use tractive_core::battery::{BatteryParams, CellModel, TheveninCell};
 
 use crate::presets;
+use crate::table::NumericCsv;
 
 /// A bundled battery preset, parsed and validated.
 pub fn battery_preset(name: &str) -> Result<BatteryParams, String> {
@@ -89,61 +90,29 @@ pub fn parse_profile(
 /// A profile CSV: `time_s` and `current_a` (positive discharging), `power_w` or `power_kw`.
 /// Each row's value holds until the next row's time; the last row ends the profile.
 pub fn read_profile_csv(path: &Path) -> Result<Profile, String> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    let headers = rdr
-        .headers()
-        .map_err(|e| format!("{file}: cannot read the header row: {e}"))?
-        .clone();
-    let find = |names: &[&str]| {
-        headers
-            .iter()
-            .position(|h| names.contains(&h.to_ascii_lowercase().as_str()))
-    };
-    let time_col =
-        find(&["time_s", "time", "t"]).ok_or_else(|| format!("{file}: no time_s column"))?;
-    let (value_col, demand, scale) = if let Some(c) = find(&["current_a", "current"]) {
+    let csv = NumericCsv::read(path)?;
+    let time_col = csv.require(&["time_s", "time", "t"])?;
+    let (value_col, demand, scale) = if let Some(c) = csv.find(&["current_a", "current"]) {
         (c, Demand::Current, 1.0)
-    } else if let Some(c) = find(&["power_w"]) {
+    } else if let Some(c) = csv.find(&["power_w"]) {
         (c, Demand::Power, 1.0)
-    } else if let Some(c) = find(&["power_kw"]) {
+    } else if let Some(c) = csv.find(&["power_kw"]) {
         (c, Demand::Power, 1e3)
     } else {
-        return Err(format!("{file}: no current_a, power_w or power_kw column"));
+        return Err(format!(
+            "{}: no current_a, power_w or power_kw column",
+            csv.file
+        ));
     };
-    let mut time_s = Vec::new();
-    let mut value = Vec::new();
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| format!("{file}: {e}"))?;
-        let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let cell = |c: usize| -> Result<f64, String> {
-            let raw = rec.get(c).unwrap_or("");
-            raw.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                format!("{file}, line {line} (data row {}), column '{}': '{raw}' is not a finite number", line - 1, &headers[c])
-            })
-        };
-        let t = cell(time_col)?;
-        if let Some(&prev) = time_s.last() {
-            if t <= prev {
-                return Err(format!(
-                    "{file}, line {line} (data row {}), column '{}': time {t} s is not greater than the previous row's {prev} s",
-                    line - 1,
-                    &headers[time_col]
-                ));
-            }
-        }
-        time_s.push(t);
-        value.push(cell(value_col)? * scale);
-    }
+    let mut time_s = csv.time_column(time_col)?;
+    let mut value: Vec<f64> = csv.column(value_col)?.iter().map(|v| v * scale).collect();
     if time_s.len() < 2 {
-        return Err(format!("{file}: a profile needs at least 2 data rows"));
+        return Err(format!(
+            "{}: a profile needs at least 2 data rows",
+            csv.file
+        ));
     }
-    let end_s = *time_s.last().unwrap_or(&0.0);
-    time_s.pop();
+    let end_s = time_s.pop().unwrap_or(0.0);
     value.pop();
     Ok(Profile {
         demand,
@@ -160,56 +129,25 @@ pub fn read_pulse_log(
     cells_in_series: u32,
     cells_in_parallel: u32,
 ) -> Result<PulseLog, String> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
-    let headers = rdr
-        .headers()
-        .map_err(|e| format!("{file}: cannot read the header row: {e}"))?
-        .clone();
-    let col = |name: &str| {
-        headers
+    let csv = NumericCsv::read(path)?;
+    let (tc, ic, vc) = (
+        csv.require(&["time_s"])?,
+        csv.require(&["current_a"])?,
+        csv.require(&["voltage_v"])?,
+    );
+    Ok(PulseLog {
+        time_s: csv.time_column(tc)?,
+        current_a: csv
+            .column(ic)?
             .iter()
-            .position(|h| h.eq_ignore_ascii_case(name))
-            .ok_or_else(|| {
-                format!(
-                    "{file}: no {name} column (found: {})",
-                    headers.iter().collect::<Vec<_>>().join(", ")
-                )
-            })
-    };
-    let (tc, ic, vc) = (col("time_s")?, col("current_a")?, col("voltage_v")?);
-    let mut log = PulseLog {
-        time_s: Vec::new(),
-        current_a: Vec::new(),
-        voltage_v: Vec::new(),
-    };
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| format!("{file}: {e}"))?;
-        let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let cell = |c: usize| -> Result<f64, String> {
-            let raw = rec.get(c).unwrap_or("");
-            raw.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                format!("{file}, line {line} (data row {}), column '{}': '{raw}' is not a finite number", line - 1, &headers[c])
-            })
-        };
-        let t = cell(tc)?;
-        if let Some(&prev) = log.time_s.last() {
-            if t <= prev {
-                return Err(format!(
-                    "{file}, line {line} (data row {}), column 'time_s': time {t} s is not greater than the previous row's {prev} s",
-                    line - 1
-                ));
-            }
-        }
-        log.time_s.push(t);
-        log.current_a.push(cell(ic)? / cells_in_parallel as f64);
-        log.voltage_v.push(cell(vc)? / cells_in_series as f64);
-    }
-    Ok(log)
+            .map(|i| i / cells_in_parallel as f64)
+            .collect(),
+        voltage_v: csv
+            .column(vc)?
+            .iter()
+            .map(|v| v / cells_in_series as f64)
+            .collect(),
+    })
 }
 
 /// A fitted cell as a scenario section, ready to paste.

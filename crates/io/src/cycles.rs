@@ -209,10 +209,7 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
         file: file.to_string(),
         message,
     };
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_reader(text.as_bytes());
+    let mut rdr = crate::table::reader(text);
     let headers = rdr
         .headers()
         .map_err(|e| file_err(format!("cannot read the header row: {e}")))?

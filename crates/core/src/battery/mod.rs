@@ -505,22 +505,14 @@ impl Derating {
         check::breakpoints("soc", &self.soc, 2)?;
         check::breakpoints("temperature_c", &self.temperature_c, 2)?;
         for (name, table) in [("discharge", &self.discharge), ("charge", &self.charge)] {
-            check::same_len(
+            check::grid(
                 name,
-                table.len(),
-                self.temperature_c.len(),
-                "temperature_c (one row per temperature)",
+                table,
+                (self.temperature_c.len(), "temperature_c"),
+                (self.soc.len(), "soc"),
+                0.0,
+                1.0,
             )?;
-            for (i, row) in table.iter().enumerate() {
-                let field = format!("{name}[{i}]");
-                check::same_len(
-                    &field,
-                    row.len(),
-                    self.soc.len(),
-                    "soc (one column per SOC)",
-                )?;
-                check::all_in_range(&field, row, 0.0, 1.0)?;
-            }
         }
         Ok(())
     }

@@ -140,22 +140,14 @@ impl TheveninTables {
             ("c2_f", &self.c2_f, 1e-3, 1e8),
         ] {
             let Some(rows) = table else { continue };
-            check::same_len(
+            check::grid(
                 name,
-                rows.len(),
-                self.temperature_c.len(),
-                "temperature_c (one row per temperature)",
+                rows,
+                (self.temperature_c.len(), "temperature_c"),
+                (self.soc.len(), "soc"),
+                lo,
+                hi,
             )?;
-            for (i, row) in rows.iter().enumerate() {
-                let field = format!("{name}[{i}]");
-                check::same_len(
-                    &field,
-                    row.len(),
-                    self.soc.len(),
-                    "soc (one column per SOC)",
-                )?;
-                check::all_in_range(&field, row, lo, hi)?;
-            }
         }
         Ok(())
     }

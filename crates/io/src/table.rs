@@ -1,0 +1,106 @@
+//! Numeric CSV files with a header row (profiles, test logs): read whole, with
+//! every bad cell reported by file, line, data row and column.
+
+use std::path::Path;
+
+/// The CSV dialect of every tractive input: trimmed cells, `#` comments.
+pub(crate) fn reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes())
+}
+
+/// A CSV of numbers under a header row.
+pub struct NumericCsv {
+    pub file: String,
+    pub headers: Vec<String>,
+    /// (line number, cells) per data row.
+    rows: Vec<(u64, Vec<String>)>,
+}
+
+impl NumericCsv {
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let file = path.display().to_string();
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+        let mut rdr = reader(&text);
+        let headers: Vec<String> = rdr
+            .headers()
+            .map_err(|e| format!("{file}: cannot read the header row: {e}"))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let mut rows = Vec::new();
+        for rec in rdr.records() {
+            let rec = rec.map_err(|e| format!("{file}: {e}"))?;
+            rows.push((
+                rec.position().map_or(0, |p| p.line()),
+                rec.iter().map(str::to_string).collect(),
+            ));
+        }
+        Ok(NumericCsv {
+            file,
+            headers,
+            rows,
+        })
+    }
+
+    /// The first column named any of `names` (case-insensitive).
+    pub fn find(&self, names: &[&str]) -> Option<usize> {
+        self.headers
+            .iter()
+            .position(|h| names.iter().any(|n| h.eq_ignore_ascii_case(n)))
+    }
+
+    /// Like [`NumericCsv::find`], or an error listing the columns found.
+    pub fn require(&self, names: &[&str]) -> Result<usize, String> {
+        self.find(names).ok_or_else(|| {
+            format!(
+                "{}: no {} column (found: {})",
+                self.file,
+                names[0],
+                self.headers.join(", ")
+            )
+        })
+    }
+
+    fn at(&self, line: u64, column: usize, message: &str) -> String {
+        format!(
+            "{}, line {line} (data row {}), column '{}': {message}",
+            self.file,
+            line.saturating_sub(1),
+            self.headers[column]
+        )
+    }
+
+    /// Column `c` as finite numbers.
+    pub fn column(&self, c: usize) -> Result<Vec<f64>, String> {
+        self.rows
+            .iter()
+            .map(|(line, cells)| {
+                let raw = cells.get(c).map(String::as_str).unwrap_or("");
+                raw.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| self.at(*line, c, &format!("'{raw}' is not a finite number")))
+            })
+            .collect()
+    }
+
+    /// Column `c` as times in seconds, strictly increasing.
+    pub fn time_column(&self, c: usize) -> Result<Vec<f64>, String> {
+        let t = self.column(c)?;
+        for k in 1..t.len() {
+            if t[k] <= t[k - 1] {
+                let msg = format!(
+                    "time {} s is not greater than the previous row's {} s",
+                    t[k],
+                    t[k - 1]
+                );
+                return Err(self.at(self.rows[k].0, c, &msg));
+            }
+        }
+        Ok(t)
+    }
+}
