@@ -55,18 +55,10 @@ fn udds_battery_model(bencher: divan::Bencher, model: &str) {
         }
         "thevenin_2rc_thermal" => v.battery = leaf_pack,
         _ => {
-            v.battery.cell =
-                tractive_core::battery::CellModel::Shepherd(tractive_core::battery::ShepherdCell {
-                    preset: Some(tractive_core::battery::ShepherdPreset::LiIonNmc),
-                    full_voltage_v: None,
-                    exponential_voltage_v: None,
-                    exponential_capacity_ah: None,
-                    nominal_voltage_v: None,
-                    nominal_capacity_ah: None,
-                    nominal_current_a: None,
-                    r_ohm: None,
-                    filter_time_s: 30.0,
-                })
+            let cell = tractive_core::battery::ShepherdCell::from_preset(
+                tractive_core::battery::ShepherdPreset::LiIonNmc,
+            );
+            v.battery.cell = tractive_core::battery::CellModel::Shepherd(cell);
         }
     }
     v.validate().unwrap();

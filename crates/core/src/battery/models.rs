@@ -270,6 +270,21 @@ impl ShepherdPreset {
 }
 
 impl ShepherdCell {
+    /// A cell with every data-sheet point taken from a chemistry preset.
+    pub fn from_preset(preset: ShepherdPreset) -> Self {
+        ShepherdCell {
+            preset: Some(preset),
+            full_voltage_v: None,
+            exponential_voltage_v: None,
+            exponential_capacity_ah: None,
+            nominal_voltage_v: None,
+            nominal_capacity_ah: None,
+            nominal_current_a: None,
+            r_ohm: None,
+            filter_time_s: default_filter_time(),
+        }
+    }
+
     /// The complete data sheet for a cell of the given capacity (C).
     pub fn datasheet(&self, capacity_c: f64) -> Result<ShepherdDatasheet, ParamError> {
         let q = capacity_c / 3600.0;

@@ -62,10 +62,7 @@ fn power_balances_at_the_terminals_for_every_model() {
     let models = [
         rint().cell,
         CellModel::Thevenin2Rc(thevenin()),
-        CellModel::Shepherd(ShepherdCell {
-            preset: Some(models::ShepherdPreset::LiIonNmc),
-            ..shepherd_empty()
-        }),
+        CellModel::Shepherd(ShepherdCell::from_preset(models::ShepherdPreset::LiIonNmc)),
     ];
     for cell in models {
         let b = pack_with(cell);
@@ -134,9 +131,8 @@ fn derating_scales_the_limits() {
     assert_eq!(pack.limits(&pack.now(&mut cold, 1.0)).charge_w, 0.0);
 }
 
-#[test]
-fn constant_current_discharge_time_of_an_ideal_cell() {
-    // 60 Ah pack, flat OCV, negligible resistance, at 30 A: 2 h from full to empty.
+/// A 60 Ah pack of ideal cells: flat OCV, negligible resistance, full, usable to empty.
+fn ideal_pack() -> BatteryParams {
     let mut b = pack_with(CellModel::Rint(RintCell {
         r_discharge_ohm: 1e-7,
         r_charge_ohm: 1e-7,
@@ -145,6 +141,13 @@ fn constant_current_discharge_time_of_an_ideal_cell() {
     b.initial_soc = 1.0;
     b.soc_min = 0.0;
     b.max_discharge_current_a = None;
+    b
+}
+
+#[test]
+fn constant_current_discharge_time_of_an_ideal_cell() {
+    // 60 Ah pack, flat OCV, negligible resistance, at 30 A: 2 h from full to empty.
+    let mut b = ideal_pack();
     let run = profile::run(
         &b,
         &Profile::constant(Demand::Current, 30.0, 10_000.0),
@@ -159,14 +162,7 @@ fn constant_current_discharge_time_of_an_ideal_cell() {
 #[test]
 fn peukert_run_time_at_two_currents() {
     // t(I) = (Q / I_ref) (I_ref / I)^k, seed 004 eq. 8 with Q(I) = Q (I_ref/I)^(k-1).
-    let mut b = pack_with(CellModel::Rint(RintCell {
-        r_discharge_ohm: 1e-7,
-        r_charge_ohm: 1e-7,
-        ocv: flat_ocv(3.7),
-    }));
-    b.initial_soc = 1.0;
-    b.soc_min = 0.0;
-    b.max_discharge_current_a = None;
+    let mut b = ideal_pack();
     b.peukert = Some(Peukert {
         exponent: 1.2,
         reference_current_a: 3.0,
@@ -224,20 +220,6 @@ fn rc_step_response_is_exact_at_any_step() {
     }
 }
 
-fn shepherd_empty() -> ShepherdCell {
-    ShepherdCell {
-        preset: None,
-        full_voltage_v: None,
-        exponential_voltage_v: None,
-        exponential_capacity_ah: None,
-        nominal_voltage_v: None,
-        nominal_capacity_ah: None,
-        nominal_current_a: None,
-        r_ohm: None,
-        filter_time_s: 30.0,
-    }
-}
-
 #[test]
 fn shepherd_passes_through_its_datasheet_points_for_every_preset() {
     use models::{ShepherdDatasheet, ShepherdPreset};
@@ -247,10 +229,7 @@ fn shepherd_passes_through_its_datasheet_points_for_every_preset() {
         ShepherdPreset::Lfp,
         ShepherdPreset::Nimh,
     ] {
-        let cell = ShepherdCell {
-            preset: Some(preset),
-            ..shepherd_empty()
-        };
+        let cell = ShepherdCell::from_preset(preset);
         let cap = 40.0 * 3600.0;
         cell.validate(cap)
             .unwrap_or_else(|e| panic!("{preset:?}: {e}"));
