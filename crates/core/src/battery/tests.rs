@@ -147,7 +147,7 @@ fn ideal_pack() -> BatteryParams {
 #[test]
 fn constant_current_discharge_time_of_an_ideal_cell() {
     // 60 Ah pack, flat OCV, negligible resistance, at 30 A: 2 h from full to empty.
-    let mut b = ideal_pack();
+    let b = ideal_pack();
     let run = profile::run(
         &b,
         &Profile::constant(Demand::Current, 30.0, 10_000.0),
