@@ -17,28 +17,64 @@ pub struct Driveline {
     pub coulomb_torque_nm: f64,
 }
 
-impl Driveline {
+/// The driveline's torque factors, computed once so a step multiplies instead of dividing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrivelineFactors {
+    /// Wheel to motor torque: 1 / (N eta) while driving, eta / N while the wheels drive the motor.
+    to_motor_driving: f64,
+    to_motor_braking: f64,
+    /// Motor to wheel torque: N eta and N / eta.
+    to_wheel_driving: f64,
+    to_wheel_braking: f64,
+    coulomb_nm: f64,
+}
+
+impl DrivelineFactors {
     /// Motor torque needed for a wheel torque while the wheels turn.
     /// Motoring loses (1 - eta) on the way out; the wheel driving the motor loses it on the way in.
     #[inline]
     pub fn motor_torque_for(&self, wheel_torque: f64) -> f64 {
-        if wheel_torque >= 0.0 {
-            wheel_torque / (self.gear_ratio * self.efficiency) + self.coulomb_torque_nm
+        let k = if wheel_torque >= 0.0 {
+            self.to_motor_driving
         } else {
-            wheel_torque * self.efficiency / self.gear_ratio + self.coulomb_torque_nm
-        }
+            self.to_motor_braking
+        };
+        wheel_torque * k + self.coulomb_nm
     }
 
     /// Wheel torque delivered by a motor torque while the wheels turn (inverse of
-    /// [`Driveline::motor_torque_for`]).
+    /// [`DrivelineFactors::motor_torque_for`]).
     #[inline]
     pub fn wheel_torque_from(&self, motor_torque: f64) -> f64 {
-        let net = motor_torque - self.coulomb_torque_nm;
-        if net >= 0.0 {
-            net * self.gear_ratio * self.efficiency
+        let net = motor_torque - self.coulomb_nm;
+        net * if net >= 0.0 {
+            self.to_wheel_driving
         } else {
-            net * self.gear_ratio / self.efficiency
+            self.to_wheel_braking
         }
+    }
+}
+
+impl Driveline {
+    pub fn factors(&self) -> DrivelineFactors {
+        let (n, eta) = (self.gear_ratio, self.efficiency);
+        DrivelineFactors {
+            to_motor_driving: 1.0 / (n * eta),
+            to_motor_braking: eta / n,
+            to_wheel_driving: n * eta,
+            to_wheel_braking: n / eta,
+            coulomb_nm: self.coulomb_torque_nm,
+        }
+    }
+
+    /// See [`DrivelineFactors::motor_torque_for`].
+    pub fn motor_torque_for(&self, wheel_torque: f64) -> f64 {
+        self.factors().motor_torque_for(wheel_torque)
+    }
+
+    /// See [`DrivelineFactors::wheel_torque_from`].
+    pub fn wheel_torque_from(&self, motor_torque: f64) -> f64 {
+        self.factors().wheel_torque_from(motor_torque)
     }
 
     pub fn validate(&self) -> Checked {

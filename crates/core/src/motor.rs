@@ -200,13 +200,12 @@ impl MotorParams {
     }
 
     /// DC power drawn by the inverter for a given AC power (negative when generating).
-    #[inline]
     pub fn dc_power(&self, p_ac: f64) -> f64 {
-        if p_ac >= 0.0 {
-            p_ac / self.inverter_efficiency
-        } else {
-            p_ac * self.inverter_efficiency
-        }
+        inverter_dc_power(
+            p_ac,
+            self.inverter_efficiency,
+            1.0 / self.inverter_efficiency,
+        )
     }
 
     pub fn validate(&self) -> Checked {
@@ -228,6 +227,13 @@ impl MotorParams {
         check::efficiency("inverter_efficiency", self.inverter_efficiency)?;
         self.losses.validate().map_err(|e| e.within("losses"))
     }
+}
+
+/// DC power for an AC power through an inverter of efficiency `eta` (and its
+/// reciprocal, precomputed by hot callers): P / eta drawn, P eta returned.
+#[inline(always)]
+pub fn inverter_dc_power(p_ac: f64, eta: f64, inv_eta: f64) -> f64 {
+    p_ac * if p_ac >= 0.0 { inv_eta } else { eta }
 }
 
 #[inline]

@@ -18,7 +18,9 @@ use thiserror::Error;
 use crate::battery::{kind, Pack};
 use crate::check::ParamError;
 use crate::cycle::{Cycle, GradeProfile};
+use crate::driveline::DrivelineFactors;
 use crate::environment::Environment;
+use crate::motor::inverter_dc_power;
 use crate::num::{fmax, fmin};
 use crate::results::{Limit, Row, SimResult, Summary, TimeSeries};
 use crate::road_load::RoadLoadCoefficients;
@@ -100,6 +102,8 @@ struct Plant<'a> {
     m_eff: f64,
     radius: f64,
     inv_radius: f64,
+    driveline: DrivelineFactors,
+    inv_inverter_efficiency: f64,
     ratio: f64,
     road: RoadLoadCoefficients,
     headwind: f64,
@@ -113,17 +117,20 @@ struct Motion {
     v1: f64,
     /// Time spent moving: the whole step, or less when the vehicle stops early.
     duration: f64,
+    inv_duration: f64,
     distance: f64,
     v_avg: f64,
 }
 
 impl Motion {
-    fn full_step(v0: f64, v1: f64, dt: f64) -> Self {
+    /// Constant acceleration over the whole step (`inv_dt` = 1 / dt).
+    fn full_step(v0: f64, v1: f64, dt: f64, inv_dt: f64) -> Self {
         let v_avg = 0.5 * (v0 + v1);
         Motion {
             v0,
             v1,
             duration: dt,
+            inv_duration: inv_dt,
             distance: v_avg * dt,
             v_avg,
         }
@@ -182,6 +189,8 @@ impl<'a> Plant<'a> {
             m_eff: v.effective_mass_kg(),
             radius: v.wheel_radius_m,
             inv_radius: 1.0 / v.wheel_radius_m,
+            driveline: v.driveline.factors(),
+            inv_inverter_efficiency: 1.0 / v.motor.inverter_efficiency,
             ratio: v.driveline.gear_ratio,
             road: v.road_load.coefficients(mass, env.air_density()),
             headwind: env.headwind_mps,
@@ -205,7 +214,7 @@ impl<'a> Plant<'a> {
             // Standing still: brakes hold the vehicle, nothing turns, no work.
             return Demand::default();
         }
-        let inertia = self.m_eff * (m.v1 - m.v0) / m.duration;
+        let inertia = self.m_eff * (m.v1 - m.v0) * m.inv_duration;
         let (rolling, aero, grade) = self.resistance(m.v_avg, slope);
         let total = inertia + rolling + aero + grade;
         let wheel_torque = total * self.radius;
@@ -219,7 +228,7 @@ impl<'a> Plant<'a> {
             wheel_torque,
             wheel_speed,
             motor_speed: wheel_speed * self.ratio,
-            motor_torque: self.v.driveline.motor_torque_for(wheel_torque),
+            motor_torque: self.driveline.motor_torque_for(wheel_torque),
         }
     }
 
@@ -236,7 +245,11 @@ impl<'a> Plant<'a> {
         MotorPoint {
             torque: t,
             p_ac,
-            p_dc: motor.dc_power(p_ac),
+            p_dc: inverter_dc_power(
+                p_ac,
+                motor.inverter_efficiency,
+                self.inv_inverter_efficiency,
+            ),
         }
     }
 
@@ -273,11 +286,12 @@ impl<'a> Plant<'a> {
         v0: f64,
         v_target: f64,
         dt: f64,
+        inv_dt: f64,
         slope: Slope,
         budget: f64,
     ) -> (Motion, Limit) {
         let limit_at = |v1: f64| {
-            let d = self.demand(&Motion::full_step(v0, v1, dt), slope);
+            let d = self.demand(&Motion::full_step(v0, v1, dt, inv_dt), slope);
             if d.motor_torque <= 0.0 {
                 return None;
             }
@@ -290,7 +304,7 @@ impl<'a> Plant<'a> {
         // <= 0 exactly where `traction` accepts the demand, rising with v1.
         let motor = &self.v.motor;
         let margin = |v1: f64| {
-            let d = self.demand(&Motion::full_step(v0, v1, dt), slope);
+            let d = self.demand(&Motion::full_step(v0, v1, dt, inv_dt), slope);
             if d.motor_torque <= 0.0 {
                 return d.motor_torque / motor.peak_torque_nm;
             }
@@ -305,7 +319,7 @@ impl<'a> Plant<'a> {
         let mut upper = v_target;
         if v_cap > 0.0 && v_cap < v_target {
             if margin(v_cap) <= 0.0 {
-                return (Motion::full_step(v0, v_cap, dt), Limit::MotorSpeed);
+                return (Motion::full_step(v0, v_cap, dt, inv_dt), Limit::MotorSpeed);
             }
             upper = v_cap;
         }
@@ -322,7 +336,7 @@ impl<'a> Plant<'a> {
         let limit = limit_at(probe)
             .or_else(|| limit_at(bad))
             .unwrap_or(Limit::None);
-        (Motion::full_step(v0, ok, dt), limit)
+        (Motion::full_step(v0, ok, dt, inv_dt), limit)
     }
 
     /// Coasting to rest with the motor off, before the step ends: constant
@@ -330,7 +344,7 @@ impl<'a> Plant<'a> {
     fn stop_early(&self, v0: f64, dt: f64, slope: Slope) -> Motion {
         let v_avg = 0.5 * v0;
         let (rolling, aero, grade) = self.resistance(v_avg, slope);
-        let driveline_drag = -self.v.driveline.wheel_torque_from(0.0) / self.radius;
+        let driveline_drag = -self.driveline.wheel_torque_from(0.0) / self.radius;
         let resist = rolling + aero + grade + driveline_drag;
         let duration = if resist > 0.0 {
             (self.m_eff * v0 / resist).min(dt)
@@ -341,6 +355,7 @@ impl<'a> Plant<'a> {
             v0,
             v1: 0.0,
             duration,
+            inv_duration: 1.0 / duration,
             distance: v_avg * duration,
             v_avg,
         }
@@ -447,7 +462,7 @@ impl<'a> Plant<'a> {
             }
 
             let pack = pack_model.now_k::<K>(&mut state, dt);
-            let mut motion = Motion::full_step(speed, v_target, dt);
+            let mut motion = Motion::full_step(speed, v_target, dt, inv_dt);
             let mut d = self.demand(&motion, slope);
             // The pack's limits, only where a step needs them: the discharge
             // budget when the motor must push, the charge floor when it brakes.
@@ -463,7 +478,7 @@ impl<'a> Plant<'a> {
                     Ok(p) => point = Some(p),
                     Err(_) => {
                         (motion, limit) =
-                            self.limited_motion(speed, v_target, dt, slope, dc_budget);
+                            self.limited_motion(speed, v_target, dt, inv_dt, slope, dc_budget);
                         d = self.demand(&motion, slope);
                     }
                 }
@@ -480,7 +495,10 @@ impl<'a> Plant<'a> {
                     if l != Limit::None {
                         limit = l;
                     }
-                    (p, d.wheel_torque - v.driveline.wheel_torque_from(p.torque))
+                    (
+                        p,
+                        d.wheel_torque - self.driveline.wheel_torque_from(p.torque),
+                    )
                 }
             };
             let t_motor = point.torque;
