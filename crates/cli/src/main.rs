@@ -265,7 +265,10 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 serde_json::to_string_pretty(&run.summary).map_err(|e| e.to_string())? + "\n";
             if let Some(dir) = &out_dir {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-                let csv = output::table_csv(&tractive_core::battery::profile::COLUMNS, &run.rows);
+                let csv = output::table_csv(
+                    &tractive_core::battery::profile::COLUMNS,
+                    run.rows.iter().copied(),
+                );
                 output::write_atomic(&dir.join("battery.csv"), csv.as_bytes())
                     .and_then(|_| {
                         output::write_atomic(

@@ -22,7 +22,7 @@ use crate::driveline::DrivelineFactors;
 use crate::environment::Environment;
 use crate::motor::inverter_dc_power;
 use crate::num::{fmax, fmin};
-use crate::results::{Limit, Row, SimResult, Summary, TimeSeries};
+use crate::results::{Limit, SimResult, StoredRow, Summary, TimeSeries};
 use crate::road_load::RoadLoadCoefficients;
 use crate::root;
 use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH, ZERO_CELSIUS_K};
@@ -144,11 +144,10 @@ struct Demand {
     rolling: f64,
     aero: f64,
     grade: f64,
-    total: f64,
     wheel_torque: f64,
     wheel_speed: f64,
     motor_speed: f64,
-    /// Motor torque that would deliver `total` with no friction braking.
+    /// Motor torque that would deliver the total wheel force with no friction braking.
     motor_torque: f64,
 }
 
@@ -224,7 +223,6 @@ impl<'a> Plant<'a> {
             rolling,
             aero,
             grade,
-            total,
             wheel_torque,
             wheel_speed,
             motor_speed: wheel_speed * self.ratio,
@@ -428,7 +426,9 @@ impl<'a> Plant<'a> {
         let mut last_grade = 0.0;
         let mut slope = Slope::of(0.0);
 
-        let mut ts = opts.record_timeseries.then(|| TimeSeries::with_rows(n));
+        let mut ts = opts
+            .record_timeseries
+            .then(|| TimeSeries::with_rows(n, self.radius, self.ratio, self.aux_w));
         let mut state = battery.initial_state(env.ambient_temp_k);
         let mut speed = trace[0];
         let mut distance = 0.0;
@@ -437,15 +437,16 @@ impl<'a> Plant<'a> {
 
         let first_ocv = battery.ocv_at(state.soc);
         if let Some(ts) = ts.as_mut() {
-            let mut row: Row = [0.0; crate::results::NCOLS];
+            // The initial state: at the first sample's speed, nothing flowing yet.
+            let mut row: StoredRow = [0.0; crate::results::STORED.len()];
             row[0] = time[0];
             row[1] = mps_to_kmh(trace[0]);
             row[2] = mps_to_kmh(speed);
-            row[5] = 100.0 * grade_profile.at(0.0, &mut 0);
-            row[21] = first_ocv;
-            row[22] = first_ocv;
-            row[26] = state.temperature_k - ZERO_CELSIUS_K;
-            row[27] = 100.0 * state.soc;
+            row[4] = 100.0 * grade_profile.at(0.0, &mut 0);
+            row[15] = first_ocv;
+            row[16] = first_ocv;
+            row[20] = state.temperature_k - ZERO_CELSIUS_K;
+            row[21] = 100.0 * state.soc;
             ts.push(row);
         }
         acc.min_voltage = first_ocv;
@@ -565,21 +566,15 @@ impl<'a> Plant<'a> {
                     time[k],
                     mps_to_kmh(v_target),
                     mps_to_kmh(speed),
-                    (motion.v1 - motion.v0) * inv_dt,
                     distance,
                     100.0 * g,
                     d.inertia,
                     d.rolling,
                     d.aero,
                     d.grade,
-                    d.total,
-                    d.wheel_torque,
                     rad_s_to_rpm(d.wheel_speed),
                     t_motor * share,
-                    rad_s_to_rpm(w_m),
-                    p_mech,
                     p_elec,
-                    p_elec - p_mech,
                     p_dc - p_elec,
                     p_mech - p_wheel_motor,
                     op.current_a,
@@ -590,11 +585,8 @@ impl<'a> Plant<'a> {
                     op.stored_w,
                     state.temperature_k - ZERO_CELSIUS_K,
                     100.0 * state.soc,
-                    fmax(-p_dc, 0.0),
                     p_friction,
-                    self.aux_w,
                     limit as u8 as f64,
-                    mps_to_kmh(fmax(deficit, 0.0)),
                 ]);
             }
         }

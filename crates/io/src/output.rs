@@ -36,7 +36,10 @@ pub fn timeseries_csv(ts: &TimeSeries) -> String {
 }
 
 /// Rows of numbers under a header as CSV text.
-pub fn table_csv<const N: usize>(names: &[&str], rows: &[[f64; N]]) -> String {
+pub fn table_csv<const N: usize>(
+    names: &[&str],
+    rows: impl ExactSizeIterator<Item = [f64; N]>,
+) -> String {
     let mut out = String::with_capacity(rows.len() * names.len() * 10);
     out.push_str(&names.join(","));
     out.push('\n');

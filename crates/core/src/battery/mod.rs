@@ -177,6 +177,39 @@ pub struct BatteryState {
     /// The exponential factors of the last step, reused while the step and the
     /// time constants stay the same (a cache only).
     pub decay_cache: DecayCache,
+    /// The Thevenin cell's step constants (a cache only).
+    pub thevenin_cache: TheveninStep,
+}
+
+/// The Thevenin cell's per-step constants, remembered with the (dt,
+/// temperature factor) they were computed for (a cache only).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TheveninStep {
+    key: [f64; 2],
+    decay: [f64; 2],
+    /// Step-average share of each branch voltage, times the cells in series.
+    share_ns: [f64; 2],
+    gain: [f64; 2],
+    half_c: [f64; 2],
+    /// Pack R0 (discharge, charge), and each line's resistance and its inverse.
+    r0: (f64, f64),
+    r_line: (f64, f64),
+    inv_r_line: (f64, f64),
+}
+
+impl Default for TheveninStep {
+    fn default() -> Self {
+        TheveninStep {
+            key: [f64::NAN; 2],
+            decay: [0.0; 2],
+            share_ns: [0.0; 2],
+            gain: [0.0; 2],
+            half_c: [0.0; 2],
+            r0: (0.0, 0.0),
+            r_line: (0.0, 0.0),
+            inv_r_line: (0.0, 0.0),
+        }
+    }
 }
 
 /// exp(-dt / tau) and tau / dt (1 - exp(-dt / tau)) for up to two time
@@ -358,6 +391,7 @@ impl BatteryParams {
             i_filtered: 0.0,
             ocv_segment: 0,
             decay_cache: DecayCache::default(),
+            thevenin_cache: TheveninStep::default(),
         }
     }
 
@@ -656,36 +690,34 @@ impl Pack {
             (kind::THEVENIN, CellModel::Thevenin2Rc(c)) => {
                 let ocv = self.ocv_table().at(s.soc, &mut s.ocv_segment);
                 now.ocv_v = ocv;
-                let b = c.branches(s.soc, s.temperature_k);
-                now.r0_discharge = b.r0_discharge * k;
-                now.r0_charge = b.r0_charge * k;
-                // Each branch over a step of constant current I (pack level):
-                // v_end = v0 d + R I (1 - d), mean = v0 g + R (1 - g) I, g = tau/dt (1 - d).
-                let tau = b.rc.map(|(r, c)| r * r_factor * c);
-                let (decay, share) = s.decay_cache.get(dt, tau);
-                // Pack-level branch resistances for the line, cell-level for the update.
-                let r_rc = b.rc.map(|(r, _)| r * k);
-                // v_end = v d + (R (1 - d)) I per cell: the gain multiplies the
-                // cell current in `update`.
-                let gain = [
-                    b.rc[0].0 * r_factor * (1.0 - decay[0]),
-                    b.rc[1].0 * r_factor * (1.0 - decay[1]),
-                ];
+                // Everything but the RC voltages is constant while dt and the
+                // temperature factor are (and no table makes it depend on SOC).
+                let key = [dt, r_factor];
+                if c.tables.is_some() || s.thevenin_cache.key != key {
+                    s.thevenin_cache = self.thevenin_step(c, s, dt, r_factor, k);
+                    s.thevenin_cache.key = key;
+                }
+                let tc = s.thevenin_cache;
+                now.r0_discharge = tc.r0.0;
+                now.r0_charge = tc.r0.1;
                 // The two branches' mean voltages added first (independent of each
                 // other), then taken from the OCV: a shorter dependency chain.
-                let drop = s.v_rc[0] * (share[0] * self.ns) + s.v_rc[1] * (share[1] * self.ns);
-                let e = ocv - drop;
-                let r_extra = r_rc[0] * (1.0 - share[0]) + r_rc[1] * (1.0 - share[1]);
-                // 1/2 C over all cells, for the capacitors' energy in `update`.
-                let cells = self.ns * self.np;
+                let e = ocv - (s.v_rc[0] * tc.share_ns[0] + s.v_rc[1] * tc.share_ns[1]);
                 now.model = ModelNow::Thevenin {
-                    decay,
-                    gain,
-                    half_c: b.rc.map(|(_, c)| 0.5 * c * cells),
+                    decay: tc.decay,
+                    gain: tc.gain,
+                    half_c: tc.half_c,
                 };
-                now.discharge =
-                    Line::new(e, now.r0_discharge + r_extra, &mut s.decay_cache.inv_r[0]);
-                now.charge = Line::new(e, now.r0_charge + r_extra, &mut s.decay_cache.inv_r[1]);
+                now.discharge = Line {
+                    e_v: e,
+                    r_ohm: tc.r_line.0,
+                    inv_r: tc.inv_r_line.0,
+                };
+                now.charge = Line {
+                    e_v: e,
+                    r_ohm: tc.r_line.1,
+                    inv_r: tc.inv_r_line.1,
+                };
             }
             (_, CellModel::Shepherd(c)) => {
                 let sh = self
@@ -723,6 +755,45 @@ impl Pack {
             _ => unreachable!("now_k::<{K}> called on a pack of another kind"),
         }
         now
+    }
+
+    /// The Thevenin step's constants for a step `dt`, temperature factor and
+    /// pack factor `k` (= r_factor x series / parallel).
+    fn thevenin_step(
+        &self,
+        c: &TheveninCell,
+        s: &BatteryState,
+        dt: f64,
+        r_factor: f64,
+        k: f64,
+    ) -> TheveninStep {
+        let b = c.branches(s.soc, s.temperature_k);
+        // Each branch over a step of constant current I (pack level):
+        // v_end = v0 d + R I (1 - d), mean = v0 g + R (1 - g) I, g = tau/dt (1 - d).
+        let tau = b.rc.map(|(r, c)| r * r_factor * c);
+        let mut decay = [0.0; 2];
+        let mut share = [0.0; 2];
+        for i in 0..2 {
+            decay[i] = (-dt / tau[i]).exp();
+            share[i] = tau[i] / dt * (1.0 - decay[i]);
+        }
+        let r_extra = (b.rc[0].0 * (1.0 - share[0]) + b.rc[1].0 * (1.0 - share[1])) * k;
+        let r_line = (b.r0_discharge * k + r_extra, b.r0_charge * k + r_extra);
+        let cells = self.ns * self.np;
+        TheveninStep {
+            key: [f64::NAN; 2],
+            decay,
+            share_ns: share.map(|g| g * self.ns),
+            // v_end = v d + (R (1 - d)) I per cell: the gain multiplies the cell current in `update`.
+            gain: [
+                b.rc[0].0 * r_factor * (1.0 - decay[0]),
+                b.rc[1].0 * r_factor * (1.0 - decay[1]),
+            ],
+            half_c: b.rc.map(|(_, c)| 0.5 * c * cells),
+            r0: (b.r0_discharge * k, b.r0_charge * k),
+            r_line,
+            inv_r_line: (1.0 / r_line.0, 1.0 / r_line.1),
+        }
     }
 
     /// Terminal voltage at this instant for a pack current (no step averaging):
