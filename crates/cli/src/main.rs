@@ -86,6 +86,20 @@ enum Command {
         #[command(subcommand)]
         command: VehiclesCommand,
     },
+    /// Run a case study: named variants of one scenario, compared in a table.
+    Cases {
+        /// Case-study TOML file (see the user guide).
+        file: Option<PathBuf>,
+        /// A bundled case study instead: `bench` (the five seed-004 cases on ECE-15).
+        #[arg(long, value_parser = ["bench"])]
+        example: Option<String>,
+        /// Write DIR/cases.csv.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print the rows as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// The drive-cycle library.
     Cycles {
         #[command(subcommand)]
@@ -390,6 +404,80 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 &tractive_io::battery_profile::cell_section(&fit.cell)
                     .map_err(|e| e.to_string())?,
             );
+            Ok(())
+        }
+        Command::Cases {
+            file,
+            example,
+            out: out_dir,
+            json,
+        } => {
+            let study = match (&file, &example) {
+                (Some(path), None) => tractive_io::cases::load_file(path),
+                (None, Some(_)) => tractive_io::cases::load_str(
+                    "<example bench>",
+                    tractive_io::cases::BENCH_EXAMPLE,
+                    std::path::Path::new("."),
+                ),
+                (Some(_), Some(_)) => {
+                    return Err("give a case-study file or --example, not both".into())
+                }
+                (None, None) => return Err("give a case-study file, or --example bench".into()),
+            }
+            .map_err(|e| e.to_string())?;
+            let rows = tractive_io::cases::run(&study)?;
+            if let Some(dir) = &out_dir {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                output::write_atomic(&dir.join("cases.csv"), output::cases_csv(&rows).as_bytes())
+                    .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+            }
+            if json {
+                out.push_str(
+                    &(serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())? + "\n"),
+                );
+                return Ok(());
+            }
+            say!(
+                out,
+                "{}",
+                if study.description.is_empty() {
+                    &study.name
+                } else {
+                    &study.description
+                }
+            );
+            say!(
+                out,
+                "{:<28} {:>12} {:>13} {:>12} {:>11} {:>10} {:>9}",
+                "case",
+                "total_J",
+                "recovered_J",
+                "net_J",
+                "max_W",
+                "change_%",
+                "Wh/km"
+            );
+            for (k, r) in rows.iter().enumerate() {
+                let mark = if k == study.reference {
+                    " (reference)"
+                } else {
+                    ""
+                };
+                say!(
+                    out,
+                    "{:<28} {:>12.0} {:>13.0} {:>12.0} {:>11.0} {:>+10.1} {:>9.2}{mark}",
+                    r.case,
+                    r.total_energy_j,
+                    r.recovered_energy_j,
+                    r.net_energy_j,
+                    r.max_power_w,
+                    r.net_energy_change_pct,
+                    r.energy_wh_per_km
+                );
+            }
+            if let Some(dir) = &out_dir {
+                say!(out, "\nwrote {}/cases.csv", dir.display());
+            }
             Ok(())
         }
         Command::Batteries {

@@ -353,3 +353,28 @@ voltage_v = [3.3, 3.7, 4.1]
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn cases_example_prints_and_writes_the_comparison() {
+    let dir = temp_dir("cases");
+    let o = tractive(&[
+        "cases",
+        "--example",
+        "bench",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("2 regen on, flat") && out.contains("(reference)"),
+        "{out}"
+    );
+    let csv = std::fs::read_to_string(dir.join("cases.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 6, "{csv}");
+    assert!(csv.starts_with("case,total_energy_j,recovered_energy_j,net_energy_j,max_power_w"));
+    let o = tractive(&["cases"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--example bench"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -5,6 +5,7 @@
 //! result writers.
 
 pub mod battery_profile;
+pub mod cases;
 pub mod cycles;
 pub mod locate;
 pub mod output;

@@ -77,3 +77,27 @@ pub fn write_run(dir: &Path, summary: &Summary, ts: Option<&TimeSeries>) -> std:
     }
     write_atomic(&dir.join("summary.json"), summary_json(summary).as_bytes())
 }
+
+/// Case-study rows as CSV.
+pub fn cases_csv(rows: &[crate::cases::CaseRow]) -> String {
+    let mut out = String::from(
+        "case,total_energy_j,recovered_energy_j,net_energy_j,max_power_w,friction_brake_energy_j,energy_wh_per_km,final_soc,net_energy_change_pct,max_speed_deficit_kmh\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "\"{}\",{},{},{},{},{},{},{},{},{}",
+            r.case.replace('"', "\"\""),
+            r.total_energy_j,
+            r.recovered_energy_j,
+            r.net_energy_j,
+            r.max_power_w,
+            r.friction_brake_energy_j,
+            r.energy_wh_per_km,
+            r.final_soc,
+            r.net_energy_change_pct,
+            r.max_speed_deficit_kmh
+        );
+    }
+    out
+}

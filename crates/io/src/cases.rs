@@ -1,0 +1,228 @@
+//! Case studies: named variants of one scenario, run side by side.
+//!
+//! ```toml
+//! reference = "baseline"              # the case others are compared with (default: the first)
+//! [base]                              # a scenario, as in a scenario file
+//! cycle = "ece15"
+//! vehicle = { preset = "bench_light_ev" }
+//! [[case]]
+//! name = "baseline"
+//! [[case]]
+//! name = "heavier"
+//! set = { "vehicle.payload_kg" = 50.0 }   # keys changed by dotted path
+//! ```
+
+use std::path::Path;
+
+use serde::Serialize;
+use tractive_core::Summary;
+
+use crate::scenario::{self, Overrides, Scenario, ScenarioError};
+
+/// The bundled example: the five case studies of seed 004.
+pub const BENCH_EXAMPLE: &str = include_str!("../../../data/cases/bench_ece15.toml");
+
+/// A loaded case study: each case's scenario, ready to run.
+#[derive(Debug, Clone)]
+pub struct CaseStudy {
+    pub name: String,
+    pub description: String,
+    pub reference: usize,
+    pub cases: Vec<(String, Scenario)>,
+}
+
+/// One row of the comparison, in the units of seed 004 Table 5 (J, W).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CaseRow {
+    pub case: String,
+    pub total_energy_j: f64,
+    pub recovered_energy_j: f64,
+    pub net_energy_j: f64,
+    pub max_power_w: f64,
+    pub friction_brake_energy_j: f64,
+    pub energy_wh_per_km: f64,
+    pub final_soc: f64,
+    /// Net energy relative to the reference case, %.
+    pub net_energy_change_pct: f64,
+    pub max_speed_deficit_kmh: f64,
+}
+
+fn err(file: &str, message: String) -> ScenarioError {
+    ScenarioError {
+        file: file.to_string(),
+        line: None,
+        column: None,
+        field: None,
+        message,
+    }
+}
+
+/// Load a case-study file.
+pub fn load_file(path: &Path) -> Result<CaseStudy, ScenarioError> {
+    let file = path.display().to_string();
+    let text =
+        std::fs::read_to_string(path).map_err(|e| err(&file, format!("cannot read: {e}")))?;
+    load_str(&file, &text, path.parent().unwrap_or(Path::new(".")))
+}
+
+/// Load a case study from text; cycle files are found relative to `base_dir`.
+pub fn load_str(file: &str, text: &str, base_dir: &Path) -> Result<CaseStudy, ScenarioError> {
+    let mut doc: toml::Table =
+        toml::from_str(text).map_err(|e| err(file, e.message().trim().to_string()))?;
+    let known = ["name", "description", "reference", "base", "case"];
+    if let Some(k) = doc.keys().find(|k| !known.contains(&k.as_str())) {
+        let hint = crate::suggest::hint(k, known.iter().copied(), 0.7, || {
+            format!("expected one of {}", known.join(", "))
+        });
+        return Err(err(file, format!("unknown key `{k}`; {hint}")));
+    }
+    let text_of = |key: &str| {
+        doc.get(key)
+            .and_then(|v| v.as_str())
+            .unwrap_or("")
+            .to_string()
+    };
+    let (name, description) = (text_of("name"), text_of("description"));
+    let reference_name = doc
+        .get("reference")
+        .and_then(|v| v.as_str())
+        .map(str::to_string);
+    let Some(toml::Value::Table(base)) = doc.remove("base") else {
+        return Err(err(file, "missing the [base] scenario table".into()));
+    };
+    let Some(toml::Value::Array(list)) = doc.remove("case") else {
+        return Err(err(file, "no [[case]] entries".into()));
+    };
+    let mut cases = Vec::with_capacity(list.len());
+    for (i, entry) in list.into_iter().enumerate() {
+        let toml::Value::Table(mut entry) = entry else {
+            return Err(err(file, format!("case {}: expected a table", i + 1)));
+        };
+        let case_name = match entry.remove("name") {
+            Some(toml::Value::String(s)) => s,
+            _ => return Err(err(file, format!("case {}: needs a name", i + 1))),
+        };
+        let label = format!("{file}, case '{case_name}'");
+        let mut table = base.clone();
+        match entry.remove("set") {
+            None => {}
+            Some(toml::Value::Table(set)) => {
+                for (path, value) in set {
+                    set_path(&mut table, &path, value).map_err(|m| err(&label, m))?;
+                }
+            }
+            Some(_) => {
+                return Err(err(
+                    &label,
+                    "`set` must be a table of dotted keys and values".into(),
+                ))
+            }
+        }
+        if let Some(k) = entry.keys().next() {
+            return Err(err(
+                &label,
+                format!("unknown key `{k}`; a case has `name` and `set`"),
+            ));
+        }
+        let scenario_text = toml::to_string(&table).map_err(|e| err(&label, e.to_string()))?;
+        // Locations would point into generated text: report the field and message only.
+        let sc = scenario::load_str(&label, &scenario_text, base_dir, &Overrides::default())
+            .map_err(|e| ScenarioError {
+                line: None,
+                column: None,
+                ..e
+            })?;
+        cases.push((case_name, sc));
+    }
+    if cases.is_empty() {
+        return Err(err(file, "no [[case]] entries".into()));
+    }
+    let reference = match reference_name {
+        None => 0,
+        Some(r) => cases.iter().position(|(n, _)| *n == r).ok_or_else(|| {
+            err(
+                file,
+                format!(
+                    "reference `{r}` is not one of the cases ({})",
+                    cases
+                        .iter()
+                        .map(|c| c.0.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })?,
+    };
+    Ok(CaseStudy {
+        name,
+        description,
+        reference,
+        cases,
+    })
+}
+
+/// Set `a.b.c = value` in a table, creating tables on the way.
+fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+    let mut parts = path.split('.').peekable();
+    let mut current = table;
+    while let Some(part) = parts.next() {
+        if part.is_empty() {
+            return Err(format!("`{path}` is not a dotted key path"));
+        }
+        if parts.peek().is_none() {
+            current.insert(part.to_string(), value);
+            return Ok(());
+        }
+        let entry = current
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        // A preset given as a string becomes a table with that preset, so keys can go under it.
+        if let toml::Value::String(preset) = entry {
+            let mut t = toml::Table::new();
+            t.insert("preset".into(), toml::Value::String(preset.clone()));
+            *entry = toml::Value::Table(t);
+        }
+        current = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{path}`: `{part}` is not a table"))?;
+    }
+    Ok(())
+}
+
+/// Run every case and compare with the reference.
+pub fn run(study: &CaseStudy) -> Result<Vec<CaseRow>, String> {
+    let summaries: Vec<Summary> = study
+        .cases
+        .iter()
+        .map(|(name, sc)| {
+            sc.run()
+                .map(|r| r.summary)
+                .map_err(|e| format!("case '{name}': {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let reference_net = summaries[study.reference].battery_net_energy_kwh;
+    Ok(study
+        .cases
+        .iter()
+        .zip(&summaries)
+        .map(|((name, _), s)| {
+            let j = |kwh: f64| kwh * 3.6e6;
+            CaseRow {
+                case: name.clone(),
+                total_energy_j: j(s.battery_energy_out_kwh),
+                recovered_energy_j: j(s.battery_energy_in_kwh),
+                net_energy_j: j(s.battery_net_energy_kwh),
+                max_power_w: s.max_battery_power_kw * 1e3,
+                friction_brake_energy_j: j(s.friction_brake_energy_kwh),
+                energy_wh_per_km: s.energy_wh_per_km,
+                final_soc: s.final_soc,
+                net_energy_change_pct: if reference_net != 0.0 {
+                    100.0 * (s.battery_net_energy_kwh / reference_net - 1.0)
+                } else {
+                    0.0
+                },
+                max_speed_deficit_kmh: s.max_speed_deficit_kmh,
+            }
+        })
+        .collect())
+}
