@@ -86,6 +86,25 @@ enum Command {
         #[command(subcommand)]
         command: VehiclesCommand,
     },
+    /// Range test: repeat the scenario's cycle (or a sequence) from a full
+    /// battery until the battery is empty or the vehicle misses the trace.
+    Range {
+        /// Scenario TOML file (default: the bundled default scenario).
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        vehicle: Option<String>,
+        /// Repeat this bundled cycle or CSV file instead of the scenario's cycle.
+        #[arg(long)]
+        cycle: Option<String>,
+        /// Repeat a named sequence instead: `j1634` (4 UDDS, 2 HWFET, 65 mph phase).
+        #[arg(long, value_parser = ["j1634"])]
+        sequence: Option<String>,
+        /// The test ends when the speed falls more than this below the trace, km/h.
+        #[arg(long, default_value_t = 3.2)]
+        trace_miss_kmh: f64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Run a case study: named variants of one scenario, compared in a table.
     Cases {
         /// Case-study TOML file (see the user guide).
@@ -403,6 +422,77 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             out.push_str(
                 &tractive_io::battery_profile::cell_section(&fit.cell)
                     .map_err(|e| e.to_string())?,
+            );
+            Ok(())
+        }
+        Command::Range {
+            scenario,
+            vehicle,
+            cycle,
+            sequence,
+            trace_miss_kmh,
+            json,
+        } => {
+            if !(trace_miss_kmh > 0.0 && trace_miss_kmh <= 100.0) {
+                return Err(format!("--trace-miss-kmh {trace_miss_kmh} is out of range; allowed greater than 0 up to 100"));
+            }
+            let overrides = Overrides { vehicle, cycle };
+            let sc = match &scenario {
+                Some(path) => tractive_io::load_file(path, &overrides),
+                None => tractive_io::load_default(&overrides),
+            }
+            .map_err(|e| e.to_string())?;
+            let cycles = match &sequence {
+                Some(name) => {
+                    cycles::sequence(name).ok_or_else(|| format!("unknown sequence `{name}`"))?
+                }
+                None => vec![sc.cycle.clone()],
+            };
+            let parts: Vec<&tractive_core::Cycle> = cycles.iter().collect();
+            let r = tractive_core::range::range_test(
+                &sc.vehicle,
+                &sc.environment,
+                &parts,
+                trace_miss_kmh,
+                &sc.options,
+            )
+            .map_err(|e| e.to_string())?;
+            if json {
+                out.push_str(
+                    &(serde_json::to_string_pretty(&r).map_err(|e| e.to_string())? + "\n"),
+                );
+                return Ok(());
+            }
+            let what = sequence.unwrap_or_else(|| sc.cycle.name.clone());
+            say!(
+                out,
+                "{} range on {what}, from SOC {:.0} %",
+                sc.vehicle.name,
+                100.0 * r.initial_soc
+            );
+            say!(out, "  range                   {:.1} km", r.range_km);
+            say!(
+                out,
+                "  ended                   {:?} in repetition {}, cycle {}",
+                r.end,
+                r.repetition,
+                r.cycle
+            );
+            say!(
+                out,
+                "  driving time            {:.2} h",
+                r.duration_s / 3600.0
+            );
+            say!(
+                out,
+                "  battery energy used     {:.2} kWh ({:.1} Wh/km)",
+                r.energy_used_kwh,
+                r.consumption_wh_per_km
+            );
+            say!(
+                out,
+                "  final SOC               {:.2} %",
+                100.0 * r.final_soc
             );
             Ok(())
         }

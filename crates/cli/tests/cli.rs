@@ -378,3 +378,16 @@ fn cases_example_prints_and_writes_the_comparison() {
     assert!(stderr(&o).contains("--example bench"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn range_reports_distance_and_why_it_ended() {
+    let o = tractive(&["range", "--vehicle", "nissan_leaf_2013", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["end"], "battery_empty");
+    assert!(v["range_km"].as_f64().unwrap() > 100.0);
+    let o = tractive(&["range", "--sequence", "j1634"]);
+    assert!(stdout(&o).contains("range on j1634"), "{}", stdout(&o));
+    let o = tractive(&["range", "--trace-miss-kmh", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+}

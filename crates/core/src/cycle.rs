@@ -149,6 +149,86 @@ impl Cycle {
         self.with_grade_per_sample(&grade)
     }
 
+    /// One cycle after another: times and distances continue, each part keeps
+    /// its own grade (by distance). Where one part ends and the next begins the
+    /// shared sample is kept once.
+    pub fn concat(name: impl Into<String>, parts: &[&Cycle]) -> Result<Self, CycleError> {
+        let mut time_s = Vec::new();
+        let mut speed_mps = Vec::new();
+        let mut dist_pts: Vec<f64> = Vec::new();
+        let mut grade_pts: Vec<f64> = Vec::new();
+        let (mut t_off, mut d_off) = (0.0, 0.0);
+        for (p, c) in parts.iter().enumerate() {
+            let skip = usize::from(p > 0);
+            let t0 = c.time_s[0];
+            for k in skip..c.time_s.len() {
+                // A 1 s gap between parts whose speeds do not meet.
+                let gap =
+                    if p > 0 && k == skip && c.speed_mps[0] != *speed_mps.last().unwrap_or(&0.0) {
+                        1.0
+                    } else {
+                        0.0
+                    };
+                time_s.push(t_off + gap + c.time_s[k] - t0);
+                speed_mps.push(c.speed_mps[k]);
+            }
+            match &c.grade {
+                GradeProfile::Constant(g) => {
+                    dist_pts.push(d_off);
+                    grade_pts.push(*g);
+                }
+                GradeProfile::ByDistance { distance_m, grade } => {
+                    dist_pts.extend(distance_m.iter().map(|d| d + d_off));
+                    grade_pts.extend_from_slice(grade);
+                }
+            }
+            t_off = *time_s.last().unwrap_or(&0.0);
+            d_off = cumulative_distance(&time_s, &speed_mps)
+                .last()
+                .copied()
+                .unwrap_or(0.0);
+        }
+        let mut c = Cycle::new(name, time_s, speed_mps)?;
+        c.grade = if grade_pts.iter().all(|g| *g == grade_pts[0]) {
+            GradeProfile::Constant(grade_pts[0])
+        } else {
+            // Points at the same distance: the later part's grade wins.
+            let mut ds: Vec<f64> = Vec::with_capacity(dist_pts.len());
+            let mut gs: Vec<f64> = Vec::with_capacity(dist_pts.len());
+            for (d, g) in dist_pts.into_iter().zip(grade_pts) {
+                match ds.last() {
+                    Some(&last) if d <= last => *gs.last_mut().unwrap_or(&mut 0.0) = g,
+                    _ => {
+                        ds.push(d);
+                        gs.push(g);
+                    }
+                }
+            }
+            GradeProfile::ByDistance {
+                distance_m: ds,
+                grade: gs,
+            }
+        };
+        Ok(c)
+    }
+
+    /// A constant-speed phase from rest and back: up at 1 m/s^2, `hold_s` at
+    /// `speed_mps`, down at 1 m/s^2, sampled each second.
+    pub fn constant_speed(
+        name: impl Into<String>,
+        speed_mps: f64,
+        hold_s: f64,
+    ) -> Result<Self, CycleError> {
+        let ramp = speed_mps.ceil().max(1.0) as usize;
+        let mut v: Vec<f64> = (0..=ramp).map(|k| (k as f64).min(speed_mps)).collect();
+        v.extend(std::iter::repeat_n(
+            speed_mps,
+            hold_s.max(0.0).round() as usize,
+        ));
+        v.extend((0..=ramp).rev().map(|k| (k as f64).min(speed_mps)));
+        Cycle::new(name, (0..v.len()).map(|i| i as f64).collect(), v)
+    }
+
     /// Sample times, s.
     pub fn time_s(&self) -> &[f64] {
         &self.time_s
@@ -388,6 +468,19 @@ mod tests {
         assert!((s.mean_moving_speed_kmh - 175.0 / 25.0 * 3.6).abs() < 1e-9);
         // Kinetic intensity: (0.5 * 100 / 175) / ((2500 + 10000 + 1250) / 175) per m.
         assert!((s.kinetic_intensity_per_km - (50.0 / 13750.0) * 1000.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn concatenation_continues_time_distance_and_grade() {
+        let a = trapezoid().with_grade_per_sample(&[0.02; 31]).unwrap();
+        let b = trapezoid();
+        let c = Cycle::concat("ab", &[&a, &b]).unwrap();
+        assert_eq!(c.len(), 61);
+        assert_eq!(c.time_s()[60], 60.0);
+        assert!((c.distance_m() - 350.0).abs() < 1e-9);
+        let mut cur = 0;
+        assert_eq!(c.grade().at(100.0, &mut cur), 0.02);
+        assert_eq!(c.grade().at(200.0, &mut cur), 0.0);
     }
 
     #[test]

@@ -18,6 +18,7 @@ pub mod interp;
 pub mod motor;
 pub mod num;
 pub mod quasi_static;
+pub mod range;
 pub mod regen;
 pub mod results;
 pub mod road_load;

@@ -118,6 +118,28 @@ pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, CycleFileEr
     parse_csv_named(&stem, &display, &text)
 }
 
+/// Named cycle sequences for range tests: `j1634` is an SAE J1634-style
+/// multi-cycle test, UDDS, HWFET, UDDS, UDDS, HWFET, UDDS and a 65 mph
+/// constant-speed phase (one hour at speed, from and back to rest).
+pub fn sequence(name: &str) -> Option<Vec<Cycle>> {
+    match name.trim().to_ascii_lowercase().as_str() {
+        "j1634" => {
+            let (u, h) = (bundled("udds")?, bundled("hwfet")?);
+            let csc = Cycle::constant_speed("csc_65mph", 65.0 * MPS_PER_MPH, 3600.0).ok()?;
+            Some(vec![
+                u.clone(),
+                h.clone(),
+                u.clone(),
+                u,
+                h,
+                bundled("udds")?,
+                csc,
+            ])
+        }
+        _ => None,
+    }
+}
+
 pub fn stats(c: &Cycle) -> CycleStats {
     c.stats()
 }
