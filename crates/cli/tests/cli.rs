@@ -391,3 +391,17 @@ fn range_reports_distance_and_why_it_ended() {
     let o = tractive(&["range", "--trace-miss-kmh", "0"]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn perf_reports_acceleration_top_speed_and_gradeability() {
+    let o = tractive(&["perf", "--vehicle", "nissan_leaf_2013", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let t100 = v["t_0_100_kmh_s"].as_f64().unwrap();
+    assert!(t100 > 5.0 && t100 < 20.0, "{t100}");
+    assert!(v["top_speed_kmh"].as_f64().unwrap() > 100.0);
+    assert!(v["max_grade_from_standstill_pct"].as_f64().unwrap() > 10.0);
+    let o = tractive(&["perf", "--grade-pct", "80"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--grade-pct 80 is out of range"));
+}

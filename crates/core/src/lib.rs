@@ -17,6 +17,7 @@ pub mod environment;
 pub mod interp;
 pub mod motor;
 pub mod num;
+pub mod perf;
 pub mod quasi_static;
 pub mod range;
 pub mod regen;

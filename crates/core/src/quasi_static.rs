@@ -303,10 +303,12 @@ impl<'a> Plant<'a> {
         let motor = &self.v.motor;
         let margin = |v1: f64| {
             let d = self.demand(&Motion::full_step(v0, v1, dt, inv_dt), slope);
-            if d.motor_torque <= 0.0 {
-                return d.motor_torque / motor.peak_torque_nm;
-            }
+            // Torque headroom, negative while feasible; at rest or braking it is
+            // all headroom (the power check only matters while motoring).
             let torque = (d.motor_torque - motor.max_torque(d.motor_speed)) / motor.peak_torque_nm;
+            if d.motor_torque <= 0.0 {
+                return fmin(torque, -f64::EPSILON);
+            }
             let power = (self.motor_point(d.motor_torque, d.motor_speed).p_dc - budget)
                 / motor.peak_power_w;
             fmax(torque, power)
