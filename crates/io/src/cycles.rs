@@ -81,10 +81,22 @@ pub enum CycleFileError {
 
 /// A bundled cycle by name (case-insensitive; `-` and `_` are interchangeable).
 pub fn bundled(name: &str) -> Option<Cycle> {
+    // Each bundled cycle is parsed once per process, on first use.
+    static PARSED: std::sync::OnceLock<Vec<std::sync::OnceLock<Cycle>>> =
+        std::sync::OnceLock::new();
+    let parsed =
+        PARSED.get_or_init(|| BUNDLED.iter().map(|_| std::sync::OnceLock::new()).collect());
     let key = name.trim().to_ascii_lowercase().replace('-', "_");
-    BUNDLED.iter().find(|(n, _)| *n == key).map(|(n, text)| {
-        parse_csv(n, text).unwrap_or_else(|e| unreachable!("bundled cycle {n} is malformed: {e}"))
-    })
+    let i = BUNDLED.iter().position(|(n, _)| *n == key)?;
+    let (n, text) = BUNDLED[i];
+    Some(
+        parsed[i]
+            .get_or_init(|| {
+                parse_csv(n, text)
+                    .unwrap_or_else(|e| unreachable!("bundled cycle {n} is malformed: {e}"))
+            })
+            .clone(),
+    )
 }
 
 pub fn bundled_names() -> impl Iterator<Item = &'static str> {

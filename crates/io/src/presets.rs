@@ -87,3 +87,32 @@ pub fn unknown(name: &str) -> String {
     });
     format!("unknown vehicle preset `{name}`; {hint}")
 }
+
+/// A bundled vehicle preset as a TOML table (parsed once per process).
+pub(crate) fn vehicle_table(name: &str) -> Option<toml::Table> {
+    static CACHE: std::sync::OnceLock<Vec<toml::Table>> = std::sync::OnceLock::new();
+    cached(&CACHE, BUNDLED, name)
+}
+
+/// A bundled battery preset as a TOML table (parsed once per process).
+pub(crate) fn battery_table(name: &str) -> Option<toml::Table> {
+    static CACHE: std::sync::OnceLock<Vec<toml::Table>> = std::sync::OnceLock::new();
+    cached(&CACHE, BATTERIES, name)
+}
+
+fn cached(
+    cache: &std::sync::OnceLock<Vec<toml::Table>>,
+    list: &[(&str, &str)],
+    name: &str,
+) -> Option<toml::Table> {
+    let key = name.trim().to_ascii_lowercase().replace('-', "_");
+    let i = list.iter().position(|(n, _)| *n == key)?;
+    let tables = cache.get_or_init(|| {
+        list.iter()
+            .map(|(n, t)| {
+                toml::from_str(t).unwrap_or_else(|e| unreachable!("bundled preset {n}: {e}"))
+            })
+            .collect()
+    });
+    Some(tables[i].clone())
+}

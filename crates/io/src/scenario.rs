@@ -319,8 +319,8 @@ fn resolve_vehicle(
         };
         return Err(ctx.at(path, presets::unknown(&name)));
     };
-    let mut base: toml::Table =
-        toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled preset {name}: {e}"));
+    let mut base =
+        presets::vehicle_table(&name).unwrap_or_else(|| unreachable!("{name} was found above"));
     merge(&mut base, overrides);
     resolve_battery(ctx, &mut base)?;
     let canonical = presets::names()
@@ -347,11 +347,9 @@ fn resolve_battery(ctx: &Ctx, vehicle: &mut toml::Table) -> Result<(), ScenarioE
             ),
         ));
     };
-    let Some(text) = presets::battery_text(&name) else {
+    let Some(mut base) = presets::battery_table(&name) else {
         return Err(ctx.at("vehicle.battery.preset", presets::unknown_battery(&name)));
     };
-    let mut base: toml::Table =
-        toml::from_str(text).unwrap_or_else(|e| unreachable!("bundled battery {name}: {e}"));
     merge(&mut base, std::mem::take(battery));
     *battery = base;
     Ok(())
