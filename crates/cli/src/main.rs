@@ -121,6 +121,27 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Sweep parameters over a grid or a sample, in parallel; one summary row per run.
+    Sweep {
+        /// Scenario TOML file (default: the bundled default scenario).
+        scenario: Option<PathBuf>,
+        /// KEY=start:stop:step, KEY=a,b,c or KEY=lo..hi (with sampling); repeat for more keys.
+        #[arg(long = "set", value_name = "KEY=SPEC", required = true)]
+        sets: Vec<String>,
+        /// grid (every combination), random or lhs (Latin hypercube, with --samples).
+        #[arg(long, default_value = "grid", value_parser = ["grid", "random", "lhs"])]
+        method: String,
+        #[arg(long, default_value_t = 100)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write the rows here (CSV); otherwise print them.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
     /// Run a case study: named variants of one scenario, compared in a table.
     Cases {
         /// Case-study TOML file (see the user guide).
@@ -601,6 +622,78 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 "  steepest start             {}",
                 grade(p.max_grade_from_standstill_pct)
             );
+            Ok(())
+        }
+        Command::Sweep {
+            scenario,
+            sets,
+            method,
+            samples,
+            seed,
+            threads,
+            out: out_file,
+        } => {
+            let (label, text, base_dir) = match &scenario {
+                Some(path) => (
+                    path.display().to_string(),
+                    std::fs::read_to_string(path)
+                        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?,
+                    path.parent().map(PathBuf::from).unwrap_or_default(),
+                ),
+                None => (
+                    "<default scenario>".to_string(),
+                    tractive_io::scenario::DEFAULT_SCENARIO.to_string(),
+                    PathBuf::from("."),
+                ),
+            };
+            // Check the base as a scenario first, for located errors.
+            tractive_io::load_str(&label, &text, &base_dir, &Overrides::default())
+                .map_err(|e| e.to_string())?;
+            let base: toml::Table = toml::from_str(&text).map_err(|e| format!("{label}: {e}"))?;
+            let specs = sets
+                .iter()
+                .map(|a| tractive_io::sweep::parse_set(a))
+                .collect::<Result<Vec<_>, _>>()?;
+            let sampling = match method.as_str() {
+                "random" => tractive_io::sweep::Sampling::Random,
+                "lhs" => tractive_io::sweep::Sampling::LatinHypercube,
+                _ => tractive_io::sweep::Sampling::Grid,
+            };
+            let runs = tractive_io::sweep::plan(&specs, sampling, samples, seed)?;
+            if let Some(n) = threads {
+                if n == 0 || n > 1024 {
+                    return Err(format!("--threads {n} is out of range; allowed 1 to 1024"));
+                }
+            }
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.unwrap_or(0))
+                .build()
+                .map_err(|e| e.to_string())?;
+            let t0 = std::time::Instant::now();
+            let results = pool.install(|| tractive_io::sweep::run(&base, &base_dir, &runs));
+            let elapsed = t0.elapsed().as_secs_f64();
+            let csv = tractive_io::sweep::csv(&runs, &results);
+            let failed = results.iter().filter(|r| r.is_err()).count();
+            match &out_file {
+                Some(path) => {
+                    output::write_atomic(path, csv.as_bytes())
+                        .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+                    say!(
+                        out,
+                        "{} runs ({} failed) in {:.3} s on {} threads ({:.0} runs/s); wrote {}",
+                        runs.len(),
+                        failed,
+                        elapsed,
+                        pool.current_num_threads(),
+                        runs.len() as f64 / elapsed.max(1e-9),
+                        path.display()
+                    );
+                }
+                None => out.push_str(&csv),
+            }
+            if let Some(Err(e)) = results.iter().find(|r| r.is_err()) {
+                eprintln!("note: {failed} runs failed; the first: {e}");
+            }
             Ok(())
         }
         Command::Cases {

@@ -405,3 +405,35 @@ fn perf_reports_acceleration_top_speed_and_gradeability() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--grade-pct 80 is out of range"));
 }
+
+#[test]
+fn sweep_writes_one_row_per_run() {
+    let dir = temp_dir("sweep");
+    let f = dir.join("sweep.csv");
+    let o = tractive(&[
+        "sweep",
+        "--set",
+        "vehicle.payload_kg=0:300:100",
+        "--set",
+        "environment.headwind_mps=0,5",
+        "--out",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).starts_with("8 runs (0 failed)"),
+        "{}",
+        stdout(&o)
+    );
+    let csv = std::fs::read_to_string(&f).unwrap();
+    assert_eq!(csv.lines().count(), 9);
+    assert!(csv.starts_with("run,vehicle.payload_kg,environment.headwind_mps,"));
+    let o = tractive(&["sweep", "--set", "vehicle.mass_kg=1..2"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("needs --samples with random or lhs"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -162,7 +162,7 @@ pub fn load_str(file: &str, text: &str, base_dir: &Path) -> Result<CaseStudy, Sc
 }
 
 /// Set `a.b.c = value` in a table, creating tables on the way.
-fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+pub fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
     let mut parts = path.split('.').peekable();
     let mut current = table;
     while let Some(part) = parts.next() {

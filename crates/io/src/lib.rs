@@ -12,6 +12,7 @@ pub mod output;
 pub mod presets;
 pub mod scenario;
 pub mod suggest;
+pub mod sweep;
 pub mod table;
 
 pub use scenario::{load_default, load_file, load_str, preset, Overrides, Scenario, ScenarioError};

@@ -132,11 +132,39 @@ pub fn load_str(
         text,
         preset: None,
     };
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| {
+    let table: toml::Table = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
         ctx.err(line, column, None, e.message().trim().to_string())
     })?;
+    load_with(ctx, table, base_dir, overrides)
+}
 
+/// Load a scenario given as a TOML table (sweeps build one per run); errors
+/// name the file label and the field but no line.
+pub fn load_table(
+    file: &str,
+    table: toml::Table,
+    base_dir: &Path,
+) -> Result<Scenario, ScenarioError> {
+    load_with(
+        Ctx {
+            file,
+            text: "",
+            preset: None,
+        },
+        table,
+        base_dir,
+        &Overrides::default(),
+    )
+}
+
+fn load_with(
+    ctx: Ctx,
+    mut table: toml::Table,
+    base_dir: &Path,
+    overrides: &Overrides,
+) -> Result<Scenario, ScenarioError> {
+    let file = ctx.file;
     if let Some(v) = &overrides.vehicle {
         table.insert("vehicle".into(), toml::Value::String(v.clone()));
     }

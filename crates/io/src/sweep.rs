@@ -1,0 +1,293 @@
+//! Parameter sweeps: one scenario run over a grid or a sample of parameter
+//! values, in parallel (rayon) over all cores, one summary row per run.
+//!
+//! Specs, one per `--set KEY=SPEC` (KEY a dotted scenario path):
+//! - `start:stop:step` an inclusive range of numbers (`150:250:10`);
+//! - `a,b,c` a list (numbers, `true`/`false`, or names);
+//! - `lo..hi` a range to sample from (with `Sampling::Random` or `LatinHypercube`).
+//!
+//! A grid is every combination of the lists and ranges; a sample draws `n`
+//! points, each `lo..hi` key uniformly (random) or stratified (Latin
+//! hypercube), from a seeded generator. Rows come back in run order whatever
+//! the number of threads, so a sweep is deterministic for a given seed.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+use tractive_core::Summary;
+
+use crate::cases::set_path;
+use crate::scenario::{self, ScenarioError};
+
+/// One swept key and what it takes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Spec {
+    Values(Vec<toml::Value>),
+    Between(f64, f64),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sampling {
+    Grid,
+    Random,
+    LatinHypercube,
+}
+
+/// Parse `KEY=SPEC`.
+pub fn parse_set(arg: &str) -> Result<(String, Spec), String> {
+    let (key, spec) = arg
+        .split_once('=')
+        .ok_or_else(|| format!("`{arg}`: expected KEY=SPEC, e.g. vehicle.mass_kg=1500:2000:100"))?;
+    let key = key.trim().to_string();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(format!("`{arg}`: `{key}` is not a dotted key"));
+    }
+    let num = |s: &str| -> Result<f64, String> {
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{arg}`: '{}' is not a finite number", s.trim()))
+    };
+    let spec = spec.trim();
+    if let Some((lo, hi)) = spec.split_once("..") {
+        let (lo, hi) = (num(lo)?, num(hi)?);
+        if hi <= lo {
+            return Err(format!(
+                "`{arg}`: the range's upper end must be above its lower end"
+            ));
+        }
+        return Ok((key, Spec::Between(lo, hi)));
+    }
+    let parts: Vec<&str> = spec.split(':').collect();
+    if parts.len() == 3 {
+        let (a, b, step) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
+        if step <= 0.0 || b < a {
+            return Err(format!(
+                "`{arg}`: start:stop:step needs stop >= start and step > 0"
+            ));
+        }
+        let n = ((b - a) / step + 1e-9).floor() as usize + 1;
+        if n > 1_000_000 {
+            return Err(format!("`{arg}`: {n} values; at most 1000000"));
+        }
+        return Ok((
+            key,
+            Spec::Values(
+                (0..n)
+                    .map(|i| toml::Value::Float(a + step * i as f64))
+                    .collect(),
+            ),
+        ));
+    }
+    let values = spec
+        .split(',')
+        .map(|v| {
+            let v = v.trim();
+            if let Ok(x) = v.parse::<f64>() {
+                toml::Value::Float(x)
+            } else if let Ok(b) = v.parse::<bool>() {
+                toml::Value::Boolean(b)
+            } else {
+                toml::Value::String(v.to_string())
+            }
+        })
+        .collect();
+    Ok((key, Spec::Values(values)))
+}
+
+/// xorshift64*: small, deterministic, no dependency.
+struct Rng(u64);
+impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1)
+    }
+    fn next_f64(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The runs: for each, the (key, value) pairs to set.
+pub fn plan(
+    specs: &[(String, Spec)],
+    sampling: Sampling,
+    samples: usize,
+    seed: u64,
+) -> Result<Vec<Vec<(String, toml::Value)>>, String> {
+    match sampling {
+        Sampling::Grid => {
+            if let Some((k, _)) = specs.iter().find(|(_, s)| matches!(s, Spec::Between(..))) {
+                return Err(format!("`{k}`: a lo..hi range needs --samples with random or lhs sampling; a grid takes start:stop:step or a list"));
+            }
+            let mut runs: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+            for (k, s) in specs {
+                let Spec::Values(vals) = s else { continue };
+                if runs.len().saturating_mul(vals.len()) > 10_000_000 {
+                    return Err("the grid has more than 10000000 runs".into());
+                }
+                runs = runs
+                    .iter()
+                    .flat_map(|r| {
+                        vals.iter()
+                            .map(move |v| [r.clone(), vec![(k.clone(), v.clone())]].concat())
+                    })
+                    .collect();
+            }
+            Ok(runs)
+        }
+        Sampling::Random | Sampling::LatinHypercube => {
+            if samples == 0 || samples > 10_000_000 {
+                return Err("--samples must be from 1 to 10000000".into());
+            }
+            let mut rng = Rng::new(seed);
+            // Per key: the n sample positions in [0, 1).
+            let columns: Vec<Vec<f64>> = specs
+                .iter()
+                .map(|_| match sampling {
+                    Sampling::Random => (0..samples).map(|_| rng.next_f64()).collect(),
+                    _ => {
+                        // One point in each of n strata, strata shuffled (Fisher-Yates).
+                        let mut strata: Vec<usize> = (0..samples).collect();
+                        for i in (1..samples).rev() {
+                            let j = (rng.next_f64() * (i + 1) as f64) as usize;
+                            strata.swap(i, j.min(i));
+                        }
+                        strata
+                            .iter()
+                            .map(|&s| (s as f64 + rng.next_f64()) / samples as f64)
+                            .collect()
+                    }
+                })
+                .collect();
+            Ok((0..samples)
+                .map(|i| {
+                    specs
+                        .iter()
+                        .zip(&columns)
+                        .map(|((k, s), col)| {
+                            let v = match s {
+                                Spec::Between(lo, hi) => {
+                                    toml::Value::Float(lo + (hi - lo) * col[i])
+                                }
+                                // A list is sampled uniformly among its values.
+                                Spec::Values(vals) => vals
+                                    [((col[i] * vals.len() as f64) as usize).min(vals.len() - 1)]
+                                .clone(),
+                            };
+                            (k.clone(), v)
+                        })
+                        .collect()
+                })
+                .collect())
+        }
+    }
+}
+
+/// Run every planned variant of `base` (a scenario table) in parallel; rows in
+/// plan order. A run whose parameters are invalid gives its error instead.
+pub fn run(
+    base: &toml::Table,
+    base_dir: &Path,
+    runs: &[Vec<(String, toml::Value)>],
+) -> Vec<Result<Summary, ScenarioError>> {
+    runs.par_iter()
+        .enumerate()
+        .map(|(i, sets)| {
+            let label = format!("sweep run {}", i + 1);
+            let mut table = base.clone();
+            for (k, v) in sets {
+                set_path(&mut table, k, v.clone()).map_err(|m| ScenarioError {
+                    file: label.clone(),
+                    line: None,
+                    column: None,
+                    field: Some(k.clone()),
+                    message: m,
+                })?;
+            }
+            let mut sc = scenario::load_table(&label, table, base_dir)?;
+            sc.options.record_timeseries = false;
+            sc.run().map(|r| r.summary).map_err(|e| ScenarioError {
+                file: label,
+                line: None,
+                column: None,
+                field: None,
+                message: e.to_string(),
+            })
+        })
+        .collect()
+}
+
+/// The numeric summary fields, in the summary's order.
+pub fn summary_fields(s: &Summary) -> Vec<(String, f64)> {
+    let Ok(serde_json::Value::Object(map)) = serde_json::to_value(s) else {
+        return Vec::new();
+    };
+    map.into_iter()
+        .filter_map(|(k, v)| v.as_f64().map(|x| (k, x)))
+        .collect()
+}
+
+/// The sweep as CSV: run number, the swept values, then every numeric summary field
+/// (an invalid run keeps its row, with its error in the last column).
+pub fn csv(
+    runs: &[Vec<(String, toml::Value)>],
+    results: &[Result<Summary, ScenarioError>],
+) -> String {
+    use std::fmt::Write as _;
+    let keys: Vec<&str> = runs
+        .first()
+        .map(|r| r.iter().map(|(k, _)| k.as_str()).collect())
+        .unwrap_or_default();
+    let fields: Vec<String> = results
+        .iter()
+        .find_map(|r| r.as_ref().ok())
+        .map(|s| summary_fields(s).into_iter().map(|(k, _)| k).collect())
+        .unwrap_or_default();
+    let mut out = String::from("run");
+    for k in &keys {
+        let _ = write!(out, ",{k}");
+    }
+    for f in &fields {
+        let _ = write!(out, ",{f}");
+    }
+    out.push_str(",error\n");
+    for (i, (sets, r)) in runs.iter().zip(results).enumerate() {
+        let _ = write!(out, "{}", i + 1);
+        for (_, v) in sets {
+            match v {
+                toml::Value::String(s) => {
+                    let _ = write!(out, ",{s}");
+                }
+                other => {
+                    let _ = write!(out, ",{other}");
+                }
+            }
+        }
+        match r {
+            Ok(s) => {
+                // By name: a field absent from this run's summary stays empty.
+                let values: std::collections::HashMap<String, f64> =
+                    summary_fields(s).into_iter().collect();
+                for f in &fields {
+                    match values.get(f) {
+                        Some(x) => {
+                            let _ = write!(out, ",{x}");
+                        }
+                        None => out.push(','),
+                    }
+                }
+                out.push_str(",\n");
+            }
+            Err(e) => {
+                for _ in &fields {
+                    out.push(',');
+                }
+                let _ = writeln!(out, ",\"{}\"", e.to_string().replace('"', "'"));
+            }
+        }
+    }
+    out
+}

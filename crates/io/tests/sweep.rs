@@ -1,0 +1,124 @@
+//! Sweeps: plans, determinism, and rows equal to single runs.
+
+use std::path::Path;
+
+use tractive_io::sweep::{self, Sampling, Spec};
+
+fn base() -> toml::Table {
+    toml::from_str(tractive_io::scenario::DEFAULT_SCENARIO).unwrap()
+}
+
+#[test]
+fn specs_parse_and_grids_take_every_combination() {
+    let (k, s) = sweep::parse_set("vehicle.mass_kg=150:250:10").unwrap();
+    assert_eq!(k, "vehicle.mass_kg");
+    let Spec::Values(v) = &s else { panic!() };
+    assert_eq!(v.len(), 11);
+    assert_eq!(v[10].as_float(), Some(250.0));
+    let lists = [
+        sweep::parse_set("a.b=1,2,3").unwrap(),
+        sweep::parse_set("c.d=true,false").unwrap(),
+    ];
+    let runs = sweep::plan(&lists, Sampling::Grid, 0, 0).unwrap();
+    assert_eq!(runs.len(), 6);
+    assert_eq!(runs[5][0].1.as_float(), Some(3.0));
+    assert_eq!(runs[5][1].1.as_bool(), Some(false));
+    for bad in [
+        "vehicle.mass_kg",
+        "a..b=1",
+        ".b=1",
+        "a.b=5:1:1",
+        "a.b=1:2:0",
+        "a.b=2..1",
+        "a.b=x..1",
+        "a.b=1:x:1",
+    ] {
+        assert!(sweep::parse_set(bad).is_err(), "{bad} should be rejected");
+    }
+    assert!(sweep::plan(
+        &[sweep::parse_set("a.b=1..2").unwrap()],
+        Sampling::Grid,
+        0,
+        0
+    )
+    .is_err());
+}
+
+#[test]
+fn latin_hypercube_puts_one_sample_in_each_stratum() {
+    let specs = [
+        sweep::parse_set("a.b=0..1").unwrap(),
+        sweep::parse_set("c.d=10..20").unwrap(),
+    ];
+    let runs = sweep::plan(&specs, Sampling::LatinHypercube, 50, 7).unwrap();
+    for (k, (lo, hi)) in [(0, (0.0, 1.0)), (1, (10.0, 20.0))] {
+        let mut strata: Vec<usize> = runs
+            .iter()
+            .map(|r| ((r[k].1.as_float().unwrap() - lo) / (hi - lo) * 50.0) as usize)
+            .collect();
+        strata.sort();
+        assert_eq!(strata, (0..50).collect::<Vec<_>>());
+    }
+    // Same seed, same plan; another seed, another.
+    assert_eq!(
+        runs,
+        sweep::plan(&specs, Sampling::LatinHypercube, 50, 7).unwrap()
+    );
+    assert_ne!(
+        runs,
+        sweep::plan(&specs, Sampling::LatinHypercube, 50, 8).unwrap()
+    );
+}
+
+#[test]
+fn rows_equal_single_runs_and_do_not_depend_on_threads() {
+    let specs = [
+        sweep::parse_set("vehicle.payload_kg=0,150").unwrap(),
+        sweep::parse_set("environment.headwind_mps=-3..3").unwrap(),
+    ];
+    let runs = sweep::plan(&specs, Sampling::Random, 6, 3).unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| sweep::run(&base(), Path::new("."), &runs));
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| sweep::run(&base(), Path::new("."), &runs));
+    assert_eq!(sweep::csv(&runs, &one), sweep::csv(&runs, &two));
+    for (sets, r) in runs.iter().zip(&one) {
+        let text = format!(
+            "cycle = \"udds\"\n[vehicle]\npreset = \"tesla_model3_rwd\"\npayload_kg = {}\n[environment]\nambient_temp_c = 20.0\nheadwind_mps = {}\n[options]\ntrace_tolerance_kmh = 0.1\nrecord_timeseries = false\n",
+            sets[0].1, sets[1].1
+        );
+        let direct = tractive_io::load_str("s.toml", &text, Path::new("."), &Default::default())
+            .unwrap()
+            .run()
+            .unwrap()
+            .summary;
+        assert_eq!(r.as_ref().unwrap(), &direct);
+    }
+}
+
+#[test]
+fn an_invalid_run_keeps_its_row_with_the_error() {
+    let runs = sweep::plan(
+        &[sweep::parse_set("vehicle.mass_kg=-5,1800").unwrap()],
+        Sampling::Grid,
+        0,
+        0,
+    )
+    .unwrap();
+    let results = sweep::run(&base(), Path::new("."), &runs);
+    assert!(results[0].is_err() && results[1].is_ok());
+    let csv = sweep::csv(&runs, &results);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 3);
+    assert!(
+        lines[1].contains("vehicle.mass_kg: -5 is out of range"),
+        "{}",
+        lines[1]
+    );
+}
