@@ -142,6 +142,31 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
+    /// Monte-Carlo uncertainty: outputs' mean, spread and percentiles for
+    /// parameter tolerances and input noise, and each parameter's share of the variance.
+    Uncertainty {
+        /// Scenario TOML file (default: the bundled default scenario).
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        vehicle: Option<String>,
+        #[arg(long)]
+        cycle: Option<String>,
+        /// KEY=TOLERANCE, one standard deviation relative to the value (2% or 0.02); repeat.
+        #[arg(long = "param", value_name = "KEY=TOL")]
+        params: Vec<String>,
+        /// Noise on the input trace: speed=1% (each sample, one standard deviation).
+        #[arg(long, value_name = "speed=TOL")]
+        input_noise: Option<String>,
+        #[arg(long, default_value_t = 1000)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Summary keys to report (default: energy, SOC, power, regen, trace miss).
+        #[arg(long = "output", value_name = "KEY")]
+        outputs: Vec<String>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Run a case study: named variants of one scenario, compared in a table.
     Cases {
         /// Case-study TOML file (see the user guide).
@@ -235,6 +260,24 @@ macro_rules! say {
     ($out:expr, $($arg:tt)*) => {
         let _ = writeln!($out, $($arg)*);
     };
+}
+
+/// A scenario file's label (for errors), text and directory (anchoring its
+/// relative paths); with no file, the bundled default scenario.
+fn scenario_text(path: Option<&std::path::Path>) -> Result<(String, String, PathBuf), String> {
+    match path {
+        Some(path) => Ok((
+            path.display().to_string(),
+            std::fs::read_to_string(path)
+                .map_err(|e| format!("{}: cannot read: {e}", path.display()))?,
+            path.parent().map(PathBuf::from).unwrap_or_default(),
+        )),
+        None => Ok((
+            "<default scenario>".to_string(),
+            tractive_io::scenario::DEFAULT_SCENARIO.to_string(),
+            PathBuf::from("."),
+        )),
+    }
 }
 
 fn run(cli: Cli, out: &mut String) -> Result<(), String> {
@@ -633,19 +676,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             threads,
             out: out_file,
         } => {
-            let (label, text, base_dir) = match &scenario {
-                Some(path) => (
-                    path.display().to_string(),
-                    std::fs::read_to_string(path)
-                        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?,
-                    path.parent().map(PathBuf::from).unwrap_or_default(),
-                ),
-                None => (
-                    "<default scenario>".to_string(),
-                    tractive_io::scenario::DEFAULT_SCENARIO.to_string(),
-                    PathBuf::from("."),
-                ),
-            };
+            let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
             // Check the base as a scenario first, for located errors.
             tractive_io::load_str(&label, &text, &base_dir, &Overrides::default())
                 .map_err(|e| e.to_string())?;
@@ -693,6 +724,112 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             if let Some(Err(e)) = results.iter().find(|r| r.is_err()) {
                 eprintln!("note: {failed} runs failed; the first: {e}");
+            }
+            Ok(())
+        }
+        Command::Uncertainty {
+            scenario,
+            vehicle,
+            cycle,
+            params,
+            input_noise,
+            samples,
+            seed,
+            outputs,
+            json,
+        } => {
+            let overrides = Overrides {
+                vehicle,
+                cycle: cycle.clone(),
+            };
+            let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
+            let sc = tractive_io::load_str(&label, &text, &base_dir, &overrides)
+                .map_err(|e| e.to_string())?;
+            // The cycle as the scenario names it (a file path stays relative to the scenario).
+            let (cycle_ref, base_dir) = match &cycle {
+                Some(c) => (c.clone(), PathBuf::from(".")),
+                None => {
+                    let t: toml::Table = toml::from_str(&text).map_err(|e| e.to_string())?;
+                    let named = t.get("cycle").and_then(|v| v.as_str());
+                    (named.unwrap_or(&sc.cycle.name).to_string(), base_dir)
+                }
+            };
+            let tolerances = params
+                .iter()
+                .map(|p| tractive_io::uncertainty::parse_tolerance(p))
+                .collect::<Result<Vec<_>, _>>()?;
+            let speed_noise = match &input_noise {
+                None => 0.0,
+                Some(spec) => {
+                    let t = tractive_io::uncertainty::parse_tolerance(spec)?;
+                    if t.key != "speed" {
+                        return Err(format!("--input-noise {spec}: only speed=TOL is supported"));
+                    }
+                    t.relative
+                }
+            };
+            if tolerances.is_empty() && speed_noise == 0.0 {
+                return Err("give at least one --param KEY=TOL or --input-noise speed=TOL".into());
+            }
+            let outs: Vec<String> = if outputs.is_empty() {
+                tractive_io::uncertainty::OUTPUTS
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect()
+            } else {
+                outputs
+            };
+            let stats = tractive_io::uncertainty::run(
+                &sc,
+                &cycle_ref,
+                &base_dir,
+                &tolerances,
+                speed_noise,
+                samples,
+                seed,
+                &outs,
+            )?;
+            if json {
+                out.push_str(
+                    &(serde_json::to_string_pretty(&stats).map_err(|e| e.to_string())? + "\n"),
+                );
+                return Ok(());
+            }
+            say!(
+                out,
+                "{} on {}: {samples} samples, seed {seed}",
+                sc.vehicle.name,
+                sc.cycle.name
+            );
+            say!(
+                out,
+                "{:<24} {:>12} {:>12} {:>10} {:>7} {:>12} {:>12}",
+                "output",
+                "base",
+                "mean",
+                "std",
+                "std_%",
+                "p5",
+                "p95"
+            );
+            for st in &stats {
+                say!(
+                    out,
+                    "{:<24} {:>12.5} {:>12.5} {:>10.5} {:>7.2} {:>12.5} {:>12.5}",
+                    st.output,
+                    st.base,
+                    st.mean,
+                    st.std,
+                    st.relative_std_pct,
+                    st.p5,
+                    st.p95
+                );
+                let shares: Vec<String> = st
+                    .variance_share
+                    .iter()
+                    .map(|(k, v)| format!("{k} {:.0} %", 100.0 * v))
+                    .collect();
+                say!(out, "  share of variance: {}", shares.join(", "));
             }
             Ok(())
         }

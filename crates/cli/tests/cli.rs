@@ -437,3 +437,28 @@ fn sweep_writes_one_row_per_run() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn uncertainty_reports_spread_and_variance_shares() {
+    let o = tractive(&[
+        "uncertainty",
+        "--cycle",
+        "ece15",
+        "--param",
+        "vehicle.mass_kg=2%",
+        "--samples",
+        "50",
+        "--output",
+        "energy_wh_per_km",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let e = &v[0];
+    assert_eq!(e["output"], "energy_wh_per_km");
+    assert!(e["std"].as_f64().unwrap() > 0.0);
+    assert_eq!(e["variance_share"][0][0], "vehicle.mass_kg");
+    let o = tractive(&["uncertainty", "--input-noise", "grade=1%"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("only speed=TOL"), "{}", stderr(&o));
+}

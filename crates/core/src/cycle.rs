@@ -229,6 +229,12 @@ impl Cycle {
         Cycle::new(name, (0..v.len()).map(|i| i as f64).collect(), v)
     }
 
+    /// The same trace on another grade profile.
+    pub fn with_grade_profile(mut self, grade: GradeProfile) -> Self {
+        self.grade = grade;
+        self
+    }
+
     /// Sample times, s.
     pub fn time_s(&self) -> &[f64] {
         &self.time_s

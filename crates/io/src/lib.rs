@@ -14,5 +14,6 @@ pub mod scenario;
 pub mod suggest;
 pub mod sweep;
 pub mod table;
+pub mod uncertainty;
 
 pub use scenario::{load_default, load_file, load_str, preset, Overrides, Scenario, ScenarioError};
