@@ -6,6 +6,8 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod progress;
+
 use clap::{Parser, Subcommand};
 use tractive_core::Summary;
 use tractive_io::{cycles, output, presets, Overrides};
@@ -701,29 +703,39 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 .build()
                 .map_err(|e| e.to_string())?;
             let t0 = std::time::Instant::now();
-            let results = pool.install(|| tractive_io::sweep::run(&base, &base_dir, &runs));
+            let (results, interrupted) = progress::watched("sweep", runs.len(), |p| {
+                pool.install(|| tractive_io::sweep::run(&base, &base_dir, &runs, p))
+            });
             let elapsed = t0.elapsed().as_secs_f64();
             let csv = tractive_io::sweep::csv(&runs, &results);
-            let failed = results.iter().filter(|r| r.is_err()).count();
+            let finished = results.iter().flatten().count();
+            let failed = results.iter().flatten().filter(|r| r.is_err()).count();
             match &out_file {
                 Some(path) => {
                     output::write_atomic(path, csv.as_bytes())
                         .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
                     say!(
                         out,
-                        "{} runs ({} failed) in {:.3} s on {} threads ({:.0} runs/s); wrote {}",
-                        runs.len(),
-                        failed,
-                        elapsed,
+                        "{finished} runs ({failed} failed) in {elapsed:.3} s on {} threads ({:.0} runs/s); wrote {}",
                         pool.current_num_threads(),
-                        runs.len() as f64 / elapsed.max(1e-9),
+                        finished as f64 / elapsed.max(1e-9),
                         path.display()
                     );
                 }
                 None => out.push_str(&csv),
             }
-            if let Some(Err(e)) = results.iter().find(|r| r.is_err()) {
+            if let Some(Err(e)) = results.iter().flatten().find(|r| r.is_err()) {
                 eprintln!("note: {failed} runs failed; the first: {e}");
+            }
+            if interrupted {
+                return Err(format!(
+                    "interrupted: {finished} of {} runs finished; their rows are complete{}",
+                    runs.len(),
+                    out_file
+                        .as_ref()
+                        .map(|p| format!(" in {}", p.display()))
+                        .unwrap_or_default()
+                ));
             }
             Ok(())
         }
@@ -779,16 +791,26 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             } else {
                 outputs
             };
-            let stats = tractive_io::uncertainty::run(
-                &sc,
-                &cycle_ref,
-                &base_dir,
-                &tolerances,
-                speed_noise,
-                samples,
-                seed,
-                &outs,
-            )?;
+            let (stats, interrupted) = progress::watched("uncertainty", samples, |p| {
+                tractive_io::uncertainty::run(
+                    &sc,
+                    &cycle_ref,
+                    &base_dir,
+                    &tolerances,
+                    speed_noise,
+                    samples,
+                    seed,
+                    &outs,
+                    p,
+                )
+            });
+            let stats = stats?;
+            let used = stats.first().map_or(0, |s| s.samples);
+            if interrupted {
+                eprintln!(
+                    "interrupted: reporting on the {used} of {samples} samples that finished"
+                );
+            }
             if json {
                 out.push_str(
                     &(serde_json::to_string_pretty(&stats).map_err(|e| e.to_string())? + "\n"),
@@ -797,7 +819,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             say!(
                 out,
-                "{} on {}: {samples} samples, seed {seed}",
+                "{} on {}: {used} samples, seed {seed}",
                 sc.vehicle.name,
                 sc.cycle.name
             );

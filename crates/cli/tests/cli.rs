@@ -462,3 +462,46 @@ fn uncertainty_reports_spread_and_variance_shares() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("only speed=TOL"), "{}", stderr(&o));
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_a_sweep_leaving_only_complete_rows() {
+    let dir = temp_dir("sigint");
+    let f = dir.join("sweep.csv");
+    let child = Command::new(env!("CARGO_BIN_EXE_tractive"))
+        .args([
+            "sweep",
+            "--set",
+            "vehicle.mass_kg=1500..2200",
+            "--method",
+            "lhs",
+        ])
+        .args(["--samples", "100000", "--out", f.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Long enough for the handler to be in place (planning takes well under this).
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    // The shell's built-in kill: no procps needed.
+    let killed = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", child.id())])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted: "), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&f).unwrap();
+    let widths: Vec<usize> = csv.lines().map(|l| l.split(',').count()).collect();
+    assert!(
+        widths.len() > 1 && widths.len() < 100_001,
+        "{} lines",
+        widths.len()
+    );
+    assert!(
+        widths.iter().all(|w| *w == widths[0]),
+        "a row is incomplete"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

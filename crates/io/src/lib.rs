@@ -10,6 +10,7 @@ pub mod cycles;
 pub mod locate;
 pub mod output;
 pub mod presets;
+pub mod progress;
 pub mod scenario;
 pub mod suggest;
 pub mod sweep;

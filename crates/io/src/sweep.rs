@@ -17,7 +17,8 @@ use rayon::prelude::*;
 use tractive_core::Summary;
 
 use crate::cases::set_path;
-use crate::scenario::{self, ScenarioError};
+use crate::progress::Progress;
+use crate::scenario::{self, Scenario, ScenarioError};
 
 /// One swept key and what it takes.
 #[derive(Debug, Clone, PartialEq)]
@@ -187,37 +188,69 @@ pub fn plan(
 }
 
 /// Run every planned variant of `base` (a scenario table) in parallel; rows in
-/// plan order. A run whose parameters are invalid gives its error instead.
+/// plan order. A run whose parameters are invalid gives its error instead; a
+/// run not started because `progress` was stopped gives `None`.
 pub fn run(
     base: &toml::Table,
     base_dir: &Path,
     runs: &[Vec<(String, toml::Value)>],
-) -> Vec<Result<Summary, ScenarioError>> {
+    progress: &Progress,
+) -> Vec<Option<Result<Summary, ScenarioError>>> {
     runs.par_iter()
         .enumerate()
         .map(|(i, sets)| {
-            let label = format!("sweep run {}", i + 1);
-            let mut table = base.clone();
-            for (k, v) in sets {
-                set_path(&mut table, k, v.clone()).map_err(|m| ScenarioError {
-                    file: label.clone(),
-                    line: None,
-                    column: None,
-                    field: Some(k.clone()),
-                    message: m,
-                })?;
+            if progress.stopped() {
+                return None;
             }
-            let mut sc = scenario::load_table(&label, table, base_dir)?;
-            sc.options.record_timeseries = false;
-            sc.run().map(|r| r.summary).map_err(|e| ScenarioError {
-                file: label,
-                line: None,
-                column: None,
-                field: None,
-                message: e.to_string(),
-            })
+            let result = run_one(base, base_dir, i, sets);
+            progress.finish_one();
+            Some(result)
         })
         .collect()
+}
+
+fn run_one(
+    base: &toml::Table,
+    base_dir: &Path,
+    i: usize,
+    sets: &[(String, toml::Value)],
+) -> Result<Summary, ScenarioError> {
+    let label = format!("sweep run {}", i + 1);
+    let sc = variant(&label, base, base_dir, sets)?;
+    summary_of(&label, &sc)
+}
+
+/// `base` with `sets` applied, loaded as a scenario without a time series.
+pub(crate) fn variant(
+    label: &str,
+    base: &toml::Table,
+    base_dir: &Path,
+    sets: &[(String, toml::Value)],
+) -> Result<Scenario, ScenarioError> {
+    let mut table = base.clone();
+    for (k, v) in sets {
+        set_path(&mut table, k, v.clone()).map_err(|m| ScenarioError {
+            file: label.to_string(),
+            line: None,
+            column: None,
+            field: Some(k.clone()),
+            message: m,
+        })?;
+    }
+    let mut sc = scenario::load_table(label, table, base_dir)?;
+    sc.options.record_timeseries = false;
+    Ok(sc)
+}
+
+/// Run a scenario for its summary; a failure is an error labelled with `label`.
+pub(crate) fn summary_of(label: &str, sc: &Scenario) -> Result<Summary, ScenarioError> {
+    sc.run().map(|r| r.summary).map_err(|e| ScenarioError {
+        file: label.to_string(),
+        line: None,
+        column: None,
+        field: None,
+        message: e.to_string(),
+    })
 }
 
 /// The numeric summary fields, in the summary's order.
@@ -232,9 +265,10 @@ pub fn summary_fields(s: &Summary) -> Vec<(String, f64)> {
 
 /// The sweep as CSV: run number, the swept values, then every numeric summary field
 /// (an invalid run keeps its row, with its error in the last column).
+/// The sweep's CSV: one row per finished run (runs never started are left out).
 pub fn csv(
     runs: &[Vec<(String, toml::Value)>],
-    results: &[Result<Summary, ScenarioError>],
+    results: &[Option<Result<Summary, ScenarioError>>],
 ) -> String {
     use std::fmt::Write as _;
     let keys: Vec<&str> = runs
@@ -243,7 +277,7 @@ pub fn csv(
         .unwrap_or_default();
     let fields: Vec<String> = results
         .iter()
-        .find_map(|r| r.as_ref().ok())
+        .find_map(|r| r.as_ref()?.as_ref().ok())
         .map(|s| summary_fields(s).into_iter().map(|(k, _)| k).collect())
         .unwrap_or_default();
     let mut out = String::from("run");
@@ -255,6 +289,7 @@ pub fn csv(
     }
     out.push_str(",error\n");
     for (i, (sets, r)) in runs.iter().zip(results).enumerate() {
+        let Some(r) = r else { continue };
         let _ = write!(out, "{}", i + 1);
         for (_, v) in sets {
             match v {

@@ -15,8 +15,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use tractive_core::{Cycle, Summary};
 
-use crate::cases::set_path;
-use crate::scenario::{self, Scenario, ScenarioError};
+use crate::progress::Progress;
+use crate::scenario::{Scenario, ScenarioError};
+use crate::sweep;
 
 /// A parameter and its relative tolerance (0.02 = 2 %).
 #[derive(Debug, Clone, PartialEq)]
@@ -47,6 +48,8 @@ pub fn parse_tolerance(arg: &str) -> Result<Tolerance, String> {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OutputStats {
     pub output: String,
+    /// Samples that finished (fewer than asked if the run was interrupted).
+    pub samples: usize,
     pub base: f64,
     pub mean: f64,
     pub std: f64,
@@ -130,6 +133,19 @@ fn numeric_keys(table: &toml::Table, prefix: &str) -> Vec<String> {
     keys
 }
 
+/// The trace with each speed sample scaled by `1 + relative·z` (clamped at 0), grade kept.
+fn noisy_cycle(cycle: &Cycle, relative: f64, z: &[f64]) -> Result<Cycle, String> {
+    let speeds = cycle
+        .speed_mps()
+        .iter()
+        .zip(z)
+        .map(|(v, e)| (v * (1.0 + relative * e)).max(0.0))
+        .collect();
+    Cycle::new(cycle.name.clone(), cycle.time_s().to_vec(), speeds)
+        .map(|c| c.with_grade_profile(cycle.grade().clone()))
+        .map_err(|e| e.to_string())
+}
+
 /// r² between a parameter's draws and an output (0 when either is constant).
 fn squared_correlation(xs: &[f64], ys: &[f64]) -> f64 {
     let n = xs.len() as f64;
@@ -155,6 +171,7 @@ pub fn run(
     samples: usize,
     seed: u64,
     outputs: &[String],
+    progress: &Progress,
 ) -> Result<Vec<OutputStats>, String> {
     if !(2..=1_000_000).contains(&samples) {
         return Err("--samples must be from 2 to 1000000".into());
@@ -193,52 +210,55 @@ pub fn run(
             (p, noise)
         })
         .collect();
-    let results: Vec<Result<Summary, ScenarioError>> = draws
+    let results: Vec<Option<Result<Summary, ScenarioError>>> = draws
         .par_iter()
         .enumerate()
         .map(|(i, (z, noise))| {
+            if progress.stopped() {
+                return None;
+            }
             let label = format!("uncertainty sample {}", i + 1);
-            let mut table = base_table.clone();
-            for ((p, base), zi) in params.iter().zip(&base_values).zip(z) {
-                let v = base * (1.0 + p.relative * zi);
-                set_path(&mut table, &p.key, toml::Value::Float(v)).map_err(|m| ScenarioError {
-                    file: label.clone(),
-                    line: None,
-                    column: None,
-                    field: Some(p.key.clone()),
-                    message: m,
-                })?;
-            }
-            let mut s = scenario::load_table(&label, table, base_dir)?;
-            s.options.record_timeseries = false;
-            if !noise.is_empty() {
-                let speeds: Vec<f64> = sc
-                    .cycle
-                    .speed_mps()
-                    .iter()
-                    .zip(noise)
-                    .map(|(v, e)| (v * (1.0 + speed_noise * e)).max(0.0))
-                    .collect();
-                let grade = sc.cycle.grade().clone();
-                s.cycle = Cycle::new(sc.cycle.name.clone(), sc.cycle.time_s().to_vec(), speeds)
-                    .map(|c| c.with_grade_profile(grade))
-                    .map_err(|e| ScenarioError {
-                        file: label.clone(),
-                        line: None,
-                        column: None,
-                        field: Some("cycle".into()),
-                        message: e.to_string(),
+            let sets: Vec<(String, toml::Value)> = params
+                .iter()
+                .zip(&base_values)
+                .zip(z)
+                .map(|((p, base), zi)| {
+                    (
+                        p.key.clone(),
+                        toml::Value::Float(base * (1.0 + p.relative * zi)),
+                    )
+                })
+                .collect();
+            let result = sweep::variant(&label, &base_table, base_dir, &sets).and_then(|mut s| {
+                if !noise.is_empty() {
+                    s.cycle = noisy_cycle(&sc.cycle, speed_noise, noise).map_err(|message| {
+                        ScenarioError {
+                            file: label.clone(),
+                            line: None,
+                            column: None,
+                            field: Some("cycle".into()),
+                            message,
+                        }
                     })?;
-            }
-            s.run().map(|r| r.summary).map_err(|e| ScenarioError {
-                file: label,
-                line: None,
-                column: None,
-                field: None,
-                message: e.to_string(),
-            })
+                }
+                sweep::summary_of(&label, &s)
+            });
+            progress.finish_one();
+            Some(result)
         })
         .collect();
+    // An interrupted run reports on the samples that finished.
+    let (draws, results): (Vec<_>, Vec<_>) = draws
+        .into_iter()
+        .zip(results)
+        .filter_map(|(d, r)| Some((d, r?)))
+        .unzip();
+    if draws.len() < 2 {
+        return Err(format!(
+            "stopped after {} samples; at least 2 are needed",
+            draws.len()
+        ));
+    }
     let summaries: Vec<Summary> = results
         .into_iter()
         .collect::<Result<_, _>>()
@@ -283,6 +303,7 @@ pub fn run(
             let base = value(&base_summary, out).unwrap_or(f64::NAN);
             Ok(OutputStats {
                 output: out.clone(),
+                samples: ys.len(),
                 base,
                 mean,
                 std: var.sqrt(),
@@ -303,7 +324,8 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::{load_str, Overrides};
+    use crate::cases::set_path;
+    use crate::scenario::{self, load_str, Overrides};
 
     fn ece15() -> Scenario {
         load_str(
@@ -364,7 +386,18 @@ mod tests {
             key: "vehicle.mass_kg".into(),
             relative: 0.01,
         }];
-        let stats = run(&sc, "ece15", Path::new("."), &tol, 0.0, 400, 3, &outs).unwrap();
+        let stats = run(
+            &sc,
+            "ece15",
+            Path::new("."),
+            &tol,
+            0.0,
+            400,
+            3,
+            &outs,
+            &Progress::default(),
+        )
+        .unwrap();
         // Central difference at ±1 % mass.
         let at = |f: f64| {
             let mut t = resolved_table(&sc, "ece15").unwrap();
@@ -405,7 +438,20 @@ mod tests {
             key: "vehicle.mass_kg".into(),
             relative: 0.03,
         }];
-        let go = |seed| run(&sc, "ece15", Path::new("."), &tol, 0.01, 40, seed, &outs).unwrap();
+        let go = |seed| {
+            run(
+                &sc,
+                "ece15",
+                Path::new("."),
+                &tol,
+                0.01,
+                40,
+                seed,
+                &outs,
+                &Progress::default(),
+            )
+            .unwrap()
+        };
         let many = go(5);
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
@@ -431,15 +477,36 @@ mod tests {
             key: "vehicle.mass_kgg".into(),
             relative: 0.01,
         }];
-        let e = run(&sc, "ece15", Path::new("."), &bad, 0.0, 10, 1, &outs).unwrap_err();
+        let e = run(
+            &sc,
+            "ece15",
+            Path::new("."),
+            &bad,
+            0.0,
+            10,
+            1,
+            &outs,
+            &Progress::default(),
+        )
+        .unwrap_err();
         assert!(e.contains("did you mean `vehicle.mass_kg`"), "{e}");
         let ok = [Tolerance {
             key: "vehicle.mass_kg".into(),
             relative: 0.01,
         }];
-        assert!(run(&sc, "ece15", Path::new("."), &ok, 0.0, 1, 1, &outs)
-            .unwrap_err()
-            .contains("--samples"));
+        assert!(run(
+            &sc,
+            "ece15",
+            Path::new("."),
+            &ok,
+            0.0,
+            1,
+            1,
+            &outs,
+            &Progress::default()
+        )
+        .unwrap_err()
+        .contains("--samples"));
         let e = run(
             &sc,
             "ece15",
@@ -449,8 +516,33 @@ mod tests {
             4,
             1,
             &["no_such_output".to_string()],
+            &Progress::default(),
         )
         .unwrap_err();
         assert!(e.contains("no_such_output"), "{e}");
+    }
+
+    #[test]
+    fn a_stopped_run_refuses_to_report_on_too_few_samples() {
+        let sc = ece15();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+        let tol = [Tolerance {
+            key: "vehicle.mass_kg".into(),
+            relative: 0.01,
+        }];
+        let outs = vec!["energy_wh_per_km".to_string()];
+        let e = run(
+            &sc,
+            "ece15",
+            Path::new("."),
+            &tol,
+            0.0,
+            10,
+            1,
+            &outs,
+            &Progress::new(stop),
+        )
+        .unwrap_err();
+        assert!(e.contains("stopped after 0 samples"), "{e}");
     }
 }

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use tractive_io::progress::Progress;
 use tractive_io::sweep::{self, Sampling, Spec};
 
 fn base() -> toml::Table {
@@ -81,12 +82,12 @@ fn rows_equal_single_runs_and_do_not_depend_on_threads() {
         .num_threads(1)
         .build()
         .unwrap()
-        .install(|| sweep::run(&base(), Path::new("."), &runs));
+        .install(|| sweep::run(&base(), Path::new("."), &runs, &Progress::default()));
     let two = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap()
-        .install(|| sweep::run(&base(), Path::new("."), &runs));
+        .install(|| sweep::run(&base(), Path::new("."), &runs, &Progress::default()));
     assert_eq!(sweep::csv(&runs, &one), sweep::csv(&runs, &two));
     for (sets, r) in runs.iter().zip(&one) {
         let text = format!(
@@ -98,7 +99,7 @@ fn rows_equal_single_runs_and_do_not_depend_on_threads() {
             .run()
             .unwrap()
             .summary;
-        assert_eq!(r.as_ref().unwrap(), &direct);
+        assert_eq!(r.as_ref().unwrap().as_ref().unwrap(), &direct);
     }
 }
 
@@ -111,8 +112,8 @@ fn an_invalid_run_keeps_its_row_with_the_error() {
         0,
     )
     .unwrap();
-    let results = sweep::run(&base(), Path::new("."), &runs);
-    assert!(results[0].is_err() && results[1].is_ok());
+    let results = sweep::run(&base(), Path::new("."), &runs, &Progress::default());
+    assert!(results[0].as_ref().unwrap().is_err() && results[1].as_ref().unwrap().is_ok());
     let csv = sweep::csv(&runs, &results);
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 3);
@@ -121,4 +122,22 @@ fn an_invalid_run_keeps_its_row_with_the_error() {
         "{}",
         lines[1]
     );
+}
+
+#[test]
+fn a_stopped_sweep_starts_no_more_runs_and_writes_only_finished_rows() {
+    let runs = sweep::plan(
+        &[sweep::parse_set("vehicle.payload_kg=0:300:100").unwrap()],
+        Sampling::Grid,
+        0,
+        0,
+    )
+    .unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let progress = Progress::new(stop);
+    let results = sweep::run(&base(), Path::new("."), &runs, &progress);
+    assert!(results.iter().all(Option::is_none));
+    assert_eq!(progress.done(), 0);
+    // Only the header: no partial rows.
+    assert_eq!(sweep::csv(&runs, &results).lines().count(), 1);
 }

@@ -1,0 +1,34 @@
+//! Progress and cancellation shared between a long batch (sweep, uncertainty)
+//! and whoever watches it (the CLI's progress line and Ctrl-C handler).
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+
+/// Runs finished so far, and a flag that asks the batch to start no more.
+#[derive(Debug, Default)]
+pub struct Progress {
+    done: AtomicUsize,
+    stop: Arc<AtomicBool>,
+}
+
+impl Progress {
+    /// Progress whose batch stops when `stop` becomes true (e.g. set by a signal handler).
+    pub fn new(stop: Arc<AtomicBool>) -> Self {
+        Progress {
+            done: AtomicUsize::new(0),
+            stop,
+        }
+    }
+
+    pub fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    pub fn finish_one(&self) {
+        self.done.fetch_add(1, Ordering::Relaxed);
+    }
+
+    pub fn done(&self) -> usize {
+        self.done.load(Ordering::Relaxed)
+    }
+}
