@@ -140,7 +140,7 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
-        /// Write the rows here (CSV); otherwise print them.
+        /// Write the rows here: Parquet if FILE ends in .parquet, else CSV; otherwise print CSV.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
@@ -707,12 +707,19 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 pool.install(|| tractive_io::sweep::run(&base, &base_dir, &runs, p))
             });
             let elapsed = t0.elapsed().as_secs_f64();
-            let csv = tractive_io::sweep::csv(&runs, &results);
             let finished = results.iter().flatten().count();
             let failed = results.iter().flatten().filter(|r| r.is_err()).count();
             match &out_file {
                 Some(path) => {
-                    output::write_atomic(path, csv.as_bytes())
+                    let bytes = if path
+                        .extension()
+                        .is_some_and(|e| e.eq_ignore_ascii_case("parquet"))
+                    {
+                        tractive_io::sweep::parquet(&runs, &results)?
+                    } else {
+                        tractive_io::sweep::csv(&runs, &results).into_bytes()
+                    };
+                    output::write_atomic(path, &bytes)
                         .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
                     say!(
                         out,
@@ -722,7 +729,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                         path.display()
                     );
                 }
-                None => out.push_str(&csv),
+                None => out.push_str(&tractive_io::sweep::csv(&runs, &results)),
             }
             if let Some(Err(e)) = results.iter().flatten().find(|r| r.is_err()) {
                 eprintln!("note: {failed} runs failed; the first: {e}");

@@ -428,6 +428,17 @@ fn sweep_writes_one_row_per_run() {
     let csv = std::fs::read_to_string(&f).unwrap();
     assert_eq!(csv.lines().count(), 9);
     assert!(csv.starts_with("run,vehicle.payload_kg,environment.headwind_mps,"));
+    let pq = dir.join("sweep.parquet");
+    let o = tractive(&[
+        "sweep",
+        "--set",
+        "vehicle.payload_kg=0,100",
+        "--out",
+        pq.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&pq).unwrap();
+    assert!(bytes.starts_with(b"PAR1") && bytes.ends_with(b"PAR1"));
     let o = tractive(&["sweep", "--set", "vehicle.mass_kg=1..2"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(

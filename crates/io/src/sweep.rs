@@ -265,21 +265,192 @@ pub fn summary_fields(s: &Summary) -> Vec<(String, f64)> {
 
 /// The sweep as CSV: run number, the swept values, then every numeric summary field
 /// (an invalid run keeps its row, with its error in the last column).
+/// The swept keys and the summary fields of a sweep's table.
+fn columns<'a>(
+    runs: &'a [Vec<(String, toml::Value)>],
+    results: &[Option<Result<Summary, ScenarioError>>],
+) -> (Vec<&'a str>, Vec<String>) {
+    let keys = runs
+        .first()
+        .map(|r| r.iter().map(|(k, _)| k.as_str()).collect())
+        .unwrap_or_default();
+    let fields = results
+        .iter()
+        .find_map(|r| r.as_ref()?.as_ref().ok())
+        .map(|s| summary_fields(s).into_iter().map(|(k, _)| k).collect())
+        .unwrap_or_default();
+    (keys, fields)
+}
+
+/// A swept value as text (CSV cell, or Parquet string for a non-numeric key).
+fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// The same table as [`csv`], as a Parquet file: `run` (INT64), each swept key
+/// (DOUBLE when all its values are numbers, else UTF-8 text), each summary
+/// field (DOUBLE, null for a failed run), `error` (UTF-8, null when none).
+pub fn parquet(
+    runs: &[Vec<(String, toml::Value)>],
+    results: &[Option<Result<Summary, ScenarioError>>],
+) -> Result<Vec<u8>, String> {
+    use parquet::basic::{LogicalType, Repetition, Type as Physical};
+    use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
+    use parquet::file::properties::WriterProperties;
+    use parquet::file::writer::SerializedFileWriter;
+    use parquet::schema::types::Type;
+    use std::sync::Arc;
+
+    let (keys, fields) = columns(runs, results);
+    let done: Vec<_> = runs
+        .iter()
+        .zip(results)
+        .enumerate()
+        .filter_map(|(i, (sets, r))| Some((i, sets, r.as_ref()?)))
+        .collect();
+    let numeric_key: Vec<bool> = (0..keys.len())
+        .map(|j| {
+            done.iter().all(|(_, sets, _)| {
+                sets[j]
+                    .1
+                    .as_float()
+                    .or(sets[j].1.as_integer().map(|i| i as f64))
+                    .is_some()
+            })
+        })
+        .collect();
+    let column = |name: &str, physical, repetition, text: bool| {
+        let logical = if text {
+            Some(LogicalType::String)
+        } else {
+            None
+        };
+        Type::primitive_type_builder(name, physical)
+            .with_repetition(repetition)
+            .with_logical_type(logical)
+            .build()
+            .map(Arc::new)
+    };
+    let mut schema = vec![column("run", Physical::INT64, Repetition::REQUIRED, false)];
+    for (k, numeric) in keys.iter().zip(&numeric_key) {
+        let physical = if *numeric {
+            Physical::DOUBLE
+        } else {
+            Physical::BYTE_ARRAY
+        };
+        schema.push(column(k, physical, Repetition::REQUIRED, !numeric));
+    }
+    for f in &fields {
+        schema.push(column(f, Physical::DOUBLE, Repetition::OPTIONAL, false));
+    }
+    schema.push(column(
+        "error",
+        Physical::BYTE_ARRAY,
+        Repetition::OPTIONAL,
+        true,
+    ));
+    let schema: Vec<_> = schema
+        .into_iter()
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    let schema = Arc::new(
+        Type::group_type_builder("sweep")
+            .with_fields(schema)
+            .build()
+            .map_err(|e| e.to_string())?,
+    );
+
+    let per_run: Vec<std::collections::HashMap<String, f64>> = done
+        .iter()
+        .map(|(_, _, r)| {
+            r.as_ref()
+                .map(|s| summary_fields(s).into_iter().collect())
+                .unwrap_or_default()
+        })
+        .collect();
+    let write = || -> parquet::errors::Result<Vec<u8>> {
+        let mut writer = SerializedFileWriter::new(
+            Vec::new(),
+            schema,
+            Arc::new(WriterProperties::builder().build()),
+        )?;
+        let mut group = writer.next_row_group()?;
+
+        // Columns come in schema order: run, keys, fields, error.
+        let mut col = next(&mut group)?;
+        let runs_col: Vec<i64> = done.iter().map(|(i, _, _)| *i as i64 + 1).collect();
+        col.typed::<Int64Type>()
+            .write_batch(&runs_col, None, None)?;
+        col.close()?;
+        for (j, numeric) in numeric_key.iter().enumerate() {
+            let mut col = next(&mut group)?;
+            if *numeric {
+                let v: Vec<f64> = done
+                    .iter()
+                    .map(|(_, s, _)| {
+                        s[j].1
+                            .as_float()
+                            .unwrap_or_else(|| s[j].1.as_integer().unwrap_or(0) as f64)
+                    })
+                    .collect();
+                col.typed::<DoubleType>().write_batch(&v, None, None)?;
+            } else {
+                let v: Vec<ByteArray> = done
+                    .iter()
+                    .map(|(_, s, _)| ByteArray::from(value_text(&s[j].1).as_str()))
+                    .collect();
+                col.typed::<ByteArrayType>().write_batch(&v, None, None)?;
+            }
+            col.close()?;
+        }
+        for f in &fields {
+            let mut col = next(&mut group)?;
+            let present: Vec<Option<f64>> = per_run.iter().map(|m| m.get(f).copied()).collect();
+            let values: Vec<f64> = present.iter().flatten().copied().collect();
+            let levels: Vec<i16> = present.iter().map(|v| v.is_some() as i16).collect();
+            col.typed::<DoubleType>()
+                .write_batch(&values, Some(&levels), None)?;
+            col.close()?;
+        }
+        let mut col = next(&mut group)?;
+        let errors: Vec<Option<String>> = done
+            .iter()
+            .map(|(_, _, r)| r.as_ref().err().map(|e| e.to_string()))
+            .collect();
+        let values: Vec<ByteArray> = errors
+            .iter()
+            .flatten()
+            .map(|e| ByteArray::from(e.as_str()))
+            .collect();
+        let levels: Vec<i16> = errors.iter().map(|e| e.is_some() as i16).collect();
+        col.typed::<ByteArrayType>()
+            .write_batch(&values, Some(&levels), None)?;
+        col.close()?;
+        group.close()?;
+        writer.into_inner()
+    };
+    write().map_err(|e| format!("cannot encode Parquet: {e}"))
+}
+
+/// The row group's next column; the schema has exactly the columns written, in order.
+fn next<'a>(
+    group: &'a mut parquet::file::writer::SerializedRowGroupWriter<'_, Vec<u8>>,
+) -> parquet::errors::Result<parquet::file::writer::SerializedColumnWriter<'a>> {
+    group
+        .next_column()?
+        .ok_or_else(|| parquet::errors::ParquetError::General("schema and columns differ".into()))
+}
+
 /// The sweep's CSV: one row per finished run (runs never started are left out).
 pub fn csv(
     runs: &[Vec<(String, toml::Value)>],
     results: &[Option<Result<Summary, ScenarioError>>],
 ) -> String {
     use std::fmt::Write as _;
-    let keys: Vec<&str> = runs
-        .first()
-        .map(|r| r.iter().map(|(k, _)| k.as_str()).collect())
-        .unwrap_or_default();
-    let fields: Vec<String> = results
-        .iter()
-        .find_map(|r| r.as_ref()?.as_ref().ok())
-        .map(|s| summary_fields(s).into_iter().map(|(k, _)| k).collect())
-        .unwrap_or_default();
+    let (keys, fields) = columns(runs, results);
     let mut out = String::from("run");
     for k in &keys {
         let _ = write!(out, ",{k}");
@@ -292,14 +463,7 @@ pub fn csv(
         let Some(r) = r else { continue };
         let _ = write!(out, "{}", i + 1);
         for (_, v) in sets {
-            match v {
-                toml::Value::String(s) => {
-                    let _ = write!(out, ",{s}");
-                }
-                other => {
-                    let _ = write!(out, ",{other}");
-                }
-            }
+            let _ = write!(out, ",{}", value_text(v));
         }
         match r {
             Ok(s) => {

@@ -141,3 +141,57 @@ fn a_stopped_sweep_starts_no_more_runs_and_writes_only_finished_rows() {
     // Only the header: no partial rows.
     assert_eq!(sweep::csv(&runs, &results).lines().count(), 1);
 }
+
+#[test]
+fn parquet_holds_the_same_table_as_the_csv() {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
+    let runs = sweep::plan(
+        &[
+            sweep::parse_set("vehicle.mass_kg=-5,1800").unwrap(),
+            sweep::parse_set("cycle=udds,ece15").unwrap(),
+        ],
+        Sampling::Grid,
+        0,
+        0,
+    )
+    .unwrap();
+    let results = sweep::run(&base(), Path::new("."), &runs, &Progress::default());
+    let path = std::env::temp_dir().join(format!("tractive-sweep-{}.parquet", std::process::id()));
+    std::fs::write(&path, sweep::parquet(&runs, &results).unwrap()).unwrap();
+    let reader = SerializedFileReader::new(std::fs::File::open(&path).unwrap()).unwrap();
+    let rows: Vec<_> = reader
+        .get_row_iter(None)
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(rows.len(), 4);
+    for (i, (row, (sets, result))) in rows.iter().zip(runs.iter().zip(&results)).enumerate() {
+        let col = |name: &str| {
+            row.get_column_iter()
+                .find(|(n, _)| n.as_str() == name)
+                .map(|(_, f)| f.clone())
+                .unwrap()
+        };
+        assert_eq!(col("run"), Field::Long(i as i64 + 1));
+        assert_eq!(
+            col("vehicle.mass_kg"),
+            Field::Double(sets[0].1.as_float().unwrap())
+        );
+        assert_eq!(
+            col("cycle"),
+            Field::Str(sets[1].1.as_str().unwrap().to_string())
+        );
+        match result.as_ref().unwrap() {
+            Ok(s) => {
+                assert_eq!(col("energy_wh_per_km"), Field::Double(s.energy_wh_per_km));
+                assert_eq!(col("error"), Field::Null);
+            }
+            Err(e) => {
+                assert_eq!(col("energy_wh_per_km"), Field::Null);
+                assert_eq!(col("error"), Field::Str(e.to_string()));
+            }
+        }
+    }
+    std::fs::remove_file(&path).unwrap();
+}
