@@ -295,10 +295,13 @@ pub fn run(
                 .collect();
             if speed_noise > 0.0 {
                 let explained: f64 = shares.iter().map(|s| s.1).sum();
-                shares.push((
-                    "input noise and interactions".into(),
-                    (1.0 - explained).max(0.0),
-                ));
+                // An output that does not vary has no variance to share out.
+                let rest = if var > 0.0 {
+                    (1.0 - explained).max(0.0)
+                } else {
+                    0.0
+                };
+                shares.push(("input noise and interactions".into(), rest));
             }
             let base = value(&base_summary, out).unwrap_or(f64::NAN);
             Ok(OutputStats {
@@ -466,6 +469,15 @@ mod tests {
         assert!(
             (shares.iter().map(|s| s.1).sum::<f64>() - 1.0).abs() < 1e-9,
             "{shares:?}"
+        );
+        // The Tesla follows ECE-15 exactly: no trace miss, so nothing to share.
+        let miss = many
+            .iter()
+            .find(|s| s.output == "max_speed_deficit_kmh")
+            .unwrap();
+        assert!(
+            miss.std == 0.0 && miss.variance_share.iter().all(|s| s.1 == 0.0),
+            "{miss:?}"
         );
     }
 
