@@ -264,6 +264,18 @@ macro_rules! say {
     };
 }
 
+/// The scenario file, or the bundled default scenario, with the overrides applied.
+fn load_scenario(
+    path: Option<&std::path::Path>,
+    overrides: &Overrides,
+) -> Result<tractive_io::scenario::Scenario, String> {
+    match path {
+        Some(path) => tractive_io::load_file(path, overrides),
+        None => tractive_io::load_default(overrides),
+    }
+    .map_err(|e| e.to_string())
+}
+
 /// A scenario file's label (for errors), text and directory (anchoring its
 /// relative paths); with no file, the bundled default scenario.
 fn scenario_text(path: Option<&std::path::Path>) -> Result<(String, String, PathBuf), String> {
@@ -292,11 +304,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             json,
         } => {
             let overrides = Overrides { vehicle, cycle };
-            let sc = match &scenario {
-                Some(path) => tractive_io::load_file(path, &overrides),
-                None => tractive_io::load_default(&overrides),
-            }
-            .map_err(|e| e.to_string())?;
+            let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let result = sc.run().map_err(|e| e.to_string())?;
             if let Some(dir) = &out_dir {
                 output::write_run(dir, &result.summary, result.timeseries.as_ref())
@@ -333,11 +341,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 vehicle,
                 cycle: None,
             };
-            let sc = match &scenario {
-                Some(path) => tractive_io::load_file(path, &overrides),
-                None => tractive_io::load_default(&overrides),
-            }
-            .map_err(|e| e.to_string())?;
+            let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let mut params = match &battery {
                 Some(name) => tractive_io::battery_profile::battery_preset(name)?,
                 None => sc.vehicle.battery.clone(),
@@ -519,11 +523,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 return Err(format!("--trace-miss-kmh {trace_miss_kmh} is out of range; allowed greater than 0 up to 100"));
             }
             let overrides = Overrides { vehicle, cycle };
-            let sc = match &scenario {
-                Some(path) => tractive_io::load_file(path, &overrides),
-                None => tractive_io::load_default(&overrides),
-            }
-            .map_err(|e| e.to_string())?;
+            let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let cycles = match &sequence {
                 Some(name) => {
                     cycles::sequence(name).ok_or_else(|| format!("unknown sequence `{name}`"))?
@@ -597,11 +597,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 vehicle,
                 cycle: None,
             };
-            let sc = match &scenario {
-                Some(path) => tractive_io::load_file(path, &overrides),
-                None => tractive_io::load_default(&overrides),
-            }
-            .map_err(|e| e.to_string())?;
+            let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let p = tractive_core::perf::performance(
                 &sc.vehicle,
                 &sc.environment,
@@ -798,18 +794,15 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             } else {
                 outputs
             };
+            let settings = tractive_io::uncertainty::Settings {
+                params: tolerances,
+                speed_noise,
+                samples,
+                seed,
+                outputs: outs,
+            };
             let (stats, interrupted) = progress::watched("uncertainty", samples, |p| {
-                tractive_io::uncertainty::run(
-                    &sc,
-                    &cycle_ref,
-                    &base_dir,
-                    &tolerances,
-                    speed_noise,
-                    samples,
-                    seed,
-                    &outs,
-                    p,
-                )
+                tractive_io::uncertainty::run(&sc, &cycle_ref, &base_dir, &settings, p)
             });
             let stats = stats?;
             let used = stats.first().map_or(0, |s| s.samples);

@@ -160,19 +160,35 @@ fn squared_correlation(xs: &[f64], ys: &[f64]) -> f64 {
     }
 }
 
-/// Run the Monte Carlo: `samples` draws from `seed`, in parallel, deterministic.
-#[allow(clippy::too_many_arguments)]
+/// What a Monte Carlo draws and what it reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    pub params: Vec<Tolerance>,
+    /// Relative one-sigma noise on each speed sample (0: none).
+    pub speed_noise: f64,
+    pub samples: usize,
+    pub seed: u64,
+    /// Summary keys to report.
+    pub outputs: Vec<String>,
+}
+
+/// Run the Monte Carlo on `sc` (whose cycle the scenario names `cycle_ref`,
+/// relative to `base_dir`): the draws from the seed, in parallel, deterministic.
 pub fn run(
     sc: &Scenario,
     cycle_ref: &str,
     base_dir: &Path,
-    params: &[Tolerance],
-    speed_noise: f64,
-    samples: usize,
-    seed: u64,
-    outputs: &[String],
+    settings: &Settings,
     progress: &Progress,
 ) -> Result<Vec<OutputStats>, String> {
+    let Settings {
+        params,
+        speed_noise,
+        samples,
+        seed,
+        outputs,
+    } = settings;
+    let (speed_noise, samples, seed) = (*speed_noise, *samples, *seed);
     if !(2..=1_000_000).contains(&samples) {
         return Err("--samples must be from 2 to 1000000".into());
     }
@@ -340,6 +356,31 @@ mod tests {
         .unwrap()
     }
 
+    /// Settings with a tolerance on `key`.
+    fn on(
+        key: &str,
+        relative: f64,
+        speed_noise: f64,
+        samples: usize,
+        seed: u64,
+        outputs: &[&str],
+    ) -> Settings {
+        Settings {
+            params: vec![Tolerance {
+                key: key.into(),
+                relative,
+            }],
+            speed_noise,
+            samples,
+            seed,
+            outputs: outputs.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+
+    fn run_ece15(settings: &Settings, progress: &Progress) -> Result<Vec<OutputStats>, String> {
+        run(&ece15(), "ece15", Path::new("."), settings, progress)
+    }
+
     fn energy(stats: &[OutputStats]) -> &OutputStats {
         &stats[0]
     }
@@ -384,23 +425,8 @@ mod tests {
     #[test]
     fn mass_tolerance_spreads_energy_as_its_finite_difference_sensitivity_predicts() {
         let sc = ece15();
-        let outs = vec!["energy_wh_per_km".to_string()];
-        let tol = [Tolerance {
-            key: "vehicle.mass_kg".into(),
-            relative: 0.01,
-        }];
-        let stats = run(
-            &sc,
-            "ece15",
-            Path::new("."),
-            &tol,
-            0.0,
-            400,
-            3,
-            &outs,
-            &Progress::default(),
-        )
-        .unwrap();
+        let settings = on("vehicle.mass_kg", 0.01, 0.0, 400, 3, &["energy_wh_per_km"]);
+        let stats = run_ece15(&settings, &Progress::default()).unwrap();
         // Central difference at ±1 % mass.
         let at = |f: f64| {
             let mut t = resolved_table(&sc, "ece15").unwrap();
@@ -435,22 +461,9 @@ mod tests {
 
     #[test]
     fn results_are_the_same_on_one_thread_and_many_and_follow_the_seed() {
-        let sc = ece15();
-        let outs: Vec<String> = OUTPUTS.iter().map(|s| s.to_string()).collect();
-        let tol = [Tolerance {
-            key: "vehicle.mass_kg".into(),
-            relative: 0.03,
-        }];
         let go = |seed| {
-            run(
-                &sc,
-                "ece15",
-                Path::new("."),
-                &tol,
-                0.01,
-                40,
-                seed,
-                &outs,
+            run_ece15(
+                &on("vehicle.mass_kg", 0.03, 0.01, 40, seed, &OUTPUTS),
                 &Progress::default(),
             )
             .unwrap()
@@ -483,52 +496,22 @@ mod tests {
 
     #[test]
     fn keys_that_are_not_numbers_and_bad_sample_counts_are_refused() {
-        let sc = ece15();
-        let outs = vec!["energy_wh_per_km".to_string()];
-        let bad = [Tolerance {
-            key: "vehicle.mass_kgg".into(),
-            relative: 0.01,
-        }];
-        let e = run(
-            &sc,
-            "ece15",
-            Path::new("."),
-            &bad,
-            0.0,
-            10,
-            1,
-            &outs,
-            &Progress::default(),
+        let none = Progress::default();
+        let e = run_ece15(
+            &on("vehicle.mass_kgg", 0.01, 0.0, 10, 1, &["energy_wh_per_km"]),
+            &none,
         )
         .unwrap_err();
         assert!(e.contains("did you mean `vehicle.mass_kg`"), "{e}");
-        let ok = [Tolerance {
-            key: "vehicle.mass_kg".into(),
-            relative: 0.01,
-        }];
-        assert!(run(
-            &sc,
-            "ece15",
-            Path::new("."),
-            &ok,
-            0.0,
-            1,
-            1,
-            &outs,
-            &Progress::default()
+        let e = run_ece15(
+            &on("vehicle.mass_kg", 0.01, 0.0, 1, 1, &["energy_wh_per_km"]),
+            &none,
         )
-        .unwrap_err()
-        .contains("--samples"));
-        let e = run(
-            &sc,
-            "ece15",
-            Path::new("."),
-            &ok,
-            0.0,
-            4,
-            1,
-            &["no_such_output".to_string()],
-            &Progress::default(),
+        .unwrap_err();
+        assert!(e.contains("--samples"), "{e}");
+        let e = run_ece15(
+            &on("vehicle.mass_kg", 0.01, 0.0, 4, 1, &["no_such_output"]),
+            &none,
         )
         .unwrap_err();
         assert!(e.contains("no_such_output"), "{e}");
@@ -536,25 +519,9 @@ mod tests {
 
     #[test]
     fn a_stopped_run_refuses_to_report_on_too_few_samples() {
-        let sc = ece15();
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
-        let tol = [Tolerance {
-            key: "vehicle.mass_kg".into(),
-            relative: 0.01,
-        }];
-        let outs = vec!["energy_wh_per_km".to_string()];
-        let e = run(
-            &sc,
-            "ece15",
-            Path::new("."),
-            &tol,
-            0.0,
-            10,
-            1,
-            &outs,
-            &Progress::new(stop),
-        )
-        .unwrap_err();
+        let settings = on("vehicle.mass_kg", 0.01, 0.0, 10, 1, &["energy_wh_per_km"]);
+        let e = run_ece15(&settings, &Progress::new(stop)).unwrap_err();
         assert!(e.contains("stopped after 0 samples"), "{e}");
     }
 }
