@@ -282,6 +282,11 @@ fn columns<'a>(
     (keys, fields)
 }
 
+/// A TOML number (float or integer) as f64.
+pub(crate) fn as_number(v: &toml::Value) -> Option<f64> {
+    v.as_float().or(v.as_integer().map(|i| i as f64))
+}
+
 /// A swept value as text (CSV cell, or Parquet string for a non-numeric key).
 fn value_text(v: &toml::Value) -> String {
     match v {
@@ -313,13 +318,8 @@ pub fn parquet(
         .collect();
     let numeric_key: Vec<bool> = (0..keys.len())
         .map(|j| {
-            done.iter().all(|(_, sets, _)| {
-                sets[j]
-                    .1
-                    .as_float()
-                    .or(sets[j].1.as_integer().map(|i| i as f64))
-                    .is_some()
-            })
+            done.iter()
+                .all(|(_, sets, _)| as_number(&sets[j].1).is_some())
         })
         .collect();
     let column = |name: &str, physical, repetition, text: bool| {
@@ -390,11 +390,7 @@ pub fn parquet(
             if *numeric {
                 let v: Vec<f64> = done
                     .iter()
-                    .map(|(_, s, _)| {
-                        s[j].1
-                            .as_float()
-                            .unwrap_or_else(|| s[j].1.as_integer().unwrap_or(0) as f64)
-                    })
+                    .map(|(_, s, _)| as_number(&s[j].1).unwrap_or(f64::NAN))
                     .collect();
                 col.typed::<DoubleType>().write_batch(&v, None, None)?;
             } else {

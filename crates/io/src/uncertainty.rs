@@ -195,9 +195,7 @@ pub fn run(
     let base_table = resolved_table(sc, cycle_ref)?;
     let mut base_values = Vec::with_capacity(params.len());
     for p in params {
-        match get_path(&base_table, &p.key)
-            .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
-        {
+        match get_path(&base_table, &p.key).and_then(sweep::as_number) {
             Some(x) => base_values.push(x),
             None => {
                 let keys = numeric_keys(&base_table, "");
