@@ -35,9 +35,13 @@ enum Command {
         /// Use this bundled cycle or CSV file instead of the scenario's cycle.
         #[arg(long)]
         cycle: Option<String>,
-        /// Write DIR/timeseries.csv and DIR/summary.json.
+        /// Write DIR/timeseries.csv, DIR/summary.json and the motor's map
+        /// (DIR/motor_map.csv, DIR/motor_envelope.csv).
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// Also draw the run's figures into DIR/plots (see `tractive plot`).
+        #[arg(long, requires = "out")]
+        plot: bool,
         /// Print the summary as JSON instead of a table.
         #[arg(long)]
         json: bool,
@@ -179,9 +183,29 @@ enum Command {
         /// Write DIR/cases.csv.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// Also draw the comparison chart into DIR/plots.
+        #[arg(long, requires = "out")]
+        plot: bool,
         /// Print the rows as JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Draw figures as PNG and SVG: of a run directory (`run --out DIR`), a
+    /// case study's cases.csv (or its directory), or a sweep's CSV.
+    Plot {
+        /// A run directory, a cases.csv or its directory, a sweep CSV, or a timeseries.csv.
+        path: PathBuf,
+        /// Where to write the figures (default: PATH/plots, or plots/ beside a file).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        #[arg(long, default_value = "both", value_parser = ["png", "svg", "both"])]
+        format: String,
+        /// Sweeps: the column along x (default: the first swept parameter).
+        #[arg(long, value_name = "KEY")]
+        x: Option<String>,
+        /// Sweeps: an output to plot, one panel each; repeat (default: energy, SOC, power, regen).
+        #[arg(long = "y", value_name = "KEY")]
+        y: Vec<String>,
     },
     /// The drive-cycle library.
     Cycles {
@@ -294,6 +318,13 @@ fn scenario_text(path: Option<&std::path::Path>) -> Result<(String, String, Path
     }
 }
 
+/// One line per file written.
+fn say_written(out: &mut String, paths: &[std::path::PathBuf]) {
+    for p in paths {
+        say!(out, "wrote {}", p.display());
+    }
+}
+
 fn run(cli: Cli, out: &mut String) -> Result<(), String> {
     match cli.command {
         Command::Run {
@@ -301,14 +332,27 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             vehicle,
             cycle,
             out: out_dir,
+            plot,
             json,
         } => {
             let overrides = Overrides { vehicle, cycle };
             let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let result = sc.run().map_err(|e| e.to_string())?;
+            let mut plots = Vec::new();
             if let Some(dir) = &out_dir {
-                output::write_run(dir, &result.summary, result.timeseries.as_ref())
-                    .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+                output::write_run(
+                    dir,
+                    &result.summary,
+                    result.timeseries.as_ref(),
+                    &sc.vehicle.motor,
+                )
+                .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+                if plot {
+                    // Drawn from the files just written: the same figures as `tractive plot DIR`.
+                    let (figures, plot_dir) = tractive_plot::figures_for(dir, &Default::default())?;
+                    plots =
+                        tractive_plot::write(&figures, &plot_dir, tractive_plot::Formats::BOTH)?;
+                }
             }
             if json {
                 out.push_str(&output::summary_json(&result.summary));
@@ -317,11 +361,11 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 if let Some(dir) = &out_dir {
                     say!(
                         out,
-                        "\nwrote {}/timeseries.csv and {}/summary.json",
-                        dir.display(),
+                        "\nwrote {}/timeseries.csv, summary.json, motor_map.csv and motor_envelope.csv",
                         dir.display()
                     );
                 }
+                say_written(out, &plots);
             }
             Ok(())
         }
@@ -859,6 +903,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             file,
             example,
             out: out_dir,
+            plot,
             json,
         } => {
             let study = match (&file, &example) {
@@ -879,6 +924,22 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
                 output::write_atomic(&dir.join("cases.csv"), output::cases_csv(&rows).as_bytes())
                     .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+                if plot {
+                    let title = if study.description.is_empty() {
+                        &study.name
+                    } else {
+                        &study.description
+                    };
+                    let figure = tractive_plot::compare::cases_figure(title, &rows);
+                    let written = tractive_plot::write(
+                        &[figure],
+                        &dir.join("plots"),
+                        tractive_plot::Formats::BOTH,
+                    )?;
+                    let mut note = String::new();
+                    say_written(&mut note, &written);
+                    eprint!("{note}");
+                }
             }
             if json {
                 out.push_str(
@@ -965,6 +1026,21 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             out.push_str(
                 presets::battery_text(&name).ok_or_else(|| presets::unknown_battery(&name))?,
             );
+            Ok(())
+        }
+        Command::Plot {
+            path,
+            out: out_dir,
+            format,
+            x,
+            y,
+        } => {
+            let formats = tractive_plot::Formats::parse(&format)?;
+            let request = tractive_plot::PlotRequest { x, y };
+            let (figures, default_dir) = tractive_plot::figures_for(&path, &request)?;
+            let dir = out_dir.unwrap_or(default_dir);
+            let written = tractive_plot::write(&figures, &dir, formats)?;
+            say_written(out, &written);
             Ok(())
         }
         Command::Cycles {

@@ -106,7 +106,23 @@ fn run_writes_timeseries_and_summary() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 2, "{names:?}");
+    let mut names = names;
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "motor_envelope.csv",
+            "motor_map.csv",
+            "summary.json",
+            "timeseries.csv"
+        ]
+    );
+    // The motor map: one row per cell of 60 speeds x 2 x 30 torques, the envelope from standstill.
+    let map = std::fs::read_to_string(dir.join("motor_map.csv")).unwrap();
+    assert!(map.starts_with("speed_rpm,torque_nm,efficiency_pct\n"));
+    assert_eq!(map.lines().count(), 1 + 60 * 60);
+    let envelope = std::fs::read_to_string(dir.join("motor_envelope.csv")).unwrap();
+    assert!(envelope.lines().nth(1).unwrap().starts_with("0,"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -515,4 +531,135 @@ fn ctrl_c_stops_a_sweep_leaving_only_complete_rows() {
         "a row is incomplete"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn run_plot_and_plot_draw_the_figures() {
+    let dir = temp_dir("plot");
+    let d = dir.to_str().unwrap();
+    let o = tractive(&[
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--cycle",
+        "ece15",
+        "--out",
+        d,
+        "--plot",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let figures = ["speed", "battery", "motor", "motor_map", "energy_flow"];
+    for name in figures {
+        for ext in ["png", "svg"] {
+            let path = dir.join("plots").join(format!("{name}.{ext}"));
+            assert!(
+                stdout(&o).contains(&format!("wrote {}", path.display())),
+                "{}",
+                stdout(&o)
+            );
+            assert!(
+                std::fs::metadata(&path).unwrap().len() > 1000,
+                "{}",
+                path.display()
+            );
+        }
+    }
+    // `plot DIR` redraws them elsewhere, in one format.
+    let again = dir.join("again");
+    let o = tractive(&[
+        "plot",
+        d,
+        "--out",
+        again.to_str().unwrap(),
+        "--format",
+        "svg",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut written: Vec<String> = std::fs::read_dir(&again)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    assert_eq!(
+        written,
+        [
+            "battery.svg",
+            "energy_flow.svg",
+            "motor.svg",
+            "motor_map.svg",
+            "speed.svg"
+        ]
+    );
+    let svg = std::fs::read_to_string(again.join("speed.svg")).unwrap();
+    assert!(svg.contains("speed (km/h)") && svg.contains("time (s)"));
+}
+
+#[test]
+fn plot_draws_sweeps_and_case_studies() {
+    let dir = temp_dir("plot-compare");
+    let sweep = dir.join("sweep.csv");
+    let o = tractive(&[
+        "sweep",
+        "--set",
+        "vehicle.mass_kg=1600:2000:200",
+        "--set",
+        "vehicle.payload_kg=0,100",
+        "--out",
+        sweep.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = tractive(&["plot", sweep.to_str().unwrap(), "--y", "energy_wh_per_km"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(dir.join("plots/sweep.svg")).unwrap();
+    assert!(svg.contains("vehicle.mass_kg (kg)") && svg.contains("energy_wh_per_km (Wh/km)"));
+    assert!(
+        svg.contains("vehicle.payload_kg = 100"),
+        "one line per payload"
+    );
+    // A misspelt output is named, with the close match.
+    let o = tractive(&["plot", sweep.to_str().unwrap(), "--y", "energy_wh_km"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no output column `energy_wh_km`")
+            && stderr(&o).contains("energy_wh_per_km"),
+        "{}",
+        stderr(&o)
+    );
+
+    let cases = dir.join("cases");
+    let o = tractive(&[
+        "cases",
+        "--example",
+        "bench",
+        "--out",
+        cases.to_str().unwrap(),
+        "--plot",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(cases.join("plots/cases.svg")).unwrap();
+    assert!(svg.contains("energy (kJ)") && svg.contains("4 regen on, downhill 3 %"));
+}
+
+#[test]
+fn plot_explains_what_it_cannot_draw() {
+    let dir = temp_dir("plot-bad");
+    let o = tractive(&["plot", dir.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no timeseries.csv or summary.json here"),
+        "{}",
+        stderr(&o)
+    );
+    let other = dir.join("other.csv");
+    std::fs::write(&other, "a,b\n1,2\n").unwrap();
+    let o = tractive(&["plot", other.to_str().unwrap()]);
+    assert!(
+        stderr(&o).contains("cannot tell what this file holds from its first column `a`"),
+        "{}",
+        stderr(&o)
+    );
+    let o = tractive(&["run", "--plot"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"));
 }

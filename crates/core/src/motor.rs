@@ -208,6 +208,80 @@ impl MotorParams {
         )
     }
 
+    /// Efficiency of the machine alone at torque `t` and speed `w`: mechanical
+    /// over electrical power motoring, electrical over mechanical generating;
+    /// `None` where no mechanical power flows.
+    pub fn efficiency(&self, t: f64, w: f64) -> Option<f64> {
+        let p_mech = t * w;
+        if p_mech == 0.0 || !p_mech.is_finite() {
+            return None;
+        }
+        let p_elec = self.electrical_power(t, w);
+        let eta = if p_mech > 0.0 {
+            p_mech / p_elec
+        } else {
+            p_elec / p_mech
+        };
+        (eta.is_finite()).then_some(eta.max(0.0))
+    }
+
+    /// The machine's efficiency sampled at the centres of a grid of cells over
+    /// its range: `speeds` cells from standstill to the top speed, and
+    /// `torques_per_side` cells each from zero to the motoring peak and to the
+    /// generating peak. Centres never sit on zero speed or torque, where the
+    /// efficiency is undefined. For plots.
+    pub fn efficiency_grid(&self, speeds: usize, torques_per_side: usize) -> EfficiencyGrid {
+        let (ns, nt) = (speeds.max(1), torques_per_side.max(1));
+        let centre = |k: usize, n: usize| (k as f64 + 0.5) / n as f64;
+        let speed_rad_s: Vec<f64> = (0..ns)
+            .map(|i| self.max_speed_rad_s * centre(i, ns))
+            .collect();
+        let generating = (0..nt)
+            .rev()
+            .map(|j| -self.regen_peak_torque() * centre(j, nt));
+        let motoring = (0..nt).map(|j| self.peak_torque_nm * centre(j, nt));
+        let torque_nm: Vec<f64> = generating.chain(motoring).collect();
+        let efficiency = torque_nm
+            .iter()
+            .map(|&t| {
+                speed_rad_s
+                    .iter()
+                    .map(|&w| {
+                        let inside = if t >= 0.0 {
+                            t <= self.max_torque(w)
+                        } else {
+                            -t <= self.max_regen_torque(w)
+                        };
+                        if inside {
+                            self.efficiency(t, w)
+                        } else {
+                            None
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        // The envelope on its own, finer speeds from standstill to the top
+        // speed, so a plot shows its corner at the base speed.
+        let envelope_speed_rad_s: Vec<f64> = (0..=ENVELOPE_POINTS)
+            .map(|k| self.max_speed_rad_s * k as f64 / ENVELOPE_POINTS as f64)
+            .collect();
+        EfficiencyGrid {
+            max_motoring_torque_nm: envelope_speed_rad_s
+                .iter()
+                .map(|&w| self.max_torque(w))
+                .collect(),
+            max_generating_torque_nm: envelope_speed_rad_s
+                .iter()
+                .map(|&w| self.max_regen_torque(w))
+                .collect(),
+            envelope_speed_rad_s,
+            speed_rad_s,
+            torque_nm,
+            efficiency,
+        }
+    }
+
     pub fn validate(&self) -> Checked {
         check::positive("peak_torque_nm", self.peak_torque_nm)?;
         check::positive("peak_power_kw", self.peak_power_w / 1e3)?;
@@ -227,6 +301,25 @@ impl MotorParams {
         check::efficiency("inverter_efficiency", self.inverter_efficiency)?;
         self.losses.validate().map_err(|e| e.within("losses"))
     }
+}
+
+const ENVELOPE_POINTS: usize = 200;
+
+/// A machine's efficiency over its operating range (see
+/// [`MotorParams::efficiency_grid`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EfficiencyGrid {
+    pub speed_rad_s: Vec<f64>,
+    /// Ascending, from the generating peak (negative) to the motoring peak.
+    pub torque_nm: Vec<f64>,
+    /// One row per torque, one column per speed; `None` outside the envelope
+    /// or where no mechanical power flows.
+    pub efficiency: Vec<Vec<Option<f64>>>,
+    /// Speeds of the envelope, from standstill to the top speed.
+    pub envelope_speed_rad_s: Vec<f64>,
+    /// The envelope at those speeds, N m (both positive).
+    pub max_motoring_torque_nm: Vec<f64>,
+    pub max_generating_torque_nm: Vec<f64>,
 }
 
 /// DC power for an AC power through an inverter of efficiency `eta` (and its
@@ -286,6 +379,43 @@ mod tests {
         assert!((m.loss(-50.0, 50.0) - 2500.0 * 0.15).abs() < 1e-9);
         // Beyond the grid: edge value held.
         assert!((m.loss(50.0, 400.0) - 20000.0 * (1.0 / 0.9 - 1.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn efficiency_is_power_ratio_both_ways_and_grid_follows_envelope() {
+        let m = motor(MotorLosses::ConstantEfficiency { efficiency: 0.9 });
+        assert!((m.efficiency(100.0, 100.0).unwrap() - 0.9).abs() < 1e-12);
+        assert!((m.efficiency(-100.0, 100.0).unwrap() - 0.9).abs() < 1e-12);
+        assert_eq!(m.efficiency(0.0, 100.0), None);
+        // 10 speed cells of 100 rad/s, 4 torque cells of 50 N m a side.
+        let g = m.efficiency_grid(10, 4);
+        assert_eq!(g.speed_rad_s[0], 50.0);
+        assert_eq!(g.speed_rad_s[9], 950.0);
+        assert_eq!(
+            g.torque_nm,
+            [-175.0, -125.0, -75.0, -25.0, 25.0, 75.0, 125.0, 175.0]
+        );
+        // 950 rad/s: motoring up to 105.3 N m, generating down to -52.6 N m.
+        let inside: Vec<bool> = g.efficiency.iter().map(|row| row[9].is_some()).collect();
+        assert_eq!(
+            inside,
+            [false, false, false, true, true, true, false, false]
+        );
+        let k = g
+            .envelope_speed_rad_s
+            .iter()
+            .position(|&w| w == 950.0)
+            .unwrap();
+        assert!((g.max_motoring_torque_nm[k] - 100e3 / 950.0).abs() < 1e-9);
+        assert!((g.max_generating_torque_nm[k] - 50e3 / 950.0).abs() < 1e-9);
+        assert_eq!(g.max_motoring_torque_nm[0], 200.0);
+        // Every point inside is at the map's 90 %.
+        assert!(g
+            .efficiency
+            .iter()
+            .flatten()
+            .flatten()
+            .all(|e| (e - 0.9).abs() < 1e-12));
     }
 
     #[test]

@@ -5,14 +5,18 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
 
+use tractive_core::motor::{EfficiencyGrid, MotorParams};
+use tractive_core::units::rad_s_to_rpm;
 use tractive_core::{Summary, TimeSeries};
 
-/// Write `bytes` to `path` atomically (temporary file + rename).
+/// Write `bytes` to `path` atomically (temporary file + rename), creating
+/// missing parent directories.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -69,13 +73,64 @@ pub fn summary_json(summary: &Summary) -> String {
         + "\n"
 }
 
-/// Write `DIR/timeseries.csv` (when recorded) and `DIR/summary.json`, creating DIR.
-pub fn write_run(dir: &Path, summary: &Summary, ts: Option<&TimeSeries>) -> std::io::Result<()> {
+/// Write `DIR/timeseries.csv` (when recorded), `DIR/summary.json` and, for
+/// plots over the machine's map, `DIR/motor_map.csv` and
+/// `DIR/motor_envelope.csv`, creating DIR.
+pub fn write_run(
+    dir: &Path,
+    summary: &Summary,
+    ts: Option<&TimeSeries>,
+    motor: &MotorParams,
+) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
     if let Some(ts) = ts {
         write_atomic(&dir.join("timeseries.csv"), timeseries_csv(ts).as_bytes())?;
     }
+    let grid = motor.efficiency_grid(MAP_SPEEDS, MAP_TORQUES);
+    write_atomic(&dir.join("motor_map.csv"), motor_map_csv(&grid).as_bytes())?;
+    write_atomic(
+        &dir.join("motor_envelope.csv"),
+        motor_envelope_csv(&grid).as_bytes(),
+    )?;
     write_atomic(&dir.join("summary.json"), summary_json(summary).as_bytes())
+}
+
+/// Grid of the written motor map (speed cells; torque cells per side): fine
+/// enough that cells are smaller than the map's features on a plot, small
+/// enough to stay near 100 kB.
+const MAP_SPEEDS: usize = 60;
+const MAP_TORQUES: usize = 30;
+
+/// The efficiency grid as long-form CSV, one row per grid point, NaN outside
+/// the envelope or where no mechanical power flows.
+pub fn motor_map_csv(grid: &EfficiencyGrid) -> String {
+    let rows = grid.torque_nm.iter().enumerate().flat_map(|(j, &t)| {
+        grid.speed_rad_s.iter().enumerate().map(move |(i, &w)| {
+            let eta = grid.efficiency[j][i].map_or(f64::NAN, |e| e * 100.0);
+            [rad_s_to_rpm(w), t, eta]
+        })
+    });
+    let rows: Vec<[f64; 3]> = rows.collect();
+    table_csv(MOTOR_MAP_COLUMNS, rows.into_iter())
+}
+
+pub const MOTOR_MAP_COLUMNS: &[&str] = &["speed_rpm", "torque_nm", "efficiency_pct"];
+pub const MOTOR_ENVELOPE_COLUMNS: &[&str] = &[
+    "speed_rpm",
+    "max_motoring_torque_nm",
+    "max_generating_torque_nm",
+];
+
+/// The torque envelope as CSV.
+pub fn motor_envelope_csv(grid: &EfficiencyGrid) -> String {
+    let rows = (0..grid.envelope_speed_rad_s.len()).map(|i| {
+        [
+            rad_s_to_rpm(grid.envelope_speed_rad_s[i]),
+            grid.max_motoring_torque_nm[i],
+            grid.max_generating_torque_nm[i],
+        ]
+    });
+    table_csv(MOTOR_ENVELOPE_COLUMNS, rows)
 }
 
 /// Case-study rows as CSV.

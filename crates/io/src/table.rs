@@ -88,6 +88,32 @@ impl NumericCsv {
             .collect()
     }
 
+    /// Column `c` as numbers, with empty cells and `NaN` read as NaN (gaps in
+    /// results, such as a map outside its envelope or a failed run's outputs).
+    pub fn column_with_gaps(&self, c: usize) -> Result<Vec<f64>, String> {
+        self.rows
+            .iter()
+            .map(|(line, cells)| {
+                let raw = cells.get(c).map(String::as_str).unwrap_or("");
+                if raw.is_empty() || raw.eq_ignore_ascii_case("nan") {
+                    return Ok(f64::NAN);
+                }
+                raw.parse::<f64>()
+                    .ok()
+                    .filter(|v| !v.is_infinite())
+                    .ok_or_else(|| self.at(*line, c, &format!("'{raw}' is not a number")))
+            })
+            .collect()
+    }
+
+    /// Column `c` as text.
+    pub fn text_column(&self, c: usize) -> Vec<&str> {
+        self.rows
+            .iter()
+            .map(|(_, cells)| cells.get(c).map(String::as_str).unwrap_or(""))
+            .collect()
+    }
+
     /// Column `c` as times in seconds, strictly increasing.
     pub fn time_column(&self, c: usize) -> Result<Vec<f64>, String> {
         let t = self.column(c)?;

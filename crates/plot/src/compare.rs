@@ -1,0 +1,267 @@
+//! Comparison charts: a case study's cases side by side, and a sweep's
+//! outputs against a swept parameter.
+
+use tractive_io::cases::CaseRow;
+use tractive_io::suggest;
+
+use crate::figure::{label_for_key, BarPanel, Body, Figure, Panel, Series, Style};
+
+/// Grouped bars per case: the energies of seed 004 Table 5 (drawn, recovered,
+/// net), the peak battery power, and the net energy relative to the reference.
+pub fn cases_figure(title: &str, rows: &[CaseRow]) -> Figure {
+    let kj = |f: fn(&CaseRow) -> f64| rows.iter().map(|r| f(r) / 1e3).collect::<Vec<f64>>();
+    Figure {
+        name: "cases".into(),
+        title: title.to_string(),
+        body: Body::Bars {
+            categories: rows.iter().map(|r| r.case.clone()).collect(),
+            panels: vec![
+                BarPanel {
+                    y_label: "energy (kJ)".into(),
+                    bars: vec![
+                        ("total drawn".into(), kj(|r| r.total_energy_j)),
+                        ("recovered".into(), kj(|r| r.recovered_energy_j)),
+                        ("net".into(), kj(|r| r.net_energy_j)),
+                    ],
+                },
+                BarPanel {
+                    y_label: "power (kW)".into(),
+                    bars: vec![("peak battery power".into(), kj(|r| r.max_power_w))],
+                },
+                BarPanel {
+                    y_label: "change (%)".into(),
+                    bars: vec![(
+                        "net energy relative to the reference".into(),
+                        rows.iter().map(|r| r.net_energy_change_pct).collect(),
+                    )],
+                },
+            ],
+        },
+    }
+}
+
+/// A table of numbers by column name (a sweep's rows, failed runs left out).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Table {
+    pub headers: Vec<String>,
+    /// One vector per header, all of the same length.
+    pub columns: Vec<Vec<f64>>,
+    /// Rows left out because their run failed.
+    pub failed_rows: usize,
+}
+
+impl Table {
+    fn column(&self, name: &str) -> Option<&[f64]> {
+        self.headers
+            .iter()
+            .position(|h| h == name)
+            .map(|i| self.columns[i].as_slice())
+    }
+
+    /// The swept parameters: scenario paths, which are dotted (`vehicle.mass_kg`);
+    /// summary keys are not.
+    pub fn parameters(&self) -> Vec<&str> {
+        self.headers
+            .iter()
+            .map(String::as_str)
+            .filter(|h| h.contains('.'))
+            .collect()
+    }
+
+    fn unknown(&self, what: &str, name: &str) -> String {
+        let hint = suggest::hint(name, self.headers.iter().map(String::as_str), 0.85, || {
+            format!("the columns are: {}", self.headers.join(", "))
+        });
+        format!("no {what} column `{name}` in the sweep table; {hint}")
+    }
+}
+
+/// Outputs plotted when none are asked for.
+pub const DEFAULT_SWEEP_OUTPUTS: [&str; 4] = [
+    "energy_wh_per_km",
+    "final_soc",
+    "max_battery_power_kw",
+    "regen_energy_kwh",
+];
+
+/// Each output in its own panel against `x` (default: the first swept
+/// parameter). With a second parameter of at most eight values, one series per
+/// value; lines when each series has one point per x (a grid), points otherwise.
+pub fn sweep_figure(table: &Table, x: Option<&str>, outputs: &[String]) -> Result<Figure, String> {
+    let params = table.parameters();
+    let x_name = match x {
+        Some(name) => name,
+        None => params.first().copied().ok_or(
+            "the sweep table has no parameter column (a dotted name such as vehicle.mass_kg)",
+        )?,
+    };
+    let xs = table
+        .column(x_name)
+        .ok_or_else(|| table.unknown("x", x_name))?;
+    let outputs: Vec<String> = if outputs.is_empty() {
+        DEFAULT_SWEEP_OUTPUTS
+            .iter()
+            .filter(|o| table.column(o).is_some())
+            .map(|o| o.to_string())
+            .collect()
+    } else {
+        outputs.to_vec()
+    };
+    if outputs.is_empty() {
+        return Err("the sweep table has none of the default outputs; name some with --y".into());
+    }
+    let others: Vec<&str> = params.iter().copied().filter(|p| *p != x_name).collect();
+    let group = others.iter().copied().find(|p| {
+        let n = distinct(table.column(p).unwrap_or(&[])).len();
+        (2..=8).contains(&n)
+    });
+    let groups: Vec<Option<f64>> = match group {
+        Some(g) => distinct(table.column(g).unwrap_or(&[]))
+            .into_iter()
+            .map(Some)
+            .collect(),
+        None => vec![None],
+    };
+    // Lines only when nothing but x (and the group) varies.
+    let style = if others.iter().all(|p| Some(*p) == group) {
+        Style::Line
+    } else {
+        Style::Points
+    };
+    let mut panels = Vec::new();
+    for output in &outputs {
+        let ys = table
+            .column(output)
+            .ok_or_else(|| table.unknown("output", output))?;
+        let series = groups
+            .iter()
+            .map(|value| {
+                let mut pts: Vec<(f64, f64)> = (0..xs.len())
+                    .filter(|&k| match (group, value) {
+                        (Some(g), Some(v)) => table.column(g).is_some_and(|c| c[k] == *v),
+                        _ => true,
+                    })
+                    .map(|k| (xs[k], ys[k]))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series {
+                    label: match (group, value) {
+                        (Some(g), Some(v)) => format!("{g} = {v}"),
+                        _ => String::new(),
+                    },
+                    x: pts.iter().map(|p| p.0).collect(),
+                    y: pts.iter().map(|p| p.1).collect(),
+                    style,
+                }
+            })
+            .collect();
+        panels.push(Panel {
+            y_label: label_for_key(output),
+            series,
+        });
+    }
+    let failed = match table.failed_rows {
+        0 => String::new(),
+        n => format!(", {n} failed runs left out"),
+    };
+    Ok(Figure {
+        name: "sweep".into(),
+        title: format!("Sweep over {x_name} ({} runs{failed})", xs.len()),
+        body: Body::Panels {
+            x_label: label_for_key(x_name),
+            panels,
+        },
+    })
+}
+
+/// The distinct finite values of a column, ascending.
+fn distinct(values: &[f64]) -> Vec<f64> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid() -> Table {
+        // mass 100, 150, 200 x cd 0.3, 0.4; energy = mass / 10 + 100 cd.
+        let mut mass = Vec::new();
+        let mut cd = Vec::new();
+        let mut energy = Vec::new();
+        for m in [200.0, 100.0, 150.0] {
+            for c in [0.3, 0.4] {
+                mass.push(m);
+                cd.push(c);
+                energy.push(m / 10.0 + 100.0 * c);
+            }
+        }
+        Table {
+            headers: vec![
+                "run".into(),
+                "vehicle.mass_kg".into(),
+                "vehicle.road_load.cd".into(),
+                "energy_wh_per_km".into(),
+            ],
+            columns: vec![(1..=6).map(f64::from).collect(), mass, cd, energy],
+            failed_rows: 1,
+        }
+    }
+
+    #[test]
+    fn a_grid_gives_one_sorted_line_per_value_of_the_second_parameter() {
+        let f = sweep_figure(&grid(), None, &[]).unwrap();
+        assert!(f
+            .title
+            .contains("vehicle.mass_kg (6 runs, 1 failed runs left out)"));
+        let Body::Panels { x_label, panels } = &f.body else {
+            panic!()
+        };
+        assert_eq!(x_label, "vehicle.mass_kg (kg)");
+        // Only the one default output present in the table.
+        assert_eq!(panels.len(), 1);
+        assert_eq!(panels[0].y_label, "energy_wh_per_km (Wh/km)");
+        let s = &panels[0].series;
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].label, "vehicle.road_load.cd = 0.3");
+        assert_eq!(s[0].x, [100.0, 150.0, 200.0]);
+        assert_eq!(s[0].y, [40.0, 45.0, 50.0]);
+        assert_eq!(s[0].style, Style::Line);
+    }
+
+    #[test]
+    fn unknown_columns_are_named_with_a_hint() {
+        let e = sweep_figure(&grid(), Some("vehicle.mass"), &[]).unwrap_err();
+        assert!(
+            e.contains("no x column `vehicle.mass`") && e.contains("vehicle.mass_kg"),
+            "{e}"
+        );
+        let e = sweep_figure(&grid(), None, &["energy_wh_km".into()]).unwrap_err();
+        assert!(e.contains("energy_wh_per_km"), "{e}");
+    }
+
+    #[test]
+    fn cases_bars_are_in_kilojoules_and_kilowatts() {
+        let row = CaseRow {
+            case: "ref".into(),
+            total_energy_j: 2000.0,
+            recovered_energy_j: 500.0,
+            net_energy_j: 1500.0,
+            max_power_w: 3000.0,
+            friction_brake_energy_j: 0.0,
+            energy_wh_per_km: 10.0,
+            final_soc: 0.8,
+            net_energy_change_pct: 0.0,
+            max_speed_deficit_kmh: 0.0,
+        };
+        let f = cases_figure("Cases", &[row]);
+        let Body::Bars { categories, panels } = &f.body else {
+            panic!()
+        };
+        assert_eq!(categories, &["ref"]);
+        assert_eq!(panels[0].bars[0].1, [2.0]);
+        assert_eq!(panels[1].bars[0].1, [3.0]);
+    }
+}

@@ -1,0 +1,776 @@
+//! Drawing [`Figure`]s with plotters, once for any backend: SVG text or an
+//! RGB buffer encoded as PNG. Text in PNGs uses the embedded DejaVu Sans, so a
+//! machine without fonts draws the same image.
+
+use std::sync::OnceLock;
+
+use plotters::chart::SeriesAnno;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle, RGBColor};
+
+use crate::figure::{BarPanel, Figure};
+use crate::figure::{Body, FlowPlot, MapPlot, Panel, Series, Style};
+
+const FONT: &str = "sans-serif";
+const WIDTH: u32 = 1100;
+/// Largest number of points drawn per line: four per horizontal pixel keeps
+/// every peak (see [`decimate`]) while bounding SVG size on long runs.
+const MAX_LINE_POINTS: usize = 4 * WIDTH as usize;
+
+/// Colours for series and bars in order (matplotlib's "tab10", colour-blind friendly enough).
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+fn colour(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// Pixel size of a figure.
+pub fn size(fig: &Figure) -> (u32, u32) {
+    match &fig.body {
+        Body::Panels { panels, .. } => (WIDTH, 70 + 210 * panels.len().max(1) as u32),
+        Body::Map(_) => (WIDTH, 720),
+        Body::Bars { panels, .. } => (WIDTH, 90 + 300 * panels.len().max(1) as u32),
+        Body::Flow(f) => {
+            let (chart, legend) = flow_heights(f);
+            (WIDTH, 40 + chart + legend)
+        }
+    }
+}
+
+/// The figure as an SVG document.
+pub fn svg(fig: &Figure) -> Result<String, String> {
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, size(fig)).into_drawing_area();
+        draw(fig, &root)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(text)
+}
+
+/// The figure as a PNG file's bytes.
+pub fn png(fig: &Figure) -> Result<Vec<u8>, String> {
+    let (w, h) = size(fig);
+    let mut rgb = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        draw(fig, &root)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Best);
+    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())?;
+    Ok(bytes)
+}
+
+fn register_embedded_font() {
+    static DONE: OnceLock<()> = OnceLock::new();
+    DONE.get_or_init(|| {
+        // The bytes are a valid TrueType font checked in with the crate; a
+        // failure here would show as missing text, which the tests would catch.
+        let _ = register_font(
+            FONT,
+            FontStyle::Normal,
+            include_bytes!("../fonts/DejaVuSans.ttf"),
+        );
+    });
+}
+
+type Area<'a, DB> = DrawingArea<DB, Shift>;
+
+fn err<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+fn draw<DB: DrawingBackend>(fig: &Figure, root: &Area<DB>) -> Result<(), String> {
+    // Both backends lay text out with the font's metrics.
+    register_embedded_font();
+    root.fill(&WHITE).map_err(err)?;
+    let area = root
+        .titled(&fig.title, (FONT, 22).into_font())
+        .map_err(err)?;
+    match &fig.body {
+        Body::Panels { x_label, panels } => draw_panels(&area, x_label, panels),
+        Body::Map(m) => draw_map(&area, m),
+        Body::Bars { categories, panels } => draw_bars(&area, categories, panels),
+        Body::Flow(f) => draw_flow(&area, f),
+    }
+}
+
+/// Range of finite values with a margin, never empty.
+fn padded_range(values: impl Iterator<Item = f64>, margin: f64) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    if span <= 1e-12 * hi.abs().max(1.0) {
+        let pad = if hi == 0.0 { 1.0 } else { 0.05 * hi.abs() };
+        return (lo - pad, hi + pad);
+    }
+    (lo - margin * span, hi + margin * span)
+}
+
+fn draw_panels<DB: DrawingBackend>(
+    area: &Area<DB>,
+    x_label: &str,
+    panels: &[Panel],
+) -> Result<(), String> {
+    let x_range = padded_range(
+        panels
+            .iter()
+            .flat_map(|p| p.series.iter().flat_map(|s| s.x.iter().copied())),
+        0.0,
+    );
+    let cells = area.split_evenly((panels.len().max(1), 1));
+    for (k, (panel, cell)) in panels.iter().zip(&cells).enumerate() {
+        let bottom = k + 1 == panels.len();
+        let y_range = padded_range(panel.series.iter().flat_map(|s| s.y.iter().copied()), 0.05);
+        let mut chart = ChartBuilder::on(cell)
+            .margin_left(10)
+            .margin_right(20)
+            .margin_top(8)
+            .x_label_area_size(if bottom { 45 } else { 22 })
+            .y_label_area_size(80)
+            .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
+            .map_err(err)?;
+        let mut mesh = chart.configure_mesh();
+        mesh.y_desc(panel.y_label.as_str())
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .light_line_style(WHITE.mix(0.0))
+            .bold_line_style(BLACK.mix(0.12));
+        if bottom {
+            mesh.x_desc(x_label);
+        }
+        mesh.draw().map_err(err)?;
+        for (i, s) in panel.series.iter().enumerate() {
+            draw_series(&mut chart, s, colour(i))?;
+        }
+        // A legend where a panel's series are named, once for a run of
+        // panels with the same names (a sweep's groups).
+        let names = |p: &Panel| p.series.iter().map(|s| s.label.clone()).collect::<Vec<_>>();
+        let same_as_above = k > 0 && names(&panels[k - 1]) == names(panel);
+        if !same_as_above && panel.series.iter().any(|s| !s.label.is_empty()) {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .label_font((FONT, 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK.mix(0.3))
+                .draw()
+                .map_err(err)?;
+        }
+    }
+    Ok(())
+}
+
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn draw_series<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    s: &Series,
+    c: RGBColor,
+) -> Result<(), String> {
+    let c = if s.style == Style::Dashed { BLACK } else { c };
+    fn legend<DB: DrawingBackend>(drawn: &mut SeriesAnno<'_, DB>, label: &str, c: RGBColor) {
+        if !label.is_empty() {
+            drawn.label(label).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            });
+        }
+    }
+    match s.style {
+        Style::Line | Style::Dashed => {
+            let points = decimate(&s.x, &s.y, MAX_LINE_POINTS);
+            // Runs of finite points, so a NaN breaks the line instead of ending it.
+            let mut first = true;
+            for run in points.split(|p| !(p.0.is_finite() && p.1.is_finite())) {
+                if run.is_empty() {
+                    continue;
+                }
+                // One pixel wide: plotters' bitmap backend leaves gaps in wider lines.
+                let style = if s.style == Style::Dashed {
+                    BLACK.stroke_width(1)
+                } else {
+                    c.stroke_width(1)
+                };
+                let drawn = if s.style == Style::Dashed {
+                    chart
+                        .draw_series(DashedLineSeries::new(run.iter().copied(), 6, 4, style))
+                        .map_err(err)?
+                } else {
+                    chart
+                        .draw_series(LineSeries::new(run.iter().copied(), style))
+                        .map_err(err)?
+                };
+                if first {
+                    legend(drawn, &s.label, c);
+                    first = false;
+                }
+            }
+        }
+        Style::Points => {
+            let drawn = chart
+                .draw_series(
+                    s.x.iter()
+                        .zip(&s.y)
+                        .filter(|(x, y)| x.is_finite() && y.is_finite())
+                        .map(|(&x, &y)| Circle::new((x, y), 3, c.mix(0.8).filled())),
+                )
+                .map_err(err)?;
+            legend(drawn, &s.label, c);
+        }
+    }
+    Ok(())
+}
+
+/// Tick text: at most six significant decimals, trailing zeros dropped
+/// (`200`, `0.25`, `-1.5`), exponent form for tiny or huge values.
+pub fn tick(v: &f64) -> String {
+    let v = *v;
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if !(1e-4..1e7).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let text = format!("{v:.6}");
+    let text = text.trim_end_matches('0').trim_end_matches('.');
+    if text == "-0" {
+        "0".into()
+    } else {
+        text.to_string()
+    }
+}
+
+/// At most about `max` points that draw the same line: when there are more,
+/// each of `max / 4` buckets keeps its first, lowest, highest and last point,
+/// in order, so peaks and steps survive.
+pub fn decimate(x: &[f64], y: &[f64], max: usize) -> Vec<(f64, f64)> {
+    let n = x.len().min(y.len());
+    if n <= max || max < 4 {
+        return x.iter().copied().zip(y.iter().copied()).take(n).collect();
+    }
+    let buckets = max / 4;
+    let mut out = Vec::with_capacity(buckets * 4);
+    for b in 0..buckets {
+        let (lo, hi) = (b * n / buckets, (b + 1) * n / buckets);
+        if lo >= hi {
+            continue;
+        }
+        let (mut imin, mut imax) = (lo, lo);
+        for i in lo..hi {
+            if y[i] < y[imin] {
+                imin = i;
+            }
+            if y[i] > y[imax] {
+                imax = i;
+            }
+        }
+        let mut keep = [lo, imin, imax, hi - 1];
+        keep.sort_unstable();
+        let mut last = usize::MAX;
+        for i in keep {
+            if i != last {
+                out.push((x[i], y[i]));
+                last = i;
+            }
+        }
+    }
+    out
+}
+
+/// Colour for a value in [0, 1]: a blue-green-yellow ramp (viridis' end points and middle).
+fn ramp(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = t.clamp(0.0, 1.0) * (STOPS.len() - 1) as f64;
+    let k = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - k as f64;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    let mix = |p: f64, q: f64| (p + (q - p) * f).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Cell edges around ascending centres.
+fn edges(c: &[f64]) -> Vec<f64> {
+    let n = c.len();
+    let mut e = Vec::with_capacity(n + 1);
+    if n == 1 {
+        return vec![c[0] - 0.5, c[0] + 0.5];
+    }
+    e.push(c[0] - 0.5 * (c[1] - c[0]));
+    for i in 1..n {
+        e.push(0.5 * (c[i - 1] + c[i]));
+    }
+    e.push(c[n - 1] + 0.5 * (c[n - 1] - c[n - 2]));
+    e
+}
+
+/// A backend pixel position relative to `area`, for drawing text there.
+fn within<DB: DrawingBackend>(area: &Area<DB>, (x, y): (i32, i32)) -> (i32, i32) {
+    let (x0, y0) = area.get_base_pixel();
+    (x - x0, y - y0)
+}
+
+/// A step for `count` or so ticks over `span`: 1, 2 or 5 times a power of ten.
+fn nice_step(span: f64, count: usize) -> f64 {
+    let raw = span / count.max(1) as f64;
+    let p = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * p)
+}
+
+/// The map's values with each empty cell just outside the envelope given its
+/// inner neighbour's value, so that once the envelope masks the outside the
+/// colours reach its edge instead of stopping at a staircase of cell centres.
+fn filled_to_edge(z: &[Vec<f64>], y: &[f64]) -> Vec<Vec<f64>> {
+    let mut out = z.to_vec();
+    for j in 0..z.len() {
+        for i in 0..z[j].len() {
+            if z[j][i].is_finite() {
+                continue;
+            }
+            // Towards zero torque: down the rows above zero, up the rows below.
+            let inner = if y[j] > 0.0 {
+                j.checked_sub(1)
+            } else {
+                Some(j + 1)
+            };
+            if let Some(v) = inner.and_then(|k| z.get(k)).map(|row| row[i]) {
+                out[j][i] = v;
+            }
+        }
+    }
+    out
+}
+
+fn draw_map<DB: DrawingBackend>(area: &Area<DB>, m: &MapPlot) -> Result<(), String> {
+    let (main, bar) = area.split_horizontally(WIDTH as i32 - 120);
+    // The colour scale spans the upper nine tenths of the cells: the few cells
+    // at a crawl or near zero torque, far below the rest, would otherwise
+    // squeeze the region users read into one colour. Lower cells get the
+    // darkest colour, and the bar's lowest tick says so.
+    let mut finite: Vec<f64> =
+        m.z.iter()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect();
+    finite.sort_by(f64::total_cmp);
+    let tenth = finite.get(finite.len() / 10).copied();
+    let (_, z_max) = padded_range(finite.iter().copied(), 0.0);
+    let z_min = tenth.unwrap_or(0.0).min(z_max);
+    let z_step = nice_step(z_max - z_min, 6);
+    let z_lo = (z_min / z_step).floor() * z_step;
+    let z_hi = ((z_max / z_step).ceil() * z_step).max(z_lo + z_step);
+    let xe = edges(&m.x);
+    let ye = edges(&m.y);
+    let x_range = (xe[0].max(0.0), xe[xe.len() - 1]);
+    let y_range = (ye[0], ye[ye.len() - 1]);
+    let mut chart = ChartBuilder::on(&main)
+        .margin_left(10)
+        .margin_right(10)
+        .margin_top(8)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(m.x_label.as_str())
+        .y_desc(m.y_label.as_str())
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .disable_mesh()
+        .draw()
+        .map_err(err)?;
+    let z = filled_to_edge(&m.z, &m.y);
+    let mut cells = Vec::new();
+    for (j, row) in z.iter().enumerate() {
+        for (i, &v) in row.iter().enumerate() {
+            if v.is_finite() {
+                let c = ramp((v - z_lo) / (z_hi - z_lo));
+                cells.push(Rectangle::new(
+                    [(xe[i].max(0.0), ye[j]), (xe[i + 1], ye[j + 1])],
+                    c.filled(),
+                ));
+            }
+        }
+    }
+    chart.draw_series(cells).map_err(err)?;
+    // White outside the envelope, then the envelope itself.
+    for (edge, limit) in [(&m.upper, y_range.1), (&m.lower, y_range.0)] {
+        if edge.is_empty() {
+            continue;
+        }
+        let mut outside = edge.clone();
+        let last_x = edge[edge.len() - 1].0;
+        outside.push((last_x, limit));
+        outside.push((edge[0].0, limit));
+        chart
+            .draw_series(std::iter::once(Polygon::new(outside, WHITE.filled())))
+            .map_err(err)?;
+        // Beyond the top speed there is no torque at all.
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(last_x, y_range.0), (x_range.1, y_range.1)],
+                WHITE.filled(),
+            )))
+            .map_err(err)?;
+    }
+    chart
+        .draw_series(LineSeries::new(
+            [(x_range.0, 0.0), (x_range.1, 0.0)],
+            BLACK.mix(0.4),
+        ))
+        .map_err(err)?;
+    let mut first = true;
+    for edge in [&m.upper, &m.lower] {
+        let drawn = chart
+            .draw_series(LineSeries::new(edge.iter().copied(), BLACK.stroke_width(1)))
+            .map_err(err)?;
+        if first {
+            drawn
+                .label("torque envelope")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+            first = false;
+        }
+    }
+    let points = chart
+        .draw_series(
+            m.points
+                .x
+                .iter()
+                .zip(&m.points.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(&x, &y)| Circle::new((x, y), 2, RGBColor(214, 39, 40).filled())),
+        )
+        .map_err(err)?;
+    if !m.points.label.is_empty() {
+        points
+            .label(m.points.label.as_str())
+            .legend(|(x, y)| Circle::new((x + 9, y), 3, RGBColor(214, 39, 40).filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .draw()
+        .map_err(err)?;
+
+    // Colour bar, its name above it and ticks at round values.
+    let (bar_title, bar) = bar.split_vertically(30);
+    bar_title
+        .draw(&Text::new(
+            m.z_label.clone(),
+            (0, 12),
+            (FONT, 14).into_font(),
+        ))
+        .map_err(err)?;
+    let mut scale = ChartBuilder::on(&bar)
+        .margin_top(0)
+        .margin_right(60)
+        .x_label_area_size(45)
+        .build_cartesian_2d(0.0..1.0, z_lo..z_hi)
+        .map_err(err)?;
+    let steps = 200;
+    scale
+        .draw_series((0..steps).map(|k| {
+            let at = |k: usize| z_lo + (z_hi - z_lo) * k as f64 / steps as f64;
+            Rectangle::new(
+                [(0.0, at(k)), (1.0, at(k + 1))],
+                ramp((k as f64 + 0.5) / steps as f64).filled(),
+            )
+        }))
+        .map_err(err)?;
+    let ticks = ((z_hi - z_lo) / z_step).round() as usize;
+    for k in 0..=ticks {
+        let v = z_lo + z_step * k as f64;
+        let (px, py) = within(&bar, scale.backend_coord(&(1.0, v)));
+        let clipped = k == 0 && finite.first().is_some_and(|lowest| *lowest < z_lo);
+        bar.draw(&Text::new(
+            if clipped {
+                format!("≤ {}", tick(&v))
+            } else {
+                tick(&v)
+            },
+            (px + 6, py),
+            (FONT, 13).into_font().into_text_style(&bar).pos(
+                plotters::style::text_anchor::Pos::new(
+                    plotters::style::text_anchor::HPos::Left,
+                    plotters::style::text_anchor::VPos::Center,
+                ),
+            ),
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
+fn draw_bars<DB: DrawingBackend>(
+    area: &Area<DB>,
+    categories: &[String],
+    panels: &[BarPanel],
+) -> Result<(), String> {
+    let cells = area.split_evenly((panels.len().max(1), 1));
+    let n = categories.len().max(1);
+    for (k, (panel, cell)) in panels.iter().zip(&cells).enumerate() {
+        let bottom = k + 1 == panels.len();
+        let groups = panel.bars.len().max(1);
+        let values = panel.bars.iter().flat_map(|(_, v)| v.iter().copied());
+        let (lo, hi) = padded_range(values.chain([0.0]), 0.08);
+        let mut chart = ChartBuilder::on(cell)
+            .margin_left(10)
+            .margin_right(20)
+            .margin_top(8)
+            .x_label_area_size(if bottom { 40 } else { 25 })
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..n as f64, lo..hi)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .y_desc(panel.y_label.as_str())
+            .y_label_formatter(&tick)
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .disable_x_mesh()
+            .light_line_style(WHITE.mix(0.0))
+            .bold_line_style(BLACK.mix(0.12))
+            .x_labels(0)
+            .draw()
+            .map_err(err)?;
+        let width = 0.8 / groups as f64;
+        for (g, (name, values)) in panel.bars.iter().enumerate() {
+            let c = colour(g);
+            let drawn = chart
+                .draw_series(values.iter().enumerate().map(|(i, &v)| {
+                    let x0 = i as f64 + 0.1 + g as f64 * width;
+                    Rectangle::new([(x0, 0.0), (x0 + width * 0.92, v)], c.filled())
+                }))
+                .map_err(err)?;
+            drawn
+                .label(name.as_str())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], c.filled()));
+        }
+        // Category names under each group (in every panel: they differ in meaning per panel).
+        for (i, name) in categories.iter().enumerate() {
+            let (px, py) = within(cell, chart.backend_coord(&(i as f64 + 0.5, lo)));
+            cell.draw(&Text::new(
+                name.clone(),
+                (px, py + 6),
+                (FONT, 13).into_font().into_text_style(cell).pos(
+                    plotters::style::text_anchor::Pos::new(
+                        plotters::style::text_anchor::HPos::Center,
+                        plotters::style::text_anchor::VPos::Top,
+                    ),
+                ),
+            ))
+            .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT, 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.3))
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+const FLOW_LEGEND_COLUMNS: usize = 3;
+
+/// Heights of a flow figure's bars and of its legend, px.
+fn flow_heights(f: &FlowPlot) -> (u32, u32) {
+    let mut names: Vec<&str> = f
+        .rows
+        .iter()
+        .flat_map(|(_, segs)| segs.iter().map(|s| s.0.as_str()))
+        .collect();
+    names.sort_unstable();
+    names.dedup();
+    let lines = names.len().div_ceil(FLOW_LEGEND_COLUMNS) as u32;
+    (70 + 90 * f.rows.len().max(1) as u32, 20 + 22 * lines)
+}
+
+fn draw_flow<DB: DrawingBackend>(area: &Area<DB>, f: &FlowPlot) -> Result<(), String> {
+    let rows = f.rows.len().max(1);
+    let (neg, pos) = f.rows.iter().fold((0.0f64, 0.0f64), |(n, p), (_, segs)| {
+        let sn: f64 = segs.iter().map(|s| s.1.min(0.0)).sum();
+        let sp: f64 = segs.iter().map(|s| s.1.max(0.0)).sum();
+        (n.min(sn), p.max(sp))
+    });
+    let span = (pos - neg).max(1e-12);
+    let (chart_height, _) = flow_heights(f);
+    let (chart_area, legend_area) = area.split_vertically(chart_height);
+    let mut chart = ChartBuilder::on(&chart_area)
+        .margin_left(10)
+        .margin_right(30)
+        .margin_top(10)
+        .x_label_area_size(45)
+        .y_label_area_size(220)
+        .build_cartesian_2d(neg - 0.02 * span..pos + 0.02 * span, 0.0..rows as f64)
+        .map_err(err)?;
+    let names: Vec<String> = f.rows.iter().map(|r| r.0.clone()).collect();
+    chart
+        .configure_mesh()
+        .x_desc(f.value_label.as_str())
+        .x_label_formatter(&tick)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .disable_y_mesh()
+        .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(BLACK.mix(0.12))
+        .y_labels(rows * 2 + 1)
+        .y_label_formatter(&|y| {
+            // Row names at the bar centres (k + 0.5, counted from the top).
+            let k = y - y.floor();
+            if (k - 0.5).abs() < 1e-6 {
+                let i = rows - 1 - y.floor() as usize;
+                names.get(i).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .draw()
+        .map_err(err)?;
+    // One colour per segment name, the same in every row.
+    let mut seg_names: Vec<&str> = Vec::new();
+    for (_, segs) in &f.rows {
+        for (name, _) in segs {
+            if !seg_names.contains(&name.as_str()) {
+                seg_names.push(name);
+            }
+        }
+    }
+    let colour_of = |name: &str| colour(seg_names.iter().position(|n| *n == name).unwrap_or(0));
+    let mut legend_items: Vec<(String, RGBColor)> = Vec::new();
+    for (r, (_, segs)) in f.rows.iter().enumerate() {
+        let y0 = (rows - 1 - r) as f64 + 0.2;
+        let y1 = y0 + 0.6;
+        let (mut right, mut left) = (0.0, 0.0);
+        for (name, v) in segs {
+            let (a, b) = if *v >= 0.0 {
+                right += v;
+                (right - v, right)
+            } else {
+                left += v;
+                (left, left - v)
+            };
+            let c = colour_of(name);
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0), (b, y1)],
+                    c.filled(),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y0), (b, y1)],
+                    WHITE.stroke_width(1),
+                )))
+                .map_err(err)?;
+            if !legend_items.iter().any(|(n, _)| n == name) {
+                legend_items.push((name.clone(), c));
+            }
+        }
+    }
+    // Legend below the chart in columns: many segments would crowd the plot.
+    let (lw, _) = legend_area.dim_in_pixel();
+    let columns = FLOW_LEGEND_COLUMNS as i32;
+    let col_w = (lw as i32 - 40) / columns;
+    for (k, (name, c)) in legend_items.iter().enumerate() {
+        let x = 30 + (k as i32 % columns) * col_w;
+        let y = 10 + (k as i32 / columns) * 22;
+        legend_area
+            .draw(&Rectangle::new([(x, y), (x + 14, y + 14)], c.filled()))
+            .map_err(err)?;
+        legend_area
+            .draw(&Text::new(
+                name.clone(),
+                (x + 20, y),
+                (FONT, 14).into_font(),
+            ))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimation_keeps_the_extremes_in_order() {
+        let x: Vec<f64> = (0..10_000).map(f64::from).collect();
+        let mut y = vec![0.0; 10_000];
+        y[1234] = 5.0;
+        y[8765] = -3.0;
+        let d = decimate(&x, &y, 400);
+        assert!(d.len() <= 400);
+        assert!(d.contains(&(1234.0, 5.0)) && d.contains(&(8765.0, -3.0)));
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0));
+        assert_eq!(d.first(), Some(&(0.0, 0.0)));
+        assert_eq!(d.last(), Some(&(9999.0, 0.0)));
+        // Short inputs pass through.
+        assert_eq!(decimate(&x[..3], &y[..3], 400).len(), 3);
+    }
+
+    #[test]
+    fn ramp_runs_from_dark_to_bright() {
+        let lum = |c: RGBColor| 0.3 * c.0 as f64 + 0.59 * c.1 as f64 + 0.11 * c.2 as f64;
+        let l: Vec<f64> = (0..=10).map(|k| lum(ramp(k as f64 / 10.0))).collect();
+        assert!(l.windows(2).all(|w| w[1] > w[0]), "{l:?}");
+    }
+
+    #[test]
+    fn padded_range_is_never_empty() {
+        assert_eq!(padded_range([].into_iter(), 0.1), (0.0, 1.0));
+        let (lo, hi) = padded_range([2.0, 2.0].into_iter(), 0.1);
+        assert!(lo < 2.0 && hi > 2.0);
+        assert_eq!(padded_range([0.0, 10.0].into_iter(), 0.1), (-1.0, 11.0));
+    }
+}

@@ -1,0 +1,378 @@
+//! The figures of one run: speed, battery, motor, operating points over the
+//! efficiency map, and the energy flow.
+
+use std::collections::BTreeMap;
+
+use crate::figure::{Body, Figure, FlowPlot, MapPlot, Panel, Series, Style};
+
+/// What the run figures are drawn from: time-series columns by name (units in
+/// each name), the numeric summary, and the machine's map when known.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunData {
+    pub columns: BTreeMap<String, Vec<f64>>,
+    pub summary: BTreeMap<String, f64>,
+    pub vehicle: String,
+    pub cycle: String,
+    pub motor_map: Option<MotorMap>,
+}
+
+/// A machine's efficiency over speed and torque, and its torque envelope.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MotorMap {
+    pub speed_rpm: Vec<f64>,
+    pub torque_nm: Vec<f64>,
+    /// `efficiency_pct[j][i]` at (speed_rpm[i], torque_nm[j]); NaN outside the envelope.
+    pub efficiency_pct: Vec<Vec<f64>>,
+    /// (speed rpm, largest motoring torque N m, largest generating torque N m).
+    pub envelope: Vec<(f64, f64, f64)>,
+}
+
+impl RunData {
+    fn column(&self, name: &str) -> Option<&[f64]> {
+        self.columns.get(name).map(Vec::as_slice)
+    }
+
+    fn scaled(&self, name: &str, factor: f64) -> Option<Vec<f64>> {
+        self.column(name)
+            .map(|c| c.iter().map(|v| v * factor).collect())
+    }
+
+    fn subtitle(&self) -> String {
+        match (self.vehicle.is_empty(), self.cycle.is_empty()) {
+            (false, false) => format!("{} on {}", self.vehicle, self.cycle),
+            (false, true) => self.vehicle.clone(),
+            _ => self.cycle.clone(),
+        }
+    }
+}
+
+/// Every figure the data allows, in a fixed order. Figures whose columns are
+/// missing (an older or hand-made file) are left out; the caller lists what it wrote.
+pub fn figures(run: &RunData) -> Vec<Figure> {
+    let mut out = Vec::new();
+    let Some(time) = run.column("time_s") else {
+        return energy_flow(run).into_iter().collect();
+    };
+    let line = |label: &str, y: Vec<f64>, style: Style| Series {
+        label: label.to_string(),
+        x: time.to_vec(),
+        y,
+        style,
+    };
+    let panel = |y_label: &str, series: Vec<Series>| Panel {
+        y_label: y_label.to_string(),
+        series,
+    };
+    let time_figure = |name: &str, title: &str, panels: Vec<Panel>| -> Option<Figure> {
+        let panels: Vec<Panel> = panels
+            .into_iter()
+            .filter(|p| !p.series.is_empty())
+            .collect();
+        (!panels.is_empty()).then(|| Figure {
+            name: name.to_string(),
+            title: format!("{title}: {}", run.subtitle()),
+            body: Body::Panels {
+                x_label: "time (s)".to_string(),
+                panels,
+            },
+        })
+    };
+    let get = |name: &str, factor: f64| run.scaled(name, factor);
+
+    // Speed and acceleration (and the grade, when the route has one).
+    // The trace dashed over the achieved speed, so both show where they agree.
+    let mut speed = Vec::new();
+    if let Some(y) = get("speed_kmh", 1.0) {
+        speed.push(line("achieved", y, Style::Line));
+    }
+    if let Some(y) = get("target_speed_kmh", 1.0) {
+        speed.push(line("target", y, Style::Dashed));
+    }
+    let mut panels = vec![
+        panel("speed (km/h)", speed),
+        panel(
+            "acceleration (m/s²)",
+            get("acceleration_mps2", 1.0)
+                .map(|y| line("", y, Style::Line))
+                .into_iter()
+                .collect(),
+        ),
+    ];
+    if let Some(g) = get("grade_pct", 1.0).filter(|g| g.iter().any(|v| *v != 0.0)) {
+        panels.push(panel("grade (%)", vec![line("", g, Style::Line)]));
+    }
+    out.extend(time_figure("speed", "Speed", panels));
+
+    // Battery: current, voltage, power, SOC and the energy drawn so far.
+    let mut voltage = Vec::new();
+    if let Some(y) = get("battery_voltage_v", 1.0) {
+        voltage.push(line("terminal", y, Style::Line));
+    }
+    if let Some(y) = get("battery_ocv_v", 1.0) {
+        voltage.push(line("open circuit", y, Style::Dashed));
+    }
+    let one = |name: &str, factor: f64| -> Vec<Series> {
+        get(name, factor)
+            .map(|y| line("", y, Style::Line))
+            .into_iter()
+            .collect()
+    };
+    let energy = run.column("battery_power_w").map(|p| {
+        // Row k's power is the mean over the step ending at time[k].
+        let mut e = Vec::with_capacity(p.len());
+        let mut acc = 0.0;
+        for k in 0..p.len() {
+            if k > 0 {
+                acc += p[k] * (time[k] - time[k - 1]) / 3.6e6;
+            }
+            e.push(acc);
+        }
+        line("", e, Style::Line)
+    });
+    out.extend(time_figure(
+        "battery",
+        "Battery",
+        vec![
+            panel("current (A)", one("battery_current_a", 1.0)),
+            panel("voltage (V)", voltage),
+            panel("power (kW)", one("battery_power_w", 1e-3)),
+            panel("SOC (%)", one("soc_pct", 1.0)),
+            panel("net energy out (kWh)", energy.into_iter().collect()),
+        ],
+    ));
+
+    // Motor: speed, torque, power at the shaft and at the terminals.
+    let mut power = Vec::new();
+    if let Some(y) = get("motor_mech_power_w", 1e-3) {
+        power.push(line("mechanical", y, Style::Line));
+    }
+    if let Some(y) = get("motor_elec_power_w", 1e-3) {
+        power.push(line("electrical", y, Style::Dashed));
+    }
+    out.extend(time_figure(
+        "motor",
+        "Motor",
+        vec![
+            panel("speed (rpm)", one("motor_speed_rpm", 1.0)),
+            panel("torque (N m)", one("motor_torque_nm", 1.0)),
+            panel("power (kW)", power),
+        ],
+    ));
+
+    out.extend(operating_points(run));
+    out.extend(energy_flow(run));
+    out
+}
+
+/// Operating points (motor speed, torque) over the efficiency map, or over the
+/// envelope alone when there is no map.
+fn operating_points(run: &RunData) -> Option<Figure> {
+    let speed = run.column("motor_speed_rpm")?;
+    let torque = run.column("motor_torque_nm")?;
+    // Row 0 is the initial state, not a step.
+    let (x, y): (Vec<f64>, Vec<f64>) = speed
+        .iter()
+        .zip(torque)
+        .skip(1)
+        .filter(|(w, t)| **w != 0.0 || **t != 0.0)
+        .map(|(w, t)| (*w, *t))
+        .unzip();
+    let map = run.motor_map.as_ref()?;
+    let edge = |pick: fn(&(f64, f64, f64)) -> f64| -> Vec<(f64, f64)> {
+        map.envelope.iter().map(|e| (e.0, pick(e))).collect()
+    };
+    Some(Figure {
+        name: "motor_map".into(),
+        title: format!("Motor operating points: {}", run.subtitle()),
+        body: Body::Map(Box::new(MapPlot {
+            x_label: "motor speed (rpm)".into(),
+            y_label: "motor torque (N m)".into(),
+            x: map.speed_rpm.clone(),
+            y: map.torque_nm.clone(),
+            z: map.efficiency_pct.clone(),
+            z_label: "efficiency (%)".into(),
+            upper: edge(|e| e.1),
+            lower: edge(|e| -e.2),
+            points: Series {
+                label: format!("operating points ({} steps)", x.len()),
+                x,
+                y,
+                style: Style::Points,
+            },
+        })),
+    })
+}
+
+/// Where the energy drawn from the cells went, from the summary's energy
+/// balance (battery losses, powertrain losses, aux loads, road loads, friction
+/// brakes, and the change of kinetic and potential energy); regeneration is
+/// shown as a second bar since it is energy going round, not a sink.
+pub fn energy_flow(run: &RunData) -> Option<Figure> {
+    const SINKS: [(&str, &str); 10] = [
+        ("battery_loss_kwh", "battery loss"),
+        ("inverter_loss_kwh", "inverter loss"),
+        ("motor_loss_kwh", "motor loss"),
+        ("driveline_loss_kwh", "driveline loss"),
+        ("aux_energy_kwh", "auxiliary loads"),
+        ("rolling_resistance_energy_kwh", "rolling resistance"),
+        ("aero_drag_energy_kwh", "aerodynamic drag"),
+        ("friction_brake_energy_kwh", "friction brakes"),
+        ("kinetic_energy_change_kwh", "kinetic energy change"),
+        ("potential_energy_change_kwh", "potential energy change"),
+    ];
+    let s = &run.summary;
+    let drawn: f64 = SINKS
+        .iter()
+        .map(|(k, _)| s.get(*k).copied())
+        .sum::<Option<f64>>()?;
+    let share = |v: f64| {
+        if drawn.abs() > 0.0 {
+            format!(" ({:.1} %)", 100.0 * v / drawn)
+        } else {
+            String::new()
+        }
+    };
+    let segments: Vec<(String, f64)> = SINKS
+        .iter()
+        .filter_map(|(k, name)| {
+            let v = s[*k];
+            (v.abs() > 1e-9).then(|| (format!("{name}: {v:.3} kWh{}", share(v)), v))
+        })
+        .collect();
+    let mut rows = vec![(format!("from the cells: {drawn:.3} kWh"), segments)];
+    if let Some(&regen) = s.get("regen_energy_kwh").filter(|r| **r > 0.0) {
+        rows.push((
+            format!("regenerated: {regen:.3} kWh"),
+            vec![(
+                format!("returned to the battery by regen: {regen:.3} kWh"),
+                regen,
+            )],
+        ));
+    }
+    let residual = s.get("energy_balance_residual_kwh").copied().unwrap_or(0.0);
+    Some(Figure {
+        name: "energy_flow".into(),
+        title: format!(
+            "Energy flow: {} (balance residual {residual:.1e} kWh)",
+            run.subtitle()
+        ),
+        body: Body::Flow(FlowPlot {
+            value_label: "energy (kWh)".into(),
+            rows,
+        }),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> RunData {
+        let t: Vec<f64> = (0..5).map(f64::from).collect();
+        let mut columns = BTreeMap::new();
+        columns.insert("time_s".into(), t.clone());
+        columns.insert("target_speed_kmh".into(), vec![0.0, 10.0, 20.0, 20.0, 0.0]);
+        columns.insert("speed_kmh".into(), vec![0.0, 10.0, 19.0, 20.0, 0.0]);
+        columns.insert(
+            "battery_power_w".into(),
+            vec![0.0, 3600.0, 7200.0, 0.0, -3600.0],
+        );
+        columns.insert(
+            "motor_speed_rpm".into(),
+            vec![0.0, 500.0, 1000.0, 1000.0, 0.0],
+        );
+        columns.insert("motor_torque_nm".into(), vec![0.0, 50.0, 40.0, 0.0, 0.0]);
+        let summary = [
+            ("battery_loss_kwh", 0.1),
+            ("inverter_loss_kwh", 0.1),
+            ("motor_loss_kwh", 0.2),
+            ("driveline_loss_kwh", 0.0),
+            ("aux_energy_kwh", 0.1),
+            ("rolling_resistance_energy_kwh", 0.3),
+            ("aero_drag_energy_kwh", 0.2),
+            ("friction_brake_energy_kwh", 0.05),
+            ("kinetic_energy_change_kwh", 0.0),
+            ("potential_energy_change_kwh", -0.05),
+            ("regen_energy_kwh", 0.2),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        RunData {
+            columns,
+            summary,
+            vehicle: "car".into(),
+            cycle: "udds".into(),
+            motor_map: None,
+        }
+    }
+
+    fn panels(f: &Figure) -> &[Panel] {
+        match &f.body {
+            Body::Panels { panels, .. } => panels,
+            other => panic!("not panels: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn speed_figure_has_target_and_achieved_with_units() {
+        let figs = figures(&sample());
+        let speed = figs.iter().find(|f| f.name == "speed").unwrap();
+        let p = panels(speed);
+        assert_eq!(p[0].y_label, "speed (km/h)");
+        let labels: Vec<&str> = p[0].series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(labels, ["achieved", "target"]);
+        // No acceleration column in the sample: that panel is dropped, not drawn empty.
+        assert_eq!(p.len(), 1);
+        assert!(speed.title.contains("car on udds"));
+    }
+
+    #[test]
+    fn battery_energy_integrates_step_mean_power() {
+        let figs = figures(&sample());
+        let battery = figs.iter().find(|f| f.name == "battery").unwrap();
+        let energy = panels(battery)
+            .iter()
+            .find(|p| p.y_label.starts_with("net energy"))
+            .unwrap();
+        // 1 s at 3.6 kW, 1 s at 7.2 kW, 0, then 1 s back at 3.6 kW: 1e-3 + 2e-3 - 1e-3 kWh.
+        let e = &energy.series[0].y;
+        assert_eq!(e.len(), 5);
+        assert!(
+            (e[2] - 3e-3).abs() < 1e-15 && (e[4] - 2e-3).abs() < 1e-15,
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn energy_flow_segments_sum_to_the_energy_drawn() {
+        let f = energy_flow(&sample()).unwrap();
+        let Body::Flow(flow) = &f.body else { panic!() };
+        let drawn: f64 = flow.rows[0].1.iter().map(|s| s.1).sum();
+        assert!((drawn - 1.0).abs() < 1e-12);
+        // The zero driveline loss and kinetic change are left out; the
+        // negative potential change stays.
+        assert_eq!(flow.rows[0].1.len(), 8);
+        assert!(flow.rows[0].1.iter().any(|s| s.1 == -0.05));
+        assert!(flow.rows[0].0.contains("1.000 kWh"));
+        assert!(flow.rows[1].0.contains("regenerated: 0.200 kWh"));
+        assert_eq!(flow.value_label, "energy (kWh)");
+    }
+
+    #[test]
+    fn map_figure_needs_a_map_and_skips_idle_steps() {
+        let mut run = sample();
+        assert!(operating_points(&run).is_none());
+        run.motor_map = Some(MotorMap {
+            speed_rpm: vec![0.0, 1000.0],
+            torque_nm: vec![-50.0, 50.0],
+            efficiency_pct: vec![vec![f64::NAN, 90.0], vec![f64::NAN, 92.0]],
+            envelope: vec![(0.0, 50.0, 50.0), (1000.0, 50.0, 40.0)],
+        });
+        let f = operating_points(&run).unwrap();
+        let Body::Map(m) = &f.body else { panic!() };
+        // Rows 1..: (500, 50), (1000, 40), (1000, 0); (0, 0) is idle.
+        assert_eq!(m.points.x, [500.0, 1000.0, 1000.0]);
+        assert_eq!(m.lower, [(0.0, -50.0), (1000.0, -40.0)]);
+    }
+}
