@@ -136,15 +136,51 @@ pub fn load_str(
         let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
         ctx.err(line, column, None, e.message().trim().to_string())
     })?;
-    load_with(ctx, table, base_dir, overrides)
+    load_with(ctx, table, base_dir, overrides, None)
+}
+
+/// A cycle already read, for scenarios loaded many times from tables that
+/// name it (a sweep's runs, Monte-Carlo samples): a CSV cycle is then read and
+/// parsed once, not once per run.
+#[derive(Debug, Clone, Default)]
+pub struct KnownCycle {
+    known: Option<(String, Cycle)>,
+}
+
+impl KnownCycle {
+    /// The cycle `table` names, resolved against `base_dir`; nothing when it
+    /// cannot be (each load then reports the error itself).
+    pub fn of(table: &toml::Table, base_dir: &Path) -> KnownCycle {
+        let known = table
+            .get("cycle")
+            .and_then(toml::Value::as_str)
+            .and_then(|name| Some((name.to_string(), cycles::resolve(name, base_dir).ok()?)));
+        KnownCycle { known }
+    }
+
+    /// `cycle` under the name `name`.
+    pub fn named(name: &str, cycle: Cycle) -> KnownCycle {
+        KnownCycle {
+            known: Some((name.to_string(), cycle)),
+        }
+    }
+
+    fn get(&self, name: &str) -> Option<&Cycle> {
+        self.known
+            .as_ref()
+            .filter(|(n, _)| n == name)
+            .map(|(_, c)| c)
+    }
 }
 
 /// Load a scenario given as a TOML table (sweeps build one per run); errors
-/// name the file label and the field but no line.
+/// name the file label and the field but no line. A cycle named as in `known`
+/// is taken from there.
 pub fn load_table(
     file: &str,
     table: toml::Table,
     base_dir: &Path,
+    known: &KnownCycle,
 ) -> Result<Scenario, ScenarioError> {
     load_with(
         Ctx {
@@ -155,6 +191,7 @@ pub fn load_table(
         table,
         base_dir,
         &Overrides::default(),
+        Some(known),
     )
 }
 
@@ -163,6 +200,7 @@ fn load_with(
     mut table: toml::Table,
     base_dir: &Path,
     overrides: &Overrides,
+    known: Option<&KnownCycle>,
 ) -> Result<Scenario, ScenarioError> {
     let file = ctx.file;
     if let Some(v) = &overrides.vehicle {
@@ -204,16 +242,21 @@ fn load_with(
     doc.options
         .validate()
         .map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
-    let cycle = cycles::resolve(&doc.cycle, &cycle_base).map_err(|e| match e {
-        CycleFileError::File { .. } if overrides.cycle.is_none() => ctx.at("cycle", e.to_string()),
-        _ => ScenarioError {
-            file: file.to_string(),
-            line: None,
-            column: None,
-            field: Some("cycle".into()),
-            message: e.to_string(),
-        },
-    })?;
+    let known = known.and_then(|k| k.get(&doc.cycle)).cloned();
+    let cycle = known
+        .map_or_else(|| cycles::resolve(&doc.cycle, &cycle_base), Ok)
+        .map_err(|e| match e {
+            CycleFileError::File { .. } if overrides.cycle.is_none() => {
+                ctx.at("cycle", e.to_string())
+            }
+            _ => ScenarioError {
+                file: file.to_string(),
+                line: None,
+                column: None,
+                field: Some("cycle".into()),
+                message: e.to_string(),
+            },
+        })?;
     Ok(Scenario {
         name: doc.name,
         description: doc.description,

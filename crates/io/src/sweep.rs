@@ -18,7 +18,7 @@ use tractive_core::Summary;
 
 use crate::cases::set_path;
 use crate::progress::Progress;
-use crate::scenario::{self, Scenario, ScenarioError};
+use crate::scenario::{self, KnownCycle, Scenario, ScenarioError};
 
 /// One swept key and what it takes.
 #[derive(Debug, Clone, PartialEq)]
@@ -196,36 +196,30 @@ pub fn run(
     runs: &[Vec<(String, toml::Value)>],
     progress: &Progress,
 ) -> Vec<Option<Result<Summary, ScenarioError>>> {
+    let known = KnownCycle::of(base, base_dir);
     runs.par_iter()
         .enumerate()
         .map(|(i, sets)| {
             if progress.stopped() {
                 return None;
             }
-            let result = run_one(base, base_dir, i, sets);
+            let label = format!("sweep run {}", i + 1);
+            let result = variant(&label, base, base_dir, sets, &known)
+                .and_then(|sc| summary_of(&label, &sc));
             progress.finish_one();
             Some(result)
         })
         .collect()
 }
 
-fn run_one(
-    base: &toml::Table,
-    base_dir: &Path,
-    i: usize,
-    sets: &[(String, toml::Value)],
-) -> Result<Summary, ScenarioError> {
-    let label = format!("sweep run {}", i + 1);
-    let sc = variant(&label, base, base_dir, sets)?;
-    summary_of(&label, &sc)
-}
-
-/// `base` with `sets` applied, loaded as a scenario without a time series.
+/// `base` with `sets` applied, loaded as a scenario without a time series
+/// (its cycle from `known` when it names that one).
 pub(crate) fn variant(
     label: &str,
     base: &toml::Table,
     base_dir: &Path,
     sets: &[(String, toml::Value)],
+    known: &KnownCycle,
 ) -> Result<Scenario, ScenarioError> {
     let mut table = base.clone();
     for (k, v) in sets {
@@ -237,7 +231,7 @@ pub(crate) fn variant(
             message: m,
         })?;
     }
-    let mut sc = scenario::load_table(label, table, base_dir)?;
+    let mut sc = scenario::load_table(label, table, base_dir, known)?;
     sc.options.record_timeseries = false;
     Ok(sc)
 }

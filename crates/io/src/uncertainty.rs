@@ -16,7 +16,7 @@ use serde::Serialize;
 use tractive_core::{Cycle, Summary};
 
 use crate::progress::Progress;
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::{KnownCycle, Scenario, ScenarioError};
 use crate::sweep;
 
 /// A parameter and its relative tolerance (0.02 = 2 %).
@@ -224,6 +224,8 @@ pub fn run(
             (p, noise)
         })
         .collect();
+    // The base scenario's cycle, already read: samples do not re-read a CSV.
+    let known = KnownCycle::named(cycle_ref, sc.cycle.clone());
     let results: Vec<Option<Result<Summary, ScenarioError>>> = draws
         .par_iter()
         .enumerate()
@@ -243,20 +245,22 @@ pub fn run(
                     )
                 })
                 .collect();
-            let result = sweep::variant(&label, &base_table, base_dir, &sets).and_then(|mut s| {
-                if !noise.is_empty() {
-                    s.cycle = noisy_cycle(&sc.cycle, speed_noise, noise).map_err(|message| {
-                        ScenarioError {
-                            file: label.clone(),
-                            line: None,
-                            column: None,
-                            field: Some("cycle".into()),
-                            message,
-                        }
-                    })?;
-                }
-                sweep::summary_of(&label, &s)
-            });
+            let result =
+                sweep::variant(&label, &base_table, base_dir, &sets, &known).and_then(|mut s| {
+                    if !noise.is_empty() {
+                        s.cycle =
+                            noisy_cycle(&sc.cycle, speed_noise, noise).map_err(|message| {
+                                ScenarioError {
+                                    file: label.clone(),
+                                    line: None,
+                                    column: None,
+                                    field: Some("cycle".into()),
+                                    message,
+                                }
+                            })?;
+                    }
+                    sweep::summary_of(&label, &s)
+                });
             progress.finish_one();
             Some(result)
         })
@@ -430,7 +434,7 @@ mod tests {
             let mut t = resolved_table(&sc, "ece15").unwrap();
             let m = get_path(&t, "vehicle.mass_kg").unwrap().as_float().unwrap();
             set_path(&mut t, "vehicle.mass_kg", toml::Value::Float(m * f)).unwrap();
-            scenario::load_table("<fd>", t, Path::new("."))
+            scenario::load_table("<fd>", t, Path::new("."), &Default::default())
                 .unwrap()
                 .run()
                 .unwrap()

@@ -195,3 +195,52 @@ fn parquet_holds_the_same_table_as_the_csv() {
     }
     std::fs::remove_file(&path).unwrap();
 }
+
+#[test]
+fn a_csv_cycle_is_read_once_for_the_whole_sweep() {
+    let dir = std::env::temp_dir().join(format!("tractive-sweep-csv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("trip.csv");
+    let mut text = String::from("time_s,speed_kmh\n");
+    for t in 0..=60 {
+        text.push_str(&format!("{t},{}\n", (t.min(60 - t) as f64).min(20.0) * 2.0));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let base: toml::Table =
+        toml::from_str("cycle = \"trip.csv\"\n[vehicle]\npreset = \"bench_light_ev\"\n").unwrap();
+    let runs = sweep::plan(
+        &[sweep::parse_set("vehicle.payload_kg=0,50,100").unwrap()],
+        Sampling::Grid,
+        0,
+        0,
+    )
+    .unwrap();
+    let before = sweep::run(&base, &dir, &runs, &Progress::default());
+    // `sweep::run` reads the cycle once into a `KnownCycle` and loads every
+    // run with it: such a load works with the file gone, and gives what a
+    // scenario read from the file gives.
+    let single = tractive_io::load_str(
+        "<one>",
+        "cycle = \"trip.csv\"\n[vehicle]\npreset = \"bench_light_ev\"\npayload_kg = 50\n",
+        &dir,
+        &Default::default(),
+    )
+    .unwrap()
+    .run()
+    .unwrap()
+    .summary;
+    let known = tractive_io::scenario::KnownCycle::of(&base, &dir);
+    std::fs::remove_file(&csv).unwrap();
+    let mut table = base.clone();
+    tractive_io::cases::set_path(&mut table, "vehicle.payload_kg", toml::Value::Float(50.0))
+        .unwrap();
+    let from_known = tractive_io::scenario::load_table("<known>", table, &dir, &known)
+        .unwrap()
+        .run()
+        .unwrap()
+        .summary;
+    assert_eq!(from_known, single);
+    let second = before[1].as_ref().unwrap().as_ref().unwrap();
+    assert_eq!(second, &single);
+    let _ = std::fs::remove_dir_all(&dir);
+}
