@@ -24,6 +24,7 @@ pub mod regen;
 pub mod results;
 pub mod road_load;
 pub mod root;
+pub mod thermal;
 pub mod units;
 pub mod vehicle;
 

@@ -67,6 +67,14 @@ impl MotorLosses {
     /// Electrical minus mechanical power, W (>= 0), at torque `t` (N m) and speed `w` (rad/s).
     #[inline(always)]
     pub fn loss(&self, t: f64, w: f64) -> f64 {
+        self.loss_with_copper(t, w, 1.0)
+    }
+
+    /// [`MotorLosses::loss`] with the copper's resistance scaled by
+    /// `copper` (its temperature factor): the loss polynomial's kc T^2 term.
+    /// Maps and constant efficiencies carry no resistance and are unchanged.
+    #[inline(always)]
+    pub fn loss_with_copper(&self, t: f64, w: f64, copper: f64) -> f64 {
         let p_mech = t * w;
         match self {
             MotorLosses::EfficiencyMap {
@@ -88,7 +96,7 @@ impl MotorLosses {
                     0.0
                 } else {
                     let wa = w.abs();
-                    kc_w_per_nm2 * t * t
+                    kc_w_per_nm2 * copper * t * t
                         + ki_w_per_rad_s * wa
                         + kw_w_per_rad3_s3 * wa * wa * wa
                         + c_w
@@ -197,6 +205,12 @@ impl MotorParams {
     #[inline]
     pub fn electrical_power(&self, t: f64, w: f64) -> f64 {
         t * w + self.losses.loss(t, w)
+    }
+
+    /// [`MotorParams::electrical_power`] with the copper at resistance factor `copper`.
+    #[inline]
+    pub fn electrical_power_with_copper(&self, t: f64, w: f64, copper: f64) -> f64 {
+        t * w + self.losses.loss_with_copper(t, w, copper)
     }
 
     /// DC power drawn by the inverter for a given AC power (negative when generating).

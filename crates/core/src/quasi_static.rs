@@ -15,6 +15,8 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use std::cell::Cell;
+
 use crate::battery::{kind, Pack};
 use crate::check::ParamError;
 use crate::cycle::{Cycle, GradeProfile};
@@ -22,9 +24,12 @@ use crate::driveline::DrivelineFactors;
 use crate::environment::Environment;
 use crate::motor::inverter_dc_power;
 use crate::num::{fmax, fmin};
-use crate::results::{Limit, SimResult, StoredRow, Summary, TimeSeries};
+use crate::results::{
+    Limit, SimResult, StoredRow, Summary, ThermalRow, ThermalSummary, TimeSeries,
+};
 use crate::road_load::RoadLoadCoefficients;
 use crate::root;
+use crate::thermal::{Air, COOLANT, INVERTER, MOTOR};
 use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
 
@@ -108,6 +113,12 @@ struct Plant<'a> {
     road: RoadLoadCoefficients,
     headwind: f64,
     aux_w: f64,
+    /// The machine's copper resistance factor and the share of its torque
+    /// envelope left, from the thermal model's temperatures at the start of
+    /// the step (1 without a thermal model). Cells: they change once per step
+    /// while the rest of the plant stays fixed.
+    copper: Cell<f64>,
+    derate: Cell<f64>,
 }
 
 /// Kinematics of one step.
@@ -194,6 +205,8 @@ impl<'a> Plant<'a> {
             road: v.road_load.coefficients(mass, env.air_density()),
             headwind: env.headwind_mps,
             aux_w: v.aux_power_w(),
+            copper: Cell::new(1.0),
+            derate: Cell::new(1.0),
         }
     }
 
@@ -236,7 +249,7 @@ impl<'a> Plant<'a> {
         let motor = &self.v.motor;
         // Nothing turns and nothing pushes: the inverter idles.
         let p_ac = if w > 0.0 || t != 0.0 {
-            motor.electrical_power(t, w)
+            motor.electrical_power_with_copper(t, w, self.copper.get())
         } else {
             0.0
         };
@@ -258,11 +271,11 @@ impl<'a> Plant<'a> {
         let t = d.motor_torque;
         let motor = &self.v.motor;
         let w = d.motor_speed;
-        let t_max = motor.max_torque(w);
+        let t_max = motor.max_torque(w) * self.derate.get();
         if t > t_max {
             return Err(if w > motor.max_speed_rad_s {
                 Limit::MotorSpeed
-            } else if t_max < motor.peak_torque_nm {
+            } else if t_max < motor.peak_torque_nm * self.derate.get() {
                 Limit::MotorPower
             } else {
                 Limit::MotorTorque
@@ -305,7 +318,8 @@ impl<'a> Plant<'a> {
             let d = self.demand(&Motion::full_step(v0, v1, dt, inv_dt), slope);
             // Torque headroom, negative while feasible; at rest or braking it is
             // all headroom (the power check only matters while motoring).
-            let torque = (d.motor_torque - motor.max_torque(d.motor_speed)) / motor.peak_torque_nm;
+            let t_max = motor.max_torque(d.motor_speed) * self.derate.get();
+            let torque = (d.motor_torque - t_max) / motor.peak_torque_nm;
             if d.motor_torque <= 0.0 {
                 return fmin(torque, -f64::EPSILON);
             }
@@ -368,7 +382,7 @@ impl<'a> Plant<'a> {
     fn regen(&self, d: &Demand, soc: f64, v_avg: f64, dc_floor_w: f64) -> (MotorPoint, Limit) {
         let w = d.motor_speed;
         let request = d.motor_torque * self.v.regen.share(v_avg, soc);
-        let envelope = -self.v.motor.max_regen_torque(w);
+        let envelope = -self.v.motor.max_regen_torque(w) * self.derate.get();
         let (t, mut limit) = if request < envelope {
             (envelope, Limit::RegenMotor)
         } else {
@@ -401,16 +415,26 @@ impl<'a> Plant<'a> {
     }
 
     fn run(&self, cycle: &Cycle, env: &Environment, opts: &SimOptions) -> SimResult {
-        // One copy of the loop per battery model: no model dispatch per step.
+        // One copy of the loop per battery model and per presence of the
+        // thermal model: no dispatch per step, and a run without a thermal
+        // model runs the loop it had before there was one.
         let pack = self.v.battery.pack(env.ambient_temp_k);
-        match pack.kind() {
-            kind::RINT => self.run_k::<{ kind::RINT }>(&pack, cycle, env, opts),
-            kind::THEVENIN => self.run_k::<{ kind::THEVENIN }>(&pack, cycle, env, opts),
-            _ => self.run_k::<{ kind::SHEPHERD }>(&pack, cycle, env, opts),
+        let heat = self.v.thermal.is_some();
+        match (pack.kind(), heat) {
+            (kind::RINT, false) => self.run_k::<{ kind::RINT }, false>(&pack, cycle, env, opts),
+            (kind::RINT, true) => self.run_k::<{ kind::RINT }, true>(&pack, cycle, env, opts),
+            (kind::THEVENIN, false) => {
+                self.run_k::<{ kind::THEVENIN }, false>(&pack, cycle, env, opts)
+            }
+            (kind::THEVENIN, true) => {
+                self.run_k::<{ kind::THEVENIN }, true>(&pack, cycle, env, opts)
+            }
+            (_, false) => self.run_k::<{ kind::SHEPHERD }, false>(&pack, cycle, env, opts),
+            (_, true) => self.run_k::<{ kind::SHEPHERD }, true>(&pack, cycle, env, opts),
         }
     }
 
-    fn run_k<const K: u8>(
+    fn run_k<const K: u8, const HEAT: bool>(
         &self,
         pack_model: &Pack,
         cycle: &Cycle,
@@ -437,6 +461,14 @@ impl<'a> Plant<'a> {
         let mut trace_distance = 0.0;
         let mut acc = Totals::default();
 
+        let thermal = if HEAT { v.thermal.as_ref() } else { None };
+        let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k));
+        let mut th = match (thermal, &heat) {
+            (Some(t), Some(h)) => ThermalTotals::new(t, h),
+            _ => ThermalTotals::default(),
+        };
+        let rho = env.air_density();
+
         let first_ocv = battery.ocv_at(state.soc);
         if let Some(ts) = ts.as_mut() {
             // The initial state: at the first sample's speed, nothing flowing yet.
@@ -450,6 +482,22 @@ impl<'a> Plant<'a> {
             row[20] = state.temperature_k - ZERO_CELSIUS_K;
             row[21] = 100.0 * state.soc;
             ts.push(row);
+            if let Some(h) = &heat {
+                let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
+                let derate = thermal.map_or(1.0, |t| t.derate(h));
+                ts.push_thermal([
+                    c(MOTOR),
+                    c(INVERTER),
+                    c(COOLANT),
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    derate,
+                ]);
+            }
         }
         acc.min_voltage = first_ocv;
 
@@ -465,12 +513,21 @@ impl<'a> Plant<'a> {
             }
 
             let pack = pack_model.now_k::<K>(&mut state, dt);
+            // Temperatures as the step starts set the copper's resistance,
+            // the torque derating and the pump and fan load.
+            let mut aux_w = self.aux_w;
+            if let (Some(t), Some(h)) = (thermal, &heat) {
+                let (copper, derate, load) = t.coupling(h);
+                self.copper.set(copper);
+                self.derate.set(derate);
+                aux_w += load;
+            }
             let mut motion = Motion::full_step(speed, v_target, dt, inv_dt);
             let mut d = self.demand(&motion, slope);
             // The pack's limits, only where a step needs them: the discharge
             // budget when the motor must push, the charge floor when it brakes.
             let dc_budget = if d.motor_torque > 0.0 {
-                fmax(pack_model.discharge_limit(&pack) - self.aux_w, 0.0)
+                fmax(pack_model.discharge_limit(&pack) - aux_w, 0.0)
             } else {
                 f64::INFINITY
             };
@@ -493,7 +550,7 @@ impl<'a> Plant<'a> {
                     (self.motor_point(d.motor_torque, d.motor_speed), 0.0)
                 }
                 None => {
-                    let dc_floor = -(pack_model.charge_limit(&pack) + self.aux_w);
+                    let dc_floor = -(pack_model.charge_limit(&pack) + aux_w);
                     let (p, l) = self.regen(&d, state.soc, motion.v_avg, dc_floor);
                     if l != Limit::None {
                         limit = l;
@@ -517,9 +574,24 @@ impl<'a> Plant<'a> {
             let p_wheel_motor = wheel_torque_motor * d.wheel_speed * share;
             let p_friction = -friction_torque * d.wheel_speed * share;
 
-            let p_bus = p_dc + self.aux_w;
+            let p_bus = p_dc + aux_w;
             let mut op = pack_model.operate_k::<K>(&pack, p_bus);
             pack_model.update_k::<K>(&mut state, &pack, &mut op, dt);
+            let thermal_row = match (thermal, heat.as_mut()) {
+                (Some(t), Some(h)) => Some(th.advance(
+                    t,
+                    h,
+                    [p_elec - p_mech, p_dc - p_elec],
+                    Air {
+                        speed_mps: motion.distance * inv_dt,
+                        temp_k: env.ambient_temp_k,
+                        density: rho,
+                    },
+                    self.derate.get(),
+                    dt,
+                )),
+                _ => None,
+            };
 
             speed = motion.v1;
             distance += motion.distance;
@@ -590,6 +662,9 @@ impl<'a> Plant<'a> {
                     p_friction,
                     limit as u8 as f64,
                 ]);
+                if let Some(row) = thermal_row {
+                    ts.push_thermal(row);
+                }
             }
         }
 
@@ -601,8 +676,11 @@ impl<'a> Plant<'a> {
         // energy (constant acceleration, mean-speed forces), so the sum is the
         // change between the first and the last speed.
         let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
-        // Constant loads over the whole run.
-        let aux_j = self.aux_w * duration;
+        // Constant loads over the whole run, and the pump and fan.
+        let aux_j = self.aux_w * duration + th.pump_j + th.fan_j;
+        if let (Some(t), Some(h)) = (thermal, &heat) {
+            th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
+        }
         let accounted = acc.motor_loss_j
             + acc.inverter_loss_j
             + acc.driveline_loss_j
@@ -641,10 +719,20 @@ impl<'a> Plant<'a> {
             regen_energy_kwh: kwh(acc.regen_j),
             friction_brake_energy_kwh: kwh(acc.friction_j),
             aux_energy_kwh: kwh(aux_j),
-            aux_energy_by_load_kwh: v.aux_loads.iter().fold(Default::default(), |mut m, a| {
-                *m.entry(a.name.clone()).or_insert(0.0) += kwh(a.power_w * duration);
+            aux_energy_by_load_kwh: {
+                let mut m =
+                    v.aux_loads
+                        .iter()
+                        .fold(std::collections::BTreeMap::new(), |mut m, a| {
+                            *m.entry(a.name.clone()).or_insert(0.0) += kwh(a.power_w * duration);
+                            m
+                        });
+                if thermal.is_some() {
+                    m.insert("coolant pump".into(), kwh(th.pump_j));
+                    m.insert("radiator fan".into(), kwh(th.fan_j));
+                }
                 m
-            }),
+            },
             wheel_traction_energy_kwh: kwh(acc.wheel_traction_j),
             wheel_regen_energy_kwh: kwh(acc.wheel_regen_j),
             rolling_resistance_energy_kwh: kwh(acc.rolling_j),
@@ -678,10 +766,121 @@ impl<'a> Plant<'a> {
             time_regen_limited_s: acc.limited_s[Limit::RegenMotor as usize]
                 + acc.limited_s[Limit::RegenBattery as usize],
             battery_saturated_steps: acc.saturated,
+            thermal: heat.map(|h| th.summary(&h)),
         };
         SimResult {
             summary,
             timeseries: ts,
+        }
+    }
+}
+
+/// Running totals of the thermal model (J, K, s).
+#[derive(Debug, Default)]
+struct ThermalTotals {
+    limits_k: [f64; 3],
+    initial_heat_j: f64,
+    max_k: [f64; 3],
+    above_s: [f64; 3],
+    derated_s: f64,
+    generated_j: f64,
+    stored_j: f64,
+    to_ambient_j: f64,
+    radiator_j: f64,
+    pump_j: f64,
+    fan_j: f64,
+}
+
+impl ThermalTotals {
+    fn new(p: &crate::thermal::ThermalParams, s: &crate::thermal::ThermalState) -> Self {
+        let mut limits_k = [0.0; 3];
+        limits_k[MOTOR] = p.motor.max_temp_k;
+        limits_k[INVERTER] = p.inverter.max_temp_k;
+        limits_k[COOLANT] = p.coolant.max_temp_k;
+        ThermalTotals {
+            limits_k,
+            initial_heat_j: p.heat_content_j(s),
+            max_k: s.temp_k,
+            ..Default::default()
+        }
+    }
+
+    /// One step of the thermal model with the step's motor and inverter
+    /// losses `q` (W) in the surrounding `air`; the step's time-series row. Kept out of line: inlined, it made the
+    /// engine's loop spill registers (measured with callgrind).
+    #[inline(never)]
+    fn advance(
+        &mut self,
+        p: &crate::thermal::ThermalParams,
+        s: &mut crate::thermal::ThermalState,
+        q: [f64; 2],
+        air: Air,
+        derate: f64,
+        dt: f64,
+    ) -> ThermalRow {
+        let step = p.step(s, q, air, dt);
+        self.add(s, &step, q[0] + q[1], derate, dt);
+        let c = |i: usize| s.temp_k[i] - ZERO_CELSIUS_K;
+        [
+            c(MOTOR),
+            c(INVERTER),
+            c(COOLANT),
+            q[0],
+            q[1],
+            step.radiator_w,
+            step.to_ambient_w,
+            step.pump_w,
+            step.fan_w,
+            derate,
+        ]
+    }
+
+    #[inline]
+    fn add(
+        &mut self,
+        s: &crate::thermal::ThermalState,
+        step: &crate::thermal::ThermalStep,
+        generated_w: f64,
+        derate: f64,
+        dt: f64,
+    ) {
+        for i in 0..3 {
+            self.max_k[i] = fmax(self.max_k[i], s.temp_k[i]);
+            if s.temp_k[i] > self.limits_k[i] {
+                self.above_s[i] += dt;
+            }
+        }
+        if derate < 1.0 {
+            self.derated_s += dt;
+        }
+        self.generated_j += generated_w * dt;
+        self.to_ambient_j += step.to_ambient_w * dt;
+        self.radiator_j += step.radiator_w * dt;
+        self.pump_j += step.pump_w * dt;
+        self.fan_j += step.fan_w * dt;
+    }
+
+    fn summary(&self, last: &crate::thermal::ThermalState) -> ThermalSummary {
+        let c = |k: f64| k - ZERO_CELSIUS_K;
+        // The maxima start from the initial temperatures (a run that only cools).
+        let max = |i: usize| c(self.max_k[i]);
+        let kwh = |j: f64| j / J_PER_KWH;
+        ThermalSummary {
+            motor_max_temp_c: max(MOTOR),
+            inverter_max_temp_c: max(INVERTER),
+            coolant_max_temp_c: max(COOLANT),
+            motor_final_temp_c: c(last.temp_k[MOTOR]),
+            inverter_final_temp_c: c(last.temp_k[INVERTER]),
+            coolant_final_temp_c: c(last.temp_k[COOLANT]),
+            time_motor_above_limit_s: self.above_s[MOTOR],
+            time_inverter_above_limit_s: self.above_s[INVERTER],
+            time_coolant_above_limit_s: self.above_s[COOLANT],
+            time_derated_s: self.derated_s,
+            heat_generated_kwh: kwh(self.generated_j),
+            heat_stored_kwh: kwh(self.stored_j),
+            heat_to_ambient_kwh: kwh(self.to_ambient_j),
+            radiator_heat_kwh: kwh(self.radiator_j),
+            thermal_balance_residual_kwh: kwh(self.generated_j - self.stored_j - self.to_ambient_j),
         }
     }
 }

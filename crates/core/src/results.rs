@@ -97,6 +97,24 @@ pub const STORED: [&str; 24] = [
 /// A stored row, in the order of [`STORED`].
 pub type StoredRow = [f64; STORED.len()];
 
+/// Columns of the thermal model, recorded beside the others when the vehicle
+/// has one (`vehicle.thermal`); heat flows and loads are means over the step.
+pub const THERMAL_COLUMNS: [&str; 10] = [
+    "motor_temp_c",
+    "inverter_temp_c",
+    "coolant_temp_c",
+    "motor_heat_w",
+    "inverter_heat_w",
+    "radiator_heat_w",
+    "heat_to_ambient_w",
+    "pump_power_w",
+    "fan_power_w",
+    "torque_derate",
+];
+
+/// A thermal row, in the order of [`THERMAL_COLUMNS`].
+pub type ThermalRow = [f64; THERMAL_COLUMNS.len()];
+
 /// The time series. Each step appends one [`StoredRow`] of primary values to
 /// a buffer reserved up front; the columns that are functions of those
 /// (total wheel force and torque, motor speed and mechanical power, motor loss,
@@ -107,6 +125,8 @@ pub type StoredRow = [f64; STORED.len()];
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeSeries {
     rows: Vec<StoredRow>,
+    /// One per row when the vehicle has a thermal model, else empty.
+    thermal: Vec<ThermalRow>,
     wheel_radius_m: f64,
     gear_ratio: f64,
     aux_power_w: f64,
@@ -117,6 +137,7 @@ impl TimeSeries {
     pub fn with_rows(rows: usize, wheel_radius_m: f64, gear_ratio: f64, aux_power_w: f64) -> Self {
         TimeSeries {
             rows: Vec::with_capacity(rows),
+            thermal: Vec::new(),
             wheel_radius_m,
             gear_ratio,
             aux_power_w,
@@ -127,6 +148,20 @@ impl TimeSeries {
     #[inline(always)]
     pub fn push(&mut self, row: StoredRow) {
         self.rows.push(row);
+    }
+
+    /// Append a step's thermal row (after its [`TimeSeries::push`]).
+    #[inline]
+    pub fn push_thermal(&mut self, row: ThermalRow) {
+        if self.thermal.capacity() == 0 {
+            self.thermal.reserve_exact(self.rows.capacity());
+        }
+        self.thermal.push(row);
+    }
+
+    /// The thermal rows, one per row, when the run had a thermal model.
+    pub fn thermal_rows(&self) -> Option<&[ThermalRow]> {
+        (!self.thermal.is_empty()).then_some(self.thermal.as_slice())
     }
 
     pub fn len(&self) -> usize {
@@ -204,9 +239,14 @@ impl TimeSeries {
         COLUMNS.iter().position(|c| *c == name)
     }
 
-    /// A copy of the column with this name, if there is one.
+    /// A copy of the column with this name, if there is one (thermal columns too).
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        Self::index_of(name).map(|c| self.column_at(c))
+        if let Some(c) = Self::index_of(name) {
+            return Some(self.column_at(c));
+        }
+        let c = THERMAL_COLUMNS.iter().position(|n| *n == name)?;
+        self.thermal_rows()
+            .map(|rows| rows.iter().map(|r| r[c]).collect())
     }
 
     /// A copy of column `c` (in the order of [`COLUMNS`]).
@@ -273,6 +313,34 @@ pub struct Summary {
     pub time_regen_limited_s: f64,
     /// Steps where even the auxiliary loads asked for more than the pack can transfer.
     pub battery_saturated_steps: usize,
+    /// Temperatures and heat flows, when the vehicle has a thermal model.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<ThermalSummary>,
+}
+
+/// The thermal model's totals and extremes (energies in kWh).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct ThermalSummary {
+    pub motor_max_temp_c: f64,
+    pub inverter_max_temp_c: f64,
+    pub coolant_max_temp_c: f64,
+    pub motor_final_temp_c: f64,
+    pub inverter_final_temp_c: f64,
+    pub coolant_final_temp_c: f64,
+    /// Time each node spent above its `max_temp_c`.
+    pub time_motor_above_limit_s: f64,
+    pub time_inverter_above_limit_s: f64,
+    pub time_coolant_above_limit_s: f64,
+    /// Time the torque envelope was derated for temperature.
+    pub time_derated_s: f64,
+    /// Motor and inverter losses, all of which become heat in the network.
+    pub heat_generated_kwh: f64,
+    pub heat_stored_kwh: f64,
+    pub heat_to_ambient_kwh: f64,
+    /// Of the heat to ambient, what the radiator rejected.
+    pub radiator_heat_kwh: f64,
+    /// Heat generated minus heat stored and to ambient; zero up to rounding.
+    pub thermal_balance_residual_kwh: f64,
 }
 
 /// A finished run.

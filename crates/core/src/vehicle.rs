@@ -9,6 +9,7 @@ use crate::driveline::Driveline;
 use crate::motor::MotorParams;
 use crate::regen::RegenParams;
 use crate::road_load::RoadLoad;
+use crate::thermal::ThermalParams;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -36,6 +37,9 @@ pub struct VehicleParams {
     /// Named constant electrical loads on the traction bus.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub aux_loads: Vec<AuxLoad>,
+    /// Motor, inverter and coolant-loop temperatures (absent: not modelled).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<ThermalParams>,
 }
 
 /// Inertia of wheels, axles and motor, as an equivalent mass.
@@ -104,6 +108,9 @@ impl VehicleParams {
         self.motor.validate().map_err(|e| e.within("motor"))?;
         self.battery.validate().map_err(|e| e.within("battery"))?;
         self.regen.validate().map_err(|e| e.within("regen"))?;
+        if let Some(t) = &self.thermal {
+            t.validate().map_err(|e| e.within("thermal"))?;
+        }
         for (i, a) in self.aux_loads.iter().enumerate() {
             let at = |e: ParamError| e.within(&format!("aux_loads[{i}]"));
             check::in_range("power_w", a.power_w, 0.0, 100_000.0).map_err(at)?;

@@ -67,3 +67,17 @@ fn udds_battery_model(bencher: divan::Bencher, model: &str) {
     let opts = SimOptions::default();
     bencher.bench(|| simulate(divan::black_box(&v), &env, &c, &opts).unwrap());
 }
+
+/// The seed-002 car with and without its motor / inverter / coolant thermal
+/// model: the budget is < 25 % extra time.
+#[divan::bench(args = ["without", "with"])]
+fn udds_thermal(bencher: divan::Bencher, thermal: &str) {
+    let mut v = preset("seed002_pmsm_car").unwrap();
+    if thermal == "without" {
+        v.thermal = None;
+    }
+    let c = cycles::bundled("udds").unwrap();
+    let env = Default::default();
+    let opts = SimOptions::default();
+    bencher.bench(|| simulate(divan::black_box(&v), &env, &c, &opts).unwrap());
+}

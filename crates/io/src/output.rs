@@ -6,6 +6,7 @@ use std::io::Write as _;
 use std::path::Path;
 
 use tractive_core::motor::{EfficiencyGrid, MotorParams};
+use tractive_core::results::{NCOLS, THERMAL_COLUMNS};
 use tractive_core::units::rad_s_to_rpm;
 use tractive_core::{Summary, TimeSeries};
 
@@ -34,9 +35,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
-/// The time series as CSV text: a header of column names (units in each), one row per sample.
+/// The time series as CSV text: a header of column names (units in each), one
+/// row per sample; the thermal model's columns follow when the run had one.
 pub fn timeseries_csv(ts: &TimeSeries) -> String {
-    table_csv(ts.names(), ts.rows())
+    match ts.thermal_rows() {
+        None => table_csv(ts.names(), ts.rows()),
+        Some(thermal) => {
+            let names: Vec<&str> = ts.names().iter().chain(&THERMAL_COLUMNS).copied().collect();
+            let rows = ts.rows().zip(thermal).map(|(row, th)| {
+                let mut all = [0.0; NCOLS + THERMAL_COLUMNS.len()];
+                all[..NCOLS].copy_from_slice(&row);
+                all[NCOLS..].copy_from_slice(th);
+                all
+            });
+            table_csv(&names, rows)
+        }
+    }
 }
 
 /// Rows of numbers under a header as CSV text.

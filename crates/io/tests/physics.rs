@@ -286,7 +286,11 @@ fn empty_battery_gives_no_traction() {
 /// aux and the Rint quadratic.
 #[test]
 fn constant_speed_matches_hand_computed_road_load() {
-    let v = preset("seed002_pmsm_car");
+    // Without its cooling loop: no pump load, copper at its reference.
+    let v = VehicleParams {
+        thermal: None,
+        ..preset("seed002_pmsm_car")
+    };
     let speed = 25.0; // m/s
     let n = 101;
     let c = Cycle::new("const", (0..n).map(|i| i as f64).collect(), vec![speed; n]).unwrap();
@@ -405,4 +409,138 @@ fn constant_power_discharge_matches_closed_form() {
     let q = 66.2 * 3600.0;
     assert!((r.summary.final_soc - (v.battery.initial_soc - i * 3600.0 / q)).abs() < 1e-12);
     assert!((r.summary.battery_loss_kwh - i * i * rp * 3600.0 / J_PER_KWH).abs() < 1e-12);
+}
+
+/// The cooling loop inside a run: the whole vehicle's energy balance still
+/// closes with the pump and fan drawn from the battery, and every joule of
+/// motor and inverter loss is heat stored or given to the air.
+#[test]
+fn energy_balances_close_with_the_thermal_model() {
+    let v = preset("seed002_pmsm_car");
+    assert!(v.thermal.is_some());
+    for (cycle, ambient_c, initial_c) in [("udds", 20.0, None), ("us06", 35.0, Some(55.0))] {
+        let mut v = v.clone();
+        v.thermal.as_mut().unwrap().initial_temp_k = initial_c.map(|c: f64| c + 273.15);
+        let env = Environment {
+            ambient_temp_k: ambient_c + 273.15,
+            ..Default::default()
+        };
+        let c = cycles::bundled(cycle).unwrap();
+        let r = run(&v, &env, &c);
+        check_invariants(&v, &c, &r);
+        let s = &r.summary;
+        let th = s.thermal.as_ref().unwrap();
+        let kwh = |w: Vec<f64>| w.iter().sum::<f64>() / J_PER_KWH; // 1 s steps
+                                                                   // The heat generated is the motor and inverter losses, as summarised.
+        assert!((th.heat_generated_kwh - s.motor_loss_kwh - s.inverter_loss_kwh).abs() < 1e-12);
+        assert!(th.thermal_balance_residual_kwh.abs() < 1e-9 * th.heat_generated_kwh.max(1e-3));
+        assert!(
+            s.energy_balance_residual_kwh.abs() < 1e-9,
+            "{cycle}: {}",
+            s.energy_balance_residual_kwh
+        );
+        // Pump and fan are aux loads, drawn from the battery, reported per load.
+        let pump = s.aux_energy_by_load_kwh["coolant pump"];
+        let fan = s.aux_energy_by_load_kwh["radiator fan"];
+        assert!((pump - kwh(col(&r, "pump_power_w"))).abs() < 1e-12);
+        assert!((fan - kwh(col(&r, "fan_power_w"))).abs() < 1e-12);
+        assert!((s.aux_energy_kwh - (0.5 * s.duration_s / 3600.0 + pump + fan)).abs() < 1e-12);
+        // Heat flows in the time series sum to the summary's totals.
+        assert!((kwh(col(&r, "heat_to_ambient_w")) - th.heat_to_ambient_kwh).abs() < 1e-9);
+        assert!((kwh(col(&r, "radiator_heat_w")) - th.radiator_heat_kwh).abs() < 1e-9);
+        assert!(col(&r, "motor_temp_c").iter().all(|t| t.is_finite()));
+    }
+}
+
+/// Copper resistance follows the machine's temperature: the first step's
+/// loss at a 100 K hotter machine exceeds the reference loss by exactly
+/// kc T^2 x 0.00393 x 100.
+#[test]
+fn copper_losses_rise_with_the_machine_temperature() {
+    let mut v = preset("seed002_pmsm_car");
+    let c = Cycle::new("const", (0..3).map(f64::from).collect(), vec![20.0; 3]).unwrap();
+    let env = Environment::default();
+    let loss_at = |v: &VehicleParams| col(&run(v, &env, &c), "motor_loss_w")[1];
+    v.thermal.as_mut().unwrap().initial_temp_k = Some(20.0 + 273.15);
+    let cold = loss_at(&v);
+    v.thermal.as_mut().unwrap().initial_temp_k = Some(120.0 + 273.15);
+    let hot = loss_at(&v);
+    let t = col(&run(&v, &env, &c), "motor_torque_nm")[1];
+    let tractive_core::motor::MotorLosses::Polynomial { kc_w_per_nm2, .. } = v.motor.losses else {
+        panic!()
+    };
+    let expected = kc_w_per_nm2 * t * t * tractive_core::thermal::COPPER_ALPHA_PER_K * 100.0;
+    assert!(
+        (hot - cold - expected).abs() < 1e-9 * cold,
+        "{hot} - {cold} vs {expected}"
+    );
+}
+
+/// A machine at its temperature limit keeps only `derate_floor` of its torque
+/// envelope: on US06 it is torque-limited far longer than the cool machine,
+/// falls further behind, and never exceeds the derated torque.
+#[test]
+fn a_hot_machine_is_derated_and_the_run_reports_it() {
+    let mut v = preset("seed002_pmsm_car");
+    let c = cycles::bundled("us06").unwrap();
+    let env = Environment::default();
+    let cool = run(&v, &env, &c).summary;
+    let th = v.thermal.as_mut().unwrap();
+    th.initial_temp_k = Some(th.motor.max_temp_k + 5.0);
+    let hot = run(&v, &env, &c).summary;
+    let h = hot.thermal.as_ref().unwrap();
+    assert!(
+        h.time_derated_s > 0.0 && h.time_motor_above_limit_s > 0.0,
+        "{h:?}"
+    );
+    assert!(
+        hot.time_motor_limited_s > cool.time_motor_limited_s + 10.0,
+        "hot {} s vs cool {} s",
+        hot.time_motor_limited_s,
+        cool.time_motor_limited_s
+    );
+    assert!(hot.max_speed_deficit_kmh > cool.max_speed_deficit_kmh + 1.0);
+    assert_eq!(cool.thermal.as_ref().unwrap().time_derated_s, 0.0);
+    let r = run(&v, &env, &c);
+    let torque = col(&r, "motor_torque_nm");
+    let derate = col(&r, "torque_derate");
+    for k in 1..torque.len() {
+        assert!(
+            torque[k] <= v.motor.peak_torque_nm * derate[k] + 1e-6,
+            "step {k}: {} N m",
+            torque[k]
+        );
+    }
+}
+
+/// Seed 002's cooling result (section 3.13, figures 23-24), from the bundled
+/// hot-day scenario: at 27 C the coolant stays below its 60 C limit, and the
+/// motor warms while it delivers power and cools while it does not.
+#[test]
+fn seed002_hot_day_coolant_below_60_c_and_motor_heating_follows_power() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenarios/seed002_hot_day.toml");
+    let sc = tractive_io::load_file(&path, &Default::default()).unwrap();
+    assert!((sc.environment.ambient_temp_k - 300.15).abs() < 1e-9);
+    let r = sc.run().unwrap();
+    let th = r.summary.thermal.as_ref().unwrap();
+    assert!(
+        th.coolant_max_temp_c < 60.0 && th.time_coolant_above_limit_s == 0.0,
+        "{th:?}"
+    );
+    assert!(
+        th.radiator_heat_kwh > 0.0,
+        "the thermostat opens and the radiator works"
+    );
+    let power = col(&r, "motor_mech_power_w");
+    let temp = col(&r, "motor_temp_c");
+    let rise = |keep: &dyn Fn(f64) -> bool| {
+        let (sum, n) = (1..temp.len())
+            .filter(|&k| keep(power[k]))
+            .fold((0.0, 0), |(s, n), k| (s + temp[k] - temp[k - 1], n + 1));
+        sum / n as f64
+    };
+    let driving = rise(&|p| p > 15e3);
+    let idle = rise(&|p| p.abs() < 1.0);
+    assert!(driving > 0.0 && idle < 0.0, "{driving} K/s vs {idle} K/s");
 }

@@ -159,6 +159,57 @@ pub fn figures(run: &RunData) -> Vec<Figure> {
         ],
     ));
 
+    // Thermal model (when the vehicle has one): temperatures against the
+    // motor's output power (seed 002's figures 23-24), heat flows, loads.
+    let named = |pairs: &[(&str, &str, f64)], style: Style| -> Vec<Series> {
+        pairs
+            .iter()
+            .filter_map(|(col, label, f)| get(col, *f).map(|y| line(label, y, style)))
+            .collect()
+    };
+    let mut loads = named(&[("pump_power_w", "pump", 1.0)], Style::Line);
+    loads.extend(named(
+        &[("fan_power_w", "radiator fan", 1.0)],
+        Style::Dashed,
+    ));
+    out.extend(time_figure(
+        "thermal",
+        "Temperatures",
+        vec![
+            panel(
+                "temperature (°C)",
+                named(
+                    &[
+                        ("motor_temp_c", "motor", 1.0),
+                        ("inverter_temp_c", "inverter", 1.0),
+                        ("coolant_temp_c", "coolant", 1.0),
+                    ],
+                    Style::Line,
+                ),
+            ),
+            panel(
+                "motor output power (kW)",
+                if run.columns.contains_key("motor_temp_c") {
+                    one("motor_mech_power_w", 1e-3)
+                } else {
+                    Vec::new()
+                },
+            ),
+            panel(
+                "heat (kW)",
+                named(
+                    &[
+                        ("motor_heat_w", "motor losses", 1e-3),
+                        ("inverter_heat_w", "inverter losses", 1e-3),
+                        ("radiator_heat_w", "rejected by the radiator", 1e-3),
+                    ],
+                    Style::Line,
+                ),
+            ),
+            panel("pump and fan power (W)", loads),
+        ],
+    ));
+
     out.extend(operating_points(run));
     out.extend(energy_flow(run));
     out
@@ -357,6 +408,26 @@ mod tests {
         assert!(flow.rows[0].0.contains("1.000 kWh"));
         assert!(flow.rows[1].0.contains("regenerated: 0.200 kWh"));
         assert_eq!(flow.value_label, "energy (kWh)");
+    }
+
+    #[test]
+    fn thermal_figure_only_with_thermal_columns() {
+        let mut run = sample();
+        assert!(!figures(&run).iter().any(|f| f.name == "thermal"));
+        for col in [
+            "motor_temp_c",
+            "inverter_temp_c",
+            "coolant_temp_c",
+            "motor_mech_power_w",
+        ] {
+            run.columns.insert(col.into(), vec![20.0; 5]);
+        }
+        let figs = figures(&run);
+        let thermal = figs.iter().find(|f| f.name == "thermal").unwrap();
+        let p = panels(thermal);
+        assert_eq!(p[0].y_label, "temperature (°C)");
+        assert_eq!(p[0].series.len(), 3);
+        assert_eq!(p[1].y_label, "motor output power (kW)");
     }
 
     #[test]
