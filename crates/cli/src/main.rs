@@ -108,6 +108,18 @@ enum Command {
         /// The test ends when the speed falls more than this below the trace, km/h.
         #[arg(long, default_value_t = 3.2)]
         trace_miss_kmh: f64,
+        /// Repeat the test at each of these ambient temperatures, C
+        /// (e.g. -10,0,10,20,30,40), in parallel, and print one row each.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_hyphen_values = true,
+            value_name = "C,..."
+        )]
+        ambient_c: Vec<f64>,
+        /// With --ambient-c: also write the table as CSV to FILE.
+        #[arg(long, value_name = "FILE", requires = "ambient_c")]
+        out: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -316,6 +328,121 @@ fn scenario_text(path: Option<&std::path::Path>) -> Result<(String, String, Path
             PathBuf::from("."),
         )),
     }
+}
+
+/// `tractive range --ambient-c ...`: the range test at each ambient
+/// temperature (run in parallel), as a table, JSON or CSV.
+fn range_by_ambient(
+    out: &mut String,
+    sc: &tractive_io::Scenario,
+    (parts, what, trace_miss_kmh): (&[&tractive_core::Cycle], &str, f64),
+    ambient_c: &[f64],
+    out_file: Option<PathBuf>,
+    json: bool,
+) -> Result<(), String> {
+    use rayon::prelude::*;
+    for &c in ambient_c {
+        if !(-60.0..=70.0).contains(&c) {
+            return Err(format!(
+                "--ambient-c {c} is out of range; allowed -60 to 70"
+            ));
+        }
+    }
+    let rows: Vec<(f64, tractive_core::range::RangeResult)> = ambient_c
+        .par_iter()
+        .map(|&c| {
+            let env = tractive_core::Environment {
+                ambient_temp_k: c + tractive_core::units::ZERO_CELSIUS_K,
+                ..sc.environment.clone()
+            };
+            tractive_core::range::range_test(&sc.vehicle, &env, parts, trace_miss_kmh, &sc.options)
+                .map(|r| (c, r))
+                .map_err(|e| format!("at {c} C: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let reference = rows
+        .iter()
+        .find(|(c, _)| *c == 20.0)
+        .map(|(_, r)| r.range_km);
+    let change = |km: f64| reference.map_or(f64::NAN, |r| 100.0 * (km / r - 1.0));
+    let hvac_share = |r: &tractive_core::range::RangeResult| {
+        if r.energy_used_kwh > 0.0 {
+            100.0 * r.hvac_energy_kwh / r.energy_used_kwh
+        } else {
+            0.0
+        }
+    };
+    if let Some(path) = &out_file {
+        let csv = output::table_csv(
+            &[
+                "ambient_c",
+                "range_km",
+                "consumption_wh_per_km",
+                "energy_used_kwh",
+                "hvac_energy_kwh",
+                "hvac_share_pct",
+                "range_change_vs_20c_pct",
+            ],
+            rows.iter().map(|(c, r)| {
+                [
+                    *c,
+                    r.range_km,
+                    r.consumption_wh_per_km,
+                    r.energy_used_kwh,
+                    r.hvac_energy_kwh,
+                    hvac_share(r),
+                    change(r.range_km),
+                ]
+            }),
+        );
+        output::write_atomic(path, csv.as_bytes())
+            .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    }
+    if json {
+        let list: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(c, r)| serde_json::json!({ "ambient_c": c, "range": r }))
+            .collect();
+        out.push_str(&(serde_json::to_string_pretty(&list).map_err(|e| e.to_string())? + "\n"));
+        return Ok(());
+    }
+    say!(
+        out,
+        "{} range on {what} by ambient temperature{}",
+        sc.vehicle.name,
+        if sc.vehicle.cabin.is_some() {
+            ", cabin held at its set-point"
+        } else {
+            " (no cabin model: no HVAC load)"
+        }
+    );
+    say!(
+        out,
+        "{:>10} {:>10} {:>8} {:>10} {:>10} {:>10}  ended",
+        "ambient_C",
+        "range_km",
+        "Wh/km",
+        "hvac_kWh",
+        "hvac_%",
+        "vs_20C_%"
+    );
+    for (c, r) in &rows {
+        say!(
+            out,
+            "{:>10.1} {:>10.1} {:>8.1} {:>10.2} {:>10.1} {:>10}  {:?}",
+            c,
+            r.range_km,
+            r.consumption_wh_per_km,
+            r.hvac_energy_kwh,
+            hvac_share(r),
+            reference.map_or("-".to_string(), |_| format!("{:+.1}", change(r.range_km))),
+            r.end
+        );
+    }
+    if let Some(path) = &out_file {
+        say!(out, "wrote {}", path.display());
+    }
+    Ok(())
 }
 
 /// One line per file written.
@@ -561,6 +688,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             cycle,
             sequence,
             trace_miss_kmh,
+            ambient_c,
+            out: out_file,
             json,
         } => {
             if !(trace_miss_kmh > 0.0 && trace_miss_kmh <= 100.0) {
@@ -575,6 +704,11 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 None => vec![sc.cycle.clone()],
             };
             let parts: Vec<&tractive_core::Cycle> = cycles.iter().collect();
+            if !ambient_c.is_empty() {
+                let what = sequence.unwrap_or_else(|| sc.cycle.name.clone());
+                let test = (parts.as_slice(), what.as_str(), trace_miss_kmh);
+                return range_by_ambient(out, &sc, test, &ambient_c, out_file, json);
+            }
             let r = tractive_core::range::range_test(
                 &sc.vehicle,
                 &sc.environment,

@@ -663,3 +663,49 @@ fn plot_explains_what_it_cannot_draw() {
     assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"));
 }
+
+#[test]
+fn range_by_ambient_temperature_is_one_command() {
+    let dir = temp_dir("range-ambient");
+    let csv = dir.join("rva.csv");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/scenarios/tesla_cabin.toml"
+    );
+    let o = tractive(&[
+        "range",
+        scenario,
+        "--ambient-c",
+        "-10,20,40",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("by ambient temperature, cabin held at its set-point"),
+        "{out}"
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3);
+    assert_eq!(
+        text.lines().next().unwrap().split(',').nth(1),
+        Some("range_km")
+    );
+    // Heating in the cold and A/C in the heat both cost range against 20 C.
+    let (cold, mild, hot) = (rows[0][1], rows[1][1], rows[2][1]);
+    assert!(cold < hot && hot < mild, "{cold} {mild} {hot}");
+    assert_eq!(rows[1][6], 0.0);
+    let o = tractive(&["range", "--ambient-c", "-80"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--ambient-c -80 is out of range"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -35,6 +35,9 @@ pub struct Environment {
     /// A constant road grade in percent that replaces the cycle's own grade.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grade_pct: Option<f64>,
+    /// Sunlight on the vehicle, W/m^2 (the cabin's solar load). Default 0.
+    #[serde(default)]
+    pub solar_irradiance_w_m2: f64,
 }
 
 fn default_temp_k() -> f64 {
@@ -50,6 +53,7 @@ impl Default for Environment {
             air_density_kg_m3: None,
             headwind_mps: 0.0,
             grade_pct: None,
+            solar_irradiance_w_m2: 0.0,
         }
     }
 }
@@ -78,6 +82,12 @@ impl Environment {
             check::in_range("pressure_pa", p, 30_000.0, 120_000.0)?;
         }
         check::in_range("altitude_m", self.altitude_m, -500.0, 9_000.0)?;
+        check::in_range(
+            "solar_irradiance_w_m2",
+            self.solar_irradiance_w_m2,
+            0.0,
+            1400.0,
+        )?;
         if let Some(rho) = self.air_density_kg_m3 {
             check::in_range("air_density_kg_m3", rho, 0.3, 2.0)?;
         }

@@ -10,6 +10,7 @@
 //! quasi-static engine. Alternatives are serde-tagged enums dispatched by `match`.
 
 pub mod battery;
+pub mod cabin;
 pub mod check;
 pub mod cycle;
 pub mod driveline;

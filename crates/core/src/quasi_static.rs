@@ -25,7 +25,8 @@ use crate::environment::Environment;
 use crate::motor::inverter_dc_power;
 use crate::num::{fmax, fmin};
 use crate::results::{
-    Limit, SimResult, StoredRow, Summary, ThermalRow, ThermalSummary, TimeSeries,
+    Limit, SimResult, StoredRow, Summary, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS,
+    THERMAL_COLUMNS,
 };
 use crate::road_load::RoadLoadCoefficients;
 use crate::root;
@@ -452,9 +453,18 @@ impl<'a> Plant<'a> {
         let mut last_grade = 0.0;
         let mut slope = Slope::of(0.0);
 
-        let mut ts = opts
-            .record_timeseries
-            .then(|| TimeSeries::with_rows(n, self.radius, self.ratio, self.aux_w));
+        // Columns of the optional models, in the order their values are pushed.
+        let mut extra_columns = Vec::new();
+        if HEAT && v.thermal.is_some() {
+            extra_columns.extend(THERMAL_COLUMNS);
+        }
+        if v.cabin.is_some() {
+            extra_columns.extend(CABIN_COLUMNS);
+        }
+        let mut ts = opts.record_timeseries.then(|| {
+            TimeSeries::with_rows(n, self.radius, self.ratio, self.aux_w)
+                .with_extra_columns(extra_columns)
+        });
         let mut state = battery.initial_state(env.ambient_temp_k);
         let mut speed = trace[0];
         let mut distance = 0.0;
@@ -468,6 +478,9 @@ impl<'a> Plant<'a> {
             _ => ThermalTotals::default(),
         };
         let rho = env.air_density();
+        let cabin = v.cabin.as_ref();
+        let mut cabin_state = cabin.map(|c| c.initial_state(env.ambient_temp_k));
+        let (mut heating_j, mut cooling_j) = (0.0, 0.0);
 
         let first_ocv = battery.ocv_at(state.soc);
         if let Some(ts) = ts.as_mut() {
@@ -485,7 +498,7 @@ impl<'a> Plant<'a> {
             if let Some(h) = &heat {
                 let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
                 let derate = thermal.map_or(1.0, |t| t.derate(h));
-                ts.push_thermal([
+                ts.push_extra(&[
                     c(MOTOR),
                     c(INVERTER),
                     c(COOLANT),
@@ -497,6 +510,9 @@ impl<'a> Plant<'a> {
                     0.0,
                     derate,
                 ]);
+            }
+            if let Some(c) = &cabin_state {
+                ts.push_extra(&[c.temp_k - ZERO_CELSIUS_K, 0.0, 0.0]);
             }
         }
         acc.min_voltage = first_ocv;
@@ -522,6 +538,17 @@ impl<'a> Plant<'a> {
                 self.derate.set(derate);
                 aux_w += load;
             }
+            // The cabin's HVAC depends on temperatures only, not on the drive.
+            let cabin_step = match (cabin, cabin_state.as_mut()) {
+                (Some(c), Some(s)) => {
+                    let st = c.step(s, env.ambient_temp_k, env.solar_irradiance_w_m2, dt);
+                    aux_w += st.heating_w + st.cooling_w;
+                    heating_j += st.heating_w * dt;
+                    cooling_j += st.cooling_w * dt;
+                    Some((s.temp_k, st))
+                }
+                _ => None,
+            };
             let mut motion = Motion::full_step(speed, v_target, dt, inv_dt);
             let mut d = self.demand(&motion, slope);
             // The pack's limits, only where a step needs them: the discharge
@@ -663,7 +690,10 @@ impl<'a> Plant<'a> {
                     limit as u8 as f64,
                 ]);
                 if let Some(row) = thermal_row {
-                    ts.push_thermal(row);
+                    ts.push_extra(&row);
+                }
+                if let Some((t, st)) = cabin_step {
+                    ts.push_extra(&[t - ZERO_CELSIUS_K, st.heating_w, st.cooling_w]);
                 }
             }
         }
@@ -677,7 +707,7 @@ impl<'a> Plant<'a> {
         // change between the first and the last speed.
         let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
         // Constant loads over the whole run, and the pump and fan.
-        let aux_j = self.aux_w * duration + th.pump_j + th.fan_j;
+        let aux_j = self.aux_w * duration + th.pump_j + th.fan_j + heating_j + cooling_j;
         if let (Some(t), Some(h)) = (thermal, &heat) {
             th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
         }
@@ -730,6 +760,10 @@ impl<'a> Plant<'a> {
                 if thermal.is_some() {
                     m.insert("coolant pump".into(), kwh(th.pump_j));
                     m.insert("radiator fan".into(), kwh(th.fan_j));
+                }
+                if cabin.is_some() {
+                    m.insert("cabin heating".into(), kwh(heating_j));
+                    m.insert("cabin cooling".into(), kwh(cooling_j));
                 }
                 m
             },

@@ -31,6 +31,8 @@ pub struct RangeResult {
     pub cycle: String,
     pub initial_soc: f64,
     pub final_soc: f64,
+    /// Cabin heating and cooling energy up to the end, kWh (0 without a cabin model).
+    pub hvac_energy_kwh: f64,
 }
 
 /// Run `sequence` again and again from SOC = `soc_max` (the options' time
@@ -95,7 +97,7 @@ pub fn range_test(
             }
         }
         match end {
-            Some((_, kind, distance_m, t, soc_pct)) => {
+            Some((end_k, kind, distance_m, t, soc_pct)) => {
                 // Which repetition and which cycle of the sequence.
                 let rep_len = long.duration_s() / reps as f64;
                 let repetition = (t / rep_len).floor() as usize + 1;
@@ -110,7 +112,16 @@ pub fn range_test(
                     }
                 }
                 let range_km = distance_m / 1000.0;
+                let hvac_energy_kwh = ["hvac_heating_power_w", "hvac_cooling_power_w"]
+                    .iter()
+                    .filter_map(|c| ts.column(c))
+                    .map(|p| {
+                        let t = ts.column_at(0);
+                        (1..=end_k).map(|i| p[i] * (t[i] - t[i - 1])).sum::<f64>() / 3.6e6
+                    })
+                    .sum();
                 return Ok(RangeResult {
+                    hvac_energy_kwh,
                     range_km,
                     end: kind,
                     duration_s: t,
@@ -139,6 +150,10 @@ pub fn range_test(
                     cycle: sequence.last().map(|c| c.name.clone()).unwrap_or_default(),
                     initial_soc: s.initial_soc,
                     final_soc: s.final_soc,
+                    hvac_energy_kwh: ["cabin heating", "cabin cooling"]
+                        .iter()
+                        .filter_map(|k| s.aux_energy_by_load_kwh.get(*k))
+                        .sum(),
                 });
             }
             None => reps = (reps * 2).min(5000),

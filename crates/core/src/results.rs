@@ -115,6 +115,14 @@ pub const THERMAL_COLUMNS: [&str; 10] = [
 /// A thermal row, in the order of [`THERMAL_COLUMNS`].
 pub type ThermalRow = [f64; THERMAL_COLUMNS.len()];
 
+/// Columns of the cabin model (`vehicle.cabin`): its temperature and the
+/// HVAC's electrical power, means over the step.
+pub const CABIN_COLUMNS: [&str; 3] = [
+    "cabin_temp_c",
+    "hvac_heating_power_w",
+    "hvac_cooling_power_w",
+];
+
 /// The time series. Each step appends one [`StoredRow`] of primary values to
 /// a buffer reserved up front; the columns that are functions of those
 /// (total wheel force and torque, motor speed and mechanical power, motor loss,
@@ -125,8 +133,10 @@ pub type ThermalRow = [f64; THERMAL_COLUMNS.len()];
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeSeries {
     rows: Vec<StoredRow>,
-    /// One per row when the vehicle has a thermal model, else empty.
-    thermal: Vec<ThermalRow>,
+    /// Columns of the optional models the vehicle has (thermal, cabin), in
+    /// order, and their values row by row (`extra_names.len()` per row).
+    extra_names: Vec<&'static str>,
+    extra: Vec<f64>,
     wheel_radius_m: f64,
     gear_ratio: f64,
     aux_power_w: f64,
@@ -137,7 +147,8 @@ impl TimeSeries {
     pub fn with_rows(rows: usize, wheel_radius_m: f64, gear_ratio: f64, aux_power_w: f64) -> Self {
         TimeSeries {
             rows: Vec::with_capacity(rows),
-            thermal: Vec::new(),
+            extra_names: Vec::new(),
+            extra: Vec::new(),
             wheel_radius_m,
             gear_ratio,
             aux_power_w,
@@ -150,18 +161,29 @@ impl TimeSeries {
         self.rows.push(row);
     }
 
-    /// Append a step's thermal row (after its [`TimeSeries::push`]).
-    #[inline]
-    pub fn push_thermal(&mut self, row: ThermalRow) {
-        if self.thermal.capacity() == 0 {
-            self.thermal.reserve_exact(self.rows.capacity());
-        }
-        self.thermal.push(row);
+    /// Declare the optional models' columns, before the first row.
+    pub fn with_extra_columns(mut self, names: Vec<&'static str>) -> Self {
+        self.extra.reserve_exact(self.rows.capacity() * names.len());
+        self.extra_names = names;
+        self
     }
 
-    /// The thermal rows, one per row, when the run had a thermal model.
-    pub fn thermal_rows(&self) -> Option<&[ThermalRow]> {
-        (!self.thermal.is_empty()).then_some(self.thermal.as_slice())
+    /// Append values of the extra columns for the row just pushed (each
+    /// model its own part, in the declared order).
+    #[inline]
+    pub fn push_extra(&mut self, values: &[f64]) {
+        self.extra.extend_from_slice(values);
+    }
+
+    /// Names of the extra columns (empty when the vehicle has no optional models).
+    pub fn extra_names(&self) -> &[&'static str] {
+        &self.extra_names
+    }
+
+    /// Row `k`'s extra values.
+    pub fn extra_row(&self, k: usize) -> &[f64] {
+        let w = self.extra_names.len();
+        &self.extra[k * w..(k + 1) * w]
     }
 
     pub fn len(&self) -> usize {
@@ -239,14 +261,13 @@ impl TimeSeries {
         COLUMNS.iter().position(|c| *c == name)
     }
 
-    /// A copy of the column with this name, if there is one (thermal columns too).
+    /// A copy of the column with this name, if there is one (extra columns too).
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         if let Some(c) = Self::index_of(name) {
             return Some(self.column_at(c));
         }
-        let c = THERMAL_COLUMNS.iter().position(|n| *n == name)?;
-        self.thermal_rows()
-            .map(|rows| rows.iter().map(|r| r[c]).collect())
+        let c = self.extra_names.iter().position(|n| *n == name)?;
+        Some((0..self.rows.len()).map(|k| self.extra_row(k)[c]).collect())
     }
 
     /// A copy of column `c` (in the order of [`COLUMNS`]).

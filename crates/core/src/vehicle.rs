@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::battery::BatteryParams;
+use crate::cabin::CabinParams;
 use crate::check::{self, Checked, ParamError};
 use crate::driveline::Driveline;
 use crate::motor::MotorParams;
@@ -40,6 +41,9 @@ pub struct VehicleParams {
     /// Motor, inverter and coolant-loop temperatures (absent: not modelled).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thermal: Option<ThermalParams>,
+    /// Cabin and HVAC (absent: no cabin loads).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cabin: Option<CabinParams>,
 }
 
 /// Inertia of wheels, axles and motor, as an equivalent mass.
@@ -110,6 +114,9 @@ impl VehicleParams {
         self.regen.validate().map_err(|e| e.within("regen"))?;
         if let Some(t) = &self.thermal {
             t.validate().map_err(|e| e.within("thermal"))?;
+        }
+        if let Some(c) = &self.cabin {
+            c.validate().map_err(|e| e.within("cabin"))?;
         }
         for (i, a) in self.aux_loads.iter().enumerate() {
             let at = |e: ParamError| e.within(&format!("aux_loads[{i}]"));

@@ -6,7 +6,6 @@ use std::io::Write as _;
 use std::path::Path;
 
 use tractive_core::motor::{EfficiencyGrid, MotorParams};
-use tractive_core::results::{NCOLS, THERMAL_COLUMNS};
 use tractive_core::units::rad_s_to_rpm;
 use tractive_core::{Summary, TimeSeries};
 
@@ -38,32 +37,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// The time series as CSV text: a header of column names (units in each), one
 /// row per sample; the thermal model's columns follow when the run had one.
 pub fn timeseries_csv(ts: &TimeSeries) -> String {
-    match ts.thermal_rows() {
-        None => table_csv(ts.names(), ts.rows()),
-        Some(thermal) => {
-            let names: Vec<&str> = ts.names().iter().chain(&THERMAL_COLUMNS).copied().collect();
-            let rows = ts.rows().zip(thermal).map(|(row, th)| {
-                let mut all = [0.0; NCOLS + THERMAL_COLUMNS.len()];
-                all[..NCOLS].copy_from_slice(&row);
-                all[NCOLS..].copy_from_slice(th);
-                all
-            });
-            table_csv(&names, rows)
-        }
+    if ts.extra_names().is_empty() {
+        return table_csv(ts.names(), ts.rows());
     }
+    let names: Vec<&str> = ts.names().iter().chain(ts.extra_names()).copied().collect();
+    let rows = ts.rows().enumerate().map(|(k, row)| {
+        let mut all = row.to_vec();
+        all.extend_from_slice(ts.extra_row(k));
+        all
+    });
+    table_csv(&names, rows)
 }
 
 /// Rows of numbers under a header as CSV text.
-pub fn table_csv<const N: usize>(
+pub fn table_csv<R: AsRef<[f64]>>(
     names: &[&str],
-    rows: impl ExactSizeIterator<Item = [f64; N]>,
+    rows: impl ExactSizeIterator<Item = R>,
 ) -> String {
     let mut out = String::with_capacity(rows.len() * names.len() * 10);
     out.push_str(&names.join(","));
     out.push('\n');
     let mut floats = ryu::Buffer::new();
     for row in rows {
-        for (c, &v) in row.iter().enumerate() {
+        for (c, &v) in row.as_ref().iter().enumerate() {
             if c > 0 {
                 out.push(',');
             }

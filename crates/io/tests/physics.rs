@@ -544,3 +544,39 @@ fn seed002_hot_day_coolant_below_60_c_and_motor_heating_follows_power() {
     let idle = rise(&|p| p.abs() < 1.0);
     assert!(driving > 0.0 && idle < 0.0, "{driving} K/s vs {idle} K/s");
 }
+
+/// The cabin inside a run: its HVAC power is an aux load (in the energy
+/// balance, by name), and with the HVAC able to, the cabin sits at its set-point.
+#[test]
+fn cabin_hvac_is_drawn_from_the_battery_and_holds_the_set_point() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenarios/tesla_cabin.toml");
+    let mut sc = tractive_io::load_file(&path, &Default::default()).unwrap();
+    let base = sc.run().unwrap().summary;
+    for (ambient_c, sun) in [(-10.0, 0.0), (35.0, 800.0)] {
+        sc.environment.ambient_temp_k = ambient_c + 273.15;
+        sc.environment.solar_irradiance_w_m2 = sun;
+        let r = sc.run().unwrap();
+        check_invariants(&sc.vehicle, &sc.cycle, &r);
+        let s = &r.summary;
+        assert!(s.energy_balance_residual_kwh.abs() < 1e-9);
+        let kwh = |c: &str| col(&r, c).iter().sum::<f64>() / J_PER_KWH; // 1 s steps
+        let heating = s.aux_energy_by_load_kwh["cabin heating"];
+        let cooling = s.aux_energy_by_load_kwh["cabin cooling"];
+        assert!((heating - kwh("hvac_heating_power_w")).abs() < 1e-12);
+        assert!((cooling - kwh("hvac_cooling_power_w")).abs() < 1e-12);
+        if ambient_c < 0.0 {
+            assert!(heating > 1.0 && cooling == 0.0, "{heating} {cooling}");
+        } else {
+            assert!(cooling > 0.1 && heating == 0.0, "{heating} {cooling}");
+        }
+        assert!(s.energy_wh_per_km > base.energy_wh_per_km);
+        // After the warm-up or cool-down the cabin is held at 21 C.
+        let cabin = col(&r, "cabin_temp_c");
+        assert!(
+            (cabin[cabin.len() - 1] - 21.0).abs() < 1e-6,
+            "{}",
+            cabin[cabin.len() - 1]
+        );
+    }
+}

@@ -210,6 +210,24 @@ pub fn figures(run: &RunData) -> Vec<Figure> {
         ],
     ));
 
+    // Cabin (when the vehicle has one): temperature and HVAC power.
+    let mut hvac = named(&[("hvac_heating_power_w", "heating", 1e-3)], Style::Line);
+    hvac.extend(named(
+        &[("hvac_cooling_power_w", "cooling", 1e-3)],
+        Style::Dashed,
+    ));
+    out.extend(time_figure(
+        "cabin",
+        "Cabin",
+        vec![
+            panel(
+                "cabin temperature (°C)",
+                named(&[("cabin_temp_c", "", 1.0)], Style::Line),
+            ),
+            panel("HVAC electrical power (kW)", hvac),
+        ],
+    ));
+
     out.extend(operating_points(run));
     out.extend(energy_flow(run));
     out
