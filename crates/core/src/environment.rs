@@ -38,6 +38,9 @@ pub struct Environment {
     /// Sunlight on the vehicle, W/m^2 (the cabin's solar load). Default 0.
     #[serde(default)]
     pub solar_irradiance_w_m2: f64,
+    /// Driving at night (switches on loads with `at_night`). Default false.
+    #[serde(default)]
+    pub night: bool,
 }
 
 fn default_temp_k() -> f64 {
@@ -54,6 +57,7 @@ impl Default for Environment {
             headwind_mps: 0.0,
             grade_pct: None,
             solar_irradiance_w_m2: 0.0,
+            night: false,
         }
     }
 }

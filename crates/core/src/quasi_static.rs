@@ -205,7 +205,7 @@ impl<'a> Plant<'a> {
             ratio: v.driveline.gear_ratio,
             road: v.road_load.coefficients(mass, env.air_density()),
             headwind: env.headwind_mps,
-            aux_w: v.aux_power_w(),
+            aux_w: v.active_aux_power_w(env),
             copper: Cell::new(1.0),
             derate: Cell::new(1.0),
         }
@@ -462,8 +462,7 @@ impl<'a> Plant<'a> {
             extra_columns.extend(CABIN_COLUMNS);
         }
         let mut ts = opts.record_timeseries.then(|| {
-            TimeSeries::with_rows(n, self.radius, self.ratio, self.aux_w)
-                .with_extra_columns(extra_columns)
+            TimeSeries::with_rows(n, self.radius, self.ratio).with_extra_columns(extra_columns)
         });
         let mut state = battery.initial_state(env.ambient_temp_k);
         let mut speed = trace[0];
@@ -478,6 +477,17 @@ impl<'a> Plant<'a> {
             _ => ThermalTotals::default(),
         };
         let rho = env.air_density();
+        // Scheduled loads (switched on in this environment): energy per load
+        // (0 for the others) and a lookup cursor each.
+        let scheduled: Vec<(usize, &crate::vehicle::AuxSchedule)> = v
+            .aux_loads
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.active(env))
+            .filter_map(|(i, a)| a.schedule.as_ref().map(|s| (i, s)))
+            .collect();
+        let mut scheduled_j = vec![0.0; v.aux_loads.len()];
+        let mut cursors = vec![0usize; scheduled.len()];
         let cabin = v.cabin.as_ref();
         let mut cabin_state = cabin.map(|c| c.initial_state(env.ambient_temp_k));
         let (mut heating_j, mut cooling_j) = (0.0, 0.0);
@@ -537,6 +547,11 @@ impl<'a> Plant<'a> {
                 self.copper.set(copper);
                 self.derate.set(derate);
                 aux_w += load;
+            }
+            for ((i, s), cursor) in scheduled.iter().zip(cursors.iter_mut()) {
+                let p = s.mean_power(time[k - 1], time[k], cursor);
+                aux_w += p;
+                scheduled_j[*i] += p * dt;
             }
             // The cabin's HVAC depends on temperatures only, not on the drive.
             let cabin_step = match (cabin, cabin_state.as_mut()) {
@@ -707,7 +722,12 @@ impl<'a> Plant<'a> {
         // change between the first and the last speed.
         let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
         // Constant loads over the whole run, and the pump and fan.
-        let aux_j = self.aux_w * duration + th.pump_j + th.fan_j + heating_j + cooling_j;
+        let aux_j = self.aux_w * duration
+            + th.pump_j
+            + th.fan_j
+            + heating_j
+            + cooling_j
+            + scheduled_j.iter().sum::<f64>();
         if let (Some(t), Some(h)) = (thermal, &heat) {
             th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
         }
@@ -750,13 +770,15 @@ impl<'a> Plant<'a> {
             friction_brake_energy_kwh: kwh(acc.friction_j),
             aux_energy_kwh: kwh(aux_j),
             aux_energy_by_load_kwh: {
-                let mut m =
-                    v.aux_loads
-                        .iter()
-                        .fold(std::collections::BTreeMap::new(), |mut m, a| {
-                            *m.entry(a.name.clone()).or_insert(0.0) += kwh(a.power_w * duration);
-                            m
-                        });
+                let mut m = std::collections::BTreeMap::new();
+                for (a, scheduled_j) in v.aux_loads.iter().zip(&scheduled_j) {
+                    let j = match &a.schedule {
+                        Some(_) => *scheduled_j,
+                        None if a.active(env) => a.power_w * duration,
+                        None => 0.0,
+                    };
+                    *m.entry(a.name.clone()).or_insert(0.0) += kwh(j);
+                }
                 if thermal.is_some() {
                     m.insert("coolant pump".into(), kwh(th.pump_j));
                     m.insert("radiator fan".into(), kwh(th.fan_j));

@@ -139,19 +139,17 @@ pub struct TimeSeries {
     extra: Vec<f64>,
     wheel_radius_m: f64,
     gear_ratio: f64,
-    aux_power_w: f64,
 }
 
 impl TimeSeries {
     /// Room for `rows` samples of a vehicle with these constants.
-    pub fn with_rows(rows: usize, wheel_radius_m: f64, gear_ratio: f64, aux_power_w: f64) -> Self {
+    pub fn with_rows(rows: usize, wheel_radius_m: f64, gear_ratio: f64) -> Self {
         TimeSeries {
             rows: Vec::with_capacity(rows),
             extra_names: Vec::new(),
             extra: Vec::new(),
             wheel_radius_m,
             gear_ratio,
-            aux_power_w,
         }
     }
 
@@ -245,7 +243,9 @@ impl TimeSeries {
             soc,
             if dc < 0.0 { -dc } else { 0.0 },
             friction,
-            self.aux_power_w,
+            // Everything on the bus besides the motor's inverter: constant,
+            // scheduled and switched loads, pump, fan and HVAC.
+            p - dc,
             limit,
             if target > speed { target - speed } else { 0.0 },
         ]

@@ -60,12 +60,89 @@ pub enum RotatingInertia {
     },
 }
 
-/// A named constant electrical load (lights, radio, A/C, heater, data logger).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A named electrical load on the traction bus (lights, radio, heater, data
+/// logger): constant, or following a schedule over the trip's time; and
+/// switched on only at night or only below or above an ambient temperature.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AuxLoad {
     pub name: String,
+    /// Power while on, W (0 when a schedule gives it).
+    #[serde(default)]
     pub power_w: f64,
+    /// Power over time instead: each value holds from its time to the next.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<AuxSchedule>,
+    /// On only at night (`environment.night`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub at_night: bool,
+    /// On only with the ambient below (above) this temperature (file: C).
+    #[serde(
+        rename = "below_ambient_c",
+        with = "crate::units::serde_celsius_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub below_ambient_k: Option<f64>,
+    #[serde(
+        rename = "above_ambient_c",
+        with = "crate::units::serde_celsius_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub above_ambient_k: Option<f64>,
+}
+
+/// A piecewise-constant power schedule over the trip's time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuxSchedule {
+    pub time_s: Vec<f64>,
+    pub power_w: Vec<f64>,
+}
+
+impl AuxSchedule {
+    /// Mean power over [t0, t1], W: the schedule's first value before its
+    /// first time. `cursor` is the segment of the last call (a lookup hint).
+    pub fn mean_power(&self, t0: f64, t1: f64, cursor: &mut usize) -> f64 {
+        let (t, p) = (&self.time_s, &self.power_w);
+        // Segment j holds p[j] over [t[j], t[j+1]); before t[0], p[0].
+        while *cursor + 1 < t.len() && t[*cursor + 1] <= t0 {
+            *cursor += 1;
+        }
+        let mut energy = 0.0;
+        let mut from = t0;
+        let mut j = *cursor;
+        loop {
+            let end = if j + 1 < t.len() {
+                t[j + 1].min(t1)
+            } else {
+                t1
+            };
+            if end > from {
+                energy += p[j] * (end - from);
+                from = end;
+            }
+            if from >= t1 || j + 1 >= t.len() {
+                break;
+            }
+            j += 1;
+        }
+        if t1 > t0 {
+            energy / (t1 - t0)
+        } else {
+            p[*cursor]
+        }
+    }
+}
+
+impl AuxLoad {
+    /// Whether the load's conditions hold in `env` (they hold for a whole run).
+    pub fn active(&self, env: &crate::environment::Environment) -> bool {
+        (!self.at_night || env.night)
+            && self.below_ambient_k.is_none_or(|t| env.ambient_temp_k < t)
+            && self.above_ambient_k.is_none_or(|t| env.ambient_temp_k > t)
+    }
 }
 
 impl VehicleParams {
@@ -88,7 +165,20 @@ impl VehicleParams {
     }
 
     pub fn aux_power_w(&self) -> f64 {
-        self.aux_loads.iter().map(|a| a.power_w).sum()
+        self.aux_loads
+            .iter()
+            .filter(|a| a.schedule.is_none())
+            .map(|a| a.power_w)
+            .sum()
+    }
+
+    /// The constant loads switched on in `env`, W.
+    pub fn active_aux_power_w(&self, env: &crate::environment::Environment) -> f64 {
+        self.aux_loads
+            .iter()
+            .filter(|a| a.schedule.is_none() && a.active(env))
+            .map(|a| a.power_w)
+            .sum()
     }
 
     /// Check every parameter; the error names the offending key's path.
@@ -124,7 +214,42 @@ impl VehicleParams {
             if a.name.trim().is_empty() {
                 return Err(at(ParamError::new("name", "must not be empty")));
             }
+            if let Some(s) = &a.schedule {
+                let at_s = |e: ParamError| at(e.within("schedule"));
+                if a.power_w != 0.0 {
+                    return Err(at(ParamError::new(
+                        "power_w",
+                        "give power_w or a schedule, not both",
+                    )));
+                }
+                check::breakpoints("time_s", &s.time_s, 1).map_err(at_s)?;
+                check::same_len("power_w", s.power_w.len(), s.time_s.len(), "time_s")
+                    .map_err(at_s)?;
+                check::all_in_range("power_w", &s.power_w, 0.0, 100_000.0).map_err(at_s)?;
+            }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod aux_tests {
+    use super::*;
+
+    #[test]
+    fn schedule_means_integrate_the_steps() {
+        let s = AuxSchedule {
+            time_s: vec![10.0, 20.0, 25.0],
+            power_w: vec![100.0, 300.0, 0.0],
+        };
+        let mut c = 0;
+        // Before the first time: the first value.
+        assert_eq!(s.mean_power(0.0, 5.0, &mut c), 100.0);
+        // Across two changes: (5 x 100 + 5 x 300 + 5 x 0) / 15.
+        let mut c = 0;
+        assert!((s.mean_power(15.0, 30.0, &mut c) - 2000.0 / 15.0).abs() < 1e-12);
+        // After the last time: the last value; the cursor only moves forward.
+        assert_eq!(s.mean_power(26.0, 27.0, &mut c), 0.0);
+        assert_eq!(c, 2);
     }
 }

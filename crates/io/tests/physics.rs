@@ -399,6 +399,7 @@ fn constant_power_discharge_matches_closed_form() {
     v.aux_loads = vec![tractive_core::vehicle::AuxLoad {
         name: "heater".into(),
         power_w: 5000.0,
+        ..Default::default()
     }];
     let n = 3601;
     let c = Cycle::new("parked", (0..n).map(|i| i as f64).collect(), vec![0.0; n]).unwrap();
@@ -579,4 +580,62 @@ fn cabin_hvac_is_drawn_from_the_battery_and_holds_the_set_point() {
             cabin[cabin.len() - 1]
         );
     }
+}
+
+/// Loads switched by conditions and scheduled over time: on only when their
+/// condition holds, a schedule's energy is its integral over the trip, and
+/// the aux column of the time series carries them.
+#[test]
+fn switched_and_scheduled_aux_loads() {
+    let text = r#"
+cycle = "udds"
+[vehicle]
+preset = "tesla_model3_rwd"
+[[vehicle.aux_loads]]
+name = "headlights"
+power_w = 150.0
+at_night = true
+[[vehicle.aux_loads]]
+name = "seat heater"
+power_w = 90.0
+below_ambient_c = 10.0
+[[vehicle.aux_loads]]
+name = "data logger"
+schedule = { time_s = [0.0, 100.5, 700.0], power_w = [20.0, 60.0, 0.0] }
+"#;
+    let sc = tractive_io::load_str(
+        "<aux>",
+        text,
+        std::path::Path::new("."),
+        &Default::default(),
+    )
+    .unwrap();
+    // The scenario's list replaces the preset's (its 300 W accessories).
+    let base_aux = 0.0;
+    let by_load = |night: bool, ambient_c: f64| {
+        let mut sc = sc.clone();
+        sc.environment.night = night;
+        sc.environment.ambient_temp_k = ambient_c + 273.15;
+        let r = sc.run().unwrap();
+        check_invariants(&sc.vehicle, &sc.cycle, &r);
+        assert!(r.summary.energy_balance_residual_kwh.abs() < 1e-9);
+        r
+    };
+    let day = by_load(false, 20.0);
+    let s = &day.summary;
+    assert_eq!(s.aux_energy_by_load_kwh["headlights"], 0.0);
+    assert_eq!(s.aux_energy_by_load_kwh["seat heater"], 0.0);
+    // 20 W for 100.5 s, 60 W to 700 s, then nothing: 25.98 kJ.
+    let logger_j = 20.0 * 100.5 + 60.0 * 599.5;
+    assert!((s.aux_energy_by_load_kwh["data logger"] * J_PER_KWH - logger_j).abs() < 1e-6);
+    // The step from 100 s to 101 s averages the two values.
+    let aux = col(&day, "aux_power_w");
+    let base = aux[1] - 20.0;
+    assert!((base - base_aux).abs() < 1e-6, "{base}");
+    assert!((aux[101] - base_aux - 40.0).abs() < 1e-6 && (aux[800] - base_aux).abs() < 1e-6);
+    let cold_night = by_load(true, 0.0).summary;
+    let hours = cold_night.duration_s / 3600.0;
+    assert!((cold_night.aux_energy_by_load_kwh["headlights"] - 0.150 * hours).abs() < 1e-12);
+    assert!((cold_night.aux_energy_by_load_kwh["seat heater"] - 0.090 * hours).abs() < 1e-12);
+    assert!(cold_night.energy_wh_per_km > s.energy_wh_per_km);
 }

@@ -200,3 +200,29 @@ fn cycle_files_resolve_next_to_the_scenario_and_report_rows() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn thermal_cabin_and_aux_load_errors_name_their_field() {
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"tesla_model3_rwd\"\n[[vehicle.aux_loads]]\nname = \"logger\"\npower_w = 5\nschedule = { time_s = [0.0], power_w = [1.0] }\n");
+    assert!(
+        e.contains("vehicle.aux_loads[0].power_w: give power_w or a schedule, not both"),
+        "{e}"
+    );
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"tesla_model3_rwd\"\n[[vehicle.aux_loads]]\nname = \"logger\"\nschedule = { time_s = [5.0, 1.0], power_w = [1.0, 2.0] }\n");
+    assert!(e.contains("vehicle.aux_loads[0].schedule.time_s"), "{e}");
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"seed002_pmsm_car\"\n[vehicle.thermal.coolant.radiator]\nfan_off_c = 70\n");
+    assert!(
+        e.contains("vehicle.thermal.coolant.radiator.fan_off_c") && e.contains("allowed -60 to 50"),
+        "{e}"
+    );
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"tesla_model3_rwd\"\n[vehicle.cabin]\nheat_capacity_j_per_k = 7e4\nua_w_per_k = 80\n[vehicle.cabin.heating]\nmax_power_w = 6000\ncop = 0\n[vehicle.cabin.cooling]\nmax_power_w = 3000\ncop = 2.5\n");
+    assert!(
+        e.contains("vehicle.cabin.heating.cop: 0 is out of range; allowed 0.1 to 10"),
+        "{e}"
+    );
+    let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"tesla_model3_rwd\"\n[environment]\nsolar_irradiance_w_m2 = 2000\n");
+    assert!(
+        e.contains("environment.solar_irradiance_w_m2: 2000 is out of range"),
+        "{e}"
+    );
+}
