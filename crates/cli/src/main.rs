@@ -754,6 +754,26 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 "  final SOC               {:.2} %",
                 100.0 * r.final_soc
             );
+            // What the auxiliary loads and the cabin cost: the same test without them.
+            if !sc.vehicle.aux_loads.is_empty() || sc.vehicle.cabin.is_some() {
+                let mut bare = sc.vehicle.clone();
+                bare.aux_loads.clear();
+                bare.cabin = None;
+                let without = tractive_core::range::range_test(
+                    &bare,
+                    &sc.environment,
+                    &parts,
+                    trace_miss_kmh,
+                    &sc.options,
+                )
+                .map_err(|e| e.to_string())?;
+                say!(
+                    out,
+                    "  without aux loads, HVAC {:.1} km ({:+.1} %)",
+                    without.range_km,
+                    100.0 * (without.range_km / r.range_km - 1.0)
+                );
+            }
             Ok(())
         }
         Command::Perf {

@@ -404,6 +404,22 @@ fn range_reports_distance_and_why_it_ended() {
     assert!(v["range_km"].as_f64().unwrap() > 100.0);
     let o = tractive(&["range", "--sequence", "j1634"]);
     assert!(stdout(&o).contains("range on j1634"), "{}", stdout(&o));
+    // The default Tesla carries 300 W of accessories: without them it goes further.
+    let o = tractive(&["range"]);
+    let out = stdout(&o);
+    let km = |prefix: &str| -> f64 {
+        let line = out
+            .lines()
+            .find(|l| l.trim_start().starts_with(prefix))
+            .unwrap();
+        line[prefix.len() + 2..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(km("without aux loads, HVAC") > km("range") * 1.05, "{out}");
     let o = tractive(&["range", "--trace-miss-kmh", "0"]);
     assert_eq!(o.status.code(), Some(1));
 }
