@@ -862,8 +862,9 @@ impl ThermalTotals {
     }
 
     /// One step of the thermal model with the step's motor and inverter
-    /// losses `q` (W) in the surrounding `air`; the step's time-series row. Kept out of line: inlined, it made the
-    /// engine's loop spill registers (measured with callgrind).
+    /// losses `q` (W) in the surrounding `air`; the step's time-series row.
+    /// Out of line to keep the engine's loop short (callgrind counts the same
+    /// either way).
     #[inline(never)]
     fn advance(
         &mut self,
