@@ -61,6 +61,17 @@ pub enum MotorLosses {
     },
     /// One efficiency everywhere.
     ConstantEfficiency { efficiency: f64 },
+    /// Efficiency as a function of the shaft power's share of a reference
+    /// power, |T w| / P_ref, linear between points and held beyond them, the
+    /// same curve motoring and generating: NREL FASTSim's electric machine
+    /// (`eff_interp_achieved` over `pwr_out_max`).
+    PowerFractionEfficiency {
+        /// The reference power (file: kW); FASTSim's `pwr_out_max`.
+        #[serde(rename = "reference_power_kw", with = "crate::units::serde_kw")]
+        reference_power_w: f64,
+        power_fraction: Vec<f64>,
+        efficiency: Vec<f64>,
+    },
 }
 
 impl MotorLosses {
@@ -104,6 +115,18 @@ impl MotorLosses {
             }
             MotorLosses::ConstantEfficiency { efficiency } => {
                 loss_from_efficiency(p_mech, *efficiency)
+            }
+            MotorLosses::PowerFractionEfficiency {
+                reference_power_w,
+                power_fraction,
+                efficiency,
+            } => {
+                let eta = crate::interp::lerp_table(
+                    power_fraction,
+                    efficiency,
+                    p_mech.abs() / reference_power_w,
+                );
+                loss_from_efficiency(p_mech, eta)
             }
         }
     }
@@ -155,6 +178,22 @@ impl MotorLosses {
             }
             MotorLosses::ConstantEfficiency { efficiency } => {
                 check::efficiency("efficiency", *efficiency)
+            }
+            MotorLosses::PowerFractionEfficiency {
+                reference_power_w,
+                power_fraction,
+                efficiency,
+            } => {
+                check::positive("reference_power_kw", reference_power_w / 1e3)?;
+                check::breakpoints("power_fraction", power_fraction, 1)?;
+                check::all_in_range("power_fraction", power_fraction, 0.0, 10.0)?;
+                check::same_len(
+                    "efficiency",
+                    efficiency.len(),
+                    power_fraction.len(),
+                    "power_fraction",
+                )?;
+                check::all_efficiencies("efficiency", efficiency)
             }
         }
     }
@@ -430,6 +469,23 @@ mod tests {
             .flatten()
             .flatten()
             .all(|e| (e - 0.9).abs() < 1e-12));
+    }
+
+    #[test]
+    fn power_fraction_efficiency_follows_the_shaft_power_both_ways() {
+        // FASTSim-style: 0.84 at no load to 0.95 at 40-60 % of 100 kW.
+        let m = MotorLosses::PowerFractionEfficiency {
+            reference_power_w: 100e3,
+            power_fraction: vec![0.0, 0.4, 0.6, 1.0],
+            efficiency: vec![0.84, 0.95, 0.95, 0.93],
+        };
+        // 50 kW motoring at 0.95: input 52.63 kW.
+        assert!((m.loss(100.0, 500.0) - 50e3 * (1.0 / 0.95 - 1.0)).abs() < 1e-9);
+        // 20 kW generating: halfway from 0.84 to 0.95 is 0.895; loss |P| (1 - eta).
+        assert!((m.loss(-40.0, 500.0) - 20e3 * (1.0 - 0.895)).abs() < 1e-9);
+        // Beyond the reference power the last value holds.
+        assert!((m.loss(300.0, 500.0) - 150e3 * (1.0 / 0.93 - 1.0)).abs() < 1e-9);
+        m.validate().unwrap();
     }
 
     #[test]

@@ -639,3 +639,38 @@ schedule = { time_s = [0.0, 100.5, 700.0], power_w = [20.0, 60.0, 0.0] }
     assert!((cold_night.aux_energy_by_load_kwh["seat heater"] - 0.090 * hours).abs() < 1e-12);
     assert!(cold_night.energy_wh_per_km > s.energy_wh_per_km);
 }
+
+/// FASTSim's motor description (efficiency over output-power share) in a
+/// whole run: the balance closes and the motor loss is the curve's.
+#[test]
+fn power_fraction_motor_runs_and_its_losses_follow_the_curve() {
+    let text = r#"
+cycle = "udds"
+[vehicle]
+preset = "tesla_model3_rwd"
+[vehicle.motor.losses]
+kind = "power_fraction_efficiency"
+reference_power_kw = 208.0
+power_fraction = [0.0, 0.1, 0.4, 1.0]
+efficiency = [0.84, 0.92, 0.95, 0.93]
+"#;
+    let sc = tractive_io::load_str("<pf>", text, std::path::Path::new("."), &Default::default())
+        .unwrap();
+    let r = sc.run().unwrap();
+    check_invariants(&sc.vehicle, &sc.cycle, &r);
+    let (mech, loss) = (col(&r, "motor_mech_power_w"), col(&r, "motor_loss_w"));
+    for k in 1..mech.len() {
+        if mech[k] > 1.0 {
+            let f = mech[k] / 208e3;
+            let eta = tractive_core::interp::lerp_table(
+                &[0.0, 0.1, 0.4, 1.0],
+                &[0.84, 0.92, 0.95, 0.93],
+                f,
+            );
+            assert!(
+                (loss[k] - mech[k] * (1.0 / eta - 1.0)).abs() < 1e-6 * mech[k],
+                "step {k}"
+            );
+        }
+    }
+}
