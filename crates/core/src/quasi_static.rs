@@ -464,14 +464,17 @@ impl<'a> Plant<'a> {
         let mut ts = opts.record_timeseries.then(|| {
             TimeSeries::with_rows(n, self.radius, self.ratio).with_extra_columns(extra_columns)
         });
-        let mut state = battery.initial_state(env.ambient_temp_k);
         let mut speed = trace[0];
         let mut distance = 0.0;
         let mut trace_distance = 0.0;
         let mut acc = Totals::default();
 
         let thermal = if HEAT { v.thermal.as_ref() } else { None };
-        let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k));
+        let mut state = battery.initial_state(env.ambient_temp_k);
+        let pack_heat = battery.thermal.as_ref().map(|p| (p, state.temperature_k));
+        let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
+        let couples_battery =
+            matches!((thermal, &heat), (Some(t), Some(h)) if t.couples_battery(h));
         let mut th = match (thermal, &heat) {
             (Some(t), Some(h)) => ThermalTotals::new(t, h),
             _ => ThermalTotals::default(),
@@ -623,7 +626,11 @@ impl<'a> Plant<'a> {
                 (Some(t), Some(h)) => Some(th.advance(
                     t,
                     h,
-                    [p_elec - p_mech, p_dc - p_elec],
+                    [
+                        p_elec - p_mech,
+                        p_dc - p_elec,
+                        if couples_battery { op.loss_w } else { 0.0 },
+                    ],
                     Air {
                         speed_mps: motion.distance * inv_dt,
                         temp_k: env.ambient_temp_k,
@@ -634,6 +641,12 @@ impl<'a> Plant<'a> {
                 )),
                 _ => None,
             };
+            if couples_battery {
+                // The pack's temperature is the network's battery node.
+                if let Some(h) = &heat {
+                    state.temperature_k = h.temp_k[crate::thermal::BATTERY];
+                }
+            }
 
             speed = motion.v1;
             distance += motion.distance;
@@ -856,7 +869,7 @@ impl ThermalTotals {
         ThermalTotals {
             limits_k,
             initial_heat_j: p.heat_content_j(s),
-            max_k: s.temp_k,
+            max_k: [s.temp_k[0], s.temp_k[1], s.temp_k[2]],
             ..Default::default()
         }
     }
@@ -870,13 +883,13 @@ impl ThermalTotals {
         &mut self,
         p: &crate::thermal::ThermalParams,
         s: &mut crate::thermal::ThermalState,
-        q: [f64; 2],
+        q: [f64; 3],
         air: Air,
         derate: f64,
         dt: f64,
     ) -> ThermalRow {
         let step = p.step(s, q, air, dt);
-        self.add(s, &step, q[0] + q[1], derate, dt);
+        self.add(s, &step, q[0] + q[1] + q[2], derate, dt);
         let c = |i: usize| s.temp_k[i] - ZERO_CELSIUS_K;
         [
             c(MOTOR),

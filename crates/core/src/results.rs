@@ -354,7 +354,8 @@ pub struct ThermalSummary {
     pub time_coolant_above_limit_s: f64,
     /// Time the torque envelope was derated for temperature.
     pub time_derated_s: f64,
-    /// Motor and inverter losses, all of which become heat in the network.
+    /// Motor and inverter losses (and the cells' when the pack is coupled to
+    /// the loop), all of which become heat in the network.
     pub heat_generated_kwh: f64,
     pub heat_stored_kwh: f64,
     pub heat_to_ambient_kwh: f64,

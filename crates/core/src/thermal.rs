@@ -15,6 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::battery::PackThermal;
 use crate::check::{self, Checked};
 use crate::units::{serde_celsius, serde_celsius_opt, ZERO_CELSIUS_K};
 
@@ -339,6 +340,11 @@ pub struct ThermalParams {
         default = "default_losses_reference"
     )]
     pub losses_reference_temp_k: f64,
+    /// Couples the battery pack to the loop through a cooling plate, W/K:
+    /// the pack's lumped temperature (`[vehicle.battery.thermal]`, required)
+    /// becomes a node of this network, its cell losses heating it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub battery_to_coolant_w_per_k: Option<f64>,
 }
 
 fn default_losses_reference() -> f64 {
@@ -353,6 +359,9 @@ impl ThermalParams {
         if let Some(t) = self.initial_temp_k {
             check::in_range("initial_temp_c", t - ZERO_CELSIUS_K, -60.0, 200.0)?;
         }
+        if let Some(g) = self.battery_to_coolant_w_per_k {
+            check::in_range("battery_to_coolant_w_per_k", g, 1e-6, 1e5)?;
+        }
         check::in_range(
             "losses_reference_temp_c",
             self.losses_reference_temp_k - ZERO_CELSIUS_K,
@@ -362,19 +371,52 @@ impl ThermalParams {
     }
 
     /// The state at the start of a run at ambient `t_amb_k`.
-    pub fn initial_state(&self, t_amb_k: f64) -> ThermalState {
+    /// The state at the start of a run at ambient `t_amb_k`; `pack` is the
+    /// battery's lumped thermal model and starting temperature, for coupling
+    /// it to the loop (see `battery_to_coolant_w_per_k`).
+    pub fn initial_state(&self, t_amb_k: f64, pack: Option<(&PackThermal, f64)>) -> ThermalState {
         let t = self.initial_temp_k.unwrap_or(t_amb_k);
-        ThermalState {
-            temp_k: [t; NODES],
-            fan_on: t >= self.coolant.radiator.fan_on_k,
-            // Built on the first step (dt NaN matches no step).
-            star: Star::new(
-                self.coolant.heat_capacity_j_per_k,
-                [self.motor.leaf(), self.inverter.leaf()],
-                f64::NAN,
+        let (battery, t_battery) = match (self.battery_to_coolant_w_per_k, pack) {
+            (Some(g), Some((p, t_pack))) => (
+                Leaf {
+                    capacity: p.heat_capacity_j_per_k,
+                    to_hub: g,
+                    to_ambient: p.conductance_w_per_k,
+                },
+                t_pack,
             ),
+            _ => (
+                Leaf {
+                    capacity: 1.0,
+                    to_hub: 0.0,
+                    to_ambient: 0.0,
+                },
+                t,
+            ),
+        };
+        let mut temp_k = [t; NODES];
+        temp_k[BATTERY] = t_battery;
+        ThermalState {
+            temp_k,
+            fan_on: t >= self.coolant.radiator.fan_on_k,
+            battery,
+            // Built on the first step (dt NaN matches no step).
+            star: self.star(battery, f64::NAN),
             radiator: (0.0, 0.0, 0.0),
         }
+    }
+
+    fn star(&self, battery: Leaf, dt: f64) -> Star<3> {
+        Star::new(
+            self.coolant.heat_capacity_j_per_k,
+            [self.motor.leaf(), self.inverter.leaf(), battery],
+            dt,
+        )
+    }
+
+    /// Whether the pack is a node of this network.
+    pub fn couples_battery(&self, s: &ThermalState) -> bool {
+        s.battery.to_hub > 0.0
     }
 
     /// What the temperatures at the start of a step do to it: the machine's
@@ -397,8 +439,8 @@ impl ThermalParams {
     /// Advance `s` by `dt` with the motor and inverter losses `q_w` (means
     /// over the step) in the surrounding `air`; the step's heat flows and
     /// electrical loads.
-    pub fn step(&self, s: &mut ThermalState, q_w: [f64; 2], air: Air, dt: f64) -> ThermalStep {
-        let [q_motor_w, q_inverter_w] = q_w;
+    pub fn step(&self, s: &mut ThermalState, q_w: [f64; 3], air: Air, dt: f64) -> ThermalStep {
+        let [q_motor_w, q_inverter_w, q_battery_w] = q_w;
         let Air {
             speed_mps: v_mps,
             temp_k: t_amb_k,
@@ -418,11 +460,7 @@ impl ThermalParams {
         }
         let g_radiator = s.radiator.2;
         if s.star.dt() != dt {
-            s.star = Star::new(
-                loop_.heat_capacity_j_per_k,
-                [self.motor.leaf(), self.inverter.leaf()],
-                dt,
-            );
+            s.star = self.star(s.battery, dt);
         }
         let star = &s.star;
         let before = s.temp_k;
@@ -434,7 +472,11 @@ impl ThermalParams {
             &mut s.temp_k,
             0.0,
             g_radiator,
-            [q_motor_w - radiated[0], q_inverter_w - radiated[1]],
+            [
+                q_motor_w - radiated[0],
+                q_inverter_w - radiated[1],
+                q_battery_w,
+            ],
             t_amb_k,
         );
         let t = &s.temp_k;
@@ -443,7 +485,8 @@ impl ThermalParams {
             + radiated[0]
             + radiated[1]
             + self.motor.to_ambient_w_per_k * (t[MOTOR] - t_amb_k)
-            + self.inverter.to_ambient_w_per_k * (t[INVERTER] - t_amb_k);
+            + self.inverter.to_ambient_w_per_k * (t[INVERTER] - t_amb_k)
+            + s.battery.to_ambient * (t[BATTERY] - t_amb_k);
         let fan_w = if s.fan_on { r.fan_power_w } else { 0.0 };
         // Fan with hysteresis, for the next step.
         if s.temp_k[COOLANT] >= r.fan_on_k {
@@ -470,6 +513,7 @@ impl ThermalParams {
         self.coolant.heat_capacity_j_per_k * s.temp_k[COOLANT]
             + self.motor.heat_capacity_j_per_k * s.temp_k[MOTOR]
             + self.inverter.heat_capacity_j_per_k * s.temp_k[INVERTER]
+            + s.battery.capacity * s.temp_k[BATTERY]
     }
 
     /// Share of the motor's torque envelope left at the present temperatures
@@ -485,15 +529,20 @@ impl ThermalParams {
 pub const COOLANT: usize = 0;
 pub const MOTOR: usize = 1;
 pub const INVERTER: usize = 2;
-pub const NODES: usize = 3;
+/// The pack, a leaf when `battery_to_coolant_w_per_k` couples it to the loop;
+/// otherwise an inert node (no conductance, no heat) the run ignores.
+pub const BATTERY: usize = 3;
+pub const NODES: usize = 4;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThermalState {
     /// Coolant, motor, inverter, K.
     pub temp_k: [f64; NODES],
     pub fan_on: bool,
+    /// The pack as a leaf (inert unless coupled).
+    battery: Leaf,
     /// The network's constants for the last step length (a cache only).
-    star: Star<2>,
+    star: Star<3>,
     /// The radiator's conductance for the last (coolant flow, air speed) (a cache only).
     radiator: (f64, f64, f64),
 }
@@ -634,6 +683,7 @@ mod tests {
             },
             initial_temp_k: None,
             losses_reference_temp_k: 20.0 + ZERO_CELSIUS_K,
+            battery_to_coolant_w_per_k: None,
         }
     }
 
@@ -642,7 +692,7 @@ mod tests {
         let p = params();
         p.validate().unwrap();
         let amb = 27.0 + ZERO_CELSIUS_K;
-        let mut s = p.initial_state(amb);
+        let mut s = p.initial_state(amb, None);
         let (mut generated, mut stored, mut lost) = (0.0, 0.0, 0.0);
         for k in 0..3600 {
             let q_m = 1500.0 * (1.0 + (k as f64 / 60.0).sin());
@@ -654,7 +704,7 @@ mod tests {
                 temp_k: amb,
                 density: 1.17,
             };
-            let st = p.step(&mut s, [q_m, q_i], air, 1.0);
+            let st = p.step(&mut s, [q_m, q_i, 0.0], air, 1.0);
             let stored_w = p.heat_content_j(&s) - held;
             // Relative to the heat content (~2e7 J), rounding is ~1e-8 J.
             let residual = q_m + q_i - stored_w - st.to_ambient_w;

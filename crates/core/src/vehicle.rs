@@ -204,6 +204,13 @@ impl VehicleParams {
         self.regen.validate().map_err(|e| e.within("regen"))?;
         if let Some(t) = &self.thermal {
             t.validate().map_err(|e| e.within("thermal"))?;
+            if t.battery_to_coolant_w_per_k.is_some() && self.battery.thermal.is_none() {
+                return Err(ParamError::new(
+                    "battery_to_coolant_w_per_k",
+                    "needs the pack's thermal model, [vehicle.battery.thermal] (its heat capacity and conductance to ambient)",
+                )
+                .within("thermal"));
+            }
         }
         if let Some(c) = &self.cabin {
             c.validate().map_err(|e| e.within("cabin"))?;

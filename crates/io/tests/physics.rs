@@ -674,3 +674,72 @@ efficiency = [0.84, 0.92, 0.95, 0.93]
         }
     }
 }
+
+/// The pack on the cooling loop: its cell losses heat the network, the heat
+/// balance still closes, and on a hot day the loop holds the pack nearer the
+/// coolant than the air alone does.
+#[test]
+fn a_pack_on_the_cooling_loop_is_a_node_of_the_network() {
+    let text = r#"
+cycle = "us06"
+[vehicle]
+preset = "seed002_pmsm_car"
+[vehicle.battery.thermal]
+heat_capacity_j_per_k = 250000.0
+conductance_w_per_k = 5.0
+initial_temp_c = 40.0
+[vehicle.thermal]
+initial_temp_c = 30.0
+battery_to_coolant_w_per_k = 60.0
+[environment]
+ambient_temp_c = 35.0
+"#;
+    let coupled = tractive_io::load_str(
+        "<pack>",
+        text,
+        std::path::Path::new("."),
+        &Default::default(),
+    )
+    .unwrap();
+    let mut alone = coupled.clone();
+    alone
+        .vehicle
+        .thermal
+        .as_mut()
+        .unwrap()
+        .battery_to_coolant_w_per_k = None;
+    let (rc, ra) = (coupled.run().unwrap(), alone.run().unwrap());
+    check_invariants(&coupled.vehicle, &coupled.cycle, &rc);
+    let (sc, sa) = (&rc.summary, &ra.summary);
+    let (tc, ta) = (sc.thermal.as_ref().unwrap(), sa.thermal.as_ref().unwrap());
+    let generated = sc.motor_loss_kwh + sc.inverter_loss_kwh + sc.battery_loss_kwh;
+    assert!(
+        (tc.heat_generated_kwh - generated).abs() < 1e-12,
+        "{} vs {generated}",
+        tc.heat_generated_kwh
+    );
+    assert!(tc.thermal_balance_residual_kwh.abs() < 1e-9 * generated);
+    assert!((ta.heat_generated_kwh - sa.motor_loss_kwh - sa.inverter_loss_kwh).abs() < 1e-12);
+    assert!(sc.energy_balance_residual_kwh.abs() < 1e-9);
+    // Coolant ~30-40 C against 35 C air: the coupled pack cools from 40 C
+    // faster than the one that only sees the air.
+    assert!(
+        sc.battery_final_temp_c < sa.battery_final_temp_c - 0.1,
+        "{} vs {}",
+        sc.battery_final_temp_c,
+        sa.battery_final_temp_c
+    );
+    // Without the pack's own thermal model the coupling is refused, by name.
+    let e = tractive_io::load_str(
+        "<pack>",
+        "cycle = \"udds\"\n[vehicle]\npreset = \"seed002_pmsm_car\"\n[vehicle.thermal]\nbattery_to_coolant_w_per_k = 60.0\n",
+        std::path::Path::new("."),
+        &Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("vehicle.thermal.battery_to_coolant_w_per_k: needs the pack's thermal model"),
+        "{e}"
+    );
+}
