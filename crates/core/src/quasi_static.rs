@@ -417,11 +417,15 @@ impl<'a> Plant<'a> {
 
     fn run(&self, cycle: &Cycle, env: &Environment, opts: &SimOptions) -> SimResult {
         // One copy of the loop per battery model and per presence of the
-        // thermal model: no dispatch per step, and a run without a thermal
-        // model runs the loop it had before there was one.
+        // optional models (thermal network, cabin, scheduled loads): no
+        // dispatch per step, and a run without them runs the loop it had
+        // before there were any.
         let pack = self.v.battery.pack(env.ambient_temp_k);
-        let heat = self.v.thermal.is_some();
-        match (pack.kind(), heat) {
+        let v = self.v;
+        let extras = v.thermal.is_some()
+            || v.cabin.is_some()
+            || v.aux_loads.iter().any(|a| a.schedule.is_some());
+        match (pack.kind(), extras) {
             (kind::RINT, false) => self.run_k::<{ kind::RINT }, false>(&pack, cycle, env, opts),
             (kind::RINT, true) => self.run_k::<{ kind::RINT }, true>(&pack, cycle, env, opts),
             (kind::THEVENIN, false) => {
@@ -435,7 +439,7 @@ impl<'a> Plant<'a> {
         }
     }
 
-    fn run_k<const K: u8, const HEAT: bool>(
+    fn run_k<const K: u8, const EXTRAS: bool>(
         &self,
         pack_model: &Pack,
         cycle: &Cycle,
@@ -455,7 +459,7 @@ impl<'a> Plant<'a> {
 
         // Columns of the optional models, in the order their values are pushed.
         let mut extra_columns = Vec::new();
-        if HEAT && v.thermal.is_some() {
+        if EXTRAS && v.thermal.is_some() {
             extra_columns.extend(THERMAL_COLUMNS);
         }
         if v.cabin.is_some() {
@@ -469,7 +473,7 @@ impl<'a> Plant<'a> {
         let mut trace_distance = 0.0;
         let mut acc = Totals::default();
 
-        let thermal = if HEAT { v.thermal.as_ref() } else { None };
+        let thermal = if EXTRAS { v.thermal.as_ref() } else { None };
         let mut state = battery.initial_state(env.ambient_temp_k);
         let pack_heat = battery.thermal.as_ref().map(|p| (p, state.temperature_k));
         let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
@@ -491,7 +495,7 @@ impl<'a> Plant<'a> {
             .collect();
         let mut scheduled_j = vec![0.0; v.aux_loads.len()];
         let mut cursors = vec![0usize; scheduled.len()];
-        let cabin = v.cabin.as_ref();
+        let cabin = if EXTRAS { v.cabin.as_ref() } else { None };
         let mut cabin_state = cabin.map(|c| c.initial_state(env.ambient_temp_k));
         let (mut heating_j, mut cooling_j) = (0.0, 0.0);
 
@@ -551,10 +555,12 @@ impl<'a> Plant<'a> {
                 self.derate.set(derate);
                 aux_w += load;
             }
-            for ((i, s), cursor) in scheduled.iter().zip(cursors.iter_mut()) {
-                let p = s.mean_power(time[k - 1], time[k], cursor);
-                aux_w += p;
-                scheduled_j[*i] += p * dt;
+            if EXTRAS {
+                for ((i, s), cursor) in scheduled.iter().zip(cursors.iter_mut()) {
+                    let p = s.mean_power(time[k - 1], time[k], cursor);
+                    aux_w += p;
+                    scheduled_j[*i] += p * dt;
+                }
             }
             // The cabin's HVAC depends on temperatures only, not on the drive.
             let cabin_step = match (cabin, cabin_state.as_mut()) {
