@@ -244,13 +244,33 @@ impl<'a> Plant<'a> {
         }
     }
 
+    /// The copper factor and the torque derating of this step: 1 in a run
+    /// without optional models (`X` false), known at compile time.
+    #[inline(always)]
+    fn copper_now<const X: bool>(&self) -> f64 {
+        if X {
+            self.copper.get()
+        } else {
+            1.0
+        }
+    }
+
+    #[inline(always)]
+    fn derate_now<const X: bool>(&self) -> f64 {
+        if X {
+            self.derate.get()
+        } else {
+            1.0
+        }
+    }
+
     /// The motor at torque `t` and speed `w`, with its AC and DC power.
     #[inline]
-    fn motor_point(&self, t: f64, w: f64) -> MotorPoint {
+    fn motor_point<const X: bool>(&self, t: f64, w: f64) -> MotorPoint {
         let motor = &self.v.motor;
         // Nothing turns and nothing pushes: the inverter idles.
         let p_ac = if w > 0.0 || t != 0.0 {
-            motor.electrical_power_with_copper(t, w, self.copper.get())
+            motor.electrical_power_with_copper(t, w, self.copper_now::<X>())
         } else {
             0.0
         };
@@ -268,21 +288,21 @@ impl<'a> Plant<'a> {
     /// The motor point delivering `d.motor_torque` (>= 0) within a DC power
     /// budget, or the limit that stops it.
     #[inline(always)]
-    fn traction(&self, d: &Demand, dc_budget_w: f64) -> Result<MotorPoint, Limit> {
+    fn traction<const X: bool>(&self, d: &Demand, dc_budget_w: f64) -> Result<MotorPoint, Limit> {
         let t = d.motor_torque;
         let motor = &self.v.motor;
         let w = d.motor_speed;
-        let t_max = motor.max_torque(w) * self.derate.get();
+        let t_max = motor.max_torque(w) * self.derate_now::<X>();
         if t > t_max {
             return Err(if w > motor.max_speed_rad_s {
                 Limit::MotorSpeed
-            } else if t_max < motor.peak_torque_nm * self.derate.get() {
+            } else if t_max < motor.peak_torque_nm * self.derate_now::<X>() {
                 Limit::MotorPower
             } else {
                 Limit::MotorTorque
             });
         }
-        let point = self.motor_point(t, w);
+        let point = self.motor_point::<X>(t, w);
         if t > 0.0 && point.p_dc > dc_budget_w {
             return Err(Limit::BatteryDischarge);
         }
@@ -293,7 +313,7 @@ impl<'a> Plant<'a> {
     /// in [0, v_target]. Returns the motion and the limit that binds just above
     /// it, or a stop within the step when even ending at rest needs more than
     /// the powertrain has (e.g. a hill too steep).
-    fn limited_motion(
+    fn limited_motion<const X: bool>(
         &self,
         v0: f64,
         v_target: f64,
@@ -307,7 +327,7 @@ impl<'a> Plant<'a> {
             if d.motor_torque <= 0.0 {
                 return None;
             }
-            self.traction(&d, budget).err()
+            self.traction::<X>(&d, budget).err()
         };
         if let Some(l) = limit_at(0.0) {
             return (self.stop_early(v0, dt, slope), l);
@@ -319,12 +339,12 @@ impl<'a> Plant<'a> {
             let d = self.demand(&Motion::full_step(v0, v1, dt, inv_dt), slope);
             // Torque headroom, negative while feasible; at rest or braking it is
             // all headroom (the power check only matters while motoring).
-            let t_max = motor.max_torque(d.motor_speed) * self.derate.get();
+            let t_max = motor.max_torque(d.motor_speed) * self.derate_now::<X>();
             let torque = (d.motor_torque - t_max) / motor.peak_torque_nm;
             if d.motor_torque <= 0.0 {
                 return fmin(torque, -f64::EPSILON);
             }
-            let power = (self.motor_point(d.motor_torque, d.motor_speed).p_dc - budget)
+            let power = (self.motor_point::<X>(d.motor_torque, d.motor_speed).p_dc - budget)
                 / motor.peak_power_w;
             fmax(torque, power)
         };
@@ -380,19 +400,25 @@ impl<'a> Plant<'a> {
     /// the generating envelope and the battery's charge limit (`dc_floor_w`, the
     /// most negative DC power allowed).
     #[inline(always)]
-    fn regen(&self, d: &Demand, soc: f64, v_avg: f64, dc_floor_w: f64) -> (MotorPoint, Limit) {
+    fn regen<const X: bool>(
+        &self,
+        d: &Demand,
+        soc: f64,
+        v_avg: f64,
+        dc_floor_w: f64,
+    ) -> (MotorPoint, Limit) {
         let w = d.motor_speed;
         let request = d.motor_torque * self.v.regen.share(v_avg, soc);
-        let envelope = -self.v.motor.max_regen_torque(w) * self.derate.get();
+        let envelope = -self.v.motor.max_regen_torque(w) * self.derate_now::<X>();
         let (t, mut limit) = if request < envelope {
             (envelope, Limit::RegenMotor)
         } else {
             (request, Limit::None)
         };
-        let mut point = self.motor_point(t, w);
+        let mut point = self.motor_point::<X>(t, w);
         // Regenerating must return more than idling would; otherwise leave it to the brakes.
         if point.p_dc >= 0.0 {
-            let idle = self.motor_point(0.0, w);
+            let idle = self.motor_point::<X>(0.0, w);
             if t == 0.0 || point.p_dc >= idle.p_dc {
                 return (idle, Limit::None);
             }
@@ -401,7 +427,7 @@ impl<'a> Plant<'a> {
             // Between the request (charging too hard) and no torque (feasible:
             // p_dc >= 0 >= floor), the torque where the charge limit binds.
             let scale = self.v.motor.peak_power_w;
-            let margin = |t: f64| (dc_floor_w - self.motor_point(t, w).p_dc) / scale;
+            let margin = |t: f64| (dc_floor_w - self.motor_point::<X>(t, w).p_dc) / scale;
             let (ok, _) = root::boundary(
                 (0.0, margin(0.0)),
                 (t, margin(t)),
@@ -409,7 +435,7 @@ impl<'a> Plant<'a> {
                 1e-12,
                 margin,
             );
-            point = self.motor_point(ok, w);
+            point = self.motor_point::<X>(ok, w);
             limit = Limit::RegenBattery;
         }
         (point, limit)
@@ -585,11 +611,12 @@ impl<'a> Plant<'a> {
             let mut limit = Limit::None;
             let mut point = None;
             if d.motor_torque >= 0.0 {
-                match self.traction(&d, dc_budget) {
+                match self.traction::<EXTRAS>(&d, dc_budget) {
                     Ok(p) => point = Some(p),
                     Err(_) => {
-                        (motion, limit) =
-                            self.limited_motion(speed, v_target, dt, inv_dt, slope, dc_budget);
+                        (motion, limit) = self.limited_motion::<EXTRAS>(
+                            speed, v_target, dt, inv_dt, slope, dc_budget,
+                        );
                         d = self.demand(&motion, slope);
                     }
                 }
@@ -597,12 +624,13 @@ impl<'a> Plant<'a> {
             // Motor point actually used, and the wheel torque the friction brakes take.
             let (point, friction_torque) = match point {
                 Some(p) => (p, 0.0),
-                None if d.motor_torque >= 0.0 => {
-                    (self.motor_point(d.motor_torque, d.motor_speed), 0.0)
-                }
+                None if d.motor_torque >= 0.0 => (
+                    self.motor_point::<EXTRAS>(d.motor_torque, d.motor_speed),
+                    0.0,
+                ),
                 None => {
                     let dc_floor = -(pack_model.charge_limit(&pack) + aux_w);
-                    let (p, l) = self.regen(&d, state.soc, motion.v_avg, dc_floor);
+                    let (p, l) = self.regen::<EXTRAS>(&d, state.soc, motion.v_avg, dc_floor);
                     if l != Limit::None {
                         limit = l;
                     }
