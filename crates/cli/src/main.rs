@@ -1408,4 +1408,38 @@ fn print_summary(out: &mut String, s: &Summary) {
             s.time_motor_limited_s, s.time_battery_limited_s, s.time_regen_limited_s
         ),
     );
+    if s.aux_energy_by_load_kwh.len() > 1 {
+        let loads: Vec<String> = s
+            .aux_energy_by_load_kwh
+            .iter()
+            .map(|(name, kwh)| format!("{name} {kwh:.4}"))
+            .collect();
+        row("aux loads by name, kWh", loads.join(", "));
+    }
+    if let Some(t) = &s.thermal {
+        row(
+            "max temp: motor / inverter / coolant",
+            format!(
+                "{:.1} / {:.1} / {:.1} C",
+                t.motor_max_temp_c, t.inverter_max_temp_c, t.coolant_max_temp_c
+            ),
+        );
+        row(
+            "time above limit: mot / inv / coolant",
+            format!(
+                "{:.0} / {:.0} / {:.0} s (derated {:.0} s)",
+                t.time_motor_above_limit_s,
+                t.time_inverter_above_limit_s,
+                t.time_coolant_above_limit_s,
+                t.time_derated_s
+            ),
+        );
+        row(
+            "heat: generated / stored / to air",
+            format!(
+                "{:.4} / {:.4} / {:.4} kWh (radiator {:.4})",
+                t.heat_generated_kwh, t.heat_stored_kwh, t.heat_to_ambient_kwh, t.radiator_heat_kwh
+            ),
+        );
+    }
 }

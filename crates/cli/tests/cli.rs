@@ -725,3 +725,28 @@ fn range_by_ambient_temperature_is_one_command() {
         stderr(&o)
     );
 }
+
+#[test]
+fn a_thermal_run_prints_temperatures_and_draws_them() {
+    let dir = temp_dir("thermal");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/scenarios/seed002_hot_day.toml"
+    );
+    let o = tractive(&["run", scenario, "--out", dir.to_str().unwrap(), "--plot"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("max temp: motor / inverter / coolant"),
+        "{out}"
+    );
+    assert!(out.contains("coolant pump"), "{out}");
+    let svg = std::fs::read_to_string(dir.join("plots/thermal.svg")).unwrap();
+    assert!(svg.contains("temperature (°C)") && svg.contains("coolant"));
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with("pump_power_w,fan_power_w,torque_derate"));
+}
