@@ -82,6 +82,27 @@ fn mutate(rng: &mut Rng, text: &str) -> String {
     s.into_iter().collect()
 }
 
+/// A scenario on ECE-15 whose vehicle is preset `name` written out in full,
+/// with `extra` (TOML of vehicle keys) merged in: table headers nest under
+/// `[vehicle...]`, so the unmutated text loads.
+fn scenario_with(name: &str, extra: &str) -> String {
+    let mut vehicle: toml::Table =
+        toml::from_str(tractive_io::presets::text(name).unwrap()).unwrap();
+    let more: toml::Table = toml::from_str(extra).unwrap();
+    for (k, v) in more {
+        vehicle.insert(k, v);
+    }
+    let mut scenario = toml::Table::new();
+    scenario.insert("cycle".into(), toml::Value::String("ece15".into()));
+    scenario.insert("vehicle".into(), toml::Value::Table(vehicle));
+    let text = toml::to_string(&scenario).unwrap();
+    assert!(
+        load_str("seed.toml", &text, Path::new("."), &Overrides::default()).is_ok(),
+        "the unmutated seed must load:\n{text}"
+    );
+    text
+}
+
 #[test]
 fn mutated_scenarios_never_panic() {
     let seeds = [
@@ -92,14 +113,19 @@ fn mutated_scenarios_never_panic() {
                 toml::from_str(tractive_io::presets::text("bradley_muev").unwrap()).unwrap();
             toml::Value::Table(t).to_string().replace('\n', " ")
         }),
-        format!(
-            "cycle = \"ece15\"\n[vehicle]\n{}",
-            tractive_io::presets::text("bench_light_ev").unwrap()
+        scenario_with("bench_light_ev", ""),
+        // The cooling loop, the cabin and a schedule, so mutants reach them.
+        scenario_with(
+            "seed002_pmsm_car",
+            "[cabin]\nheat_capacity_j_per_k = 7e4\nua_w_per_k = 80\nglazing_area_m2 = 3\n\
+             [cabin.heating]\nmax_power_w = 6000\ncop = 2\n\
+             [cabin.cooling]\nmax_power_w = 3000\ncop = 2.5\n\
+             [[aux_loads]]\nname = \"logger\"\nschedule = { time_s = [0, 60], power_w = [10, 50] }\n",
         ),
     ];
     let mut rng = Rng(0x1234_5678_9abc_def1);
     let mut ran = 0;
-    for i in 0..1500 {
+    for i in 0..2000 {
         let text = mutate(&mut rng, &seeds[i % seeds.len()]);
         let outcome = catch_unwind(AssertUnwindSafe(|| {
             load_str("fuzz.toml", &text, Path::new("."), &Overrides::default()).map(|s| {
