@@ -439,6 +439,7 @@ impl ThermalParams {
     /// Advance `s` by `dt` with the motor and inverter losses `q_w` (means
     /// over the step) in the surrounding `air`; the step's heat flows and
     /// electrical loads.
+    #[inline]
     pub fn step(&self, s: &mut ThermalState, q_w: [f64; 3], air: Air, dt: f64) -> ThermalStep {
         let [q_motor_w, q_inverter_w, q_battery_w] = q_w;
         let Air {
