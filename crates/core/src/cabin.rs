@@ -49,12 +49,46 @@ pub struct CabinParams {
 }
 
 /// One direction of the HVAC: its largest electrical power and its COP (heat
-/// moved per unit of electricity; 1 for a resistance heater).
+/// moved per unit of electricity; 1 for a resistance heater), constant or
+/// over the ambient temperature (a heat pump's falls in the cold).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Hvac {
     pub max_power_w: f64,
     pub cop: f64,
+    /// COP over ambient temperature instead of `cop`: linear between the
+    /// points, held beyond them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cop_by_ambient: Option<CopCurve>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CopCurve {
+    pub ambient_c: Vec<f64>,
+    pub cop: Vec<f64>,
+}
+
+impl Hvac {
+    /// The COP at ambient `t_amb_k`.
+    pub fn cop_at(&self, t_amb_k: f64) -> f64 {
+        match &self.cop_by_ambient {
+            Some(c) => crate::interp::lerp_table(&c.ambient_c, &c.cop, t_amb_k - ZERO_CELSIUS_K),
+            None => self.cop,
+        }
+    }
+
+    fn validate(&self) -> Checked {
+        check::in_range("max_power_w", self.max_power_w, 0.0, 50_000.0)?;
+        check::in_range("cop", self.cop, 0.1, 10.0)?;
+        if let Some(c) = &self.cop_by_ambient {
+            let within = |e: crate::check::ParamError| e.within("cop_by_ambient");
+            check::breakpoints("ambient_c", &c.ambient_c, 1).map_err(within)?;
+            check::same_len("cop", c.cop.len(), c.ambient_c.len(), "ambient_c").map_err(within)?;
+            check::all_in_range("cop", &c.cop, 0.1, 10.0).map_err(within)?;
+        }
+        Ok(())
+    }
 }
 
 fn default_transmittance() -> f64 {
@@ -92,9 +126,7 @@ impl CabinParams {
             check::in_range("initial_temp_c", t - ZERO_CELSIUS_K, -60.0, 90.0)?;
         }
         for (name, h) in [("heating", &self.heating), ("cooling", &self.cooling)] {
-            check::in_range("max_power_w", h.max_power_w, 0.0, 50_000.0)
-                .and_then(|_| check::in_range("cop", h.cop, 0.1, 10.0))
-                .map_err(|e| e.within(name))?;
+            h.validate().map_err(|e| e.within(name))?;
         }
         Ok(())
     }
@@ -120,15 +152,16 @@ impl CabinParams {
         let free = c * s.temp_k + solar_w + self.ua_w_per_k * t_amb_k;
         let diag = c + self.ua_w_per_k;
         let needed = diag * self.set_point_k - free;
+        let (cop_heat, cop_cool) = (self.heating.cop_at(t_amb_k), self.cooling.cop_at(t_amb_k));
         let q = needed.clamp(
-            -self.cooling.max_power_w * self.cooling.cop,
-            self.heating.max_power_w * self.heating.cop,
+            -self.cooling.max_power_w * cop_cool,
+            self.heating.max_power_w * cop_heat,
         );
         s.temp_k = (free + q) / diag;
         CabinStep {
             hvac_heat_w: q,
-            heating_w: if q > 0.0 { q / self.heating.cop } else { 0.0 },
-            cooling_w: if q < 0.0 { -q / self.cooling.cop } else { 0.0 },
+            heating_w: if q > 0.0 { q / cop_heat } else { 0.0 },
+            cooling_w: if q < 0.0 { -q / cop_cool } else { 0.0 },
             solar_w,
         }
     }
@@ -149,10 +182,12 @@ mod tests {
             heating: Hvac {
                 max_power_w: heat_w,
                 cop: 2.5,
+                cop_by_ambient: None,
             },
             cooling: Hvac {
                 max_power_w: cool_w,
                 cop: 2.0,
+                cop_by_ambient: None,
             },
         }
     }
@@ -173,6 +208,25 @@ mod tests {
             assert!((s.temp_k - amb - rise).abs() < 1e-9, "step {n}");
         }
         assert!((s.temp_k - amb - 20.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_heat_pump_cop_follows_the_ambient() {
+        let mut p = cabin(6000.0, 5000.0);
+        p.heating.cop_by_ambient = Some(CopCurve {
+            ambient_c: vec![-20.0, 0.0, 10.0],
+            cop: vec![1.2, 2.0, 3.0],
+        });
+        p.validate().unwrap();
+        let at = |c: f64| p.heating.cop_at(c + ZERO_CELSIUS_K);
+        assert!((at(-10.0) - 1.6).abs() < 1e-12 && at(-30.0) == 1.2 && at(20.0) == 3.0);
+        // Holding 21 C at -10 C: UA dT / COP(-10 C).
+        let amb = -10.0 + ZERO_CELSIUS_K;
+        let mut s = CabinState {
+            temp_k: p.set_point_k,
+        };
+        let st = p.step(&mut s, amb, 0.0, 1.0);
+        assert!((st.heating_w - 40.0 * 31.0 / 1.6).abs() < 1e-6, "{st:?}");
     }
 
     #[test]
