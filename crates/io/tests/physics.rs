@@ -85,8 +85,14 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
         column("battery_power_w"),
     );
     let (loss, stored) = (column("battery_loss_w"), column("battery_stored_power_w"));
+    // Rint's one-way efficiency: the cells give I / eta or take I eta.
+    let eta = match &v.battery.cell {
+        CellModel::Rint(c) => c.efficiency,
+        _ => 1.0,
+    };
     for k in 1..i.len() {
-        let lhs = ocv[k] * i[k];
+        let chemical = i[k] * if i[k] >= 0.0 { 1.0 / eta } else { eta };
+        let lhs = ocv[k] * chemical;
         let residual = lhs - loss[k] - stored[k] - p[k];
         assert!(
             residual.abs() <= 1e-6 * lhs.abs().max(1.0),
@@ -128,8 +134,13 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
             "{label}: SOC {soc}"
         );
     }
-    // Coulomb counting agrees with the charge totals (Peukert only makes SOC fall faster).
-    let expect = b.initial_soc - (s.charge_out_ah - s.charge_in_ah) / cap_ah;
+    // Coulomb counting agrees with the charge totals (Peukert only makes SOC
+    // fall faster; Rint's efficiency takes out / eta and stores in x eta).
+    let eta = match &b.cell {
+        CellModel::Rint(c) => c.efficiency,
+        _ => 1.0,
+    };
+    let expect = b.initial_soc - (s.charge_out_ah / eta - s.charge_in_ah * eta) / cap_ah;
     if b.peukert.is_none() && b.thermal.is_none() {
         assert!(
             (s.final_soc - expect).abs() < 1e-9,
@@ -741,5 +752,32 @@ ambient_temp_c = 35.0
     assert!(
         e.contains("vehicle.thermal.battery_to_coolant_w_per_k: needs the pack's thermal model"),
         "{e}"
+    );
+}
+
+/// FASTSim's battery (a constant one-way efficiency, no resistance to speak
+/// of) in a whole run: the cells' identity and the balance hold, and the
+/// losses are the efficiency's.
+#[test]
+fn a_fastsim_style_battery_runs_and_loses_what_its_efficiency_says() {
+    let mut v = preset("tesla_model3_rwd");
+    let CellModel::Rint(c) = &mut v.battery.cell else {
+        panic!("the Tesla preset is Rint")
+    };
+    c.r_discharge_ohm = 1e-7;
+    c.r_charge_ohm = 1e-7;
+    c.efficiency = 0.985;
+    let cyc = cycles::bundled("udds").unwrap();
+    let r = run(&v, &Environment::default(), &cyc);
+    check_invariants(&v, &cyc, &r);
+    let s = &r.summary;
+    assert!(s.energy_balance_residual_kwh.abs() < 1e-9);
+    // Loss = out (1/eta - 1) + in (1 - eta), at the OCV side (the resistance
+    // adds under 1e-6 of that here).
+    let expected = s.battery_energy_out_kwh * (1.0 / 0.985 - 1.0) + s.battery_energy_in_kwh * 0.015;
+    assert!(
+        (s.battery_loss_kwh - expected).abs() < 1e-3 * expected,
+        "{} vs {expected}",
+        s.battery_loss_kwh
     );
 }

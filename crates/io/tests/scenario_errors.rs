@@ -108,7 +108,7 @@ fn out_of_range_values_name_the_allowed_range() {
     // An error inside a tagged enum keeps its one-line form.
     let e = err("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery.cell]\nocv_v = 3\n");
     assert!(
-        e.ends_with("unknown field `ocv_v`, expected one of `r_discharge_ohm`, `r_charge_ohm`, `ocv`; did you mean `ocv`?"),
+        e.ends_with("unknown field `ocv_v`, expected one of `r_discharge_ohm`, `r_charge_ohm`, `ocv`, `efficiency`; did you mean `ocv`?"),
         "{e}"
     );
 }

@@ -371,6 +371,9 @@ pub struct Pack {
     series_over_parallel: f64,
     inv_np: f64,
     inv_capacity_c: f64,
+    /// Rint's one-way efficiency and its reciprocal (1 for the other models).
+    efficiency: f64,
+    inv_efficiency: f64,
 }
 
 impl BatteryParams {
@@ -452,7 +455,16 @@ impl BatteryParams {
             inv_capacity_c: 1.0 / self.capacity_c(),
             series_over_parallel: ns / self.cells_in_parallel as f64,
             inv_np: 1.0 / self.cells_in_parallel as f64,
+            efficiency: self.rint_efficiency(),
+            inv_efficiency: 1.0 / self.rint_efficiency(),
             params: self.clone(),
+        }
+    }
+
+    fn rint_efficiency(&self) -> f64 {
+        match &self.cell {
+            CellModel::Rint(c) => c.efficiency,
+            _ => 1.0,
         }
     }
 
@@ -984,7 +996,13 @@ impl Pack {
         // `update` (capacitor energy vs. heat in R1, R2); for Shepherd it is
         // the polarisation's.
         let (loss_w, stored_w) = if K == kind::RINT {
-            (internal, 0.0)
+            // Plus the chemical-side loss: OCV I (1/eta - 1) out, OCV |I| (1 - eta) in.
+            let chemical = if current >= 0.0 {
+                now.ocv_v * current * (self.inv_efficiency - 1.0)
+            } else {
+                -now.ocv_v * current * (1.0 - self.efficiency)
+            };
+            (internal + chemical, 0.0)
         } else {
             (r0 * current * current, internal - r0 * current * current)
         };
@@ -1020,7 +1038,17 @@ impl Pack {
         dt: f64,
     ) {
         let p = &self.params;
-        let i = op.current_a;
+        // The charge the cells give or take: Rint's efficiency on the terminal current.
+        let i = if K == kind::RINT {
+            let i = op.current_a;
+            i * if i >= 0.0 {
+                self.inv_efficiency
+            } else {
+                self.efficiency
+            }
+        } else {
+            op.current_a
+        };
         // dt / Q does not depend on the current: one multiply on the SOC chain.
         let dt_over_q = match &p.peukert {
             Some(pk) if i > pk.reference_current_a => {

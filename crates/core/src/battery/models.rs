@@ -33,6 +33,21 @@ pub struct RintCell {
     pub r_discharge_ohm: f64,
     pub r_charge_ohm: f64,
     pub ocv: OcvCurve,
+    /// One-way efficiency between the cells' chemical energy and the OCV
+    /// side of the resistance, applied each way: discharging draws I / eta of
+    /// charge, charging stores I eta (round trip eta^2). 1 (the default)
+    /// leaves the resistance as the only loss; with a negligible resistance
+    /// this is NREL FASTSim's battery (constant `eff_interp`).
+    #[serde(default = "unit", skip_serializing_if = "is_unit")]
+    pub efficiency: f64,
+}
+
+fn unit() -> f64 {
+    1.0
+}
+
+fn is_unit(x: &f64) -> bool {
+    *x == 1.0
 }
 
 /// Series resistance R0 and two RC branches: a short time constant (R1, C1)
@@ -502,6 +517,7 @@ impl CellModel {
             CellModel::Rint(c) => {
                 check::in_range("r_discharge_ohm", c.r_discharge_ohm, 1e-7, 10.0)?;
                 check::in_range("r_charge_ohm", c.r_charge_ohm, 1e-7, 10.0)?;
+                check::in_range("efficiency", c.efficiency, 0.5, 1.0)?;
                 c.ocv.validate().map_err(|e| e.within("ocv"))
             }
             CellModel::Thevenin2Rc(c) => c.validate(),

@@ -39,6 +39,7 @@ fn rint() -> BatteryParams {
             soc: vec![0.0, 1.0],
             voltage_v: vec![3.4, 4.1],
         },
+        efficiency: 1.0,
     }))
 }
 
@@ -137,6 +138,7 @@ fn ideal_pack() -> BatteryParams {
         r_discharge_ohm: 1e-7,
         r_charge_ohm: 1e-7,
         ocv: flat_ocv(3.7),
+        efficiency: 1.0,
     }));
     b.initial_soc = 1.0;
     b.soc_min = 0.0;
@@ -157,6 +159,51 @@ fn constant_current_discharge_time_of_an_ideal_cell() {
     assert_eq!(run.summary.stop_reason, StopReason::SocLimit);
     assert_eq!(run.summary.duration_s, 7200.0);
     assert!((run.summary.charge_out_ah - 60.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_one_way_efficiency_costs_charge_both_ways_like_fastsims_battery() {
+    // Ideal cells but for eta = 0.95 each way. Discharging 30 A for an hour
+    // draws 30 / 0.95 Ah from the cells; charging 30 A for an hour stores
+    // 30 x 0.95 Ah; the heat is OCV I (1/eta - 1) and OCV |I| (1 - eta).
+    let mut b = ideal_pack();
+    let CellModel::Rint(c) = &mut b.cell else {
+        unreachable!()
+    };
+    c.efficiency = 0.95;
+    b.validate().unwrap();
+    let cap_ah = b.capacity_c() / 3600.0;
+    let pack = b.pack(AMBIENT);
+    let v = 3.7 * b.cells_in_series as f64;
+    for (current, soc_change, heat) in [
+        (30.0, -30.0 / 0.95 / cap_ah, v * 30.0 * (1.0 / 0.95 - 1.0)),
+        (-30.0, 30.0 * 0.95 / cap_ah, v * 30.0 * 0.05),
+    ] {
+        let mut s = b.initial_state(AMBIENT);
+        s.soc = 0.5;
+        let mut heat_j = 0.0;
+        for _ in 0..3600 {
+            let now = pack.now(&mut s, 1.0);
+            let mut op = pack.operate_current(&now, current);
+            heat_j += op.loss_w;
+            pack.update(&mut s, &now, &mut op, 1.0);
+        }
+        assert!(
+            (s.soc - 0.5 - soc_change).abs() < 1e-9,
+            "{current} A: SOC {}",
+            s.soc
+        );
+        // Plus the (negligible) resistance's own I^2 R.
+        let r_pack = 1e-7 * b.cells_in_series as f64 / b.cells_in_parallel as f64;
+        let heat = heat + current * current * r_pack;
+        assert!(
+            (heat_j / 3600.0 - heat).abs() < 1e-9 * heat,
+            "{current} A: {} W vs {heat} W",
+            heat_j / 3600.0
+        );
+    }
+    // Round trip: eta^2 of the energy comes back.
+    assert!((0.95f64 * 0.95 - 0.9025).abs() < 1e-15);
 }
 
 #[test]
@@ -270,6 +317,7 @@ fn pack_temperature_approaches_heat_over_conductance() {
         r_discharge_ohm: 0.002,
         r_charge_ohm: 0.002,
         ocv: flat_ocv(3.7),
+        efficiency: 1.0,
     }));
     b.thermal = Some(PackThermal {
         heat_capacity_j_per_k: 50_000.0,
