@@ -67,6 +67,15 @@ pub fn summary_into(run: &mut RunData, json: &str) -> Result<(), String> {
             run.summary.insert(k.clone(), x);
         }
     }
+    if let Some(loads) = object
+        .get("aux_energy_by_load_kwh")
+        .and_then(|v| v.as_object())
+    {
+        run.aux_by_load = loads
+            .iter()
+            .filter_map(|(k, v)| v.as_f64().map(|x| (k.clone(), x)))
+            .collect();
+    }
     let text = |k: &str| {
         object
             .get(k)

@@ -14,6 +14,8 @@ pub struct RunData {
     pub vehicle: String,
     pub cycle: String,
     pub motor_map: Option<MotorMap>,
+    /// Auxiliary energy by load, kWh (`aux_energy_by_load_kwh`), when known.
+    pub aux_by_load: BTreeMap<String, f64>,
 }
 
 /// A machine's efficiency over speed and torque, and its torque envelope.
@@ -301,12 +303,25 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
             String::new()
         }
     };
-    let segments: Vec<(String, f64)> = SINKS
-        .iter()
-        .filter_map(|(k, name)| {
-            let v = s[*k];
-            (v.abs() > 1e-9).then(|| (format!("{name}: {v:.3} kWh{}", share(v)), v))
-        })
+    // The auxiliary energy by load when the summary has the split (and it
+    // adds up), so a heater or a pump shows by name.
+    let by_load_total: f64 = run.aux_by_load.values().sum();
+    let split_aux = run.aux_by_load.len() > 1
+        && (by_load_total - s["aux_energy_kwh"]).abs() <= 1e-9 * by_load_total.abs().max(1.0);
+    let mut parts: Vec<(String, f64)> = Vec::new();
+    for (k, name) in SINKS {
+        if k == "aux_energy_kwh" && split_aux {
+            for (load, v) in &run.aux_by_load {
+                parts.push((format!("aux: {load}"), *v));
+            }
+        } else {
+            parts.push((name.to_string(), s[k]));
+        }
+    }
+    let segments: Vec<(String, f64)> = parts
+        .into_iter()
+        .filter(|(_, v)| v.abs() > 1e-9)
+        .map(|(name, v)| (format!("{name}: {v:.3} kWh{}", share(v)), v))
         .collect();
     let mut rows = vec![(format!("from the cells: {drawn:.3} kWh"), segments)];
     if let Some(&regen) = s.get("regen_energy_kwh").filter(|r| **r > 0.0) {
@@ -373,6 +388,7 @@ mod tests {
             vehicle: "car".into(),
             cycle: "udds".into(),
             motor_map: None,
+            aux_by_load: BTreeMap::new(),
         }
     }
 
@@ -426,6 +442,34 @@ mod tests {
         assert!(flow.rows[0].0.contains("1.000 kWh"));
         assert!(flow.rows[1].0.contains("regenerated: 0.200 kWh"));
         assert_eq!(flow.value_label, "energy (kWh)");
+    }
+
+    #[test]
+    fn energy_flow_names_each_aux_load_when_the_split_adds_up() {
+        let mut run = sample();
+        run.aux_by_load = [("heater".to_string(), 0.07), ("pump".to_string(), 0.03)]
+            .into_iter()
+            .collect();
+        let f = energy_flow(&run).unwrap();
+        let Body::Flow(flow) = &f.body else { panic!() };
+        let names: Vec<&str> = flow.rows[0].1.iter().map(|s| s.0.as_str()).collect();
+        assert!(
+            names
+                .iter()
+                .any(|n| n.starts_with("aux: heater: 0.070 kWh")),
+            "{names:?}"
+        );
+        assert!(!names.iter().any(|n| n.starts_with("auxiliary loads")));
+        let drawn: f64 = flow.rows[0].1.iter().map(|s| s.1).sum();
+        assert!((drawn - 1.0).abs() < 1e-12);
+        // A split that does not add up is not trusted: one aux segment.
+        run.aux_by_load.insert("other".into(), 5.0);
+        let f = energy_flow(&run).unwrap();
+        let Body::Flow(flow) = &f.body else { panic!() };
+        assert!(flow.rows[0]
+            .1
+            .iter()
+            .any(|s| s.0.starts_with("auxiliary loads")));
     }
 
     #[test]
