@@ -403,7 +403,7 @@ fn range_by_ambient(
             .iter()
             .map(|(c, r)| serde_json::json!({ "ambient_c": c, "range": r }))
             .collect();
-        out.push_str(&(serde_json::to_string_pretty(&list).map_err(|e| e.to_string())? + "\n"));
+        out.push_str(&json_text(&list)?);
         return Ok(());
     }
     say!(
@@ -443,6 +443,13 @@ fn range_by_ambient(
         say!(out, "wrote {}", path.display());
     }
     Ok(())
+}
+
+/// A value as pretty JSON text with a closing newline, as every `--json` prints it.
+fn json_text(value: &impl serde::Serialize) -> Result<String, String> {
+    serde_json::to_string_pretty(value)
+        .map(|text| text + "\n")
+        .map_err(|e| e.to_string())
 }
 
 /// One line per file written.
@@ -551,10 +558,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 std::path::Path::new("."),
             )?;
             let run = tractive_core::battery::profile::run(&params, &prof, ambient_k, dt);
-            let summary_json =
-                serde_json::to_string_pretty(&run.summary).map_err(|e| e.to_string())? + "\n";
+            let summary_json = json_text(&run.summary)?;
             if let Some(dir) = &out_dir {
-                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
                 let csv = output::table_csv(
                     &tractive_core::battery::profile::COLUMNS,
                     run.rows.iter().copied(),
@@ -718,9 +723,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             )
             .map_err(|e| e.to_string())?;
             if json {
-                out.push_str(
-                    &(serde_json::to_string_pretty(&r).map_err(|e| e.to_string())? + "\n"),
-                );
+                out.push_str(&json_text(&r)?);
                 return Ok(());
             }
             let what = sequence.unwrap_or_else(|| sc.cycle.name.clone());
@@ -804,9 +807,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             )
             .map_err(|e| e.to_string())?;
             if json {
-                out.push_str(
-                    &(serde_json::to_string_pretty(&p).map_err(|e| e.to_string())? + "\n"),
-                );
+                out.push_str(&json_text(&p)?);
                 return Ok(());
             }
             let t = |x: Option<f64>| x.map_or("not reached".to_string(), |s| format!("{s:.2} s"));
@@ -1010,9 +1011,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 );
             }
             if json {
-                out.push_str(
-                    &(serde_json::to_string_pretty(&stats).map_err(|e| e.to_string())? + "\n"),
-                );
+                out.push_str(&json_text(&stats)?);
                 return Ok(());
             }
             say!(
@@ -1075,16 +1074,10 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
             let rows = tractive_io::cases::run(&study)?;
             if let Some(dir) = &out_dir {
-                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
                 output::write_atomic(&dir.join("cases.csv"), output::cases_csv(&rows).as_bytes())
                     .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
                 if plot {
-                    let title = if study.description.is_empty() {
-                        &study.name
-                    } else {
-                        &study.description
-                    };
-                    let figure = tractive_plot::compare::cases_figure(title, &rows);
+                    let figure = tractive_plot::compare::cases_figure(study.title(), &rows);
                     let written = tractive_plot::write(
                         &[figure],
                         &dir.join("plots"),
@@ -1096,20 +1089,10 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 }
             }
             if json {
-                out.push_str(
-                    &(serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())? + "\n"),
-                );
+                out.push_str(&json_text(&rows)?);
                 return Ok(());
             }
-            say!(
-                out,
-                "{}",
-                if study.description.is_empty() {
-                    &study.name
-                } else {
-                    &study.description
-                }
-            );
+            say!(out, "{}", study.title());
             say!(
                 out,
                 "{:<28} {:>12} {:>13} {:>12} {:>11} {:>10} {:>9}",
@@ -1229,11 +1212,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             let s = c.stats();
             if json {
-                say!(
-                    out,
-                    "{}",
-                    serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?
-                );
+                out.push_str(&json_text(&s)?);
             } else {
                 say!(out, "cycle                       {}", c.name);
                 say!(out, "samples                     {}", c.len());

@@ -57,6 +57,17 @@ fn err(file: &str, message: String) -> ScenarioError {
     }
 }
 
+impl CaseStudy {
+    /// What to call it: its description, or its name when it has none.
+    pub fn title(&self) -> &str {
+        if self.description.is_empty() {
+            &self.name
+        } else {
+            &self.description
+        }
+    }
+}
+
 /// Load a case-study file.
 pub fn load_file(path: &Path) -> Result<CaseStudy, ScenarioError> {
     let file = path.display().to_string();

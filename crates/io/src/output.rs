@@ -92,7 +92,6 @@ pub fn write_run(
     ts: Option<&TimeSeries>,
     motor: &MotorParams,
 ) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
     if let Some(ts) = ts {
         write_atomic(&dir.join("timeseries.csv"), timeseries_csv(ts).as_bytes())?;
     }

@@ -49,7 +49,6 @@ impl Formats {
 /// Write each figure as `DIR/<name>.png` and/or `.svg` (each file whole or not
 /// at all), creating DIR; returns the paths written.
 pub fn write(figures: &[Figure], dir: &Path, formats: Formats) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
     let mut written = Vec::new();
     for fig in figures {
         let mut put = |ext: &str, bytes: &[u8]| -> Result<(), String> {

@@ -157,14 +157,10 @@ fn draw_panels<DB: DrawingBackend>(
             .y_label_area_size(80)
             .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
             .map_err(err)?;
-        let mut mesh = chart.configure_mesh();
+        let mut mesh = mesh(&mut chart);
         mesh.y_desc(panel.y_label.as_str())
             .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 15))
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(BLACK.mix(0.12));
+            .y_label_formatter(&tick);
         if bottom {
             mesh.x_desc(x_label);
         }
@@ -177,14 +173,7 @@ fn draw_panels<DB: DrawingBackend>(
         let names = |p: &Panel| p.series.iter().map(|s| s.label.clone()).collect::<Vec<_>>();
         let same_as_above = k > 0 && names(&panels[k - 1]) == names(panel);
         if !same_as_above && panel.series.iter().any(|s| !s.label.is_empty()) {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.3))
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart)?;
         }
     }
     Ok(())
@@ -195,6 +184,36 @@ type Chart<'a, DB> = ChartContext<
     DB,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
+
+/// The axes every chart shares: fonts, no minor grid, a faint major grid.
+fn mesh<'a, 'b, DB: DrawingBackend>(
+    chart: &'b mut Chart<'a, DB>,
+) -> plotters::chart::MeshStyle<
+    'a,
+    'b,
+    plotters::coord::types::RangedCoordf64,
+    plotters::coord::types::RangedCoordf64,
+    DB,
+> {
+    let mut mesh = chart.configure_mesh();
+    mesh.label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(BLACK.mix(0.12));
+    mesh
+}
+
+/// The legend every chart shares, at the upper right.
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .draw()
+        .map_err(err)
+}
 
 fn draw_series<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
@@ -416,14 +435,11 @@ fn draw_map<DB: DrawingBackend>(area: &Area<DB>, m: &MapPlot) -> Result<(), Stri
         .y_label_area_size(80)
         .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
         .map_err(err)?;
-    chart
-        .configure_mesh()
+    mesh(&mut chart)
         .x_desc(m.x_label.as_str())
         .y_desc(m.y_label.as_str())
         .x_label_formatter(&tick)
         .y_label_formatter(&tick)
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 15))
         .disable_mesh()
         .draw()
         .map_err(err)?;
@@ -494,14 +510,7 @@ fn draw_map<DB: DrawingBackend>(area: &Area<DB>, m: &MapPlot) -> Result<(), Stri
             .label(m.points.label.as_str())
             .legend(|(x, y)| Circle::new((x + 9, y), 3, RGBColor(214, 39, 40).filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.3))
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart)?;
 
     // Colour bar, its name above it and ticks at round values.
     let (bar_title, bar) = bar.split_vertically(30);
@@ -572,15 +581,10 @@ fn draw_bars<DB: DrawingBackend>(
             .y_label_area_size(80)
             .build_cartesian_2d(0.0..n as f64, lo..hi)
             .map_err(err)?;
-        chart
-            .configure_mesh()
+        mesh(&mut chart)
             .y_desc(panel.y_label.as_str())
             .y_label_formatter(&tick)
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 15))
             .disable_x_mesh()
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(BLACK.mix(0.12))
             .x_labels(0)
             .draw()
             .map_err(err)?;
@@ -612,14 +616,7 @@ fn draw_bars<DB: DrawingBackend>(
             ))
             .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart)?;
     }
     Ok(())
 }
@@ -658,15 +655,10 @@ fn draw_flow<DB: DrawingBackend>(area: &Area<DB>, f: &FlowPlot) -> Result<(), St
         .build_cartesian_2d(neg - 0.02 * span..pos + 0.02 * span, 0.0..rows as f64)
         .map_err(err)?;
     let names: Vec<String> = f.rows.iter().map(|r| r.0.clone()).collect();
-    chart
-        .configure_mesh()
+    mesh(&mut chart)
         .x_desc(f.value_label.as_str())
         .x_label_formatter(&tick)
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 15))
         .disable_y_mesh()
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(BLACK.mix(0.12))
         .y_labels(rows * 2 + 1)
         .y_label_formatter(&|y| {
             // Row names at the bar centres (k + 0.5, counted from the top).
