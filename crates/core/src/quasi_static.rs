@@ -446,7 +446,11 @@ impl<'a> Plant<'a> {
         // optional models (thermal network, cabin, scheduled loads): no
         // dispatch per step, and a run without them runs the loop it had
         // before there were any.
-        let pack = self.v.battery.pack(env.ambient_temp_k);
+        let mut pack = self.v.battery.pack(env.ambient_temp_k);
+        // A pack on the cooling loop is one of the loop's nodes.
+        if self.v.pack_on_cooling_loop() {
+            pack = pack.with_temperature_outside();
+        }
         let v = self.v;
         let extras = v.thermal.is_some()
             || v.cabin.is_some()
@@ -503,8 +507,7 @@ impl<'a> Plant<'a> {
         let mut state = battery.initial_state(env.ambient_temp_k);
         let pack_heat = battery.thermal.as_ref().map(|p| (p, state.temperature_k));
         let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
-        let couples_battery =
-            matches!((thermal, &heat), (Some(t), Some(h)) if t.couples_battery(h));
+        let couples_battery = thermal.is_some() && v.pack_on_cooling_loop();
         let mut th = match (thermal, &heat) {
             (Some(t), Some(h)) => ThermalTotals::new(t, h),
             _ => ThermalTotals::default(),

@@ -414,11 +414,6 @@ impl ThermalParams {
         )
     }
 
-    /// Whether the pack is a node of this network.
-    pub fn couples_battery(&self, s: &ThermalState) -> bool {
-        s.battery.to_hub > 0.0
-    }
-
     /// What the temperatures at the start of a step do to it: the machine's
     /// copper resistance factor, the share of the torque envelope left, and the
     /// pump and fan power, W.

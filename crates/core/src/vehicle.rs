@@ -172,6 +172,16 @@ impl VehicleParams {
             .sum()
     }
 
+    /// Whether the pack is a node of the cooling loop (`thermal.battery_to_coolant_w_per_k`
+    /// with the pack's own thermal model).
+    pub fn pack_on_cooling_loop(&self) -> bool {
+        self.battery.thermal.is_some()
+            && self
+                .thermal
+                .as_ref()
+                .is_some_and(|t| t.battery_to_coolant_w_per_k.is_some())
+    }
+
     /// The constant loads switched on in `env`, W.
     pub fn active_aux_power_w(&self, env: &crate::environment::Environment) -> f64 {
         self.aux_loads

@@ -15,6 +15,24 @@ fn run(v: &VehicleParams, env: &Environment, c: &Cycle) -> SimResult {
     simulate(v, env, c, &SimOptions::default()).unwrap()
 }
 
+/// A scenario from TOML text (cycle paths relative to the working directory).
+fn scenario(text: &str) -> Result<tractive_io::Scenario, tractive_io::ScenarioError> {
+    tractive_io::load_str(
+        "<test>",
+        text,
+        std::path::Path::new("."),
+        &Default::default(),
+    )
+}
+
+/// One of the bundled scenarios in `data/scenarios`.
+fn bundled_scenario(file: &str) -> tractive_io::Scenario {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenarios")
+        .join(file);
+    tractive_io::load_file(&path, &Default::default()).unwrap()
+}
+
 fn col(r: &SimResult, name: &str) -> Vec<f64> {
     r.timeseries.as_ref().unwrap().column(name).unwrap()
 }
@@ -530,9 +548,7 @@ fn a_hot_machine_is_derated_and_the_run_reports_it() {
 /// motor warms while it delivers power and cools while it does not.
 #[test]
 fn seed002_hot_day_coolant_below_60_c_and_motor_heating_follows_power() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/scenarios/seed002_hot_day.toml");
-    let sc = tractive_io::load_file(&path, &Default::default()).unwrap();
+    let sc = bundled_scenario("seed002_hot_day.toml");
     assert!((sc.environment.ambient_temp_k - 300.15).abs() < 1e-9);
     let r = sc.run().unwrap();
     let th = r.summary.thermal.as_ref().unwrap();
@@ -561,9 +577,7 @@ fn seed002_hot_day_coolant_below_60_c_and_motor_heating_follows_power() {
 /// balance, by name), and with the HVAC able to, the cabin sits at its set-point.
 #[test]
 fn cabin_hvac_is_drawn_from_the_battery_and_holds_the_set_point() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/scenarios/tesla_cabin.toml");
-    let mut sc = tractive_io::load_file(&path, &Default::default()).unwrap();
+    let mut sc = bundled_scenario("tesla_cabin.toml");
     let base = sc.run().unwrap().summary;
     for (ambient_c, sun) in [(-10.0, 0.0), (35.0, 800.0)] {
         sc.environment.ambient_temp_k = ambient_c + 273.15;
@@ -614,13 +628,7 @@ below_ambient_c = 10.0
 name = "data logger"
 schedule = { time_s = [0.0, 100.5, 700.0], power_w = [20.0, 60.0, 0.0] }
 "#;
-    let sc = tractive_io::load_str(
-        "<aux>",
-        text,
-        std::path::Path::new("."),
-        &Default::default(),
-    )
-    .unwrap();
+    let sc = scenario(text).unwrap();
     // The scenario's list replaces the preset's (its 300 W accessories).
     let base_aux = 0.0;
     let by_load = |night: bool, ambient_c: f64| {
@@ -665,8 +673,7 @@ reference_power_kw = 208.0
 power_fraction = [0.0, 0.1, 0.4, 1.0]
 efficiency = [0.84, 0.92, 0.95, 0.93]
 "#;
-    let sc = tractive_io::load_str("<pf>", text, std::path::Path::new("."), &Default::default())
-        .unwrap();
+    let sc = scenario(text).unwrap();
     let r = sc.run().unwrap();
     check_invariants(&sc.vehicle, &sc.cycle, &r);
     let (mech, loss) = (col(&r, "motor_mech_power_w"), col(&r, "motor_loss_w"));
@@ -705,13 +712,7 @@ battery_to_coolant_w_per_k = 60.0
 [environment]
 ambient_temp_c = 35.0
 "#;
-    let coupled = tractive_io::load_str(
-        "<pack>",
-        text,
-        std::path::Path::new("."),
-        &Default::default(),
-    )
-    .unwrap();
+    let coupled = scenario(text).unwrap();
     let mut alone = coupled.clone();
     alone
         .vehicle
@@ -741,12 +742,7 @@ ambient_temp_c = 35.0
         sa.battery_final_temp_c
     );
     // Without the pack's own thermal model the coupling is refused, by name.
-    let e = tractive_io::load_str(
-        "<pack>",
-        "cycle = \"udds\"\n[vehicle]\npreset = \"seed002_pmsm_car\"\n[vehicle.thermal]\nbattery_to_coolant_w_per_k = 60.0\n",
-        std::path::Path::new("."),
-        &Default::default(),
-    )
+    let e = scenario("cycle = \"udds\"\n[vehicle]\npreset = \"seed002_pmsm_car\"\n[vehicle.thermal]\nbattery_to_coolant_w_per_k = 60.0\n")
     .unwrap_err()
     .to_string();
     assert!(

@@ -374,6 +374,9 @@ pub struct Pack {
     /// Rint's one-way efficiency and its reciprocal (1 for the other models).
     efficiency: f64,
     inv_efficiency: f64,
+    /// The pack's temperature is advanced by a thermal network outside (the
+    /// vehicle's cooling loop), not by the pack's own exchange with the air.
+    temperature_outside: bool,
 }
 
 impl BatteryParams {
@@ -457,6 +460,7 @@ impl BatteryParams {
             inv_np: 1.0 / self.cells_in_parallel as f64,
             efficiency: self.rint_efficiency(),
             inv_efficiency: 1.0 / self.rint_efficiency(),
+            temperature_outside: false,
             params: self.clone(),
         }
     }
@@ -622,6 +626,13 @@ impl Pack {
             CellModel::Thevenin2Rc(_) => kind::THEVENIN,
             CellModel::Shepherd(_) => kind::SHEPHERD,
         }
+    }
+
+    /// Leave the pack's temperature to a thermal network outside (see
+    /// `ThermalParams::battery_to_coolant_w_per_k`): `update` no longer moves it.
+    pub fn with_temperature_outside(mut self) -> Self {
+        self.temperature_outside = true;
+        self
     }
 
     /// The pack for a step of `dt` seconds from state `s` (moves the OCV lookup hint).
@@ -1083,7 +1094,7 @@ impl Pack {
             }
             _ => {}
         }
-        if let Some(t) = &p.thermal {
+        if let (Some(t), false) = (&p.thermal, self.temperature_outside) {
             // C dT/dt = Q - G (T - Ta), exact for constant Q.
             let g = t.conductance_w_per_k;
             let heat = op.loss_w;
