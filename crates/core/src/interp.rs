@@ -37,6 +37,13 @@ pub fn lerp_table(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     ys[i] + w * (ys[i + 1] - ys[i])
 }
 
+/// y(x) of a step function: each value holds from its breakpoint to the
+/// next ("previous" interpolation), the first one below the range.
+#[inline]
+pub fn step_table(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    ys[xs.partition_point(|&b| b <= x).saturating_sub(1)]
+}
+
 /// A piecewise-linear table prepared for repeated lookups of a slowly moving
 /// argument (SOC, distance): each segment stores its line y = intercept +
 /// slope x, and the caller keeps the index of the segment last used, so a

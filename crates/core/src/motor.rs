@@ -62,16 +62,50 @@ pub enum MotorLosses {
     /// One efficiency everywhere.
     ConstantEfficiency { efficiency: f64 },
     /// Efficiency as a function of the shaft power's share of a reference
-    /// power, |T w| / P_ref, linear between points and held beyond them, the
-    /// same curve motoring and generating: NREL FASTSim's electric machine
-    /// (`eff_interp_achieved` over `pwr_out_max`).
+    /// power, |T w| / P_ref, held beyond the points, the same curve motoring
+    /// and generating: NREL FASTSim's electric machine (`eff_interp_achieved`
+    /// over `pwr_out_max`).
     PowerFractionEfficiency {
         /// The reference power (file: kW); FASTSim's `pwr_out_max`.
         #[serde(rename = "reference_power_kw", with = "crate::units::serde_kw")]
         reference_power_w: f64,
         power_fraction: Vec<f64>,
         efficiency: Vec<f64>,
+        /// Between the points: linear (default) or a step.
+        #[serde(default, skip_serializing_if = "Interpolation::is_linear")]
+        interpolation: Interpolation,
+        /// One efficiency for all generating instead of the curve. FASTSim
+        /// 3.1.0 reads its curve at the signed power fraction, so generating
+        /// it takes the curve's first value; an import sets that here.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        generating_efficiency: Option<f64>,
     },
+}
+
+/// How a one-variable table is read between its points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    /// A straight line between neighbouring points.
+    #[default]
+    Linear,
+    /// Each value holds from its point up to the next (FASTSim's `Step: Lower`).
+    Step,
+}
+
+impl Interpolation {
+    fn is_linear(&self) -> bool {
+        *self == Interpolation::Linear
+    }
+
+    /// `ys` at `x` over the breakpoints `xs`, edge values held outside.
+    #[inline]
+    pub fn at(self, xs: &[f64], ys: &[f64], x: f64) -> f64 {
+        match self {
+            Interpolation::Linear => crate::interp::lerp_table(xs, ys, x),
+            Interpolation::Step => crate::interp::step_table(xs, ys, x),
+        }
+    }
 }
 
 impl MotorLosses {
@@ -120,12 +154,17 @@ impl MotorLosses {
                 reference_power_w,
                 power_fraction,
                 efficiency,
+                interpolation,
+                generating_efficiency,
             } => {
-                let eta = crate::interp::lerp_table(
-                    power_fraction,
-                    efficiency,
-                    p_mech.abs() / reference_power_w,
-                );
+                let eta = match generating_efficiency {
+                    Some(eta) if p_mech < 0.0 => *eta,
+                    _ => interpolation.at(
+                        power_fraction,
+                        efficiency,
+                        p_mech.abs() / reference_power_w,
+                    ),
+                };
                 loss_from_efficiency(p_mech, eta)
             }
         }
@@ -183,7 +222,12 @@ impl MotorLosses {
                 reference_power_w,
                 power_fraction,
                 efficiency,
+                generating_efficiency,
+                ..
             } => {
+                if let Some(eta) = generating_efficiency {
+                    check::efficiency("generating_efficiency", *eta)?;
+                }
                 check::positive("reference_power_kw", reference_power_w / 1e3)?;
                 check::breakpoints("power_fraction", power_fraction, 1)?;
                 check::all_in_range("power_fraction", power_fraction, 0.0, 10.0)?;
@@ -474,10 +518,12 @@ mod tests {
     #[test]
     fn power_fraction_efficiency_follows_the_shaft_power_both_ways() {
         // FASTSim-style: 0.84 at no load to 0.95 at 40-60 % of 100 kW.
-        let m = MotorLosses::PowerFractionEfficiency {
+        let mut m = MotorLosses::PowerFractionEfficiency {
             reference_power_w: 100e3,
             power_fraction: vec![0.0, 0.4, 0.6, 1.0],
             efficiency: vec![0.84, 0.95, 0.95, 0.93],
+            interpolation: Interpolation::Linear,
+            generating_efficiency: None,
         };
         // 50 kW motoring at 0.95: input 52.63 kW.
         assert!((m.loss(100.0, 500.0) - 50e3 * (1.0 / 0.95 - 1.0)).abs() < 1e-9);
@@ -486,6 +532,24 @@ mod tests {
         // Beyond the reference power the last value holds.
         assert!((m.loss(300.0, 500.0) - 150e3 * (1.0 / 0.93 - 1.0)).abs() < 1e-9);
         m.validate().unwrap();
+        // As a step, 20 kW (fraction 0.2) takes the value at 0.0.
+        let MotorLosses::PowerFractionEfficiency { interpolation, .. } = &mut m else {
+            unreachable!()
+        };
+        *interpolation = Interpolation::Step;
+        assert!((m.loss(-40.0, 500.0) - 20e3 * (1.0 - 0.84)).abs() < 1e-9);
+        assert!((m.loss(120.0, 500.0) - 60e3 * (1.0 / 0.95 - 1.0)).abs() < 1e-9);
+        // A fixed generating efficiency replaces the curve only when generating.
+        let MotorLosses::PowerFractionEfficiency {
+            generating_efficiency,
+            ..
+        } = &mut m
+        else {
+            unreachable!()
+        };
+        *generating_efficiency = Some(0.84);
+        assert!((m.loss(-100.0, 500.0) - 50e3 * (1.0 - 0.84)).abs() < 1e-9);
+        assert!((m.loss(120.0, 500.0) - 60e3 * (1.0 / 0.95 - 1.0)).abs() < 1e-9);
     }
 
     #[test]
