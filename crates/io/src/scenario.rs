@@ -203,15 +203,18 @@ fn load_with(
     known: Option<&KnownCycle>,
 ) -> Result<Scenario, ScenarioError> {
     let file = ctx.file;
+    let mut vehicle_base = base_dir.to_path_buf();
     if let Some(v) = &overrides.vehicle {
         table.insert("vehicle".into(), toml::Value::String(v.clone()));
+        // A vehicle file given on the command line is relative to the working directory.
+        vehicle_base = PathBuf::from(".");
     }
     let mut cycle_base = base_dir.to_path_buf();
     if let Some(c) = &overrides.cycle {
         table.insert("cycle".into(), toml::Value::String(c.clone()));
         cycle_base = PathBuf::from(".");
     }
-    let (vehicle, preset) = resolve_vehicle(&ctx, table.remove("vehicle"))?;
+    let (vehicle, preset) = resolve_vehicle(&ctx, table.remove("vehicle"), &vehicle_base)?;
     table.insert("vehicle".into(), vehicle);
     let ctx = Ctx { preset, ..ctx };
 
@@ -312,16 +315,13 @@ impl Ctx<'_> {
                 return self.err(Some(l), Some(c), field, message);
             }
         }
-        if let (Some((name, ptext)), Some(rest)) = (&self.preset, path.strip_prefix("vehicle.")) {
+        if let (Some(source), Some(rest)) = (&self.preset, path.strip_prefix("vehicle.")) {
             let psegs = parse_path(rest);
-            if let Some((n, span)) = locate::locate(ptext, &psegs) {
+            if let Some((n, span)) = locate::locate(&source.text, &psegs) {
                 if n == psegs.len() {
-                    let (l, c) = line_col(ptext, span.start);
+                    let (l, c) = line_col(&source.text, span.start);
                     return ScenarioError {
-                        file: format!(
-                            "{} (vehicle preset `{name}`, data/vehicles/{name}.toml)",
-                            self.file
-                        ),
+                        file: format!("{} ({})", self.file, source.label),
                         line: Some(l),
                         column: Some(c),
                         field,
@@ -340,14 +340,54 @@ impl Ctx<'_> {
     }
 }
 
-/// A preset a vehicle table started from: its canonical name and TOML text.
-type PresetSource = Option<(String, &'static str)>;
+/// The file a vehicle table started from (a bundled preset or a vehicle
+/// file), so errors in keys it gave point into it.
+type PresetSource = Option<VehicleSource>;
 
-/// The scenario's `vehicle` as a full table: a preset name, a table with
-/// `preset = NAME` and overrides merged onto it, or a complete table.
+struct VehicleSource {
+    /// How errors name it: "vehicle preset `x`, data/vehicles/x.toml" or
+    /// "vehicle file PATH".
+    label: String,
+    text: std::borrow::Cow<'static, str>,
+}
+
+/// A vehicle file named in place of a preset (`vehicle = "my_car.toml"`,
+/// `tractive import fastsim` writes one), relative to `base_dir`.
+fn vehicle_file(
+    ctx: &Ctx,
+    name: &str,
+    base_dir: &Path,
+) -> Result<(toml::Table, VehicleSource), ScenarioError> {
+    let path = base_dir.join(name);
+    let label = format!("vehicle file {}", path.display());
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| ctx.at("vehicle", format!("cannot read {}: {e}", path.display())))?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| {
+        let (line, column) = e.span().map(|s| line_col(&text, s.start)).unzip();
+        ScenarioError {
+            file: path.display().to_string(),
+            line,
+            column,
+            field: None,
+            message: e.message().trim().to_string(),
+        }
+    })?;
+    Ok((
+        table,
+        VehicleSource {
+            label,
+            text: text.into(),
+        },
+    ))
+}
+
+/// The scenario's `vehicle` as a full table: a preset name or vehicle file,
+/// a table with `preset = NAME` and overrides merged onto it, or a complete
+/// table.
 fn resolve_vehicle(
     ctx: &Ctx,
     value: Option<toml::Value>,
+    base_dir: &Path,
 ) -> Result<(toml::Value, PresetSource), ScenarioError> {
     let Some(value) = value else {
         return Err(ctx.err(None, None, Some("vehicle".into()), "missing; give a preset name (vehicle = \"tesla_model3_rwd\") or a [vehicle] table; `tractive vehicles list` shows the presets".into()));
@@ -382,6 +422,12 @@ fn resolve_vehicle(
         resolve_battery(ctx, &mut table)?;
         return Ok((toml::Value::Table(table), None));
     };
+    if name.ends_with(".toml") && presets::text(&name).is_none() {
+        let (mut base, source) = vehicle_file(ctx, &name, base_dir)?;
+        merge(&mut base, overrides);
+        resolve_battery(ctx, &mut base)?;
+        return Ok((toml::Value::Table(base), Some(source)));
+    }
     let Some(text) = presets::text(&name) else {
         let path = if ctx.text.contains("preset") {
             "vehicle.preset"
@@ -398,7 +444,13 @@ fn resolve_vehicle(
         .find(|n| presets::text(n) == Some(text))
         .unwrap_or("")
         .to_string();
-    Ok((toml::Value::Table(base), Some((canonical, text))))
+    Ok((
+        toml::Value::Table(base),
+        Some(VehicleSource {
+            label: format!("vehicle preset `{canonical}`, data/vehicles/{canonical}.toml"),
+            text: text.into(),
+        }),
+    ))
 }
 
 /// `[vehicle.battery] preset = "NAME"`: the bundled pack with the table's other keys merged onto it.
