@@ -219,6 +219,34 @@ enum Command {
         #[arg(long = "y", value_name = "KEY")]
         y: Vec<String>,
     },
+    /// Predicted against measured energy: simulate each vehicle of a table of
+    /// certified or measured figures (test weight, road-load coefficients,
+    /// energy per cycle) on one stated powertrain assumption, the same for all.
+    Validate {
+        /// The table (default: the bundled EPA example,
+        /// data/validation/epa_dc_consumption_examples.csv). Columns: see the user guide.
+        data: Option<PathBuf>,
+        /// The powertrain assumption: a vehicle file whose mass, road load and
+        /// pack size each row replaces (default: data/validation/generic_powertrain.toml).
+        #[arg(long, value_name = "FILE")]
+        powertrain: Option<PathBuf>,
+        /// Usable DC energy over AC recharge energy, for AC-based columns
+        /// (instead of each row's charging_efficiency_ube_over_recharge).
+        #[arg(long)]
+        charging_efficiency: Option<f64>,
+        /// Write the rows as CSV.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Print the rows as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Bring a vehicle from another tool: `tractive import fastsim VEHICLE.yaml > car.toml`,
+    /// then `vehicle = "car.toml"` in a scenario or `run --vehicle car.toml`.
+    Import {
+        #[command(subcommand)]
+        command: ImportCommand,
+    },
     /// The drive-cycle library.
     Cycles {
         #[command(subcommand)]
@@ -255,6 +283,20 @@ enum FitCommand {
         /// Shortest rest that gives an OCV point, s.
         #[arg(long, default_value_t = 300.0)]
         min_rest_s: f64,
+    },
+}
+
+#[derive(Subcommand)]
+enum ImportCommand {
+    /// An NREL FASTSim 3 battery-electric vehicle file (YAML, as FASTSim's
+    /// `to_yaml` or its resources write it). Prints the tractive vehicle file;
+    /// what was not imported or only approximated is listed in its header and
+    /// on stderr.
+    Fastsim {
+        file: PathBuf,
+        /// Write the vehicle file here instead of printing it.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -446,6 +488,20 @@ fn range_by_ambient(
 }
 
 /// A value as pretty JSON text with a closing newline, as every `--json` prints it.
+/// A file's name and text, or a bundled text under `label` when no file is given.
+fn file_or_bundled(
+    path: Option<&std::path::Path>,
+    label: &str,
+    bundled: &str,
+) -> Result<(String, String), String> {
+    match path {
+        Some(p) => std::fs::read_to_string(p)
+            .map(|text| (p.display().to_string(), text))
+            .map_err(|e| format!("{}: cannot read: {e}", p.display())),
+        None => Ok((label.to_string(), bundled.to_string())),
+    }
+}
+
 fn json_text(value: &impl serde::Serialize) -> Result<String, String> {
     serde_json::to_string_pretty(value)
         .map(|text| text + "\n")
@@ -1280,6 +1336,118 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             for name in presets::names() {
                 let v = tractive_io::preset(name).map_err(|e| e.to_string())?;
                 say!(out, "{:<20} {}", name, v.description);
+            }
+            Ok(())
+        }
+        Command::Validate {
+            data,
+            powertrain,
+            charging_efficiency,
+            out: target,
+            json,
+        } => {
+            use tractive_io::validate;
+            let (data_file, data_text) =
+                file_or_bundled(data.as_deref(), "<bundled EPA example>", validate::EXAMPLE)?;
+            let (pt_file, pt_text) = file_or_bundled(
+                powertrain.as_deref(),
+                "<generic powertrain assumption>",
+                validate::GENERIC_POWERTRAIN,
+            )?;
+            let measurements = validate::read(&data_file, &data_text, charging_efficiency)?;
+            let rows = validate::run(&measurements, &pt_file, &pt_text)?;
+            let mae = validate::mean_absolute_error_pct(&rows);
+            if let Some(path) = &target {
+                let mut csv = String::from("vehicle,cycle,measured_wh_per_km,predicted_wh_per_km,error_pct,max_speed_deficit_kmh\n");
+                for r in &rows {
+                    let _ = writeln!(
+                        csv,
+                        "{},{},{},{},{},{}",
+                        r.vehicle,
+                        r.cycle,
+                        r.measured_wh_per_km,
+                        r.predicted_wh_per_km,
+                        r.error_pct,
+                        r.max_speed_deficit_kmh
+                    );
+                }
+                tractive_io::output::write_atomic(path, csv.as_bytes())
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+            }
+            if json {
+                out.push_str(&json_text(&serde_json::json!({
+                    "data": data_file,
+                    "powertrain": pt_file,
+                    "rows": rows,
+                    "mean_absolute_error_pct": mae,
+                }))?);
+                return Ok(());
+            }
+            say!(out, "{data_file} on the powertrain assumption {pt_file}");
+            say!(
+                out,
+                "{:<28} {:<10} {:>12} {:>12} {:>8}",
+                "vehicle",
+                "cycle",
+                "measured",
+                "predicted",
+                "error"
+            );
+            say!(
+                out,
+                "{:<28} {:<10} {:>12} {:>12} {:>8}",
+                "",
+                "",
+                "Wh/km",
+                "Wh/km",
+                "%"
+            );
+            for r in &rows {
+                let behind = if r.max_speed_deficit_kmh > 0.5 {
+                    format!(
+                        "  (fell behind the trace by up to {:.1} km/h)",
+                        r.max_speed_deficit_kmh
+                    )
+                } else {
+                    String::new()
+                };
+                say!(
+                    out,
+                    "{:<28} {:<10} {:>12.1} {:>12.1} {:>+8.1}{behind}",
+                    r.vehicle,
+                    r.cycle,
+                    r.measured_wh_per_km,
+                    r.predicted_wh_per_km,
+                    r.error_pct
+                );
+            }
+            say!(
+                out,
+                "mean absolute error {mae:.1} % over {} measurements",
+                rows.len()
+            );
+            if let Some(path) = &target {
+                say!(out, "wrote {}", path.display());
+            }
+            Ok(())
+        }
+        Command::Import {
+            command: ImportCommand::Fastsim { file, out: target },
+        } => {
+            let imported = tractive_io::fastsim::import_file(&file).map_err(|e| e.to_string())?;
+            for item in &imported.approximated {
+                eprintln!("approximated: {item}");
+            }
+            for item in &imported.not_imported {
+                eprintln!("not imported: {item}");
+            }
+            match target {
+                Some(path) => {
+                    tractive_io::output::write_atomic(&path, imported.toml.as_bytes())
+                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    say!(out, "wrote {}", path.display());
+                }
+                None => out.push_str(&imported.toml),
             }
             Ok(())
         }

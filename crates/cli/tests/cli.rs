@@ -750,3 +750,59 @@ fn a_thermal_run_prints_temperatures_and_draws_them() {
         .unwrap()
         .ends_with("pump_power_w,fan_power_w,torque_derate"));
 }
+
+#[test]
+fn import_fastsim_writes_a_vehicle_that_runs() {
+    let dir = temp_dir("import");
+    let yaml = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/fastsim/2022_Renault_Zoe_ZE50_R135.yaml"
+    );
+    let printed = tractive(&["import", "fastsim", yaml]);
+    assert!(printed.status.success(), "{}", stderr(&printed));
+    assert!(stdout(&printed).contains("kind = \"power_fraction_efficiency\""));
+    assert!(stderr(&printed).contains("not imported: chassis.cg_height_meters"));
+    let file = dir.join("zoe.toml");
+    let wrote = tractive(&["import", "fastsim", yaml, "--out", file.to_str().unwrap()]);
+    assert!(wrote.status.success());
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), stdout(&printed));
+    let run = tractive(&["run", "--vehicle", file.to_str().unwrap(), "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let s: serde_json::Value = serde_json::from_str(&stdout(&run)).unwrap();
+    assert_eq!(s["vehicle"], "2022_renault_zoe_ze50_r135");
+    let missing = tractive(&["import", "fastsim", "no_such.yaml"]);
+    assert!(!missing.status.success() && stderr(&missing).contains("no_such.yaml: cannot read"));
+}
+
+#[test]
+fn validate_prints_predicted_against_measured_and_the_mean_error() {
+    let o = tractive(&["validate"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains("Tesla Model 3 RWD") && text.contains("hwfet"),
+        "{text}"
+    );
+    assert!(text.contains("mean absolute error"), "{text}");
+    let j = tractive(&["validate", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&j)).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    // 149.6 Wh/mi measured on the UDDS; the prediction is the model's, whatever it is.
+    assert!((rows[0]["measured_wh_per_km"].as_f64().unwrap() - 92.957).abs() < 1e-3);
+    let mae = (rows[0]["error_pct"].as_f64().unwrap().abs()
+        + rows[1]["error_pct"].as_f64().unwrap().abs())
+        / 2.0;
+    assert!((v["mean_absolute_error_pct"].as_f64().unwrap() - mae).abs() < 1e-9);
+    // Bad data: the file, the row and the column are named.
+    let dir = temp_dir("validate");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "vehicle,etw_lb,target_A_lbf,target_B_lbf_per_mph,target_C_lbf_per_mph2,dc_udds_Wh_per_mi\ncar,4000,30,0.2,x,150\n").unwrap();
+    let e = tractive(&["validate", bad.to_str().unwrap()]);
+    assert!(!e.status.success());
+    assert!(
+        stderr(&e).contains("bad.csv") && stderr(&e).contains("target_C_lbf_per_mph2"),
+        "{}",
+        stderr(&e)
+    );
+}

@@ -7,6 +7,7 @@
 pub mod battery_profile;
 pub mod cases;
 pub mod cycles;
+pub mod fastsim;
 pub mod locate;
 pub mod output;
 pub mod presets;
@@ -16,5 +17,6 @@ pub mod suggest;
 pub mod sweep;
 pub mod table;
 pub mod uncertainty;
+pub mod validate;
 
 pub use scenario::{load_default, load_file, load_str, preset, Overrides, Scenario, ScenarioError};

@@ -24,7 +24,13 @@ impl NumericCsv {
         let file = path.display().to_string();
         let text =
             std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
-        let mut rdr = reader(&text);
+        Self::parse(&file, &text)
+    }
+
+    /// The table in `text`; `file` names it in errors.
+    pub fn parse(file: &str, text: &str) -> Result<Self, String> {
+        let file = file.to_string();
+        let mut rdr = reader(text);
         let headers: Vec<String> = rdr
             .headers()
             .map_err(|e| format!("{file}: cannot read the header row: {e}"))?
