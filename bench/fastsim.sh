@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# tractive against NREL FASTSim 3.1.0: creates .venv-fastsim (once), builds
+# tractive and the library bench binary, runs bench/fastsim_compare.py.
+# Arguments go to the script: --runs N (timing rounds, default 30),
+# --batch N (batch-test runs, default 10000; 0 skips it).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ ! -x .venv-fastsim/bin/python ]; then
+    python3 -m venv .venv-fastsim
+    .venv-fastsim/bin/pip install --quiet fastsim==3.1.0
+fi
+cargo build --release --locked -q
+cargo build --release --locked -q -p tractive-io --example profile_udds
+exec .venv-fastsim/bin/python bench/fastsim_compare.py "$@"
