@@ -97,7 +97,8 @@ def fastsim_metrics(d):
         "soc_used": res["soc"][0] - res["soc"][-1],
         "into_battery_kwh": out_in / 3.6e6,
         "deficit_kmh": max(deficit, 0.0) * 3.6,
-        "distance_lost_km": (cyc_distance_m(cyc) - dist_m) / 1000.0,
+        # Below a millimetre is the trapezoid against FASTSim's own sum, not a miss.
+        "distance_lost_km": max(cyc_distance_m(cyc) - dist_m, 0.0) / 1000.0 if abs(cyc_distance_m(cyc) - dist_m) > 1e-3 else 0.0,
         "aux_kwh": aux / 3.6e6,
     }
 
@@ -190,7 +191,8 @@ def agreement(fsim, work):
         fs_note = "ran"
     except Exception as e:  # FASTSim raises on a missed trace
         fs = None
-        fs_note = "FASTSim aborted: " + " ".join(str(e).split())[:160]
+        first_line = " ".join(str(e).split())
+        fs_note = "FASTSim aborted: " + first_line[:first_line.find(" with originating")].strip()
     tr = tractive_metrics(scenario)
     rows.append({"vehicle": "Zoe, machine 10 kW", "cycle": "hwfet", "fastsim": fs, "tractive": tr,
                  "diffs": None, "note": fs_note + "; tractive ran to the end, behind the trace",
