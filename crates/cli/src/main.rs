@@ -1354,6 +1354,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 "<generic powertrain assumption>",
                 validate::GENERIC_POWERTRAIN,
             )?;
+            let assumption = validate::assumption(&pt_file, &pt_text)?;
             let measurements = validate::read(&data_file, &data_text, charging_efficiency)?;
             let rows = validate::run(&measurements, &pt_file, &pt_text)?;
             let mae = validate::mean_absolute_error_pct(&rows);
@@ -1378,12 +1379,31 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 out.push_str(&json_text(&serde_json::json!({
                     "data": data_file,
                     "powertrain": pt_file,
+                    "assumption": validate::describe(&assumption),
                     "rows": rows,
                     "mean_absolute_error_pct": mae,
                 }))?);
                 return Ok(());
             }
-            say!(out, "{data_file} on the powertrain assumption {pt_file}");
+            say!(out, "{data_file} on the powertrain assumption {pt_file}:");
+            say!(
+                out,
+                "  {} (the same for every row)",
+                validate::describe(&assumption)
+            );
+            if measurements
+                .iter()
+                .any(|m| m.column.to_ascii_lowercase().starts_with("ac_"))
+            {
+                let eta = charging_efficiency.map_or(
+                    "each row's charging_efficiency_ube_over_recharge".to_string(),
+                    |e| e.to_string(),
+                );
+                say!(
+                    out,
+                    "  AC-based figures are made DC with the charging efficiency {eta}"
+                );
+            }
             say!(
                 out,
                 "{:<28} {:<10} {:>12} {:>12} {:>8}",
@@ -1423,7 +1443,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             say!(
                 out,
-                "mean absolute error {mae:.1} % over {} measurements",
+                "mean absolute error {mae:.1} % over {} measured figures",
                 rows.len()
             );
             if let Some(path) = &target {

@@ -194,17 +194,8 @@ pub fn run(
     powertrain_file: &str,
     powertrain: &str,
 ) -> Result<Vec<ValidationRow>, String> {
-    let base: toml::Table =
-        toml::from_str(powertrain).map_err(|e| format!("{powertrain_file}: {}", e.message()))?;
-    // The assumption must load as it is before rows change it.
-    let check = scenario_for(&base, None)?;
-    scenario::load_table(
-        powertrain_file,
-        check,
-        Path::new("."),
-        &KnownCycle::default(),
-    )
-    .map_err(|e| e.to_string())?;
+    let base = assumption_table(powertrain_file, powertrain)?;
+    assumption(powertrain_file, powertrain)?;
     measurements
         .par_iter()
         .map(|m| {
@@ -223,6 +214,50 @@ pub fn run(
             })
         })
         .collect()
+}
+
+fn assumption_table(file: &str, text: &str) -> Result<toml::Table, String> {
+    toml::from_str(text).map_err(|e| format!("{file}: {}", e.message()))
+}
+
+/// The powertrain assumption as a vehicle, loaded and validated as it is
+/// before any row changes it.
+pub fn assumption(file: &str, text: &str) -> Result<tractive_core::VehicleParams, String> {
+    let table = scenario_for(&assumption_table(file, text)?, None)?;
+    scenario::load_table(file, table, Path::new("."), &KnownCycle::default())
+        .map(|s| s.vehicle)
+        .map_err(|e| e.to_string())
+}
+
+/// The assumption in one line: what every row shares.
+pub fn describe(v: &tractive_core::VehicleParams) -> String {
+    use tractive_core::motor::MotorLosses;
+    let losses = match &v.motor.losses {
+        MotorLosses::EfficiencyMap { .. } => "an efficiency map".to_string(),
+        MotorLosses::Polynomial { .. } => "a loss polynomial".to_string(),
+        MotorLosses::ConstantEfficiency { efficiency } => {
+            format!("{:.1} % constant", efficiency * 100.0)
+        }
+        MotorLosses::PowerFractionEfficiency { .. } => {
+            "an efficiency curve over output power".to_string()
+        }
+    };
+    let aux: f64 = v.aux_loads.iter().map(|a| a.power_w).sum();
+    let regen = if v.regen.enabled {
+        format!(
+            "regeneration {:.0} % of braking above {:.0} km/h",
+            v.regen.fraction * 100.0,
+            v.regen.fade_start_mps * 3.6
+        )
+    } else {
+        "no regeneration".to_string()
+    };
+    format!(
+        "machine {losses}, inverter {:.1} %, gear {:.1} %, {aux:.0} W aux, {regen}, start at {:.0} % SOC",
+        v.motor.inverter_efficiency * 100.0,
+        v.driveline.efficiency * 100.0,
+        v.battery.initial_soc * 100.0
+    )
 }
 
 /// The scenario of one measurement: the assumption with the row's mass, road
