@@ -94,6 +94,19 @@ pub const STORED: [&str; 24] = [
     "limit_code",
 ];
 
+/// The columns computed on read, in the order of [`COLUMNS`].
+pub const DERIVED: [&str; 9] = [
+    "acceleration_mps2",
+    "wheel_force_n",
+    "wheel_torque_nm",
+    "motor_speed_rpm",
+    "motor_mech_power_w",
+    "motor_loss_w",
+    "regen_power_w",
+    "aux_power_w",
+    "speed_deficit_kmh",
+];
+
 /// A stored row, in the order of [`STORED`].
 pub type StoredRow = [f64; STORED.len()];
 
@@ -198,59 +211,71 @@ impl TimeSeries {
 
     /// Row `k` with every column, in the order of [`COLUMNS`].
     pub fn row(&self, k: usize) -> Row {
-        let s = &self.rows[k];
-        let [t, target, speed, dist, grade, f_in, f_roll, f_aero, f_grade, wheel_rpm, m_torque, elec, inv_loss, dl_loss, i, v, ocv, p, loss, stored, temp, soc, friction, limit] =
-            *s;
-        let acceleration = match k {
-            0 => 0.0,
-            _ => {
-                let prev = &self.rows[k - 1];
-                (speed - prev[2]) / KMH_PER_MPS / (t - prev[0])
-            }
-        };
-        let wheel_force = f_in + f_roll + f_aero + f_grade;
-        let motor_rpm = wheel_rpm * self.gear_ratio;
-        let mech = m_torque * motor_rpm / RPM_PER_RAD_S;
-        let dc = elec + inv_loss;
-        [
-            t,
-            target,
-            speed,
-            acceleration,
-            dist,
-            grade,
-            f_in,
-            f_roll,
-            f_aero,
-            f_grade,
-            wheel_force,
-            wheel_force * self.wheel_radius_m,
-            wheel_rpm,
-            m_torque,
-            motor_rpm,
-            mech,
-            elec,
-            elec - mech,
-            inv_loss,
-            dl_loss,
-            i,
-            v,
-            ocv,
-            p,
-            loss,
-            stored,
-            temp,
-            soc,
-            if dc < 0.0 { -dc } else { 0.0 },
-            friction,
-            // Everything on the bus besides the motor's inverter: constant,
-            // scheduled and switched loads, pump, fan and HVAC.
-            p - dc,
-            limit,
-            if target > speed { target - speed } else { 0.0 },
-        ]
+        full_row(&self.rows, k, self.wheel_radius_m, self.gear_ratio)
     }
 
+    /// The vehicle constants the derived columns need: wheel radius (m) and gear ratio.
+    pub fn constants(&self) -> (f64, f64) {
+        (self.wheel_radius_m, self.gear_ratio)
+    }
+}
+
+/// Row `k` of stored rows with every column, in the order of [`COLUMNS`].
+fn full_row(rows: &[StoredRow], k: usize, wheel_radius_m: f64, gear_ratio: f64) -> Row {
+    let s = &rows[k];
+    let [t, target, speed, dist, grade, f_in, f_roll, f_aero, f_grade, wheel_rpm, m_torque, elec, inv_loss, dl_loss, i, v, ocv, p, loss, stored, temp, soc, friction, limit] =
+        *s;
+    let acceleration = match k {
+        0 => 0.0,
+        _ => {
+            let prev = &rows[k - 1];
+            (speed - prev[2]) / KMH_PER_MPS / (t - prev[0])
+        }
+    };
+    let wheel_force = f_in + f_roll + f_aero + f_grade;
+    let motor_rpm = wheel_rpm * gear_ratio;
+    let mech = m_torque * motor_rpm / RPM_PER_RAD_S;
+    let dc = elec + inv_loss;
+    [
+        t,
+        target,
+        speed,
+        acceleration,
+        dist,
+        grade,
+        f_in,
+        f_roll,
+        f_aero,
+        f_grade,
+        wheel_force,
+        wheel_force * wheel_radius_m,
+        wheel_rpm,
+        m_torque,
+        motor_rpm,
+        mech,
+        elec,
+        elec - mech,
+        inv_loss,
+        dl_loss,
+        i,
+        v,
+        ocv,
+        p,
+        loss,
+        stored,
+        temp,
+        soc,
+        if dc < 0.0 { -dc } else { 0.0 },
+        friction,
+        // Everything on the bus besides the motor's inverter: constant,
+        // scheduled and switched loads, pump, fan and HVAC.
+        p - dc,
+        limit,
+        if target > speed { target - speed } else { 0.0 },
+    ]
+}
+
+impl TimeSeries {
     /// Every row with every column.
     pub fn rows(&self) -> impl ExactSizeIterator<Item = Row> + '_ {
         (0..self.rows.len()).map(|k| self.row(k))
@@ -268,6 +293,19 @@ impl TimeSeries {
         }
         let c = self.extra_names.iter().position(|n| *n == name)?;
         Some((0..self.rows.len()).map(|k| self.extra_row(k)[c]).collect())
+    }
+
+    /// The [`DERIVED`] columns, each contiguous: column `d` of `n` rows at
+    /// `[d n, (d + 1) n)`.
+    pub fn derived_columns(&self) -> Vec<f64> {
+        derived_columns(&self.rows, self.wheel_radius_m, self.gear_ratio)
+    }
+
+    /// The buffers, moved out without a copy: the stored values row after
+    /// row ([`STORED`] order, `len() x 24`) and the extra columns' row after
+    /// row ([`TimeSeries::extra_names`] order).
+    pub fn into_buffers(self) -> (Vec<f64>, Vec<f64>) {
+        (self.rows.into_flattened(), self.extra)
     }
 
     /// A copy of column `c` (in the order of [`COLUMNS`]).
@@ -370,4 +408,62 @@ pub struct ThermalSummary {
 pub struct SimResult {
     pub summary: Summary,
     pub timeseries: Option<TimeSeries>,
+}
+
+/// [`TimeSeries::derived_columns`] of stored rows handed out by
+/// [`TimeSeries::into_buffers`], with the run's [`TimeSeries::constants`].
+pub fn derived_columns(rows: &[StoredRow], wheel_radius_m: f64, gear_ratio: f64) -> Vec<f64> {
+    let n = rows.len();
+    let at: [usize; DERIVED.len()] =
+        std::array::from_fn(|d| TimeSeries::index_of(DERIVED[d]).unwrap_or(0));
+    let mut out = vec![0.0; DERIVED.len() * n];
+    for k in 0..n {
+        let r = full_row(rows, k, wheel_radius_m, gear_ratio);
+        for (d, &c) in at.iter().enumerate() {
+            out[d * n + k] = r[c];
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stored_and_derived_columns_together_are_every_column_once() {
+        let mut all: Vec<&str> = STORED.iter().chain(DERIVED.iter()).copied().collect();
+        all.sort_unstable();
+        let mut columns = COLUMNS.to_vec();
+        columns.sort_unstable();
+        assert_eq!(all, columns);
+    }
+
+    #[test]
+    fn the_buffers_hold_what_the_rows_read() {
+        let mut ts = TimeSeries::with_rows(3, 0.3, 8.0);
+        for k in 0..3 {
+            let mut row = [0.0; STORED.len()];
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = (k * 100 + j) as f64 + 0.5;
+            }
+            ts.push(row);
+        }
+        let derived = ts.derived_columns();
+        let rows: Vec<Row> = ts.rows().collect();
+        for (d, name) in DERIVED.iter().enumerate() {
+            let c = TimeSeries::index_of(name).unwrap();
+            for (k, r) in rows.iter().enumerate() {
+                assert_eq!(derived[d * 3 + k], r[c], "{name} row {k}");
+            }
+        }
+        let (stored, extra) = ts.into_buffers();
+        assert!(extra.is_empty());
+        for (j, name) in STORED.iter().enumerate() {
+            let c = TimeSeries::index_of(name).unwrap();
+            for (k, r) in rows.iter().enumerate() {
+                assert_eq!(stored[k * STORED.len() + j], r[c], "{name} row {k}");
+            }
+        }
+    }
 }

@@ -214,7 +214,7 @@ pub fn run(
 
 /// `base` with `sets` applied, loaded as a scenario without a time series
 /// (its cycle from `known` when it names that one).
-pub(crate) fn variant(
+pub fn variant(
     label: &str,
     base: &toml::Table,
     base_dir: &Path,
@@ -237,7 +237,7 @@ pub(crate) fn variant(
 }
 
 /// Run a scenario for its summary; a failure is an error labelled with `label`.
-pub(crate) fn summary_of(label: &str, sc: &Scenario) -> Result<Summary, ScenarioError> {
+pub fn summary_of(label: &str, sc: &Scenario) -> Result<Summary, ScenarioError> {
     sc.run().map(|r| r.summary).map_err(|e| ScenarioError {
         file: label.to_string(),
         line: None,

@@ -1,0 +1,475 @@
+"""tractive: electric-vehicle powertrain simulation, from Python.
+
+The engine is tractive's Rust core; this package gives it a Python shape::
+
+    import tractive
+    r = tractive.run()                                  # the bundled default scenario
+    r.summary["energy_wh_per_km"]
+    r.timeseries["speed_kmh"]                           # NumPy arrays, units in the names
+    r.to_pandas()
+
+    leaf = tractive.vehicle("nissan_leaf_2013")         # an editable vehicle
+    leaf.payload_kg = 300
+    leaf.motor.peak_power_kw = 90
+    tractive.run(vehicle=leaf, cycle="wltc_class3b")
+
+    tractive.sweep(None, {"vehicle.payload_kg": [0, 200, 400]})   # a DataFrame
+
+Scenarios are given as a file path, a TOML string, a dict, or nothing (the
+bundled default); overrides as ``overrides={"vehicle.mass_kg": 1500}`` or as
+keywords with ``__`` for the dots (``vehicle__mass_kg=1500``). Errors raise
+:class:`ScenarioError` with the CLI's message, file, line, column and field.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+from collections.abc import Mapping
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _tractive
+from ._tractive import ScenarioError
+
+__version__ = _tractive.__version__
+
+__all__ = [
+    "run",
+    "load",
+    "run_many",
+    "sweep",
+    "vehicles",
+    "vehicle",
+    "cycles",
+    "cycle",
+    "Cycle",
+    "Vehicle",
+    "Scenario",
+    "Result",
+    "TimeSeries",
+    "ScenarioError",
+]
+
+ScenarioLike = Union[None, str, "os.PathLike[str]", Mapping[str, Any], "Scenario"]
+
+
+# ---------------------------------------------------------------- cycles
+
+
+class Cycle:
+    """A drive cycle: times (s), speeds (km/h), optional grade (%) per sample.
+
+    ``tractive.cycle("udds")`` gives a bundled one, :meth:`from_arrays` and
+    :meth:`from_csv` your own. ``stats`` has its statistics (duration,
+    distance, speeds, stops, accelerations, kinetic intensity, ...).
+    """
+
+    def __init__(self, native: "_tractive.NativeCycle", source: tuple):
+        self._native = native
+        self._source = source  # how to rebuild it (pickling, Dask)
+
+    @classmethod
+    def from_arrays(cls, time_s: Sequence[float], speed_kmh: Sequence[float],
+                    grade_pct: Optional[Sequence[float]] = None, name: str = "arrays") -> "Cycle":
+        """A cycle from arrays; times strictly increasing, speeds >= 0."""
+        t = [float(x) for x in np.asarray(time_s, dtype=float)]
+        v = [float(x) for x in np.asarray(speed_kmh, dtype=float)]
+        g = None if grade_pct is None else [float(x) for x in np.asarray(grade_pct, dtype=float)]
+        return cls(_tractive.cycle_from_arrays(name, t, v, g), ("arrays", name, t, v, g))
+
+    @classmethod
+    def from_csv(cls, path: Union[str, "os.PathLike[str]"]) -> "Cycle":
+        """A cycle CSV file (time_s and speed_kmh / speed_mps / speed_mph, optional grade)."""
+        p = os.fspath(path)
+        return cls(_tractive.cycle_from_csv(p), ("csv", p))
+
+    @property
+    def name(self) -> str:
+        return self._native.name
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return self._native.time_s()
+
+    @property
+    def speed_kmh(self) -> np.ndarray:
+        return self._native.speed_kmh()
+
+    @property
+    def stats(self) -> Dict[str, float]:
+        return self._native.stats()
+
+    def __reduce__(self):
+        return (_rebuild_cycle, (self._source,))
+
+    def __repr__(self) -> str:
+        s = self.stats
+        return f"Cycle({self.name!r}, {s['duration_s']:.0f} s, {s['distance_km']:.3f} km)"
+
+
+def _rebuild_cycle(source: tuple) -> Cycle:
+    kind = source[0]
+    if kind == "bundled":
+        return cycle(source[1])
+    if kind == "csv":
+        return Cycle.from_csv(source[1])
+    _, name, t, v, g = source
+    return Cycle.from_arrays(t, v, g, name=name)
+
+
+def cycles() -> List[Dict[str, Any]]:
+    """Every bundled cycle: name and statistics."""
+    return [dict(name=n, **cycle(n).stats) for n in _tractive.bundled_cycle_names()]
+
+
+def cycle(name: str) -> Cycle:
+    """A bundled cycle by name (``tractive.cycles()`` lists them), or a CSV file."""
+    if name in _tractive.bundled_cycle_names():
+        return Cycle(_tractive.bundled_cycle(name), ("bundled", name))
+    return Cycle.from_csv(name)
+
+
+# ---------------------------------------------------------------- vehicles
+
+
+class _Section:
+    """Attribute access into one table of a vehicle; setting checks the whole vehicle."""
+
+    def __init__(self, owner: "Vehicle", path: tuple):
+        object.__setattr__(self, "_owner", owner)
+        object.__setattr__(self, "_path", path)
+
+    def _table(self) -> dict:
+        t = self._owner._data
+        for k in self._path:
+            t = t[k]
+        return t
+
+    def __getattr__(self, key: str) -> Any:
+        t = self._table()
+        if key not in t:
+            raise AttributeError(f"{'.'.join(self._path) or 'vehicle'} has no key {key!r}; "
+                                 f"keys: {', '.join(t)}")
+        value = t[key]
+        return _Section(self._owner, self._path + (key,)) if isinstance(value, dict) else value
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        self._owner._set(self._path + (key,), value)
+
+    def __dir__(self) -> List[str]:
+        return list(self._table())
+
+    def to_dict(self) -> dict:
+        return json.loads(json.dumps(self._table()))
+
+    def __repr__(self) -> str:
+        return f"<{'.'.join(self._path)}: {self._table()!r}>"
+
+
+class Vehicle(_Section):
+    """An editable vehicle: ``v.mass_kg``, ``v.motor.peak_power_kw = 90``.
+
+    Every key of the scenario format is an attribute (units in the names);
+    a value that makes the vehicle invalid raises :class:`ScenarioError` and
+    leaves the vehicle as it was. ``to_dict()`` and ``to_toml()`` give it in
+    the scenario format; pass it to :func:`run` as ``vehicle=``.
+    """
+
+    def __init__(self, data: dict):
+        object.__setattr__(self, "_data", data)
+        _Section.__init__(self, self, ())
+
+    def _set(self, path: tuple, value: Any) -> None:
+        trial = json.loads(json.dumps(self._data))
+        t = trial
+        for k in path[:-1]:
+            t = t[k]
+        if path[-1] not in t and not isinstance(value, (dict, list)):
+            # An optional key the table did not hold yet: the check below decides.
+            pass
+        t[path[-1]] = value.to_dict() if isinstance(value, _Section) else value
+        _tractive.check_vehicle(json.dumps(_without_nulls(trial)))
+        object.__setattr__(self, "_data", trial)
+
+    def to_dict(self) -> dict:
+        return _without_nulls(json.loads(json.dumps(self._data)))
+
+    def to_toml(self) -> str:
+        return _tractive.vehicle_toml(json.dumps(self.to_dict()))
+
+    def _json(self) -> str:
+        return json.dumps(self.to_dict())
+
+    def __reduce__(self):
+        return (Vehicle, (self.to_dict(),))
+
+    def __repr__(self) -> str:
+        return f"Vehicle({self._data.get('name', '')!r}, {self._data.get('mass_kg')} kg)"
+
+
+def _without_nulls(x: Any) -> Any:
+    """Drop None values (absent optional keys), which TOML cannot hold."""
+    if isinstance(x, dict):
+        return {k: _without_nulls(v) for k, v in x.items() if v is not None}
+    if isinstance(x, list):
+        return [_without_nulls(v) for v in x]
+    return x
+
+
+def vehicles() -> List[Dict[str, str]]:
+    """Every bundled vehicle preset: name and description."""
+    return [{"name": n, "description": d} for n, d in _tractive.vehicle_presets()]
+
+
+def vehicle(name: str) -> Vehicle:
+    """A bundled preset (``tractive.vehicles()``) or a vehicle TOML file, as an editable Vehicle."""
+    return Vehicle(json.loads(_tractive.vehicle_json(name)))
+
+
+# ---------------------------------------------------------------- scenarios and runs
+
+
+_STORED = {name: j for j, name in enumerate(_tractive.STORED_COLUMNS)}
+_DERIVED = {name: d for d, name in enumerate(_tractive.DERIVED_COLUMNS)}
+
+
+class TimeSeries(Mapping):
+    """A run's time series: column name -> NumPy array (units in the names,
+    the CLI's order). The arrays are views into the buffers the engine
+    filled, handed over without copying; the nine derived columns (wheel
+    force, motor speed and power, ...) are computed on first use."""
+
+    def __init__(self, native: "_tractive.NativeTimeSeries"):
+        self._native = native
+        self._stored = native.stored()
+        self._extras = None  # (names, array, name -> index), read on first use
+
+    def _extra(self):
+        if self._extras is None:
+            names, array = self._native.extra()
+            self._extras = (names, array, {n: j for j, n in enumerate(names)})
+        return self._extras
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in _STORED:
+            return self._stored[:, _STORED[name]]
+        if name in _DERIVED:
+            return self._native.derived()[_DERIVED[name]]
+        _, array, at = self._extra()
+        if name in at:
+            return array[:, at[name]]
+        raise KeyError(f"no column {name!r}; columns: {', '.join(self)}")
+
+    def __iter__(self):
+        return iter(self._native.names())
+
+    def __len__(self) -> int:
+        return len(_STORED) + len(_DERIVED) + len(self._extra()[0])
+
+    def __repr__(self) -> str:
+        return f"<TimeSeries: {len(self._stored)} steps x {len(self)} columns>"
+
+
+class Result:
+    """One run: ``summary`` (dict), ``timeseries`` (dict of NumPy arrays, one
+    per column, units in the names; None when not recorded). The arrays are
+    views into the buffers the engine filled: no values are copied."""
+
+    def __init__(self, summary: dict, native_timeseries):
+        self.summary = summary
+        self.timeseries = None if native_timeseries is None else TimeSeries(native_timeseries)
+
+    def to_pandas(self):
+        """The time series as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(dict(self._require()))
+
+    def to_polars(self):
+        """The time series as a polars DataFrame (needs polars)."""
+        import polars as pl
+
+        return pl.DataFrame(dict(self._require()))
+
+    def plot(self, signals: Sequence[str] = ("speed_kmh", "battery_power_w", "soc"), ax=None):
+        """A quick matplotlib figure of some signals against time (needs matplotlib)."""
+        import matplotlib.pyplot as plt
+
+        ts = self._require()
+        if ax is None:
+            fig, axes = plt.subplots(len(signals), 1, sharex=True, figsize=(8, 2.2 * len(signals)))
+        else:
+            axes, fig = ax, None
+        axes = np.atleast_1d(axes)
+        for a, name in zip(axes, signals):
+            a.plot(ts["time_s"], ts[name])
+            a.set_ylabel(name)
+        axes[-1].set_xlabel("time_s")
+        return fig if fig is not None else axes
+
+    def _require(self) -> dict:
+        if self.timeseries is None:
+            raise ValueError("this run did not record a time series (timeseries=False)")
+        return self.timeseries
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"Result({s['vehicle']} on {s['cycle']}: {s['distance_km']:.3f} km, "
+                f"{s['energy_wh_per_km']:.1f} Wh/km)")
+
+
+class Scenario:
+    """A loaded, validated scenario, to run many times (``Scenario.run()``
+    costs only the simulation and the hand-over of its results)."""
+
+    def __init__(self, spec: dict):
+        self._spec = spec
+        self._native = _load_native(**spec)
+
+    def run(self, timeseries: bool = True) -> Result:
+        summary, ts = self._native.run(timeseries)
+        return Result(summary, ts)
+
+    @property
+    def vehicle(self) -> Vehicle:
+        return Vehicle(json.loads(self._native.vehicle_json()))
+
+    @property
+    def cycle(self) -> Cycle:
+        return Cycle(self._native.cycle, ("arrays", self._native.cycle.name,
+                                          list(self._native.cycle.time_s()),
+                                          list(self._native.cycle.speed_kmh()), None))
+
+    def __reduce__(self):
+        return (Scenario, (self._spec,))
+
+
+def _load_native(kind, source, vehicle, vehicle_is_json, cycle_name, cycle, sets):
+    return _tractive.load(kind, source, vehicle, vehicle_is_json, cycle_name,
+                          None if cycle is None else cycle._native, sets)
+
+
+def _sets(overrides: Optional[Mapping[str, Any]], keywords: Mapping[str, Any]) -> List[tuple]:
+    pairs = dict(overrides or {})
+    for k, v in keywords.items():
+        pairs[k.replace("__", ".")] = v
+    return [(k, json.dumps(v.to_dict() if isinstance(v, _Section) else v)) for k, v in pairs.items()]
+
+
+def load(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = None,
+         cycle: Union[None, str, Cycle] = None, mode: str = "quasi-static",
+         overrides: Optional[Mapping[str, Any]] = None, **keywords: Any) -> Scenario:
+    """Load and validate a scenario without running it (see :func:`run`)."""
+    if mode != "quasi-static":
+        raise ValueError(f"mode {mode!r}: tractive runs the quasi-static engine "
+                         "(the dynamic mode is not built yet)")
+    if isinstance(scenario, Scenario):
+        spec = dict(scenario._spec)
+        extra = _sets(overrides, keywords)
+        spec["sets"] = list(spec["sets"]) + extra
+    else:
+        if scenario is None:
+            kind, source = "default", None
+        elif isinstance(scenario, Mapping):
+            kind, source = "json", json.dumps(scenario)
+        else:
+            text = os.fspath(scenario)
+            looks_like_toml = "\n" in text or "=" in text
+            kind, source = ("toml", text) if looks_like_toml and not os.path.exists(text) else ("path", text)
+        spec = dict(kind=kind, source=source, vehicle=None, vehicle_is_json=False,
+                    cycle_name=None, cycle=None, sets=_sets(overrides, keywords))
+    if isinstance(vehicle, Vehicle):
+        spec.update(vehicle=vehicle._json(), vehicle_is_json=True)
+    elif vehicle is not None:
+        spec.update(vehicle=str(vehicle), vehicle_is_json=False)
+    if isinstance(cycle, Cycle):
+        spec.update(cycle=cycle, cycle_name=None)
+    elif cycle is not None:
+        spec.update(cycle_name=os.fspath(cycle), cycle=None)
+    return Scenario(spec)
+
+
+def run(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = None,
+        cycle: Union[None, str, Cycle] = None, mode: str = "quasi-static",
+        timeseries: bool = True, overrides: Optional[Mapping[str, Any]] = None,
+        **keywords: Any) -> Result:
+    """Run a scenario and return its :class:`Result`.
+
+    ``scenario``: a scenario file path, a TOML string, a dict in the scenario
+    format, a :class:`Scenario`, or None for the bundled default.
+    ``vehicle``: a preset name, a vehicle file, or a :class:`Vehicle`.
+    ``cycle``: a bundled cycle name, a CSV file, or a :class:`Cycle`.
+    ``overrides`` / keywords: dotted scenario keys and their values.
+    """
+    sc = load(scenario, vehicle=vehicle, cycle=cycle, mode=mode, overrides=overrides, **keywords)
+    return sc.run(timeseries=timeseries)
+
+
+def _frame(keys: List[str], runs: List[List[Any]], fields: List[str], data: np.ndarray,
+           errors: List[Optional[str]]):
+    import pandas as pd
+
+    df = pd.DataFrame(data, columns=fields)
+    for i, k in enumerate(keys):
+        df.insert(i, k, [r[i] for r in runs])
+    if any(e is not None for e in errors):
+        df["error"] = errors
+    return df
+
+
+def _run_plan(base: Scenario, keys: List[str], runs: List[List[Any]], threads: int = 0):
+    encoded = [[(k, json.dumps(v)) for k, v in zip(keys, r)] for r in runs]
+    return base._native.run_sets(encoded, threads)
+
+
+def sweep(base: ScenarioLike, grid: Mapping[str, Iterable[Any]], *, threads: int = 0):
+    """Every combination of the values in ``grid`` (dotted keys, the last
+    varying fastest, as ``tractive sweep``), run in parallel in Rust; a
+    pandas DataFrame, one row per run: the swept values, then every numeric
+    summary field (an ``error`` column when some run failed)."""
+    sc = base if isinstance(base, Scenario) else load(base)
+    keys = list(grid)
+    runs = [list(r) for r in itertools.product(*(list(grid[k]) for k in keys))]
+    fields, data, errors = _run_plan(sc, keys, runs, threads)
+    return _frame(keys, runs, fields, data, errors)
+
+
+def run_many(scenarios: Sequence[Union[Scenario, Mapping[str, Any]]], *, base: ScenarioLike = None,
+             threads: int = 0):
+    """Run many variants in parallel: each a dict of dotted overrides on
+    ``base`` (or a :class:`Scenario` loaded with overrides); a DataFrame of
+    summaries, one row per item."""
+    sc = base if isinstance(base, Scenario) else load(base)
+    dicts = []
+    for s in scenarios:
+        if isinstance(s, Scenario):
+            if s._spec["kind"] != sc._spec["kind"] or s._spec["source"] != sc._spec["source"]:
+                raise ValueError("run_many: give dicts of overrides on one base scenario")
+            dicts.append({k: json.loads(v) for k, v in s._spec["sets"]})
+        else:
+            dicts.append(dict(s))
+    keys = sorted({k for d in dicts for k in d})
+    missing = [(i, k) for i, d in enumerate(dicts) for k in keys if k not in d]
+    if missing:
+        # Every row sets the same keys; a key some rows leave out is taken from the base.
+        base_vals = {}
+        for _, k in missing:
+            base_vals[k] = _base_value(sc, k)
+        for i, k in missing:
+            dicts[i][k] = base_vals[k]
+    runs = [[d[k] for k in keys] for d in dicts]
+    fields, data, errors = _run_plan(sc, keys, runs, threads)
+    return _frame(keys, runs, fields, data, errors)
+
+
+def _base_value(sc: Scenario, key: str) -> Any:
+    parts = key.split(".")
+    if parts[0] != "vehicle":
+        raise ValueError(f"run_many: {key!r} is set in some items and not others; set it in all")
+    t = json.loads(sc._native.vehicle_json())
+    for p in parts[1:]:
+        t = t[p]
+    return t

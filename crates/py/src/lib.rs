@@ -1,0 +1,592 @@
+//! The native half of the `tractive` Python package: scenarios loaded and run
+//! by the Rust engine, results handed to NumPy without copying, batches run
+//! in parallel with the GIL released. The Python half (`python/tractive`)
+//! gives it its friendly shape.
+
+use std::path::{Path, PathBuf};
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString};
+use rayon::prelude::*;
+use tractive_core::results::{COLUMNS, DERIVED, STORED};
+use tractive_io::scenario::{self, KnownCycle, ScenarioError as IoError};
+use tractive_io::sweep;
+
+pyo3::create_exception!(
+    _tractive,
+    ScenarioError,
+    PyValueError,
+    "A scenario, vehicle or cycle that cannot be used: `message`, and where: `file`, `line`, `column`, `field` (None when unknown)."
+);
+
+/// The error as a Python exception carrying the CLI's message and location.
+fn scenario_error(py: Python<'_>, e: &IoError) -> PyErr {
+    let err = ScenarioError::new_err(e.to_string());
+    let value = err.value(py);
+    let _ = value.setattr("message", e.message.as_str());
+    let _ = value.setattr("file", e.file.as_str());
+    let _ = value.setattr("line", e.line);
+    let _ = value.setattr("column", e.column);
+    let _ = value.setattr("field", e.field.as_deref());
+    err
+}
+
+/// A message-only error (no location known).
+fn plain_error(file: &str, message: impl Into<String>) -> IoError {
+    IoError {
+        file: file.to_string(),
+        line: None,
+        column: None,
+        field: None,
+        message: message.into(),
+    }
+}
+
+/// JSON (from Python's `json.dumps`) as a TOML value.
+fn json_to_toml(file: &str, text: &str) -> Result<toml::Value, IoError> {
+    let v: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| plain_error(file, e.to_string()))?;
+    toml_of(&v).map_err(|m| plain_error(file, m))
+}
+
+fn toml_of(v: &serde_json::Value) -> Result<toml::Value, String> {
+    use serde_json::Value as J;
+    Ok(match v {
+        J::Null => return Err("None is not a value a scenario can hold".into()),
+        J::Bool(b) => toml::Value::Boolean(*b),
+        J::Number(n) => match n.as_i64() {
+            Some(i) if !n.is_f64() => toml::Value::Integer(i),
+            _ => toml::Value::Float(n.as_f64().ok_or("not a number")?),
+        },
+        J::String(s) => toml::Value::String(s.clone()),
+        J::Array(a) => toml::Value::Array(a.iter().map(toml_of).collect::<Result<_, _>>()?),
+        J::Object(o) => {
+            let mut t = toml::Table::new();
+            for (k, v) in o {
+                t.insert(k.clone(), toml_of(v)?);
+            }
+            toml::Value::Table(t)
+        }
+    })
+}
+
+/// A JSON value as Python objects.
+fn to_py(py: Python<'_>, v: &serde_json::Value) -> PyResult<Py<PyAny>> {
+    use serde_json::Value as J;
+    Ok(match v {
+        J::Null => py.None(),
+        J::Bool(b) => PyBool::new(py, *b).to_owned().into_any().unbind(),
+        J::Number(n) => match (n.as_i64(), n.is_f64()) {
+            (Some(i), false) => i.into_pyobject(py)?.into_any().unbind(),
+            _ => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN))
+                .into_any()
+                .unbind(),
+        },
+        J::String(s) => PyString::new(py, s).into_any().unbind(),
+        J::Array(a) => {
+            let list = PyList::empty(py);
+            for x in a {
+                list.append(to_py(py, x)?)?;
+            }
+            list.into_any().unbind()
+        }
+        J::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, x) in o {
+                d.set_item(k, to_py(py, x)?)?;
+            }
+            d.into_any().unbind()
+        }
+    })
+}
+
+/// A drive cycle (the engine's, checked).
+#[pyclass(module = "tractive._tractive", name = "NativeCycle", frozen)]
+#[derive(Clone)]
+struct NativeCycle {
+    cycle: tractive_core::Cycle,
+}
+
+#[pymethods]
+impl NativeCycle {
+    #[getter]
+    fn name(&self) -> &str {
+        &self.cycle.name
+    }
+
+    fn time_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.cycle.time_s())
+    }
+
+    fn speed_kmh<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.cycle.speed_mps().iter().map(|v| v * 3.6).collect())
+    }
+
+    /// Statistics (as `tractive cycles show --json`).
+    fn stats(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let v = serde_json::to_value(self.cycle.stats())
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        to_py(py, &v)
+    }
+}
+
+/// A bundled cycle by name.
+#[pyfunction]
+fn bundled_cycle(py: Python<'_>, name: &str) -> PyResult<NativeCycle> {
+    tractive_io::cycles::resolve(name, Path::new("."))
+        .map(|cycle| NativeCycle { cycle })
+        .map_err(|e| scenario_error(py, &plain_error("<cycle>", e.to_string())))
+}
+
+/// Names of the bundled cycles.
+#[pyfunction]
+fn bundled_cycle_names() -> Vec<&'static str> {
+    tractive_io::cycles::bundled_names().collect()
+}
+
+/// A cycle from arrays: times (s), speeds (km/h), optional grade per sample (%).
+#[pyfunction]
+#[pyo3(signature = (name, time_s, speed_kmh, grade_pct=None))]
+fn cycle_from_arrays(
+    py: Python<'_>,
+    name: &str,
+    time_s: Vec<f64>,
+    speed_kmh: Vec<f64>,
+    grade_pct: Option<Vec<f64>>,
+) -> PyResult<NativeCycle> {
+    let err = |m: String| scenario_error(py, &plain_error(name, m));
+    let speed = speed_kmh.iter().map(|v| v / 3.6).collect();
+    let mut cycle =
+        tractive_core::Cycle::new(name, time_s, speed).map_err(|e| err(e.to_string()))?;
+    if let Some(g) = grade_pct {
+        if g.len() != cycle.time_s().len() {
+            return Err(err(format!(
+                "grade_pct has {} values for {} samples",
+                g.len(),
+                cycle.time_s().len()
+            )));
+        }
+        let rise: Vec<f64> = g.iter().map(|p| p / 100.0).collect();
+        cycle = cycle
+            .with_grade_per_sample(&rise)
+            .map_err(|e| err(e.to_string()))?;
+    }
+    Ok(NativeCycle { cycle })
+}
+
+/// A cycle CSV file (the CLI's format).
+#[pyfunction]
+fn cycle_from_csv(py: Python<'_>, path: &str) -> PyResult<NativeCycle> {
+    tractive_io::cycles::resolve(path, Path::new("."))
+        .map(|cycle| NativeCycle { cycle })
+        .map_err(|e| scenario_error(py, &plain_error(path, e.to_string())))
+}
+
+/// A loaded, validated scenario: its TOML table (for batches), where its
+/// files are found, and the cycle given as an object, if any.
+#[pyclass(module = "tractive._tractive", name = "NativeScenario", frozen)]
+struct NativeScenario {
+    scenario: scenario::Scenario,
+    file: String,
+    table: toml::Table,
+    base_dir: PathBuf,
+    known: KnownCycle,
+}
+
+/// The name a cycle object goes by inside a scenario table.
+const OBJECT_CYCLE: &str = "<cycle object>";
+
+/// Load a scenario. `kind`: "default", "path", "toml" or "json" (a dict
+/// from Python); `vehicle`: a preset name or vehicle file, or JSON of a
+/// vehicle table when `vehicle_is_json`; `cycle`: a cycle name or file, or a
+/// cycle object; `sets`: (dotted key, JSON value) pairs applied last.
+#[pyfunction]
+#[pyo3(signature = (kind, source, vehicle=None, vehicle_is_json=false, cycle_name=None, cycle=None, sets=Vec::new()))]
+#[allow(clippy::too_many_arguments)]
+fn load(
+    py: Python<'_>,
+    kind: &str,
+    source: Option<&str>,
+    vehicle: Option<&str>,
+    vehicle_is_json: bool,
+    cycle_name: Option<&str>,
+    cycle: Option<&NativeCycle>,
+    sets: Vec<(String, String)>,
+) -> PyResult<NativeScenario> {
+    load_native(
+        kind,
+        source,
+        vehicle,
+        vehicle_is_json,
+        cycle_name,
+        cycle,
+        &sets,
+    )
+    .map_err(|e| scenario_error(py, &e))
+}
+
+fn load_native(
+    kind: &str,
+    source: Option<&str>,
+    vehicle: Option<&str>,
+    vehicle_is_json: bool,
+    cycle_name: Option<&str>,
+    cycle: Option<&NativeCycle>,
+    sets: &[(String, String)],
+) -> Result<NativeScenario, IoError> {
+    let (file, text, base_dir) = match (kind, source) {
+        ("default", _) => (
+            "<default scenario>".to_string(),
+            scenario::DEFAULT_SCENARIO.to_string(),
+            PathBuf::from("."),
+        ),
+        // A vehicle on its own (checked or read out): any cycle will do.
+        ("vehicle", _) => (
+            "<vehicle>".to_string(),
+            "cycle = \"udds\"\nvehicle = \"tesla_model3_rwd\"\n".to_string(),
+            PathBuf::from("."),
+        ),
+        ("path", Some(p)) => {
+            let path = Path::new(p);
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| plain_error(p, format!("cannot read: {e}")))?;
+            (
+                p.to_string(),
+                text,
+                path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            )
+        }
+        ("toml", Some(t)) => (
+            "<toml string>".to_string(),
+            t.to_string(),
+            PathBuf::from("."),
+        ),
+        ("json", Some(j)) => {
+            let toml::Value::Table(t) = json_to_toml("<dict>", j)? else {
+                return Err(plain_error("<dict>", "a scenario dict must be a mapping"));
+            };
+            (
+                "<dict>".to_string(),
+                toml::to_string(&t).map_err(|e| plain_error("<dict>", e.to_string()))?,
+                PathBuf::from("."),
+            )
+        }
+        _ => {
+            return Err(plain_error(
+                "<scenario>",
+                format!("cannot load a scenario of kind {kind}"),
+            ))
+        }
+    };
+    let simple = sets.is_empty() && !vehicle_is_json && cycle.is_none() && kind != "json";
+    let overrides = scenario::Overrides {
+        vehicle: vehicle.map(str::to_string),
+        cycle: cycle_name.map(str::to_string),
+    };
+    let mut table: toml::Table =
+        toml::from_str(&text).map_err(|e| plain_error(&file, e.message().trim()))?;
+    if simple {
+        // Through the text, so errors carry lines and columns.
+        let sc = scenario::load_str(&file, &text, &base_dir, &overrides)?;
+        if let Some(v) = vehicle {
+            table.insert("vehicle".into(), toml::Value::String(v.to_string()));
+        }
+        if let Some(c) = cycle_name {
+            table.insert("cycle".into(), toml::Value::String(c.to_string()));
+        }
+        return Ok(NativeScenario {
+            scenario: sc,
+            file,
+            table,
+            base_dir,
+            known: KnownCycle::default(),
+        });
+    }
+    if let Some(v) = vehicle {
+        let value = if vehicle_is_json {
+            json_to_toml("<vehicle>", v)?
+        } else {
+            toml::Value::String(v.to_string())
+        };
+        table.insert("vehicle".into(), value);
+    }
+    if let Some(c) = cycle_name {
+        table.insert("cycle".into(), toml::Value::String(c.to_string()));
+    }
+    let known = match cycle {
+        Some(c) => {
+            table.insert("cycle".into(), toml::Value::String(OBJECT_CYCLE.into()));
+            KnownCycle::named(OBJECT_CYCLE, c.cycle.clone())
+        }
+        None => KnownCycle::of(&table, &base_dir),
+    };
+    for (key, json) in sets {
+        let value = json_to_toml(key, json)?;
+        tractive_io::cases::set_path(&mut table, key, value).map_err(|m| IoError {
+            field: Some(key.clone()),
+            ..plain_error(&file, m)
+        })?;
+    }
+    let sc = scenario::load_table(&file, table.clone(), &base_dir, &known)?;
+    Ok(NativeScenario {
+        scenario: sc,
+        file,
+        table,
+        base_dir,
+        known,
+    })
+}
+
+/// A run's time series in NumPy: the engine's stored rows as a (steps x 24)
+/// array and the optional models' columns as (steps x extra), both the
+/// engine's own buffers (no values copied); the nine derived columns
+/// computed from the stored ones the first time one is asked for.
+#[pyclass(module = "tractive._tractive", name = "NativeTimeSeries", frozen)]
+struct NativeTimeSeries {
+    stored: Py<numpy::PyArray2<f64>>,
+    extra: Py<numpy::PyArray2<f64>>,
+    extra_names: Vec<&'static str>,
+    constants: (f64, f64),
+    derived: std::sync::OnceLock<Py<numpy::PyArray2<f64>>>,
+}
+
+impl NativeTimeSeries {
+    fn new(py: Python<'_>, ts: tractive_core::TimeSeries) -> PyResult<Self> {
+        let n = ts.len();
+        let constants = ts.constants();
+        let extra_names = ts.extra_names().to_vec();
+        let (stored, extra) = ts.into_buffers();
+        Ok(NativeTimeSeries {
+            stored: PyArray1::from_vec(py, stored)
+                .reshape([n, STORED.len()])?
+                .unbind(),
+            extra: PyArray1::from_vec(py, extra)
+                .reshape([n, extra_names.len()])?
+                .unbind(),
+            extra_names,
+            constants,
+            derived: std::sync::OnceLock::new(),
+        })
+    }
+}
+
+#[pymethods]
+impl NativeTimeSeries {
+    /// Every column's name, in the CLI's order (`timeseries.csv`).
+    fn names(&self) -> Vec<&'static str> {
+        COLUMNS.iter().chain(&self.extra_names).copied().collect()
+    }
+
+    fn stored<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
+        self.stored.bind(py).clone()
+    }
+
+    fn extra<'py>(&self, py: Python<'py>) -> (Vec<&'static str>, Bound<'py, numpy::PyArray2<f64>>) {
+        (self.extra_names.clone(), self.extra.bind(py).clone())
+    }
+
+    /// The derived columns as a (9 x steps) array, computed once.
+    fn derived<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        if let Some(d) = self.derived.get() {
+            return Ok(d.bind(py).clone());
+        }
+        let stored = self.stored.bind(py).readonly();
+        let flat = stored.as_slice()?;
+        let (rows, _) = flat.as_chunks::<{ STORED.len() }>();
+        let (radius, ratio) = self.constants;
+        let n = rows.len();
+        let values = tractive_core::results::derived_columns(rows, radius, ratio);
+        let array = PyArray1::from_vec(py, values).reshape([DERIVED.len(), n])?;
+        let _ = self.derived.set(array.clone().unbind());
+        Ok(array)
+    }
+}
+
+fn summary_py(py: Python<'_>, s: &tractive_core::Summary) -> PyResult<Py<PyAny>> {
+    let v = serde_json::to_value(s).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    to_py(py, &v)
+}
+
+/// A batch's (summary field names, runs x fields array, one error or None per run).
+type Batch<'py> = (Vec<String>, Bound<'py, PyAny>, Vec<Option<String>>);
+
+#[pymethods]
+impl NativeScenario {
+    /// Run: (summary dict, the time series or None).
+    #[pyo3(signature = (timeseries=true))]
+    fn run(
+        &self,
+        py: Python<'_>,
+        timeseries: bool,
+    ) -> PyResult<(Py<PyAny>, Option<NativeTimeSeries>)> {
+        let s = &self.scenario;
+        let options = tractive_core::SimOptions {
+            record_timeseries: timeseries,
+            ..s.options.clone()
+        };
+        let result = py
+            .detach(|| tractive_core::simulate(&s.vehicle, &s.environment, &s.cycle, &options))
+            .map_err(|e| scenario_error(py, &plain_error(&self.file, e.to_string())))?;
+        let summary = summary_py(py, &result.summary)?;
+        let ts = result
+            .timeseries
+            .map(|ts| NativeTimeSeries::new(py, ts))
+            .transpose()?;
+        Ok((summary, ts))
+    }
+
+    /// The scenario's vehicle as JSON (every key, defaults filled in).
+    fn vehicle_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.scenario.vehicle)
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    #[getter]
+    fn cycle(&self) -> NativeCycle {
+        NativeCycle {
+            cycle: self.scenario.cycle.clone(),
+        }
+    }
+
+    /// Mean seconds per run of `n` runs in Rust alone (no Python in the loop),
+    /// with the time series recorded: the baseline of the call-overhead bench.
+    fn bench_rust(&self, py: Python<'_>, n: usize) -> f64 {
+        let sc = self.scenario.clone();
+        py.detach(|| {
+            let t0 = std::time::Instant::now();
+            let mut check = 0.0;
+            for _ in 0..n {
+                if let Ok(r) = sc.run() {
+                    check += r.summary.final_soc;
+                }
+            }
+            std::hint::black_box(check);
+            t0.elapsed().as_secs_f64() / n.max(1) as f64
+        })
+    }
+
+    /// Run each list of (dotted key, JSON value) sets on this scenario, in
+    /// parallel on `threads` threads (0: all cores) with the GIL released:
+    /// (summary field names, runs x fields array, one error message or None per run).
+    #[pyo3(signature = (runs, threads=0))]
+    fn run_sets<'py>(
+        &self,
+        py: Python<'py>,
+        runs: Vec<Vec<(String, String)>>,
+        threads: usize,
+    ) -> PyResult<Batch<'py>> {
+        let planned: Vec<Vec<(String, toml::Value)>> = runs
+            .iter()
+            .map(|sets| {
+                sets.iter()
+                    .map(|(k, j)| json_to_toml(k, j).map(|v| (k.clone(), v)))
+                    .collect::<Result<_, _>>()
+            })
+            .collect::<Result<_, _>>()
+            .map_err(|e| scenario_error(py, &e))?;
+        let work = || -> Vec<Result<tractive_core::Summary, IoError>> {
+            planned
+                .par_iter()
+                .enumerate()
+                .map(|(i, sets)| {
+                    let label = format!("run {}", i + 1);
+                    sweep::variant(&label, &self.table, &self.base_dir, sets, &self.known)
+                        .and_then(|sc| sweep::summary_of(&label, &sc))
+                })
+                .collect()
+        };
+        let results = py.detach(|| {
+            if threads == 0 {
+                work()
+            } else {
+                match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                    Ok(pool) => pool.install(work),
+                    Err(_) => work(),
+                }
+            }
+        });
+        let fields: Vec<String> = results
+            .iter()
+            .find_map(|r| r.as_ref().ok())
+            .map(|s| {
+                sweep::summary_fields(s)
+                    .into_iter()
+                    .map(|(k, _)| k)
+                    .collect()
+            })
+            .unwrap_or_default();
+        let mut data = vec![f64::NAN; results.len() * fields.len()];
+        let mut errors = Vec::with_capacity(results.len());
+        for (i, r) in results.iter().enumerate() {
+            match r {
+                Ok(s) => {
+                    for (j, (_, x)) in sweep::summary_fields(s).into_iter().enumerate() {
+                        data[i * fields.len() + j] = x;
+                    }
+                    errors.push(None);
+                }
+                Err(e) => errors.push(Some(e.to_string())),
+            }
+        }
+        let array = PyArray1::from_vec(py, data).reshape([results.len(), fields.len()])?;
+        Ok((fields, array.into_any(), errors))
+    }
+}
+
+/// (name, description) of every bundled vehicle preset.
+#[pyfunction]
+fn vehicle_presets(py: Python<'_>) -> PyResult<Vec<(String, String)>> {
+    tractive_io::presets::names()
+        .map(|n| {
+            tractive_io::preset(n)
+                .map(|v| (n.to_string(), v.description))
+                .map_err(|e| scenario_error(py, &e))
+        })
+        .collect()
+}
+
+/// A preset's (or vehicle file's) table as JSON, every key written out.
+#[pyfunction]
+fn vehicle_json(py: Python<'_>, name: &str) -> PyResult<String> {
+    let v = load_native("vehicle", None, Some(name), false, None, None, &[])
+        .map_err(|e| scenario_error(py, &e))?;
+    v.vehicle_json()
+}
+
+/// Check a vehicle table (JSON); the error names the offending key.
+#[pyfunction]
+fn check_vehicle(py: Python<'_>, json: &str) -> PyResult<()> {
+    load_native("vehicle", None, Some(json), true, None, None, &[])
+        .map(|_| ())
+        .map_err(|e| scenario_error(py, &e))
+}
+
+/// A vehicle table (JSON) as TOML text.
+#[pyfunction]
+fn vehicle_toml(py: Python<'_>, json: &str) -> PyResult<String> {
+    let value = json_to_toml("<vehicle>", json).map_err(|e| scenario_error(py, &e))?;
+    toml::to_string(&value).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+#[pymodule]
+fn _tractive(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("STORED_COLUMNS", STORED.to_vec())?;
+    m.add("DERIVED_COLUMNS", DERIVED.to_vec())?;
+    m.add_class::<NativeScenario>()?;
+    m.add_class::<NativeCycle>()?;
+    m.add_class::<NativeTimeSeries>()?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(bundled_cycle, m)?)?;
+    m.add_function(wrap_pyfunction!(bundled_cycle_names, m)?)?;
+    m.add_function(wrap_pyfunction!(cycle_from_arrays, m)?)?;
+    m.add_function(wrap_pyfunction!(cycle_from_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_json, m)?)?;
+    m.add_function(wrap_pyfunction!(check_vehicle, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle_toml, m)?)?;
+    Ok(())
+}

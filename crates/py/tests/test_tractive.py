@@ -1,0 +1,214 @@
+"""The Python package against the CLI and against itself."""
+
+import json
+import os
+import pickle
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tractive
+
+ROOT = Path(__file__).resolve().parents[3]
+CLI = Path(os.environ.get("TRACTIVE_BIN", ROOT / "target" / "release" / "tractive"))
+
+
+def cli_json(*args):
+    if not CLI.exists():
+        pytest.fail(f"{CLI} is missing: build the CLI first (cargo build --release)")
+    p = subprocess.run([str(CLI), "run", *args, "--json"], check=True, capture_output=True, text=True)
+    return json.loads(p.stdout)
+
+
+# ------------------------------------------------------------ the same answers as the CLI
+
+
+def test_default_run_equals_the_cli_bit_for_bit():
+    assert tractive.run().summary == cli_json()
+
+
+@pytest.mark.parametrize("scenario", ["seed002_hot_day.toml", "tesla_cabin.toml", "hilly_commute.toml"])
+def test_scenario_files_equal_the_cli_bit_for_bit(scenario):
+    path = ROOT / "data" / "scenarios" / scenario
+    assert tractive.run(str(path)).summary == cli_json(str(path))
+
+
+def test_vehicle_and_cycle_overrides_equal_the_cli():
+    py = tractive.run(vehicle="nissan_leaf_2013", cycle="wltc_class3b").summary
+    assert py == cli_json("--vehicle", "nissan_leaf_2013", "--cycle", "wltc_class3b")
+
+
+# ------------------------------------------------------------ results
+
+
+def test_time_series_arrays_have_one_value_per_sample_and_units_in_their_names():
+    r = tractive.run(cycle="udds")
+    ts = r.timeseries
+    n = len(tractive.cycle("udds").time_s)
+    assert n == 1370
+    assert all(isinstance(a, np.ndarray) and a.shape == (n,) and a.dtype == np.float64 for a in ts.values())
+    # Views of the buffers the engine filled, handed over from Rust, not copies.
+    assert all(a.base is not None and not a.flags["OWNDATA"] for a in ts.values())
+    unitless = {"soc", "limit"}
+    for name in ts:
+        assert name in unitless or "_" in name, name
+    assert ts["time_s"][-1] == 1369.0
+    assert ts["speed_kmh"].max() == pytest.approx(91.25, abs=0.05)
+    # The summary's distance is the integral of the recorded speed.
+    dist = np.trapezoid(ts["speed_kmh"] / 3.6, ts["time_s"]) / 1000
+    assert dist == pytest.approx(r.summary["distance_km"], rel=1e-9)
+
+
+def test_to_pandas_has_every_column():
+    pd = pytest.importorskip("pandas")
+    r = tractive.run()
+    df = r.to_pandas()
+    assert isinstance(df, pd.DataFrame)
+    assert list(df.columns) == list(r.timeseries)
+    assert len(df) == 1370
+
+
+def test_a_run_without_time_series_has_the_same_summary():
+    assert tractive.run(timeseries=False).summary == tractive.run().summary
+    assert tractive.run(timeseries=False).timeseries is None
+
+
+# ------------------------------------------------------------ inputs
+
+
+def test_scenarios_as_toml_strings_and_dicts():
+    text = 'cycle = "hwfet"\nvehicle = "nissan_leaf_2013"\n[environment]\nambient_temp_c = 5\n'
+    from_text = tractive.run(text).summary
+    from_dict = tractive.run({"cycle": "hwfet", "vehicle": "nissan_leaf_2013",
+                              "environment": {"ambient_temp_c": 5}}).summary
+    assert from_text == from_dict
+    assert from_text["cycle"] == "hwfet"
+
+
+def test_overrides_as_a_dict_or_keywords():
+    a = tractive.run(overrides={"vehicle.payload_kg": 300}).summary
+    b = tractive.run(vehicle__payload_kg=300).summary
+    assert a == b
+    assert a["energy_wh_per_km"] > tractive.run().summary["energy_wh_per_km"]
+
+
+def test_an_edited_vehicle_runs_and_round_trips_through_toml(tmp_path):
+    v = tractive.vehicle("nissan_leaf_2013")
+    assert v.motor.peak_power_kw == 80.0
+    v.payload_kg = 300
+    v.motor.peak_power_kw = 90
+    assert v.to_dict()["motor"]["peak_power_kw"] == 90
+    edited = tractive.run(vehicle=v).summary
+    (tmp_path / "leaf.toml").write_text(v.to_toml())
+    assert tractive.run(vehicle=str(tmp_path / "leaf.toml")).summary == edited
+    assert "payload_kg" in dir(v) and "peak_torque_nm" in dir(v.motor)
+
+
+def test_cycles_from_arrays_and_csv(tmp_path):
+    c = tractive.Cycle.from_arrays([0, 10, 20, 30], [0, 36, 36, 0], grade_pct=[0, 2, 2, 0])
+    assert c.stats["distance_km"] == pytest.approx(0.2)
+    r = tractive.run(cycle=c)
+    assert r.summary["distance_km"] == pytest.approx(0.2)
+    assert r.summary["potential_energy_change_kwh"] > 0
+    f = tmp_path / "trip.csv"
+    f.write_text("time_s,speed_kmh\n0,0\n10,36\n20,36\n30,0\n")
+    assert tractive.run(cycle=tractive.Cycle.from_csv(f)).summary["distance_km"] == pytest.approx(0.2)
+    names = [c["name"] for c in tractive.cycles()]
+    assert "udds" in names and len(names) == 22
+
+
+def test_listings():
+    assert any(v["name"] == "tesla_model3_rwd" for v in tractive.vehicles())
+
+
+# ------------------------------------------------------------ errors
+
+
+def test_a_bad_scenario_string_raises_with_line_and_column():
+    with pytest.raises(tractive.ScenarioError) as e:
+        tractive.run('cycle = "udds"\nvehicle = "nissan_leaf_2013"\n[environment]\nambient_temp_c = 500\n')
+    err = e.value
+    assert err.field == "environment.ambient_temp_c"
+    assert err.line == 4 and err.column is not None
+    assert "ambient_temp_c" in str(err) and "allowed" in err.message
+
+
+def test_a_bad_scenario_file_names_the_file(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('cycle = "udds"\nvehicle = "no_such_car"\n')
+    with pytest.raises(tractive.ScenarioError) as e:
+        tractive.run(str(f))
+    assert e.value.file == str(f) and "no_such_car" in e.value.message
+
+
+def test_an_invalid_edit_raises_and_leaves_the_vehicle_as_it_was():
+    v = tractive.vehicle("nissan_leaf_2013")
+    with pytest.raises(tractive.ScenarioError) as e:
+        v.battery.soc_min = 2.0
+    assert e.value.field == "vehicle.battery.soc_min"
+    assert v.battery.soc_min == 0.05
+    with pytest.raises(AttributeError, match="peak_power_kw"):
+        v.motor.peak_power
+
+
+def test_bad_cycles_and_unknown_keys_raise():
+    with pytest.raises(tractive.ScenarioError, match="time"):
+        tractive.Cycle.from_arrays([0, 1, 1], [0, 1, 2])
+    with pytest.raises(tractive.ScenarioError, match="did you mean"):
+        tractive.run(overrides={"vehicle.mass_kgg": 1500})
+    with pytest.raises(ValueError, match="quasi-static"):
+        tractive.run(mode="dynamic")
+
+
+# ------------------------------------------------------------ batches
+
+
+def test_sweep_is_deterministic_and_its_rows_equal_single_runs():
+    grid = {"vehicle.payload_kg": [0, 150, 300], "environment.ambient_temp_c": [-5, 25]}
+    a = tractive.sweep(None, grid)
+    b = tractive.sweep(None, grid, threads=1)
+    assert a.equals(b)
+    assert len(a) == 6
+    # The last key varies fastest, as in `tractive sweep`.
+    assert list(a["environment.ambient_temp_c"]) == [-5, 25] * 3
+    for i, row in a.iterrows():
+        single = tractive.run(timeseries=False, overrides={k: row[k] for k in grid}).summary
+        for field in ("energy_wh_per_km", "final_soc", "regen_energy_kwh"):
+            assert row[field] == single[field]
+
+
+def test_run_many_equals_single_runs_and_reports_failed_items():
+    items = [{"vehicle.payload_kg": p} for p in (0, 100)] + [{"vehicle.payload_kg": -10}]
+    df = tractive.run_many(items)
+    assert df.loc[0, "final_soc"] == tractive.run(vehicle__payload_kg=0).summary["final_soc"]
+    assert df.loc[1, "final_soc"] == tractive.run(vehicle__payload_kg=100).summary["final_soc"]
+    import pandas as pd
+
+    assert pd.isna(df.loc[0, "error"]) and "payload_kg" in df.loc[2, "error"]
+    assert np.isnan(df.loc[2, "final_soc"])
+
+
+def test_scenarios_cycles_and_vehicles_pickle():
+    c = tractive.Cycle.from_arrays([0, 10, 20], [0, 20, 0])
+    sc = tractive.load(cycle=c, vehicle__payload_kg=50)
+    again = pickle.loads(pickle.dumps(sc))
+    assert again.run().summary == sc.run().summary
+    v = pickle.loads(pickle.dumps(tractive.vehicle("bradley_muev")))
+    assert v.mass_kg == tractive.vehicle("bradley_muev").mass_kg
+
+
+def test_dask_sweep_of_ten_thousand_runs_equals_the_in_process_sweep():
+    distributed = pytest.importorskip("dask.distributed")
+    import tractive.dask
+
+    grid = {"vehicle.payload_kg": list(np.linspace(0, 400, 100)),
+            "vehicle.road_load.c_lbf_per_mph2": list(np.linspace(0.010, 0.014, 100))}
+    local = tractive.sweep(None, grid)
+    assert len(local) == 10_000
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        remote = tractive.dask.sweep(client, None, grid, chunk_size=1000)
+    assert remote.equals(local)
