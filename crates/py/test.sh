@@ -9,7 +9,7 @@ venv="${TRACTIVE_PY_VENV:-$root/.venv-py}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
-"$venv/bin/pip" install --quiet "maturin>=1.5,<2" numpy pandas pytest "dask[distributed]"
+"$venv/bin/pip" install --quiet "maturin>=1.5,<2" numpy pandas pytest matplotlib "dask[distributed]"
 cd "$here"
 VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" CARGO_TARGET_DIR="$root/target/py" \
     "$venv/bin/maturin" develop --release --locked --quiet
