@@ -9,6 +9,10 @@ if [ ! -x .venv-fastsim/bin/python ]; then
     python3 -m venv .venv-fastsim
     .venv-fastsim/bin/pip install --quiet fastsim==3.1.0
 fi
+"$PWD/.venv-fastsim/bin/pip" install --quiet "maturin>=1.5,<2"
 cargo build --release --locked -q
 cargo build --release --locked -q -p tractive-io --example profile_udds
+# The Python package too, for the "from Python" column.
+(cd crates/py && VIRTUAL_ENV="$PWD/../../.venv-fastsim" PATH="$PWD/../../.venv-fastsim/bin:$PATH" \
+    CARGO_TARGET_DIR="$PWD/../../target/py" maturin develop --release --locked --quiet)
 exec .venv-fastsim/bin/python bench/fastsim_compare.py "$@"

@@ -13,8 +13,10 @@ and the HWFET:
    the cycle, which FASTSim aborts on and tractive runs to the end, behind.
 2. Speed, same run. One cycle simulation with the whole time series available
    to the caller, interleaved (FASTSim, tractive library, tractive command,
-   repeated), medians of --runs rounds: FASTSim `SimDrive.run()` plus its
-   history read into Python (`to_dict()`); tractive's Rust library in a loop
+   tractive from Python, repeated), medians of --runs rounds: FASTSim
+   `SimDrive.run()` plus its history read into Python (`to_dict()`); tractive
+   from Python (`Scenario.run()`, time series as NumPy arrays) when the
+   package is installed in the venv; tractive's Rust library in a loop
    (`examples/profile_udds` on the same scenario, each run's time series read
    back, 200 runs per round, the mean per run); tractive's whole command
    (`tractive run SCENARIO --out DIR`: process start, import-free scenario
@@ -224,7 +226,21 @@ def time_command(scenario, out_dir):
     return time.perf_counter() - t0
 
 
+def time_python(tractive, scenario):
+    """tractive from Python: a loaded scenario run with its time series as NumPy arrays."""
+    sc = tractive.load(str(scenario))
+    t0 = time.perf_counter()
+    for _ in range(LIBRARY_RUNS_PER_ROUND):
+        r = sc.run()
+    assert len(r.timeseries["time_s"]) > 100
+    return (time.perf_counter() - t0) / LIBRARY_RUNS_PER_ROUND
+
+
 def speed(fsim, rows, runs, out_dir):
+    try:
+        import tractive
+    except ImportError:  # the package is not in this venv: Rust library only
+        tractive = None
     timed = []
     for row in rows:
         if row["diffs"] is None:
@@ -233,13 +249,16 @@ def speed(fsim, rows, runs, out_dir):
         time_fastsim(fsim, name, cycle)  # warm caches and FASTSim's first-call set-up
         time_library(scenario)
         time_command(scenario, out_dir)
-        fs, lib, cmd = [], [], []
+        fs, lib, cmd, py = [], [], [], []
         for _ in range(runs):
             fs.append(time_fastsim(fsim, name, cycle))
             lib.append(time_library(scenario))
             cmd.append(time_command(scenario, out_dir))
+            if tractive is not None:
+                py.append(time_python(tractive, scenario))
         timed.append({"vehicle": name, "cycle": cycle, "fastsim_s": statistics.median(fs),
-                      "library_s": statistics.median(lib), "command_s": statistics.median(cmd)})
+                      "library_s": statistics.median(lib), "command_s": statistics.median(cmd),
+                      "python_s": statistics.median(py) if py else None})
     return timed
 
 
@@ -312,10 +331,11 @@ def report(rows, timed, batch_result, args, backtrace, fsim):
                        + (r["diffs"] or ["", "", ""]) + [r["note"]])
     with (RESULTS / "fastsim_speed.csv").open("w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["vehicle", "cycle", "fastsim_median_s", "tractive_library_median_s",
-                    "tractive_command_median_s", "runs"])
+        w.writerow(["vehicle", "cycle", "fastsim_median_s", "tractive_python_median_s",
+                    "tractive_library_median_s", "tractive_command_median_s", "runs"])
         for t in timed:
-            w.writerow([t["vehicle"], t["cycle"], t["fastsim_s"], t["library_s"], t["command_s"], args.runs])
+            w.writerow([t["vehicle"], t["cycle"], t["fastsim_s"], t["python_s"] or "", t["library_s"],
+                        t["command_s"], args.runs])
 
     lines = [
         "# tractive and FASTSim 3.1.0 on FASTSim's own vehicles",
@@ -352,17 +372,22 @@ def report(rows, timed, batch_result, args, backtrace, fsim):
         "## Speed, one cycle run with its time series",
         "",
         f"Medians of {args.runs} interleaved rounds. FASTSim: `SimDrive.run()` and `to_dict()` "
-        f"(history into Python). tractive library: the Rust library, {LIBRARY_RUNS_PER_ROUND} runs "
-        "per round with each run's time series read back (Python bindings do not exist yet). "
+        "(history into Python). tractive from Python: `tractive.load(SCENARIO)` once, then "
+        f"`Scenario.run()` {LIBRARY_RUNS_PER_ROUND} times per round (summary dict, time series as "
+        f"NumPy arrays). tractive library: the Rust library, {LIBRARY_RUNS_PER_ROUND} runs "
+        "per round with each run's time series read back. "
         "tractive command: `tractive run SCENARIO --out DIR` (process start, scenario and "
         "vehicle file read, run, CSV and JSON written).",
         "",
-        "| vehicle | cycle | FASTSim | tractive library | ratio | tractive command | ratio |",
-        "|---|---|---|---|---|---|---|",
+        "| vehicle | cycle | FASTSim | tractive from Python | ratio | tractive library (Rust) | ratio "
+        "| tractive command | ratio |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for t in timed:
+        py = (f"{t['python_s'] * 1e6:.0f} us | {t['fastsim_s'] / t['python_s']:.0f} x"
+              if t["python_s"] else "- | -")
         lines.append(
-            f"| {t['vehicle']} | {t['cycle']} | {t['fastsim_s'] * 1e3:.2f} ms | "
+            f"| {t['vehicle']} | {t['cycle']} | {t['fastsim_s'] * 1e3:.2f} ms | {py} | "
             f"{t['library_s'] * 1e6:.0f} us | {t['fastsim_s'] / t['library_s']:.0f} x | "
             f"{t['command_s'] * 1e3:.2f} ms | {t['fastsim_s'] / t['command_s']:.1f} x |")
     if batch_result:
