@@ -85,7 +85,7 @@ pub fn unknown(name: &str) -> String {
     let hint = crate::suggest::hint(name, names(), 0.8, || {
         format!("available: {}", names().collect::<Vec<_>>().join(", "))
     });
-    format!("unknown vehicle preset `{name}` (a vehicle file's name ends in .toml); {hint}")
+    format!("unknown vehicle preset `{name}`; {hint} (a vehicle file's name ends in .toml)")
 }
 
 /// A bundled vehicle preset as a TOML table (parsed once per process).
