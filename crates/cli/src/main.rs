@@ -310,6 +310,25 @@ enum CyclesCommand {
         #[arg(long)]
         json: bool,
     },
+    /// A GPS trace to a drive cycle: a GPX file or a CSV with time, latitude,
+    /// longitude (optional elevation and receiver speed), smoothed, stops held
+    /// at zero, grade from elevation, resampled. `--cycle TRACE.gpx` does the
+    /// same with the defaults.
+    Import {
+        file: PathBuf,
+        /// Write the cycle here (time_s, speed_kmh, grade_pct) instead of printing it.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Step of the cycle, s.
+        #[arg(long, default_value_t = 1.0)]
+        step: f64,
+        /// Horizontal noise of the receiver, m (1 sigma per axis).
+        #[arg(long, default_value_t = 3.0)]
+        position_noise_m: f64,
+        /// Vertical noise, m.
+        #[arg(long, default_value_t = 6.0)]
+        elevation_noise_m: f64,
+    },
 }
 
 #[derive(Subcommand)]
@@ -1266,66 +1285,88 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
         } => {
             let c = cycles::resolve(&name_or_file, std::path::Path::new("."))
                 .map_err(|e| e.to_string())?;
-            let s = c.stats();
             if json {
-                out.push_str(&json_text(&s)?);
+                out.push_str(&json_text(&c.stats())?);
             } else {
-                say!(out, "cycle                       {}", c.name);
-                say!(out, "samples                     {}", c.len());
-                say!(out, "duration                    {:.0} s", s.duration_s);
-                say!(out, "distance                    {:.4} km", s.distance_km);
-                say!(
-                    out,
-                    "max speed                   {:.2} km/h",
-                    s.max_speed_kmh
-                );
-                say!(
-                    out,
-                    "mean speed (with stops)     {:.2} km/h",
-                    s.mean_speed_kmh
-                );
-                say!(
-                    out,
-                    "mean speed (moving)         {:.2} km/h",
-                    s.mean_moving_speed_kmh
-                );
-                say!(
-                    out,
-                    "idle time                   {:.0} s ({:.1} %)",
-                    s.idle_time_s,
-                    s.idle_share_pct
-                );
-                say!(out, "stops                       {}", s.stops);
-                say!(
-                    out,
-                    "max acceleration            {:.3} m/s^2",
-                    s.max_acceleration_mps2
-                );
-                say!(
-                    out,
-                    "max deceleration            {:.3} m/s^2",
-                    s.max_deceleration_mps2
-                );
-                say!(
-                    out,
-                    "RMS acceleration            {:.3} m/s^2",
-                    s.rms_acceleration_mps2
-                );
-                say!(
-                    out,
-                    "positive kinetic energy     {:.4} m/s^2",
-                    s.positive_kinetic_energy_mps2
-                );
-                say!(
-                    out,
-                    "kinetic intensity           {:.4} 1/km",
-                    s.kinetic_intensity_per_km
-                );
-                say!(
-                    out,
-                    "elevation gain              {:.1} m",
-                    s.elevation_gain_m
-                );
+                print_cycle_stats(out, &c);
+            }
+            Ok(())
+        }
+        Command::Cycles {
+            command:
+                CyclesCommand::Import {
+                    file,
+                    out: target,
+                    step,
+                    position_noise_m,
+                    elevation_noise_m,
+                },
+        } => {
+            use tractive_io::gps;
+            let display = file.display().to_string();
+            let text = std::fs::read_to_string(&file)
+                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let options = gps::GpsOptions {
+                step_s: step,
+                position_noise_m,
+                elevation_noise_m,
+                ..Default::default()
+            };
+            for (name, v, lo, hi) in [
+                ("--step", step, 0.01, 60.0),
+                ("--position-noise-m", position_noise_m, 0.01, 100.0),
+                ("--elevation-noise-m", elevation_noise_m, 0.01, 200.0),
+            ] {
+                if !(lo..=hi).contains(&v) {
+                    return Err(format!("{name} {v}: allowed {lo} to {hi}"));
+                }
+            }
+            let stem = file
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let (cycle, report) = gps::cycle_from_text(&display, &stem, &text, &options)
+                .map_err(|e| e.to_string())?;
+            let d = tractive_core::cycle::cumulative_distance(cycle.time_s(), cycle.speed_mps());
+            let mut cursor = 0;
+            let rows: Vec<[f64; 3]> = (0..cycle.len())
+                .map(|k| {
+                    [
+                        cycle.time_s()[k],
+                        cycle.speed_mps()[k] * 3.6,
+                        cycle.grade().at(d[k], &mut cursor) * 100.0,
+                    ]
+                })
+                .collect();
+            let csv =
+                tractive_io::output::table_csv(&["time_s", "speed_kmh", "grade_pct"], rows.iter());
+            match &target {
+                Some(path) => {
+                    tractive_io::output::write_atomic(path, csv.as_bytes())
+                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    say!(
+                        out,
+                        "{display}: {} fixes, {:.3} km along the smoothed track{}{}",
+                        report.fixes,
+                        report.gps_distance_km,
+                        if report.receiver_speed {
+                            ", the receiver's speed"
+                        } else {
+                            ", speed from positions"
+                        },
+                        if report.elevation {
+                            format!(
+                                ", grade from elevation ({} outliers dropped)",
+                                report.elevation_outliers
+                            )
+                        } else {
+                            ", no elevation: flat".to_string()
+                        }
+                    );
+                    print_cycle_stats(out, &cycle);
+                    say!(out, "wrote {}", path.display());
+                }
+                None => out.push_str(&csv),
             }
             Ok(())
         }
@@ -1479,6 +1520,67 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// A cycle's statistics, one per line (as `tractive cycles show`).
+fn print_cycle_stats(out: &mut String, c: &tractive_core::Cycle) {
+    let s = c.stats();
+    say!(out, "cycle                       {}", c.name);
+    say!(out, "samples                     {}", c.len());
+    say!(out, "duration                    {:.0} s", s.duration_s);
+    say!(out, "distance                    {:.4} km", s.distance_km);
+    say!(
+        out,
+        "max speed                   {:.2} km/h",
+        s.max_speed_kmh
+    );
+    say!(
+        out,
+        "mean speed (with stops)     {:.2} km/h",
+        s.mean_speed_kmh
+    );
+    say!(
+        out,
+        "mean speed (moving)         {:.2} km/h",
+        s.mean_moving_speed_kmh
+    );
+    say!(
+        out,
+        "idle time                   {:.0} s ({:.1} %)",
+        s.idle_time_s,
+        s.idle_share_pct
+    );
+    say!(out, "stops                       {}", s.stops);
+    say!(
+        out,
+        "max acceleration            {:.3} m/s^2",
+        s.max_acceleration_mps2
+    );
+    say!(
+        out,
+        "max deceleration            {:.3} m/s^2",
+        s.max_deceleration_mps2
+    );
+    say!(
+        out,
+        "RMS acceleration            {:.3} m/s^2",
+        s.rms_acceleration_mps2
+    );
+    say!(
+        out,
+        "positive kinetic energy     {:.4} m/s^2",
+        s.positive_kinetic_energy_mps2
+    );
+    say!(
+        out,
+        "kinetic intensity           {:.4} 1/km",
+        s.kinetic_intensity_per_km
+    );
+    say!(
+        out,
+        "elevation gain              {:.1} m",
+        s.elevation_gain_m
+    );
 }
 
 fn print_summary(out: &mut String, s: &Summary) {

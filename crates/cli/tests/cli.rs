@@ -806,3 +806,49 @@ fn validate_prints_predicted_against_measured_and_the_mean_error() {
         stderr(&e)
     );
 }
+
+#[test]
+fn cycles_import_turns_a_gpx_trace_into_a_cycle_that_runs() {
+    let dir = temp_dir("gpx");
+    // Two minutes along a meridian: 30 s standing, 60 s at about 10 m/s, 30 s standing.
+    let mut gpx = String::from("<gpx><trk><trkseg>\n");
+    let mut north = 0.0;
+    for k in 0..120 {
+        if (30..90).contains(&k) {
+            north += 10.0;
+        }
+        let lat = 47.0 + north / 6_371_008.8_f64 * 180.0 / std::f64::consts::PI;
+        gpx.push_str(&format!(
+            "<trkpt lat=\"{lat:.8}\" lon=\"8.0\"><ele>400</ele><time>2024-05-01T08:{:02}:{:02}Z</time></trkpt>\n",
+            k / 60,
+            k % 60
+        ));
+    }
+    gpx.push_str("</trkseg></trk></gpx>\n");
+    let trace = dir.join("trip.gpx");
+    std::fs::write(&trace, gpx).unwrap();
+    let csv = dir.join("trip.csv");
+    let o = tractive(&[
+        "cycles",
+        "import",
+        trace.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("120 fixes") && stdout(&o).contains("wrote"),
+        "{}",
+        stdout(&o)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("time_s,speed_kmh,grade_pct\n"));
+    assert_eq!(text.lines().count(), 121);
+    let run = tractive(&["run", "--cycle", trace.to_str().unwrap(), "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let s: serde_json::Value = serde_json::from_str(&stdout(&run)).unwrap();
+    let km = s["distance_km"].as_f64().unwrap();
+    assert!((km - 0.6).abs() < 0.006, "{km} km for 600 m");
+    let bad = tractive(&["cycles", "import", trace.to_str().unwrap(), "--step", "0"]);
+    assert!(!bad.status.success() && stderr(&bad).contains("--step"));
+}

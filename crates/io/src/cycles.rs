@@ -127,6 +127,11 @@ pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, CycleFileEr
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
+    // A GPS trace (GPX, or CSV with latitude and longitude) is cleaned into a cycle.
+    if display.to_ascii_lowercase().ends_with(".gpx") || crate::gps::is_gps_csv(&text) {
+        let o = crate::gps::GpsOptions::default();
+        return crate::gps::cycle_from_text(&display, &stem, &text, &o).map(|(c, _)| c);
+    }
     parse_csv_named(&stem, &display, &text)
 }
 

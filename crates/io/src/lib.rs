@@ -8,6 +8,7 @@ pub mod battery_profile;
 pub mod cases;
 pub mod cycles;
 pub mod fastsim;
+pub mod gps;
 pub mod locate;
 pub mod output;
 pub mod presets;
