@@ -261,6 +261,35 @@ enum Command {
 
 #[derive(Subcommand)]
 enum FitCommand {
+    /// Road-load coefficients A, B, C from a coast-down log (time_s and
+    /// speed_kmh / speed_mps / speed_mph, optional grade_pct and
+    /// headwind_mps; several runs separated by gaps), with 95 % confidence
+    /// intervals and the equivalent Crr and CdA. Prints a [vehicle.road_load]
+    /// section.
+    Coastdown {
+        log: PathBuf,
+        /// Test mass, kg.
+        #[arg(long)]
+        mass_kg: f64,
+        /// Equivalent inertial mass over test mass (wheels, driveline, motor).
+        #[arg(long, default_value_t = 1.0)]
+        inertia_factor: f64,
+        /// Air density for the equivalent CdA, kg/m^3 (default: from --ambient-c at sea level).
+        #[arg(long)]
+        air_density: Option<f64>,
+        /// Ambient temperature for the air density, C.
+        #[arg(long, default_value_t = 20.0)]
+        ambient_c: f64,
+        /// Width of the windows, each giving one deceleration, s.
+        #[arg(long, default_value_t = 5.0)]
+        window_s: f64,
+        /// Leave out samples below this speed, km/h.
+        #[arg(long, default_value_t = 15.0)]
+        min_speed_kmh: f64,
+        /// Print the fit as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Fit a battery cell model to a pulse test (HPPC-like) log: a CSV with
     /// time_s, current_a (positive discharging) and voltage_v, each row's current
     /// flowing over the interval ending at its time. Prints a scenario section.
@@ -698,6 +727,85 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     );
                 }
             }
+            Ok(())
+        }
+        Command::Fit {
+            command:
+                FitCommand::Coastdown {
+                    log,
+                    mass_kg,
+                    inertia_factor,
+                    air_density,
+                    ambient_c,
+                    window_s,
+                    min_speed_kmh,
+                    json,
+                },
+        } => {
+            use tractive_io::coastdown;
+            let display = log.display().to_string();
+            let text = std::fs::read_to_string(&log)
+                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let data = coastdown::read_log(&display, &text).map_err(|e| e.to_string())?;
+            let env = tractive_core::Environment {
+                ambient_temp_k: ambient_c + tractive_core::units::ZERO_CELSIUS_K,
+                ..Default::default()
+            };
+            let rho = air_density.unwrap_or_else(|| env.air_density());
+            let options = coastdown::CoastOptions {
+                mass_kg,
+                inertia_factor,
+                air_density: rho,
+                window_s,
+                min_speed_mps: min_speed_kmh / 3.6,
+            };
+            let f = coastdown::fit(&display, &data, &options).map_err(|e| e.to_string())?;
+            if json {
+                out.push_str(&json_text(&f)?);
+                return Ok(());
+            }
+            say!(
+                out,
+                "# coast-down fit of {display}: {} samples in {} run(s), {:.0} to {:.0} km/h,",
+                f.samples,
+                f.runs,
+                f.speed_range_kmh.0,
+                f.speed_range_kmh.1
+            );
+            say!(
+                out,
+                "# residual {:.2} N RMS (R^2 {:.5}); +- is the 95 % confidence interval.",
+                f.residual_rms_n,
+                f.r_squared
+            );
+            say!(
+                out,
+                "# Equivalent: Crr {:.5} +- {:.5} (test mass {mass_kg} kg), CdA {:.4} +- {:.4} m^2 (air {rho:.4} kg/m^3).",
+                f.crr.value,
+                f.crr.ci95,
+                f.cda_m2.value,
+                f.cda_m2.ci95
+            );
+            say!(out, "[vehicle.road_load]");
+            say!(out, "kind = \"coastdown\"");
+            say!(
+                out,
+                "a_n = {:.3}            # +- {:.3}",
+                f.a_n.value,
+                f.a_n.ci95
+            );
+            say!(
+                out,
+                "b_n_per_mps = {:.4}    # +- {:.4}",
+                f.b_n_per_mps.value,
+                f.b_n_per_mps.ci95
+            );
+            say!(
+                out,
+                "c_n_per_mps2 = {:.5}  # +- {:.5}",
+                f.c_n_per_mps2.value,
+                f.c_n_per_mps2.ci95
+            );
             Ok(())
         }
         Command::Fit {

@@ -852,3 +852,45 @@ fn cycles_import_turns_a_gpx_trace_into_a_cycle_that_runs() {
     let bad = tractive(&["cycles", "import", trace.to_str().unwrap(), "--step", "0"]);
     assert!(!bad.status.success() && stderr(&bad).contains("--step"));
 }
+
+#[test]
+fn fit_coastdown_prints_a_road_load_section_that_loads() {
+    let log = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/logs/coastdown_leaf.csv"
+    );
+    let o = tractive(&[
+        "fit",
+        "coastdown",
+        log,
+        "--mass-kg",
+        "1573",
+        "--inertia-factor",
+        "1.0319",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains("[vehicle.road_load]") && text.contains("Crr") && text.contains("CdA"),
+        "{text}"
+    );
+    // The section pastes into a scenario.
+    let dir = temp_dir("coast");
+    let scenario = dir.join("s.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n{}",
+            text
+        ),
+    )
+    .unwrap();
+    let run = tractive(&["run", scenario.to_str().unwrap()]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let bad = tractive(&["fit", "coastdown", log, "--mass-kg", "-3"]);
+    assert!(
+        !bad.status.success() && stderr(&bad).contains("mass"),
+        "{}",
+        stderr(&bad)
+    );
+}
