@@ -219,6 +219,34 @@ enum Command {
         #[arg(long = "y", value_name = "KEY")]
         y: Vec<String>,
     },
+    /// A measured log replayed: the scenario's vehicle follows the log's speed,
+    /// and each mapped signal is compared with the simulation (RMSE, MAE,
+    /// maximum error, correlation, error of its integral).
+    Compare {
+        /// Scenario TOML file (default: the bundled default scenario); its cycle is replaced.
+        scenario: Option<PathBuf>,
+        /// Use this vehicle preset or vehicle file.
+        #[arg(long)]
+        vehicle: Option<String>,
+        /// The log: a CSV with time_s and the mapped columns, up to 1 kHz.
+        #[arg(long, value_name = "LOG.csv")]
+        measured: PathBuf,
+        /// SIGNAL=COLUMN or SIGNAL=COLUMN*FACTOR: a time-series column (unit in
+        /// its name) and the log column measuring it; speed_kmh is required.
+        #[arg(long = "map", value_name = "SIGNAL=COLUMN", required = true)]
+        maps: Vec<String>,
+        /// Step of the replay, s.
+        #[arg(long, default_value_t = 1.0)]
+        step: f64,
+        /// Write DIR/compare.csv (both sides per signal) and DIR/compare.json.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Also draw one overlay per signal into DIR/plots.
+        #[arg(long, requires = "out")]
+        plot: bool,
+        #[arg(long)]
+        json: bool,
+    },
     /// Predicted against measured energy: simulate each vehicle of a table of
     /// certified or measured figures (test weight, road-load coefficients,
     /// energy per cycle) on one stated powertrain assumption, the same for all.
@@ -536,6 +564,44 @@ fn range_by_ambient(
 }
 
 /// A value as pretty JSON text with a closing newline, as every `--json` prints it.
+/// One overlay per compared signal: simulated against measured over time.
+fn compare_figures(
+    time: &[f64],
+    stats: &[tractive_io::compare::SignalStats],
+) -> Vec<tractive_plot::figure::Figure> {
+    use tractive_plot::figure::{Body, Figure, Panel, Series, Style};
+    stats
+        .iter()
+        .map(|st| Figure {
+            name: format!("compare_{}", st.signal),
+            title: format!(
+                "{}: simulated against measured ({}), RMSE {:.3}",
+                st.signal, st.column, st.rmse
+            ),
+            body: Body::Panels {
+                x_label: "time (s)".into(),
+                panels: vec![Panel {
+                    y_label: tractive_plot::figure::label_for_key(&st.signal),
+                    series: vec![
+                        Series {
+                            label: "measured".into(),
+                            x: time.to_vec(),
+                            y: st.measured.clone(),
+                            style: Style::Dashed,
+                        },
+                        Series {
+                            label: "simulated".into(),
+                            x: time.to_vec(),
+                            y: st.simulated.clone(),
+                            style: Style::Line,
+                        },
+                    ],
+                }],
+            },
+        })
+        .collect()
+}
+
 /// A file's name and text, or a bundled text under `label` when no file is given.
 fn file_or_bundled(
     path: Option<&std::path::Path>,
@@ -1485,6 +1551,117 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             for name in presets::names() {
                 let v = tractive_io::preset(name).map_err(|e| e.to_string())?;
                 say!(out, "{:<20} {}", name, v.description);
+            }
+            Ok(())
+        }
+        Command::Compare {
+            scenario,
+            vehicle,
+            measured,
+            maps,
+            step,
+            out: out_dir,
+            plot,
+            json,
+        } => {
+            use tractive_io::compare;
+            if !(0.01..=60.0).contains(&step) {
+                return Err(format!("--step {step}: allowed 0.01 to 60 s"));
+            }
+            let maps: Vec<compare::Mapping> = maps
+                .iter()
+                .map(|m| compare::parse_mapping(m))
+                .collect::<Result<_, _>>()?;
+            let file = measured.display().to_string();
+            let text = std::fs::read_to_string(&measured)
+                .map_err(|e| format!("{file}: cannot read: {e}"))?;
+            let log = compare::read_log(&file, &text, &maps)?;
+            let overrides = Overrides {
+                vehicle,
+                cycle: None,
+            };
+            let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
+            sc.cycle = compare::trace(&log, step)?;
+            sc.options.record_timeseries = true;
+            let result = sc.run().map_err(|e| e.to_string())?;
+            let ts = result
+                .timeseries
+                .as_ref()
+                .ok_or("the run recorded no time series")?;
+            let stats = compare::compare(&log, ts);
+            if let Some(dir) = &out_dir {
+                let time = ts.column("time_s").unwrap_or_default();
+                let mut names = vec!["time_s".to_string()];
+                for st in &stats {
+                    names.push(format!("{}_simulated", st.signal));
+                    names.push(format!("{}_measured", st.signal));
+                }
+                let rows: Vec<Vec<f64>> = (0..time.len())
+                    .map(|k| {
+                        std::iter::once(time[k])
+                            .chain(
+                                stats
+                                    .iter()
+                                    .flat_map(|st| [st.simulated[k], st.measured[k]]),
+                            )
+                            .collect()
+                    })
+                    .collect();
+                let header: Vec<&str> = names.iter().map(String::as_str).collect();
+                let csv = output::table_csv(&header, rows.iter());
+                output::write_atomic(&dir.join("compare.csv"), csv.as_bytes())
+                    .map_err(|e| format!("{}: {e}", dir.display()))?;
+                output::write_atomic(&dir.join("compare.json"), json_text(&stats)?.as_bytes())
+                    .map_err(|e| format!("{}: {e}", dir.display()))?;
+                if plot {
+                    let figures = compare_figures(&time, &stats);
+                    let written = tractive_plot::write(
+                        &figures,
+                        &dir.join("plots"),
+                        tractive_plot::Formats::BOTH,
+                    )?;
+                    for f in written {
+                        eprintln!("wrote {}", f.display());
+                    }
+                }
+            }
+            if json {
+                out.push_str(&json_text(&stats)?);
+                return Ok(());
+            }
+            say!(
+                out,
+                "{} replaying {file} ({} samples, {:.0} s)",
+                sc.vehicle.name,
+                log.time_s.len(),
+                log.time_s[log.time_s.len() - 1]
+            );
+            say!(
+                out,
+                "{:<24} {:<20} {:>10} {:>10} {:>10} {:>8} {:>10}",
+                "signal",
+                "log column",
+                "RMSE",
+                "MAE",
+                "max err",
+                "corr",
+                "integral"
+            );
+            for st in &stats {
+                say!(
+                    out,
+                    "{:<24} {:<20} {:>10.4} {:>10.4} {:>10.4} {:>8.4} {:>+9.2}%",
+                    st.signal,
+                    st.column,
+                    st.rmse,
+                    st.mae,
+                    st.max_error,
+                    st.correlation,
+                    st.integral_error_pct
+                );
+            }
+            if let Some(dir) = &out_dir {
+                say!(out, "wrote {}/compare.csv and compare.json", dir.display());
             }
             Ok(())
         }

@@ -894,3 +894,43 @@ fn fit_coastdown_prints_a_road_load_section_that_loads() {
         stderr(&bad)
     );
 }
+
+#[test]
+fn compare_replays_a_log_and_writes_the_overlays() {
+    let log = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/logs/drive_leaf_udds.csv"
+    );
+    let dir = temp_dir("compare");
+    let o = tractive(&[
+        "compare",
+        "--vehicle",
+        "nissan_leaf_2013",
+        "--measured",
+        log,
+        "--map",
+        "speed_kmh=vehicle_speed_kmh",
+        "--map",
+        "battery_current_a=pack_current_a",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plot",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("battery_current_a") && stdout(&o).contains("RMSE"));
+    let csv = std::fs::read_to_string(dir.join("compare.csv")).unwrap();
+    assert!(csv.starts_with("time_s,speed_kmh_simulated,speed_kmh_measured,battery_current_a_simulated,battery_current_a_measured\n"));
+    assert!(dir.join("plots/compare_battery_current_a.png").exists());
+    let bad = tractive(&[
+        "compare",
+        "--measured",
+        log,
+        "--map",
+        "battery_curent_a=pack_current_a",
+    ]);
+    assert!(
+        !bad.status.success() && stderr(&bad).contains("battery_curent_a"),
+        "{}",
+        stderr(&bad)
+    );
+}

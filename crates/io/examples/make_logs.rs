@@ -7,6 +7,12 @@
 //! from 130 and from 100 km/h down to 10 km/h, sampled at 10 Hz. The speed
 //! reading carries the 3 % accuracy of seed 000's Table 1, read as a
 //! three-sigma bound: Gaussian noise of 1 % of the reading.
+//!
+//! `drive_leaf_udds.csv`: the same Leaf driven over the UDDS by tractive,
+//! logged at 10 Hz as a data logger would (speed interpolated between the
+//! engine's samples, pack current and voltage held over each step), each
+//! reading with the same 1 % noise; columns named as a logger might name
+//! them, for `tractive compare`.
 use tractive_core::vehicle::RotatingInertia;
 
 fn main() {
@@ -48,8 +54,43 @@ fn main() {
         }
         offset += t.last().copied().unwrap_or(0.0) + 60.0;
     }
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/logs/coastdown_leaf.csv");
-    tractive_io::output::write_atomic(&path, csv.as_bytes()).unwrap();
-    println!("wrote {}", path.display());
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/logs");
+    tractive_io::output::write_atomic(&dir.join("coastdown_leaf.csv"), csv.as_bytes()).unwrap();
+    tractive_io::output::write_atomic(
+        &dir.join("drive_leaf_udds.csv"),
+        drive_log(&v, &env).as_bytes(),
+    )
+    .unwrap();
+    println!("wrote {}", dir.display());
+}
+
+fn drive_log(v: &tractive_core::VehicleParams, env: &tractive_core::Environment) -> String {
+    let udds = tractive_io::cycles::bundled("udds").unwrap();
+    let r = tractive_core::simulate(v, env, &udds, &Default::default()).unwrap();
+    let ts = r.timeseries.unwrap();
+    let col = |name: &str| ts.column(name).unwrap();
+    let (t, speed) = (col("time_s"), col("speed_kmh"));
+    let (current, voltage) = (col("battery_current_a"), col("battery_voltage_v"));
+    let mut gauss = tractive_io::coastdown::gaussian(3);
+    let mut out = String::from(
+        "# Synthetic drive log: tractive's nissan_leaf_2013 preset on the UDDS at 20 C, logged at 10 Hz,\n\
+         # each reading with Gaussian noise of 1 % of itself (seed 000's 3 % accuracy as three sigma). Not a measurement.\n\
+         time_s,vehicle_speed_kmh,pack_current_a,pack_voltage_v\n",
+    );
+    let n = (t[t.len() - 1] * 10.0).round() as usize;
+    for i in 0..=n {
+        let time = i as f64 / 10.0;
+        // The engine's step k covers (t[k-1], t[k]]: its current and voltage hold there.
+        let k = t.partition_point(|&x| x < time).clamp(1, t.len() - 1);
+        let w = ((time - t[k - 1]) / (t[k] - t[k - 1])).clamp(0.0, 1.0);
+        let s = speed[k - 1] + w * (speed[k] - speed[k - 1]);
+        let (g1, g2, g3) = (gauss(), gauss(), gauss());
+        out.push_str(&format!(
+            "{time:.1},{:.3},{:.3},{:.3}\n",
+            (s * (1.0 + 0.01 * g1)).max(0.0),
+            current[k] * (1.0 + 0.01 * g2),
+            voltage[k] * (1.0 + 0.01 * g3)
+        ));
+    }
+    out
 }

@@ -322,6 +322,22 @@ fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     ])
 }
 
+/// Reproducible Gaussian noise of unit variance (xorshift64* and
+/// Box-Muller), for synthetic logs.
+pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+    let mut rng = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    move || {
+        let mut u = || {
+            rng ^= rng >> 12;
+            rng ^= rng << 25;
+            rng ^= rng >> 27;
+            ((rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (u1, u2) = (u(), u());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
 /// A synthetic coast-down: the road load `[a, b, c]` (N, N/(m/s), N/(m/s)^2)
 /// on `m_eff` kg from `v0` down to `v_end` m/s on the flat, integrated
 /// (fourth-order Runge-Kutta at 1 ms) and sampled every `dt` s, each reading
@@ -340,17 +356,7 @@ pub fn synthesize(
     let (mut t, mut v) = (0.0, v0);
     let mut times = vec![0.0];
     let mut speeds = vec![v0];
-    let mut rng = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
-    let mut gauss = move || {
-        let mut u = || {
-            rng ^= rng >> 12;
-            rng ^= rng << 25;
-            rng ^= rng >> 27;
-            ((rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        let (u1, u2) = (u(), u());
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut gauss = gaussian(seed);
     speeds[0] *= 1.0 + noise_frac * gauss();
     while v > v_end {
         for _ in 0..per_sample {

@@ -7,6 +7,7 @@
 pub mod battery_profile;
 pub mod cases;
 pub mod coastdown;
+pub mod compare;
 pub mod cycles;
 pub mod fastsim;
 pub mod gps;

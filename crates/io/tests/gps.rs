@@ -10,21 +10,6 @@ const R: f64 = 6_371_008.8;
 const LAT0: f64 = 47.37;
 const LON0: f64 = 8.54;
 
-/// xorshift64* and Box-Muller: reproducible Gaussian noise.
-struct Noise(u64);
-impl Noise {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn gauss(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
 fn hill(s: f64) -> (f64, f64) {
     let k = std::f64::consts::TAU / 2500.0;
     (400.0 + 25.0 * (k * s).sin(), 25.0 * k * (k * s).cos())
@@ -34,7 +19,7 @@ fn hill(s: f64) -> (f64, f64) {
 fn synthetic(seed: u64, with_speed: bool) -> (Vec<f64>, f64, Vec<f64>, String) {
     let udds = tractive_io::cycles::bundled("udds").unwrap();
     let v: Vec<f64> = udds.speed_mps()[..506].to_vec();
-    let mut noise = Noise(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+    let mut gauss = tractive_io::coastdown::gaussian(seed);
     let (mut north, mut east, mut s) = (0.0, 0.0, 0.0);
     let mut gpx = String::from("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"tractive test\" xmlns=\"http://www.topografix.com/GPX/1/1\"><trk><trkseg>\n");
     let mut grades = Vec::new();
@@ -49,15 +34,15 @@ fn synthetic(seed: u64, with_speed: bool) -> (Vec<f64>, f64, Vec<f64>, String) {
         }
         let (h, g) = hill(s);
         grades.push(g);
-        let n = north + 3.0 * noise.gauss();
-        let e = east + 3.0 * noise.gauss();
+        let n = north + 3.0 * gauss();
+        let e = east + 3.0 * gauss();
         let lat = LAT0 + (n / R).to_degrees();
         let lon = LON0 + (e / (R * LAT0.to_radians().cos())).to_degrees();
-        let ele = h + 6.0 * noise.gauss();
+        let ele = h + 6.0 * gauss();
         let speed = if with_speed {
             format!(
                 "<extensions><speed>{:.2}</speed></extensions>",
-                (v[k] + 0.1 * noise.gauss()).max(0.0)
+                (v[k] + 0.1 * gauss()).max(0.0)
             )
         } else {
             String::new()
