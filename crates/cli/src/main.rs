@@ -289,6 +289,22 @@ enum Command {
 
 #[derive(Subcommand)]
 enum FitCommand {
+    /// A machine's losses from measured operating points (a CSV with
+    /// torque_nm, speed_rpm and elec_power_w per row): the loss polynomial
+    /// kc T^2 + ki w + kw w^3 + c with 95 % confidence intervals, and with
+    /// --as-map the efficiency map it gives over the envelope. Prints a
+    /// [vehicle.motor.losses] section.
+    Motor {
+        points: PathBuf,
+        /// Print an efficiency map over the envelope instead of the polynomial.
+        #[arg(long)]
+        as_map: bool,
+        /// The map's grid points per axis.
+        #[arg(long, default_value_t = 12)]
+        map_points: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Road-load coefficients A, B, C from a coast-down log (time_s and
     /// speed_kmh / speed_mps / speed_mph, optional grade_pct and
     /// headwind_mps; several runs separated by gaps), with 95 % confidence
@@ -792,6 +808,80 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                         dir.display()
                     );
                 }
+            }
+            Ok(())
+        }
+        Command::Fit {
+            command:
+                FitCommand::Motor {
+                    points,
+                    as_map,
+                    map_points,
+                    json,
+                },
+        } => {
+            use tractive_io::motor_fit;
+            let display = points.display().to_string();
+            let text = std::fs::read_to_string(&points)
+                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let p = motor_fit::read_points(&display, &text).map_err(|e| e.to_string())?;
+            let f = motor_fit::fit(&display, &p).map_err(|e| e.to_string())?;
+            if json {
+                out.push_str(&json_text(&f)?);
+                return Ok(());
+            }
+            say!(out, "# loss fit of {display}: {} operating points, residual {:.1} W RMS (R^2 {:.4}); +- is the 95 % interval.", f.points, f.residual_rms_w, f.r_squared);
+            say!(out, "[vehicle.motor.losses]");
+            if as_map {
+                if !(3..=50).contains(&map_points) {
+                    return Err(format!("--map-points {map_points}: allowed 3 to 50"));
+                }
+                let max_t = p.torque_nm.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+                let max_rpm = p.speed_rad_s.iter().fold(0.0f64, |m, w| m.max(w.abs()))
+                    * tractive_core::units::RPM_PER_RAD_S;
+                let (speeds, torques, eff) =
+                    motor_fit::efficiency_map(&f, max_t, max_rpm, map_points);
+                let list = |v: &[f64], digits: usize| {
+                    v.iter()
+                        .map(|x| format!("{x:.digits$}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                say!(out, "# from the fitted polynomial over the points' envelope (|T| <= {max_t:.0} N m, <= {max_rpm:.0} rpm)");
+                say!(out, "kind = \"efficiency_map\"");
+                say!(out, "speed_rpm = [{}]", list(&speeds, 1));
+                say!(out, "torque_nm = [{}]", list(&torques, 2));
+                say!(out, "efficiency = [");
+                for row in &eff {
+                    say!(out, "  [{}],", list(row, 4));
+                }
+                say!(out, "]");
+            } else {
+                say!(out, "kind = \"polynomial\"");
+                say!(
+                    out,
+                    "kc_w_per_nm2 = {:.6}       # +- {:.6}",
+                    f.kc_w_per_nm2.value,
+                    f.kc_w_per_nm2.ci95
+                );
+                say!(
+                    out,
+                    "ki_w_per_rad_s = {:.5}      # +- {:.5}",
+                    f.ki_w_per_rad_s.value,
+                    f.ki_w_per_rad_s.ci95
+                );
+                say!(
+                    out,
+                    "kw_w_per_rad3_s3 = {:.4e}  # +- {:.4e}",
+                    f.kw_w_per_rad3_s3.value,
+                    f.kw_w_per_rad3_s3.ci95
+                );
+                say!(
+                    out,
+                    "c_w = {:.2}                 # +- {:.2}",
+                    f.c_w.value,
+                    f.c_w.ci95
+                );
             }
             Ok(())
         }

@@ -934,3 +934,28 @@ fn compare_replays_a_log_and_writes_the_overlays() {
         stderr(&bad)
     );
 }
+
+#[test]
+fn fit_motor_prints_loss_sections_that_load() {
+    let points = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/logs/motor_points_leaf.csv"
+    );
+    let dir = temp_dir("motorfit");
+    for extra in [&[][..], &["--as-map"][..]] {
+        let mut args = vec!["fit", "motor", points];
+        args.extend_from_slice(extra);
+        let o = tractive(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let section = stdout(&o);
+        assert!(section.contains("[vehicle.motor.losses]"), "{section}");
+        let scenario = dir.join("s.toml");
+        std::fs::write(
+            &scenario,
+            format!("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n{section}"),
+        )
+        .unwrap();
+        let run = tractive(&["run", scenario.to_str().unwrap()]);
+        assert!(run.status.success(), "{extra:?}: {}", stderr(&run));
+    }
+}

@@ -13,6 +13,11 @@
 //! engine's samples, pack current and voltage held over each step), each
 //! reading with the same 1 % noise; columns named as a logger might name
 //! them, for `tractive compare`.
+//!
+//! `motor_points_leaf.csv`: 300 operating points of the Leaf's machine
+//! (its loss polynomial), spread at random over its torque-speed envelope,
+//! motoring and generating, as a dynamometer would log them: torque, speed
+//! and electrical (AC) power, each with the same 1 % noise.
 use tractive_core::vehicle::RotatingInertia;
 
 fn main() {
@@ -61,6 +66,11 @@ fn main() {
         drive_log(&v, &env).as_bytes(),
     )
     .unwrap();
+    tractive_io::output::write_atomic(
+        &dir.join("motor_points_leaf.csv"),
+        motor_points(&v.motor).as_bytes(),
+    )
+    .unwrap();
     println!("wrote {}", dir.display());
 }
 
@@ -90,6 +100,35 @@ fn drive_log(v: &tractive_core::VehicleParams, env: &tractive_core::Environment)
             (s * (1.0 + 0.01 * g1)).max(0.0),
             current[k] * (1.0 + 0.01 * g2),
             voltage[k] * (1.0 + 0.01 * g3)
+        ));
+    }
+    out
+}
+
+fn motor_points(m: &tractive_core::motor::MotorParams) -> String {
+    let mut gauss = tractive_io::coastdown::gaussian(4);
+    let mut uniform = tractive_io::coastdown::uniform(5);
+    let mut out = String::from(
+        "# Synthetic dynamometer points of the nissan_leaf_2013 preset's machine (loss polynomial kc 0.05 W/N^2 m^2,\n\
+         # ki 0.9 W s/rad, kw 3e-7 W s^3/rad^3, c 120 W), each reading with 1 % Gaussian noise. Not a measurement.\n\
+         torque_nm,speed_rpm,elec_power_w\n",
+    );
+    for _ in 0..300 {
+        let w = m.max_speed_rad_s * (0.02 + 0.98 * uniform());
+        let motoring = uniform() < 0.7;
+        let t = if motoring {
+            m.max_torque(w) * (0.05 + 0.95 * uniform())
+        } else {
+            -m.max_regen_torque(w) * (0.05 + 0.95 * uniform())
+        };
+        let p = m.electrical_power(t, w);
+        let noisy = |x: f64, g: f64| x * (1.0 + 0.01 * g);
+        let (g1, g2, g3) = (gauss(), gauss(), gauss());
+        out.push_str(&format!(
+            "{:.3},{:.2},{:.1}\n",
+            noisy(t, g1),
+            noisy(w * tractive_core::units::RPM_PER_RAD_S, g2),
+            noisy(p, g3)
         ));
     }
     out

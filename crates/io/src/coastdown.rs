@@ -179,42 +179,18 @@ pub fn fit(file: &str, log: &CoastLog, o: &CoastOptions) -> Result<CoastFit, Cyc
             y.len(), o.min_speed_mps * 3.6, o.window_s / 2.0
         )));
     }
-    let (beta, cov, rss) = least_squares(&x, &y).ok_or_else(|| {
+    let f = crate::lsq::fit(&x, &y).ok_or_else(|| {
         file_err(
             file,
             "the speeds do not spread enough to tell A, B and C apart; coast from a higher speed",
         )
     })?;
-    let dof = (y.len() - 3) as f64;
-    let mean_y = y.iter().sum::<f64>() / y.len() as f64;
-    let tss: f64 = y.iter().map(|v| (v - mean_y).powi(2)).sum();
     // The deceleration's noise grows with speed (a speed sensor's error is a
-    // share of its reading), so the plain least-squares variance would be
-    // too narrow at one end: White's heteroscedasticity-consistent sandwich
-    // (HC1), (X'X)^-1 X' diag(e^2) X (X'X)^-1 n / (n - 3).
-    let mut meat = [[0.0; 3]; 3];
-    for (row, yi) in x.iter().zip(&y) {
-        let e = yi - (0..3).map(|j| beta[j] * row[j]).sum::<f64>();
-        for i in 0..3 {
-            for j in 0..3 {
-                meat[i][j] += e * e * row[i] * row[j];
-            }
-        }
-    }
-    let robust = |i: usize| -> f64 {
-        let mut v = 0.0;
-        for a in 0..3 {
-            for b in 0..3 {
-                v += cov[i][a] * meat[a][b] * cov[b][i];
-            }
-        }
-        v * y.len() as f64 / dof
-    };
-    // Student's t is within 1 % of the normal's 1.96 beyond 120 degrees of freedom.
-    let t95 = if dof > 120.0 { 1.96 } else { 1.96 + 2.5 / dof };
+    // share of its reading): the intervals use White's
+    // heteroscedasticity-consistent variance (see `lsq`).
     let est = |i: usize| Estimate {
-        value: beta[i],
-        ci95: t95 * robust(i).max(0.0).sqrt(),
+        value: f.beta[i],
+        ci95: f.ci95(i),
     };
     let (a, b, c) = (est(0), est(1), est(2));
     Ok(CoastFit {
@@ -229,8 +205,8 @@ pub fn fit(file: &str, log: &CoastLog, o: &CoastOptions) -> Result<CoastFit, Cyc
         a_n: a,
         b_n_per_mps: b,
         c_n_per_mps2: c,
-        residual_rms_n: (rss / y.len() as f64).sqrt(),
-        r_squared: if tss > 0.0 { 1.0 - rss / tss } else { 0.0 },
+        residual_rms_n: f.residual_rms(),
+        r_squared: f.r_squared(),
         samples: y.len(),
         runs: runs.iter().filter(|r| r.len() > 2 * half).count(),
         speed_range_kmh: (vmin * 3.6, vmax * 3.6),
@@ -248,91 +224,24 @@ fn local_fit(t: &[f64], v: &[f64], t0: f64) -> (f64, f64) {
             [1.0, d, d * d]
         })
         .collect();
-    least_squares(&rows, v).map_or((v[v.len() / 2], 0.0), |(b, _, _)| (b[0], b[1]))
+    crate::lsq::fit(&rows, v).map_or((v[v.len() / 2], 0.0), |f| (f.beta[0], f.beta[1]))
 }
 
-/// Ordinary least squares with three regressors: (coefficients, (X'X)^-1,
-/// residual sum of squares); None when X'X is singular.
-fn least_squares(x: &[[f64; 3]], y: &[f64]) -> Option<([f64; 3], [[f64; 3]; 3], f64)> {
-    // Columns scaled to unit size first, so v^2 beside 1 stays well conditioned.
-    let mut scale = [0.0f64; 3];
-    for row in x {
-        for j in 0..3 {
-            scale[j] = scale[j].max(row[j].abs());
-        }
-    }
-    if scale.contains(&0.0) {
-        return None;
-    }
-    let mut xtx = [[0.0; 3]; 3];
-    let mut xty = [0.0; 3];
-    for (row, &yi) in x.iter().zip(y) {
-        let r = [row[0] / scale[0], row[1] / scale[1], row[2] / scale[2]];
-        for i in 0..3 {
-            xty[i] += r[i] * yi;
-            for j in 0..3 {
-                xtx[i][j] += r[i] * r[j];
-            }
-        }
-    }
-    let inv = invert3(&xtx)?;
-    let mut beta = [0.0; 3];
-    for i in 0..3 {
-        beta[i] = (0..3).map(|j| inv[i][j] * xty[j]).sum::<f64>() / scale[i];
-    }
-    let mut cov = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            cov[i][j] = inv[i][j] / (scale[i] * scale[j]);
-        }
-    }
-    let rss = x
-        .iter()
-        .zip(y)
-        .map(|(row, yi)| (yi - (0..3).map(|j| beta[j] * row[j]).sum::<f64>()).powi(2))
-        .sum();
-    Some((beta, cov, rss))
-}
-
-fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    let norm: f64 = m.iter().flatten().map(|x| x.abs()).fold(0.0, f64::max);
-    if det.abs() <= 1e-12 * norm.powi(3) {
-        return None;
-    }
-    let c = |a: usize, b: usize, c2: usize, d: usize| m[a][b] * m[c2][d] - m[a][d] * m[c2][b];
-    Some([
-        [
-            c(1, 1, 2, 2) / det,
-            -c(0, 1, 2, 2) / det,
-            c(0, 1, 1, 2) / det,
-        ],
-        [
-            -c(1, 0, 2, 2) / det,
-            c(0, 0, 2, 2) / det,
-            -c(0, 0, 1, 2) / det,
-        ],
-        [
-            c(1, 0, 2, 1) / det,
-            -c(0, 0, 2, 1) / det,
-            c(0, 0, 1, 1) / det,
-        ],
-    ])
-}
-
-/// Reproducible Gaussian noise of unit variance (xorshift64* and
-/// Box-Muller), for synthetic logs.
-pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+/// Reproducible uniform numbers in (0, 1) (xorshift64*), for synthetic logs.
+pub fn uniform(seed: u64) -> impl FnMut() -> f64 {
     let mut rng = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
     move || {
-        let mut u = || {
-            rng ^= rng >> 12;
-            rng ^= rng << 25;
-            rng ^= rng >> 27;
-            ((rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
+        rng ^= rng >> 12;
+        rng ^= rng << 25;
+        rng ^= rng >> 27;
+        ((rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+}
+
+/// Reproducible Gaussian noise of unit variance (Box-Muller on [`uniform`]).
+pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+    let mut u = uniform(seed);
+    move || {
         let (u1, u2) = (u(), u());
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }

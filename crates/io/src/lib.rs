@@ -12,6 +12,8 @@ pub mod cycles;
 pub mod fastsim;
 pub mod gps;
 pub mod locate;
+pub mod lsq;
+pub mod motor_fit;
 pub mod output;
 pub mod presets;
 pub mod progress;

@@ -1,0 +1,177 @@
+//! A machine's losses from measured operating points (torque, speed,
+//! electrical power): the loss polynomial of seed 002 (eq. 13), P_loss =
+//! kc T^2 + ki |w| + kw |w|^3 + c, fitted by least squares to P_elec - T w.
+//! Being physical (copper, iron, windage, fixed), it smooths the measurement
+//! noise and extends to the whole torque-speed envelope, where an
+//! interpolated map would have to guess; the fit also gives the map over the
+//! envelope when a scenario wants one.
+
+use crate::cycles::CycleFileError;
+use crate::lsq;
+use crate::table::NumericCsv;
+use tractive_core::units::RPM_PER_RAD_S;
+
+fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
+    CycleFileError::File {
+        file: file.to_string(),
+        message: message.into(),
+    }
+}
+
+/// Measured operating points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Points {
+    pub torque_nm: Vec<f64>,
+    pub speed_rad_s: Vec<f64>,
+    pub elec_power_w: Vec<f64>,
+}
+
+/// Read `torque_nm`, `speed_rpm` and `elec_power_w` (or `motor_elec_power_w`)
+/// columns, one operating point per row (generating points have negative
+/// torque and electrical power).
+pub fn read_points(file: &str, text: &str) -> Result<Points, CycleFileError> {
+    let t = NumericCsv::parse(file, text).map_err(|m| file_err(file, m))?;
+    let e = |m: String| file_err(file, m);
+    let col = |names: &[&str]| -> Result<Vec<f64>, CycleFileError> {
+        let c = t.require(names).map_err(e)?;
+        t.column(c).map_err(e)
+    };
+    Ok(Points {
+        torque_nm: col(&["torque_nm", "motor_torque_nm"])?,
+        speed_rad_s: col(&["speed_rpm", "motor_speed_rpm"])?
+            .into_iter()
+            .map(|r| r / RPM_PER_RAD_S)
+            .collect(),
+        elec_power_w: col(&["elec_power_w", "motor_elec_power_w"])?,
+    })
+}
+
+/// A coefficient and its 95 % confidence half-width.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Coefficient {
+    pub value: f64,
+    pub ci95: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LossFit {
+    pub kc_w_per_nm2: Coefficient,
+    pub ki_w_per_rad_s: Coefficient,
+    pub kw_w_per_rad3_s3: Coefficient,
+    pub c_w: Coefficient,
+    /// Of the loss, W.
+    pub residual_rms_w: f64,
+    pub r_squared: f64,
+    pub points: usize,
+}
+
+impl LossFit {
+    /// The fitted loss at torque `t` (N m) and speed `w` (rad/s), W.
+    pub fn loss(&self, t: f64, w: f64) -> f64 {
+        let wa = w.abs();
+        self.kc_w_per_nm2.value * t * t
+            + self.ki_w_per_rad_s.value * wa
+            + self.kw_w_per_rad3_s3.value * wa * wa * wa
+            + self.c_w.value
+    }
+}
+
+/// Fit the loss polynomial to the points (those at rest left out: a machine
+/// standing still without torque draws no power).
+pub fn fit(file: &str, p: &Points) -> Result<LossFit, CycleFileError> {
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for k in 0..p.torque_nm.len() {
+        let (t, w) = (p.torque_nm[k], p.speed_rad_s[k]);
+        if t == 0.0 && w == 0.0 {
+            continue;
+        }
+        let wa = w.abs();
+        x.push([t * t, wa, wa * wa * wa, 1.0]);
+        y.push(p.elec_power_w[k] - t * w);
+    }
+    let f = lsq::fit(&x, &y).ok_or_else(|| {
+        file_err(
+            file,
+            format!(
+                "{} operating points do not spread over torque and speed enough to tell copper, iron, windage and fixed losses apart",
+                x.len()
+            ),
+        )
+    })?;
+    let coef = |i: usize| Coefficient {
+        value: f.beta[i],
+        ci95: f.ci95(i),
+    };
+    Ok(LossFit {
+        kc_w_per_nm2: coef(0),
+        ki_w_per_rad_s: coef(1),
+        kw_w_per_rad3_s3: coef(2),
+        c_w: coef(3),
+        residual_rms_w: f.residual_rms(),
+        r_squared: f.r_squared(),
+        points: x.len(),
+    })
+}
+
+/// The fit as an efficiency map over the envelope (motoring): speeds
+/// (rpm) and torques (N m) from a twentieth of the maximum to the maximum,
+/// efficiency per (torque, speed), for `[motor.losses] kind = "efficiency_map"`.
+pub fn efficiency_map(
+    f: &LossFit,
+    max_torque_nm: f64,
+    max_speed_rpm: f64,
+    n: usize,
+) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
+    let axis = |max: f64| -> Vec<f64> {
+        (0..n)
+            .map(|i| max * (0.05 + 0.95 * i as f64 / (n - 1) as f64))
+            .collect()
+    };
+    let (speeds, torques) = (axis(max_speed_rpm), axis(max_torque_nm));
+    let eff = torques
+        .iter()
+        .map(|&t| {
+            speeds
+                .iter()
+                .map(|&rpm| {
+                    let w = rpm / RPM_PER_RAD_S;
+                    let mech = t * w;
+                    (mech / (mech + f.loss(t, w).max(0.0))).clamp(0.01, 0.999)
+                })
+                .collect()
+        })
+        .collect();
+    (speeds, torques, eff)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_losses_come_back() {
+        let mut p = Points {
+            torque_nm: vec![],
+            speed_rad_s: vec![],
+            elec_power_w: vec![],
+        };
+        for i in 0..10 {
+            for j in 0..10 {
+                let (t, w) = (-200.0 + 40.0 * i as f64, 50.0 + 100.0 * j as f64);
+                p.torque_nm.push(t);
+                p.speed_rad_s.push(w);
+                p.elec_power_w
+                    .push(t * w + 0.05 * t * t + 0.9 * w + 3e-7 * w * w * w + 120.0);
+            }
+        }
+        let f = fit("t", &p).unwrap();
+        assert!((f.kc_w_per_nm2.value - 0.05).abs() < 1e-9);
+        assert!((f.ki_w_per_rad_s.value - 0.9).abs() < 1e-7);
+        assert!((f.kw_w_per_rad3_s3.value - 3e-7).abs() < 1e-13);
+        assert!((f.c_w.value - 120.0).abs() < 1e-5);
+        let (s, t, e) = efficiency_map(&f, 254.0, 10_390.0, 8);
+        assert_eq!((s.len(), t.len(), e.len(), e[0].len()), (8, 8, 8, 8));
+        assert!(e.iter().flatten().all(|x| (0.01..=0.999).contains(x)));
+    }
+}
