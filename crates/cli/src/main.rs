@@ -269,6 +269,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Electric machines from their physics.
+    Motor {
+        #[command(subcommand)]
+        command: MotorCommand,
+    },
     /// Bring a vehicle from another tool: `tractive import fastsim VEHICLE.yaml > car.toml`,
     /// then `vehicle = "car.toml"` in a scenario or `run --vehicle car.toml`.
     Import {
@@ -356,6 +361,29 @@ enum FitCommand {
         /// Shortest rest that gives an OCV point, s.
         #[arg(long, default_value_t = 300.0)]
         min_rest_s: f64,
+    },
+}
+
+#[derive(Subcommand)]
+enum MotorCommand {
+    /// The efficiency map a physical machine gives at steady state, as the
+    /// quasi-static engine reads it: a machine file (data/machines, e.g.
+    /// dd_es10e33.toml) with its supply and controller limits; the field
+    /// current at each point is the one that loses least. Prints a
+    /// [vehicle.motor] section (envelope and map) to paste.
+    Map {
+        machine: PathBuf,
+        /// Top of the speed axis, rpm.
+        #[arg(long, default_value_t = 3000.0)]
+        max_speed_rpm: f64,
+        /// Points along speed and torque.
+        #[arg(long, default_value_t = 12)]
+        speeds: usize,
+        #[arg(long, default_value_t = 10)]
+        torques: usize,
+        /// Write the section here instead of printing it.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -580,6 +608,85 @@ fn range_by_ambient(
 }
 
 /// A value as pretty JSON text with a closing newline, as every `--json` prints it.
+/// A DC machine's steady-state map as a `[vehicle.motor]` section: the
+/// envelope as peak torque, peak power and top speed, and the efficiency map
+/// with cells beyond the envelope holding the nearest value below them.
+fn dc_map_section(
+    file: &str,
+    m: &tractive_core::dc_machine::DcMachineParams,
+    l: &tractive_core::dc_machine::DcLimits,
+    map: &tractive_core::dc_machine::DcMap,
+) -> Result<String, String> {
+    let rows = map.filled().ok_or_else(|| {
+        format!("{file}: the limits allow no torque at the lowest speed of the map; check [limits]")
+    })?;
+    let rpm = tractive_core::units::RPM_PER_RAD_S;
+    let peak_t = map.envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
+    let peak_p = map
+        .envelope_torque_nm
+        .iter()
+        .zip(&map.speed_rad_s)
+        .fold(0.0f64, |a, (t, w)| a.max(t * w));
+    let top = map
+        .speed_rad_s
+        .iter()
+        .zip(&map.envelope_torque_nm)
+        .filter(|(_, t)| **t > 0.0)
+        .map(|(w, _)| *w)
+        .fold(0.0f64, f64::max);
+    let list = |v: &[f64], d: usize| {
+        v.iter()
+            .map(|x| format!("{x:.d$}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "# Steady-state map of {file} by `tractive motor map`: {} V supply, {} A armature, {} A field;", l.supply_v, l.max_armature_a, l.max_field_a);
+    let _ = writeln!(
+        s,
+        "# the field current at each point is the one that loses least. The envelope is"
+    );
+    let _ = writeln!(
+        s,
+        "# approximated by its peak torque and peak power; cells above it hold the value below."
+    );
+    let _ = writeln!(
+        s,
+        "# Envelope (rpm: N m): {}",
+        map.speed_rad_s
+            .iter()
+            .zip(&map.envelope_torque_nm)
+            .map(|(w, t)| format!("{:.0}: {t:.1}", w * rpm))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(s, "[vehicle.motor]");
+    let _ = writeln!(s, "peak_torque_nm = {peak_t:.2}");
+    let _ = writeln!(s, "peak_power_kw = {:.3}", peak_p / 1e3);
+    let _ = writeln!(s, "max_speed_rpm = {:.0}", top * rpm);
+    let _ = writeln!(s, "inertia_kg_m2 = {}", m.inertia_kg_m2);
+    let _ = writeln!(
+        s,
+        "inverter_efficiency = 1.0   # the chopper's own losses are not in the machine model"
+    );
+    let _ = writeln!(s, "\n[vehicle.motor.losses]\nkind = \"efficiency_map\"");
+    let _ = writeln!(
+        s,
+        "speed_rpm = [{}]",
+        list(
+            &map.speed_rad_s.iter().map(|w| w * rpm).collect::<Vec<_>>(),
+            1
+        )
+    );
+    let _ = writeln!(s, "torque_nm = [{}]", list(&map.torque_nm, 3));
+    let _ = writeln!(s, "efficiency = [");
+    for r in &rows {
+        let _ = writeln!(s, "  [{}],", list(r, 4));
+    }
+    let _ = writeln!(s, "]");
+    Ok(s)
+}
+
 /// One overlay per compared signal: simulated against measured over time.
 fn compare_figures(
     time: &[f64],
@@ -1864,6 +1971,41 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             );
             if let Some(path) = &target {
                 say!(out, "wrote {}", path.display());
+            }
+            Ok(())
+        }
+        Command::Motor {
+            command:
+                MotorCommand::Map {
+                    machine,
+                    max_speed_rpm,
+                    speeds,
+                    torques,
+                    out: target,
+                },
+        } => {
+            let display = machine.display().to_string();
+            let text = std::fs::read_to_string(&machine)
+                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let (m, limits) = tractive_io::machine::read_dc(&display, &text)?;
+            if !(2..=60).contains(&speeds) || !(2..=60).contains(&torques) {
+                return Err("--speeds and --torques: allowed 2 to 60".into());
+            }
+            if !(100.0..=50_000.0).contains(&max_speed_rpm) {
+                return Err(format!(
+                    "--max-speed-rpm {max_speed_rpm}: allowed 100 to 50000"
+                ));
+            }
+            let rpm = tractive_core::units::RPM_PER_RAD_S;
+            let map = m.efficiency_map(&limits, max_speed_rpm / rpm, speeds, torques);
+            let section = dc_map_section(&display, &m, &limits, &map)?;
+            match target {
+                Some(path) => {
+                    output::write_atomic(&path, section.as_bytes())
+                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    say!(out, "wrote {}", path.display());
+                }
+                None => out.push_str(&section),
             }
             Ok(())
         }

@@ -959,3 +959,44 @@ fn fit_motor_prints_loss_sections_that_load() {
         assert!(run.status.success(), "{extra:?}: {}", stderr(&run));
     }
 }
+
+#[test]
+fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
+    let machine = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/machines/dd_es10e33.toml"
+    );
+    let o = tractive(&["motor", "map", machine]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let section = stdout(&o);
+    assert!(
+        section.contains("[vehicle.motor]") && section.contains("kind = \"efficiency_map\""),
+        "{section}"
+    );
+    let dir = temp_dir("dcmap");
+    let scenario = dir.join("s.toml");
+    // The preset's motor replaced whole by the map's (the map's keys only).
+    std::fs::write(
+        &scenario,
+        format!("cycle = \"ece15\"\n[vehicle]\npreset = \"bradley_muev\"\n{section}"),
+    )
+    .unwrap();
+    let run = tractive(&["run", scenario.to_str().unwrap(), "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let s: serde_json::Value = serde_json::from_str(&stdout(&run)).unwrap();
+    assert!(s["motor_loss_kwh"].as_f64().unwrap() > 0.0);
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(machine)
+            .unwrap()
+            .replace("field_inductance_h = 0.15", "field_inductance_h = -1"),
+    )
+    .unwrap();
+    let e = tractive(&["motor", "map", bad.to_str().unwrap()]);
+    assert!(
+        !e.status.success() && stderr(&e).contains("dc.field_inductance_h"),
+        "{}",
+        stderr(&e)
+    );
+}

@@ -13,6 +13,7 @@ pub mod battery;
 pub mod cabin;
 pub mod check;
 pub mod cycle;
+pub mod dc_machine;
 pub mod driveline;
 pub mod environment;
 pub mod interp;

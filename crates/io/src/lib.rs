@@ -13,6 +13,7 @@ pub mod fastsim;
 pub mod gps;
 pub mod locate;
 pub mod lsq;
+pub mod machine;
 pub mod motor_fit;
 pub mod output;
 pub mod presets;
