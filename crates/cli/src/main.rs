@@ -1069,6 +1069,10 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 f.c_n_per_mps2.value,
                 f.c_n_per_mps2.ci95
             );
+            say!(
+                out,
+                "test_air_density_kg_m3 = {rho:.4}   # C scales with the run's air over this"
+            );
             Ok(())
         }
         Command::Fit {

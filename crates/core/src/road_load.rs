@@ -23,12 +23,20 @@ pub enum RoadLoad {
         a_n: f64,
         b_n_per_mps: f64,
         c_n_per_mps2: f64,
+        /// The air density of the coast-down test, kg/m^3: when given, the
+        /// aerodynamic term scales with the run's density over it (colder air,
+        /// more drag). Absent: the coefficients are used as they are.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        test_air_density_kg_m3: Option<f64>,
     },
     /// EPA target coefficients as published: F (lbf) = A + B v + C v^2 with v in mph.
     CoastdownImperial {
         a_lbf: f64,
         b_lbf_per_mph: f64,
         c_lbf_per_mph2: f64,
+        /// As for `coastdown`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        test_air_density_kg_m3: Option<f64>,
     },
 }
 
@@ -60,19 +68,22 @@ impl RoadLoad {
                 a_n,
                 b_n_per_mps,
                 c_n_per_mps2,
+                test_air_density_kg_m3,
             } => RoadLoadCoefficients {
                 f0_n: a_n,
                 f1_n_per_mps: b_n_per_mps,
-                f2_n_per_mps2: c_n_per_mps2,
+                f2_n_per_mps2: c_n_per_mps2 * density_ratio(air_density, test_air_density_kg_m3),
             },
             RoadLoad::CoastdownImperial {
                 a_lbf,
                 b_lbf_per_mph,
                 c_lbf_per_mph2,
+                test_air_density_kg_m3,
             } => RoadLoadCoefficients {
                 f0_n: a_lbf * N_PER_LBF,
                 f1_n_per_mps: b_lbf_per_mph * N_PER_LBF / MPS_PER_MPH,
-                f2_n_per_mps2: c_lbf_per_mph2 * N_PER_LBF / (MPS_PER_MPH * MPS_PER_MPH),
+                f2_n_per_mps2: c_lbf_per_mph2 * N_PER_LBF / (MPS_PER_MPH * MPS_PER_MPH)
+                    * density_ratio(air_density, test_air_density_kg_m3),
             },
         }
     }
@@ -92,21 +103,37 @@ impl RoadLoad {
                 a_n,
                 b_n_per_mps,
                 c_n_per_mps2,
+                test_air_density_kg_m3,
             } => {
                 check::in_range("a_n", a_n, 0.0, 10_000.0)?;
                 check::in_range("b_n_per_mps", b_n_per_mps, -500.0, 500.0)?;
-                check::in_range("c_n_per_mps2", c_n_per_mps2, 0.0, 50.0)
+                check::in_range("c_n_per_mps2", c_n_per_mps2, 0.0, 50.0)?;
+                check_test_density(test_air_density_kg_m3)
             }
             RoadLoad::CoastdownImperial {
                 a_lbf,
                 b_lbf_per_mph,
                 c_lbf_per_mph2,
+                test_air_density_kg_m3,
             } => {
                 check::in_range("a_lbf", a_lbf, 0.0, 2_000.0)?;
                 check::in_range("b_lbf_per_mph", b_lbf_per_mph, -50.0, 50.0)?;
-                check::in_range("c_lbf_per_mph2", c_lbf_per_mph2, 0.0, 2.0)
+                check::in_range("c_lbf_per_mph2", c_lbf_per_mph2, 0.0, 2.0)?;
+                check_test_density(test_air_density_kg_m3)
             }
         }
+    }
+}
+
+/// The run's air density over the coast-down test's (1 when the test's is not given).
+fn density_ratio(air_density: f64, test: Option<f64>) -> f64 {
+    test.map_or(1.0, |t| air_density / t)
+}
+
+fn check_test_density(test: Option<f64>) -> Checked {
+    match test {
+        Some(rho) => check::in_range("test_air_density_kg_m3", rho, 0.3, 2.0),
+        None => Ok(()),
     }
 }
 
@@ -120,11 +147,27 @@ mod tests {
             a_lbf: 27.02,
             b_lbf_per_mph: 0.2873,
             c_lbf_per_mph2: 0.0122,
+            test_air_density_kg_m3: None,
         };
         let c = rl.coefficients(0.0, 1.2);
         // At 50 mph: 27.02 + 14.365 + 30.5 = 71.885 lbf.
         let v = 50.0 * MPS_PER_MPH;
         let f = c.f0_n + c.f1_n_per_mps * v + c.f2_n_per_mps2 * v * v;
         assert!((f - 71.885 * N_PER_LBF).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_coastdown_with_its_test_density_scales_the_aero_term_only() {
+        let rl = RoadLoad::Coastdown {
+            a_n: 120.0,
+            b_n_per_mps: 1.0,
+            c_n_per_mps2: 0.4,
+            test_air_density_kg_m3: Some(1.2),
+        };
+        // Air 10 % denser than at the test: C 10 % larger, A and B as given.
+        let c = rl.coefficients(1500.0, 1.32);
+        assert_eq!((c.f0_n, c.f1_n_per_mps), (120.0, 1.0));
+        assert!((c.f2_n_per_mps2 - 0.44).abs() < 1e-12);
+        rl.validate().unwrap();
     }
 }

@@ -383,6 +383,7 @@ fn coast_down_matches_the_analytic_solution() {
         a_n: a,
         b_n_per_mps: 0.0,
         c_n_per_mps2: cc,
+        test_air_density_kg_m3: None,
     };
     v.rotating_inertia = RotatingInertia::MassFactor { factor: 1.0 };
     v.driveline.coulomb_torque_nm = 0.0;
