@@ -384,6 +384,9 @@ enum MotorCommand {
         /// Write the section here instead of printing it.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
+        /// Also draw the map with its envelope into DIR (motor_map.png and .svg).
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
     },
 }
 
@@ -685,6 +688,48 @@ fn dc_map_section(
     }
     let _ = writeln!(s, "]");
     Ok(s)
+}
+
+/// The DC machine's steady-state efficiency over its envelope.
+fn dc_map_figure(
+    file: &str,
+    map: &tractive_core::dc_machine::DcMap,
+) -> tractive_plot::figure::Figure {
+    use tractive_plot::figure::{Body, Figure, MapPlot, Series, Style};
+    let rpm = tractive_core::units::RPM_PER_RAD_S;
+    let speeds: Vec<f64> = map.speed_rad_s.iter().map(|w| w * rpm).collect();
+    Figure {
+        name: "motor_map".into(),
+        title: format!("Steady-state efficiency, least-loss field current: {file}"),
+        body: Body::Map(Box::new(MapPlot {
+            x_label: "motor speed (rpm)".into(),
+            y_label: "motor torque (N m)".into(),
+            x: speeds.clone(),
+            y: map.torque_nm.clone(),
+            z: map
+                .efficiency
+                .iter()
+                .map(|row| {
+                    row.iter()
+                        .map(|e| e.map_or(f64::NAN, |x| 100.0 * x))
+                        .collect()
+                })
+                .collect(),
+            z_label: "efficiency (%)".into(),
+            upper: speeds
+                .iter()
+                .copied()
+                .zip(map.envelope_torque_nm.iter().copied())
+                .collect(),
+            lower: speeds.iter().map(|&w| (w, 0.0)).collect(),
+            points: Series {
+                label: String::new(),
+                x: Vec::new(),
+                y: Vec::new(),
+                style: Style::Points,
+            },
+        })),
+    }
 }
 
 /// One overlay per compared signal: simulated against measured over time.
@@ -1986,6 +2031,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     speeds,
                     torques,
                     out: target,
+                    plot,
                 },
         } => {
             let display = machine.display().to_string();
@@ -2003,6 +2049,15 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let rpm = tractive_core::units::RPM_PER_RAD_S;
             let map = m.efficiency_map(&limits, max_speed_rpm / rpm, speeds, torques);
             let section = dc_map_section(&display, &m, &limits, &map)?;
+            if let Some(dir) = &plot {
+                for f in tractive_plot::write(
+                    &[dc_map_figure(&display, &map)],
+                    dir,
+                    tractive_plot::Formats::BOTH,
+                )? {
+                    eprintln!("wrote {}", f.display());
+                }
+            }
             match target {
                 Some(path) => {
                     output::write_atomic(&path, section.as_bytes())

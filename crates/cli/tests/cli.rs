@@ -966,14 +966,16 @@ fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/machines/dd_es10e33.toml"
     );
-    let o = tractive(&["motor", "map", machine]);
+    let dir = temp_dir("dcmap");
+    let plots = dir.join("plots");
+    let o = tractive(&["motor", "map", machine, "--plot", plots.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert!(plots.join("motor_map.png").exists() && plots.join("motor_map.svg").exists());
     let section = stdout(&o);
     assert!(
         section.contains("[vehicle.motor]") && section.contains("kind = \"efficiency_map\""),
         "{section}"
     );
-    let dir = temp_dir("dcmap");
     let scenario = dir.join("s.toml");
     // The preset's motor replaced whole by the map's (the map's keys only).
     std::fs::write(
