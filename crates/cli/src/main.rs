@@ -481,12 +481,14 @@ fn load_scenario(
 /// relative paths); with no file, the bundled default scenario.
 fn scenario_text(path: Option<&std::path::Path>) -> Result<(String, String, PathBuf), String> {
     match path {
-        Some(path) => Ok((
-            path.display().to_string(),
-            std::fs::read_to_string(path)
-                .map_err(|e| format!("{}: cannot read: {e}", path.display()))?,
-            path.parent().map(PathBuf::from).unwrap_or_default(),
-        )),
+        Some(path) => {
+            let (name, text) = read_text(path)?;
+            Ok((
+                name,
+                text,
+                path.parent().map(PathBuf::from).unwrap_or_default(),
+            ))
+        }
         None => Ok((
             "<default scenario>".to_string(),
             tractive_io::scenario::DEFAULT_SCENARIO.to_string(),
@@ -770,6 +772,14 @@ fn compare_figures(
         .collect()
 }
 
+/// A file's name (for messages) and its text.
+fn read_text(path: &std::path::Path) -> Result<(String, String), String> {
+    let name = path.display().to_string();
+    std::fs::read_to_string(path)
+        .map(|text| (name.clone(), text))
+        .map_err(|e| format!("{name}: cannot read: {e}"))
+}
+
 /// A file's name and text, or a bundled text under `label` when no file is given.
 fn file_or_bundled(
     path: Option<&std::path::Path>,
@@ -777,9 +787,7 @@ fn file_or_bundled(
     bundled: &str,
 ) -> Result<(String, String), String> {
     match path {
-        Some(p) => std::fs::read_to_string(p)
-            .map(|text| (p.display().to_string(), text))
-            .map_err(|e| format!("{}: cannot read: {e}", p.display())),
+        Some(p) => read_text(p),
         None => Ok((label.to_string(), bundled.to_string())),
     }
 }
@@ -973,9 +981,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 },
         } => {
             use tractive_io::motor_fit;
-            let display = points.display().to_string();
-            let text = std::fs::read_to_string(&points)
-                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let (display, text) = read_text(&points)?;
             let p = motor_fit::read_points(&display, &text).map_err(|e| e.to_string())?;
             let f = motor_fit::fit(&display, &p).map_err(|e| e.to_string())?;
             if json {
@@ -1051,9 +1057,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 },
         } => {
             use tractive_io::coastdown;
-            let display = log.display().to_string();
-            let text = std::fs::read_to_string(&log)
-                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let (display, text) = read_text(&log)?;
             let data = coastdown::read_log(&display, &text).map_err(|e| e.to_string())?;
             let env = tractive_core::Environment {
                 ambient_temp_k: ambient_c + tractive_core::units::ZERO_CELSIUS_K,
@@ -1723,9 +1727,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 },
         } => {
             use tractive_io::gps;
-            let display = file.display().to_string();
-            let text = std::fs::read_to_string(&file)
-                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let (display, text) = read_text(&file)?;
             let options = gps::GpsOptions {
                 step_s: step,
                 position_noise_m,
@@ -1818,9 +1820,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 .iter()
                 .map(|m| compare::parse_mapping(m))
                 .collect::<Result<_, _>>()?;
-            let file = measured.display().to_string();
-            let text = std::fs::read_to_string(&measured)
-                .map_err(|e| format!("{file}: cannot read: {e}"))?;
+            let (file, text) = read_text(&measured)?;
             let log = compare::read_log(&file, &text, &maps)?;
             let overrides = Overrides {
                 vehicle,
@@ -2034,9 +2034,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     plot,
                 },
         } => {
-            let display = machine.display().to_string();
-            let text = std::fs::read_to_string(&machine)
-                .map_err(|e| format!("{display}: cannot read: {e}"))?;
+            let (display, text) = read_text(&machine)?;
             let (m, limits) = tractive_io::machine::read_dc(&display, &text)?;
             if !(2..=60).contains(&speeds) || !(2..=60).contains(&torques) {
                 return Err("--speeds and --torques: allowed 2 to 60".into());

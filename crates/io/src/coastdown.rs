@@ -11,15 +11,8 @@
 //! because the windows do not overlap: their noise is independent). Several coasting runs may sit in one log,
 //! separated by a gap in time (a `run` column is not needed).
 
-use crate::cycles::CycleFileError;
+use crate::cycles::{file_err, CycleFileError};
 use crate::table::NumericCsv;
-
-fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
-    CycleFileError::File {
-        file: file.to_string(),
-        message: message.into(),
-    }
-}
 
 /// A coast-down log: time, speed and optionally grade and headwind per sample.
 #[derive(Debug, Clone, PartialEq)]

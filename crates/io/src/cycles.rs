@@ -79,6 +79,14 @@ pub enum CycleFileError {
     },
 }
 
+/// A problem with a whole file (not one cell): the file and what is wrong.
+pub(crate) fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
+    CycleFileError::File {
+        file: file.to_string(),
+        message: message.into(),
+    }
+}
+
 /// A bundled cycle by name (case-insensitive; `-` and `_` are interchangeable).
 pub fn bundled(name: &str) -> Option<Cycle> {
     // Each bundled cycle is parsed once per process, on first use.

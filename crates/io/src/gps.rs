@@ -19,7 +19,7 @@ use quick_xml::events::Event;
 use quick_xml::Reader;
 use tractive_core::Cycle;
 
-use crate::cycles::CycleFileError;
+use crate::cycles::{file_err, CycleFileError};
 
 const EARTH_RADIUS_M: f64 = 6_371_008.8;
 
@@ -73,13 +73,6 @@ pub struct GpsReport {
     pub receiver_speed: bool,
     pub elevation: bool,
     pub elevation_outliers: usize,
-}
-
-fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
-    CycleFileError::File {
-        file: file.to_string(),
-        message: message.into(),
-    }
 }
 
 /// Whether a CSV header looks like a GPS log (it names latitude and longitude).

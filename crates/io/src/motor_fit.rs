@@ -6,17 +6,10 @@
 //! interpolated map would have to guess; the fit also gives the map over the
 //! envelope when a scenario wants one.
 
-use crate::cycles::CycleFileError;
+use crate::cycles::{file_err, CycleFileError};
 use crate::lsq;
 use crate::table::NumericCsv;
 use tractive_core::units::RPM_PER_RAD_S;
-
-fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
-    CycleFileError::File {
-        file: file.to_string(),
-        message: message.into(),
-    }
-}
 
 /// Measured operating points.
 #[derive(Debug, Clone, PartialEq)]
