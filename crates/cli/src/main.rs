@@ -1926,9 +1926,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 "<generic powertrain assumption>",
                 validate::GENERIC_POWERTRAIN,
             )?;
-            let assumption = validate::assumption(&pt_file, &pt_text)?;
+            let assumption = validate::Assumption::load(&pt_file, &pt_text)?;
             let measurements = validate::read(&data_file, &data_text, charging_efficiency)?;
-            let rows = validate::run(&measurements, &pt_file, &pt_text)?;
+            let rows = validate::run(&measurements, &assumption)?;
             let mae = validate::mean_absolute_error_pct(&rows);
             if let Some(path) = &target {
                 let mut csv = String::from("vehicle,cycle,measured_wh_per_km,predicted_wh_per_km,error_pct,max_speed_deficit_kmh\n");
@@ -1951,7 +1951,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 out.push_str(&json_text(&serde_json::json!({
                     "data": data_file,
                     "powertrain": pt_file,
-                    "assumption": validate::describe(&assumption),
+                    "assumption": validate::describe(&assumption.vehicle),
                     "rows": rows,
                     "mean_absolute_error_pct": mae,
                 }))?);
@@ -1961,7 +1961,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             say!(
                 out,
                 "  {} (the same for every row)",
-                validate::describe(&assumption)
+                validate::describe(&assumption.vehicle)
             );
             if measurements
                 .iter()

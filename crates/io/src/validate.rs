@@ -187,20 +187,46 @@ fn energy_column(header: &str) -> Option<(&'static str, String, f64)> {
     Some((basis, cycle.to_string(), per_m))
 }
 
-/// Simulate every measurement on `powertrain` (a vehicle table: TOML text),
-/// in parallel; rows in input order.
+/// The powertrain assumption: its file's name, its vehicle table, and that
+/// vehicle loaded and validated as it is before any row changes it.
+#[derive(Debug, Clone)]
+pub struct Assumption {
+    pub file: String,
+    table: toml::Table,
+    pub vehicle: tractive_core::VehicleParams,
+}
+
+impl Assumption {
+    /// Read and check the assumption (a vehicle table in TOML).
+    pub fn load(file: &str, text: &str) -> Result<Self, String> {
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| format!("{file}: {}", e.message()))?;
+        let vehicle = scenario::load_table(
+            file,
+            scenario_for(&table, None)?,
+            Path::new("."),
+            &KnownCycle::default(),
+        )
+        .map(|s| s.vehicle)
+        .map_err(|e| e.to_string())?;
+        Ok(Assumption {
+            file: file.to_string(),
+            table,
+            vehicle,
+        })
+    }
+}
+
+/// Simulate every measurement on the assumption, in parallel; rows in input order.
 pub fn run(
     measurements: &[Measurement],
-    powertrain_file: &str,
-    powertrain: &str,
+    assumption: &Assumption,
 ) -> Result<Vec<ValidationRow>, String> {
-    let base = assumption_table(powertrain_file, powertrain)?;
-    assumption(powertrain_file, powertrain)?;
     measurements
         .par_iter()
         .map(|m| {
-            let table = scenario_for(&base, Some(m))?;
-            let label = format!("{} ({}, data row {})", powertrain_file, m.column, m.row);
+            let table = scenario_for(&assumption.table, Some(m))?;
+            let label = format!("{} ({}, data row {})", assumption.file, m.column, m.row);
             let sc = scenario::load_table(&label, table, Path::new("."), &KnownCycle::default())
                 .map_err(|e| e.to_string())?;
             let s = sc.run().map_err(|e| format!("{label}: {e}"))?.summary;
@@ -214,19 +240,6 @@ pub fn run(
             })
         })
         .collect()
-}
-
-fn assumption_table(file: &str, text: &str) -> Result<toml::Table, String> {
-    toml::from_str(text).map_err(|e| format!("{file}: {}", e.message()))
-}
-
-/// The powertrain assumption as a vehicle, loaded and validated as it is
-/// before any row changes it.
-pub fn assumption(file: &str, text: &str) -> Result<tractive_core::VehicleParams, String> {
-    let table = scenario_for(&assumption_table(file, text)?, None)?;
-    scenario::load_table(file, table, Path::new("."), &KnownCycle::default())
-        .map(|s| s.vehicle)
-        .map_err(|e| e.to_string())
 }
 
 /// The assumption in one line: what every row shares.
