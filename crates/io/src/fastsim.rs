@@ -123,7 +123,6 @@ pub fn import_str(file: &str, text: &str) -> Result<Imported, ImportError> {
     let mut out = Builder::default();
     read_vehicle(&r, &mut out)?;
     let not_imported = r.not_imported();
-    let approximated = out.approximated.clone();
     let toml = out.finish(file, &r, &not_imported);
     let vehicle: VehicleParams = toml::from_str(&toml).map_err(|e| r.err("", e.to_string()))?;
     vehicle
@@ -133,7 +132,7 @@ pub fn import_str(file: &str, text: &str) -> Result<Imported, ImportError> {
         toml,
         vehicle,
         not_imported,
-        approximated,
+        approximated: out.approximated,
     })
 }
 
@@ -150,7 +149,7 @@ impl Builder {
         self.body.push('\n');
     }
 
-    fn finish(self, file: &str, r: &Reader, not_imported: &[String]) -> String {
+    fn finish(&self, file: &str, r: &Reader, not_imported: &[String]) -> String {
         let mut head = String::new();
         let name = r.text("name").unwrap_or_default();
         let _ = writeln!(
