@@ -118,7 +118,11 @@ impl<'a> Integral<'a> {
 
     /// The signal at `x` (held beyond the ends).
     fn value(&self, x: f64) -> f64 {
-        let j = self.segment(x);
+        self.value_in(self.segment(x), x)
+    }
+
+    /// The signal at `x` on segment `j`.
+    fn value_in(&self, j: usize, x: f64) -> f64 {
         let (t0, t1) = (self.t[j], self.t[j + 1]);
         let w = ((x - t0) / (t1 - t0)).clamp(0.0, 1.0);
         self.y[j] + w * (self.y[j + 1] - self.y[j])
@@ -135,7 +139,7 @@ impl<'a> Integral<'a> {
     fn to(&self, x: f64) -> f64 {
         let x = x.clamp(self.t[0], self.t[self.t.len() - 1]);
         let j = self.segment(x);
-        self.cum[j] + 0.5 * (self.y[j] + self.value(x)) * (x - self.t[j])
+        self.cum[j] + 0.5 * (self.y[j] + self.value_in(j, x)) * (x - self.t[j])
     }
 
     /// The mean over [a, b] (the value at `a` when the interval is empty).
@@ -213,15 +217,17 @@ pub struct SignalStats {
 /// Each mapped signal of `log` beside the run's.
 pub fn compare(log: &MeasuredLog, ts: &TimeSeries) -> Vec<SignalStats> {
     let time = ts.column("time_s").unwrap_or_default();
+    let step = if time.len() > 1 {
+        time[1] - time[0]
+    } else {
+        1.0
+    };
+    // Step lengths, for the integrals (row k covers (t[k-1], t[k])).
+    let dt: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
     log.signals
         .iter()
         .map(|(m, values)| {
             let sim = ts.column(&m.signal).unwrap_or_default();
-            let step = if time.len() > 1 {
-                time[1] - time[0]
-            } else {
-                1.0
-            };
             let meas = if AT_STEP_END.contains(&m.signal.as_str()) {
                 centred_means(&log.time_s, values, &time, step)
             } else {
@@ -236,7 +242,6 @@ pub fn compare(log: &MeasuredLog, ts: &TimeSeries) -> Vec<SignalStats> {
             let cov: f64 = s.iter().zip(y).map(|(a, b)| (a - ms) * (b - my)).sum();
             let vs: f64 = s.iter().map(|a| (a - ms).powi(2)).sum();
             let vy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
-            let dt: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
             let int = |v: &[f64]| v.iter().zip(&dt).map(|(a, d)| a * d).sum::<f64>();
             let (is, iy) = (int(s), int(y));
             SignalStats {
