@@ -18,6 +18,23 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// A file of the repository's data/ folder.
+fn data(path: &str) -> String {
+    format!("{}/../../data/{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Run `cycle` with `preset` and a pasted scenario `section` (what a fit or a
+/// map printed) from a scenario file in `dir`; the run's output.
+fn run_with_section(dir: &std::path::Path, cycle: &str, preset: &str, section: &str) -> Output {
+    let scenario = dir.join("s.toml");
+    std::fs::write(
+        &scenario,
+        format!("cycle = \"{cycle}\"\n[vehicle]\npreset = \"{preset}\"\n{section}"),
+    )
+    .unwrap();
+    tractive(&["run", scenario.to_str().unwrap(), "--json"])
+}
+
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("tractive-cli-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -684,10 +701,7 @@ fn plot_explains_what_it_cannot_draw() {
 fn range_by_ambient_temperature_is_one_command() {
     let dir = temp_dir("range-ambient");
     let csv = dir.join("rva.csv");
-    let scenario = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/scenarios/tesla_cabin.toml"
-    );
+    let scenario = &data("scenarios/tesla_cabin.toml");
     let o = tractive(&[
         "range",
         scenario,
@@ -729,10 +743,7 @@ fn range_by_ambient_temperature_is_one_command() {
 #[test]
 fn a_thermal_run_prints_temperatures_and_draws_them() {
     let dir = temp_dir("thermal");
-    let scenario = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/scenarios/seed002_hot_day.toml"
-    );
+    let scenario = &data("scenarios/seed002_hot_day.toml");
     let o = tractive(&["run", scenario, "--out", dir.to_str().unwrap(), "--plot"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
@@ -754,10 +765,7 @@ fn a_thermal_run_prints_temperatures_and_draws_them() {
 #[test]
 fn import_fastsim_writes_a_vehicle_that_runs() {
     let dir = temp_dir("import");
-    let yaml = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/fastsim/2022_Renault_Zoe_ZE50_R135.yaml"
-    );
+    let yaml = &data("fastsim/2022_Renault_Zoe_ZE50_R135.yaml");
     let printed = tractive(&["import", "fastsim", yaml]);
     assert!(printed.status.success(), "{}", stderr(&printed));
     assert!(stdout(&printed).contains("kind = \"power_fraction_efficiency\""));
@@ -855,10 +863,7 @@ fn cycles_import_turns_a_gpx_trace_into_a_cycle_that_runs() {
 
 #[test]
 fn fit_coastdown_prints_a_road_load_section_that_loads() {
-    let log = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/logs/coastdown_leaf.csv"
-    );
+    let log = &data("logs/coastdown_leaf.csv");
     let o = tractive(&[
         "fit",
         "coastdown",
@@ -875,17 +880,7 @@ fn fit_coastdown_prints_a_road_load_section_that_loads() {
         "{text}"
     );
     // The section pastes into a scenario.
-    let dir = temp_dir("coast");
-    let scenario = dir.join("s.toml");
-    std::fs::write(
-        &scenario,
-        format!(
-            "cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n{}",
-            text
-        ),
-    )
-    .unwrap();
-    let run = tractive(&["run", scenario.to_str().unwrap()]);
+    let run = run_with_section(&temp_dir("coast"), "udds", "nissan_leaf_2013", &text);
     assert!(run.status.success(), "{}", stderr(&run));
     let bad = tractive(&["fit", "coastdown", log, "--mass-kg", "-3"]);
     assert!(
@@ -897,10 +892,7 @@ fn fit_coastdown_prints_a_road_load_section_that_loads() {
 
 #[test]
 fn compare_replays_a_log_and_writes_the_overlays() {
-    let log = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/logs/drive_leaf_udds.csv"
-    );
+    let log = &data("logs/drive_leaf_udds.csv");
     let dir = temp_dir("compare");
     let o = tractive(&[
         "compare",
@@ -937,10 +929,7 @@ fn compare_replays_a_log_and_writes_the_overlays() {
 
 #[test]
 fn fit_motor_prints_loss_sections_that_load() {
-    let points = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/logs/motor_points_leaf.csv"
-    );
+    let points = &data("logs/motor_points_leaf.csv");
     let dir = temp_dir("motorfit");
     for extra in [&[][..], &["--as-map"][..]] {
         let mut args = vec!["fit", "motor", points];
@@ -949,23 +938,14 @@ fn fit_motor_prints_loss_sections_that_load() {
         assert!(o.status.success(), "{}", stderr(&o));
         let section = stdout(&o);
         assert!(section.contains("[vehicle.motor.losses]"), "{section}");
-        let scenario = dir.join("s.toml");
-        std::fs::write(
-            &scenario,
-            format!("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n{section}"),
-        )
-        .unwrap();
-        let run = tractive(&["run", scenario.to_str().unwrap()]);
+        let run = run_with_section(&dir, "udds", "nissan_leaf_2013", &section);
         assert!(run.status.success(), "{extra:?}: {}", stderr(&run));
     }
 }
 
 #[test]
 fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
-    let machine = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/machines/dd_es10e33.toml"
-    );
+    let machine = &data("machines/dd_es10e33.toml");
     let dir = temp_dir("dcmap");
     let plots = dir.join("plots");
     let o = tractive(&["motor", "map", machine, "--plot", plots.to_str().unwrap()]);
@@ -976,14 +956,8 @@ fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
         section.contains("[vehicle.motor]") && section.contains("kind = \"efficiency_map\""),
         "{section}"
     );
-    let scenario = dir.join("s.toml");
-    // The preset's motor replaced whole by the map's (the map's keys only).
-    std::fs::write(
-        &scenario,
-        format!("cycle = \"ece15\"\n[vehicle]\npreset = \"bradley_muev\"\n{section}"),
-    )
-    .unwrap();
-    let run = tractive(&["run", scenario.to_str().unwrap(), "--json"]);
+    // The map's keys merge onto the preset's motor; its losses, another kind, replace the preset's whole.
+    let run = run_with_section(&dir, "ece15", "bradley_muev", &section);
     assert!(run.status.success(), "{}", stderr(&run));
     let s: serde_json::Value = serde_json::from_str(&stdout(&run)).unwrap();
     assert!(s["motor_loss_kwh"].as_f64().unwrap() > 0.0);
