@@ -88,6 +88,7 @@ def fastsim_metrics(d):
         if e < 0:
             out_in -= e
     dist_m = h["dist_meters"][-1]
+    lost_m = cyc_distance_m(cyc) - dist_m
     deficit = max(
         (c - a for c, a in zip(cyc["speed_meters_per_second"], h["speed_ach_meters_per_second"])),
         default=0.0,
@@ -100,7 +101,7 @@ def fastsim_metrics(d):
         "into_battery_kwh": out_in / 3.6e6,
         "deficit_kmh": max(deficit, 0.0) * 3.6,
         # Below a millimetre is the trapezoid against FASTSim's own sum, not a miss.
-        "distance_lost_km": max(cyc_distance_m(cyc) - dist_m, 0.0) / 1000.0 if abs(cyc_distance_m(cyc) - dist_m) > 1e-3 else 0.0,
+        "distance_lost_km": max(lost_m, 0.0) / 1000.0 if abs(lost_m) > 1e-3 else 0.0,
         "aux_kwh": aux / 3.6e6,
     }
 

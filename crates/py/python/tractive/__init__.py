@@ -187,9 +187,6 @@ class Vehicle(_Section):
         t = trial
         for k in path[:-1]:
             t = t[k]
-        if path[-1] not in t and not isinstance(value, (dict, list)):
-            # An optional key the table did not hold yet: the check below decides.
-            pass
         t[path[-1]] = value.to_dict() if isinstance(value, _Section) else value
         _tractive.check_vehicle(json.dumps(_without_nulls(trial)))
         object.__setattr__(self, "_data", trial)

@@ -24,11 +24,6 @@ from typing import Any, Iterable, Mapping
 from . import Scenario, ScenarioLike, _frame, _run_plan, load
 
 
-def _run_chunk(base: Scenario, keys, runs, threads: int):
-    fields, data, errors = _run_plan(base, keys, runs, threads)
-    return fields, data, errors
-
-
 def sweep(client, base: ScenarioLike, grid: Mapping[str, Iterable[Any]], *,
           chunk_size: int = 1000, threads: int = 0):
     """:func:`tractive.sweep` spread over ``client``'s workers in chunks of
@@ -40,7 +35,7 @@ def sweep(client, base: ScenarioLike, grid: Mapping[str, Iterable[Any]], *,
     runs = [list(r) for r in itertools.product(*(list(grid[k]) for k in keys))]
     chunks = [runs[i:i + chunk_size] for i in range(0, len(runs), chunk_size)]
     base_future = client.scatter(sc, broadcast=True)
-    futures = [client.submit(_run_chunk, base_future, keys, chunk, threads, pure=False)
+    futures = [client.submit(_run_plan, base_future, keys, chunk, threads, pure=False)
                for chunk in chunks]
     parts = client.gather(futures)
     fields = next((f for f, _, _ in parts if f), [])
