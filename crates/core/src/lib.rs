@@ -9,6 +9,7 @@
 //! a small `Copy` state where it has one, and steady-state functions used by the
 //! quasi-static engine. Alternatives are serde-tagged enums dispatched by `match`.
 
+mod accounting;
 pub mod battery;
 pub mod cabin;
 pub mod check;

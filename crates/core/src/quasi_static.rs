@@ -17,6 +17,7 @@ use thiserror::Error;
 
 use std::cell::Cell;
 
+use crate::accounting::{aux_energy_by_load, RunEnd, StepFlows, Totals};
 use crate::battery::{kind, Pack};
 use crate::check::ParamError;
 use crate::cycle::{Cycle, GradeProfile};
@@ -25,13 +26,13 @@ use crate::environment::Environment;
 use crate::motor::inverter_dc_power;
 use crate::num::{fmax, fmin};
 use crate::results::{
-    Limit, SimResult, StoredRow, Summary, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS,
+    Limit, SimResult, StoredRow, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS,
     THERMAL_COLUMNS,
 };
 use crate::road_load::RoadLoadCoefficients;
 use crate::root;
 use crate::thermal::{Air, COOLANT, INVERTER, MOTOR};
-use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, C_PER_AH, G, J_PER_KWH, ZERO_CELSIUS_K};
+use crate::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, G, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
 
 /// Knobs of a run.
@@ -501,7 +502,6 @@ impl<'a> Plant<'a> {
         let mut speed = trace[0];
         let mut distance = 0.0;
         let mut trace_distance = 0.0;
-        let mut acc = Totals::default();
 
         let thermal = if EXTRAS { v.thermal.as_ref() } else { None };
         let mut state = battery.initial_state(env.ambient_temp_k);
@@ -561,7 +561,7 @@ impl<'a> Plant<'a> {
                 ts.push_extra(&[c.temp_k - ZERO_CELSIUS_K, 0.0, 0.0]);
             }
         }
-        acc.min_voltage = first_ocv;
+        let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
 
         for k in 1..n {
             let dt = time[k] - time[k - 1];
@@ -688,44 +688,28 @@ impl<'a> Plant<'a> {
             speed = motion.v1;
             distance += motion.distance;
 
-            // Accumulate energies (J) and extremes.
-            if p_bus >= 0.0 {
-                acc.out_j += p_bus * dt;
-                acc.out_c += op.current_a * dt;
-            } else {
-                acc.in_j -= p_bus * dt;
-                acc.in_c -= op.current_a * dt;
-            }
-            if p_dc < 0.0 {
-                acc.regen_j -= p_dc * dt;
-            }
-            if p_wheel_motor >= 0.0 {
-                acc.wheel_traction_j += p_wheel_motor * dt;
-            } else {
-                acc.wheel_regen_j -= p_wheel_motor * dt;
-            }
-            acc.friction_j += p_friction * dt;
-            acc.rolling_j += d.rolling * motion.distance;
-            acc.aero_j += d.aero * motion.distance;
-            acc.potential_j += d.grade * motion.distance;
-            acc.motor_loss_j += (p_elec - p_mech) * dt;
-            acc.inverter_loss_j += (p_dc - p_elec) * dt;
-            acc.driveline_loss_j += (p_mech - p_wheel_motor) * dt;
-            acc.battery_loss_j += op.loss_w * dt;
-            acc.battery_stored_j += op.stored_w * dt;
-            acc.max_temp_k = fmax(acc.max_temp_k, state.temperature_k);
-            acc.max_battery_w = fmax(acc.max_battery_w, p_bus);
-            acc.max_regen_w = fmax(acc.max_regen_w, -p_dc);
-            acc.max_current = fmax(acc.max_current, op.current_a);
-            acc.min_voltage = fmin(acc.min_voltage, op.terminal_v);
-            acc.max_motor_w = fmax(acc.max_motor_w, p_mech);
-            acc.saturated += op.saturated as usize;
-            acc.limited_s[limit as usize] += dt;
-            let deficit = v_target - speed;
-            acc.max_deficit = fmax(acc.max_deficit, deficit);
-            if deficit > opts.trace_tolerance_mps {
-                acc.below_trace_s += dt;
-            }
+            acc.add(&StepFlows {
+                dt,
+                bus_w: p_bus,
+                current_a: op.current_a,
+                terminal_v: op.terminal_v,
+                motor_dc_w: p_dc,
+                wheel_motor_w: p_wheel_motor,
+                friction_brake_j: p_friction * dt,
+                rolling_j: d.rolling * motion.distance,
+                aero_j: d.aero * motion.distance,
+                potential_j: d.grade * motion.distance,
+                motor_loss_j: (p_elec - p_mech) * dt,
+                inverter_loss_j: (p_dc - p_elec) * dt,
+                driveline_loss_j: (p_mech - p_wheel_motor) * dt,
+                battery_loss_w: op.loss_w,
+                battery_stored_w: op.stored_w,
+                battery_temp_k: state.temperature_k,
+                motor_mech_w: p_mech,
+                saturated: op.saturated,
+                limit,
+                deficit_mps: v_target - speed,
+            });
 
             if let Some(ts) = ts.as_mut() {
                 ts.push([
@@ -763,14 +747,11 @@ impl<'a> Plant<'a> {
             }
         }
 
-        let kwh = |j: f64| j / J_PER_KWH;
-        let distance_km = distance / 1000.0;
-        let net_j = acc.out_j - acc.in_j;
-        let duration = cycle.duration_s();
         // The inertial work of every step is exactly its change of kinetic
         // energy (constant acceleration, mean-speed forces), so the sum is the
         // change between the first and the last speed.
         let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
+        let duration = cycle.duration_s();
         // Constant loads over the whole run, and the pump and fan.
         let aux_j = self.aux_w * duration
             + th.pump_j
@@ -781,99 +762,28 @@ impl<'a> Plant<'a> {
         if let (Some(t), Some(h)) = (thermal, &heat) {
             th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
         }
-        let accounted = acc.motor_loss_j
-            + acc.inverter_loss_j
-            + acc.driveline_loss_j
-            + aux_j
-            + acc.friction_j
-            + acc.rolling_j
-            + acc.aero_j
-            + kinetic_j
-            + acc.potential_j;
-
-        let summary = Summary {
-            vehicle: v.name.clone(),
-            cycle: cycle.name.clone(),
-            duration_s: duration,
-            distance_km,
-            trace_distance_km: trace_distance / 1000.0,
-            battery_energy_out_kwh: kwh(acc.out_j),
-            battery_energy_in_kwh: kwh(acc.in_j),
-            battery_net_energy_kwh: kwh(net_j),
-            energy_wh_per_km: if distance > 0.0 {
-                net_j / 3600.0 / distance_km
-            } else {
-                0.0
-            },
-            energy_kwh_per_100km: if distance > 0.0 {
-                kwh(net_j) / distance_km * 100.0
-            } else {
-                0.0
-            },
-            initial_soc: battery.initial_soc,
-            final_soc: state.soc,
-            charge_out_ah: acc.out_c / C_PER_AH,
-            charge_in_ah: acc.in_c / C_PER_AH,
-            ah_throughput: (acc.out_c + acc.in_c) / C_PER_AH,
-            kwh_throughput: kwh(acc.out_j + acc.in_j),
-            regen_energy_kwh: kwh(acc.regen_j),
-            friction_brake_energy_kwh: kwh(acc.friction_j),
-            aux_energy_kwh: kwh(aux_j),
-            aux_energy_by_load_kwh: {
-                let mut m = std::collections::BTreeMap::new();
-                for (a, scheduled_j) in v.aux_loads.iter().zip(&scheduled_j) {
-                    let j = match &a.schedule {
-                        Some(_) => *scheduled_j,
-                        None if a.active(env) => a.power_w * duration,
-                        None => 0.0,
-                    };
-                    *m.entry(a.name.clone()).or_insert(0.0) += kwh(j);
-                }
-                if thermal.is_some() {
-                    m.insert("coolant pump".into(), kwh(th.pump_j));
-                    m.insert("radiator fan".into(), kwh(th.fan_j));
-                }
-                if cabin.is_some() {
-                    m.insert("cabin heating".into(), kwh(heating_j));
-                    m.insert("cabin cooling".into(), kwh(cooling_j));
-                }
-                m
-            },
-            wheel_traction_energy_kwh: kwh(acc.wheel_traction_j),
-            wheel_regen_energy_kwh: kwh(acc.wheel_regen_j),
-            rolling_resistance_energy_kwh: kwh(acc.rolling_j),
-            aero_drag_energy_kwh: kwh(acc.aero_j),
-            kinetic_energy_change_kwh: kwh(kinetic_j),
-            potential_energy_change_kwh: kwh(acc.potential_j),
-            motor_loss_kwh: kwh(acc.motor_loss_j),
-            inverter_loss_kwh: kwh(acc.inverter_loss_j),
-            driveline_loss_kwh: kwh(acc.driveline_loss_j),
-            battery_loss_kwh: kwh(acc.battery_loss_j),
-            battery_stored_energy_change_kwh: kwh(acc.battery_stored_j),
-            battery_final_temp_c: state.temperature_k - ZERO_CELSIUS_K,
-            battery_max_temp_c: fmax(
-                acc.max_temp_k,
-                battery.initial_state(env.ambient_temp_k).temperature_k,
-            ) - ZERO_CELSIUS_K,
-            battery_mass_kg: battery.pack_mass_kg(),
-            energy_balance_residual_kwh: kwh(net_j - accounted),
-            max_speed_deficit_kmh: mps_to_kmh(acc.max_deficit.max(0.0)),
-            time_below_trace_s: acc.below_trace_s,
-            distance_lost_km: (trace_distance - distance) / 1000.0,
-            max_battery_power_kw: acc.max_battery_w / 1e3,
-            max_regen_power_kw: acc.max_regen_w / 1e3,
-            max_battery_current_a: acc.max_current,
-            min_battery_voltage_v: acc.min_voltage,
-            max_motor_power_kw: acc.max_motor_w / 1e3,
-            time_motor_limited_s: acc.limited_s[Limit::MotorTorque as usize]
-                + acc.limited_s[Limit::MotorPower as usize]
-                + acc.limited_s[Limit::MotorSpeed as usize],
-            time_battery_limited_s: acc.limited_s[Limit::BatteryDischarge as usize],
-            time_regen_limited_s: acc.limited_s[Limit::RegenMotor as usize]
-                + acc.limited_s[Limit::RegenBattery as usize],
-            battery_saturated_steps: acc.saturated,
+        let mut aux_by_load = aux_energy_by_load(v, env, &scheduled_j, duration);
+        if thermal.is_some() {
+            aux_by_load.insert("coolant pump".into(), th.pump_j);
+            aux_by_load.insert("radiator fan".into(), th.fan_j);
+        }
+        if cabin.is_some() {
+            aux_by_load.insert("cabin heating".into(), heating_j);
+            aux_by_load.insert("cabin cooling".into(), cooling_j);
+        }
+        let summary = acc.summary(RunEnd {
+            vehicle: v,
+            cycle,
+            env,
+            distance_m: distance,
+            trace_distance_m: trace_distance,
+            kinetic_j,
+            aux_j,
+            aux_by_load_j: aux_by_load,
+            other_stored_j: 0.0,
+            battery: &state,
             thermal: heat.map(|h| th.summary(&h)),
-        };
+        });
         SimResult {
             summary,
             timeseries: ts,
@@ -990,36 +900,4 @@ impl ThermalTotals {
             thermal_balance_residual_kwh: kwh(self.generated_j - self.stored_j - self.to_ambient_j),
         }
     }
-}
-
-/// Running totals of a run (J, C, W, s).
-#[derive(Debug, Default)]
-struct Totals {
-    out_j: f64,
-    in_j: f64,
-    out_c: f64,
-    in_c: f64,
-    regen_j: f64,
-    friction_j: f64,
-    wheel_traction_j: f64,
-    wheel_regen_j: f64,
-    rolling_j: f64,
-    aero_j: f64,
-    potential_j: f64,
-    motor_loss_j: f64,
-    inverter_loss_j: f64,
-    driveline_loss_j: f64,
-    battery_loss_j: f64,
-    battery_stored_j: f64,
-    max_temp_k: f64,
-    max_battery_w: f64,
-    max_regen_w: f64,
-    max_current: f64,
-    min_voltage: f64,
-    max_motor_w: f64,
-    saturated: usize,
-    /// Time spent under each limit, indexed by `Limit as usize`.
-    limited_s: [f64; 7],
-    max_deficit: f64,
-    below_trace_s: f64,
 }

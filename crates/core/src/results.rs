@@ -6,10 +6,11 @@ use serde::Serialize;
 use crate::units::{KMH_PER_MPS, RPM_PER_RAD_S};
 
 /// Why the powertrain could not give what the trace asked for in a step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
 #[repr(u8)]
 pub enum Limit {
+    #[default]
     None = 0,
     MotorTorque = 1,
     MotorPower = 2,
@@ -375,6 +376,36 @@ pub struct Summary {
     /// Temperatures and heat flows, when the vehicle has a thermal model.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub thermal: Option<ThermalSummary>,
+    /// The driver's tracking and the machine's extremes, in dynamic mode.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub dynamic: Option<DynamicSummary>,
+}
+
+/// What only a dynamic-mode run has: the inner step, the driver's
+/// performance indices on the speed error e = target - achieved (m/s; seed
+/// 003 eqs. 8-11), and the machine's extremes.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct DynamicSummary {
+    pub machine: String,
+    pub inner_step_s: f64,
+    pub inner_steps: u64,
+    /// Integral of |e| dt, m.
+    pub iae_m: f64,
+    /// Integral of e^2 dt, m^2/s.
+    pub ise_m2_per_s: f64,
+    /// Integral of t |e| dt, m s.
+    pub itae_m_s: f64,
+    /// Integral of t e^2 dt, m^2.
+    pub itse_m2: f64,
+    /// Largest |e| while the trace asks for motion, km/h.
+    pub max_tracking_error_kmh: f64,
+    /// Change of the energy in the machine's inductances (in the balance).
+    pub machine_stored_energy_change_kwh: f64,
+    /// Largest armature (DC) or phase-current amplitude (PMSM), A.
+    pub max_machine_current_a: f64,
+    /// Time the controller held the current below the driver's request
+    /// (current rating, field or voltage limit, battery limit).
+    pub time_controller_limited_s: f64,
 }
 
 /// The thermal model's totals and extremes (energies in kWh).

@@ -1,0 +1,253 @@
+//! Running totals of a run and the summary they make, shared by the
+//! quasi-static and the dynamic engines: both add one [`StepFlows`] per
+//! recorded step, so both report the same quantities the same way and
+//! close the same energy balance.
+
+use std::collections::BTreeMap;
+
+use crate::battery::BatteryState;
+use crate::cycle::Cycle;
+use crate::environment::Environment;
+use crate::num::{fmax, fmin};
+use crate::results::{Limit, Summary, ThermalSummary};
+use crate::units::{mps_to_kmh, C_PER_AH, J_PER_KWH, ZERO_CELSIUS_K};
+use crate::vehicle::VehicleParams;
+
+/// What flowed in one step, as means over the step (W) and works (J).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct StepFlows {
+    pub dt: f64,
+    /// Battery terminal power (positive discharging) and current, W and A.
+    pub bus_w: f64,
+    pub current_a: f64,
+    pub terminal_v: f64,
+    /// DC power of the motor's converter (negative regenerating), W.
+    pub motor_dc_w: f64,
+    /// Wheel power from the motor path, W.
+    pub wheel_motor_w: f64,
+    pub friction_brake_j: f64,
+    pub rolling_j: f64,
+    pub aero_j: f64,
+    pub potential_j: f64,
+    pub motor_loss_j: f64,
+    pub inverter_loss_j: f64,
+    pub driveline_loss_j: f64,
+    pub battery_loss_w: f64,
+    pub battery_stored_w: f64,
+    pub battery_temp_k: f64,
+    pub motor_mech_w: f64,
+    pub saturated: bool,
+    pub limit: Limit,
+    /// Target minus achieved speed at the step's end, m/s.
+    pub deficit_mps: f64,
+}
+
+/// Running totals of a run (J, C, W, s).
+#[derive(Debug, Default)]
+pub(crate) struct Totals {
+    pub out_j: f64,
+    pub in_j: f64,
+    out_c: f64,
+    in_c: f64,
+    regen_j: f64,
+    friction_j: f64,
+    wheel_traction_j: f64,
+    wheel_regen_j: f64,
+    rolling_j: f64,
+    aero_j: f64,
+    potential_j: f64,
+    motor_loss_j: f64,
+    inverter_loss_j: f64,
+    driveline_loss_j: f64,
+    battery_loss_j: f64,
+    battery_stored_j: f64,
+    max_temp_k: f64,
+    max_battery_w: f64,
+    max_regen_w: f64,
+    max_current: f64,
+    pub min_voltage: f64,
+    max_motor_w: f64,
+    saturated: usize,
+    /// Time spent under each limit, indexed by `Limit as usize`.
+    limited_s: [f64; 7],
+    max_deficit: f64,
+    below_trace_s: f64,
+    trace_tolerance_mps: f64,
+}
+
+/// How a run ended, and what only its engine knows.
+pub(crate) struct RunEnd<'a> {
+    pub vehicle: &'a VehicleParams,
+    pub cycle: &'a Cycle,
+    pub env: &'a Environment,
+    pub distance_m: f64,
+    pub trace_distance_m: f64,
+    pub kinetic_j: f64,
+    pub aux_j: f64,
+    pub aux_by_load_j: BTreeMap<String, f64>,
+    /// Change of energy held elsewhere than the body's motion (the dynamic
+    /// machine's inductances), part of the balance.
+    pub other_stored_j: f64,
+    pub battery: &'a BatteryState,
+    pub thermal: Option<ThermalSummary>,
+}
+
+impl Totals {
+    pub fn new(first_voltage_v: f64, trace_tolerance_mps: f64) -> Self {
+        Totals {
+            min_voltage: first_voltage_v,
+            trace_tolerance_mps,
+            ..Default::default()
+        }
+    }
+
+    #[inline]
+    pub fn add(&mut self, f: &StepFlows) {
+        let dt = f.dt;
+        if f.bus_w >= 0.0 {
+            self.out_j += f.bus_w * dt;
+            self.out_c += f.current_a * dt;
+        } else {
+            self.in_j -= f.bus_w * dt;
+            self.in_c -= f.current_a * dt;
+        }
+        if f.motor_dc_w < 0.0 {
+            self.regen_j -= f.motor_dc_w * dt;
+        }
+        if f.wheel_motor_w >= 0.0 {
+            self.wheel_traction_j += f.wheel_motor_w * dt;
+        } else {
+            self.wheel_regen_j -= f.wheel_motor_w * dt;
+        }
+        self.friction_j += f.friction_brake_j;
+        self.rolling_j += f.rolling_j;
+        self.aero_j += f.aero_j;
+        self.potential_j += f.potential_j;
+        self.motor_loss_j += f.motor_loss_j;
+        self.inverter_loss_j += f.inverter_loss_j;
+        self.driveline_loss_j += f.driveline_loss_j;
+        self.battery_loss_j += f.battery_loss_w * dt;
+        self.battery_stored_j += f.battery_stored_w * dt;
+        self.max_temp_k = fmax(self.max_temp_k, f.battery_temp_k);
+        self.max_battery_w = fmax(self.max_battery_w, f.bus_w);
+        self.max_regen_w = fmax(self.max_regen_w, -f.motor_dc_w);
+        self.max_current = fmax(self.max_current, f.current_a);
+        self.min_voltage = fmin(self.min_voltage, f.terminal_v);
+        self.max_motor_w = fmax(self.max_motor_w, f.motor_mech_w);
+        self.saturated += f.saturated as usize;
+        self.limited_s[f.limit as usize] += dt;
+        self.max_deficit = fmax(self.max_deficit, f.deficit_mps);
+        if f.deficit_mps > self.trace_tolerance_mps {
+            self.below_trace_s += dt;
+        }
+    }
+
+    pub fn summary(&self, end: RunEnd) -> Summary {
+        let kwh = |j: f64| j / J_PER_KWH;
+        let (v, env) = (end.vehicle, end.env);
+        let battery = &v.battery;
+        let distance = end.distance_m;
+        let distance_km = distance / 1000.0;
+        let net_j = self.out_j - self.in_j;
+        let accounted = self.motor_loss_j
+            + self.inverter_loss_j
+            + self.driveline_loss_j
+            + end.aux_j
+            + self.friction_j
+            + self.rolling_j
+            + self.aero_j
+            + end.kinetic_j
+            + self.potential_j
+            + end.other_stored_j;
+        Summary {
+            vehicle: v.name.clone(),
+            cycle: end.cycle.name.clone(),
+            duration_s: end.cycle.duration_s(),
+            distance_km,
+            trace_distance_km: end.trace_distance_m / 1000.0,
+            battery_energy_out_kwh: kwh(self.out_j),
+            battery_energy_in_kwh: kwh(self.in_j),
+            battery_net_energy_kwh: kwh(net_j),
+            energy_wh_per_km: if distance > 0.0 {
+                net_j / 3600.0 / distance_km
+            } else {
+                0.0
+            },
+            energy_kwh_per_100km: if distance > 0.0 {
+                kwh(net_j) / distance_km * 100.0
+            } else {
+                0.0
+            },
+            initial_soc: battery.initial_soc,
+            final_soc: end.battery.soc,
+            charge_out_ah: self.out_c / C_PER_AH,
+            charge_in_ah: self.in_c / C_PER_AH,
+            ah_throughput: (self.out_c + self.in_c) / C_PER_AH,
+            kwh_throughput: kwh(self.out_j + self.in_j),
+            regen_energy_kwh: kwh(self.regen_j),
+            friction_brake_energy_kwh: kwh(self.friction_j),
+            aux_energy_kwh: kwh(end.aux_j),
+            aux_energy_by_load_kwh: end
+                .aux_by_load_j
+                .into_iter()
+                .map(|(k, j)| (k, kwh(j)))
+                .collect(),
+            wheel_traction_energy_kwh: kwh(self.wheel_traction_j),
+            wheel_regen_energy_kwh: kwh(self.wheel_regen_j),
+            rolling_resistance_energy_kwh: kwh(self.rolling_j),
+            aero_drag_energy_kwh: kwh(self.aero_j),
+            kinetic_energy_change_kwh: kwh(end.kinetic_j),
+            potential_energy_change_kwh: kwh(self.potential_j),
+            motor_loss_kwh: kwh(self.motor_loss_j),
+            inverter_loss_kwh: kwh(self.inverter_loss_j),
+            driveline_loss_kwh: kwh(self.driveline_loss_j),
+            battery_loss_kwh: kwh(self.battery_loss_j),
+            battery_stored_energy_change_kwh: kwh(self.battery_stored_j),
+            battery_final_temp_c: end.battery.temperature_k - ZERO_CELSIUS_K,
+            battery_max_temp_c: fmax(
+                self.max_temp_k,
+                battery.initial_state(env.ambient_temp_k).temperature_k,
+            ) - ZERO_CELSIUS_K,
+            battery_mass_kg: battery.pack_mass_kg(),
+            energy_balance_residual_kwh: kwh(net_j - accounted),
+            max_speed_deficit_kmh: mps_to_kmh(self.max_deficit.max(0.0)),
+            time_below_trace_s: self.below_trace_s,
+            distance_lost_km: (end.trace_distance_m - distance) / 1000.0,
+            max_battery_power_kw: self.max_battery_w / 1e3,
+            max_regen_power_kw: self.max_regen_w / 1e3,
+            max_battery_current_a: self.max_current,
+            min_battery_voltage_v: self.min_voltage,
+            max_motor_power_kw: self.max_motor_w / 1e3,
+            time_motor_limited_s: self.limited_s[Limit::MotorTorque as usize]
+                + self.limited_s[Limit::MotorPower as usize]
+                + self.limited_s[Limit::MotorSpeed as usize],
+            time_battery_limited_s: self.limited_s[Limit::BatteryDischarge as usize],
+            time_regen_limited_s: self.limited_s[Limit::RegenMotor as usize]
+                + self.limited_s[Limit::RegenBattery as usize],
+            battery_saturated_steps: self.saturated,
+            thermal: end.thermal,
+            dynamic: None,
+        }
+    }
+}
+
+/// Energy of each named load over a run, J: constant loads switched on in
+/// `env` for the whole `duration_s`, scheduled ones as integrated
+/// (`scheduled_j`, indexed like `v.aux_loads`).
+pub(crate) fn aux_energy_by_load(
+    v: &VehicleParams,
+    env: &Environment,
+    scheduled_j: &[f64],
+    duration_s: f64,
+) -> BTreeMap<String, f64> {
+    let mut m = BTreeMap::new();
+    for (a, scheduled_j) in v.aux_loads.iter().zip(scheduled_j) {
+        let j = match &a.schedule {
+            Some(_) => *scheduled_j,
+            None if a.active(env) => a.power_w * duration_s,
+            None => 0.0,
+        };
+        *m.entry(a.name.clone()).or_insert(0.0) += j;
+    }
+    m
+}
