@@ -45,6 +45,11 @@ enum Command {
         /// Print the summary as JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// quasi-static (the trace followed backwards) or dynamic (driver,
+        /// controller and [vehicle.machine] in time); default: the
+        /// scenario's `options.mode`.
+        #[arg(long, value_parser = ["quasi-static", "dynamic"])]
+        mode: Option<String>,
     },
     /// Run a battery on its own on a current or power profile, as on a test bench.
     ///
@@ -368,7 +373,8 @@ enum FitCommand {
 enum MotorCommand {
     /// The efficiency map a physical machine gives at steady state, as the
     /// quasi-static engine reads it: a machine file (data/machines, e.g.
-    /// dd_es10e33.toml) with its supply and controller limits; the field
+    /// dd_es10e33.toml: a [vehicle.machine] table and the supply_v the map
+    /// is computed at; the controller's current limits bound it); the field
     /// current at each point is the one that loses least. Prints a
     /// [vehicle.motor] section (envelope and map) to paste.
     Map {
@@ -620,6 +626,7 @@ fn dc_map_section(
     file: &str,
     m: &tractive_core::dc_machine::DcMachineParams,
     l: &tractive_core::dc_machine::DcLimits,
+    chopper_efficiency: f64,
     map: &tractive_core::dc_machine::DcMap,
 ) -> Result<String, String> {
     let rows = map.filled().ok_or_else(|| {
@@ -672,7 +679,7 @@ fn dc_map_section(
     let _ = writeln!(s, "inertia_kg_m2 = {}", m.inertia_kg_m2);
     let _ = writeln!(
         s,
-        "inverter_efficiency = 1.0   # the chopper's own losses are not in the machine model"
+        "inverter_efficiency = {chopper_efficiency}   # the chopper's"
     );
     let _ = writeln!(s, "\n[vehicle.motor.losses]\nkind = \"efficiency_map\"");
     let _ = writeln!(
@@ -814,9 +821,15 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             out: out_dir,
             plot,
             json,
+            mode,
         } => {
             let overrides = Overrides { vehicle, cycle };
-            let sc = load_scenario(scenario.as_deref(), &overrides)?;
+            let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
+            match mode.as_deref() {
+                Some("dynamic") => sc.options.mode = tractive_core::dynamic::Mode::Dynamic,
+                Some(_) => sc.options.mode = tractive_core::dynamic::Mode::QuasiStatic,
+                None => {}
+            }
             let result = sc.run().map_err(|e| e.to_string())?;
             let mut plots = Vec::new();
             if let Some(dir) = &out_dir {
@@ -2035,7 +2048,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 },
         } => {
             let (display, text) = read_text(&machine)?;
-            let (m, limits) = tractive_io::machine::read_dc(&display, &text)?;
+            let file = tractive_io::machine::read(&display, &text)?;
+            let (m, limits, efficiency) = file.dc();
             if !(2..=60).contains(&speeds) || !(2..=60).contains(&torques) {
                 return Err("--speeds and --torques: allowed 2 to 60".into());
             }
@@ -2046,7 +2060,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             let rpm = tractive_core::units::RPM_PER_RAD_S;
             let map = m.efficiency_map(&limits, max_speed_rpm / rpm, speeds, torques);
-            let section = dc_map_section(&display, &m, &limits, &map)?;
+            let section = dc_map_section(&display, m, &limits, efficiency, &map)?;
             if let Some(dir) = &plot {
                 for f in tractive_plot::write(
                     &[dc_map_figure(&display, &map)],
@@ -2282,6 +2296,35 @@ fn print_summary(out: &mut String, s: &Summary) {
             format!(
                 "{:.4} / {:.4} / {:.4} kWh (radiator {:.4})",
                 t.heat_generated_kwh, t.heat_stored_kwh, t.heat_to_ambient_kwh, t.radiator_heat_kwh
+            ),
+        );
+    }
+    if let Some(d) = &s.dynamic {
+        row(
+            "dynamic: machine / inner step",
+            format!(
+                "{} / {} ms ({} steps)",
+                d.machine,
+                d.inner_step_s * 1e3,
+                d.inner_steps
+            ),
+        );
+        row(
+            "driver: IAE / ISE / ITAE / ITSE",
+            format!(
+                "{:.3} m / {:.3e} m2/s / {:.1} m s / {:.3e} m2",
+                d.iae_m, d.ise_m2_per_s, d.itae_m_s, d.itse_m2
+            ),
+        );
+        row(
+            "driver: max tracking error",
+            format!("{:.2} km/h", d.max_tracking_error_kmh),
+        );
+        row(
+            "machine: max current / limited",
+            format!(
+                "{:.1} A / {:.0} s",
+                d.max_machine_current_a, d.time_controller_limited_s
             ),
         );
     }

@@ -35,7 +35,25 @@ impl MachineConstant {
     pub fn at(&self, i_f: f64) -> f64 {
         let i = i_f.abs();
         match self {
-            MachineConstant::Polynomial { c0, c1, c2 } => c0 + c1 * i + c2 * i * i,
+            MachineConstant::Polynomial { c0, c1, c2 } => {
+                // The flux K_m i_f of a falling quadratic flattens where its
+                // slope c0 + 2 c1 i + 3 c2 i^2 is least, i = -c1 / (3 c2)
+                // (11.4 A for seed 000's fit); past it the quadratic turns up
+                // and the flux would grow faster than linearly, which no
+                // saturating iron does: that is extrapolation beyond the
+                // maker's test, so the flux is held there.
+                let k = |i: f64| c0 + c1 * i + c2 * i * i;
+                let flat = if *c2 > 0.0 && *c1 < 0.0 {
+                    -c1 / (3.0 * c2)
+                } else {
+                    f64::INFINITY
+                };
+                if i > flat {
+                    k(flat) * flat / i
+                } else {
+                    k(i)
+                }
+            }
             MachineConstant::Table {
                 field_current_a,
                 km,
@@ -125,14 +143,39 @@ impl DcMachineParams {
             }
     }
 
+    /// Time derivatives of the armature and field currents (eqs. 1 and 2)
+    /// at shaft speed `w`, and the electromagnetic torque (eq. 3).
+    #[inline]
+    pub fn electrical_derivatives(
+        &self,
+        i_a: f64,
+        i_f: f64,
+        w: f64,
+        v_a: f64,
+        v_f: f64,
+    ) -> (f64, f64, f64) {
+        let psi = self.flux(i_f);
+        (
+            (v_a - self.armature_resistance_ohm.at(i_a) * i_a - psi * w)
+                / self.armature_inductance_h,
+            (v_f - self.field_resistance_ohm * i_f) / self.field_inductance_h,
+            psi * i_a,
+        )
+    }
+
+    /// Copper losses of both circuits, W.
+    #[inline]
+    pub fn copper_loss(&self, i_a: f64, i_f: f64) -> f64 {
+        self.armature_resistance_ohm.at(i_a) * i_a * i_a + self.field_resistance_ohm * i_f * i_f
+    }
+
     /// Time derivatives of (i_a, i_f, w) (eqs. 1, 2 and 4).
     pub fn derivatives(&self, s: &DcState, u: &DcInputs) -> DcState {
-        let e_g = self.flux(s.i_f) * s.w;
+        let (di_a, di_f, t_em) = self.electrical_derivatives(s.i_a, s.i_f, s.w, u.v_a, u.v_f);
         DcState {
-            i_a: (u.v_a - self.armature_resistance_ohm.at(s.i_a) * s.i_a - e_g)
-                / self.armature_inductance_h,
-            i_f: (u.v_f - self.field_resistance_ohm * s.i_f) / self.field_inductance_h,
-            w: (self.torque(s) - self.friction(s.w) - u.load_nm) / self.inertia_kg_m2,
+            i_a: di_a,
+            i_f: di_f,
+            w: (t_em - self.friction(s.w) - u.load_nm) / self.inertia_kg_m2,
         }
     }
 
@@ -324,16 +367,25 @@ impl DcMachineParams {
     /// Largest steady torque at speed `w` within the limits (bisection: the
     /// feasible torques at a speed run from zero up to it), N m.
     pub fn max_torque(&self, w: f64, l: &DcLimits) -> f64 {
+        self.max_torque_signed(w, l, 1.0)
+    }
+
+    /// Largest steady braking (generating) torque at speed `w`, as a positive number, N m.
+    pub fn max_generating_torque(&self, w: f64, l: &DcLimits) -> f64 {
+        self.max_torque_signed(w, l, -1.0)
+    }
+
+    fn max_torque_signed(&self, w: f64, l: &DcLimits, sign: f64) -> f64 {
         let psi_max = (1..=FIELD_STEPS)
             .map(|k| self.flux(l.max_field_a * k as f64 / FIELD_STEPS as f64))
             .fold(0.0, f64::max);
         let (mut lo, mut hi) = (0.0, psi_max * l.max_armature_a);
-        if self.steady_state(1e-9, w, l).is_none() {
+        if self.steady_state(sign * 1e-9, w, l).is_none() {
             return 0.0;
         }
         for _ in 0..50 {
             let mid = 0.5 * (lo + hi);
-            if self.steady_state(mid, w, l).is_some() {
+            if self.steady_state(sign * mid, w, l).is_some() {
                 lo = mid;
             } else {
                 hi = mid;
@@ -410,7 +462,12 @@ mod tests {
         // K_m falls with the field current while the flux K_m i_f still rises.
         assert!((m.machine_constant.at(0.0) - 0.0455).abs() < 1e-12);
         assert!(m.machine_constant.at(10.0) < m.machine_constant.at(5.0));
-        assert!(m.flux(15.0) > m.flux(10.0) && m.flux(10.0) > m.flux(5.0));
+        assert!(m.flux(11.0) > m.flux(10.0) && m.flux(10.0) > m.flux(5.0));
+        // Past the fit's flattest flux (11.4 A) the flux is held: the
+        // quadratic's upturn would make 30 A give five times the flux of 11 A.
+        let flat = 0.00396 / (3.0 * 1.16e-4);
+        assert!((m.flux(30.0) - m.flux(flat)).abs() < 1e-12);
+        assert!((m.flux(flat) - m.flux(flat - 1e-6)).abs() < 1e-6);
         m.validate().unwrap();
     }
 

@@ -16,6 +16,7 @@ pub mod check;
 pub mod cycle;
 pub mod dc_machine;
 pub mod driveline;
+pub mod dynamic;
 pub mod environment;
 pub mod interp;
 pub mod motor;

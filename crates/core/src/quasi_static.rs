@@ -50,6 +50,27 @@ pub struct SimOptions {
     /// Record the full time series (otherwise only the summary). Default true.
     #[serde(default = "yes")]
     pub record_timeseries: bool,
+    /// `quasi-static` (default) or `dynamic` (driver, controller and machine
+    /// in time; needs `[vehicle.machine]`).
+    #[serde(default)]
+    pub mode: crate::dynamic::Mode,
+    /// Dynamic mode: the fixed inner step of the machine's electrical states
+    /// (file: ms). Default: 1 ms for a DC machine, 0.1 ms for a PMSM. Each
+    /// cycle (or record) step is split into a whole number of inner steps.
+    #[serde(
+        rename = "inner_step_ms",
+        with = "crate::units::serde_ms_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub inner_step_s: Option<f64>,
+    /// Dynamic mode: record the time series every this many seconds
+    /// (rounded to divide each cycle step). Default: each cycle step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record_interval_s: Option<f64>,
+    /// Dynamic mode: the driver's gains.
+    #[serde(default)]
+    pub driver: crate::dynamic::DriverParams,
 }
 
 fn default_tolerance() -> f64 {
@@ -64,6 +85,10 @@ impl Default for SimOptions {
         SimOptions {
             trace_tolerance_mps: default_tolerance(),
             record_timeseries: true,
+            mode: crate::dynamic::Mode::QuasiStatic,
+            inner_step_s: None,
+            record_interval_s: None,
+            driver: crate::dynamic::DriverParams::default(),
         }
     }
 }
@@ -75,7 +100,9 @@ impl SimOptions {
             self.trace_tolerance_mps * 3.6,
             0.0,
             50.0,
-        )
+        )?;
+        crate::dynamic::validate_options(self.inner_step_s, self.record_interval_s)?;
+        self.driver.validate().map_err(|e| e.within("driver"))
     }
 }
 
@@ -98,6 +125,9 @@ pub fn simulate(
         .validate()
         .map_err(|e| e.within("environment"))?;
     options.validate().map_err(|e| e.within("options"))?;
+    if options.mode == crate::dynamic::Mode::Dynamic {
+        return crate::dynamic::simulate_dynamic(vehicle, environment, cycle, options);
+    }
     let plant = Plant::new(vehicle, environment);
     Ok(plant.run(cycle, environment, options))
 }

@@ -107,3 +107,17 @@ pub mod serde_celsius_opt {
         Ok(Option::<f64>::deserialize(d)?.map(|c| c + super::ZERO_CELSIUS_K))
     }
 }
+
+/// An optional duration in seconds, written in milliseconds.
+pub mod serde_ms_opt {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(t) => s.serialize_some(&(t * 1e3)),
+            None => s.serialize_none(),
+        }
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.map(|ms| ms * 1e-3))
+    }
+}

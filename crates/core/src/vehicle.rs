@@ -7,6 +7,7 @@ use crate::battery::BatteryParams;
 use crate::cabin::CabinParams;
 use crate::check::{self, Checked, ParamError};
 use crate::driveline::Driveline;
+use crate::dynamic::MachineParams;
 use crate::motor::MotorParams;
 use crate::regen::RegenParams;
 use crate::road_load::RoadLoad;
@@ -44,6 +45,10 @@ pub struct VehicleParams {
     /// Cabin and HVAC (absent: no cabin loads).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cabin: Option<CabinParams>,
+    /// The physical machine and its controller, for the dynamic mode
+    /// (absent: the vehicle runs in quasi-static mode only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<MachineParams>,
 }
 
 /// Inertia of wheels, axles and motor, as an equivalent mass.
@@ -153,12 +158,18 @@ impl VehicleParams {
 
     /// Translational mass plus the rotating parts' equivalent mass, kg.
     pub fn effective_mass_kg(&self) -> f64 {
+        self.effective_mass_with_rotor_kg(self.motor.inertia_kg_m2)
+    }
+
+    /// [`VehicleParams::effective_mass_kg`] with a rotor of inertia `rotor_kg_m2`
+    /// (the dynamic mode's machine) in place of `motor.inertia_kg_m2`.
+    pub fn effective_mass_with_rotor_kg(&self, rotor_kg_m2: f64) -> f64 {
         let m = self.total_mass_kg();
         match self.rotating_inertia {
             RotatingInertia::MassFactor { factor } => factor * m,
             RotatingInertia::Components { wheels_kg_m2 } => {
                 let n = self.driveline.gear_ratio;
-                m + (self.motor.inertia_kg_m2 * n * n + wheels_kg_m2)
+                m + (rotor_kg_m2 * n * n + wheels_kg_m2)
                     / (self.wheel_radius_m * self.wheel_radius_m)
             }
         }
@@ -224,6 +235,9 @@ impl VehicleParams {
         }
         if let Some(c) = &self.cabin {
             c.validate().map_err(|e| e.within("cabin"))?;
+        }
+        if let Some(m) = &self.machine {
+            m.validate().map_err(|e| e.within("machine"))?;
         }
         for (i, a) in self.aux_loads.iter().enumerate() {
             let at = |e: ParamError| e.within(&format!("aux_loads[{i}]"));

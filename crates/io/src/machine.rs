@@ -1,29 +1,39 @@
-//! Machine files: a physical electric machine model with its supply and
-//! controller limits (`data/machines`), from which `tractive motor map`
-//! derives the quasi-static engine's efficiency map.
+//! Machine files (`data/machines`): a physical electric machine with its
+//! controller, written as the `[vehicle.machine]` table the dynamic mode
+//! reads, plus the supply voltage `tractive motor map` derives the
+//! quasi-static engine's efficiency map at.
 
-use serde::Deserialize;
 use tractive_core::dc_machine::{DcLimits, DcMachineParams};
+use tractive_core::dynamic::MachineParams;
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MachineDoc {
-    kind: String,
-    limits: LimitsDoc,
-    dc: DcMachineParams,
+/// A machine file's contents, checked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MachineFile {
+    pub machine: MachineParams,
+    pub supply_v: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LimitsDoc {
-    supply_v: f64,
-    max_armature_a: f64,
-    max_field_a: f64,
+impl MachineFile {
+    /// The DC machine, its steady-state limits at the file's supply, and
+    /// the chopper's efficiency.
+    pub fn dc(&self) -> (&DcMachineParams, DcLimits, f64) {
+        match &self.machine {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => (
+                dc,
+                DcLimits {
+                    supply_v: self.supply_v,
+                    max_armature_a: chopper.max_armature_a,
+                    max_field_a: chopper.max_field_a,
+                },
+                chopper.efficiency,
+            ),
+        }
+    }
 }
 
-/// A separately-excited DC machine and its limits, checked.
-pub fn read_dc(file: &str, text: &str) -> Result<(DcMachineParams, DcLimits), String> {
-    let value: toml::Value = toml::from_str(text).map_err(|e| {
+/// Read a machine file; errors name the file, the line and column or the key.
+pub fn read(file: &str, text: &str) -> Result<MachineFile, String> {
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| {
         let at = e
             .span()
             .map(|s| {
@@ -33,35 +43,26 @@ pub fn read_dc(file: &str, text: &str) -> Result<(DcMachineParams, DcLimits), St
             .unwrap_or_default();
         format!("{file}{at}: {}", e.message().trim())
     })?;
-    let doc: MachineDoc = serde_path_to_error::deserialize(value)
-        .map_err(|e| format!("{file}: {}: {}", e.path(), e.inner()))?;
-    if doc.kind != "separately_excited_dc" {
+    let supply_v = match table.remove("supply_v") {
+        None => {
+            return Err(format!(
+                "{file}: supply_v: missing; the supply voltage the map is computed at, V"
+            ))
+        }
+        Some(v) => v
+            .as_float()
+            .or_else(|| v.as_integer().map(|i| i as f64))
+            .ok_or_else(|| format!("{file}: supply_v: expected a number of volts"))?,
+    };
+    if !(supply_v > 0.0 && supply_v <= 2000.0) {
         return Err(format!(
-            "{file}: kind: `{}`; machine files describe `separately_excited_dc` machines so far",
-            doc.kind
+            "{file}: supply_v: {supply_v} is out of range; allowed above 0 up to 2000"
         ));
     }
-    doc.dc
+    let machine: MachineParams = serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| format!("{file}: {}: {}", e.path(), e.inner()))?;
+    machine
         .validate()
-        .map_err(|e| format!("{file}: dc.{}: {}", e.field, e.message))?;
-    let l = doc.limits;
-    for (name, v, hi) in [
-        ("supply_v", l.supply_v, 2000.0),
-        ("max_armature_a", l.max_armature_a, 5000.0),
-        ("max_field_a", l.max_field_a, 500.0),
-    ] {
-        if !(v > 0.0 && v <= hi) {
-            return Err(format!(
-                "{file}: limits.{name}: {v} is out of range; allowed above 0 up to {hi}"
-            ));
-        }
-    }
-    Ok((
-        doc.dc,
-        DcLimits {
-            supply_v: l.supply_v,
-            max_armature_a: l.max_armature_a,
-            max_field_a: l.max_field_a,
-        },
-    ))
+        .map_err(|e| format!("{file}: {}: {}", e.field, e.message))?;
+    Ok(MachineFile { machine, supply_v })
 }

@@ -1,0 +1,682 @@
+//! The dynamic (forward-facing) engine: a driver turns the speed error into
+//! throttle and brake, the machine's controller turns the torque asked for
+//! into voltages, the machine's electrical states and the vehicle's speed
+//! are integrated together at a fixed inner step (classical RK4, inputs held
+//! over the step), and the speed follows from shaft torque against road
+//! load. The battery is stepped at the record step with the mean of the
+//! inner steps' currents; within a record step the bus voltage follows the
+//! pack's line (e - r i) at every inner step.
+//!
+//! Energy is counted at the inner step by the trapezoid rule on the states
+//! at both ends of the step, so the balance (battery = losses + road work +
+//! kinetic and potential energy + energy in the inductances) closes to the
+//! integration error, O(h^2).
+
+pub mod dc_drive;
+pub mod driver;
+
+use serde::{Deserialize, Serialize};
+
+use crate::accounting::{aux_energy_by_load, RunEnd, StepFlows, Totals};
+use crate::battery::Line;
+use crate::check::{self, Checked, ParamError};
+use crate::cycle::{Cycle, GradeProfile};
+use crate::dc_machine::DcMachineParams;
+use crate::environment::Environment;
+use crate::quasi_static::{SimError, SimOptions};
+use crate::results::{DynamicSummary, Limit, SimResult, StoredRow, TimeSeries, STORED};
+use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
+use crate::vehicle::VehicleParams;
+
+pub use dc_drive::{ChopperParams, CurrentRating};
+pub use driver::DriverParams;
+
+/// A physical machine with its controller, for the dynamic mode
+/// (`[vehicle.machine]`). The quasi-static mode uses `[vehicle.motor]`;
+/// `tractive motor map` derives one from the other.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MachineParams {
+    /// Separately-excited DC machine behind a two-quadrant chopper.
+    SeparatelyExcitedDc {
+        dc: DcMachineParams,
+        chopper: ChopperParams,
+    },
+}
+
+impl MachineParams {
+    pub fn validate(&self) -> Checked {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => {
+                dc.validate().map_err(|e| e.within("dc"))?;
+                chopper.validate().map_err(|e| e.within("chopper"))
+            }
+        }
+    }
+
+    /// Rotor inertia, kg m^2.
+    pub fn inertia_kg_m2(&self) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, .. } => dc.inertia_kg_m2,
+        }
+    }
+
+    /// The inner step used when the scenario gives none, s.
+    pub fn default_inner_step_s(&self) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { .. } => 1e-3,
+        }
+    }
+
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            MachineParams::SeparatelyExcitedDc { .. } => "separately_excited_dc",
+        }
+    }
+}
+
+/// What the battery can give and take during a record step, at the
+/// machine's converter (the auxiliary loads taken off), W (both >= 0).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Budget {
+    pub discharge_w: f64,
+    pub charge_w: f64,
+}
+
+/// A controller's output for one inner step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Control {
+    /// The machine's two terminal voltages (DC: armature, field), V.
+    pub u: [f64; 2],
+    /// The converter's duties (or modulation), 0..1.
+    pub duty: [f64; 2],
+    /// What held the current below the request, if anything.
+    pub limit: Limit,
+    /// The shaft torque the current reference gives, within the limits, N m
+    /// (the brake blending gives the friction brakes what it falls short by).
+    pub torque_nm: f64,
+}
+
+/// One machine and its controller, as the engine drives them: two
+/// electrical states, two terminal voltages, a torque.
+pub(crate) trait Drive {
+    /// Names of the time-series columns of the two states, the two
+    /// voltages and the two duties, in that order.
+    const COLUMNS: [&'static str; 6];
+    const NAME: &'static str;
+    /// Largest motoring and generating shaft torque at speed `w`, N m (>= 0).
+    fn envelope(&self, w: f64) -> (f64, f64);
+    /// The voltages for shaft torque `shaft_torque` at speed `w` (rad/s).
+    fn control(
+        &mut self,
+        x: [f64; 2],
+        w: f64,
+        shaft_torque: f64,
+        v_bus: f64,
+        b: &Budget,
+        h: f64,
+    ) -> Control;
+    /// Time derivatives of the states and the electromagnetic torque.
+    fn derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> ([f64; 2], f64);
+    /// Electrical power into the machine's terminals, W.
+    fn terminal_power(&self, x: [f64; 2], u: [f64; 2]) -> f64;
+    fn copper_loss(&self, x: [f64; 2]) -> f64;
+    /// Friction (and iron) torque against the rotor at `w`, N m.
+    fn drag_torque(&self, w: f64) -> f64;
+    /// Energy in the inductances, J.
+    fn stored_energy(&self, x: [f64; 2]) -> f64;
+    fn converter_efficiency(&self) -> f64;
+    fn current_amplitude(&self, x: [f64; 2]) -> f64;
+    /// Advance the controller's own slow states (thermal ratings) by `h`.
+    fn after_step(&mut self, x: [f64; 2], h: f64);
+}
+
+/// How the run is driven: the dynamic mode's scenario options.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Backward-facing: the trace is followed wherever the powertrain can.
+    #[default]
+    QuasiStatic,
+    /// Forward-facing: a driver, the controller and the machine in time.
+    Dynamic,
+}
+
+/// Extra columns of a dynamic run, after the machine's six.
+pub const DRIVER_COLUMNS: [&str; 3] = ["throttle", "brake", "torque_reference_nm"];
+
+/// Run in dynamic mode (`options.mode = "dynamic"`).
+pub fn simulate_dynamic(
+    v: &VehicleParams,
+    env: &Environment,
+    cycle: &Cycle,
+    opts: &SimOptions,
+) -> Result<SimResult, SimError> {
+    let machine = v.machine.as_ref().ok_or_else(|| {
+        ParamError::new(
+            "machine",
+            "dynamic mode needs a physical machine with its controller, [vehicle.machine] \
+             (e.g. kind = \"separately_excited_dc\", as the bradley_muev preset has; see docs/dynamic.md)",
+        )
+        .within("vehicle")
+    })?;
+    for (present, key) in [
+        (v.thermal.is_some(), "thermal"),
+        (v.cabin.is_some(), "cabin"),
+        (
+            v.aux_loads.iter().any(|a| a.schedule.is_some()),
+            "aux_loads",
+        ),
+    ] {
+        if present {
+            let what = if key == "aux_loads" {
+                "scheduled auxiliary loads"
+            } else {
+                key
+            };
+            return Err(ParamError::new(
+                key,
+                format!(
+                    "dynamic mode does not model {what} yet; remove it or run in quasi-static mode"
+                ),
+            )
+            .within("vehicle")
+            .into());
+        }
+    }
+    let h = opts
+        .inner_step_s
+        .unwrap_or_else(|| machine.default_inner_step_s());
+    let supply = v.battery.ocv_at(v.battery.initial_soc);
+    match machine {
+        MachineParams::SeparatelyExcitedDc { dc, chopper } => {
+            let drive = dc_drive::DcDrive::new(dc, chopper, supply, v.motor.max_speed_rad_s);
+            Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
+        }
+    }
+}
+
+/// The vehicle's constants for the inner loop.
+struct Body {
+    m_eff: f64,
+    mass: f64,
+    radius: f64,
+    ratio: f64,
+    driveline: crate::driveline::DrivelineFactors,
+    road: crate::road_load::RoadLoadCoefficients,
+    headwind: f64,
+}
+
+/// Road forces at speed `v` on a grade with (cos, sin): rolling (only
+/// while moving), aerodynamic, grade; N.
+impl Body {
+    #[inline]
+    fn resistance(&self, v: f64, cos: f64, sin: f64) -> (f64, f64, f64) {
+        let rolling = if v > 0.0 {
+            self.road.f0_n * cos + self.road.f1_n_per_mps * v
+        } else {
+            0.0
+        };
+        let air = v + self.headwind;
+        (
+            rolling,
+            self.road.f2_n_per_mps2 * air * air.abs(),
+            self.mass * G * sin,
+        )
+    }
+}
+
+/// The powers at one state of an inner step (inputs held), W.
+#[derive(Debug, Clone, Copy, Default)]
+struct Powers {
+    terminal: f64,
+    copper: f64,
+    drag: f64,
+    shaft: f64,
+    wheel: f64,
+    rolling: f64,
+    aero: f64,
+    grade: f64,
+    brake: f64,
+    w: f64,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run<D: Drive>(
+    mut drive: D,
+    rotor_inertia: f64,
+    v: &VehicleParams,
+    env: &Environment,
+    cycle: &Cycle,
+    opts: &SimOptions,
+    h_target: f64,
+) -> SimResult {
+    let mass = v.total_mass_kg();
+    let body = Body {
+        m_eff: v.effective_mass_with_rotor_kg(rotor_inertia),
+        mass,
+        radius: v.wheel_radius_m,
+        ratio: v.driveline.gear_ratio,
+        driveline: v.driveline.factors(),
+        road: v.road_load.coefficients(mass, env.air_density()),
+        headwind: env.headwind_mps,
+    };
+    let driver_p = &opts.driver;
+    let brake_max_n = driver_p.max_brake_decel_mps2 * mass;
+    let pack = v.battery.pack(env.ambient_temp_k);
+    let mut state = v.battery.initial_state(env.ambient_temp_k);
+    let aux_w = v.active_aux_power_w(env);
+    let (time, trace) = (cycle.time_s(), cycle.speed_mps());
+    let n = time.len();
+    let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
+    let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
+    let mut grade_cursor = 0usize;
+
+    let record = opts.record_interval_s;
+    let rows = match record {
+        Some(r) => (cycle.duration_s() / r).ceil() as usize + n,
+        None => n,
+    };
+    let mut extra: Vec<&'static str> = D::COLUMNS.to_vec();
+    extra.extend(DRIVER_COLUMNS);
+    let mut ts = opts
+        .record_timeseries
+        .then(|| TimeSeries::with_rows(rows, body.radius, body.ratio).with_extra_columns(extra));
+    let first_ocv = v.battery.ocv_at(state.soc);
+    if let Some(ts) = ts.as_mut() {
+        let mut row: StoredRow = [0.0; STORED.len()];
+        row[0] = time[0];
+        row[1] = mps_to_kmh(trace[0]);
+        row[2] = mps_to_kmh(trace[0]);
+        row[4] = 100.0 * grade_profile.at(0.0, &mut 0);
+        row[15] = first_ocv;
+        row[16] = first_ocv;
+        row[20] = state.temperature_k - ZERO_CELSIUS_K;
+        row[21] = 100.0 * state.soc;
+        ts.push(row);
+        ts.push_extra(&[0.0; 9]);
+    }
+    let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
+    let mut driver = driver::Driver::default();
+    let mut indices = driver::Indices::default();
+    let mut x = [0.0f64; 2];
+    let mut speed = trace[0];
+    let mut distance = 0.0;
+    let mut trace_distance = 0.0;
+    let mut v_bus = first_ocv;
+    let mut inner_steps = 0u64;
+    let mut limited_s = 0.0;
+    let mut max_current = 0.0f64;
+    let initial_stored = drive.stored_energy(x);
+    let initial_ke = 0.5 * body.m_eff * speed * speed;
+
+    for k in 1..n {
+        let dt_cycle = time[k] - time[k - 1];
+        let accel_trace = (trace[k] - trace[k - 1]) / dt_cycle;
+        trace_distance += 0.5 * (trace[k - 1] + trace[k]) * dt_cycle;
+        let parts = record.map_or(1, |r| ((dt_cycle / r).round() as usize).max(1));
+        let dt = dt_cycle / parts as f64;
+        let inner = ((dt / h_target).round() as usize).max(1);
+        let h = dt / inner as f64;
+        for part in 0..parts {
+            let t0 = time[k - 1] + part as f64 * dt;
+            let g = grade_profile.at(distance, &mut grade_cursor);
+            let cos = 1.0 / (1.0 + g * g).sqrt();
+            let sin = g * cos;
+            let now = pack.now(&mut state, dt);
+            let limits = pack.limits(&now);
+            let budget = Budget {
+                discharge_w: (limits.discharge_w - aux_w).max(0.0),
+                charge_w: limits.charge_w + aux_w,
+            };
+            let eta = drive.converter_efficiency();
+            let mut s = StepSums::default();
+            let mut limit = Limit::None;
+            let start_distance = distance;
+            for j in 0..inner {
+                let t_mid = t0 + (j as f64 + 0.5) * h;
+                let target = trace[k - 1] + accel_trace * (t_mid - time[k - 1]);
+                let error = target - speed;
+                let w = speed * body.ratio / body.radius;
+                let (t_mot, t_gen) = drive.envelope(w);
+                let feedforward = if driver_p.feedforward {
+                    let (r, a, gr) = body.resistance(target, cos, sin);
+                    let force = body.m_eff * accel_trace + r + a + gr;
+                    if force >= 0.0 {
+                        let f_max = body.driveline.wheel_torque_from(t_mot) / body.radius;
+                        if f_max > 0.0 {
+                            force / f_max
+                        } else {
+                            1.0
+                        }
+                    } else {
+                        force / brake_max_n
+                    }
+                } else {
+                    0.0
+                };
+                let command = driver.command(driver_p, error, feedforward, h);
+                indices.add(t_mid - time[0], error, h);
+                // Throttle asks for a share of the motoring envelope; the
+                // brake pedal for a share of the brakes' force, of which the
+                // regenerative share goes to the machine as far as its
+                // generating envelope allows and the friction brakes take the rest.
+                let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
+                let brake_total = brake * brake_max_n;
+                let torque_ref = if throttle > 0.0 {
+                    throttle * t_mot
+                } else if brake > 0.0 && speed > 0.0 {
+                    let share = v.regen.share(speed, state.soc);
+                    body.driveline
+                        .motor_torque_for(-share * brake_total * body.radius)
+                        .max(-t_gen)
+                        .min(0.0)
+                } else {
+                    0.0
+                };
+                let ctrl = drive.control(x, w, torque_ref, v_bus, &budget, h);
+                let brake_force = if brake > 0.0 {
+                    let f_regen = if speed > 0.0 && torque_ref < 0.0 {
+                        -body.driveline.wheel_torque_from(ctrl.torque_nm.min(0.0)) / body.radius
+                    } else {
+                        0.0
+                    };
+                    (brake_total - f_regen.max(0.0)).max(0.0)
+                } else {
+                    0.0
+                };
+                if ctrl.limit != Limit::None {
+                    limit = ctrl.limit;
+                    s.limited += h;
+                } else if throttle >= 1.0 {
+                    limit = Limit::MotorTorque;
+                }
+                let powers = |x: [f64; 2], vel: f64| -> Powers {
+                    let w = vel * body.ratio / body.radius;
+                    let (_, t_em) = drive.derivatives(x, ctrl.u, w);
+                    let drag = drive.drag_torque(w);
+                    let t_sh = t_em - drag;
+                    let t_wheel = body.driveline.wheel_torque_from(t_sh);
+                    let (r, a, gr) = body.resistance(vel, cos, sin);
+                    Powers {
+                        terminal: drive.terminal_power(x, ctrl.u),
+                        copper: drive.copper_loss(x),
+                        drag: drag * w,
+                        shaft: t_sh * w,
+                        wheel: t_wheel * vel / body.radius,
+                        rolling: r * vel,
+                        aero: a * vel,
+                        grade: gr * vel,
+                        brake: brake_force * vel,
+                        w,
+                    }
+                };
+                let f = |y: [f64; 3]| -> [f64; 3] {
+                    let vel = y[2].max(0.0);
+                    let w = vel * body.ratio / body.radius;
+                    let (dx, t_em) = drive.derivatives([y[0], y[1]], ctrl.u, w);
+                    let t_sh = t_em - drive.drag_torque(w);
+                    let (r, a, gr) = body.resistance(vel, cos, sin);
+                    let mut force = body.driveline.wheel_torque_from(t_sh) / body.radius
+                        - brake_force
+                        - r
+                        - a
+                        - gr;
+                    // At rest the brakes and the tyres hold the vehicle
+                    // against anything that would roll it backwards.
+                    if vel <= 0.0 && force <= body.road.f0_n * cos {
+                        force = 0.0;
+                    }
+                    [dx[0], dx[1], force / body.m_eff]
+                };
+                let p0 = powers(x, speed);
+                let y = rk4(f, [x[0], x[1], speed], h);
+                let (x1, v1) = ([y[0], y[1]], y[2].max(0.0));
+                let p1 = powers(x1, v1);
+                let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
+                let terminal_j = mean(p0.terminal, p1.terminal);
+                let dc_j = if terminal_j >= 0.0 {
+                    terminal_j / eta
+                } else {
+                    terminal_j * eta
+                };
+                let bus_w = dc_j / h + aux_w;
+                // The pack's line for this direction: v = e - r i with v i = P.
+                let line = if bus_w >= 0.0 {
+                    now.discharge
+                } else {
+                    now.charge
+                };
+                let (i_bus, v_now) = bus_solve(line, bus_w);
+                s.current += i_bus * h;
+                s.current_sq += i_bus * i_bus * h;
+                s.voltage += v_now * h;
+                s.bus_j += bus_w * h;
+                s.dc_j += dc_j;
+                s.terminal_j += terminal_j;
+                s.copper_j += mean(p0.copper, p1.copper);
+                s.drag_j += mean(p0.drag, p1.drag);
+                s.shaft_j += mean(p0.shaft, p1.shaft);
+                s.wheel_j += mean(p0.wheel, p1.wheel);
+                s.rolling_j += mean(p0.rolling, p1.rolling);
+                s.aero_j += mean(p0.aero, p1.aero);
+                s.grade_j += mean(p0.grade, p1.grade);
+                s.brake_j += mean(p0.brake, p1.brake);
+                s.w += mean(p0.w, p1.w);
+                s.distance += mean(speed, v1);
+                s.torque_ref += torque_ref * h;
+                s.throttle += throttle * h;
+                s.brake += brake * h;
+                for i in 0..2 {
+                    s.x[i] += mean(x[i], x1[i]);
+                    s.u[i] += ctrl.u[i] * h;
+                    s.duty[i] += ctrl.duty[i] * h;
+                }
+                drive.after_step(x1, h);
+                max_current = max_current.max(drive.current_amplitude(x1));
+                x = x1;
+                speed = v1;
+                distance = start_distance + s.distance;
+                v_bus = v_now;
+                inner_steps += 1;
+            }
+            limited_s += s.limited;
+            // The pack over the record step at the mean current; the ohmic
+            // heat of the current's ripple about its mean is added to its loss.
+            let inv_dt = 1.0 / dt;
+            let i_mean = s.current * inv_dt;
+            let mut op = pack.operate_current(&now, i_mean);
+            let r = if i_mean >= 0.0 {
+                now.discharge.r_ohm
+            } else {
+                now.charge.r_ohm
+            };
+            op.loss_w += r * (s.current_sq * inv_dt - i_mean * i_mean).max(0.0);
+            pack.update(&mut state, &now, &mut op, dt);
+            let t_end = t0 + dt;
+            let target_end = trace[k - 1] + accel_trace * (t_end - time[k - 1]);
+            let ke_j = s.wheel_j - s.rolling_j - s.aero_j - s.grade_j - s.brake_j;
+            let bus_w = s.bus_j * inv_dt;
+            acc.add(&StepFlows {
+                dt,
+                bus_w,
+                current_a: i_mean,
+                terminal_v: s.voltage * inv_dt,
+                motor_dc_w: s.dc_j * inv_dt,
+                wheel_motor_w: s.wheel_j * inv_dt,
+                friction_brake_j: s.brake_j,
+                rolling_j: s.rolling_j,
+                aero_j: s.aero_j,
+                potential_j: s.grade_j,
+                motor_loss_j: s.copper_j + s.drag_j,
+                inverter_loss_j: s.dc_j - s.terminal_j,
+                driveline_loss_j: s.shaft_j - s.wheel_j,
+                battery_loss_w: op.loss_w,
+                battery_stored_w: op.stored_w,
+                battery_temp_k: state.temperature_k,
+                motor_mech_w: s.shaft_j * inv_dt,
+                saturated: op.saturated,
+                limit,
+                deficit_mps: target_end - speed,
+            });
+            if let Some(ts) = ts.as_mut() {
+                let per_m = |j: f64| {
+                    if s.distance > 0.0 {
+                        j / s.distance
+                    } else {
+                        0.0
+                    }
+                };
+                let w_mean = s.w * inv_dt;
+                ts.push([
+                    t_end,
+                    mps_to_kmh(target_end),
+                    mps_to_kmh(speed),
+                    distance,
+                    100.0 * g,
+                    per_m(ke_j),
+                    per_m(s.rolling_j),
+                    per_m(s.aero_j),
+                    per_m(s.grade_j),
+                    rad_s_to_rpm(w_mean / body.ratio),
+                    // The torque whose product with the mean speed is the mean shaft power.
+                    if w_mean > 0.0 {
+                        s.shaft_j * inv_dt / w_mean
+                    } else {
+                        0.0
+                    },
+                    s.terminal_j * inv_dt,
+                    (s.dc_j - s.terminal_j) * inv_dt,
+                    (s.shaft_j - s.wheel_j) * inv_dt,
+                    i_mean,
+                    s.voltage * inv_dt,
+                    op.ocv_v,
+                    bus_w,
+                    op.loss_w,
+                    op.stored_w,
+                    state.temperature_k - ZERO_CELSIUS_K,
+                    100.0 * state.soc,
+                    s.brake_j * inv_dt,
+                    limit as u8 as f64,
+                ]);
+                ts.push_extra(&[
+                    s.x[0] * inv_dt,
+                    s.x[1] * inv_dt,
+                    s.u[0] * inv_dt,
+                    s.u[1] * inv_dt,
+                    s.duty[0] * inv_dt,
+                    s.duty[1] * inv_dt,
+                    s.throttle * inv_dt,
+                    s.brake * inv_dt,
+                    s.torque_ref * inv_dt,
+                ]);
+            }
+        }
+    }
+
+    let duration = cycle.duration_s();
+    let stored_j = drive.stored_energy(x) - initial_stored;
+    let kinetic_j = 0.5 * body.m_eff * speed * speed - initial_ke;
+    let mut summary = acc.summary(RunEnd {
+        vehicle: v,
+        cycle,
+        env,
+        distance_m: distance,
+        trace_distance_m: trace_distance,
+        kinetic_j,
+        aux_j: aux_w * duration,
+        aux_by_load_j: aux_energy_by_load(v, env, &vec![0.0; v.aux_loads.len()], duration),
+        other_stored_j: stored_j,
+        battery: &state,
+        thermal: None,
+    });
+    summary.dynamic = Some(DynamicSummary {
+        machine: D::NAME.to_string(),
+        inner_step_s: h_target,
+        inner_steps,
+        iae_m: indices.iae,
+        ise_m2_per_s: indices.ise,
+        itae_m_s: indices.itae,
+        itse_m2: indices.itse,
+        max_tracking_error_kmh: mps_to_kmh(indices.max_abs),
+        machine_stored_energy_change_kwh: stored_j / J_PER_KWH,
+        max_machine_current_a: max_current,
+        time_controller_limited_s: limited_s,
+    });
+    SimResult {
+        summary,
+        timeseries: ts,
+    }
+}
+
+/// Sums over a record step's inner steps (J, A s, V s, m, ...).
+#[derive(Debug, Default)]
+struct StepSums {
+    current: f64,
+    current_sq: f64,
+    voltage: f64,
+    bus_j: f64,
+    dc_j: f64,
+    terminal_j: f64,
+    copper_j: f64,
+    drag_j: f64,
+    shaft_j: f64,
+    wheel_j: f64,
+    rolling_j: f64,
+    aero_j: f64,
+    grade_j: f64,
+    brake_j: f64,
+    w: f64,
+    distance: f64,
+    torque_ref: f64,
+    throttle: f64,
+    brake: f64,
+    limited: f64,
+    x: [f64; 2],
+    u: [f64; 2],
+    duty: [f64; 2],
+}
+
+/// Current and terminal voltage of a pack line e - r i delivering `p_w`
+/// (the root nearer zero; past the line's maximum power, its maximum).
+#[inline]
+fn bus_solve(line: Line, p_w: f64) -> (f64, f64) {
+    let Line {
+        e_v: e,
+        r_ohm: r,
+        inv_r,
+    } = line;
+    let disc = e * e - 4.0 * r * p_w;
+    let i = if disc <= 0.0 {
+        0.5 * e * inv_r
+    } else {
+        2.0 * p_w / (e + disc.sqrt())
+    };
+    (i, e - r * i)
+}
+
+/// One classical fourth-order Runge-Kutta step of y' = f(y).
+#[inline]
+fn rk4(f: impl Fn([f64; 3]) -> [f64; 3], y: [f64; 3], h: f64) -> [f64; 3] {
+    let add =
+        |a: [f64; 3], k: [f64; 3], s: f64| [a[0] + s * k[0], a[1] + s * k[1], a[2] + s * k[2]];
+    let k1 = f(y);
+    let k2 = f(add(y, k1, 0.5 * h));
+    let k3 = f(add(y, k2, 0.5 * h));
+    let k4 = f(add(y, k3, h));
+    std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+/// The dynamic options' checks (called from `SimOptions::validate`).
+pub(crate) fn validate_options(
+    inner_step_s: Option<f64>,
+    record_interval_s: Option<f64>,
+) -> Checked {
+    if let Some(h) = inner_step_s {
+        check::in_range("inner_step_ms", h * 1e3, 1e-3, 100.0)?;
+    }
+    if let Some(r) = record_interval_s {
+        check::in_range("record_interval_s", r, 1e-3, 3600.0)?;
+    }
+    Ok(())
+}
