@@ -619,18 +619,16 @@ fn range_by_ambient(
 }
 
 /// A value as pretty JSON text with a closing newline, as every `--json` prints it.
-/// A DC machine's steady-state map as a `[vehicle.motor]` section: the
+/// A machine's steady-state map as a `[vehicle.motor]` section: the
 /// envelope as peak torque, peak power and top speed, and the efficiency map
 /// with cells beyond the envelope holding the nearest value below them.
-fn dc_map_section(
+fn machine_map_section(
     file: &str,
-    m: &tractive_core::dc_machine::DcMachineParams,
-    l: &tractive_core::dc_machine::DcLimits,
-    chopper_efficiency: f64,
-    map: &tractive_core::dc_machine::DcMap,
+    machine: &tractive_io::machine::MachineFile,
+    map: &tractive_core::dc_machine::MachineMap,
 ) -> Result<String, String> {
     let rows = map.filled().ok_or_else(|| {
-        format!("{file}: the limits allow no torque at the lowest speed of the map; check [limits]")
+        format!("{file}: the limits allow no torque at the lowest speed of the map; check supply_v and the controller's current limits")
     })?;
     let rpm = tractive_core::units::RPM_PER_RAD_S;
     let peak_t = map.envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
@@ -653,14 +651,14 @@ fn dc_map_section(
             .join(", ")
     };
     let mut s = String::new();
-    let _ = writeln!(s, "# Steady-state map of {file} by `tractive motor map`: {} V supply, {} A armature, {} A field;", l.supply_v, l.max_armature_a, l.max_field_a);
     let _ = writeln!(
         s,
-        "# the field current at each point is the one that loses least. The envelope is"
+        "# Steady-state map of {file} by `tractive motor map`: {}.",
+        machine.machine.limits_text(machine.supply_v)
     );
     let _ = writeln!(
         s,
-        "# approximated by its peak torque and peak power; cells above it hold the value below."
+        "# The envelope is approximated by its peak torque and peak power; cells above it hold the value below."
     );
     let _ = writeln!(
         s,
@@ -676,10 +674,11 @@ fn dc_map_section(
     let _ = writeln!(s, "peak_torque_nm = {peak_t:.2}");
     let _ = writeln!(s, "peak_power_kw = {:.3}", peak_p / 1e3);
     let _ = writeln!(s, "max_speed_rpm = {:.0}", top * rpm);
-    let _ = writeln!(s, "inertia_kg_m2 = {}", m.inertia_kg_m2);
+    let _ = writeln!(s, "inertia_kg_m2 = {}", machine.machine.inertia_kg_m2());
     let _ = writeln!(
         s,
-        "inverter_efficiency = {chopper_efficiency}   # the chopper's"
+        "inverter_efficiency = {}   # the converter's",
+        machine.machine.converter_efficiency()
     );
     let _ = writeln!(s, "\n[vehicle.motor.losses]\nkind = \"efficiency_map\"");
     let _ = writeln!(
@@ -699,17 +698,17 @@ fn dc_map_section(
     Ok(s)
 }
 
-/// The DC machine's steady-state efficiency over its envelope.
-fn dc_map_figure(
+/// A machine's steady-state efficiency over its envelope.
+fn machine_map_figure(
     file: &str,
-    map: &tractive_core::dc_machine::DcMap,
+    map: &tractive_core::dc_machine::MachineMap,
 ) -> tractive_plot::figure::Figure {
     use tractive_plot::figure::{Body, Figure, MapPlot, Series, Style};
     let rpm = tractive_core::units::RPM_PER_RAD_S;
     let speeds: Vec<f64> = map.speed_rad_s.iter().map(|w| w * rpm).collect();
     Figure {
         name: "motor_map".into(),
-        title: format!("Steady-state efficiency, least-loss field current: {file}"),
+        title: format!("Steady-state efficiency: {file}"),
         body: Body::Map(Box::new(MapPlot {
             x_label: "motor speed (rpm)".into(),
             y_label: "motor torque (N m)".into(),
@@ -2049,7 +2048,6 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
         } => {
             let (display, text) = read_text(&machine)?;
             let file = tractive_io::machine::read(&display, &text)?;
-            let (m, limits, efficiency) = file.dc();
             if !(2..=60).contains(&speeds) || !(2..=60).contains(&torques) {
                 return Err("--speeds and --torques: allowed 2 to 60".into());
             }
@@ -2059,11 +2057,13 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 ));
             }
             let rpm = tractive_core::units::RPM_PER_RAD_S;
-            let map = m.efficiency_map(&limits, max_speed_rpm / rpm, speeds, torques);
-            let section = dc_map_section(&display, m, &limits, efficiency, &map)?;
+            let map =
+                file.machine
+                    .efficiency_map(file.supply_v, max_speed_rpm / rpm, speeds, torques);
+            let section = machine_map_section(&display, &file, &map)?;
             if let Some(dir) = &plot {
                 for f in tractive_plot::write(
-                    &[dc_map_figure(&display, &map)],
+                    &[machine_map_figure(&display, &map)],
                     dir,
                     tractive_plot::Formats::BOTH,
                 )? {

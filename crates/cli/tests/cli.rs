@@ -26,13 +26,26 @@ fn data(path: &str) -> String {
 /// Run `cycle` with `preset` and a pasted scenario `section` (what a fit or a
 /// map printed) from a scenario file in `dir`; the run's output.
 fn run_with_section(dir: &std::path::Path, cycle: &str, preset: &str, section: &str) -> Output {
+    run_with_section_and(dir, cycle, preset, section, &[])
+}
+
+/// [`run_with_section`] with more arguments to `tractive run`.
+fn run_with_section_and(
+    dir: &std::path::Path,
+    cycle: &str,
+    preset: &str,
+    section: &str,
+    args: &[&str],
+) -> Output {
     let scenario = dir.join("s.toml");
     std::fs::write(
         &scenario,
         format!("cycle = \"{cycle}\"\n[vehicle]\npreset = \"{preset}\"\n{section}"),
     )
     .unwrap();
-    tractive(&["run", scenario.to_str().unwrap(), "--json"])
+    let mut all = vec!["run", scenario.to_str().unwrap(), "--json"];
+    all.extend_from_slice(args);
+    tractive(&all)
 }
 
 fn temp_dir(tag: &str) -> PathBuf {
@@ -975,4 +988,111 @@ fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
         "{}",
         stderr(&e)
     );
+}
+
+/// The summary's number `key`.
+fn num(s: &serde_json::Value, key: &str) -> f64 {
+    s[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {s}"))
+}
+
+#[test]
+fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() {
+    // The quasi-static engine on the map `motor map` derives from the
+    // machine file, against the dynamic engine driving that machine (the
+    // bradley_muev preset's [vehicle.machine] is the same file's).
+    let dir = temp_dir("dynamic-consistency");
+    let map = tractive(&["motor", "map", &data("machines/dd_es10e33.toml")]);
+    assert!(map.status.success(), "{}", stderr(&map));
+    let section = stdout(&map);
+    for cycle in ["ece15", "udds"] {
+        let qs = run_with_section(&dir, cycle, "bradley_muev", &section);
+        let dy = run_with_section_and(
+            &dir,
+            cycle,
+            "bradley_muev",
+            &section,
+            &["--mode", "dynamic"],
+        );
+        assert!(
+            qs.status.success() && dy.status.success(),
+            "{}{}",
+            stderr(&qs),
+            stderr(&dy)
+        );
+        let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
+        let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
+        // Issue 4: battery energy within 2 % (measured: -0.5 % ECE-15, -0.1 % UDDS).
+        let ratio = num(&dy, "battery_net_energy_kwh") / num(&qs, "battery_net_energy_kwh");
+        assert!(
+            (ratio - 1.0).abs() < 0.02,
+            "{cycle}: dynamic / quasi-static {ratio}"
+        );
+        // Both fall behind where the machine tops out (3000 rpm, 48 km/h on the UDDS) and cover the same ground.
+        let d = num(&dy, "distance_km") / num(&qs, "distance_km");
+        assert!((d - 1.0).abs() < 0.005, "{cycle}: distance ratio {d}");
+        // The balance closes to the integration error: the trapezoid rule on
+        // RK4 states at 1 ms leaves O(h^2), measured 2e-6 of the throughput.
+        let residual = num(&dy, "energy_balance_residual_kwh");
+        assert!(
+            residual.abs() < 2e-5 * num(&dy, "kwh_throughput"),
+            "{cycle}: residual {residual} kWh"
+        );
+        assert!(num(&dy, "inner_steps") > 0.0 && dy["machine"] == "separately_excited_dc");
+    }
+}
+
+#[test]
+fn the_driver_tracks_the_trace_except_where_the_powertrain_is_at_its_limit() {
+    let dir = temp_dir("dynamic-tracking");
+    let out = dir.join("udds");
+    let o = tractive(&[
+        "run",
+        "--vehicle",
+        "bradley_muev",
+        "--cycle",
+        "udds",
+        "--mode",
+        "dynamic",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_path(out.join("timeseries.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (target, speed, limit) = (col("target_speed_kmh"), col("speed_kmh"), col("limit_code"));
+    for name in [
+        "armature_current_a",
+        "field_current_a",
+        "armature_duty",
+        "throttle",
+        "brake",
+    ] {
+        col(name);
+    }
+    // Within 2 km/h (issue 4) wherever the vehicle is not catching up from a
+    // step where the powertrain was at a limit.
+    let (mut catching_up, mut limited_steps, mut worst_free) = (false, 0, 0.0f64);
+    for row in r.records() {
+        let row = row.unwrap();
+        let f = |c: usize| row[c].parse::<f64>().unwrap();
+        let error = f(target) - f(speed);
+        if f(limit) != 0.0 {
+            catching_up = true;
+            limited_steps += 1;
+        } else if error.abs() < 0.5 {
+            catching_up = false;
+        }
+        if !catching_up {
+            worst_free = worst_free.max(error.abs());
+        }
+    }
+    assert!(
+        worst_free < 2.0,
+        "tracking error {worst_free} km/h off the limits"
+    );
+    // The Bradley car tops out at 48 km/h: the UDDS takes it to its limits.
+    assert!(limited_steps > 50, "{limited_steps}");
 }

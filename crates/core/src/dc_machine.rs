@@ -325,10 +325,10 @@ impl DcMachineParams {
     }
 }
 
-/// The machine at steady state over its envelope, as the quasi-static
+/// A machine at steady state over its envelope, as the quasi-static
 /// engine's map motor reads it (item 7 of issue 4: maps from physics).
 #[derive(Debug, Clone, PartialEq)]
-pub struct DcMap {
+pub struct MachineMap {
     /// Largest torque the limits allow at each of `speed_rad_s`, N m.
     pub envelope_torque_nm: Vec<f64>,
     pub speed_rad_s: Vec<f64>,
@@ -337,7 +337,7 @@ pub struct DcMap {
     pub efficiency: Vec<Vec<Option<f64>>>,
 }
 
-impl DcMap {
+impl MachineMap {
     /// The efficiency grid with every cell filled, for a map motor (which
     /// needs a value everywhere; the envelope keeps it from being used
     /// outside): a cell above the envelope holds the nearest value below it
@@ -394,41 +394,59 @@ impl DcMachineParams {
         lo
     }
 
-    /// Efficiency over `speeds` speeds up to `max_speed_rad_s` (from 1/n of
-    /// it) and `torques` torques up to the largest the limits allow (from
-    /// 1/n^2 of it, spaced quadratically).
+    /// Efficiency over `speeds` speeds up to `max_speed_rad_s` (see [`steady_map`]).
     pub fn efficiency_map(
         &self,
         l: &DcLimits,
         max_speed_rad_s: f64,
         speeds: usize,
         torques: usize,
-    ) -> DcMap {
-        let speed_rad_s: Vec<f64> = (1..=speeds)
-            .map(|k| max_speed_rad_s * k as f64 / speeds as f64)
-            .collect();
-        let envelope_torque_nm: Vec<f64> =
-            speed_rad_s.iter().map(|&w| self.max_torque(w, l)).collect();
-        let peak = envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
-        // Denser at low torque, where a vehicle spends most of its time.
-        let torque_nm: Vec<f64> = (1..=torques)
-            .map(|k| peak * (k as f64 / torques as f64).powi(2))
-            .collect();
-        let efficiency = torque_nm
-            .iter()
-            .map(|&t| {
-                speed_rad_s
-                    .iter()
-                    .map(|&w| self.steady_state(t, w, l).map(|p| t * w / p.elec_w))
-                    .collect()
-            })
-            .collect();
-        DcMap {
-            envelope_torque_nm,
-            speed_rad_s,
-            torque_nm,
-            efficiency,
-        }
+    ) -> MachineMap {
+        steady_map(
+            |w| self.max_torque(w, l),
+            |t, w| self.steady_state(t, w, l).map(|p| p.elec_w),
+            max_speed_rad_s,
+            speeds,
+            torques,
+        )
+    }
+}
+
+/// A machine's steady-state map from its envelope `max_torque(w)` and the
+/// electrical power `power(t, w)` it draws for shaft torque t at speed w
+/// (None beyond its limits): `speeds` speeds up to `max_speed_rad_s` (from
+/// 1/n of it) and `torques` torques up to the largest the limits allow
+/// (from 1/n^2 of it, spaced quadratically).
+pub fn steady_map(
+    max_torque: impl Fn(f64) -> f64,
+    power: impl Fn(f64, f64) -> Option<f64>,
+    max_speed_rad_s: f64,
+    speeds: usize,
+    torques: usize,
+) -> MachineMap {
+    let speed_rad_s: Vec<f64> = (1..=speeds)
+        .map(|k| max_speed_rad_s * k as f64 / speeds as f64)
+        .collect();
+    let envelope_torque_nm: Vec<f64> = speed_rad_s.iter().map(|&w| max_torque(w)).collect();
+    let peak = envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
+    // Denser at low torque, where a vehicle spends most of its time.
+    let torque_nm: Vec<f64> = (1..=torques)
+        .map(|k| peak * (k as f64 / torques as f64).powi(2))
+        .collect();
+    let efficiency = torque_nm
+        .iter()
+        .map(|&t| {
+            speed_rad_s
+                .iter()
+                .map(|&w| power(t, w).map(|p| t * w / p))
+                .collect()
+        })
+        .collect();
+    MachineMap {
+        envelope_torque_nm,
+        speed_rad_s,
+        torque_nm,
+        efficiency,
     }
 }
 

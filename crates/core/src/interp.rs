@@ -122,6 +122,76 @@ pub fn bilinear(xs: &[f64], ys: &[f64], rows: &[Vec<f64>], x: f64, y: f64) -> f6
     lo + wy * (hi - lo)
 }
 
+/// Values on evenly spaced points, read by linear interpolation in constant
+/// time (no search: the segment is the scaled argument's integer part);
+/// edge values held outside. For the controllers' calibration tables, read
+/// at every inner step of the dynamic mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UniformTable {
+    x0: f64,
+    inv_dx: f64,
+    ys: Vec<f64>,
+}
+
+impl UniformTable {
+    /// `ys` at x0, x0 + dx, ... (at least two points, dx > 0).
+    pub fn new(x0: f64, dx: f64, ys: Vec<f64>) -> Self {
+        UniformTable {
+            x0,
+            inv_dx: 1.0 / dx,
+            ys,
+        }
+    }
+
+    /// The segment of `x` and the weight of its upper point.
+    #[inline]
+    fn locate(x0: f64, inv_dx: f64, n: usize, x: f64) -> (usize, f64) {
+        let u = ((x - x0) * inv_dx).clamp(0.0, (n - 1) as f64);
+        let i = (u as usize).min(n - 2);
+        (i, u - i as f64)
+    }
+
+    #[inline]
+    pub fn at(&self, x: f64) -> f64 {
+        let (i, w) = Self::locate(self.x0, self.inv_dx, self.ys.len(), x);
+        self.ys[i] + w * (self.ys[i + 1] - self.ys[i])
+    }
+}
+
+/// z(x, y) on an evenly spaced grid, bilinear in constant time (see
+/// [`UniformTable`]); `z[iy][ix]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UniformGrid {
+    x: (f64, f64, usize),
+    y: (f64, f64, usize),
+    z: Vec<f64>,
+}
+
+impl UniformGrid {
+    /// Rows of `z` along y (from y0 by dy), each along x (from x0 by dx).
+    pub fn new(x0: f64, dx: f64, y0: f64, dy: f64, z: &[Vec<f64>]) -> Self {
+        let nx = z[0].len();
+        UniformGrid {
+            x: (x0, 1.0 / dx, nx),
+            y: (y0, 1.0 / dy, z.len()),
+            z: z.iter().flatten().copied().collect(),
+        }
+    }
+
+    #[inline]
+    pub fn at(&self, x: f64, y: f64) -> f64 {
+        let (ix, wx) = UniformTable::locate(self.x.0, self.x.1, self.x.2, x);
+        let (iy, wy) = UniformTable::locate(self.y.0, self.y.1, self.y.2, y);
+        let nx = self.x.2;
+        let row = |r: usize| {
+            let a = self.z[r * nx + ix];
+            a + wx * (self.z[r * nx + ix + 1] - a)
+        };
+        let lo = row(iy);
+        lo + wy * (row(iy + 1) - lo)
+    }
+}
+
 /// True when `xs` has at least `min_len` finite, strictly increasing values.
 pub fn strictly_increasing(xs: &[f64], min_len: usize) -> bool {
     xs.len() >= min_len && xs.iter().all(|x| x.is_finite()) && xs.windows(2).all(|w| w[1] > w[0])
@@ -130,6 +200,27 @@ pub fn strictly_increasing(xs: &[f64], min_len: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn uniform_tables_read_as_the_searched_ones() {
+        let xs: Vec<f64> = (0..5).map(|k| 10.0 * k as f64).collect();
+        let ys = vec![1.0, 3.0, 2.0, 8.0, 8.5];
+        let rows = vec![
+            ys.clone(),
+            ys.iter().map(|y| 2.0 * y + 1.0).collect(),
+            vec![0.0; 5],
+        ];
+        let y_axis = vec![-1.0, 0.0, 1.0];
+        let t = UniformTable::new(0.0, 10.0, ys.clone());
+        let g = UniformGrid::new(0.0, 10.0, -1.0, 1.0, &rows);
+        for x in [-5.0, 0.0, 3.0, 10.0, 27.5, 40.0, 55.0] {
+            assert!((t.at(x) - lerp_table(&xs, &ys, x)).abs() < 1e-12, "{x}");
+            for y in [-2.0, -1.0, -0.25, 0.0, 0.6, 1.0, 3.0] {
+                let want = bilinear(&xs, &y_axis, &rows, x, y);
+                assert!((g.at(x, y) - want).abs() < 1e-12, "{x} {y}");
+            }
+        }
+    }
 
     #[test]
     fn linear_inside_and_held_outside() {

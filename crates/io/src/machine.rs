@@ -3,7 +3,6 @@
 //! reads, plus the supply voltage `tractive motor map` derives the
 //! quasi-static engine's efficiency map at.
 
-use tractive_core::dc_machine::{DcLimits, DcMachineParams};
 use tractive_core::dynamic::MachineParams;
 
 /// A machine file's contents, checked.
@@ -11,24 +10,6 @@ use tractive_core::dynamic::MachineParams;
 pub struct MachineFile {
     pub machine: MachineParams,
     pub supply_v: f64,
-}
-
-impl MachineFile {
-    /// The DC machine, its steady-state limits at the file's supply, and
-    /// the chopper's efficiency.
-    pub fn dc(&self) -> (&DcMachineParams, DcLimits, f64) {
-        match &self.machine {
-            MachineParams::SeparatelyExcitedDc { dc, chopper } => (
-                dc,
-                DcLimits {
-                    supply_v: self.supply_v,
-                    max_armature_a: chopper.max_armature_a,
-                    max_field_a: chopper.max_field_a,
-                },
-                chopper.efficiency,
-            ),
-        }
-    }
 }
 
 /// Read a machine file; errors name the file, the line and column or the key.

@@ -46,6 +46,48 @@ pub const BATTERIES: &[(&str, &str)] = &[
     ),
 ];
 
+/// (name, TOML text) of every bundled machine (`[vehicle.machine] preset = ...`
+/// and `tractive motor map`).
+pub const MACHINES: &[(&str, &str)] = &[
+    (
+        "dd_es10e33",
+        include_str!("../../../data/machines/dd_es10e33.toml"),
+    ),
+    (
+        "ecrafter_pmsm",
+        include_str!("../../../data/machines/ecrafter_pmsm.toml"),
+    ),
+];
+
+pub fn machine_names() -> impl Iterator<Item = &'static str> {
+    MACHINES.iter().map(|(n, _)| *n)
+}
+
+/// The TOML text of a bundled machine (case-insensitive name).
+pub fn machine_text(name: &str) -> Option<&'static str> {
+    find(MACHINES, name)
+}
+
+/// The message for a machine name that is not bundled.
+pub fn unknown_machine(name: &str) -> String {
+    let hint = crate::suggest::hint(name, machine_names(), 0.8, || {
+        format!(
+            "available: {}",
+            machine_names().collect::<Vec<_>>().join(", ")
+        )
+    });
+    format!("unknown machine `{name}`; {hint}")
+}
+
+/// A bundled machine as a `[vehicle.machine]` table (its file less the
+/// map's `supply_v`; parsed once per process).
+pub(crate) fn machine_table(name: &str) -> Option<toml::Table> {
+    static CACHE: std::sync::OnceLock<Vec<toml::Table>> = std::sync::OnceLock::new();
+    let mut t = cached(&CACHE, MACHINES, name)?;
+    t.remove("supply_v");
+    Some(t)
+}
+
 fn find(list: &'static [(&'static str, &'static str)], name: &str) -> Option<&'static str> {
     let key = name.trim().to_ascii_lowercase().replace('-', "_");
     list.iter().find(|(n, _)| *n == key).map(|(_, t)| *t)

@@ -455,26 +455,52 @@ fn resolve_vehicle(
 
 /// `[vehicle.battery] preset = "NAME"`: the bundled pack with the table's other keys merged onto it.
 fn resolve_battery(ctx: &Ctx, vehicle: &mut toml::Table) -> Result<(), ScenarioError> {
-    let Some(toml::Value::Table(battery)) = vehicle.get_mut("battery") else {
+    resolve_component(
+        ctx,
+        vehicle,
+        "battery",
+        presets::battery_table,
+        presets::unknown_battery,
+    )?;
+    resolve_component(
+        ctx,
+        vehicle,
+        "machine",
+        presets::machine_table,
+        presets::unknown_machine,
+    )
+}
+
+/// A component table's `preset = "name"` (battery, machine) replaced by the
+/// bundled table of that name, with the table's other keys merged on top.
+fn resolve_component(
+    ctx: &Ctx,
+    vehicle: &mut toml::Table,
+    key: &str,
+    table: fn(&str) -> Option<toml::Table>,
+    unknown: fn(&str) -> String,
+) -> Result<(), ScenarioError> {
+    let Some(toml::Value::Table(component)) = vehicle.get_mut(key) else {
         return Ok(());
     };
-    let Some(preset) = battery.remove("preset") else {
+    let Some(preset) = component.remove("preset") else {
         return Ok(());
     };
+    let field = format!("vehicle.{key}.preset");
     let toml::Value::String(name) = preset else {
         return Err(ctx.at(
-            "vehicle.battery.preset",
+            &field,
             format!(
-                "expected a battery preset name (a string), found {}",
+                "expected a {key} preset name (a string), found {}",
                 preset.type_str()
             ),
         ));
     };
-    let Some(mut base) = presets::battery_table(&name) else {
-        return Err(ctx.at("vehicle.battery.preset", presets::unknown_battery(&name)));
+    let Some(mut base) = table(&name) else {
+        return Err(ctx.at(&field, unknown(&name)));
     };
-    merge(&mut base, std::mem::take(battery));
-    *battery = base;
+    merge(&mut base, std::mem::take(component));
+    *component = base;
     Ok(())
 }
 

@@ -10,10 +10,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::check::{self, Checked, ParamError};
 use crate::dc_machine::{DcLimits, DcMachineParams};
-use crate::interp::{bilinear, lerp_table};
 use crate::results::Limit;
 
-use super::{Budget, Control, Drive};
+use super::{Budget, Calibration, Control, Drive};
 
 /// A current the controller may carry for a time, starting cold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -105,20 +104,12 @@ impl ChopperParams {
     }
 }
 
-/// Grid sizes of the least-loss field table.
-const TABLE_SPEEDS: usize = 41;
-const TABLE_TORQUES: usize = 41;
-
 /// The chopper and its machine at run time.
 pub(crate) struct DcDrive<'a> {
     m: &'a DcMachineParams,
     c: &'a ChopperParams,
-    /// Least-loss field current over (torque, speed): `field[torque][speed]`.
-    speeds: Vec<f64>,
-    torques: Vec<f64>,
-    field: Vec<Vec<f64>>,
-    motoring: Vec<f64>,
-    generating: Vec<f64>,
+    /// Least-loss field current over (torque, speed), and the envelopes.
+    calibration: Calibration,
     kp_a: f64,
     ki_a: f64,
     kp_f: f64,
@@ -146,52 +137,21 @@ impl<'a> DcDrive<'a> {
             max_armature_a: c.max_armature_a,
             max_field_a: c.max_field_a,
         };
-        let speeds: Vec<f64> = (0..TABLE_SPEEDS)
-            .map(|k| max_speed_rad_s * k as f64 / (TABLE_SPEEDS - 1) as f64)
-            .collect();
-        let motoring: Vec<f64> = speeds.iter().map(|&w| m.max_torque(w, &l)).collect();
-        let generating: Vec<f64> = speeds
-            .iter()
-            .map(|&w| m.max_generating_torque(w, &l))
-            .collect();
-        let peak = motoring
-            .iter()
-            .chain(&generating)
-            .fold(1.0f64, |a, &b| a.max(b));
-        let torques: Vec<f64> = (0..TABLE_TORQUES)
-            .map(|k| peak * (2.0 * k as f64 / (TABLE_TORQUES - 1) as f64 - 1.0))
-            .collect();
-        // The field that loses least at each point; where the point is
-        // beyond the limits, the field of the nearest feasible torque at
-        // that speed (toward zero), else the weakest field searched.
-        let weakest = c.max_field_a / 400.0;
-        let mut field = vec![vec![weakest; TABLE_SPEEDS]; TABLE_TORQUES];
-        let zero = TABLE_TORQUES / 2;
-        for (wi, &w) in speeds.iter().enumerate() {
-            let at = |t: f64| m.steady_state(t, w, &l).map(|p| p.i_f);
-            let mut last = at(0.0).unwrap_or(weakest);
-            field[zero][wi] = last;
-            for ti in (zero + 1)..TABLE_TORQUES {
-                last = at(torques[ti]).unwrap_or(last);
-                field[ti][wi] = last;
-            }
-            last = field[zero][wi];
-            for ti in (0..zero).rev() {
-                last = at(torques[ti]).unwrap_or(last);
-                field[ti][wi] = last;
-            }
-        }
+        // The field that loses least at each point.
+        let calibration = Calibration::new(
+            max_speed_rad_s,
+            |w| m.max_torque(w, &l),
+            |w| m.max_generating_torque(w, &l),
+            |t, w| m.steady_state(t, w, &l).map(|p| p.i_f),
+            c.max_field_a / 400.0,
+        );
         let wc_a = 2.0 * std::f64::consts::PI * c.armature_loop_hz;
         let wc_f = 2.0 * std::f64::consts::PI * c.field_loop_hz;
         let r_a = m.armature_resistance_ohm.at(0.0);
         DcDrive {
             m,
             c,
-            speeds,
-            torques,
-            field,
-            motoring,
-            generating,
+            calibration,
             // Pole-zero cancellation of each circuit's L/R: the closed loop is
             // first order at the chosen bandwidth.
             kp_a: m.armature_inductance_h * wc_a,
@@ -257,14 +217,7 @@ impl Drive for DcDrive<'_> {
 
     #[inline]
     fn envelope(&self, w: f64) -> (f64, f64) {
-        let w = w.abs();
-        // No motoring past the machine's top speed (the table's last): a
-        // governor tapers the envelope to zero over its last 2 %, so the
-        // speed settles there instead of the torque chattering on and off.
-        let top = self.speeds[self.speeds.len() - 1];
-        let governor = ((top - w) / (0.02 * top)).clamp(0.0, 1.0);
-        let motoring = governor * lerp_table(&self.speeds, &self.motoring, w);
-        (motoring, lerp_table(&self.speeds, &self.generating, w))
+        self.calibration.envelope(w)
     }
 
     fn control(
@@ -282,9 +235,8 @@ impl Drive for DcDrive<'_> {
         // The least-loss field of the calibration, weakened further when the
         // armature runs out of voltage (the battery sags below the supply
         // the table was computed at).
-        let i_f_ref = (self.weakening
-            * bilinear(&self.speeds, &self.torques, &self.field, w, shaft_torque))
-        .clamp(0.0, self.c.max_field_a);
+        let i_f_ref = (self.weakening * self.calibration.reference(shaft_torque, w))
+            .clamp(0.0, self.c.max_field_a);
         // The armature current for the torque with the flux there is now
         // (the field is slow), within the ratings, the power the battery
         // can give or take, and the current regeneration may push back.
@@ -359,6 +311,11 @@ impl Drive for DcDrive<'_> {
     fn derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> ([f64; 2], f64) {
         let (di_a, di_f, t) = self.m.electrical_derivatives(x[0], x[1], w, u[0], u[1]);
         ([di_a, di_f], t)
+    }
+
+    #[inline]
+    fn torque(&self, x: [f64; 2]) -> f64 {
+        self.m.flux(x[1]) * x[0]
     }
 
     #[inline]

@@ -14,6 +14,7 @@
 
 pub mod dc_drive;
 pub mod driver;
+pub mod pmsm;
 
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +24,7 @@ use crate::check::{self, Checked, ParamError};
 use crate::cycle::{Cycle, GradeProfile};
 use crate::dc_machine::DcMachineParams;
 use crate::environment::Environment;
+use crate::interp::{UniformGrid, UniformTable};
 use crate::quasi_static::{SimError, SimOptions};
 use crate::results::{DynamicSummary, Limit, SimResult, StoredRow, TimeSeries, STORED};
 use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
@@ -30,6 +32,7 @@ use crate::vehicle::VehicleParams;
 
 pub use dc_drive::{ChopperParams, CurrentRating};
 pub use driver::DriverParams;
+pub use pmsm::{InverterParams, PmsmParams};
 
 /// A physical machine with its controller, for the dynamic mode
 /// (`[vehicle.machine]`). The quasi-static mode uses `[vehicle.motor]`;
@@ -42,6 +45,11 @@ pub enum MachineParams {
         dc: DcMachineParams,
         chopper: ChopperParams,
     },
+    /// Permanent-magnet synchronous machine (dq) behind a field-oriented inverter.
+    Pmsm {
+        pmsm: PmsmParams,
+        inverter: InverterParams,
+    },
 }
 
 impl MachineParams {
@@ -51,6 +59,10 @@ impl MachineParams {
                 dc.validate().map_err(|e| e.within("dc"))?;
                 chopper.validate().map_err(|e| e.within("chopper"))
             }
+            MachineParams::Pmsm { pmsm, inverter } => {
+                pmsm.validate().map_err(|e| e.within("pmsm"))?;
+                inverter.validate().map_err(|e| e.within("inverter"))
+            }
         }
     }
 
@@ -58,6 +70,7 @@ impl MachineParams {
     pub fn inertia_kg_m2(&self) -> f64 {
         match self {
             MachineParams::SeparatelyExcitedDc { dc, .. } => dc.inertia_kg_m2,
+            MachineParams::Pmsm { pmsm, .. } => pmsm.inertia_kg_m2,
         }
     }
 
@@ -65,12 +78,78 @@ impl MachineParams {
     pub fn default_inner_step_s(&self) -> f64 {
         match self {
             MachineParams::SeparatelyExcitedDc { .. } => 1e-3,
+            MachineParams::Pmsm { .. } => 1e-4,
+        }
+    }
+
+    /// Conversion efficiency of the machine's converter (chopper or inverter).
+    pub fn converter_efficiency(&self) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { chopper, .. } => chopper.efficiency,
+            MachineParams::Pmsm { inverter, .. } => inverter.efficiency,
+        }
+    }
+
+    /// The steady-state efficiency map at a supply of `supply_v` volts (the
+    /// machine alone; the converter's efficiency applies on top): DC with
+    /// the least-loss field current at each point, PMSM with the least
+    /// current (MTPA, field weakening where the voltage limit binds).
+    pub fn efficiency_map(
+        &self,
+        supply_v: f64,
+        max_speed_rad_s: f64,
+        speeds: usize,
+        torques: usize,
+    ) -> crate::dc_machine::MachineMap {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => {
+                let l = crate::dc_machine::DcLimits {
+                    supply_v,
+                    max_armature_a: chopper.max_armature_a,
+                    max_field_a: chopper.max_field_a,
+                };
+                dc.efficiency_map(&l, max_speed_rad_s, speeds, torques)
+            }
+            MachineParams::Pmsm { pmsm, inverter } => {
+                let (i_max, v_max) = (inverter.max_current_a, supply_v / 3f64.sqrt());
+                crate::dc_machine::steady_map(
+                    |w| {
+                        (pmsm.max_torque(w, i_max, v_max, 1.0) - pmsm.drag(w))
+                            .min(inverter.power_torque_limit(w))
+                            .max(0.0)
+                    },
+                    |t, w| {
+                        let t_em = t + pmsm.drag(w);
+                        pmsm.least_current(t_em, w, i_max, v_max).map(|(d, q)| {
+                            t_em * w + 1.5 * pmsm.stator_resistance_ohm * (d * d + q * q)
+                        })
+                    },
+                    max_speed_rad_s,
+                    speeds,
+                    torques,
+                )
+            }
+        }
+    }
+
+    /// What bounds the map, in words.
+    pub fn limits_text(&self, supply_v: f64) -> String {
+        match self {
+            MachineParams::SeparatelyExcitedDc { chopper, .. } => format!(
+                "{supply_v} V supply, {} A armature, {} A field; the field current at each point is the one that loses least",
+                chopper.max_armature_a, chopper.max_field_a
+            ),
+            MachineParams::Pmsm { inverter, .. } => format!(
+                "{supply_v} V supply, {} A phase current; the least current at each point (MTPA, field weakening at the voltage limit)",
+                inverter.max_current_a
+            ),
         }
     }
 
     pub fn kind_name(&self) -> &'static str {
         match self {
             MachineParams::SeparatelyExcitedDc { .. } => "separately_excited_dc",
+            MachineParams::Pmsm { .. } => "pmsm",
         }
     }
 }
@@ -118,6 +197,8 @@ pub(crate) trait Drive {
     ) -> Control;
     /// Time derivatives of the states and the electromagnetic torque.
     fn derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> ([f64; 2], f64);
+    /// Electromagnetic torque, N m.
+    fn torque(&self, x: [f64; 2]) -> f64;
     /// Electrical power into the machine's terminals, W.
     fn terminal_power(&self, x: [f64; 2], u: [f64; 2]) -> f64;
     fn copper_loss(&self, x: [f64; 2]) -> f64;
@@ -129,6 +210,83 @@ pub(crate) trait Drive {
     fn current_amplitude(&self, x: [f64; 2]) -> f64;
     /// Advance the controller's own slow states (thermal ratings) by `h`.
     fn after_step(&mut self, x: [f64; 2], h: f64);
+}
+
+/// Grid sizes of a controller's calibration.
+const CALIBRATION_SPEEDS: usize = 41;
+const CALIBRATION_TORQUES: usize = 41;
+
+/// A controller's calibration, computed once per run from the machine's
+/// steady state: the motoring and generating envelopes over speed (from 0
+/// to the top speed) and one reference quantity (the DC field current, the
+/// PMSM's d current) over torque x speed. Read in constant time.
+pub(crate) struct Calibration {
+    top_speed: f64,
+    motoring: UniformTable,
+    generating: UniformTable,
+    reference: UniformGrid,
+}
+
+impl Calibration {
+    /// `motoring(w)` and `generating(w)` the largest torques (>= 0) at
+    /// speed w; `reference(t, w)` the reference for torque t (negative
+    /// braking), None beyond the limits, where the table holds the value of
+    /// the nearest feasible torque toward zero at that speed (`fallback`
+    /// where not even zero torque is).
+    pub fn new(
+        top_speed: f64,
+        motoring: impl Fn(f64) -> f64,
+        generating: impl Fn(f64) -> f64,
+        reference: impl Fn(f64, f64) -> Option<f64>,
+        fallback: f64,
+    ) -> Self {
+        let dw = top_speed / (CALIBRATION_SPEEDS - 1) as f64;
+        let speeds: Vec<f64> = (0..CALIBRATION_SPEEDS).map(|k| dw * k as f64).collect();
+        let mot: Vec<f64> = speeds.iter().map(|&w| motoring(w)).collect();
+        let gen: Vec<f64> = speeds.iter().map(|&w| generating(w)).collect();
+        let peak = mot.iter().chain(&gen).fold(1.0f64, |a, &b| a.max(b));
+        let dt = 2.0 * peak / (CALIBRATION_TORQUES - 1) as f64;
+        let torque = |k: usize| -peak + dt * k as f64;
+        let zero = CALIBRATION_TORQUES / 2;
+        let mut z = vec![vec![fallback; CALIBRATION_SPEEDS]; CALIBRATION_TORQUES];
+        // Indexed: each cell reads the one next to it toward zero torque.
+        #[allow(clippy::needless_range_loop)]
+        for (wi, &w) in speeds.iter().enumerate() {
+            let at_zero = reference(0.0, w).unwrap_or(fallback);
+            z[zero][wi] = at_zero;
+            let mut last = at_zero;
+            for ti in (zero + 1)..CALIBRATION_TORQUES {
+                last = reference(torque(ti), w).unwrap_or(last);
+                z[ti][wi] = last;
+            }
+            last = at_zero;
+            for ti in (0..zero).rev() {
+                last = reference(torque(ti), w).unwrap_or(last);
+                z[ti][wi] = last;
+            }
+        }
+        Calibration {
+            top_speed,
+            motoring: UniformTable::new(0.0, dw, mot),
+            generating: UniformTable::new(0.0, dw, gen),
+            reference: UniformGrid::new(0.0, dw, -peak, dt, &z),
+        }
+    }
+
+    /// Largest motoring and generating torque at `w`. No motoring past the
+    /// top speed: a governor tapers the envelope to zero over its last 2 %,
+    /// so the speed settles there instead of the torque chattering on and off.
+    #[inline]
+    pub fn envelope(&self, w: f64) -> (f64, f64) {
+        let w = w.abs();
+        let governor = ((self.top_speed - w) / (0.02 * self.top_speed)).clamp(0.0, 1.0);
+        (governor * self.motoring.at(w), self.generating.at(w))
+    }
+
+    #[inline]
+    pub fn reference(&self, torque: f64, w: f64) -> f64 {
+        self.reference.at(w, torque)
+    }
 }
 
 /// How the run is driven: the dynamic mode's scenario options.
@@ -193,6 +351,10 @@ pub fn simulate_dynamic(
             let drive = dc_drive::DcDrive::new(dc, chopper, supply, v.motor.max_speed_rad_s);
             Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
         }
+        MachineParams::Pmsm { pmsm, inverter } => {
+            let drive = pmsm::PmsmDrive::new(pmsm, inverter, supply, v.motor.max_speed_rad_s);
+            Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
+        }
     }
 }
 
@@ -226,10 +388,10 @@ impl Body {
     }
 }
 
-/// The powers at one state of an inner step (inputs held), W.
+/// The powers at one state of an inner step that depend on the state
+/// alone (not on the voltages or the brakes), W.
 #[derive(Debug, Clone, Copy, Default)]
 struct Powers {
-    terminal: f64,
     copper: f64,
     drag: f64,
     shaft: f64,
@@ -237,8 +399,33 @@ struct Powers {
     rolling: f64,
     aero: f64,
     grade: f64,
-    brake: f64,
     w: f64,
+}
+
+#[inline]
+fn state_powers<D: Drive>(
+    drive: &D,
+    body: &Body,
+    x: [f64; 2],
+    vel: f64,
+    cos: f64,
+    sin: f64,
+) -> Powers {
+    let w = vel * body.ratio / body.radius;
+    let drag = drive.drag_torque(w);
+    let t_sh = drive.torque(x) - drag;
+    let t_wheel = body.driveline.wheel_torque_from(t_sh);
+    let (r, a, gr) = body.resistance(vel, cos, sin);
+    Powers {
+        copper: drive.copper_loss(x),
+        drag: drag * w,
+        shaft: t_sh * w,
+        wheel: t_wheel * vel / body.radius,
+        rolling: r * vel,
+        aero: a * vel,
+        grade: gr * vel,
+        w,
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -298,6 +485,10 @@ fn run<D: Drive>(
     }
     let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
     let mut driver = driver::Driver::default();
+    // The driver (and the torque it asks for) updates every millisecond, or
+    // every inner step when that is longer: an integer number of inner steps.
+    let driver_every = ((DRIVER_STEP_S / h_target).round() as usize).max(1);
+    let mut pedals = Pedals::default();
     let mut indices = driver::Indices::default();
     let mut x = [0.0f64; 2];
     let mut speed = trace[0];
@@ -331,6 +522,7 @@ fn run<D: Drive>(
             };
             let eta = drive.converter_efficiency();
             let mut s = StepSums::default();
+            let mut last_powers: Option<Powers> = None;
             let mut limit = Limit::None;
             let start_distance = distance;
             for j in 0..inner {
@@ -338,42 +530,33 @@ fn run<D: Drive>(
                 let target = trace[k - 1] + accel_trace * (t_mid - time[k - 1]);
                 let error = target - speed;
                 let w = speed * body.ratio / body.radius;
-                let (t_mot, t_gen) = drive.envelope(w);
-                let feedforward = if driver_p.feedforward {
-                    let (r, a, gr) = body.resistance(target, cos, sin);
-                    let force = body.m_eff * accel_trace + r + a + gr;
-                    if force >= 0.0 {
-                        let f_max = body.driveline.wheel_torque_from(t_mot) / body.radius;
-                        if f_max > 0.0 {
-                            force / f_max
-                        } else {
-                            1.0
-                        }
-                    } else {
-                        force / brake_max_n
-                    }
-                } else {
-                    0.0
-                };
-                let command = driver.command(driver_p, error, feedforward, h);
                 indices.add(t_mid - time[0], error, h);
-                // Throttle asks for a share of the motoring envelope; the
-                // brake pedal for a share of the brakes' force, of which the
-                // regenerative share goes to the machine as far as its
-                // generating envelope allows and the friction brakes take the rest.
-                let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
-                let brake_total = brake * brake_max_n;
-                let torque_ref = if throttle > 0.0 {
-                    throttle * t_mot
-                } else if brake > 0.0 && speed > 0.0 {
-                    let share = v.regen.share(speed, state.soc);
-                    body.driveline
-                        .motor_torque_for(-share * brake_total * body.radius)
-                        .max(-t_gen)
-                        .min(0.0)
-                } else {
-                    0.0
-                };
+                if j % driver_every == 0 {
+                    let held_for = h * driver_every.min(inner - j) as f64;
+                    pedals = driver_pedals(
+                        &mut driver,
+                        driver_p,
+                        &drive,
+                        &body,
+                        &v.regen,
+                        DriverInput {
+                            target,
+                            accel_trace,
+                            speed,
+                            soc: state.soc,
+                            cos,
+                            sin,
+                            brake_max_n,
+                        },
+                        held_for,
+                    );
+                }
+                let Pedals {
+                    throttle,
+                    brake,
+                    brake_total,
+                    torque_ref,
+                } = pedals;
                 let ctrl = drive.control(x, w, torque_ref, v_bus, &budget, h);
                 let brake_force = if brake > 0.0 {
                     let f_regen = if speed > 0.0 && torque_ref < 0.0 {
@@ -391,26 +574,6 @@ fn run<D: Drive>(
                 } else if throttle >= 1.0 {
                     limit = Limit::MotorTorque;
                 }
-                let powers = |x: [f64; 2], vel: f64| -> Powers {
-                    let w = vel * body.ratio / body.radius;
-                    let (_, t_em) = drive.derivatives(x, ctrl.u, w);
-                    let drag = drive.drag_torque(w);
-                    let t_sh = t_em - drag;
-                    let t_wheel = body.driveline.wheel_torque_from(t_sh);
-                    let (r, a, gr) = body.resistance(vel, cos, sin);
-                    Powers {
-                        terminal: drive.terminal_power(x, ctrl.u),
-                        copper: drive.copper_loss(x),
-                        drag: drag * w,
-                        shaft: t_sh * w,
-                        wheel: t_wheel * vel / body.radius,
-                        rolling: r * vel,
-                        aero: a * vel,
-                        grade: gr * vel,
-                        brake: brake_force * vel,
-                        w,
-                    }
-                };
                 let f = |y: [f64; 3]| -> [f64; 3] {
                     let vel = y[2].max(0.0);
                     let w = vel * body.ratio / body.radius;
@@ -429,12 +592,20 @@ fn run<D: Drive>(
                     }
                     [dx[0], dx[1], force / body.m_eff]
                 };
-                let p0 = powers(x, speed);
+                // The state-only powers at the step's start are the last
+                // step's end (the same state, grade and speed).
+                let p0 = last_powers
+                    .take()
+                    .unwrap_or_else(|| state_powers(&drive, &body, x, speed, cos, sin));
                 let y = rk4(f, [x[0], x[1], speed], h);
                 let (x1, v1) = ([y[0], y[1]], y[2].max(0.0));
-                let p1 = powers(x1, v1);
+                let p1 = state_powers(&drive, &body, x1, v1, cos, sin);
+                last_powers = Some(p1);
                 let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
-                let terminal_j = mean(p0.terminal, p1.terminal);
+                let terminal_j = mean(
+                    drive.terminal_power(x, ctrl.u),
+                    drive.terminal_power(x1, ctrl.u),
+                );
                 let dc_j = if terminal_j >= 0.0 {
                     terminal_j / eta
                 } else {
@@ -461,7 +632,7 @@ fn run<D: Drive>(
                 s.rolling_j += mean(p0.rolling, p1.rolling);
                 s.aero_j += mean(p0.aero, p1.aero);
                 s.grade_j += mean(p0.grade, p1.grade);
-                s.brake_j += mean(p0.brake, p1.brake);
+                s.brake_j += brake_force * mean(speed, v1);
                 s.w += mean(p0.w, p1.w);
                 s.distance += mean(speed, v1);
                 s.torque_ref += torque_ref * h;
@@ -606,6 +777,86 @@ fn run<D: Drive>(
     SimResult {
         summary,
         timeseries: ts,
+    }
+}
+
+/// The driver's update period, s.
+const DRIVER_STEP_S: f64 = 1e-3;
+
+/// The driver's output, held between its updates.
+#[derive(Debug, Clone, Copy, Default)]
+struct Pedals {
+    throttle: f64,
+    brake: f64,
+    /// The brakes' whole force the brake pedal asks for, N.
+    brake_total: f64,
+    /// The shaft torque asked of the machine, N m.
+    torque_ref: f64,
+}
+
+/// What the driver sees.
+struct DriverInput {
+    target: f64,
+    accel_trace: f64,
+    speed: f64,
+    soc: f64,
+    cos: f64,
+    sin: f64,
+    brake_max_n: f64,
+}
+
+/// One driver update: the command from the speed error with feed-forward
+/// of the force the trace needs, then throttle as a share of the motoring
+/// envelope, or brake as a share of the brakes' force, of which the
+/// regenerative share goes to the machine as far as its generating
+/// envelope allows (the friction brakes take the rest).
+#[allow(clippy::too_many_arguments)]
+fn driver_pedals<D: Drive>(
+    driver: &mut driver::Driver,
+    p: &DriverParams,
+    drive: &D,
+    body: &Body,
+    regen: &crate::regen::RegenParams,
+    i: DriverInput,
+    h: f64,
+) -> Pedals {
+    let w = i.speed * body.ratio / body.radius;
+    let (t_mot, t_gen) = drive.envelope(w);
+    let feedforward = if p.feedforward {
+        let (r, a, gr) = body.resistance(i.target, i.cos, i.sin);
+        let force = body.m_eff * i.accel_trace + r + a + gr;
+        if force >= 0.0 {
+            let f_max = body.driveline.wheel_torque_from(t_mot) / body.radius;
+            if f_max > 0.0 {
+                force / f_max
+            } else {
+                1.0
+            }
+        } else {
+            force / i.brake_max_n
+        }
+    } else {
+        0.0
+    };
+    let command = driver.command(p, i.target - i.speed, feedforward, h);
+    let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
+    let brake_total = brake * i.brake_max_n;
+    let torque_ref = if throttle > 0.0 {
+        throttle * t_mot
+    } else if brake > 0.0 && i.speed > 0.0 {
+        let share = regen.share(i.speed, i.soc);
+        body.driveline
+            .motor_torque_for(-share * brake_total * body.radius)
+            .max(-t_gen)
+            .min(0.0)
+    } else {
+        0.0
+    };
+    Pedals {
+        throttle,
+        brake,
+        brake_total,
+        torque_ref,
     }
 }
 
