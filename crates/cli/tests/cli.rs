@@ -999,22 +999,36 @@ fn num(s: &serde_json::Value, key: &str) -> f64 {
 
 #[test]
 fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() {
-    // The quasi-static engine on the map `motor map` derives from the
-    // machine file, against the dynamic engine driving that machine (the
-    // bradley_muev preset's [vehicle.machine] is the same file's).
+    // The quasi-static engine on the map `motor map` derives from a machine
+    // file, against the dynamic engine driving that machine (bradley_muev's
+    // machine preset is dd_es10e33, vw_ecrafter_leaf's ecrafter_pmsm).
     let dir = temp_dir("dynamic-consistency");
-    let map = tractive(&["motor", "map", &data("machines/dd_es10e33.toml")]);
-    assert!(map.status.success(), "{}", stderr(&map));
-    let section = stdout(&map);
-    for cycle in ["ece15", "udds"] {
-        let qs = run_with_section(&dir, cycle, "bradley_muev", &section);
-        let dy = run_with_section_and(
-            &dir,
-            cycle,
+    let cases = [
+        (
+            "dd_es10e33",
             "bradley_muev",
-            &section,
-            &["--mode", "dynamic"],
-        );
+            "3000",
+            "separately_excited_dc",
+            "ece15",
+        ),
+        (
+            "dd_es10e33",
+            "bradley_muev",
+            "3000",
+            "separately_excited_dc",
+            "udds",
+        ),
+        // The ECE-15's 50 km/h is 4250 rpm: above the PMSM's base speed, in field weakening.
+        ("ecrafter_pmsm", "vw_ecrafter_leaf", "8000", "pmsm", "ece15"),
+    ];
+    for (machine, preset, top_rpm, kind, cycle) in cases {
+        let file = data(&format!("machines/{machine}.toml"));
+        let map = tractive(&["motor", "map", &file, "--max-speed-rpm", top_rpm]);
+        assert!(map.status.success(), "{}", stderr(&map));
+        let section = stdout(&map);
+        let qs = run_with_section(&dir, cycle, preset, &section);
+        let dynamic = ["--mode", "dynamic"];
+        let dy = run_with_section_and(&dir, cycle, preset, &section, &dynamic);
         assert!(
             qs.status.success() && dy.status.success(),
             "{}{}",
@@ -1023,23 +1037,31 @@ fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() 
         );
         let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
         let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
-        // Issue 4: battery energy within 2 % (measured: -0.5 % ECE-15, -0.1 % UDDS).
+        // Issue 4: battery energy within 2 % (measured: DC -0.5 % ECE-15,
+        // -0.1 % UDDS; PMSM -0.1 % UDDS, -0.3 % HWFET).
         let ratio = num(&dy, "battery_net_energy_kwh") / num(&qs, "battery_net_energy_kwh");
         assert!(
             (ratio - 1.0).abs() < 0.02,
-            "{cycle}: dynamic / quasi-static {ratio}"
+            "{machine} {cycle}: dynamic / quasi-static {ratio}"
         );
-        // Both fall behind where the machine tops out (3000 rpm, 48 km/h on the UDDS) and cover the same ground.
+        // Both fall behind where a machine tops out (the Bradley's 3000 rpm is
+        // 48 km/h, below the UDDS's top) and cover the same ground.
         let d = num(&dy, "distance_km") / num(&qs, "distance_km");
-        assert!((d - 1.0).abs() < 0.005, "{cycle}: distance ratio {d}");
+        assert!(
+            (d - 1.0).abs() < 0.005,
+            "{machine} {cycle}: distance ratio {d}"
+        );
         // The balance closes to the integration error: the trapezoid rule on
-        // RK4 states at 1 ms leaves O(h^2), measured 2e-6 of the throughput.
+        // RK4 states leaves O(h^2), measured below 2e-6 of the throughput.
         let residual = num(&dy, "energy_balance_residual_kwh");
         assert!(
             residual.abs() < 2e-5 * num(&dy, "kwh_throughput"),
-            "{cycle}: residual {residual} kWh"
+            "{machine} {cycle}: residual {residual} kWh"
         );
-        assert!(num(&dy, "inner_steps") > 0.0 && dy["machine"] == "separately_excited_dc");
+        assert!(
+            num(&dy, "inner_steps") > 0.0 && dy["machine"] == kind,
+            "{dy}"
+        );
     }
 }
 

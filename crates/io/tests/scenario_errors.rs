@@ -226,3 +226,51 @@ fn thermal_cabin_and_aux_load_errors_name_their_field() {
         "{e}"
     );
 }
+
+#[test]
+fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
+    // A machine preset that is not bundled: the field and the ones that are.
+    let e = err("cycle = \"ece15\"\n[vehicle]\npreset = \"bradley_muev\"\n[vehicle.machine]\npreset = \"dd_es10e\"\n");
+    assert!(
+        e.contains("vehicle.machine.preset") && e.contains("dd_es10e33"),
+        "{e}"
+    );
+    // A machine key out of range, located in the file.
+    let e = err("cycle = \"ece15\"\n[vehicle]\npreset = \"bradley_muev\"\n[vehicle.machine.chopper]\nmax_field_a = -3\n");
+    assert!(
+        e.contains("s.toml:5:") && e.contains("vehicle.machine.chopper.max_field_a"),
+        "{e}"
+    );
+    // Overrides merge onto the machine preset.
+    let s = load("cycle = \"ece15\"\n[vehicle]\npreset = \"vw_ecrafter_leaf\"\n[vehicle.machine.inverter]\nmax_current_a = 400\n[options]\nmode = \"dynamic\"\ninner_step_ms = 0.2\n").unwrap();
+    match s.vehicle.machine.as_ref().unwrap() {
+        tractive_core::dynamic::MachineParams::Pmsm { inverter, pmsm } => {
+            assert_eq!(inverter.max_current_a, 400.0);
+            assert_eq!(pmsm.pole_pairs, 4);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(s.options.inner_step_s, Some(2e-4));
+    // Dynamic mode on a vehicle without a machine, or with a model it does
+    // not have yet: a clear error, no panic.
+    let s =
+        load("cycle = \"ece15\"\nvehicle = \"tesla_model3_rwd\"\n[options]\nmode = \"dynamic\"\n")
+            .unwrap();
+    let e = s.run().unwrap_err().to_string();
+    assert!(
+        e.contains("vehicle.machine") && e.contains("bradley_muev"),
+        "{e}"
+    );
+    let mut s =
+        load("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\n")
+            .unwrap();
+    s.vehicle.thermal = tractive_io::preset("seed002_pmsm_car").unwrap().thermal;
+    assert!(s.vehicle.thermal.is_some());
+    let e = s.run().unwrap_err().to_string();
+    assert!(
+        e.contains("vehicle.thermal") && e.contains("quasi-static"),
+        "{e}"
+    );
+    let e = err("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\ninner_step_ms = 500\n");
+    assert!(e.contains("options.inner_step_ms"), "{e}");
+}
