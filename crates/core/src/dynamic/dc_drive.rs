@@ -12,7 +12,7 @@ use crate::check::{self, Checked, ParamError};
 use crate::dc_machine::{DcLimits, DcMachineParams};
 use crate::results::Limit;
 
-use super::{Budget, Calibration, Control, Drive};
+use super::{Budget, Calibration, Control, Drive, Refs};
 
 /// A current the controller may carry for a time, starting cold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -220,23 +220,17 @@ impl Drive for DcDrive<'_> {
         self.calibration.envelope(w)
     }
 
-    fn control(
+    fn reference(
         &mut self,
         x: [f64; 2],
         w: f64,
         shaft_torque: f64,
         v_bus: f64,
         b: &Budget,
-        h: f64,
-    ) -> Control {
+    ) -> Refs {
         let m = self.m;
         let [i_a, i_f] = x;
         let mut limit = Limit::None;
-        // The least-loss field of the calibration, weakened further when the
-        // armature runs out of voltage (the battery sags below the supply
-        // the table was computed at).
-        let i_f_ref = (self.weakening * self.calibration.reference(shaft_torque, w))
-            .clamp(0.0, self.c.max_field_a);
         // The armature current for the torque with the flux there is now
         // (the field is slow), within the ratings, the power the battery
         // can give or take, and the current regeneration may push back.
@@ -272,6 +266,22 @@ impl Drive for DcDrive<'_> {
                 }
             }
         }
+        Refs {
+            values: [i_ref, self.calibration.reference(shaft_torque, w)],
+            torque_nm: psi * i_ref - m.friction(w),
+            limit,
+        }
+    }
+
+    #[inline]
+    fn regulate(&mut self, x: [f64; 2], r: &Refs, w: f64, v_bus: f64, h: f64) -> Control {
+        let m = self.m;
+        let [i_a, i_f] = x;
+        let [i_ref, i_f_table] = r.values;
+        // The least-loss field of the calibration, weakened further when the
+        // armature runs out of voltage (the battery sags below the supply
+        // the table was computed at).
+        let i_f_ref = (self.weakening * i_f_table).clamp(0.0, self.c.max_field_a);
         let supply = v_bus.max(1e-3);
         let (d_a, asked) = pi_duty(
             &mut self.int_a,
@@ -280,7 +290,7 @@ impl Drive for DcDrive<'_> {
             i_ref - i_a,
             // Decoupling of the back EMF only: the PI's zero cancels the
             // circuit's pole, so the closed loop is first order with no overshoot.
-            e_g,
+            m.flux(i_f) * w,
             supply,
             h,
         );
@@ -302,15 +312,14 @@ impl Drive for DcDrive<'_> {
         Control {
             u: [d_a * v_bus, d_f * v_bus],
             duty: [d_a, d_f],
-            limit,
-            torque_nm: psi * i_ref - m.friction(w),
+            limit: Limit::None,
         }
     }
 
     #[inline]
-    fn derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> ([f64; 2], f64) {
-        let (di_a, di_f, t) = self.m.electrical_derivatives(x[0], x[1], w, u[0], u[1]);
-        ([di_a, di_f], t)
+    fn current_derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> [f64; 2] {
+        let (di_a, di_f, _) = self.m.electrical_derivatives(x[0], x[1], w, u[0], u[1]);
+        [di_a, di_f]
     }
 
     #[inline]

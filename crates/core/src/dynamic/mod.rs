@@ -171,9 +171,18 @@ pub(crate) struct Control {
     pub duty: [f64; 2],
     /// What held the current below the request, if anything.
     pub limit: Limit,
-    /// The shaft torque the current reference gives, within the limits, N m
-    /// (the brake blending gives the friction brakes what it falls short by).
+}
+
+/// A controller's references for one driver step: two values the current
+/// loops regulate to (their meaning is the drive's), and what they give.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Refs {
+    pub values: [f64; 2],
+    /// The shaft torque the references give, within the limits, N m (the
+    /// brake blending gives the friction brakes what it falls short by).
     pub torque_nm: f64,
+    /// What held the references below the request, if anything.
+    pub limit: Limit,
 }
 
 /// One machine and its controller, as the engine drives them: two
@@ -185,18 +194,14 @@ pub(crate) trait Drive {
     const NAME: &'static str;
     /// Largest motoring and generating shaft torque at speed `w`, N m (>= 0).
     fn envelope(&self, w: f64) -> (f64, f64);
-    /// The voltages for shaft torque `shaft_torque` at speed `w` (rad/s).
-    fn control(
-        &mut self,
-        x: [f64; 2],
-        w: f64,
-        shaft_torque: f64,
-        v_bus: f64,
-        b: &Budget,
-        h: f64,
-    ) -> Control;
-    /// Time derivatives of the states and the electromagnetic torque.
-    fn derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> ([f64; 2], f64);
+    /// The references for shaft torque `shaft_torque` at speed `w` (rad/s),
+    /// within the limits (once per driver step).
+    fn reference(&mut self, x: [f64; 2], w: f64, shaft_torque: f64, v_bus: f64, b: &Budget)
+        -> Refs;
+    /// The voltages that drive the currents toward the references (each inner step).
+    fn regulate(&mut self, x: [f64; 2], r: &Refs, w: f64, v_bus: f64, h: f64) -> Control;
+    /// Time derivatives of the two states at speed `w` under voltages `u`.
+    fn current_derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> [f64; 2];
     /// Electromagnetic torque, N m.
     fn torque(&self, x: [f64; 2]) -> f64;
     /// Electrical power into the machine's terminals, W.
@@ -388,11 +393,12 @@ impl Body {
     }
 }
 
-/// The powers at one state of an inner step that depend on the state
-/// alone (not on the voltages or the brakes), W.
+/// The mechanical powers at one speed of a driver step under a held
+/// electromagnetic torque, W.
 #[derive(Debug, Clone, Copy, Default)]
 struct Powers {
-    copper: f64,
+    /// The torque they were computed for, N m.
+    torque: f64,
     drag: f64,
     shaft: f64,
     wheel: f64,
@@ -403,21 +409,21 @@ struct Powers {
 }
 
 #[inline]
-fn state_powers<D: Drive>(
+fn mech_powers<D: Drive>(
     drive: &D,
     body: &Body,
-    x: [f64; 2],
+    t_em: f64,
     vel: f64,
     cos: f64,
     sin: f64,
 ) -> Powers {
     let w = vel * body.ratio / body.radius;
     let drag = drive.drag_torque(w);
-    let t_sh = drive.torque(x) - drag;
+    let t_sh = t_em - drag;
     let t_wheel = body.driveline.wheel_torque_from(t_sh);
     let (r, a, gr) = body.resistance(vel, cos, sin);
     Powers {
-        copper: drive.copper_loss(x),
+        torque: t_em,
         drag: drag * w,
         shaft: t_sh * w,
         wheel: t_wheel * vel / body.radius,
@@ -488,7 +494,9 @@ fn run<D: Drive>(
     // The driver (and the torque it asks for) updates every millisecond, or
     // every inner step when that is longer: an integer number of inner steps.
     let driver_every = ((DRIVER_STEP_S / h_target).round() as usize).max(1);
-    let mut pedals = Pedals::default();
+    // The vehicle's acceleration over the last driver step, m/s^2: it
+    // predicts the speed the currents see through the next one.
+    let mut accel = 0.0;
     let mut indices = driver::Indices::default();
     let mut x = [0.0f64; 2];
     let mut speed = trace[0];
@@ -525,42 +533,45 @@ fn run<D: Drive>(
             let mut last_powers: Option<Powers> = None;
             let mut limit = Limit::None;
             let start_distance = distance;
-            for j in 0..inner {
-                let t_mid = t0 + (j as f64 + 0.5) * h;
+            // Driver steps of `driver_every` inner steps: the driver, the
+            // references and the vehicle's speed advance once per driver
+            // step, the machine's currents at every inner step within it,
+            // at the speed predicted for the driver step's middle.
+            let mut j = 0;
+            while j < inner {
+                let steps = driver_every.min(inner - j);
+                let big = h * steps as f64;
+                let t_mid = t0 + (j as f64 + 0.5 * steps as f64) * h;
                 let target = trace[k - 1] + accel_trace * (t_mid - time[k - 1]);
-                let error = target - speed;
-                let w = speed * body.ratio / body.radius;
-                indices.add(t_mid - time[0], error, h);
-                if j % driver_every == 0 {
-                    let held_for = h * driver_every.min(inner - j) as f64;
-                    pedals = driver_pedals(
-                        &mut driver,
-                        driver_p,
-                        &drive,
-                        &body,
-                        &v.regen,
-                        DriverInput {
-                            target,
-                            accel_trace,
-                            speed,
-                            soc: state.soc,
-                            cos,
-                            sin,
-                            brake_max_n,
-                        },
-                        held_for,
-                    );
-                }
+                let pedals = driver_pedals(
+                    &mut driver,
+                    driver_p,
+                    &drive,
+                    &body,
+                    &v.regen,
+                    DriverInput {
+                        target,
+                        accel_trace,
+                        speed,
+                        soc: state.soc,
+                        cos,
+                        sin,
+                        brake_max_n,
+                    },
+                    big,
+                );
                 let Pedals {
                     throttle,
                     brake,
                     brake_total,
                     torque_ref,
                 } = pedals;
-                let ctrl = drive.control(x, w, torque_ref, v_bus, &budget, h);
+                let v_mid = (speed + 0.5 * accel * big).max(0.0);
+                let w = v_mid * body.ratio / body.radius;
+                let refs = drive.reference(x, w, torque_ref, v_bus, &budget);
                 let brake_force = if brake > 0.0 {
                     let f_regen = if speed > 0.0 && torque_ref < 0.0 {
-                        -body.driveline.wheel_torque_from(ctrl.torque_nm.min(0.0)) / body.radius
+                        -body.driveline.wheel_torque_from(refs.torque_nm.min(0.0)) / body.radius
                     } else {
                         0.0
                     };
@@ -568,19 +579,69 @@ fn run<D: Drive>(
                 } else {
                     0.0
                 };
-                if ctrl.limit != Limit::None {
-                    limit = ctrl.limit;
-                    s.limited += h;
+                if refs.limit != Limit::None {
+                    limit = refs.limit;
                 } else if throttle >= 1.0 {
                     limit = Limit::MotorTorque;
                 }
-                let f = |y: [f64; 3]| -> [f64; 3] {
-                    let vel = y[2].max(0.0);
+                let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
+                let mut impulse = 0.0;
+                let mut t_em0 = drive.torque(x);
+                for _ in 0..steps {
+                    let ctrl = drive.regulate(x, &refs, w, v_bus, h);
+                    if ctrl.limit != Limit::None {
+                        limit = ctrl.limit;
+                    }
+                    if ctrl.limit != Limit::None || refs.limit != Limit::None {
+                        s.limited += h;
+                    }
+                    let x1 = rk4(|x| drive.current_derivatives(x, ctrl.u, w), x, h);
+                    let t_em1 = drive.torque(x1);
+                    impulse += mean(t_em0, t_em1);
+                    let terminal_j = mean(
+                        drive.terminal_power(x, ctrl.u),
+                        drive.terminal_power(x1, ctrl.u),
+                    );
+                    let dc_j = if terminal_j >= 0.0 {
+                        terminal_j / eta
+                    } else {
+                        terminal_j * eta
+                    };
+                    let bus_w = dc_j / h + aux_w;
+                    // The pack's line for this direction: v = e - r i with v i = P.
+                    let line = if bus_w >= 0.0 {
+                        now.discharge
+                    } else {
+                        now.charge
+                    };
+                    let (i_bus, v_now) = bus_solve(line, bus_w);
+                    s.current += i_bus * h;
+                    s.current_sq += i_bus * i_bus * h;
+                    s.voltage += v_now * h;
+                    s.bus_j += bus_w * h;
+                    s.dc_j += dc_j;
+                    s.terminal_j += terminal_j;
+                    s.copper_j += mean(drive.copper_loss(x), drive.copper_loss(x1));
+                    for i in 0..2 {
+                        s.x[i] += mean(x[i], x1[i]);
+                        s.u[i] += ctrl.u[i] * h;
+                        s.duty[i] += ctrl.duty[i] * h;
+                    }
+                    drive.after_step(x1, h);
+                    max_current = max_current.max(drive.current_amplitude(x1));
+                    x = x1;
+                    t_em0 = t_em1;
+                    v_bus = v_now;
+                    inner_steps += 1;
+                }
+                // The vehicle over the driver step under the mean
+                // electromagnetic torque of its inner steps.
+                let t_em = impulse / big;
+                let force_at = |vel: f64| {
                     let w = vel * body.ratio / body.radius;
-                    let (dx, t_em) = drive.derivatives([y[0], y[1]], ctrl.u, w);
                     let t_sh = t_em - drive.drag_torque(w);
                     let (r, a, gr) = body.resistance(vel, cos, sin);
-                    let mut force = body.driveline.wheel_torque_from(t_sh) / body.radius
+                    let force = body.driveline.wheel_torque_from(t_sh) / body.radius
                         - brake_force
                         - r
                         - a
@@ -588,68 +649,43 @@ fn run<D: Drive>(
                     // At rest the brakes and the tyres hold the vehicle
                     // against anything that would roll it backwards.
                     if vel <= 0.0 && force <= body.road.f0_n * cos {
-                        force = 0.0;
+                        0.0
+                    } else {
+                        force
                     }
-                    [dx[0], dx[1], force / body.m_eff]
                 };
-                // The state-only powers at the step's start are the last
-                // step's end (the same state, grade and speed).
+                let [v1] = rk4(
+                    |y: [f64; 1]| [force_at(y[0].max(0.0)) / body.m_eff],
+                    [speed],
+                    big,
+                );
+                let v1 = v1.max(0.0);
+                // The powers at the step's start are the last step's end
+                // when the torque is the same (it is while standing still).
                 let p0 = last_powers
                     .take()
-                    .unwrap_or_else(|| state_powers(&drive, &body, x, speed, cos, sin));
-                let y = rk4(f, [x[0], x[1], speed], h);
-                let (x1, v1) = ([y[0], y[1]], y[2].max(0.0));
-                let p1 = state_powers(&drive, &body, x1, v1, cos, sin);
+                    .filter(|p| p.torque == t_em)
+                    .unwrap_or_else(|| mech_powers(&drive, &body, t_em, speed, cos, sin));
+                let p1 = mech_powers(&drive, &body, t_em, v1, cos, sin);
+                let mean_big = |a: f64, b: f64| 0.5 * (a + b) * big;
+                s.drag_j += mean_big(p0.drag, p1.drag);
+                s.shaft_j += mean_big(p0.shaft, p1.shaft);
+                s.wheel_j += mean_big(p0.wheel, p1.wheel);
+                s.rolling_j += mean_big(p0.rolling, p1.rolling);
+                s.aero_j += mean_big(p0.aero, p1.aero);
+                s.grade_j += mean_big(p0.grade, p1.grade);
+                s.brake_j += brake_force * mean_big(speed, v1);
+                s.w += mean_big(p0.w, p1.w);
+                s.distance += mean_big(speed, v1);
+                s.torque_ref += torque_ref * big;
+                s.throttle += throttle * big;
+                s.brake += brake * big;
+                indices.add(t_mid - time[0], target - 0.5 * (speed + v1), big);
+                accel = (v1 - speed) / big;
                 last_powers = Some(p1);
-                let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
-                let terminal_j = mean(
-                    drive.terminal_power(x, ctrl.u),
-                    drive.terminal_power(x1, ctrl.u),
-                );
-                let dc_j = if terminal_j >= 0.0 {
-                    terminal_j / eta
-                } else {
-                    terminal_j * eta
-                };
-                let bus_w = dc_j / h + aux_w;
-                // The pack's line for this direction: v = e - r i with v i = P.
-                let line = if bus_w >= 0.0 {
-                    now.discharge
-                } else {
-                    now.charge
-                };
-                let (i_bus, v_now) = bus_solve(line, bus_w);
-                s.current += i_bus * h;
-                s.current_sq += i_bus * i_bus * h;
-                s.voltage += v_now * h;
-                s.bus_j += bus_w * h;
-                s.dc_j += dc_j;
-                s.terminal_j += terminal_j;
-                s.copper_j += mean(p0.copper, p1.copper);
-                s.drag_j += mean(p0.drag, p1.drag);
-                s.shaft_j += mean(p0.shaft, p1.shaft);
-                s.wheel_j += mean(p0.wheel, p1.wheel);
-                s.rolling_j += mean(p0.rolling, p1.rolling);
-                s.aero_j += mean(p0.aero, p1.aero);
-                s.grade_j += mean(p0.grade, p1.grade);
-                s.brake_j += brake_force * mean(speed, v1);
-                s.w += mean(p0.w, p1.w);
-                s.distance += mean(speed, v1);
-                s.torque_ref += torque_ref * h;
-                s.throttle += throttle * h;
-                s.brake += brake * h;
-                for i in 0..2 {
-                    s.x[i] += mean(x[i], x1[i]);
-                    s.u[i] += ctrl.u[i] * h;
-                    s.duty[i] += ctrl.duty[i] * h;
-                }
-                drive.after_step(x1, h);
-                max_current = max_current.max(drive.current_amplitude(x1));
-                x = x1;
                 speed = v1;
                 distance = start_distance + s.distance;
-                v_bus = v_now;
-                inner_steps += 1;
+                j += steps;
             }
             limited_s += s.limited;
             // The pack over the record step at the mean current; the ohmic
@@ -783,8 +819,8 @@ fn run<D: Drive>(
 /// The driver's update period, s.
 const DRIVER_STEP_S: f64 = 1e-3;
 
-/// The driver's output, held between its updates.
-#[derive(Debug, Clone, Copy, Default)]
+/// The driver's output for one driver step.
+#[derive(Debug, Clone, Copy)]
 struct Pedals {
     throttle: f64,
     brake: f64,
@@ -908,9 +944,9 @@ fn bus_solve(line: Line, p_w: f64) -> (f64, f64) {
 
 /// One classical fourth-order Runge-Kutta step of y' = f(y).
 #[inline]
-fn rk4(f: impl Fn([f64; 3]) -> [f64; 3], y: [f64; 3], h: f64) -> [f64; 3] {
+fn rk4<const N: usize>(f: impl Fn([f64; N]) -> [f64; N], y: [f64; N], h: f64) -> [f64; N] {
     let add =
-        |a: [f64; 3], k: [f64; 3], s: f64| [a[0] + s * k[0], a[1] + s * k[1], a[2] + s * k[2]];
+        |a: [f64; N], k: [f64; N], s: f64| -> [f64; N] { std::array::from_fn(|i| a[i] + s * k[i]) };
     let k1 = f(y);
     let k2 = f(add(y, k1, 0.5 * h));
     let k3 = f(add(y, k2, 0.5 * h));

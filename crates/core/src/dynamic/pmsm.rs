@@ -14,7 +14,10 @@ use serde::{Deserialize, Serialize};
 use crate::check::{self, Checked};
 use crate::results::Limit;
 
-use super::{Budget, Calibration, Control, Drive};
+use super::{Budget, Calibration, Control, Drive, Refs};
+
+/// 1 / sqrt 3: the phase-voltage amplitude space-vector modulation reaches per volt of DC bus.
+const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -217,8 +220,12 @@ pub(crate) struct PmsmDrive<'a> {
     ki: f64,
     int_d: f64,
     int_q: f64,
-    /// Extra d-axis current from the voltage-feedback weakening loop, A (<= 0).
+    /// Extra d-axis current from the voltage-feedback weakening loop, A (<= 0),
+    /// and its rate, A/s per unit of modulation over the headroom.
     weakening_a: f64,
+    weakening_rate: f64,
+    inv_ld: f64,
+    inv_lq: f64,
 }
 
 impl<'a> PmsmDrive<'a> {
@@ -255,6 +262,10 @@ impl<'a> PmsmDrive<'a> {
             int_d: 0.0,
             int_q: 0.0,
             weakening_a: 0.0,
+            // A tenth of the current loops' bandwidth, over the full current.
+            weakening_rate: 2.0 * std::f64::consts::PI * c.current_loop_hz * 0.1 * c.max_current_a,
+            inv_ld: 1.0 / m.d_inductance_h,
+            inv_lq: 1.0 / m.q_inductance_h,
         }
     }
 }
@@ -275,17 +286,15 @@ impl Drive for PmsmDrive<'_> {
         self.calibration.envelope(w)
     }
 
-    fn control(
+    fn reference(
         &mut self,
-        x: [f64; 2],
+        _x: [f64; 2],
         w: f64,
         shaft_torque: f64,
-        v_bus: f64,
+        _v_bus: f64,
         b: &Budget,
-        h: f64,
-    ) -> Control {
+    ) -> Refs {
         let m = self.m;
-        let [i_d, i_q] = x;
         let mut limit = Limit::None;
         let eta = self.c.efficiency;
         // The battery's budget as a torque bound at this speed.
@@ -299,8 +308,21 @@ impl Drive for PmsmDrive<'_> {
                 (t_ref, limit) = (t_lo, Limit::RegenBattery);
             }
         }
+        Refs {
+            values: [self.calibration.reference(t_ref, w), t_ref],
+            torque_nm: t_ref - m.drag(w),
+            limit,
+        }
+    }
+
+    #[inline]
+    fn regulate(&mut self, x: [f64; 2], r: &Refs, w: f64, v_bus: f64, h: f64) -> Control {
+        let m = self.m;
+        let [i_d, i_q] = x;
+        let [i_d_table, t_ref] = r.values;
+        let mut limit = Limit::None;
         let i_max = self.c.max_current_a;
-        let i_d_ref = (self.calibration.reference(t_ref, w) + self.weakening_a).clamp(-i_max, 0.0);
+        let i_d_ref = (i_d_table + self.weakening_a).clamp(-i_max, 0.0);
         let k_t = 1.5
             * m.pole_pairs as f64
             * (m.magnet_flux_wb + (m.d_inductance_h - m.q_inductance_h) * i_d_ref);
@@ -308,13 +330,11 @@ impl Drive for PmsmDrive<'_> {
         let mut i_q_ref = t_ref / k_t.max(1e-9);
         if i_q_ref.abs() > q_room {
             i_q_ref = q_room.copysign(i_q_ref);
-            if limit == Limit::None {
-                limit = if t_ref > 0.0 {
-                    Limit::MotorTorque
-                } else {
-                    Limit::RegenMotor
-                };
-            }
+            limit = if t_ref > 0.0 {
+                Limit::MotorTorque
+            } else {
+                Limit::RegenMotor
+            };
         }
         // PI loops with the speed voltages decoupled.
         let we = m.pole_pairs as f64 * w;
@@ -324,9 +344,8 @@ impl Drive for PmsmDrive<'_> {
         let (trial_d, trial_q) = (self.int_d + e_d * h, self.int_q + e_q * h);
         let mut v_d = ff_d + self.kp_d * e_d + self.ki * trial_d;
         let mut v_q = ff_q + self.kp_q * e_q + self.ki * trial_q;
-        let v_limit = v_bus.max(1e-3) / 3f64.sqrt();
-        let v_amp = (v_d * v_d + v_q * v_q).sqrt();
-        let modulation = v_amp / v_limit;
+        let v_limit = v_bus.max(1e-3) * FRAC_1_SQRT_3;
+        let modulation = (v_d * v_d + v_q * v_q).sqrt() / v_limit;
         if modulation > 1.0 {
             // Saturated: scale onto the circle, keep the integrals.
             v_d /= modulation;
@@ -337,21 +356,27 @@ impl Drive for PmsmDrive<'_> {
         }
         // Weakening loop: more negative d current while the modulation is
         // above its headroom, back toward the calibration's below it.
-        let rate = 2.0 * std::f64::consts::PI * self.c.current_loop_hz * 0.1 * i_max;
-        self.weakening_a =
-            (self.weakening_a + rate * (WEAKEN_ABOVE - modulation) * h).clamp(-i_max, 0.0);
+        self.weakening_a = (self.weakening_a
+            + self.weakening_rate * (WEAKEN_ABOVE - modulation) * h)
+            .clamp(-i_max, 0.0);
         Control {
             u: [v_d, v_q],
             duty: [modulation.min(1.0), (i_d * i_d + i_q * i_q).sqrt()],
             limit,
-            torque_nm: m.torque(i_d_ref, i_q_ref) - m.drag(w),
         }
     }
 
     #[inline]
-    fn derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> ([f64; 2], f64) {
-        let (dd, dq) = self.m.derivatives(x[0], x[1], u[0], u[1], w);
-        ([dd, dq], self.m.torque(x[0], x[1]))
+    fn current_derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> [f64; 2] {
+        // PmsmParams::derivatives with the inductances' inverses kept: four
+        // divisions fewer per RK4 stage (the same equations; tested there).
+        let m = self.m;
+        let we = m.pole_pairs as f64 * w;
+        let r = m.stator_resistance_ohm;
+        [
+            (u[0] - r * x[0] + we * m.q_inductance_h * x[1]) * self.inv_ld,
+            (u[1] - r * x[1] - we * (m.d_inductance_h * x[0] + m.magnet_flux_wb)) * self.inv_lq,
+        ]
     }
 
     #[inline]
