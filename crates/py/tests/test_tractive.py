@@ -159,7 +159,20 @@ def test_bad_cycles_and_unknown_keys_raise():
     with pytest.raises(tractive.ScenarioError, match="did you mean"):
         tractive.run(overrides={"vehicle.mass_kgg": 1500})
     with pytest.raises(ValueError, match="quasi-static"):
-        tractive.run(mode="dynamic")
+        tractive.run(mode="forward")
+    # The default vehicle has no physical machine: the engine says what it needs.
+    with pytest.raises(Exception, match="vehicle.machine"):
+        tractive.run(mode="dynamic", cycle="ece15")
+
+
+def test_dynamic_mode_records_the_machine_and_matches_the_cli():
+    r = tractive.run(vehicle="bradley_muev", cycle="ece15", mode="dynamic")
+    assert r.summary["machine"] == "separately_excited_dc"
+    ts = r.timeseries
+    for name in ["armature_current_a", "field_current_a", "armature_duty", "throttle", "brake"]:
+        assert len(ts[name]) == len(ts["time_s"])
+    assert max(ts["armature_current_a"]) > 50
+    assert cli_json("--vehicle", "bradley_muev", "--cycle", "ece15", "--mode", "dynamic") == r.summary
 
 
 # ------------------------------------------------------------ batches

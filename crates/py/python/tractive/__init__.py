@@ -357,12 +357,14 @@ def _sets(overrides: Optional[Mapping[str, Any]], keywords: Mapping[str, Any]) -
 
 
 def load(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = None,
-         cycle: Union[None, str, Cycle] = None, mode: str = "quasi-static",
+         cycle: Union[None, str, Cycle] = None, mode: Optional[str] = None,
          overrides: Optional[Mapping[str, Any]] = None, **keywords: Any) -> Scenario:
     """Load and validate a scenario without running it (see :func:`run`)."""
-    if mode != "quasi-static":
-        raise ValueError(f"mode {mode!r}: tractive runs the quasi-static engine "
-                         "(the dynamic mode is not built yet)")
+    if mode not in (None, "quasi-static", "dynamic"):
+        raise ValueError(f"mode {mode!r}: allowed 'quasi-static' or 'dynamic' "
+                         "(None: the scenario's options.mode)")
+    if mode is not None:
+        keywords = dict(keywords, options__mode=mode)
     if isinstance(scenario, Scenario):
         spec = dict(scenario._spec)
         extra = _sets(overrides, keywords)
@@ -390,7 +392,7 @@ def load(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = 
 
 
 def run(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = None,
-        cycle: Union[None, str, Cycle] = None, mode: str = "quasi-static",
+        cycle: Union[None, str, Cycle] = None, mode: Optional[str] = None,
         timeseries: bool = True, overrides: Optional[Mapping[str, Any]] = None,
         **keywords: Any) -> Result:
     """Run a scenario and return its :class:`Result`.
@@ -399,6 +401,8 @@ def run(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = N
     format, a :class:`Scenario`, or None for the bundled default.
     ``vehicle``: a preset name, a vehicle file, or a :class:`Vehicle`.
     ``cycle``: a bundled cycle name, a CSV file, or a :class:`Cycle`.
+    ``mode``: ``"quasi-static"`` or ``"dynamic"`` (driver, controller and
+    the vehicle's ``[machine]`` in time); None keeps the scenario's.
     ``overrides`` / keywords: dotted scenario keys and their values.
     """
     sc = load(scenario, vehicle=vehicle, cycle=cycle, mode=mode, overrides=overrides, **keywords)
