@@ -50,6 +50,11 @@ enum Command {
         /// scenario's `options.mode`.
         #[arg(long, value_parser = ["quasi-static", "dynamic"])]
         mode: Option<String>,
+        /// Drive a dynamic run by a pedal log instead of the driver: a CSV
+        /// with time_s, throttle (0..1) or throttle_pct, optionally brake or
+        /// brake_pct and the measured speed_kmh (which becomes the trace).
+        #[arg(long, value_name = "CSV")]
+        pedals: Option<PathBuf>,
     },
     /// Run a battery on its own on a current or power profile, as on a test bench.
     ///
@@ -821,8 +826,13 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             plot,
             json,
             mode,
+            pedals,
         } => {
-            let overrides = Overrides { vehicle, cycle };
+            let overrides = Overrides {
+                vehicle,
+                cycle,
+                pedals: pedals.map(|p| p.display().to_string()),
+            };
             let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
             match mode.as_deref() {
                 Some("dynamic") => sc.options.mode = tractive_core::dynamic::Mode::Dynamic,
@@ -876,6 +886,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let overrides = Overrides {
                 vehicle,
                 cycle: None,
+                ..Default::default()
             };
             let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let mut params = match &battery {
@@ -1211,7 +1222,11 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             if !(trace_miss_kmh > 0.0 && trace_miss_kmh <= 100.0) {
                 return Err(format!("--trace-miss-kmh {trace_miss_kmh} is out of range; allowed greater than 0 up to 100"));
             }
-            let overrides = Overrides { vehicle, cycle };
+            let overrides = Overrides {
+                vehicle,
+                cycle,
+                ..Default::default()
+            };
             let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let cycles = match &sequence {
                 Some(name) => {
@@ -1308,6 +1323,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let overrides = Overrides {
                 vehicle,
                 cycle: None,
+                ..Default::default()
             };
             let sc = load_scenario(scenario.as_deref(), &overrides)?;
             let p = tractive_core::perf::performance(
@@ -1466,6 +1482,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let overrides = Overrides {
                 vehicle,
                 cycle: cycle.clone(),
+                ..Default::default()
             };
             let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
             let sc = tractive_io::load_str(&label, &text, &base_dir, &overrides)
@@ -1837,6 +1854,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let overrides = Overrides {
                 vehicle,
                 cycle: None,
+                ..Default::default()
             };
             let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
             sc.cycle = compare::trace(&log, step)?;

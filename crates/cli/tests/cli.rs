@@ -1045,7 +1045,7 @@ fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() 
             "{machine} {cycle}: dynamic / quasi-static {ratio}"
         );
         // Both fall behind where a machine tops out (the Bradley's 3000 rpm is
-        // 48 km/h, below the UDDS's top) and cover the same ground.
+        // 57 km/h, below the UDDS's 91) and cover the same ground.
         let d = num(&dy, "distance_km") / num(&qs, "distance_km");
         assert!(
             (d - 1.0).abs() < 0.005,
@@ -1115,6 +1115,112 @@ fn the_driver_tracks_the_trace_except_where_the_powertrain_is_at_its_limit() {
         worst_free < 2.0,
         "tracking error {worst_free} km/h off the limits"
     );
-    // The Bradley car tops out at 48 km/h: the UDDS takes it to its limits.
+    // The Bradley car tops out at 57 km/h: the UDDS takes it to its limits.
     assert!(limited_steps > 50, "{limited_steps}");
+}
+
+#[test]
+fn a_pedal_log_drives_the_dynamic_mode_and_a_recorded_run_replays() {
+    let dir = temp_dir("pedals");
+    // Seed 001's test: throttle 50 % for 30 s from rest, then coasting.
+    let log = dir.join("throttle50.csv");
+    let mut text = String::from("time_s,throttle_pct\n");
+    for t in 0..=60 {
+        text += &format!("{t},{}\n", if t < 30 { 50 } else { 0 });
+    }
+    std::fs::write(&log, text).unwrap();
+    let out = dir.join("t50");
+    let o = tractive(&[
+        "run",
+        "--vehicle",
+        "bradley_muev",
+        "--pedals",
+        log.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_path(out.join("timeseries.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let (speed, throttle) = (col("speed_kmh"), col("throttle"));
+    let rows: Vec<(f64, f64)> = r
+        .records()
+        .map(|row| {
+            let row = row.unwrap();
+            (row[speed].parse().unwrap(), row[throttle].parse().unwrap())
+        })
+        .collect();
+    // The speed rises while the throttle is held and falls while coasting.
+    assert!(rows[1..29].windows(2).all(|w| w[1].0 > w[0].0), "{rows:?}");
+    assert!(rows[31..].windows(2).all(|w| w[1].0 < w[0].0), "{rows:?}");
+    assert!(
+        rows[29].0 > 20.0 && (rows[10].1 - 0.5).abs() < 1e-9,
+        "{rows:?}"
+    );
+
+    // A run recorded at 10 ms, its pedals and speed written out and
+    // replayed: the replay follows the recording (open loop, so any
+    // difference would grow; measured 0.024 km/h at worst, +0.02 % energy).
+    let scenario = dir.join("rec.toml");
+    std::fs::write(
+        &scenario,
+        "vehicle = \"bradley_muev\"\ncycle = \"ece15\"\n[options]\nmode = \"dynamic\"\nrecord_interval_s = 0.01\n",
+    )
+    .unwrap();
+    let rec = dir.join("rec");
+    let o = tractive(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        rec.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let recorded: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let mut r = csv::Reader::from_path(rec.join("timeseries.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let cols = [
+        col("time_s"),
+        col("throttle"),
+        col("brake"),
+        col("speed_kmh"),
+    ];
+    let mut text = String::from("time_s,throttle,brake,speed_kmh\n");
+    for row in r.records() {
+        let row = row.unwrap();
+        text += &cols.map(|c| row[c].to_string()).join(",");
+        text.push('\n');
+    }
+    let log = dir.join("recorded_pedals.csv");
+    std::fs::write(&log, text).unwrap();
+    let o = tractive(&[
+        "run",
+        "--vehicle",
+        "bradley_muev",
+        "--pedals",
+        log.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let replay: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(num(&replay, "max_tracking_error_kmh") < 0.1, "{replay}");
+    let e = num(&replay, "battery_net_energy_kwh") / num(&recorded, "battery_net_energy_kwh");
+    assert!((e - 1.0).abs() < 1e-3, "energy ratio {e}");
+
+    // A pedal outside 0..1 is refused with its line and column.
+    std::fs::write(&log, "time_s,throttle\n0,0.2\n1,1.4\n").unwrap();
+    let o = tractive(&[
+        "run",
+        "--vehicle",
+        "bradley_muev",
+        "--pedals",
+        log.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(
+        !o.status.success() && err.contains("line 3") && err.contains("throttle"),
+        "{err}"
+    );
 }

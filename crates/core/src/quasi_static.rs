@@ -71,6 +71,10 @@ pub struct SimOptions {
     /// Dynamic mode: the driver's gains.
     #[serde(default)]
     pub driver: crate::dynamic::DriverParams,
+    /// Dynamic mode: throttle and brake replayed instead of the driver
+    /// (the scenario file names a CSV, `pedals = "log.csv"`; read by the I/O crate).
+    #[serde(skip)]
+    pub pedals: Option<crate::dynamic::PedalLog>,
 }
 
 fn default_tolerance() -> f64 {
@@ -89,6 +93,7 @@ impl Default for SimOptions {
             inner_step_s: None,
             record_interval_s: None,
             driver: crate::dynamic::DriverParams::default(),
+            pedals: None,
         }
     }
 }
@@ -102,6 +107,15 @@ impl SimOptions {
             50.0,
         )?;
         crate::dynamic::validate_options(self.inner_step_s, self.record_interval_s)?;
+        if let Some(p) = &self.pedals {
+            p.validate()?;
+            if self.mode != crate::dynamic::Mode::Dynamic {
+                return Err(ParamError::new(
+                    "pedals",
+                    "a pedal log drives the dynamic mode: set options.mode = \"dynamic\"",
+                ));
+            }
+        }
         self.driver.validate().map_err(|e| e.within("driver"))
     }
 }

@@ -16,6 +16,7 @@ pub mod lsq;
 pub mod machine;
 pub mod motor_fit;
 pub mod output;
+pub mod pedals;
 pub mod presets;
 pub mod progress;
 pub mod scenario;

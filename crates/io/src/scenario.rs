@@ -54,6 +54,9 @@ pub struct Overrides {
     pub vehicle: Option<String>,
     /// A bundled cycle or CSV path (relative to the working directory) replacing the scenario's cycle.
     pub cycle: Option<String>,
+    /// A pedal log (CSV, relative to the working directory) driving a dynamic
+    /// run instead of the driver; its time and measured speed replace the cycle.
+    pub pedals: Option<String>,
 }
 
 /// A scenario problem, located as precisely as the input allows.
@@ -89,7 +92,9 @@ struct ScenarioDoc {
     #[serde(default)]
     description: String,
     vehicle: VehicleParams,
-    cycle: String,
+    /// Absent only when a pedal log gives the run its time.
+    #[serde(default)]
+    cycle: Option<String>,
     #[serde(default)]
     environment: Environment,
     #[serde(default)]
@@ -214,6 +219,31 @@ fn load_with(
         table.insert("cycle".into(), toml::Value::String(c.clone()));
         cycle_base = PathBuf::from(".");
     }
+    // A pedal log named in the file is relative to it; on the command line,
+    // to the working directory (and it puts the run in dynamic mode).
+    let options = table.get_mut("options").and_then(toml::Value::as_table_mut);
+    let in_file = match options.and_then(|o| o.remove("pedals")) {
+        Some(toml::Value::String(p)) => Some(base_dir.join(p)),
+        Some(other) => {
+            return Err(ctx.at(
+                "options.pedals",
+                format!("expected a CSV file name, found {}", other.type_str()),
+            ))
+        }
+        None => None,
+    };
+    let pedal_path = match &overrides.pedals {
+        Some(p) => {
+            let options = table
+                .entry("options")
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            if let Some(o) = options.as_table_mut() {
+                o.insert("mode".into(), toml::Value::String("dynamic".into()));
+            }
+            Some(PathBuf::from(p))
+        }
+        None => in_file,
+    };
     let (vehicle, preset) = resolve_vehicle(&ctx, table.remove("vehicle"), &vehicle_base)?;
     table.insert("vehicle".into(), vehicle);
     let ctx = Ctx { preset, ..ctx };
@@ -245,9 +275,34 @@ fn load_with(
     doc.options
         .validate()
         .map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
-    let known = known.and_then(|k| k.get(&doc.cycle)).cloned();
+    let mut options = doc.options;
+    if let Some(path) = pedal_path {
+        let file = crate::pedals::read(&path).map_err(|message| ScenarioError {
+            file: file.to_string(),
+            line: None,
+            column: None,
+            field: Some("options.pedals".into()),
+            message,
+        })?;
+        options.pedals = Some(file.log);
+        options
+            .validate()
+            .map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
+        return Ok(Scenario {
+            name: doc.name,
+            description: doc.description,
+            vehicle: doc.vehicle,
+            cycle: file.cycle,
+            environment: doc.environment,
+            options,
+        });
+    }
+    let Some(cycle_name) = doc.cycle else {
+        return Err(ctx.err(None, None, Some("cycle".into()), "missing; give a bundled cycle name (cycle = \"udds\"), a CSV or GPX file, or a pedal log (options.pedals)".into()));
+    };
+    let known = known.and_then(|k| k.get(&cycle_name)).cloned();
     let cycle = known
-        .map_or_else(|| cycles::resolve(&doc.cycle, &cycle_base), Ok)
+        .map_or_else(|| cycles::resolve(&cycle_name, &cycle_base), Ok)
         .map_err(|e| match e {
             CycleFileError::File { .. } if overrides.cycle.is_none() => {
                 ctx.at("cycle", e.to_string())
@@ -266,7 +321,7 @@ fn load_with(
         vehicle: doc.vehicle,
         cycle,
         environment: doc.environment,
-        options: doc.options,
+        options,
     })
 }
 

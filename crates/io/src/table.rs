@@ -94,6 +94,16 @@ impl NumericCsv {
             .collect()
     }
 
+    /// Column `c` as finite numbers in [lo, hi].
+    pub fn column_in(&self, c: usize, lo: f64, hi: f64) -> Result<Vec<f64>, String> {
+        let v = self.column(c)?;
+        if let Some(k) = v.iter().position(|x| !(lo..=hi).contains(x)) {
+            let msg = format!("{} is out of range; allowed {lo} to {hi}", v[k]);
+            return Err(self.at(self.rows[k].0, c, &msg));
+        }
+        Ok(v)
+    }
+
     /// Column `c` as numbers, with empty cells and `NaN` read as NaN (gaps in
     /// results, such as a map outside its envelope or a failed run's outputs).
     pub fn column_with_gaps(&self, c: usize) -> Result<Vec<f64>, String> {

@@ -305,6 +305,50 @@ pub enum Mode {
     Dynamic,
 }
 
+/// Throttle and brake over time, in [0, 1], replacing the driver (a
+/// measured pedal log replayed, or a test such as seed 001's "throttle 50 %
+/// for 30 s"); linear between samples, held after the last.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PedalLog {
+    pub time_s: Vec<f64>,
+    pub throttle: Vec<f64>,
+    pub brake: Vec<f64>,
+}
+
+impl PedalLog {
+    pub fn validate(&self) -> Checked {
+        if !crate::interp::strictly_increasing(&self.time_s, 2) {
+            return Err(ParamError::new(
+                "pedals.time_s",
+                "needs at least two strictly increasing times",
+            ));
+        }
+        check::same_len(
+            "pedals.throttle",
+            self.throttle.len(),
+            self.time_s.len(),
+            "time_s",
+        )?;
+        check::same_len(
+            "pedals.brake",
+            self.brake.len(),
+            self.time_s.len(),
+            "time_s",
+        )?;
+        check::all_in_range("pedals.throttle", &self.throttle, 0.0, 1.0)?;
+        check::all_in_range("pedals.brake", &self.brake, 0.0, 1.0)
+    }
+
+    /// Throttle and brake at time `t`.
+    #[inline]
+    fn at(&self, t: f64) -> (f64, f64) {
+        (
+            crate::interp::lerp_table(&self.time_s, &self.throttle, t),
+            crate::interp::lerp_table(&self.time_s, &self.brake, t),
+        )
+    }
+}
+
 /// Extra columns of a dynamic run, after the machine's six.
 pub const DRIVER_COLUMNS: [&str; 3] = ["throttle", "brake", "torque_reference_nm"];
 
@@ -543,23 +587,24 @@ fn run<D: Drive>(
                 let big = h * steps as f64;
                 let t_mid = t0 + (j as f64 + 0.5 * steps as f64) * h;
                 let target = trace[k - 1] + accel_trace * (t_mid - time[k - 1]);
-                let pedals = driver_pedals(
-                    &mut driver,
-                    driver_p,
-                    &drive,
-                    &body,
-                    &v.regen,
-                    DriverInput {
-                        target,
-                        accel_trace,
-                        speed,
-                        soc: state.soc,
-                        cos,
-                        sin,
-                        brake_max_n,
-                    },
-                    big,
-                );
+                let input = DriverInput {
+                    target,
+                    accel_trace,
+                    speed,
+                    soc: state.soc,
+                    cos,
+                    sin,
+                    brake_max_n,
+                };
+                let command = match &opts.pedals {
+                    // A pedal log replayed: throttle minus brake.
+                    Some(log) => {
+                        let (throttle, brake) = log.at(t_mid);
+                        throttle - brake
+                    }
+                    None => driver_command(&mut driver, driver_p, &drive, &body, &input, big),
+                };
+                let pedals = pedals_for(command, &drive, &body, &v.regen, &input);
                 let Pedals {
                     throttle,
                     brake,
@@ -841,28 +886,22 @@ struct DriverInput {
     brake_max_n: f64,
 }
 
-/// One driver update: the command from the speed error with feed-forward
-/// of the force the trace needs, then throttle as a share of the motoring
-/// envelope, or brake as a share of the brakes' force, of which the
-/// regenerative share goes to the machine as far as its generating
-/// envelope allows (the friction brakes take the rest).
-#[allow(clippy::too_many_arguments)]
-fn driver_pedals<D: Drive>(
+/// One driver update: the command in [-1, 1] from the speed error, with
+/// feed-forward of the force the trace needs.
+fn driver_command<D: Drive>(
     driver: &mut driver::Driver,
     p: &DriverParams,
     drive: &D,
     body: &Body,
-    regen: &crate::regen::RegenParams,
-    i: DriverInput,
+    i: &DriverInput,
     h: f64,
-) -> Pedals {
+) -> f64 {
     let w = i.speed * body.ratio / body.radius;
-    let (t_mot, t_gen) = drive.envelope(w);
     let feedforward = if p.feedforward {
         let (r, a, gr) = body.resistance(i.target, i.cos, i.sin);
         let force = body.m_eff * i.accel_trace + r + a + gr;
         if force >= 0.0 {
-            let f_max = body.driveline.wheel_torque_from(t_mot) / body.radius;
+            let f_max = body.driveline.wheel_torque_from(drive.envelope(w).0) / body.radius;
             if f_max > 0.0 {
                 force / f_max
             } else {
@@ -874,7 +913,22 @@ fn driver_pedals<D: Drive>(
     } else {
         0.0
     };
-    let command = driver.command(p, i.target - i.speed, feedforward, h);
+    driver.command(p, i.target - i.speed, feedforward, h)
+}
+
+/// A command in [-1, 1] as pedals: throttle asks for a share of the
+/// motoring envelope, the brake pedal for a share of the brakes' force, of
+/// which the regenerative share goes to the machine as far as its
+/// generating envelope allows (the friction brakes take the rest).
+fn pedals_for<D: Drive>(
+    command: f64,
+    drive: &D,
+    body: &Body,
+    regen: &crate::regen::RegenParams,
+    i: &DriverInput,
+) -> Pedals {
+    let w = i.speed * body.ratio / body.radius;
+    let (t_mot, t_gen) = drive.envelope(w);
     let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
     let brake_total = brake * i.brake_max_n;
     let torque_ref = if throttle > 0.0 {
