@@ -36,6 +36,7 @@ fn the_default_scenario_loads_and_cli_overrides_replace_vehicle_and_cycle() {
     let o = Overrides {
         vehicle: Some("bradley_muev".into()),
         cycle: Some("nycc".into()),
+        ..Default::default()
     };
     let s = tractive_io::load_default(&o).unwrap();
     assert_eq!(

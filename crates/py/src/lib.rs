@@ -284,6 +284,7 @@ fn load_native(
     let overrides = scenario::Overrides {
         vehicle: vehicle.map(str::to_string),
         cycle: cycle_name.map(str::to_string),
+        ..Default::default()
     };
     let mut table: toml::Table =
         toml::from_str(&text).map_err(|e| plain_error(&file, e.message().trim()))?;
