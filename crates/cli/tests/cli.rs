@@ -1224,3 +1224,57 @@ fn a_pedal_log_drives_the_dynamic_mode_and_a_recorded_run_replays() {
         "{err}"
     );
 }
+
+#[test]
+fn tune_finds_driver_gains_no_worse_than_the_scenarios_own() {
+    let o = tractive(&[
+        "tune",
+        "--vehicle",
+        "bradley_muev",
+        "--cycle",
+        "ece15",
+        "--index",
+        "itae",
+        "--grid",
+        "3",
+        "--refinements",
+        "2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let trials = v["trials"].as_array().unwrap();
+    let itae: Vec<f64> = trials.iter().map(|t| num(t, "itae_m_s")).collect();
+    assert!(
+        itae.windows(2).all(|w| w[0] <= w[1]),
+        "sorted best first: {itae:?}"
+    );
+    // 3 x 3 grid, then up to 8 new neighbours per round.
+    assert!(
+        trials.len() >= 9 && trials.len() <= 9 + 16,
+        "{}",
+        trials.len()
+    );
+    assert!(itae[0] <= num(&v["baseline"], "itae_m_s"), "{v}");
+    // The table ends with a section that pastes into a scenario.
+    let o = tractive(&[
+        "tune",
+        "--vehicle",
+        "bradley_muev",
+        "--cycle",
+        "ece15",
+        "--grid",
+        "2",
+        "--refinements",
+        "0",
+    ]);
+    let text = stdout(&o);
+    let section = &text[text.find("[options.driver]").expect("a section")..];
+    let t: toml::Table = toml::from_str(section).unwrap();
+    assert!(
+        t["options"]["driver"]["kp"].as_float().unwrap() > 0.0,
+        "{section}"
+    );
+    let e = tractive(&["tune", "--index", "iaee"]);
+    assert!(!e.status.success() && stderr(&e).contains("allowed iae, ise, itae, itse"));
+}

@@ -23,6 +23,7 @@ pub mod scenario;
 pub mod suggest;
 pub mod sweep;
 pub mod table;
+pub mod tune;
 pub mod uncertainty;
 pub mod validate;
 

@@ -150,7 +150,10 @@ fn wrong_variant_and_missing_pieces() {
     let e = err("cycle = \"udds\"\n");
     assert!(e.contains("vehicle: missing"), "{e}");
     let e = err("vehicle = \"nissan_leaf_2013\"\n");
-    assert!(e.contains("cycle: missing") && e.contains("options.pedals"), "{e}");
+    assert!(
+        e.contains("cycle: missing") && e.contains("options.pedals"),
+        "{e}"
+    );
     let e = err("cycle = \"udsd\"\nvehicle = \"nissan_leaf_2013\"\n");
     assert!(
         e.starts_with(

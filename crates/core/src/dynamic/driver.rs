@@ -29,6 +29,12 @@ pub struct DriverParams {
     /// Full brake pedal, as a deceleration of the vehicle's mass, m/s^2.
     #[serde(default = "default_max_brake")]
     pub max_brake_decel_mps2: f64,
+    /// Time constant of the pedals' response to the driver's decision, s: a
+    /// first-order lag (foot and pedal travel). Default 0.1 s; 0 for none.
+    /// Without it any higher gain tracks better and `tractive tune` would
+    /// run to the edge of its range.
+    #[serde(default = "default_pedal_lag")]
+    pub pedal_lag_s: f64,
 }
 
 fn default_kp() -> f64 {
@@ -46,6 +52,9 @@ fn yes() -> bool {
 fn default_max_brake() -> f64 {
     8.0
 }
+fn default_pedal_lag() -> f64 {
+    0.1
+}
 
 impl Default for DriverParams {
     fn default() -> Self {
@@ -56,6 +65,7 @@ impl Default for DriverParams {
             derivative_filter_s: default_derivative_filter(),
             feedforward: true,
             max_brake_decel_mps2: default_max_brake(),
+            pedal_lag_s: default_pedal_lag(),
         }
     }
 }
@@ -66,7 +76,8 @@ impl DriverParams {
         check::in_range("ki", self.ki, 0.0, 100.0)?;
         check::in_range("kd", self.kd, 0.0, 100.0)?;
         check::in_range("derivative_filter_s", self.derivative_filter_s, 1e-4, 10.0)?;
-        check::in_range("max_brake_decel_mps2", self.max_brake_decel_mps2, 0.5, 15.0)
+        check::in_range("max_brake_decel_mps2", self.max_brake_decel_mps2, 0.5, 15.0)?;
+        check::in_range("pedal_lag_s", self.pedal_lag_s, 0.0, 5.0)
     }
 }
 
@@ -76,6 +87,8 @@ pub(crate) struct Driver {
     integral: f64,
     last_error: Option<f64>,
     derivative: f64,
+    /// The pedals' position, lagging the decision.
+    pedal: f64,
 }
 
 impl Driver {
@@ -97,12 +110,20 @@ impl Driver {
             |integral: f64| feedforward + p.kp * e + p.ki * integral + p.kd * self.derivative;
         let trial = self.integral + e * h;
         let u = unclamped(trial);
-        if (u > 1.0 && e > 0.0) || (u < -1.0 && e < 0.0) {
+        let decision = if (u > 1.0 && e > 0.0) || (u < -1.0 && e < 0.0) {
             unclamped(self.integral).clamp(-1.0, 1.0)
         } else {
             self.integral = trial;
             u.clamp(-1.0, 1.0)
-        }
+        };
+        // The pedals follow the decision with a first-order lag (exact for
+        // a decision held over the step).
+        self.pedal = if p.pedal_lag_s > 0.0 {
+            decision + (self.pedal - decision) * (-h / p.pedal_lag_s).exp()
+        } else {
+            decision
+        };
+        self.pedal
     }
 }
 
@@ -140,6 +161,7 @@ mod tests {
         let p = DriverParams {
             kp: 1.0,
             ki: 1.0,
+            pedal_lag_s: 0.0,
             ..Default::default()
         };
         let mut d = Driver::default();
