@@ -415,6 +415,10 @@ enum MotorCommand {
     /// [vehicle.motor] section (envelope and map) to paste.
     Map {
         machine: PathBuf,
+        /// Write an efficiency map instead of a loss map (which, unlike an
+        /// efficiency map, holds the losses at zero torque).
+        #[arg(long)]
+        efficiency: bool,
         /// Top of the speed axis, rpm.
         #[arg(long, default_value_t = 3000.0)]
         max_speed_rpm: f64,
@@ -662,6 +666,7 @@ fn machine_map_section(
     file: &str,
     machine: &tractive_io::machine::MachineFile,
     map: &tractive_core::dc_machine::MachineMap,
+    losses: Option<&tractive_core::dc_machine::LossGrid>,
 ) -> Result<String, String> {
     let rows = map.filled().ok_or_else(|| {
         format!("{file}: the limits allow no torque at the lowest speed of the map; check supply_v and the controller's current limits")
@@ -716,19 +721,36 @@ fn machine_map_section(
         "inverter_efficiency = {}   # the converter's",
         machine.machine.converter_efficiency()
     );
-    let _ = writeln!(s, "\n[vehicle.motor.losses]\nkind = \"efficiency_map\"");
+    // A loss map keeps what an efficiency map cannot: the losses at zero
+    // torque (the machine's drag while it turns).
+    let (kind, speeds, torques, key, rows, digits) = match losses {
+        Some(g) => (
+            "loss_map",
+            &g.speed_rad_s,
+            &g.torque_nm,
+            "loss_w",
+            g.loss_w.clone(),
+            2,
+        ),
+        None => (
+            "efficiency_map",
+            &map.speed_rad_s,
+            &map.torque_nm,
+            "efficiency",
+            rows,
+            4,
+        ),
+    };
+    let _ = writeln!(s, "\n[vehicle.motor.losses]\nkind = \"{kind}\"");
     let _ = writeln!(
         s,
         "speed_rpm = [{}]",
-        list(
-            &map.speed_rad_s.iter().map(|w| w * rpm).collect::<Vec<_>>(),
-            1
-        )
+        list(&speeds.iter().map(|w| w * rpm).collect::<Vec<_>>(), 1)
     );
-    let _ = writeln!(s, "torque_nm = [{}]", list(&map.torque_nm, 3));
-    let _ = writeln!(s, "efficiency = [");
+    let _ = writeln!(s, "torque_nm = [{}]", list(torques, 3));
+    let _ = writeln!(s, "{key} = [");
     for r in &rows {
-        let _ = writeln!(s, "  [{}],", list(r, 4));
+        let _ = writeln!(s, "  [{}],", list(r, digits));
     }
     let _ = writeln!(s, "]");
     Ok(s)
@@ -2190,6 +2212,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             command:
                 MotorCommand::Map {
                     machine,
+                    efficiency,
                     max_speed_rpm,
                     speeds,
                     torques,
@@ -2211,7 +2234,11 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let map =
                 file.machine
                     .efficiency_map(file.supply_v, max_speed_rpm / rpm, speeds, torques);
-            let section = machine_map_section(&display, &file, &map)?;
+            let losses = (!efficiency).then(|| {
+                file.machine
+                    .loss_grid(file.supply_v, max_speed_rpm / rpm, speeds, torques)
+            });
+            let section = machine_map_section(&display, &file, &map, losses.as_ref())?;
             if let Some(dir) = &plot {
                 for f in tractive_plot::write(
                     &[machine_map_figure(&display, &map)],

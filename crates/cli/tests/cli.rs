@@ -966,9 +966,18 @@ fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
     assert!(plots.join("motor_map.png").exists() && plots.join("motor_map.svg").exists());
     let section = stdout(&o);
     assert!(
-        section.contains("[vehicle.motor]") && section.contains("kind = \"efficiency_map\""),
+        section.contains("[vehicle.motor]") && section.contains("kind = \"loss_map\""),
         "{section}"
     );
+    // The efficiency form on request, usable the same way.
+    let eff = tractive(&["motor", "map", machine, "--efficiency"]);
+    assert!(
+        stdout(&eff).contains("kind = \"efficiency_map\""),
+        "{}",
+        stdout(&eff)
+    );
+    let run = run_with_section(&dir, "ece15", "bradley_muev", &stdout(&eff));
+    assert!(run.status.success(), "{}", stderr(&run));
     // The map's keys merge onto the preset's motor; its losses, another kind, replace the preset's whole.
     let run = run_with_section(&dir, "ece15", "bradley_muev", &section);
     assert!(run.status.success(), "{}", stderr(&run));
@@ -1020,6 +1029,7 @@ fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() 
         ),
         // The ECE-15's 50 km/h is 4250 rpm: above the PMSM's base speed, in field weakening.
         ("ecrafter_pmsm", "vw_ecrafter_leaf", "8000", "pmsm", "ece15"),
+        ("bench_bldc_hub", "bench_light_ev", "800", "bldc", "ece15"),
     ];
     for (machine, preset, top_rpm, kind, cycle) in cases {
         let file = data(&format!("machines/{machine}.toml"));
@@ -1037,8 +1047,8 @@ fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() 
         );
         let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
         let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
-        // Issue 4: battery energy within 2 % (measured: DC -0.5 % ECE-15,
-        // -0.1 % UDDS; PMSM -0.1 % UDDS, -0.3 % HWFET).
+        // Issue 4: battery energy within 2 % (measured with the loss maps
+        // `motor map` writes: see docs/dynamic.md).
         let ratio = num(&dy, "battery_net_energy_kwh") / num(&qs, "battery_net_energy_kwh");
         assert!(
             (ratio - 1.0).abs() < 0.02,

@@ -450,6 +450,70 @@ pub fn steady_map(
     }
 }
 
+/// A machine's steady-state losses over a signed torque axis (generating
+/// below zero) and speeds from standstill, every cell filled: the form the
+/// quasi-static engine's loss map reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LossGrid {
+    pub speed_rad_s: Vec<f64>,
+    pub torque_nm: Vec<f64>,
+    /// `loss_w[torque][speed]`, W.
+    pub loss_w: Vec<Vec<f64>>,
+}
+
+/// The loss grid of a machine from its envelopes (largest motoring and
+/// generating shaft torque at w, both >= 0) and its electrical power
+/// `power(t, w)` at shaft torque t (negative generating), None beyond its
+/// limits: `speeds` + 1 speeds from 0 to `max_speed_rad_s`, `torques`
+/// torques each way (spaced quadratically, denser near zero) and zero.
+/// Beyond the envelope a cell holds the loss of the nearest feasible
+/// torque toward zero in its column (the envelope keeps the engine from
+/// using it); a column where not even zero torque is feasible holds the
+/// column before.
+pub fn steady_loss_grid(
+    motoring: impl Fn(f64) -> f64,
+    generating: impl Fn(f64) -> f64,
+    power: impl Fn(f64, f64) -> Option<f64>,
+    max_speed_rad_s: f64,
+    speeds: usize,
+    torques: usize,
+) -> LossGrid {
+    let speed_rad_s: Vec<f64> = (0..=speeds)
+        .map(|k| max_speed_rad_s * k as f64 / speeds as f64)
+        .collect();
+    let peak = |f: &dyn Fn(f64) -> f64| speed_rad_s.iter().map(|&w| f(w)).fold(0.0f64, f64::max);
+    let (t_mot, t_gen) = (peak(&motoring), peak(&generating));
+    let share = |k: usize| (k as f64 / torques as f64).powi(2);
+    let torque_nm: Vec<f64> = (1..=torques)
+        .rev()
+        .map(|k| -t_gen * share(k))
+        .chain(std::iter::once(0.0))
+        .chain((1..=torques).map(|k| t_mot * share(k)))
+        .collect();
+    let zero = torques;
+    let mut loss_w = vec![vec![0.0; speed_rad_s.len()]; torque_nm.len()];
+    for (wi, &w) in speed_rad_s.iter().enumerate() {
+        let loss = |t: f64| power(t, w).map(|p| (p - t * w).max(0.0));
+        let at_zero = loss(0.0).unwrap_or(if wi > 0 { loss_w[zero][wi - 1] } else { 0.0 });
+        loss_w[zero][wi] = at_zero;
+        for side in [1isize, -1] {
+            let mut last = at_zero;
+            let mut ti = zero as isize + side;
+            while ti >= 0 && (ti as usize) < torque_nm.len() {
+                let i = ti as usize;
+                last = loss(torque_nm[i]).unwrap_or(last);
+                loss_w[i][wi] = last;
+                ti += side;
+            }
+        }
+    }
+    LossGrid {
+        speed_rad_s,
+        torque_nm,
+        loss_w,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -471,6 +535,37 @@ mod tests {
             inertia_kg_m2: 0.04,
             viscous_nm_per_rad_s: 0.002,
             coulomb_nm: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_loss_grid_keeps_the_drag_at_zero_torque_and_fills_past_the_envelope() {
+        // A machine losing 0.1 T^2 + 0.5 w (drag included) within |T| <= 10 - 0.01 w.
+        let limit = |w: f64| 10.0 - 0.01 * w;
+        let g = steady_loss_grid(
+            limit,
+            limit,
+            |t, w| (t.abs() <= limit(w)).then(|| t * w + 0.1 * t * t + 0.5 * w),
+            400.0,
+            4,
+            3,
+        );
+        assert_eq!(g.speed_rad_s, vec![0.0, 100.0, 200.0, 300.0, 400.0]);
+        assert_eq!(g.torque_nm.len(), 7);
+        let zero = g.torque_nm.iter().position(|t| *t == 0.0).unwrap();
+        for (wi, w) in g.speed_rad_s.iter().enumerate() {
+            // At zero torque: the drag, which an efficiency map cannot hold.
+            assert!((g.loss_w[zero][wi] - 0.5 * w).abs() < 1e-9);
+            for (ti, &t) in g.torque_nm.iter().enumerate() {
+                let want = if t.abs() <= limit(*w) {
+                    0.1 * t * t + 0.5 * w
+                } else {
+                    // Past the envelope: the nearest feasible torque toward zero.
+                    let inner = if ti > zero { ti - 1 } else { ti + 1 };
+                    g.loss_w[inner][wi]
+                };
+                assert!((g.loss_w[ti][wi] - want).abs() < 1e-9, "{t} N m at {w}");
+            }
         }
     }
 

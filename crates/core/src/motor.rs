@@ -51,6 +51,18 @@ pub enum MotorLosses {
         /// One row per torque breakpoint, one column per speed breakpoint.
         efficiency: Vec<Vec<f64>>,
     },
+    /// Loss power over speed x torque, bilinear, edge values held outside the
+    /// grid: unlike an efficiency map it holds the losses at zero torque (a
+    /// machine's drag while it turns), so `tractive motor map` writes this
+    /// form from a physical machine. A torque axis of non-negative values
+    /// serves generating as well (by |T|); a signed one covers both.
+    LossMap {
+        #[serde(rename = "speed_rpm", with = "serde_rpm_vec")]
+        speed_rad_s: Vec<f64>,
+        torque_nm: Vec<f64>,
+        /// One row per torque breakpoint, one column per speed breakpoint, W.
+        loss_w: Vec<Vec<f64>>,
+    },
     /// P_loss = kc T^2 + ki |w| + kw |w|^3 + c (seed 002 eq. 13), with c only
     /// while the machine turns or carries torque.
     Polynomial {
@@ -131,6 +143,14 @@ impl MotorLosses {
                 let eta = bilinear(speed_rad_s, torque_nm, efficiency, w.abs(), t_key);
                 loss_from_efficiency(p_mech, eta)
             }
+            MotorLosses::LossMap {
+                speed_rad_s,
+                torque_nm,
+                loss_w,
+            } => {
+                let t_key = if torque_nm[0] >= 0.0 { t.abs() } else { t };
+                bilinear(speed_rad_s, torque_nm, loss_w, w.abs(), t_key)
+            }
             MotorLosses::Polynomial {
                 kc_w_per_nm2,
                 ki_w_per_rad_s,
@@ -201,6 +221,36 @@ impl MotorLosses {
                     for (j, &e) in row.iter().enumerate() {
                         check::efficiency(&format!("efficiency[{i}][{j}]"), e)?;
                     }
+                }
+                Ok(())
+            }
+            MotorLosses::LossMap {
+                speed_rad_s,
+                torque_nm,
+                loss_w,
+            } => {
+                if !strictly_increasing(speed_rad_s, 2) {
+                    return Err(ParamError::new(
+                        "speed_rpm",
+                        "must hold at least 2 finite speeds in strictly increasing order",
+                    ));
+                }
+                check::breakpoints("torque_nm", torque_nm, 2)?;
+                check::same_len(
+                    "loss_w",
+                    loss_w.len(),
+                    torque_nm.len(),
+                    "torque_nm (one row per torque)",
+                )?;
+                for (i, row) in loss_w.iter().enumerate() {
+                    let field = format!("loss_w[{i}]");
+                    check::same_len(
+                        &field,
+                        row.len(),
+                        speed_rad_s.len(),
+                        "speed_rpm (one column per speed)",
+                    )?;
+                    check::all_in_range(&field, row, 0.0, 1e7)?;
                 }
                 Ok(())
             }
@@ -476,6 +526,32 @@ mod tests {
         assert!((m.loss(-50.0, 50.0) - 2500.0 * 0.15).abs() < 1e-9);
         // Beyond the grid: edge value held.
         assert!((m.loss(50.0, 400.0) - 20000.0 * (1.0 / 0.9 - 1.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn loss_maps_read_their_losses_signed_or_by_magnitude() {
+        let signed = MotorLosses::LossMap {
+            speed_rad_s: vec![0.0, 100.0],
+            torque_nm: vec![-100.0, 0.0, 100.0],
+            loss_w: vec![vec![50.0, 150.0], vec![0.0, 40.0], vec![100.0, 300.0]],
+        };
+        // The drag at zero torque while turning; bilinear between the points.
+        assert_eq!(signed.loss(0.0, 100.0), 40.0);
+        assert!((signed.loss(50.0, 50.0) - 0.5 * (20.0 + 200.0)).abs() < 1e-9);
+        assert!((signed.loss(-50.0, 50.0) - 0.5 * (20.0 + 100.0)).abs() < 1e-9);
+        let by_magnitude = MotorLosses::LossMap {
+            speed_rad_s: vec![0.0, 100.0],
+            torque_nm: vec![0.0, 100.0],
+            loss_w: vec![vec![0.0, 40.0], vec![100.0, 300.0]],
+        };
+        assert_eq!(by_magnitude.loss(-100.0, 100.0), 300.0);
+        assert!(by_magnitude.validate().is_ok());
+        let bad = MotorLosses::LossMap {
+            speed_rad_s: vec![0.0, 100.0],
+            torque_nm: vec![0.0, 100.0],
+            loss_w: vec![vec![0.0, 40.0], vec![-1.0, 300.0]],
+        };
+        assert!(bad.validate().unwrap_err().field.starts_with("loss_w[1]"));
     }
 
     #[test]

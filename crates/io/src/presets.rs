@@ -50,6 +50,10 @@ pub const BATTERIES: &[(&str, &str)] = &[
 /// and `tractive motor map`).
 pub const MACHINES: &[(&str, &str)] = &[
     (
+        "bench_bldc_hub",
+        include_str!("../../../data/machines/bench_bldc_hub.toml"),
+    ),
+    (
         "dd_es10e33",
         include_str!("../../../data/machines/dd_es10e33.toml"),
     ),

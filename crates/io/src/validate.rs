@@ -247,6 +247,7 @@ pub fn describe(v: &tractive_core::VehicleParams) -> String {
     use tractive_core::motor::MotorLosses;
     let losses = match &v.motor.losses {
         MotorLosses::EfficiencyMap { .. } => "an efficiency map".to_string(),
+        MotorLosses::LossMap { .. } => "a loss map".to_string(),
         MotorLosses::Polynomial { .. } => "a loss polynomial".to_string(),
         MotorLosses::ConstantEfficiency { efficiency } => {
             format!("{:.1} % constant", efficiency * 100.0)

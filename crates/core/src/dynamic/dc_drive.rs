@@ -87,6 +87,15 @@ impl ChopperParams {
         Ok(())
     }
 
+    /// The machine's steady-state limits from a supply of `supply_v` volts.
+    pub fn steady_limits(&self, supply_v: f64) -> DcLimits {
+        DcLimits {
+            supply_v,
+            max_armature_a: self.max_armature_a,
+            max_field_a: self.max_field_a,
+        }
+    }
+
     /// Continuous current and the thermal time constant fitted to the
     /// ratings: a first-order state x' = ((i / I_c)^2 - x) / tau reaches 1
     /// after the shortest rating's time at its current, from cold.
@@ -132,11 +141,7 @@ impl<'a> DcDrive<'a> {
         supply_v: f64,
         max_speed_rad_s: f64,
     ) -> Self {
-        let l = DcLimits {
-            supply_v,
-            max_armature_a: c.max_armature_a,
-            max_field_a: c.max_field_a,
-        };
+        let l = c.steady_limits(supply_v);
         // The field that loses least at each point.
         let calibration = Calibration::new(
             max_speed_rad_s,

@@ -12,6 +12,7 @@
 //! kinetic and potential energy + energy in the inductances) closes to the
 //! integration error, O(h^2).
 
+pub mod bldc;
 pub mod dc_drive;
 pub mod driver;
 pub mod pmsm;
@@ -30,6 +31,7 @@ use crate::results::{DynamicSummary, Limit, SimResult, StoredRow, TimeSeries, ST
 use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
 
+pub use bldc::{BldcParams, SixStepParams};
 pub use dc_drive::{ChopperParams, CurrentRating};
 pub use driver::DriverParams;
 pub use pmsm::{InverterParams, PmsmParams};
@@ -50,6 +52,11 @@ pub enum MachineParams {
         pmsm: PmsmParams,
         inverter: InverterParams,
     },
+    /// Brushless DC machine (trapezoidal back EMF) behind a six-step inverter.
+    Bldc {
+        bldc: BldcParams,
+        inverter: SixStepParams,
+    },
 }
 
 impl MachineParams {
@@ -63,6 +70,10 @@ impl MachineParams {
                 pmsm.validate().map_err(|e| e.within("pmsm"))?;
                 inverter.validate().map_err(|e| e.within("inverter"))
             }
+            MachineParams::Bldc { bldc, inverter } => {
+                bldc.validate().map_err(|e| e.within("bldc"))?;
+                inverter.validate().map_err(|e| e.within("inverter"))
+            }
         }
     }
 
@@ -71,6 +82,7 @@ impl MachineParams {
         match self {
             MachineParams::SeparatelyExcitedDc { dc, .. } => dc.inertia_kg_m2,
             MachineParams::Pmsm { pmsm, .. } => pmsm.inertia_kg_m2,
+            MachineParams::Bldc { bldc, .. } => bldc.inertia_kg_m2,
         }
     }
 
@@ -78,7 +90,7 @@ impl MachineParams {
     pub fn default_inner_step_s(&self) -> f64 {
         match self {
             MachineParams::SeparatelyExcitedDc { .. } => 1e-3,
-            MachineParams::Pmsm { .. } => 1e-4,
+            MachineParams::Pmsm { .. } | MachineParams::Bldc { .. } => 1e-4,
         }
     }
 
@@ -87,13 +99,49 @@ impl MachineParams {
         match self {
             MachineParams::SeparatelyExcitedDc { chopper, .. } => chopper.efficiency,
             MachineParams::Pmsm { inverter, .. } => inverter.efficiency,
+            MachineParams::Bldc { inverter, .. } => inverter.efficiency,
+        }
+    }
+
+    /// Largest steady shaft torque of sign `sign` (motoring +1, generating
+    /// -1) at speed `w` from a supply of `supply_v` volts, N m (>= 0).
+    pub fn steady_envelope(&self, supply_v: f64, w: f64, sign: f64) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => {
+                let l = chopper.steady_limits(supply_v);
+                if sign > 0.0 {
+                    dc.max_torque(w, &l)
+                } else {
+                    dc.max_generating_torque(w, &l)
+                }
+            }
+            MachineParams::Pmsm { pmsm, inverter } => {
+                pmsm.shaft_envelope(inverter, w, supply_v * pmsm::FRAC_1_SQRT_3, sign)
+            }
+            MachineParams::Bldc { bldc, inverter } => {
+                bldc.shaft_envelope(inverter, w, supply_v, sign)
+            }
+        }
+    }
+
+    /// Steady electrical power at shaft torque `t` (negative generating)
+    /// and speed `w`, or None beyond the limits, W: DC with the least-loss
+    /// field current, PMSM with the least current (MTPA, field weakening
+    /// where the voltage limit binds).
+    pub fn steady_power(&self, supply_v: f64, t: f64, w: f64) -> Option<f64> {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => dc
+                .steady_state(t, w, &chopper.steady_limits(supply_v))
+                .map(|p| p.elec_w),
+            MachineParams::Pmsm { pmsm, inverter } => {
+                pmsm.steady_power(inverter, t, w, supply_v * pmsm::FRAC_1_SQRT_3)
+            }
+            MachineParams::Bldc { bldc, inverter } => bldc.steady_power(inverter, t, w, supply_v),
         }
     }
 
     /// The steady-state efficiency map at a supply of `supply_v` volts (the
-    /// machine alone; the converter's efficiency applies on top): DC with
-    /// the least-loss field current at each point, PMSM with the least
-    /// current (MTPA, field weakening where the voltage limit binds).
+    /// machine alone; the converter's efficiency applies on top).
     pub fn efficiency_map(
         &self,
         supply_v: f64,
@@ -101,35 +149,32 @@ impl MachineParams {
         speeds: usize,
         torques: usize,
     ) -> crate::dc_machine::MachineMap {
-        match self {
-            MachineParams::SeparatelyExcitedDc { dc, chopper } => {
-                let l = crate::dc_machine::DcLimits {
-                    supply_v,
-                    max_armature_a: chopper.max_armature_a,
-                    max_field_a: chopper.max_field_a,
-                };
-                dc.efficiency_map(&l, max_speed_rad_s, speeds, torques)
-            }
-            MachineParams::Pmsm { pmsm, inverter } => {
-                let (i_max, v_max) = (inverter.max_current_a, supply_v / 3f64.sqrt());
-                crate::dc_machine::steady_map(
-                    |w| {
-                        (pmsm.max_torque(w, i_max, v_max, 1.0) - pmsm.drag(w))
-                            .min(inverter.power_torque_limit(w))
-                            .max(0.0)
-                    },
-                    |t, w| {
-                        let t_em = t + pmsm.drag(w);
-                        pmsm.least_current(t_em, w, i_max, v_max).map(|(d, q)| {
-                            t_em * w + 1.5 * pmsm.stator_resistance_ohm * (d * d + q * q)
-                        })
-                    },
-                    max_speed_rad_s,
-                    speeds,
-                    torques,
-                )
-            }
-        }
+        crate::dc_machine::steady_map(
+            |w| self.steady_envelope(supply_v, w, 1.0),
+            |t, w| self.steady_power(supply_v, t, w),
+            max_speed_rad_s,
+            speeds,
+            torques,
+        )
+    }
+
+    /// The steady-state loss grid at the same operating points, over signed
+    /// torque and from standstill, with the drag at zero torque.
+    pub fn loss_grid(
+        &self,
+        supply_v: f64,
+        max_speed_rad_s: f64,
+        speeds: usize,
+        torques: usize,
+    ) -> crate::dc_machine::LossGrid {
+        crate::dc_machine::steady_loss_grid(
+            |w| self.steady_envelope(supply_v, w, 1.0),
+            |w| self.steady_envelope(supply_v, w, -1.0),
+            |t, w| self.steady_power(supply_v, t, w),
+            max_speed_rad_s,
+            speeds,
+            torques,
+        )
     }
 
     /// What bounds the map, in words.
@@ -143,6 +188,10 @@ impl MachineParams {
                 "{supply_v} V supply, {} A phase current; the least current at each point (MTPA, field weakening at the voltage limit)",
                 inverter.max_current_a
             ),
+            MachineParams::Bldc { inverter, .. } => format!(
+                "{supply_v} V supply, {} A line current, six-step commutation",
+                inverter.max_current_a
+            ),
         }
     }
 
@@ -150,6 +199,7 @@ impl MachineParams {
         match self {
             MachineParams::SeparatelyExcitedDc { .. } => "separately_excited_dc",
             MachineParams::Pmsm { .. } => "pmsm",
+            MachineParams::Bldc { .. } => "bldc",
         }
     }
 }
@@ -402,6 +452,10 @@ pub fn simulate_dynamic(
         }
         MachineParams::Pmsm { pmsm, inverter } => {
             let drive = pmsm::PmsmDrive::new(pmsm, inverter, supply, v.motor.max_speed_rad_s);
+            Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
+        }
+        MachineParams::Bldc { bldc, inverter } => {
+            let drive = bldc::BldcDrive::new(bldc, inverter, supply, v.motor.max_speed_rad_s);
             Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
         }
     }

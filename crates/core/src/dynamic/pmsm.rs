@@ -17,7 +17,7 @@ use crate::results::Limit;
 use super::{Budget, Calibration, Control, Drive, Refs};
 
 /// 1 / sqrt 3: the phase-voltage amplitude space-vector modulation reaches per volt of DC bus.
-const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
+pub(crate) const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -185,6 +185,24 @@ impl PmsmParams {
     }
 }
 
+impl PmsmParams {
+    /// Largest steady shaft torque of sign `sign` at `w` (>= 0) behind
+    /// inverter `c` at a phase-voltage amplitude `v_max`, N m.
+    pub fn shaft_envelope(&self, c: &InverterParams, w: f64, v_max: f64, sign: f64) -> f64 {
+        (self.max_torque(w, c.max_current_a, v_max, sign) - sign * self.drag(w))
+            .min(c.power_torque_limit(w))
+            .max(0.0)
+    }
+
+    /// Steady electrical power at shaft torque `t` and speed `w` under the
+    /// least current, or None beyond the limits, W.
+    pub fn steady_power(&self, c: &InverterParams, t: f64, w: f64, v_max: f64) -> Option<f64> {
+        let t_em = t + self.drag(w);
+        self.least_current(t_em, w, c.max_current_a, v_max)
+            .map(|(d, q)| t_em * w + 1.5 * self.stator_resistance_ohm * (d * d + q * q))
+    }
+}
+
 impl InverterParams {
     pub fn validate(&self) -> Checked {
         check::in_range("max_current_a", self.max_current_a, 1.0, 10_000.0)?;
@@ -236,12 +254,8 @@ impl<'a> PmsmDrive<'a> {
         max_speed_rad_s: f64,
     ) -> Self {
         let i_max = c.max_current_a;
-        let v_max = supply_v / 3f64.sqrt();
-        let envelope = |w: f64, sign: f64| {
-            (m.max_torque(w, i_max, v_max, sign) - sign * m.drag(w))
-                .min(c.power_torque_limit(w))
-                .max(0.0)
-        };
+        let v_max = supply_v * FRAC_1_SQRT_3;
+        let envelope = |w: f64, sign: f64| m.shaft_envelope(c, w, v_max, sign);
         // The d current of the least current at each point (full weakening
         // where not even zero torque is possible).
         let calibration = Calibration::new(
