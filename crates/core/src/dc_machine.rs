@@ -545,7 +545,7 @@ mod tests {
         let g = steady_loss_grid(
             limit,
             limit,
-            |t, w| (t.abs() <= limit(w)).then(|| t * w + 0.1 * t * t + 0.5 * w),
+            |t, w| (t.abs() <= limit(w)).then_some(t * w + 0.1 * t * t + 0.5 * w),
             400.0,
             4,
             3,
