@@ -248,6 +248,10 @@ enum Command {
         /// Step of the replay, s.
         #[arg(long, default_value_t = 1.0)]
         step: f64,
+        /// Drive the run with the log's throttle and brake (--map throttle=COL
+        /// --map brake=COL, 0..1) in dynamic mode, instead of following its speed.
+        #[arg(long)]
+        pedals: bool,
         /// Write DIR/compare.csv (both sides per signal) and DIR/compare.json.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -1890,6 +1894,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             measured,
             maps,
             step,
+            pedals,
             out: out_dir,
             plot,
             json,
@@ -1912,12 +1917,20 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
             sc.cycle = compare::trace(&log, step)?;
             sc.options.record_timeseries = true;
+            if pedals {
+                sc.options.pedals = Some(compare::pedal_log(&log)?);
+                sc.options.mode = tractive_core::dynamic::Mode::Dynamic;
+            }
             let result = sc.run().map_err(|e| e.to_string())?;
             let ts = result
                 .timeseries
                 .as_ref()
                 .ok_or("the run recorded no time series")?;
-            let stats = compare::compare(&log, ts);
+            let mut stats = compare::compare(&log, ts);
+            if pedals {
+                // The pedals drove the run: they match by construction.
+                stats.retain(|s| s.signal != "throttle" && s.signal != "brake");
+            }
             if let Some(dir) = &out_dir {
                 let time = ts.column("time_s").unwrap_or_default();
                 let mut names = vec!["time_s".to_string()];

@@ -1219,6 +1219,67 @@ fn a_pedal_log_drives_the_dynamic_mode_and_a_recorded_run_replays() {
     let e = num(&replay, "battery_net_energy_kwh") / num(&recorded, "battery_net_energy_kwh");
     assert!((e - 1.0).abs() < 1e-3, "energy ratio {e}");
 
+    // The same recording as a measured log, compared with its pedals driving
+    // the run (issue 10): the replay reproduces the log's speed and current.
+    let mut r = csv::Reader::from_path(rec.join("timeseries.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    let cols = [
+        col("time_s"),
+        col("throttle"),
+        col("brake"),
+        col("speed_kmh"),
+        col("battery_current_a"),
+    ];
+    let mut text = String::from("time_s,throttle_frac,brake_frac,v,i\n");
+    for row in r.records() {
+        let row = row.unwrap();
+        text += &cols.map(|c| row[c].to_string()).join(",");
+        text.push('\n');
+    }
+    let measured = dir.join("measured.csv");
+    std::fs::write(&measured, text).unwrap();
+    let o = tractive(&[
+        "compare",
+        "--vehicle",
+        "bradley_muev",
+        "--measured",
+        measured.to_str().unwrap(),
+        "--pedals",
+        "--map",
+        "speed_kmh=v",
+        "--map",
+        "throttle=throttle_frac",
+        "--map",
+        "brake=brake_frac",
+        "--map",
+        "battery_current_a=i",
+        "--step",
+        "0.1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stats: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let by = |name: &str| {
+        stats
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["signal"] == name)
+            .unwrap()
+            .clone()
+    };
+    assert!(num(&by("speed_kmh"), "rmse") < 0.1, "{stats}");
+    assert!(
+        num(&by("battery_current_a"), "integral_error_pct").abs() < 0.5,
+        "{stats}"
+    );
+    assert!(stats
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|s| s["signal"] != "throttle"));
+
     // A pedal outside 0..1 is refused with its line and column.
     std::fs::write(&log, "time_s,throttle\n0,0.2\n1,1.4\n").unwrap();
     let o = tractive(&[

@@ -39,8 +39,10 @@ pub fn parse_mapping(arg: &str) -> Result<Mapping, String> {
         None => (rhs, 1.0),
     };
     let signal = signal.trim().to_string();
-    if TimeSeries::index_of(&signal).is_none() {
-        let names: Vec<&str> = tractive_core::results::COLUMNS.to_vec();
+    let dynamic = tractive_core::dynamic::column_names();
+    if TimeSeries::index_of(&signal).is_none() && !dynamic.contains(&signal.as_str()) {
+        let mut names: Vec<&str> = tractive_core::results::COLUMNS.to_vec();
+        names.extend(dynamic);
         let hint = crate::suggest::hint(&signal, names.iter().copied(), 0.8, || {
             format!("signals: {}", names.join(", "))
         });
@@ -192,6 +194,27 @@ pub fn trace(log: &MeasuredLog, step_s: f64) -> Result<Cycle, String> {
     let means = centred_means(&log.time_s, speed, &edges, step_s);
     let mps: Vec<f64> = means.iter().map(|v| (v / 3.6).max(0.0)).collect();
     Cycle::new("measured", edges, mps).map_err(|e| format!("{}: the measured speed: {e}", log.file))
+}
+
+/// The log's throttle and brake (mapped as `throttle` and `brake`, 0..1)
+/// as a pedal log for the dynamic mode; a missing brake is zero.
+pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::dynamic::PedalLog, String> {
+    let find = |name: &str| log.signals.iter().find(|(m, _)| m.signal == name);
+    let Some((_, throttle)) = find("throttle") else {
+        return Err(
+            "--pedals: map the measured throttle: --map throttle=COLUMN (0..1; *0.01 for percent)"
+                .into(),
+        );
+    };
+    let brake = find("brake").map_or_else(|| vec![0.0; throttle.len()], |(_, b)| b.clone());
+    let p = tractive_core::dynamic::PedalLog {
+        time_s: log.time_s.clone(),
+        throttle: throttle.clone(),
+        brake,
+    };
+    p.validate()
+        .map_err(|e| format!("{}: {}: {}", log.file, e.field, e.message))?;
+    Ok(p)
 }
 
 /// Error statistics of one signal, simulated against measured.

@@ -402,6 +402,16 @@ impl PedalLog {
 /// Extra columns of a dynamic run, after the machine's six.
 pub const DRIVER_COLUMNS: [&str; 3] = ["throttle", "brake", "torque_reference_nm"];
 
+/// Every extra column a dynamic run may have (any machine's and the driver's).
+pub fn column_names() -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = Vec::new();
+    v.extend(<dc_drive::DcDrive as Drive>::COLUMNS);
+    v.extend(<pmsm::PmsmDrive as Drive>::COLUMNS);
+    v.extend(<bldc::BldcDrive as Drive>::COLUMNS);
+    v.extend(DRIVER_COLUMNS);
+    v
+}
+
 /// Run in dynamic mode (`options.mode = "dynamic"`).
 pub fn simulate_dynamic(
     v: &VehicleParams,
