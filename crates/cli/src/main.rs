@@ -339,6 +339,23 @@ enum Command {
 
 #[derive(Subcommand)]
 enum FitCommand {
+    /// A separately-excited DC machine from bench tests (seed 001 slides
+    /// 26-27), each a CSV of constant-input steps: the locked-rotor test
+    /// (armature R over current, L_a; R_f and L_f with field columns), the
+    /// no-load test (K_m over field current, viscous and Coulomb friction)
+    /// and optionally a spin-down with the armature open (rotor inertia).
+    /// Prints a [vehicle.machine.dc] section.
+    DcMotor {
+        /// time_s, armature_voltage_v, armature_current_a [, field_voltage_v, field_current_a].
+        #[arg(long, value_name = "CSV")]
+        locked_rotor: PathBuf,
+        /// time_s, armature_voltage_v, armature_current_a, field_current_a, speed_rpm.
+        #[arg(long, value_name = "CSV")]
+        no_load: PathBuf,
+        /// time_s, speed_rpm.
+        #[arg(long, value_name = "CSV")]
+        spin_down: Option<PathBuf>,
+    },
     /// A machine's losses from measured operating points (a CSV with
     /// torque_nm, speed_rpm and elec_power_w per row): the loss polynomial
     /// kc T^2 + ki w + kw w^3 + c with 95 % confidence intervals, and with
@@ -1049,6 +1066,90 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     );
                 }
             }
+            Ok(())
+        }
+        Command::Fit {
+            command:
+                FitCommand::DcMotor {
+                    locked_rotor,
+                    no_load,
+                    spin_down,
+                },
+        } => {
+            use tractive_io::{dc_fit, table::NumericCsv};
+            let lr = dc_fit::locked_rotor(&NumericCsv::read(&locked_rotor)?)?;
+            let nl = dc_fit::no_load(&NumericCsv::read(&no_load)?, &lr)?;
+            let j = spin_down
+                .as_deref()
+                .map(|p| dc_fit::spin_down(&NumericCsv::read(p)?, &nl))
+                .transpose()?;
+            let list = |v: &[f64], d: usize| {
+                v.iter()
+                    .map(|x| format!("{x:.d$}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            say!(
+                out,
+                "# Fitted by `tractive fit dc-motor` from {}, {}{}.",
+                locked_rotor.display(),
+                no_load.display(),
+                spin_down
+                    .as_ref()
+                    .map_or(String::new(), |p| format!(", {}", p.display()))
+            );
+            say!(
+                out,
+                "# Friction line R^2 {:.4}; {} locked-rotor plateaus, {} field levels.",
+                nl.friction_r2,
+                lr.resistance.len(),
+                nl.machine_constant.len()
+            );
+            say!(out, "[vehicle.machine.dc]");
+            let (ia, ra): (Vec<f64>, Vec<f64>) = lr.resistance.iter().copied().unzip();
+            say!(
+                out,
+                "armature_resistance_ohm = {{ current_a = [{}], resistance_ohm = [{}] }}",
+                list(&ia, 1),
+                list(&ra, 5)
+            );
+            let missing = |what: &str| {
+                format!("# {what}: not found in the locked-rotor log (no step large enough)")
+            };
+            match lr.armature_inductance_h {
+                Some(l) => {
+                    say!(out, "armature_inductance_h = {l:.4e}");
+                }
+                None => {
+                    say!(out, "{}", missing("armature_inductance_h"));
+                }
+            }
+            match (lr.field_resistance_ohm, lr.field_inductance_h) {
+                (Some(r), Some(l)) => {
+                    say!(out, "field_resistance_ohm = {r:.4}");
+                    say!(out, "field_inductance_h = {l:.4}");
+                }
+                _ => {
+                    say!(out, "# field_resistance_ohm, field_inductance_h: give field_voltage_v and field_current_a in the locked-rotor log");
+                }
+            }
+            match j {
+                Some(j) => {
+                    say!(out, "inertia_kg_m2 = {j:.4}");
+                }
+                None => {
+                    say!(out, "# inertia_kg_m2: give --spin-down");
+                }
+            }
+            say!(out, "viscous_nm_per_rad_s = {:.5}", nl.viscous_nm_per_rad_s);
+            say!(out, "coulomb_nm = {:.4}", nl.coulomb_nm);
+            let (f, k): (Vec<f64>, Vec<f64>) = nl.machine_constant.iter().copied().unzip();
+            say!(
+                out,
+                "\n[vehicle.machine.dc.machine_constant]\nkind = \"table\""
+            );
+            say!(out, "field_current_a = [{}]", list(&f, 3));
+            say!(out, "km = [{}]", list(&k, 5));
             Ok(())
         }
         Command::Fit {

@@ -1349,3 +1349,101 @@ fn tune_finds_driver_gains_no_worse_than_the_scenarios_own() {
     let e = tractive(&["tune", "--index", "iaee"]);
     assert!(!e.status.success() && stderr(&e).contains("allowed iae, ise, itae, itse"));
 }
+
+#[test]
+fn fit_dc_motor_recovers_the_machine_its_bench_logs_were_made_from() {
+    // data/logs/dc_*.csv: tractive's DC model (make_logs' dc_test_machine)
+    // with 1 % noise on every reading.
+    let o = tractive(&[
+        "fit",
+        "dc-motor",
+        "--locked-rotor",
+        &data("logs/dc_locked_rotor.csv"),
+        "--no-load",
+        &data("logs/dc_no_load.csv"),
+        "--spin-down",
+        &data("logs/dc_spin_down.csv"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let section = stdout(&o);
+    let t: toml::Table = toml::from_str(&section).unwrap();
+    let dc = &t["vehicle"]["machine"]["dc"];
+    let f = |v: &toml::Value| v.as_float().unwrap();
+    let near = |got: f64, want: f64, tol: f64, what: &str| {
+        assert!(
+            (got / want - 1.0).abs() < tol,
+            "{what}: {got} against {want}\n{section}"
+        );
+    };
+    // Plateau means of hundreds of samples: 1 % noise averages to ~0.1 %.
+    let r = &dc["armature_resistance_ohm"];
+    let truth_r = |i: f64| {
+        let (xs, ys) = (
+            [0.0, 50.0, 100.0, 200.0, 400.0],
+            [0.030, 0.020, 0.016, 0.013, 0.012],
+        );
+        tractive_core::interp::lerp_table(&xs, &ys, i)
+    };
+    for (i, ohm) in r["current_a"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(r["resistance_ohm"].as_array().unwrap())
+    {
+        near(f(ohm), truth_r(f(i)), 0.01, "armature resistance");
+    }
+    let km = &dc["machine_constant"];
+    for (i_f, k) in km["field_current_a"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(km["km"].as_array().unwrap())
+    {
+        let i_f = f(i_f);
+        near(
+            f(k),
+            0.0455 - 0.00396 * i_f + 1.16e-4 * i_f * i_f,
+            0.01,
+            "K_m",
+        );
+    }
+    // Time constants from the area under each rise: the field's (125 ms)
+    // is sampled finely; the armature's (3-5 ms) at 1 kHz only, so 10 %.
+    near(f(&dc["armature_inductance_h"]), 60e-6, 0.10, "L_a");
+    near(f(&dc["field_inductance_h"]), 0.15, 0.03, "L_f");
+    near(f(&dc["field_resistance_ohm"]), 1.2, 0.01, "R_f");
+    // Friction from currents of a few amperes through the inferred back EMF.
+    near(f(&dc["viscous_nm_per_rad_s"]), 0.002, 0.10, "B");
+    near(f(&dc["coulomb_nm"]), 0.3, 0.10, "Coulomb");
+    near(f(&dc["inertia_kg_m2"]), 0.04, 0.05, "J");
+    // The section pastes onto the Bradley car's machine and runs.
+    let dir = temp_dir("dcfit");
+    let run = run_with_section_and(
+        &dir,
+        "ece15",
+        "bradley_muev",
+        &section,
+        &["--mode", "dynamic"],
+    );
+    assert!(run.status.success(), "{}", stderr(&run));
+    // A locked-rotor log with a single step is refused, saying what it needs.
+    let one = dir.join("one.csv");
+    std::fs::write(
+        &one,
+        "time_s,armature_voltage_v,armature_current_a\n0,1,50\n1,1,50\n",
+    )
+    .unwrap();
+    let e = tractive(&[
+        "fit",
+        "dc-motor",
+        "--locked-rotor",
+        one.to_str().unwrap(),
+        "--no-load",
+        &data("logs/dc_no_load.csv"),
+    ]);
+    assert!(
+        !e.status.success() && stderr(&e).contains("two or more voltages"),
+        "{}",
+        stderr(&e)
+    );
+}

@@ -18,6 +18,12 @@
 //! (its loss polynomial), spread at random over its torque-speed envelope,
 //! motoring and generating, as a dynamometer would log them: torque, speed
 //! and electrical (AC) power, each with the same 1 % noise.
+//!
+//! `dc_locked_rotor.csv`, `dc_no_load.csv`, `dc_spin_down.csv`: bench tests
+//! of a separately-excited DC machine (seed 001 slides 26-27), simulated by
+//! tractive's DC machine model ([`dc_test_machine`]: the ES-10E-33 of
+//! data/machines with a brush-drop armature resistance table), every
+//! reading with the same 1 % noise, for `tractive fit dc-motor`.
 use tractive_core::vehicle::RotatingInertia;
 
 fn main() {
@@ -71,6 +77,14 @@ fn main() {
         motor_points(&v.motor).as_bytes(),
     )
     .unwrap();
+    let (locked, no_load, spin) = dc_motor_tests();
+    for (name, text) in [
+        ("dc_locked_rotor.csv", locked),
+        ("dc_no_load.csv", no_load),
+        ("dc_spin_down.csv", spin),
+    ] {
+        tractive_io::output::write_atomic(&dir.join(name), text.as_bytes()).unwrap();
+    }
     println!("wrote {}", dir.display());
 }
 
@@ -132,4 +146,113 @@ fn motor_points(m: &tractive_core::motor::MotorParams) -> String {
         ));
     }
     out
+}
+
+/// The machine the DC bench logs are simulated from: the bundled ES-10E-33
+/// with an armature resistance falling with current (the brush drop).
+pub fn dc_test_machine() -> tractive_core::dc_machine::DcMachineParams {
+    use tractive_core::dc_machine::{ArmatureResistance, DcMachineParams, MachineConstant};
+    DcMachineParams {
+        armature_resistance_ohm: ArmatureResistance::Table {
+            current_a: vec![0.0, 50.0, 100.0, 200.0, 400.0],
+            resistance_ohm: vec![0.030, 0.020, 0.016, 0.013, 0.012],
+        },
+        armature_inductance_h: 60e-6,
+        field_resistance_ohm: 1.2,
+        field_inductance_h: 0.15,
+        machine_constant: MachineConstant::Polynomial {
+            c0: 0.0455,
+            c1: -0.00396,
+            c2: 1.16e-4,
+        },
+        inertia_kg_m2: 0.04,
+        viscous_nm_per_rad_s: 0.002,
+        coulomb_nm: 0.3,
+    }
+}
+
+/// Locked-rotor, no-load and spin-down logs of [`dc_test_machine`].
+fn dc_motor_tests() -> (String, String, String) {
+    use tractive_core::dc_machine::{DcInputs, DcState};
+    let truth = dc_test_machine();
+    let mut gauss = tractive_io::coastdown::gaussian(6);
+    let mut noisy = move |x: f64| x * (1.0 + 0.01 * gauss());
+    let header = "# Synthetic bench test of a separately-excited DC machine (tractive's model), not a measurement.\n\
+                  # Truth: armature R over current 0/50/100/200/400 A: 30/20/16/13/12 mOhm, L_a 60 uH, field 1.2 Ohm, 0.15 H,\n\
+                  # K_m = 0.0455 - 0.00396 i_f + 1.16e-4 i_f^2, J 0.04 kg m^2, B 0.002 N m s/rad, Coulomb 0.3 N m.\n\
+                  # Every reading with 1 % Gaussian noise (3 % accuracy as three sigma).\n";
+
+    // Locked rotor at 1 kHz: armature voltage steps every 0.5 s, field
+    // voltage steps every 1.5 s, the rotor held.
+    let mut held = truth.clone();
+    held.inertia_kg_m2 = 1e12;
+    let mut locked = format!("{header}# Locked rotor.\ntime_s,armature_voltage_v,armature_current_a,field_voltage_v,field_current_a\n");
+    let mut s = DcState::default();
+    let h = 1e-5;
+    for k in 0..4500 {
+        let t = k as f64 * 1e-3;
+        let v_a = [0.5, 1.0, 2.0, 3.2, 4.8, 2.4, 0.8, 1.6, 4.0][((t / 0.5) as usize).min(8)];
+        let v_f = [3.0, 6.0, 12.0][((t / 1.5) as usize).min(2)];
+        let u = DcInputs {
+            v_a,
+            v_f,
+            load_nm: 0.0,
+        };
+        // Sampled at the instant the inputs step, then integrated to the next sample.
+        locked += &format!(
+            "{t:.3},{:.4},{:.3},{:.3},{:.4}\n",
+            noisy(v_a),
+            noisy(s.i_a),
+            noisy(v_f),
+            noisy(s.i_f)
+        );
+        for _ in 0..100 {
+            s = held.step(&s, &u, h);
+            s.w = 0.0;
+        }
+    }
+
+    // No load at 200 Hz: four field currents, three armature voltages each,
+    // 1.5 s per step.
+    let mut no_load = format!("{header}# No load.\ntime_s,armature_voltage_v,armature_current_a,field_current_a,speed_rpm\n");
+    let mut s = DcState::default();
+    let h = 1e-5;
+    let rpm = tractive_core::units::RPM_PER_RAD_S;
+    for k in 0..3600 {
+        let t = k as f64 * 5e-3;
+        let step = ((t / 1.5) as usize).min(11);
+        let i_f = [3.0, 5.0, 7.0, 9.0][step / 3];
+        let v_a = [12.0, 24.0, 36.0][step % 3];
+        let u = DcInputs {
+            v_a,
+            v_f: 1.2 * i_f,
+            load_nm: 0.0,
+        };
+        no_load += &format!(
+            "{t:.3},{:.3},{:.3},{:.4},{:.1}\n",
+            noisy(v_a),
+            noisy(s.i_a),
+            noisy(s.i_f),
+            noisy(s.w * rpm)
+        );
+        for _ in 0..500 {
+            s = truth.step(&s, &u, h);
+        }
+    }
+
+    // Spin-down at 100 Hz from the last no-load speed, armature open.
+    let mut spin = format!("{header}# Spin-down, armature open.\ntime_s,speed_rpm\n");
+    let mut w = s.w;
+    let h = 1e-4;
+    for k in 0..20_000 {
+        let t = k as f64 * 1e-2;
+        spin += &format!("{t:.2},{:.1}\n", noisy(w * rpm).max(0.0));
+        if w <= 0.0 {
+            break;
+        }
+        for _ in 0..100 {
+            w = (w - h * truth.friction(w) / truth.inertia_kg_m2).max(0.0);
+        }
+    }
+    (locked, no_load, spin)
 }

@@ -9,6 +9,7 @@ pub mod cases;
 pub mod coastdown;
 pub mod compare;
 pub mod cycles;
+pub mod dc_fit;
 pub mod fastsim;
 pub mod gps;
 pub mod locate;
