@@ -999,6 +999,28 @@ fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
     );
 }
 
+/// Columns `from` of the CSV at `src` written to `dst` under the names `to`
+/// (a logger's file made from a run's time series).
+fn copy_columns(src: &std::path::Path, dst: &std::path::Path, from: &[&str], to: &[&str]) {
+    let mut r = csv::Reader::from_path(src).unwrap();
+    let h = r.headers().unwrap().clone();
+    let cols: Vec<usize> = from
+        .iter()
+        .map(|name| h.iter().position(|c| c == *name).unwrap())
+        .collect();
+    let mut text = to.join(",") + "\n";
+    for row in r.records() {
+        let row = row.unwrap();
+        text += &cols
+            .iter()
+            .map(|&c| row[c].to_string())
+            .collect::<Vec<_>>()
+            .join(",");
+        text.push('\n');
+    }
+    std::fs::write(dst, text).unwrap();
+}
+
 /// The summary's number `key`.
 fn num(s: &serde_json::Value, key: &str) -> f64 {
     s[key]
@@ -1188,23 +1210,10 @@ fn a_pedal_log_drives_the_dynamic_mode_and_a_recorded_run_replays() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let recorded: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    let mut r = csv::Reader::from_path(rec.join("timeseries.csv")).unwrap();
-    let h = r.headers().unwrap().clone();
-    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
-    let cols = [
-        col("time_s"),
-        col("throttle"),
-        col("brake"),
-        col("speed_kmh"),
-    ];
-    let mut text = String::from("time_s,throttle,brake,speed_kmh\n");
-    for row in r.records() {
-        let row = row.unwrap();
-        text += &cols.map(|c| row[c].to_string()).join(",");
-        text.push('\n');
-    }
+    let ts = rec.join("timeseries.csv");
     let log = dir.join("recorded_pedals.csv");
-    std::fs::write(&log, text).unwrap();
+    let pedal_columns = ["time_s", "throttle", "brake", "speed_kmh"];
+    copy_columns(&ts, &log, &pedal_columns, &pedal_columns);
     let o = tractive(&[
         "run",
         "--vehicle",
@@ -1221,24 +1230,19 @@ fn a_pedal_log_drives_the_dynamic_mode_and_a_recorded_run_replays() {
 
     // The same recording as a measured log, compared with its pedals driving
     // the run (issue 10): the replay reproduces the log's speed and current.
-    let mut r = csv::Reader::from_path(rec.join("timeseries.csv")).unwrap();
-    let h = r.headers().unwrap().clone();
-    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
-    let cols = [
-        col("time_s"),
-        col("throttle"),
-        col("brake"),
-        col("speed_kmh"),
-        col("battery_current_a"),
-    ];
-    let mut text = String::from("time_s,throttle_frac,brake_frac,v,i\n");
-    for row in r.records() {
-        let row = row.unwrap();
-        text += &cols.map(|c| row[c].to_string()).join(",");
-        text.push('\n');
-    }
     let measured = dir.join("measured.csv");
-    std::fs::write(&measured, text).unwrap();
+    copy_columns(
+        &ts,
+        &measured,
+        &[
+            "time_s",
+            "throttle",
+            "brake",
+            "speed_kmh",
+            "battery_current_a",
+        ],
+        &["time_s", "throttle_frac", "brake_frac", "v", "i"],
+    );
     let o = tractive(&[
         "compare",
         "--vehicle",

@@ -196,64 +196,25 @@ impl MotorLosses {
                 speed_rad_s,
                 torque_nm,
                 efficiency,
-            } => {
-                if !strictly_increasing(speed_rad_s, 2) {
-                    return Err(ParamError::new(
-                        "speed_rpm",
-                        "must hold at least 2 finite speeds in strictly increasing order",
-                    ));
-                }
-                check::breakpoints("torque_nm", torque_nm, 2)?;
-                check::same_len(
-                    "efficiency",
-                    efficiency.len(),
-                    torque_nm.len(),
-                    "torque_nm (one row per torque)",
-                )?;
-                for (i, row) in efficiency.iter().enumerate() {
-                    let field = format!("efficiency[{i}]");
-                    check::same_len(
-                        &field,
-                        row.len(),
-                        speed_rad_s.len(),
-                        "speed_rpm (one column per speed)",
-                    )?;
+            } => check_map(
+                speed_rad_s,
+                torque_nm,
+                efficiency,
+                "efficiency",
+                |field, row| {
                     for (j, &e) in row.iter().enumerate() {
-                        check::efficiency(&format!("efficiency[{i}][{j}]"), e)?;
+                        check::efficiency(&format!("{field}[{j}]"), e)?;
                     }
-                }
-                Ok(())
-            }
+                    Ok(())
+                },
+            ),
             MotorLosses::LossMap {
                 speed_rad_s,
                 torque_nm,
                 loss_w,
-            } => {
-                if !strictly_increasing(speed_rad_s, 2) {
-                    return Err(ParamError::new(
-                        "speed_rpm",
-                        "must hold at least 2 finite speeds in strictly increasing order",
-                    ));
-                }
-                check::breakpoints("torque_nm", torque_nm, 2)?;
-                check::same_len(
-                    "loss_w",
-                    loss_w.len(),
-                    torque_nm.len(),
-                    "torque_nm (one row per torque)",
-                )?;
-                for (i, row) in loss_w.iter().enumerate() {
-                    let field = format!("loss_w[{i}]");
-                    check::same_len(
-                        &field,
-                        row.len(),
-                        speed_rad_s.len(),
-                        "speed_rpm (one column per speed)",
-                    )?;
-                    check::all_in_range(&field, row, 0.0, 1e7)?;
-                }
-                Ok(())
-            }
+            } => check_map(speed_rad_s, torque_nm, loss_w, "loss_w", |field, row| {
+                check::all_in_range(field, row, 0.0, 1e7)
+            }),
             MotorLosses::Polynomial {
                 kc_w_per_nm2,
                 ki_w_per_rad_s,
@@ -295,6 +256,41 @@ impl MotorLosses {
 
 /// Losses from an efficiency: P_mech (1/eta - 1) motoring, |P_mech| (1 - eta) generating.
 #[inline]
+/// A map's axes and its grid (`key`, one row per torque, one column per
+/// speed), each row's values checked by `cells(field, row)`.
+fn check_map(
+    speed_rad_s: &[f64],
+    torque_nm: &[f64],
+    rows: &[Vec<f64>],
+    key: &str,
+    cells: impl Fn(&str, &[f64]) -> Checked,
+) -> Checked {
+    if !strictly_increasing(speed_rad_s, 2) {
+        return Err(ParamError::new(
+            "speed_rpm",
+            "must hold at least 2 finite speeds in strictly increasing order",
+        ));
+    }
+    check::breakpoints("torque_nm", torque_nm, 2)?;
+    check::same_len(
+        key,
+        rows.len(),
+        torque_nm.len(),
+        "torque_nm (one row per torque)",
+    )?;
+    for (i, row) in rows.iter().enumerate() {
+        let field = format!("{key}[{i}]");
+        check::same_len(
+            &field,
+            row.len(),
+            speed_rad_s.len(),
+            "speed_rpm (one column per speed)",
+        )?;
+        cells(&field, row)?;
+    }
+    Ok(())
+}
+
 fn loss_from_efficiency(p_mech: f64, eta: f64) -> f64 {
     if p_mech >= 0.0 {
         p_mech * (1.0 / eta - 1.0)

@@ -26,8 +26,7 @@ use crate::environment::Environment;
 use crate::motor::inverter_dc_power;
 use crate::num::{fmax, fmin};
 use crate::results::{
-    Limit, SimResult, StoredRow, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS,
-    THERMAL_COLUMNS,
+    Limit, SimResult, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS,
 };
 use crate::road_load::RoadLoadCoefficients;
 use crate::root;
@@ -575,16 +574,15 @@ impl<'a> Plant<'a> {
         let first_ocv = battery.ocv_at(state.soc);
         if let Some(ts) = ts.as_mut() {
             // The initial state: at the first sample's speed, nothing flowing yet.
-            let mut row: StoredRow = [0.0; crate::results::STORED.len()];
-            row[0] = time[0];
-            row[1] = mps_to_kmh(trace[0]);
-            row[2] = mps_to_kmh(speed);
-            row[4] = 100.0 * grade_profile.at(0.0, &mut 0);
-            row[15] = first_ocv;
-            row[16] = first_ocv;
-            row[20] = state.temperature_k - ZERO_CELSIUS_K;
-            row[21] = 100.0 * state.soc;
-            ts.push(row);
+            ts.push(crate::results::initial_row(
+                time[0],
+                trace[0],
+                speed,
+                grade_profile.at(0.0, &mut 0),
+                first_ocv,
+                state.temperature_k,
+                state.soc,
+            ));
             if let Some(h) = &heat {
                 let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
                 let derate = thermal.map_or(1.0, |t| t.derate(h));

@@ -111,6 +111,30 @@ pub const DERIVED: [&str; 9] = [
 /// A stored row, in the order of [`STORED`].
 pub type StoredRow = [f64; STORED.len()];
 
+/// A run's first row: its initial state at time `t` (s), the trace's and the
+/// vehicle's speed (m/s), the grade (rise over run), the pack's open-circuit
+/// voltage, temperature (K) and SOC (0..1); nothing flowing yet.
+pub fn initial_row(
+    t: f64,
+    target_mps: f64,
+    speed_mps: f64,
+    grade: f64,
+    ocv_v: f64,
+    temp_k: f64,
+    soc: f64,
+) -> StoredRow {
+    let mut row: StoredRow = [0.0; STORED.len()];
+    row[0] = t;
+    row[1] = target_mps * KMH_PER_MPS;
+    row[2] = speed_mps * KMH_PER_MPS;
+    row[4] = 100.0 * grade;
+    row[15] = ocv_v;
+    row[16] = ocv_v;
+    row[20] = temp_k - crate::units::ZERO_CELSIUS_K;
+    row[21] = 100.0 * soc;
+    row
+}
+
 /// Columns of the thermal model, recorded beside the others when the vehicle
 /// has one (`vehicle.thermal`); heat flows and loads are means over the step.
 pub const THERMAL_COLUMNS: [&str; 10] = [

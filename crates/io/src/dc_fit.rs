@@ -179,6 +179,15 @@ fn resistance_at(table: &[(f64, f64)], i: f64) -> f64 {
     tractive_core::interp::lerp_table(&xs, &ys, i.abs())
 }
 
+/// The log's `speed_rpm` in rad/s.
+fn speed_rad_s(log: &NumericCsv) -> Result<Vec<f64>, String> {
+    Ok(log
+        .column(log.require(&["speed_rpm"])?)?
+        .iter()
+        .map(|n| n / tractive_core::units::RPM_PER_RAD_S)
+        .collect())
+}
+
 /// What the no-load test gives.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NoLoad {
@@ -191,16 +200,11 @@ pub struct NoLoad {
 }
 
 pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, String> {
-    let t = log.time_column(log.require(&["time_s"])?)?;
-    let _ = t;
+    log.time_column(log.require(&["time_s"])?)?;
     let v = log.column(log.require(&["armature_voltage_v"])?)?;
     let i = log.column(log.require(&["armature_current_a"])?)?;
     let i_f = log.column(log.require(&["field_current_a"])?)?;
-    let w: Vec<f64> = log
-        .column(log.require(&["speed_rpm"])?)?
-        .iter()
-        .map(|n| n / tractive_core::units::RPM_PER_RAD_S)
-        .collect();
+    let w = speed_rad_s(log)?;
     // A plateau ends where either input steps.
     let mut ps = plateaus(&v, 20);
     let field_steps = plateaus(&i_f, 20);
@@ -270,11 +274,7 @@ pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, String> {
 /// The rotor's inertia from a spin-down with the armature open, kg m^2.
 pub fn spin_down(log: &NumericCsv, friction: &NoLoad) -> Result<f64, String> {
     let t = log.time_column(log.require(&["time_s"])?)?;
-    let w: Vec<f64> = log
-        .column(log.require(&["speed_rpm"])?)?
-        .iter()
-        .map(|n| n / tractive_core::units::RPM_PER_RAD_S)
-        .collect();
+    let w = speed_rad_s(log)?;
     // While turning only: the Coulomb term stops with the rotor.
     let n = w.iter().position(|&x| x <= 0.02 * w[0]).unwrap_or(w.len());
     if n < 10 {

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::check::{self, Checked};
 use crate::results::Limit;
 
-use super::{Budget, Calibration, Control, Drive, Refs};
+use super::{budget_torque, Budget, Calibration, Control, Drive, Refs};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -225,17 +225,7 @@ impl Drive for BldcDrive<'_> {
         b: &Budget,
     ) -> Refs {
         let m = self.m;
-        let mut limit = Limit::None;
-        let eta = self.c.efficiency;
-        let mut t = shaft_torque + m.drag(w);
-        if w > 1e-3 {
-            let (t_hi, t_lo) = (eta * b.discharge_w / w, -b.charge_w / (eta * w));
-            if t > t_hi {
-                (t, limit) = (t_hi, Limit::BatteryDischarge);
-            } else if t < t_lo {
-                (t, limit) = (t_lo, Limit::RegenBattery);
-            }
-        }
+        let (t, mut limit) = budget_torque(shaft_torque + m.drag(w), w, self.c.efficiency, b);
         let i_cap = m.max_torque(w, self.c.max_current_a, v_bus, t.signum())
             / (2.0 * m.back_emf_v_s_per_rad);
         let mut i = t / (2.0 * m.back_emf_v_s_per_rad);

@@ -27,7 +27,7 @@ use crate::dc_machine::DcMachineParams;
 use crate::environment::Environment;
 use crate::interp::{UniformGrid, UniformTable};
 use crate::quasi_static::{SimError, SimOptions};
-use crate::results::{DynamicSummary, Limit, SimResult, StoredRow, TimeSeries, STORED};
+use crate::results::{DynamicSummary, Limit, SimResult, TimeSeries};
 use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
 
@@ -210,6 +210,24 @@ impl MachineParams {
 pub(crate) struct Budget {
     pub discharge_w: f64,
     pub charge_w: f64,
+}
+
+/// The battery's budget as a bound on electromagnetic torque `t` at speed
+/// `w` through a converter of efficiency `eta` (copper losses aside): the
+/// torque within it and the limit that held it, if any.
+#[inline]
+pub(crate) fn budget_torque(t: f64, w: f64, eta: f64, b: &Budget) -> (f64, Limit) {
+    if w <= 1e-3 {
+        return (t, Limit::None);
+    }
+    let (t_hi, t_lo) = (eta * b.discharge_w / w, -b.charge_w / (eta * w));
+    if t > t_hi {
+        (t_hi, Limit::BatteryDischarge)
+    } else if t < t_lo {
+        (t_lo, Limit::RegenBattery)
+    } else {
+        (t, Limit::None)
+    }
 }
 
 /// A controller's output for one inner step.
@@ -585,16 +603,15 @@ fn run<D: Drive>(
         .then(|| TimeSeries::with_rows(rows, body.radius, body.ratio).with_extra_columns(extra));
     let first_ocv = v.battery.ocv_at(state.soc);
     if let Some(ts) = ts.as_mut() {
-        let mut row: StoredRow = [0.0; STORED.len()];
-        row[0] = time[0];
-        row[1] = mps_to_kmh(trace[0]);
-        row[2] = mps_to_kmh(trace[0]);
-        row[4] = 100.0 * grade_profile.at(0.0, &mut 0);
-        row[15] = first_ocv;
-        row[16] = first_ocv;
-        row[20] = state.temperature_k - ZERO_CELSIUS_K;
-        row[21] = 100.0 * state.soc;
-        ts.push(row);
+        ts.push(crate::results::initial_row(
+            time[0],
+            trace[0],
+            trace[0],
+            grade_profile.at(0.0, &mut 0),
+            first_ocv,
+            state.temperature_k,
+            state.soc,
+        ));
         ts.push_extra(&[0.0; 9]);
     }
     let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);

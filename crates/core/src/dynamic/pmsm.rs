@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::check::{self, Checked};
 use crate::results::Limit;
 
-use super::{Budget, Calibration, Control, Drive, Refs};
+use super::{budget_torque, Budget, Calibration, Control, Drive, Refs};
 
 /// 1 / sqrt 3: the phase-voltage amplitude space-vector modulation reaches per volt of DC bus.
 pub(crate) const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
@@ -309,19 +309,7 @@ impl Drive for PmsmDrive<'_> {
         b: &Budget,
     ) -> Refs {
         let m = self.m;
-        let mut limit = Limit::None;
-        let eta = self.c.efficiency;
-        // The battery's budget as a torque bound at this speed.
-        let mut t_ref = shaft_torque + m.drag(w);
-        if w > 1e-3 {
-            let t_hi = eta * b.discharge_w / w;
-            let t_lo = -b.charge_w / (eta * w);
-            if t_ref > t_hi {
-                (t_ref, limit) = (t_hi, Limit::BatteryDischarge);
-            } else if t_ref < t_lo {
-                (t_ref, limit) = (t_lo, Limit::RegenBattery);
-            }
-        }
+        let (t_ref, limit) = budget_torque(shaft_torque + m.drag(w), w, self.c.efficiency, b);
         Refs {
             values: [self.calibration.reference(t_ref, w), t_ref],
             torque_nm: t_ref - m.drag(w),
