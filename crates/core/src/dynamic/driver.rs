@@ -89,6 +89,8 @@ pub(crate) struct Driver {
     derivative: f64,
     /// The pedals' position, lagging the decision.
     pedal: f64,
+    /// (step, its decay factor) of the pedal lag, a cache only.
+    lag_cache: (f64, f64),
 }
 
 impl Driver {
@@ -119,7 +121,11 @@ impl Driver {
         // The pedals follow the decision with a first-order lag (exact for
         // a decision held over the step).
         self.pedal = if p.pedal_lag_s > 0.0 {
-            decision + (self.pedal - decision) * (-h / p.pedal_lag_s).exp()
+            // The step is nearly always the same: its decay is kept.
+            if self.lag_cache.0 != h {
+                self.lag_cache = (h, (-h / p.pedal_lag_s).exp());
+            }
+            decision + (self.pedal - decision) * self.lag_cache.1
         } else {
             decision
         };
