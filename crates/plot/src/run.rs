@@ -230,6 +230,50 @@ pub fn figures(run: &RunData) -> Vec<Figure> {
         ],
     ));
 
+    // Dynamic mode: the machine's electrical signals, whichever machine ran,
+    // the driver's pedals and the torque asked against the torque given.
+    let mut torque = named(&[("torque_reference_nm", "reference", 1.0)], Style::Dashed);
+    if !torque.is_empty() {
+        torque.extend(named(&[("motor_torque_nm", "achieved", 1.0)], Style::Line));
+    }
+    let mut pedals = named(&[("throttle", "throttle", 1.0)], Style::Line);
+    pedals.extend(named(&[("brake", "brake", 1.0)], Style::Dashed));
+    out.extend(time_figure(
+        "machine",
+        "Machine and driver (dynamic mode)",
+        vec![
+            panel(
+                "current (A)",
+                named(
+                    &[
+                        ("armature_current_a", "armature", 1.0),
+                        ("field_current_a", "field", 1.0),
+                        ("d_current_a", "d axis", 1.0),
+                        ("q_current_a", "q axis", 1.0),
+                        ("line_current_a", "line", 1.0),
+                    ],
+                    Style::Line,
+                ),
+            ),
+            panel(
+                "voltage (V)",
+                named(
+                    &[
+                        ("armature_voltage_v", "armature", 1.0),
+                        ("field_voltage_v", "field", 1.0),
+                        ("d_voltage_v", "d axis", 1.0),
+                        ("q_voltage_v", "q axis", 1.0),
+                        ("line_voltage_v", "line", 1.0),
+                        ("back_emf_v", "back EMF", 1.0),
+                    ],
+                    Style::Line,
+                ),
+            ),
+            panel("torque (N m)", torque),
+            panel("pedals (0..1)", pedals),
+        ],
+    ));
+
     out.extend(operating_points(run));
     out.extend(energy_flow(run));
     out
@@ -490,6 +534,28 @@ mod tests {
         assert_eq!(p[0].y_label, "temperature (°C)");
         assert_eq!(p[0].series.len(), 3);
         assert_eq!(p[1].y_label, "motor output power (kW)");
+    }
+
+    #[test]
+    fn machine_figure_only_in_dynamic_runs() {
+        let mut run = sample();
+        assert!(!figures(&run).iter().any(|f| f.name == "machine"));
+        for col in [
+            "d_current_a",
+            "q_current_a",
+            "torque_reference_nm",
+            "throttle",
+            "brake",
+        ] {
+            run.columns.insert(col.into(), vec![1.0; 5]);
+        }
+        let figs = figures(&run);
+        let m = figs.iter().find(|f| f.name == "machine").unwrap();
+        let p = panels(m);
+        assert_eq!(p[0].series.len(), 2);
+        // The reference beside the torque achieved.
+        let torque = p.iter().find(|p| p.y_label == "torque (N m)").unwrap();
+        assert_eq!(torque.series.len(), 2);
     }
 
     #[test]
