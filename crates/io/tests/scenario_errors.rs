@@ -277,4 +277,12 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
     );
     let e = err("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\ninner_step_ms = 500\n");
     assert!(e.contains("options.inner_step_ms"), "{e}");
+    // A step the machine's circuits or current loops cannot be integrated at
+    // is refused with the longest one allowed (RK4 diverges at 50 ms).
+    let s = load("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\ninner_step_ms = 50\n").unwrap();
+    let e = s.run().unwrap_err().to_string();
+    assert!(
+        e.contains("options.inner_step_ms") && e.contains("allowed up to 1.5915 ms"),
+        "{e}"
+    );
 }

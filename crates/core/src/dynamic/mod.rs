@@ -86,6 +86,29 @@ impl MachineParams {
         }
     }
 
+    /// The longest inner step that integrates this machine and its current
+    /// loops stably and accurately, s: half its fastest electrical time
+    /// constant (RK4's error there is below 1e-3 per step), and a current
+    /// loop that moves at most half a radian of its bandwidth per step.
+    pub fn max_inner_step_s(&self) -> f64 {
+        let (tau, loop_hz) = match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => (
+                (dc.armature_inductance_h / dc.armature_resistance_ohm.at(0.0))
+                    .min(dc.field_inductance_h / dc.field_resistance_ohm),
+                chopper.armature_loop_hz.max(chopper.field_loop_hz),
+            ),
+            MachineParams::Pmsm { pmsm, inverter } => (
+                pmsm.d_inductance_h.min(pmsm.q_inductance_h) / pmsm.stator_resistance_ohm,
+                inverter.current_loop_hz,
+            ),
+            MachineParams::Bldc { bldc, inverter } => (
+                bldc.phase_inductance_h / bldc.phase_resistance_ohm,
+                inverter.current_loop_hz,
+            ),
+        };
+        (0.5 * tau).min(0.5 / (2.0 * std::f64::consts::PI * loop_hz))
+    }
+
     /// The inner step used when the scenario gives none, s.
     pub fn default_inner_step_s(&self) -> f64 {
         match self {
@@ -469,9 +492,23 @@ pub fn simulate_dynamic(
             .into());
         }
     }
-    let h = opts
-        .inner_step_s
-        .unwrap_or_else(|| machine.default_inner_step_s());
+    let h_max = machine.max_inner_step_s();
+    let h = match opts.inner_step_s {
+        Some(h) if h > h_max => {
+            return Err(ParamError::new(
+                "inner_step_ms",
+                format!(
+                    "{} ms is too long for this machine: allowed up to {:.4} ms (half its fastest electrical time constant, and half a radian of its current loop's bandwidth per step)",
+                    h * 1e3,
+                    h_max * 1e3
+                ),
+            )
+            .within("options")
+            .into())
+        }
+        Some(h) => h,
+        None => machine.default_inner_step_s().min(h_max),
+    };
     let supply = v.battery.ocv_at(v.battery.initial_soc);
     match machine {
         MachineParams::SeparatelyExcitedDc { dc, chopper } => {
