@@ -314,6 +314,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// A local HTTP server (127.0.0.1) with a JSON API over the engine:
+    /// vehicles, cycles, scenario validation, queued runs and their results
+    /// (docs/web.md). The page that uses it is still to come.
+    Serve {
+        /// Port (0: any free port).
+        #[arg(long, default_value_t = 8470)]
+        port: u16,
+    },
     /// Electric machines from their physics.
     Motor {
         #[command(subcommand)]
@@ -2219,6 +2227,15 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 say!(out, "wrote {}", path.display());
             }
             Ok(())
+        }
+        Command::Serve { port } => {
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .map_err(|e| format!("cannot start the server's runtime: {e}"))?;
+            runtime.block_on(tractive_web::serve(port, Default::default(), |addr| {
+                eprintln!("tractive serving its API on http://{addr}/api (Ctrl-C stops it; see docs/web.md)");
+            }))
         }
         Command::Tune {
             scenario,
