@@ -182,20 +182,19 @@ impl DcMachineParams {
     /// Advance by `dt` (classical fourth-order Runge-Kutta; the caller picks
     /// `dt` well below the armature's L/R, e.g. 1 ms for a machine of this size).
     pub fn step(&self, s: &DcState, u: &DcInputs, dt: f64) -> DcState {
-        let add = |a: &DcState, k: &DcState, h: f64| DcState {
-            i_a: a.i_a + h * k.i_a,
-            i_f: a.i_f + h * k.i_f,
-            w: a.w + h * k.w,
+        let f = |y: [f64; 3]| {
+            let d = self.derivatives(
+                &DcState {
+                    i_a: y[0],
+                    i_f: y[1],
+                    w: y[2],
+                },
+                u,
+            );
+            [d.i_a, d.i_f, d.w]
         };
-        let k1 = self.derivatives(s, u);
-        let k2 = self.derivatives(&add(s, &k1, dt / 2.0), u);
-        let k3 = self.derivatives(&add(s, &k2, dt / 2.0), u);
-        let k4 = self.derivatives(&add(s, &k3, dt), u);
-        DcState {
-            i_a: s.i_a + dt / 6.0 * (k1.i_a + 2.0 * k2.i_a + 2.0 * k3.i_a + k4.i_a),
-            i_f: s.i_f + dt / 6.0 * (k1.i_f + 2.0 * k2.i_f + 2.0 * k3.i_f + k4.i_f),
-            w: s.w + dt / 6.0 * (k1.w + 2.0 * k2.w + 2.0 * k3.w + k4.w),
-        }
+        let [i_a, i_f, w] = crate::num::rk4(f, [s.i_a, s.i_f, s.w], dt);
+        DcState { i_a, i_f, w }
     }
 
     /// Energy held in the inductances and the rotor, J.

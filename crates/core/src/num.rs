@@ -15,6 +15,19 @@ pub fn fmax(a: f64, b: f64) -> f64 {
     }
 }
 
+/// One classical fourth-order Runge-Kutta step of y' = f(y) over `h`, the
+/// inputs held: the machines' and the dynamic engine's integrator.
+#[inline]
+pub fn rk4<const N: usize>(f: impl Fn([f64; N]) -> [f64; N], y: [f64; N], h: f64) -> [f64; N] {
+    let add =
+        |a: [f64; N], k: [f64; N], s: f64| -> [f64; N] { std::array::from_fn(|i| a[i] + s * k[i]) };
+    let k1 = f(y);
+    let k2 = f(add(y, k1, 0.5 * h));
+    let k3 = f(add(y, k2, 0.5 * h));
+    let k4 = f(add(y, k3, h));
+    std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
 /// The smaller of two finite numbers; `a` on a tie.
 #[inline(always)]
 pub fn fmin(a: f64, b: f64) -> f64 {

@@ -365,7 +365,7 @@ mod tests {
         let (v, h) = (5.0, 1e-6);
         let mut x = [0.0, 0.0];
         for k in 1..=20_000 {
-            x = super::super::rk4(|x| d.current_derivatives(x, [v, 0.0], 0.0), x, h);
+            x = crate::num::rk4(|x| d.current_derivatives(x, [v, 0.0], 0.0), x, h);
             let t = k as f64 * h;
             let want = v / 0.1 * (1.0 - (-t * 0.05 / 0.2e-3).exp());
             assert!((x[0] - want).abs() < 1e-7 * (v / 0.1), "t {t}");

@@ -26,6 +26,7 @@ use crate::cycle::{Cycle, GradeProfile};
 use crate::dc_machine::DcMachineParams;
 use crate::environment::Environment;
 use crate::interp::{UniformGrid, UniformTable};
+use crate::num::rk4;
 use crate::quasi_static::{SimError, SimOptions};
 use crate::results::{DynamicSummary, Limit, SimResult, TimeSeries};
 use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
@@ -1112,18 +1113,6 @@ fn bus_solve(line: Line, p_w: f64) -> (f64, f64) {
         2.0 * p_w / (e + disc.sqrt())
     };
     (i, e - r * i)
-}
-
-/// One classical fourth-order Runge-Kutta step of y' = f(y).
-#[inline]
-fn rk4<const N: usize>(f: impl Fn([f64; N]) -> [f64; N], y: [f64; N], h: f64) -> [f64; N] {
-    let add =
-        |a: [f64; N], k: [f64; N], s: f64| -> [f64; N] { std::array::from_fn(|i| a[i] + s * k[i]) };
-    let k1 = f(y);
-    let k2 = f(add(y, k1, 0.5 * h));
-    let k3 = f(add(y, k2, 0.5 * h));
-    let k4 = f(add(y, k3, h));
-    std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 
 /// The dynamic options' checks (called from `SimOptions::validate`).

@@ -451,14 +451,14 @@ mod tests {
         // 2 s: the slower axis' L/R is 42 ms, so the transient is e^-48 of its start.
         let h = 1e-5;
         for _ in 0..200_000 {
-            // RK4 on the two currents.
-            let f = |d: f64, q: f64| m.derivatives(d, q, v_d, v_q, w);
-            let k1 = f(d, q);
-            let k2 = f(d + 0.5 * h * k1.0, q + 0.5 * h * k1.1);
-            let k3 = f(d + 0.5 * h * k2.0, q + 0.5 * h * k2.1);
-            let k4 = f(d + h * k3.0, q + h * k3.1);
-            d += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-            q += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+            [d, q] = crate::num::rk4(
+                |x| {
+                    let (dd, dq) = m.derivatives(x[0], x[1], v_d, v_q, w);
+                    [dd, dq]
+                },
+                [d, q],
+                h,
+            );
         }
         assert!((d - i_d).abs() < 1e-6 && (q - i_q).abs() < 1e-6, "{d} {q}");
         let want = 1.5 * 4.0 * (0.08 * i_q + (0.2e-3 - 0.5e-3) * i_d * i_q);
@@ -472,12 +472,7 @@ mod tests {
         let (v, h) = (1.2, 1e-6);
         let mut d = 0.0;
         for k in 1..=100_000 {
-            let f = |d: f64| m.derivatives(d, 0.0, v, 0.0, 0.0).0;
-            let k1 = f(d);
-            let k2 = f(d + 0.5 * h * k1);
-            let k3 = f(d + 0.5 * h * k2);
-            let k4 = f(d + h * k3);
-            d += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            [d] = crate::num::rk4(|x| [m.derivatives(x[0], 0.0, v, 0.0, 0.0).0], [d], h);
             let t = k as f64 * h;
             let want = v / 0.012 * (1.0 - (-t * 0.012 / 0.2e-3).exp());
             assert!((d - want).abs() < 1e-7 * (v / 0.012), "t {t}");
