@@ -390,8 +390,7 @@ async fn cancel_run(State(state): State<Arc<AppState>>, UrlPath(id): UrlPath<u64
             format!("run {id} is already {}", s.name()),
         ),
         Ok(_) => {
-            state.runs().by_id.insert(id, RunState::Cancelled);
-            state.runs().finished.push_back(id);
+            state.set(id, RunState::Cancelled);
             Json(json!({ "id": id, "state": "cancelled" })).into_response()
         }
         Err(r) => r,

@@ -1,16 +1,17 @@
 //! The dynamic (forward-facing) engine: a driver turns the speed error into
 //! throttle and brake, the machine's controller turns the torque asked for
-//! into voltages, the machine's electrical states and the vehicle's speed
-//! are integrated together at a fixed inner step (classical RK4, inputs held
-//! over the step), and the speed follows from shaft torque against road
-//! load. The battery is stepped at the record step with the mean of the
-//! inner steps' currents; within a record step the bus voltage follows the
-//! pack's line (e - r i) at every inner step.
+//! into voltages, the machine's electrical states are integrated at a fixed
+//! inner step (classical RK4, voltages held over the step), and every
+//! driver step (1 ms, an integer number of inner steps) the vehicle's speed
+//! advances under the mean electromagnetic torque against road load. The
+//! battery is stepped at the record step with the mean of the inner steps'
+//! currents; within a record step the bus voltage follows the pack's line
+//! (e - r i) at every inner step.
 //!
-//! Energy is counted at the inner step by the trapezoid rule on the states
-//! at both ends of the step, so the balance (battery = losses + road work +
-//! kinetic and potential energy + energy in the inductances) closes to the
-//! integration error, O(h^2).
+//! Energy is counted by the trapezoid rule on the states at both ends of
+//! each step (electrical at the inner step, mechanical at the driver step),
+//! so the balance (battery = losses + road work + kinetic and potential
+//! energy + energy in the inductances) closes to the integration error.
 
 pub mod bldc;
 pub mod dc_drive;
@@ -216,14 +217,6 @@ impl MachineParams {
                 "{supply_v} V supply, {} A line current, six-step commutation",
                 inverter.max_current_a
             ),
-        }
-    }
-
-    pub fn kind_name(&self) -> &'static str {
-        match self {
-            MachineParams::SeparatelyExcitedDc { .. } => "separately_excited_dc",
-            MachineParams::Pmsm { .. } => "pmsm",
-            MachineParams::Bldc { .. } => "bldc",
         }
     }
 }
@@ -750,7 +743,8 @@ fn run<D: Drive>(
                 }
                 let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
                 let mut impulse = 0.0;
-                let mut t_em0 = drive.torque(x);
+                // State-only quantities at a step's start are the last step's end.
+                let (mut t_em0, mut copper0) = (drive.torque(x), drive.copper_loss(x));
                 for _ in 0..steps {
                     let ctrl = drive.regulate(x, &refs, w, v_bus, h);
                     if ctrl.limit != Limit::None {
@@ -760,7 +754,7 @@ fn run<D: Drive>(
                         s.limited += h;
                     }
                     let x1 = rk4(|x| drive.current_derivatives(x, ctrl.u, w), x, h);
-                    let t_em1 = drive.torque(x1);
+                    let (t_em1, copper1) = (drive.torque(x1), drive.copper_loss(x1));
                     impulse += mean(t_em0, t_em1);
                     let terminal_j = mean(
                         drive.terminal_power(x, ctrl.u),
@@ -785,7 +779,7 @@ fn run<D: Drive>(
                     s.bus_j += bus_w * h;
                     s.dc_j += dc_j;
                     s.terminal_j += terminal_j;
-                    s.copper_j += mean(drive.copper_loss(x), drive.copper_loss(x1));
+                    s.copper_j += mean(copper0, copper1);
                     for i in 0..2 {
                         s.x[i] += mean(x[i], x1[i]);
                         s.u[i] += ctrl.u[i] * h;
@@ -794,7 +788,7 @@ fn run<D: Drive>(
                     drive.after_step(x1, h);
                     max_current = max_current.max(drive.current_amplitude(x1));
                     x = x1;
-                    t_em0 = t_em1;
+                    (t_em0, copper0) = (t_em1, copper1);
                     v_bus = v_now;
                     inner_steps += 1;
                 }

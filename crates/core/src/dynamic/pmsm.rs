@@ -104,12 +104,27 @@ impl PmsmParams {
     /// Time derivatives of i_d and i_q at mechanical speed `w` (eqs. 18-19).
     #[inline]
     pub fn derivatives(&self, i_d: f64, i_q: f64, v_d: f64, v_q: f64, w: f64) -> (f64, f64) {
+        let inv = (1.0 / self.d_inductance_h, 1.0 / self.q_inductance_h);
+        self.derivatives_with(inv, i_d, i_q, v_d, v_q, w)
+    }
+
+    /// [`PmsmParams::derivatives`] with the inductances' inverses given
+    /// (1/L_d, 1/L_q): the drive keeps them, sparing two divisions per RK4 stage.
+    #[inline]
+    pub fn derivatives_with(
+        &self,
+        inv: (f64, f64),
+        i_d: f64,
+        i_q: f64,
+        v_d: f64,
+        v_q: f64,
+        w: f64,
+    ) -> (f64, f64) {
         let we = self.pole_pairs as f64 * w;
         let r = self.stator_resistance_ohm;
         (
-            (v_d - r * i_d + we * self.q_inductance_h * i_q) / self.d_inductance_h,
-            (v_q - r * i_q - we * (self.d_inductance_h * i_d + self.magnet_flux_wb))
-                / self.q_inductance_h,
+            (v_d - r * i_d + we * self.q_inductance_h * i_q) * inv.0,
+            (v_q - r * i_q - we * (self.d_inductance_h * i_d + self.magnet_flux_wb)) * inv.1,
         )
     }
 
@@ -242,8 +257,8 @@ pub(crate) struct PmsmDrive<'a> {
     /// and its rate, A/s per unit of modulation over the headroom.
     weakening_a: f64,
     weakening_rate: f64,
-    inv_ld: f64,
-    inv_lq: f64,
+    /// 1/L_d and 1/L_q.
+    inv_l: (f64, f64),
 }
 
 impl<'a> PmsmDrive<'a> {
@@ -278,8 +293,7 @@ impl<'a> PmsmDrive<'a> {
             weakening_a: 0.0,
             // A tenth of the current loops' bandwidth, over the full current.
             weakening_rate: 2.0 * std::f64::consts::PI * c.current_loop_hz * 0.1 * c.max_current_a,
-            inv_ld: 1.0 / m.d_inductance_h,
-            inv_lq: 1.0 / m.q_inductance_h,
+            inv_l: (1.0 / m.d_inductance_h, 1.0 / m.q_inductance_h),
         }
     }
 }
@@ -370,15 +384,10 @@ impl Drive for PmsmDrive<'_> {
 
     #[inline]
     fn current_derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> [f64; 2] {
-        // PmsmParams::derivatives with the inductances' inverses kept: four
-        // divisions fewer per RK4 stage (the same equations; tested there).
-        let m = self.m;
-        let we = m.pole_pairs as f64 * w;
-        let r = m.stator_resistance_ohm;
-        [
-            (u[0] - r * x[0] + we * m.q_inductance_h * x[1]) * self.inv_ld,
-            (u[1] - r * x[1] - we * (m.d_inductance_h * x[0] + m.magnet_flux_wb)) * self.inv_lq,
-        ]
+        let (dd, dq) = self
+            .m
+            .derivatives_with(self.inv_l, x[0], x[1], u[0], u[1], w);
+        [dd, dq]
     }
 
     #[inline]
