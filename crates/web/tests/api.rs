@@ -161,7 +161,7 @@ fn bodies_and_queues_are_bounded_and_runs_can_be_cancelled() {
         max_body_bytes: 4096,
         max_concurrent: 1,
         max_pending: 2,
-        max_duration_s: 1000.0,
+        max_duration_s: 1500.0,
         ..Default::default()
     });
     let (s, _) = http(addr, "POST", "/api/validate", &"#".repeat(10_000));
@@ -177,18 +177,22 @@ fn bodies_and_queues_are_bounded_and_runs_can_be_cancelled() {
         "cycle = \"udds\"\ncycle = \"x\"\n",
     );
     assert_eq!(s, 400, "{body}");
-    // Too long for this server (1369 s against 1000): the message says how long it runs.
+    // Too long for this server (the FTP-75's 1874 s against 1500): the
+    // message says how long it runs.
     let (s, body) = http(
         addr,
         "POST",
         "/api/runs",
-        "vehicle = \"bench_light_ev\"\ncycle = \"udds\"\n",
+        "vehicle = \"bench_light_ev\"\ncycle = \"ftp75\"\n",
     );
-    assert!(s == 400 && body.contains("up to 1000 s"), "{s} {body}");
+    assert!(s == 400 && body.contains("up to 1500 s"), "{s} {body}");
 
-    // One runs at a time: a slow dynamic run, a second queued behind it, a
-    // third refused (two pending at most); the queued one cancelled.
-    let slow = "vehicle = \"vw_ecrafter_leaf\"\ncycle = \"ece15\"\n[options]\nmode = \"dynamic\"\n";
+    // One runs at a time: a slow dynamic run (13.7 M inner steps: about a
+    // second in a release build, several in a debug one; an ECE-15 was
+    // short enough to finish before the third request in CI), a second
+    // queued behind it, a third refused (two pending at most); the queued
+    // one cancelled.
+    let slow = "vehicle = \"vw_ecrafter_leaf\"\ncycle = \"udds\"\n[options]\nmode = \"dynamic\"\n";
     let (s, body) = http(addr, "POST", "/api/runs", slow);
     assert_eq!(s, 202, "{body}");
     let first = json(&body)["id"].as_u64().unwrap();
