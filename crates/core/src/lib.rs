@@ -34,6 +34,6 @@ pub mod vehicle;
 
 pub use cycle::{Cycle, CycleStats, GradeProfile};
 pub use environment::Environment;
-pub use quasi_static::{simulate, SimError, SimOptions};
+pub use quasi_static::{simulate, simulate_watched, SimError, SimOptions, Watch};
 pub use results::{SimResult, Summary, TimeSeries};
 pub use vehicle::VehicleParams;

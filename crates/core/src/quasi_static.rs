@@ -123,7 +123,16 @@ impl SimOptions {
 pub enum SimError {
     #[error("invalid parameter {0}")]
     Param(#[from] ParamError),
+    /// The run's watcher asked it to stop (e.g. the user cancelled it).
+    #[error("stopped at {at_s} s")]
+    Stopped { at_s: f64 },
 }
+
+/// Whoever watches a run as it goes: called after each cycle step with the
+/// time reached and the rows recorded so far; returning `false` stops the
+/// run ([`SimError::Stopped`]). The dynamic engine calls it every cycle
+/// step; a quasi-static run (microseconds per step) calls it once, at its end.
+pub type Watch<'a> = &'a mut dyn FnMut(f64, Option<&crate::results::TimeSeries>) -> bool;
 
 /// Run `vehicle` over `cycle`. Parameters are validated first; a limit reached
 /// during the run never makes it fail.
@@ -133,16 +142,32 @@ pub fn simulate(
     cycle: &Cycle,
     options: &SimOptions,
 ) -> Result<SimResult, SimError> {
+    simulate_watched(vehicle, environment, cycle, options, &mut |_, _| true)
+}
+
+/// [`simulate`], with `watch` told the progress (see [`Watch`]).
+pub fn simulate_watched(
+    vehicle: &VehicleParams,
+    environment: &Environment,
+    cycle: &Cycle,
+    options: &SimOptions,
+    watch: Watch<'_>,
+) -> Result<SimResult, SimError> {
     vehicle.validate().map_err(|e| e.within("vehicle"))?;
     environment
         .validate()
         .map_err(|e| e.within("environment"))?;
     options.validate().map_err(|e| e.within("options"))?;
     if options.mode == crate::dynamic::Mode::Dynamic {
-        return crate::dynamic::simulate_dynamic(vehicle, environment, cycle, options);
+        return crate::dynamic::simulate_dynamic(vehicle, environment, cycle, options, watch);
     }
     let plant = Plant::new(vehicle, environment);
-    Ok(plant.run(cycle, environment, options))
+    let result = plant.run(cycle, environment, options);
+    let end = cycle.time_s().last().copied().unwrap_or(0.0);
+    if !watch(end, result.timeseries.as_ref()) {
+        return Err(SimError::Stopped { at_s: end });
+    }
+    Ok(result)
 }
 
 /// Constants of a run, derived once from the parameters.

@@ -45,6 +45,20 @@ impl Scenario {
     pub fn run(&self) -> Result<tractive_core::SimResult, tractive_core::SimError> {
         tractive_core::simulate(&self.vehicle, &self.environment, &self.cycle, &self.options)
     }
+
+    /// [`Scenario::run`] with `watch` told the progress (it can stop the run).
+    pub fn run_watched(
+        &self,
+        watch: tractive_core::Watch<'_>,
+    ) -> Result<tractive_core::SimResult, tractive_core::SimError> {
+        tractive_core::simulate_watched(
+            &self.vehicle,
+            &self.environment,
+            &self.cycle,
+            &self.options,
+            watch,
+        )
+    }
 }
 
 /// What the command line may change after the file is read.

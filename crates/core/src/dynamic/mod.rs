@@ -453,6 +453,7 @@ pub fn simulate_dynamic(
     env: &Environment,
     cycle: &Cycle,
     opts: &SimOptions,
+    watch: crate::quasi_static::Watch<'_>,
 ) -> Result<SimResult, SimError> {
     let machine = v.machine.as_ref().ok_or_else(|| {
         ParamError::new(
@@ -507,15 +508,42 @@ pub fn simulate_dynamic(
     match machine {
         MachineParams::SeparatelyExcitedDc { dc, chopper } => {
             let drive = dc_drive::DcDrive::new(dc, chopper, supply, v.motor.max_speed_rad_s);
-            Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
+            run(
+                drive,
+                machine.inertia_kg_m2(),
+                v,
+                env,
+                cycle,
+                opts,
+                h,
+                watch,
+            )
         }
         MachineParams::Pmsm { pmsm, inverter } => {
             let drive = pmsm::PmsmDrive::new(pmsm, inverter, supply, v.motor.max_speed_rad_s);
-            Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
+            run(
+                drive,
+                machine.inertia_kg_m2(),
+                v,
+                env,
+                cycle,
+                opts,
+                h,
+                watch,
+            )
         }
         MachineParams::Bldc { bldc, inverter } => {
             let drive = bldc::BldcDrive::new(bldc, inverter, supply, v.motor.max_speed_rad_s);
-            Ok(run(drive, machine.inertia_kg_m2(), v, env, cycle, opts, h))
+            run(
+                drive,
+                machine.inertia_kg_m2(),
+                v,
+                env,
+                cycle,
+                opts,
+                h,
+                watch,
+            )
         }
     }
 }
@@ -600,7 +628,8 @@ fn run<D: Drive>(
     cycle: &Cycle,
     opts: &SimOptions,
     h_target: f64,
-) -> SimResult {
+    watch: crate::quasi_static::Watch<'_>,
+) -> Result<SimResult, SimError> {
     let mass = v.total_mass_kg();
     let body = Body {
         m_eff: v.effective_mass_with_rotor_kg(rotor_inertia),
@@ -937,6 +966,9 @@ fn run<D: Drive>(
                 ]);
             }
         }
+        if !watch(time[k], ts.as_ref()) {
+            return Err(SimError::Stopped { at_s: time[k] });
+        }
     }
 
     let duration = cycle.duration_s();
@@ -968,10 +1000,10 @@ fn run<D: Drive>(
         max_machine_current_a: max_current,
         time_controller_limited_s: limited_s,
     });
-    SimResult {
+    Ok(SimResult {
         summary,
         timeseries: ts,
-    }
+    })
 }
 
 /// The driver's update period, s.
