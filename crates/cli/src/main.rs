@@ -314,9 +314,33 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// A local HTTP server (127.0.0.1) with a JSON API over the engine:
-    /// vehicles, cycles, scenario validation, queued runs and their results
-    /// (docs/web.md). The page that uses it is still to come.
+    /// The speed reference and load torque a servo dynamometer on the motor's
+    /// shaft must follow to emulate the road for this vehicle and cycle (seed
+    /// 004's bench), from a quasi-static run.
+    Dyno {
+        /// Scenario TOML file (default: the bundled default scenario).
+        scenario: Option<PathBuf>,
+        /// Use this vehicle preset instead of the scenario's vehicle.
+        #[arg(long)]
+        vehicle: Option<String>,
+        /// Use this bundled cycle or CSV file instead of the scenario's cycle.
+        #[arg(long)]
+        cycle: Option<String>,
+        /// Inertia physically on the bench's shaft (rotors, coupling), kg m^2:
+        /// the motor accelerates it itself, so the dynamometer leaves it out.
+        #[arg(
+            long,
+            default_value_t = 0.0,
+            value_name = "KG_M2",
+            allow_hyphen_values = true
+        )]
+        bench_inertia_kgm2: f64,
+        /// Write the profile to this CSV (otherwise a summary is printed).
+        #[arg(long, value_name = "CSV")]
+        out: Option<PathBuf>,
+    },
+    /// A local web page and JSON API (127.0.0.1): set up a vehicle, run
+    /// cycles and case studies, watch live plots (docs/web.md).
     Serve {
         /// Port (0: any free port).
         #[arg(long, default_value_t = 8470)]
@@ -2228,13 +2252,44 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Dyno {
+            scenario,
+            vehicle,
+            cycle,
+            bench_inertia_kgm2,
+            out,
+        } => {
+            let overrides = Overrides {
+                vehicle,
+                cycle,
+                pedals: None,
+            };
+            let sc = load_scenario(scenario.as_deref(), &overrides)?;
+            let p = tractive_io::dyno::profile(&sc, bench_inertia_kgm2)?;
+            let peak = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            println!(
+                "{} on {}: bench inertia {} kg m^2\n  peak speed reference {:.0} rpm, peak load torque {:.1} N m, peak load power {:.2} kW",
+                sc.vehicle.name,
+                sc.cycle.name,
+                bench_inertia_kgm2,
+                peak(&p.speed_reference_rpm),
+                peak(&p.load_torque_nm),
+                peak(&p.load_power_w) / 1e3
+            );
+            if let Some(path) = out {
+                output::write_atomic(&path, tractive_io::dyno::csv(&p).as_bytes())
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                println!("  wrote {} ({} rows)", path.display(), p.time_s.len());
+            }
+            Ok(())
+        }
         Command::Serve { port } => {
             let runtime = tokio::runtime::Builder::new_multi_thread()
                 .enable_all()
                 .build()
                 .map_err(|e| format!("cannot start the server's runtime: {e}"))?;
             runtime.block_on(tractive_web::serve(port, Default::default(), |addr| {
-                eprintln!("tractive serving its API on http://{addr}/api (Ctrl-C stops it; see docs/web.md)");
+                eprintln!("tractive serving on http://{addr}/ (the page; the API under /api; Ctrl-C stops it; see docs/web.md)");
             }))
         }
         Command::Tune {

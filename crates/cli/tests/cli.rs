@@ -1451,3 +1451,26 @@ fn fit_dc_motor_recovers_the_machine_its_bench_logs_were_made_from() {
         stderr(&e)
     );
 }
+
+#[test]
+fn dyno_writes_the_bench_profile_and_refuses_a_negative_inertia() {
+    let dir = temp_dir("dyno");
+    let csv = dir.join("dyno.csv");
+    let o = tractive(&[
+        "dyno",
+        &data("scenarios/bench_ece15.toml"),
+        "--bench-inertia-kgm2",
+        "0.05",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("peak load torque"), "{}", stdout(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("time_s,speed_reference_rpm,motor_torque_nm,"));
+    // ECE-15: 195 s at 1 Hz, plus the header.
+    assert_eq!(text.lines().count(), 197);
+    let o = tractive(&["dyno", "--bench-inertia-kgm2", "-1"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("bench inertia: -1"), "{}", stderr(&o));
+}

@@ -10,6 +10,7 @@ pub mod coastdown;
 pub mod compare;
 pub mod cycles;
 pub mod dc_fit;
+pub mod dyno;
 pub mod fastsim;
 pub mod gps;
 pub mod locate;

@@ -1,0 +1,106 @@
+//! The road a servo dynamometer must emulate (seed 004's bench): the
+//! traction motor follows the speed reference while the dynamometer on the
+//! same shaft applies the load torque, so that the motor works as it would
+//! in the vehicle on the chosen cycle.
+//!
+//! The profile comes from a quasi-static run of the scenario: the motor's
+//! speed and torque at each step already hold the road load, the vehicle's
+//! inertia, the driveline's losses and the regenerative/friction split (the
+//! friction brakes are not on the bench: the dynamometer absorbs their
+//! share). The inertia physically on the shaft (rotors, coupling) is
+//! accelerated by the motor anyway, so the dynamometer leaves out its part:
+//!
+//! `T_load = T_motor - J_bench dw/dt`
+//!
+//! Step k (from sample k-1 to sample k) holds the step's mean motor torque
+//! and its mean angular acceleration; the speed reference is the speed at
+//! sample k.
+
+use serde::Serialize;
+use tractive_core::units::RPM_PER_RAD_S;
+use tractive_core::SimError;
+
+use crate::scenario::Scenario;
+
+/// Columns of the profile, in order.
+pub const COLUMNS: [&str; 6] = [
+    "time_s",
+    "speed_reference_rpm",
+    "motor_torque_nm",
+    "bench_inertia_torque_nm",
+    "load_torque_nm",
+    "load_power_w",
+];
+
+/// The dynamometer's references, one row per cycle sample (row 0: at rest
+/// or at the first speed, no torque).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DynoProfile {
+    pub bench_inertia_kg_m2: f64,
+    pub time_s: Vec<f64>,
+    pub speed_reference_rpm: Vec<f64>,
+    /// The torque the traction motor gives the shaft, N m.
+    pub motor_torque_nm: Vec<f64>,
+    /// J_bench dw/dt, N m.
+    pub bench_inertia_torque_nm: Vec<f64>,
+    /// What the dynamometer applies against the motor, N m (positive: it
+    /// brakes the shaft; negative: it drives it and the motor regenerates).
+    pub load_torque_nm: Vec<f64>,
+    /// load torque x speed, W (positive: the dynamometer absorbs power).
+    pub load_power_w: Vec<f64>,
+}
+
+/// The profile for `scenario` with `bench_inertia_kg_m2` on the shaft.
+pub fn profile(scenario: &Scenario, bench_inertia_kg_m2: f64) -> Result<DynoProfile, String> {
+    if !(bench_inertia_kg_m2.is_finite() && bench_inertia_kg_m2 >= 0.0) {
+        return Err(format!(
+            "bench inertia: {bench_inertia_kg_m2} kg m^2; allowed: a finite value >= 0"
+        ));
+    }
+    let mut sc = scenario.clone();
+    sc.options.mode = tractive_core::dynamic::Mode::QuasiStatic;
+    sc.options.record_timeseries = true;
+    sc.options.pedals = None;
+    let result = sc.run().map_err(|e: SimError| e.to_string())?;
+    let ts = result.timeseries.ok_or("the run recorded no time series")?;
+    let col = |name: &str| ts.column(name).expect("a standard column");
+    let (time, rpm, torque) = (
+        col("time_s"),
+        col("motor_speed_rpm"),
+        col("motor_torque_nm"),
+    );
+    let n = time.len();
+    let mut inertia = vec![0.0; n];
+    let mut load = vec![0.0; n];
+    let mut power = vec![0.0; n];
+    for k in 1..n {
+        let alpha = (rpm[k] - rpm[k - 1]) / RPM_PER_RAD_S / (time[k] - time[k - 1]);
+        inertia[k] = bench_inertia_kg_m2 * alpha;
+        load[k] = torque[k] - inertia[k];
+        power[k] = load[k] * 0.5 * (rpm[k] + rpm[k - 1]) / RPM_PER_RAD_S;
+    }
+    Ok(DynoProfile {
+        bench_inertia_kg_m2,
+        time_s: time,
+        speed_reference_rpm: rpm,
+        motor_torque_nm: torque,
+        bench_inertia_torque_nm: inertia,
+        load_torque_nm: load,
+        load_power_w: power,
+    })
+}
+
+/// The profile as CSV, columns [`COLUMNS`].
+pub fn csv(p: &DynoProfile) -> String {
+    let rows = (0..p.time_s.len()).map(|k| {
+        [
+            p.time_s[k],
+            p.speed_reference_rpm[k],
+            p.motor_torque_nm[k],
+            p.bench_inertia_torque_nm[k],
+            p.load_torque_nm[k],
+            p.load_power_w[k],
+        ]
+    });
+    crate::output::table_csv(&COLUMNS, rows)
+}
