@@ -141,7 +141,7 @@ pub(crate) fn vehicle_table(name: &str) -> Option<toml::Table> {
 }
 
 /// A bundled battery preset as a TOML table (parsed once per process).
-pub(crate) fn battery_table(name: &str) -> Option<toml::Table> {
+pub fn battery_table(name: &str) -> Option<toml::Table> {
     static CACHE: std::sync::OnceLock<Vec<toml::Table>> = std::sync::OnceLock::new();
     cached(&CACHE, BATTERIES, name)
 }

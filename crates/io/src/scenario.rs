@@ -339,6 +339,29 @@ fn load_with(
     })
 }
 
+/// A JSON value (a web page's or Python's scenario) as the TOML value a
+/// scenario file would hold.
+pub fn toml_of_json(v: &serde_json::Value) -> Result<toml::Value, String> {
+    use serde_json::Value as J;
+    Ok(match v {
+        J::Null => return Err("null (None) is not a value a scenario can hold".into()),
+        J::Bool(b) => toml::Value::Boolean(*b),
+        J::Number(n) => match n.as_i64() {
+            Some(i) if !n.is_f64() => toml::Value::Integer(i),
+            _ => toml::Value::Float(n.as_f64().ok_or("not a number")?),
+        },
+        J::String(s) => toml::Value::String(s.clone()),
+        J::Array(a) => toml::Value::Array(a.iter().map(toml_of_json).collect::<Result<_, _>>()?),
+        J::Object(o) => {
+            let mut t = toml::Table::new();
+            for (k, v) in o {
+                t.insert(k.clone(), toml_of_json(v)?);
+            }
+            toml::Value::Table(t)
+        }
+    })
+}
+
 /// A vehicle preset by name, parsed and validated.
 pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
     let text = format!(

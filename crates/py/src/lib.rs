@@ -48,28 +48,7 @@ fn plain_error(file: &str, message: impl Into<String>) -> IoError {
 fn json_to_toml(file: &str, text: &str) -> Result<toml::Value, IoError> {
     let v: serde_json::Value =
         serde_json::from_str(text).map_err(|e| plain_error(file, e.to_string()))?;
-    toml_of(&v).map_err(|m| plain_error(file, m))
-}
-
-fn toml_of(v: &serde_json::Value) -> Result<toml::Value, String> {
-    use serde_json::Value as J;
-    Ok(match v {
-        J::Null => return Err("None is not a value a scenario can hold".into()),
-        J::Bool(b) => toml::Value::Boolean(*b),
-        J::Number(n) => match n.as_i64() {
-            Some(i) if !n.is_f64() => toml::Value::Integer(i),
-            _ => toml::Value::Float(n.as_f64().ok_or("not a number")?),
-        },
-        J::String(s) => toml::Value::String(s.clone()),
-        J::Array(a) => toml::Value::Array(a.iter().map(toml_of).collect::<Result<_, _>>()?),
-        J::Object(o) => {
-            let mut t = toml::Table::new();
-            for (k, v) in o {
-                t.insert(k.clone(), toml_of(v)?);
-            }
-            toml::Value::Table(t)
-        }
-    })
+    tractive_io::scenario::toml_of_json(&v).map_err(|m| plain_error(file, m))
 }
 
 /// A JSON value as Python objects.

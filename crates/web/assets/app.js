@@ -1,0 +1,505 @@
+// tractive's page: a parameter panel that builds a scenario (JSON of the
+// scenario file's shape), checks it with the server as it is typed, runs it
+// with the plots filling in from the server's event stream, runs seed 004's
+// case studies and computes the dynamometer's references.
+'use strict';
+
+const $ = (id) => document.getElementById(id);
+
+const page = {
+  vehicles: [],
+  cycles: {},
+  base: null, // the chosen preset's (or uploaded) vehicle, keyed as in a vehicle file
+  run: null, // { id, source, data, summary }
+  plots: [],
+  dyno: null,
+  validateTimer: 0,
+  validateSeq: 0,
+};
+
+async function api(path, options = {}) {
+  const r = await fetch(path, options);
+  const text = await r.text();
+  let body = text;
+  try { body = JSON.parse(text); } catch (_) { /* CSV or TOML */ }
+  return { ok: r.ok, status: r.status, body, text };
+}
+
+function post(path, body) {
+  return api(path, { method: 'POST', body: typeof body === 'string' ? body : JSON.stringify(body) });
+}
+
+function download(name, text, type) {
+  const a = document.createElement('a');
+  a.href = URL.createObjectURL(new Blob([text], { type }));
+  a.download = name;
+  document.body.appendChild(a);
+  a.click();
+  a.remove();
+}
+
+// ---- the parameter panel -------------------------------------------------
+
+// A typed value: a number when it reads as one, else the text itself, so
+// the server answers with the CLI's message for that field.
+function typed(id) {
+  const t = $(id).value.trim();
+  if (t === '') return undefined;
+  const n = Number(t);
+  return Number.isFinite(n) ? n : t;
+}
+
+function get(obj, path) {
+  return path.split('.').reduce((o, k) => (o == null ? undefined : o[k]), obj);
+}
+
+function isPhysical(v) {
+  return v && v.road_load && v.road_load.kind === 'physical';
+}
+
+// The scenario the panel describes.
+function scenario() {
+  const v = structuredClone(page.base);
+  for (const [id, key] of [['mass_kg', 'mass_kg'], ['payload_kg', 'payload_kg'], ['wheel_radius_m', 'wheel_radius_m']]) {
+    const x = typed(id);
+    if (x !== undefined) v[key] = x;
+  }
+  if (isPhysical(v)) {
+    for (const key of ['frontal_area_m2', 'crr', 'cd']) {
+      const x = typed(key);
+      if (x !== undefined) v.road_load[key] = x;
+    }
+  }
+  const battery = $('battery').value;
+  if (battery) v.battery = { preset: battery };
+  for (const key of ['cells_in_series', 'cell_capacity_ah']) {
+    const x = typed(key);
+    if (x !== undefined) v.battery[key] = x;
+  }
+  v.regen = Object.assign({}, v.regen, { enabled: $('regen').checked });
+  const aux = typed('aux_w');
+  if (aux !== undefined && aux !== 0) {
+    v.aux_loads = (v.aux_loads || []).concat([{ name: 'extra (page)', power_w: aux }]);
+  }
+  const environment = {};
+  const rho = typed('air_density_kg_m3');
+  if (rho !== undefined) environment.air_density_kg_m3 = rho;
+  const grade = typed('grade_pct');
+  if (grade !== undefined) environment.grade_pct = grade;
+  return {
+    name: 'page',
+    description: `${v.name} on ${$('cycle').value}, from the page`,
+    cycle: $('cycle').value,
+    vehicle: v,
+    environment,
+    options: { mode: $('mode').value },
+  };
+}
+
+function fill(v) {
+  page.base = v;
+  for (const key of ['mass_kg', 'payload_kg', 'wheel_radius_m']) $(key).value = v[key];
+  const physical = isPhysical(v);
+  for (const key of ['frontal_area_m2', 'crr', 'cd']) {
+    $(key).value = physical ? v.road_load[key] : '';
+    $(key).disabled = !physical;
+  }
+  $('road-note').textContent = physical ? '' :
+    `This vehicle's road load is a coast-down fit (${v.road_load.kind}); its coefficients stay as they are.`;
+  $('battery').value = '';
+  fillBattery(v.battery);
+  $('regen').checked = !!(v.regen && v.regen.enabled);
+  $('aux_w').value = '';
+  $('preset-description').textContent = v.description || '';
+}
+
+function fillBattery(b) {
+  $('cells_in_series').value = b.cells_in_series;
+  $('cell_capacity_ah').value = b.cell_capacity_ah;
+  const cells = b.cells_in_series * (b.cells_in_parallel || 1);
+  $('battery-note').textContent = `${cells} cells, ${b.cell_min_voltage_v}-${b.cell_max_voltage_v} V each` +
+    ` (pack ${(b.cells_in_series * b.cell_min_voltage_v).toFixed(0)}-${(b.cells_in_series * b.cell_max_voltage_v).toFixed(0)} V)`;
+}
+
+async function choosePreset(name) {
+  const r = await api(`/api/vehicles/${encodeURIComponent(name)}`);
+  if (!r.ok) return showError(r.body.error);
+  fill(r.body);
+  validateSoon();
+}
+
+async function chooseBattery(name) {
+  if (!name) {
+    fillBattery(page.base.battery);
+  } else {
+    const r = await api(`/api/batteries/${encodeURIComponent(name)}`);
+    if (r.ok) fillBattery(r.body);
+  }
+  validateSoon();
+}
+
+function showCycle() {
+  const c = page.cycles[$('cycle').value];
+  if (!c) return;
+  const s = c.stats;
+  $('cycle-stats').textContent =
+    `${(s.duration_s / 60).toFixed(1)} min, ${s.distance_km.toFixed(2)} km, ${s.stops} stops, ` +
+    `mean ${s.mean_speed_kmh.toFixed(1)} km/h, top ${s.max_speed_kmh.toFixed(1)} km/h`;
+}
+
+// The field an error names, marked; the message shown as the CLI words it.
+function showError(e) {
+  for (const el of document.querySelectorAll('.invalid')) el.classList.remove('invalid');
+  for (const el of document.querySelectorAll('.field-error')) el.remove();
+  const box = $('form-error');
+  if (!e) {
+    box.textContent = '';
+    return true;
+  }
+  const text = e.field ? `${e.field}: ${e.message}` : e.message;
+  const input = e.field && [...document.querySelectorAll('[data-path]')]
+    .filter((el) => e.field === el.dataset.path || e.field.startsWith(el.dataset.path + '.') ||
+      e.field.startsWith(el.dataset.path + '['))
+    .sort((a, b) => b.dataset.path.length - a.dataset.path.length)[0];
+  if (input) {
+    input.classList.add('invalid');
+    const note = document.createElement('div');
+    note.className = 'field-error';
+    note.textContent = text;
+    input.closest('label').after(note);
+    box.textContent = '';
+  } else {
+    box.textContent = text;
+  }
+  return false;
+}
+
+function validateSoon() {
+  clearTimeout(page.validateTimer);
+  page.validateTimer = setTimeout(validate, 200);
+}
+
+async function validate() {
+  const seq = ++page.validateSeq;
+  const r = await post('/api/validate', scenario());
+  if (seq !== page.validateSeq) return r.ok; // a newer check is on its way
+  showError(r.ok ? null : r.body.error);
+  return r.ok;
+}
+
+async function downloadToml() {
+  const r = await post('/api/scenario.toml', scenario());
+  if (!r.ok) return showError(r.body.error);
+  download('scenario.toml', r.text, 'application/toml');
+}
+
+async function uploadToml(file) {
+  const text = await file.text();
+  const r = await post('/api/scenario', text);
+  if (!r.ok) return showError(r.body.error);
+  const s = r.body;
+  fill(s.vehicle);
+  if (page.vehicles.some((v) => v.name === s.vehicle.name)) $('preset').value = s.vehicle.name;
+  if (page.cycles[s.cycle]) {
+    $('cycle').value = s.cycle;
+    showCycle();
+  } else {
+    showError({ message: `the page runs the bundled cycles; this scenario's cycle is ${s.cycle}` });
+    return;
+  }
+  $('mode').value = (s.options && s.options.mode) || 'quasi-static';
+  const env = s.environment || {};
+  $('air_density_kg_m3').value = env.air_density_kg_m3 ?? '';
+  $('grade_pct').value = env.grade_pct ?? '';
+  validateSoon();
+}
+
+// ---- plots ---------------------------------------------------------------
+
+const COLORS = { target: '#888', main: '#1f5fbf', torque: '#c0392b', soc: '#2e8b57', power: '#7b3fa0', drawn: '#d35400', recovered: '#2e8b57', net: '#222' };
+
+function plotWidth(el) {
+  return Math.max(320, el.clientWidth - 8);
+}
+
+function makePlot(el, title, series, axes) {
+  const opts = {
+    title,
+    width: plotWidth(el),
+    height: 220,
+    scales: { x: { time: false } },
+    series: [{ label: 't, s' }].concat(series),
+    axes: [{ label: 'time, s' }].concat(axes),
+    cursor: { drag: { x: true, y: false } },
+  };
+  const div = document.createElement('div');
+  div.className = 'plot';
+  el.appendChild(div);
+  const empty = opts.series.map(() => []);
+  return new uPlot(opts, empty, div);
+}
+
+function line(label, stroke, scale, dash) {
+  return { label, stroke, scale, width: 1.5, dash, points: { show: false } };
+}
+
+function runPlots() {
+  const el = $('plots');
+  el.innerHTML = '';
+  const torqueLabel = $('mode').value === 'dynamic' ? 'torque reference' : 'torque required (M_te / ratio)';
+  page.plots = [
+    { cols: [1, 2], u: makePlot(el, 'Speed', [line('target, km/h', COLORS.target, 'kmh', [6, 4]), line('achieved, km/h', COLORS.main, 'kmh')], [{ scale: 'kmh', label: 'km/h' }]) },
+    { cols: [4, 3], u: makePlot(el, 'Motor torque', [line(`${torqueLabel}, N m`, COLORS.target, 'nm', [6, 4]), line('motor, N m', COLORS.torque, 'nm')], [{ scale: 'nm', label: 'N m' }]) },
+    { cols: [5, 6], u: makePlot(el, 'Battery', [line('power, kW', COLORS.power, 'kw'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'kw', label: 'kW' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }]) },
+    { cols: [7, 8, 9], u: makePlot(el, 'Battery energy (cumulative)', [line('drawn, Wh', COLORS.drawn, 'wh'), line('recovered, Wh', COLORS.recovered, 'wh'), line('net, Wh', COLORS.net, 'wh', [3, 3])], [{ scale: 'wh', label: 'Wh' }]) },
+  ];
+}
+
+function redraw() {
+  const d = page.run && page.run.data;
+  if (!d) return;
+  const net = d[7].map((x, i) => x - d[8][i]);
+  const column = (c) => (c === 9 ? net : d[c]);
+  for (const p of page.plots) p.u.setData([d[0]].concat(p.cols.map(column)));
+}
+
+window.addEventListener('resize', () => {
+  for (const p of page.plots.concat(page.dyno ? page.dyno.plots : [])) {
+    p.u.setSize({ width: plotWidth(p.u.root.parentElement), height: 220 });
+  }
+});
+
+// ---- a run -------------------------------------------------------------
+
+function card(label, value, unit) {
+  return `<div class="card"><div class="value">${value}</div><div class="unit">${unit}</div><div class="label">${label}</div></div>`;
+}
+
+function showSummary(s) {
+  const f = (x, d) => (x == null ? '-' : Number(x).toFixed(d));
+  $('cards').innerHTML = [
+    card('distance', f(s.distance_km, 2), 'km'),
+    card('consumption', f(s.energy_wh_per_km, 1), 'Wh/km'),
+    card('energy drawn', f(s.battery_energy_out_kwh * 1000, 1), 'Wh'),
+    card('energy recovered', f(s.battery_energy_in_kwh * 1000, 1), 'Wh'),
+    card('max battery power', f(s.max_battery_power_kw, 2), 'kW'),
+    card('final SOC', f(s.final_soc * 100, 1), '%'),
+    card('trace miss', `${f(s.max_speed_deficit_kmh, 2)}`, `km/h max, ${f(s.time_below_trace_s, 0)} s below`),
+  ].join('');
+}
+
+function setRunState(text) {
+  $('run-state').textContent = text;
+}
+
+async function start() {
+  if (page.run && page.run.source) page.run.source.close();
+  setRunState('starting');
+  if (!(await validate())) return setRunState('fix the parameters first');
+  const r = await post('/api/runs', scenario());
+  if (!r.ok) {
+    showError(r.body.error);
+    return setRunState(r.status === 503 ? r.body.error.message : 'not started');
+  }
+  const id = r.body.id;
+  page.run = { id, data: Array.from({ length: 9 }, () => []), source: null, chunks: 0 };
+  $('cards').innerHTML = '';
+  $('progress').value = 0;
+  for (const a of [$('dl-csv'), $('dl-json')]) a.classList.add('hidden');
+  $('cancel').disabled = false;
+  runPlots();
+  setRunState(`run ${id}: queued`);
+  const source = new EventSource(`/api/runs/${id}/events`);
+  page.run.source = source;
+  source.addEventListener('running', () => setRunState(`run ${id}: running`));
+  source.addEventListener('series', (ev) => {
+    const m = JSON.parse(ev.data);
+    page.run.chunks += 1;
+    for (const row of m.rows) row.forEach((x, c) => page.run.data[c].push(x));
+    $('progress').value = m.fraction;
+    redraw();
+  });
+  const end = (text) => {
+    source.close();
+    $('cancel').disabled = true;
+    setRunState(text);
+  };
+  source.addEventListener('done', (ev) => {
+    const m = JSON.parse(ev.data);
+    page.run.summary = m.summary;
+    showSummary(m.summary);
+    $('progress').value = 1;
+    $('dl-csv').href = `/api/runs/${id}/timeseries.csv`;
+    $('dl-json').href = `/api/runs/${id}/summary.json`;
+    for (const a of [$('dl-csv'), $('dl-json')]) a.classList.remove('hidden');
+    end(`run ${id}: done`);
+  });
+  source.addEventListener('failed', (ev) => end(`run ${id} failed: ${JSON.parse(ev.data).error.message}`));
+  source.addEventListener('cancelled', () => end(`run ${id}: cancelled`));
+  source.onerror = () => { if (source.readyState === EventSource.CLOSED) end(`run ${id}: connection lost`); };
+}
+
+async function cancel() {
+  if (!page.run) return;
+  await api(`/api/runs/${page.run.id}`, { method: 'DELETE' });
+}
+
+// ---- case studies --------------------------------------------------------
+
+function seedCases(base) {
+  const payload = Number(base.vehicle.payload_kg) || 0;
+  const flat = { 'environment.grade_pct': 0.0 };
+  return {
+    name: 'page_cases',
+    description: `Seed-004 case studies: ${base.vehicle.name} on ${base.cycle}`,
+    reference: '2 regen on, flat',
+    base,
+    case: [
+      { name: '1 regen off, flat', set: Object.assign({ 'vehicle.regen.enabled': false }, flat) },
+      { name: '2 regen on, flat', set: Object.assign({ 'vehicle.regen.enabled': true }, flat) },
+      { name: '3 regen on, uphill 3 %', set: { 'vehicle.regen.enabled': true, 'environment.grade_pct': 3.0 } },
+      { name: '4 regen on, downhill 3 %', set: { 'vehicle.regen.enabled': true, 'environment.grade_pct': -3.0 } },
+      { name: '5 regen on, flat, +50 kg', set: Object.assign({ 'vehicle.regen.enabled': true, 'vehicle.payload_kg': payload + 50 }, flat) },
+    ],
+  };
+}
+
+async function runCases(published) {
+  $('cases-state').textContent = 'running...';
+  if (!published && !(await validate())) {
+    $('cases-state').textContent = 'fix the parameters first';
+    return;
+  }
+  const r = await post('/api/cases', published ? '' : seedCases(scenario()));
+  if (!r.ok) {
+    $('cases-state').textContent = r.body.error.text || r.body.error.message;
+    return;
+  }
+  $('cases-state').textContent = `${r.body.rows.length} cases, compared with "${r.body.reference}"`;
+  showCases(r.body);
+}
+
+function showCases(study) {
+  $('cases-title').textContent = study.title;
+  const cols = [
+    ['case', 'case', null], ['total_energy_j', 'energy drawn, J', 0], ['recovered_energy_j', 'recovered, J', 0],
+    ['net_energy_j', 'net, J', 0], ['max_power_w', 'max power, W', 0], ['energy_wh_per_km', 'Wh/km', 1],
+    ['final_soc', 'final SOC, %', 2], ['net_energy_change_pct', 'net vs reference, %', 1],
+  ];
+  const cell = (row, [key, , d]) => {
+    const x = row[key];
+    if (d === null) return x;
+    return (key === 'final_soc' ? x * 100 : x).toFixed(d);
+  };
+  $('cases-table').innerHTML =
+    `<thead><tr>${cols.map((c) => `<th>${c[1]}</th>`).join('')}</tr></thead><tbody>` +
+    study.rows.map((row) => `<tr>${cols.map((c, i) => `<td class="${i ? 'num' : ''}">${cell(row, c)}</td>`).join('')}</tr>`).join('') +
+    '</tbody>';
+  $('cases-chart').innerHTML = barChart(study.rows);
+}
+
+// Grouped bars per case: energy drawn, recovered, net (kJ).
+function barChart(rows) {
+  const series = [['total_energy_j', 'drawn', COLORS.drawn], ['recovered_energy_j', 'recovered', COLORS.recovered], ['net_energy_j', 'net', COLORS.net]];
+  const W = 760, H = 300, left = 60, bottom = 60, top = 30;
+  const values = rows.flatMap((r) => series.map(([k]) => r[k] / 1000));
+  const max = Math.max(1e-9, ...values), min = Math.min(0, ...values);
+  const y = (v) => top + (H - top - bottom) * (max - v) / (max - min);
+  const group = (W - left - 10) / rows.length;
+  const bar = group / (series.length + 1);
+  let svg = `<svg viewBox="0 0 ${W} ${H}" width="100%" role="img" aria-label="case study energies"><g font-size="11">`;
+  for (let i = 0; i <= 4; i++) {
+    const v = min + (max - min) * i / 4;
+    svg += `<line x1="${left}" x2="${W - 10}" y1="${y(v)}" y2="${y(v)}" stroke="#ddd"/><text x="${left - 6}" y="${y(v) + 4}" text-anchor="end">${v.toFixed(0)}</text>`;
+  }
+  svg += `<text x="14" y="${top + (H - top - bottom) / 2}" transform="rotate(-90 14 ${top + (H - top - bottom) / 2})" text-anchor="middle">kJ</text>`;
+  rows.forEach((r, i) => {
+    series.forEach(([k, , color], j) => {
+      const v = r[k] / 1000;
+      const x = left + i * group + (j + 0.5) * bar;
+      svg += `<rect x="${x}" y="${Math.min(y(v), y(0))}" width="${bar * 0.9}" height="${Math.abs(y(v) - y(0))}" fill="${color}"><title>${r.case}: ${k.replace('_j', '')} ${v.toFixed(2)} kJ</title></rect>`;
+    });
+    svg += `<text x="${left + (i + 0.5) * group}" y="${H - bottom + 16}" text-anchor="middle">${r.case.split(',')[0]}</text>`;
+    svg += `<text x="${left + (i + 0.5) * group}" y="${H - bottom + 30}" text-anchor="middle" fill="#666">${r.case.split(',').slice(1).join(',')}</text>`;
+  });
+  series.forEach(([, label, color], j) => {
+    svg += `<rect x="${left + j * 110}" y="6" width="12" height="12" fill="${color}"/><text x="${left + j * 110 + 16}" y="16">${label}</text>`;
+  });
+  return svg + '</g></svg>';
+}
+
+// ---- dynamometer ---------------------------------------------------------
+
+function dynoQuery(format) {
+  const j = encodeURIComponent($('bench_inertia').value.trim() || '0');
+  return `/api/dyno?bench_inertia_kgm2=${j}${format ? '&format=' + format : ''}`;
+}
+
+async function runDyno() {
+  $('dyno-state').textContent = 'computing...';
+  const r = await post(dynoQuery(), scenario());
+  if (!r.ok) {
+    $('dyno-state').textContent = r.body.error ? (r.body.error.text || r.body.error.message) : r.text;
+    return;
+  }
+  const p = r.body;
+  const el = $('dyno-plots');
+  el.innerHTML = '';
+  const speed = makePlot(el, 'Speed reference', [line('motor shaft, rpm', COLORS.main, 'rpm')], [{ scale: 'rpm', label: 'rpm' }]);
+  const torque = makePlot(el, 'Dynamometer load torque', [line('load, N m', COLORS.torque, 'nm'), line('traction motor, N m', COLORS.target, 'nm', [6, 4])], [{ scale: 'nm', label: 'N m' }]);
+  speed.setData([p.time_s, p.speed_reference_rpm]);
+  torque.setData([p.time_s, p.load_torque_nm, p.motor_torque_nm]);
+  page.dyno = { plots: [{ u: speed }, { u: torque }] };
+  const peak = (x) => Math.max(...x.map(Math.abs));
+  $('dyno-state').textContent = `${p.time_s.length} rows; peak ${peak(p.speed_reference_rpm).toFixed(0)} rpm, ` +
+    `${peak(p.load_torque_nm).toFixed(1)} N m, ${(peak(p.load_power_w) / 1000).toFixed(2)} kW`;
+  $('dl-dyno').disabled = false;
+}
+
+async function downloadDyno() {
+  const r = await post(dynoQuery('csv'), scenario());
+  if (r.ok) download('dyno.csv', r.text, 'text/csv');
+}
+
+// ---- start ---------------------------------------------------------------
+
+function showView(name) {
+  for (const b of document.querySelectorAll('.tab')) b.classList.toggle('active', b.dataset.view === name);
+  for (const v of document.querySelectorAll('.view')) v.classList.toggle('hidden', v.id !== `view-${name}`);
+}
+
+async function init() {
+  const [vehicles, cycles, batteries] = await Promise.all([api('/api/vehicles'), api('/api/cycles'), api('/api/batteries')]);
+  page.vehicles = vehicles.body;
+  $('preset').innerHTML = page.vehicles.map((v) => `<option value="${v.name}">${v.name}</option>`).join('');
+  for (const c of cycles.body) page.cycles[c.name] = c;
+  $('cycle').innerHTML = cycles.body.map((c) => `<option value="${c.name}">${c.name}</option>`).join('');
+  $('battery').innerHTML = '<option value="">the vehicle\'s own</option>' +
+    batteries.body.map((b) => `<option value="${b}">${b}</option>`).join('');
+  // Seed 004's bench on its cycle, as the touch panel starts.
+  const first = page.vehicles.some((v) => v.name === 'bench_light_ev') ? 'bench_light_ev' : page.vehicles[0].name;
+  $('preset').value = first;
+  $('cycle').value = page.cycles.ece15 ? 'ece15' : cycles.body[0].name;
+  $('air_density_kg_m3').value = first === 'bench_light_ev' ? '1.2' : '';
+  showCycle();
+  await choosePreset(first);
+
+  $('preset').addEventListener('change', (e) => choosePreset(e.target.value));
+  $('battery').addEventListener('change', (e) => chooseBattery(e.target.value));
+  $('cycle').addEventListener('change', () => { showCycle(); validateSoon(); });
+  $('params').addEventListener('input', (e) => {
+    if (!['preset', 'battery', 'upload-toml'].includes(e.target.id)) validateSoon();
+  });
+  $('download-toml').addEventListener('click', downloadToml);
+  $('upload-toml').addEventListener('change', (e) => e.target.files[0] && uploadToml(e.target.files[0]));
+  $('start').addEventListener('click', start);
+  $('cancel').addEventListener('click', cancel);
+  $('run-cases').addEventListener('click', () => runCases(false));
+  $('run-cases-bench').addEventListener('click', () => runCases(true));
+  $('run-dyno').addEventListener('click', runDyno);
+  $('dl-dyno').addEventListener('click', downloadDyno);
+  for (const b of document.querySelectorAll('.tab')) b.addEventListener('click', () => showView(b.dataset.view));
+  document.body.dataset.ready = 'yes';
+}
+
+init().catch((e) => { $('server-note').textContent = `cannot reach the server: ${e}`; });

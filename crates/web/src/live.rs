@@ -1,0 +1,193 @@
+//! A run's plotting series as it is computed: the time series thinned to
+//! about [`POINTS`] rows, with the battery energy drawn and recovered summed
+//! over every row (not only the kept ones), for the page's live plots.
+
+use tractive_core::TimeSeries;
+
+/// About this many rows per run reach the page.
+pub const POINTS: usize = 1500;
+
+/// Columns of the live series, in order.
+pub const COLUMNS: [&str; 9] = [
+    "time_s",
+    "target_speed_kmh",
+    "speed_kmh",
+    "motor_torque_nm",
+    // The controller's torque reference (dynamic mode), or the torque the
+    // road asks of the shaft, M_te / gear ratio (seed 004 eq. 16).
+    "torque_reference_nm",
+    "battery_power_kw",
+    "soc_pct",
+    "energy_drawn_wh",
+    "energy_recovered_wh",
+];
+
+pub type LiveRow = [f64; COLUMNS.len()];
+
+/// Where the live columns come from in the full time series.
+#[derive(Debug, Clone, Copy)]
+struct Sources {
+    time: usize,
+    target: usize,
+    speed: usize,
+    torque: usize,
+    wheel_torque: usize,
+    power: usize,
+    soc: usize,
+}
+
+fn col(name: &str) -> usize {
+    TimeSeries::index_of(name).unwrap_or_else(|| unreachable!("{name} is a standard column"))
+}
+
+#[derive(Debug)]
+pub struct Live {
+    /// Rows kept so far.
+    pub rows: Vec<LiveRow>,
+    /// Simulated time reached and the cycle's span, s.
+    pub t_s: f64,
+    pub start_s: f64,
+    pub end_s: f64,
+    stride: usize,
+    /// Time-series rows read so far.
+    seen: usize,
+    drawn_j: f64,
+    recovered_j: f64,
+    /// The last row read, kept to close the series at the end.
+    last: Option<LiveRow>,
+    last_kept: bool,
+    src: Sources,
+}
+
+impl Live {
+    /// For a run over [start_s, end_s] recording about `expected_rows` rows.
+    pub fn new(start_s: f64, end_s: f64, expected_rows: usize) -> Self {
+        Live {
+            rows: Vec::new(),
+            t_s: start_s,
+            start_s,
+            end_s,
+            stride: expected_rows.div_ceil(POINTS).max(1),
+            seen: 0,
+            drawn_j: 0.0,
+            recovered_j: 0.0,
+            last: None,
+            last_kept: false,
+            src: Sources {
+                time: col("time_s"),
+                target: col("target_speed_kmh"),
+                speed: col("speed_kmh"),
+                torque: col("motor_torque_nm"),
+                wheel_torque: col("wheel_torque_nm"),
+                power: col("battery_power_w"),
+                soc: col("soc_pct"),
+            },
+        }
+    }
+
+    /// Share of the cycle simulated, 0..1.
+    pub fn fraction(&self) -> f64 {
+        let span = self.end_s - self.start_s;
+        if span > 0.0 {
+            ((self.t_s - self.start_s) / span).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// Read the rows of `ts` not read yet; `t_s` is the time reached.
+    pub fn absorb(&mut self, t_s: f64, ts: Option<&TimeSeries>) {
+        self.t_s = t_s;
+        let Some(ts) = ts else { return };
+        let (_, gear_ratio) = ts.constants();
+        let reference = ts
+            .extra_names()
+            .iter()
+            .position(|n| *n == "torque_reference_nm");
+        let s = self.src;
+        for k in self.seen..ts.len() {
+            let row = ts.row(k);
+            if k > 0 {
+                let dt = row[s.time] - ts.row(k - 1)[s.time];
+                let p = row[s.power];
+                if p > 0.0 {
+                    self.drawn_j += p * dt;
+                } else {
+                    self.recovered_j -= p * dt;
+                }
+            }
+            let torque_ref = match reference {
+                Some(c) => ts.extra_row(k)[c],
+                None => row[s.wheel_torque] / gear_ratio,
+            };
+            let live = [
+                row[s.time],
+                row[s.target],
+                row[s.speed],
+                row[s.torque],
+                torque_ref,
+                row[s.power] / 1e3,
+                row[s.soc],
+                self.drawn_j / 3600.0,
+                self.recovered_j / 3600.0,
+            ];
+            self.last_kept = k % self.stride == 0;
+            if self.last_kept {
+                self.rows.push(live);
+            }
+            self.last = Some(live);
+        }
+        self.seen = ts.len();
+    }
+
+    /// The run has ended: keep its last row too.
+    pub fn finish(&mut self) {
+        if let (Some(last), false) = (self.last, self.last_kept) {
+            self.rows.push(last);
+            self.last_kept = true;
+        }
+        self.t_s = self.end_s;
+    }
+
+    /// Bytes held, for the server's memory budget.
+    pub fn bytes(&self) -> usize {
+        self.rows.capacity() * std::mem::size_of::<LiveRow>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bench_run() -> tractive_core::SimResult {
+        let sc = tractive_io::load_str(
+            "<test>",
+            "cycle = \"udds\"\nvehicle = \"bench_light_ev\"\n",
+            std::path::Path::new("."),
+            &Default::default(),
+        )
+        .unwrap();
+        sc.run().unwrap()
+    }
+
+    #[test]
+    fn thinned_rows_keep_the_ends_and_the_energies_of_every_row() {
+        let r = bench_run();
+        let ts = r.timeseries.as_ref().unwrap();
+        let time = ts.column("time_s").unwrap();
+        let mut live = Live::new(time[0], time[time.len() - 1], ts.len());
+        // Fed in two parts, as a watched run would.
+        live.absorb(600.0, Some(ts));
+        live.absorb(time[time.len() - 1], Some(ts));
+        live.finish();
+        assert!(live.rows.len() <= POINTS + 1 && live.rows.len() >= POINTS / 2);
+        assert_eq!(live.rows[0][0], time[0]);
+        let last = live.rows.last().unwrap();
+        assert_eq!(last[0], time[time.len() - 1]);
+        // The cumulative energies add up to the summary's.
+        let s = &r.summary;
+        assert!((last[7] / 1e3 - s.battery_energy_out_kwh).abs() < 1e-9);
+        assert!((last[8] / 1e3 - s.battery_energy_in_kwh).abs() < 1e-9);
+        assert_eq!(live.fraction(), 1.0);
+    }
+}

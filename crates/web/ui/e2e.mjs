@@ -1,0 +1,195 @@
+// End-to-end tests of the page in a real browser: Debian's Chromium driven
+// by playwright-core. Starts `tractive serve --port 0` (TRACTIVE_BIN, default
+// target/release/tractive), then: the page loads, the mass and the cycle are
+// changed and a run streams its plots and summary, a validation error shows
+// its message at its field, the scenario goes out and back as TOML, the case
+// studies and the dynamometer view give their tables and plots, a dynamic run
+// streams in parts and can be cancelled. Screenshots of the main views go to
+// docs/screenshots/.
+import { spawn } from 'node:child_process';
+import { readFileSync, mkdirSync } from 'node:fs';
+import { dirname, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import assert from 'node:assert/strict';
+import { chromium } from 'playwright-core';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = resolve(here, '../../..');
+const bin = process.env.TRACTIVE_BIN || resolve(root, 'target/release/tractive');
+const shots = resolve(root, 'docs/screenshots');
+mkdirSync(shots, { recursive: true });
+
+// The vendored uPlot is the one the lock file names.
+for (const f of ['uPlot.iife.min.js', 'uPlot.min.css']) {
+  assert.equal(
+    readFileSync(resolve(here, '../assets/vendor', f), 'utf8'),
+    readFileSync(resolve(here, 'node_modules/uplot/dist', f), 'utf8'),
+    `crates/web/assets/vendor/${f} differs from node_modules: run crates/web/ui/vendor.sh`,
+  );
+}
+
+function startServer() {
+  return new Promise((ok, fail) => {
+    const server = spawn(bin, ['serve', '--port', '0'], { stdio: ['ignore', 'ignore', 'pipe'] });
+    let err = '';
+    const timer = setTimeout(() => fail(new Error(`the server did not start: ${err}`)), 20000);
+    server.stderr.on('data', (d) => {
+      err += d;
+      const m = err.match(/http:\/\/(127\.0\.0\.1:\d+)\//);
+      if (m) {
+        clearTimeout(timer);
+        ok({ server, base: `http://${m[1]}` });
+      }
+    });
+    server.on('exit', (code) => fail(new Error(`the server exited (${code}): ${err}`)));
+  });
+}
+
+const { server, base } = await startServer();
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+    '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+});
+const results = [];
+async function check(name, fn) {
+  const t0 = Date.now();
+  await fn();
+  results.push(name);
+  console.log(`ok - ${name} (${Date.now() - t0} ms)`);
+}
+
+try {
+  const context = await browser.newContext({ viewport: { width: 1360, height: 1100 }, acceptDownloads: true });
+  const page = await context.newPage();
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(String(e)));
+  // Console errors, but for the 400s the validation checks ask for.
+  page.on('console', (m) => {
+    if (m.type() === 'error' && !m.text().includes('status of 400')) problems.push(m.text());
+  });
+  // The page must not reach beyond the server.
+  page.on('request', (r) => { if (!r.url().startsWith(base) && !r.url().startsWith('blob:')) problems.push(`request to ${r.url()}`); });
+
+  await check('the page loads with the bench preset on ECE-15', async () => {
+    await page.goto(base + '/');
+    await page.waitForSelector('body[data-ready=yes]');
+    assert.equal(await page.inputValue('#preset'), 'bench_light_ev');
+    assert.equal(await page.inputValue('#mass_kg'), '200');
+    assert.equal(await page.inputValue('#cycle'), 'ece15');
+  });
+
+  await check('a run with a changed mass and cycle streams its plots and summary', async () => {
+    await page.fill('#mass_kg', '250');
+    await page.selectOption('#cycle', 'udds');
+    await page.click('#start');
+    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
+    const sent = await page.evaluate(() => scenario());
+    assert.equal(sent.vehicle.mass_kg, 250);
+    assert.equal(sent.cycle, 'udds');
+    const id = await page.evaluate(() => page.run.id);
+    const summary = await (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
+    assert.equal(summary.cycle, 'udds');
+    // UDDS is 11.99 km; the bench's 800 rpm hub motor tops out at 84 km/h,
+    // so the vehicle falls behind on the freeway hill and says so.
+    assert.ok(Math.abs(summary.trace_distance_km - 11.99) < 0.01, `trace ${summary.trace_distance_km}`);
+    assert.ok(summary.distance_km < summary.trace_distance_km && summary.max_speed_deficit_kmh > 1);
+    const cards = await page.textContent('#cards');
+    assert.ok(cards.includes(summary.distance_km.toFixed(2)), cards);
+    assert.ok(cards.includes(summary.energy_wh_per_km.toFixed(1)), cards);
+    assert.equal(await page.locator('#plots .uplot').count(), 4);
+    const points = await page.evaluate(() => page.run.data[0].length);
+    assert.ok(points > 500 && points <= 1501, `${points} points`);
+    // The heavier vehicle uses more than the preset's on the same cycle.
+    const light = await fetch(`${base}/api/runs`, { method: 'POST', body: JSON.stringify(Object.assign(sent, { vehicle: Object.assign(sent.vehicle, { mass_kg: 200 }) })) });
+    const lid = (await light.json()).id;
+    let ls;
+    for (;;) {
+      ls = await (await fetch(`${base}/api/runs/${lid}`)).json();
+      if (ls.state === 'done') break;
+      await new Promise((r) => setTimeout(r, 20));
+    }
+    assert.ok(summary.energy_wh_per_km > ls.summary.energy_wh_per_km);
+    await page.screenshot({ path: resolve(shots, 'run.png'), fullPage: true });
+  });
+
+  await check('a bad value gets the CLI message at its field', async () => {
+    await page.fill('#mass_kg', '-5');
+    const note = page.locator('.field-error');
+    await note.waitFor({ timeout: 5000 });
+    const text = await note.textContent();
+    assert.ok(text.startsWith('vehicle.mass_kg'), text);
+    assert.ok(await page.locator('#mass_kg.invalid').count() === 1);
+    await page.screenshot({ path: resolve(shots, 'validation.png') });
+    await page.fill('#cell_capacity_ah', 'lots');
+    await page.fill('#mass_kg', '250');
+    await page.waitForFunction(() => document.querySelector('.field-error') &&
+      document.querySelector('.field-error').textContent.startsWith('vehicle.battery.cell_capacity_ah'));
+    await page.fill('#cell_capacity_ah', '60');
+    await page.waitForFunction(() => !document.querySelector('.field-error'));
+  });
+
+  await check('the scenario goes out and comes back as TOML', async () => {
+    const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#download-toml')]);
+    const file = await dl.path();
+    const text = readFileSync(file, 'utf8');
+    assert.ok(text.includes('mass_kg = 250'), text.slice(0, 400));
+    await page.fill('#mass_kg', '300');
+    await page.setInputFiles('#upload-toml', file);
+    await page.waitForFunction(() => document.getElementById('mass_kg').value === '250');
+    assert.equal(await page.inputValue('#cycle'), 'udds');
+  });
+
+  await check('the five seed-004 case studies give their table and chart', async () => {
+    await page.click('#tab-cases');
+    await page.click('#run-cases-bench');
+    await page.waitForFunction(() => document.querySelectorAll('#cases-table tbody tr').length === 5);
+    const first = await page.locator('#cases-table tbody tr').first().locator('td').allTextContents();
+    assert.ok(first[0].startsWith('1'), first.join('|'));
+    assert.equal(Number(first[2]), 0, 'no energy recovered with regeneration off');
+    assert.equal(await page.locator('#cases-chart svg rect').count(), 5 * 3 + 3);
+    await page.screenshot({ path: resolve(shots, 'cases.png'), fullPage: true });
+    // The same cases on the vehicle of the panel.
+    await page.click('#run-cases');
+    await page.waitForFunction(() => document.getElementById('cases-title').textContent.includes('udds'));
+    assert.equal(await page.locator('#cases-table tbody tr').count(), 5);
+  });
+
+  await check('the dynamometer view plots its references and exports them', async () => {
+    await page.click('#tab-dyno');
+    await page.selectOption('#cycle', 'ece15');
+    await page.fill('#bench_inertia', '0.05');
+    await page.click('#run-dyno');
+    await page.waitForFunction(() => document.getElementById('dyno-state').textContent.includes('rows'));
+    assert.equal(await page.locator('#dyno-plots .uplot').count(), 2);
+    const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#dl-dyno')]);
+    const csv = readFileSync(await dl.path(), 'utf8').trim().split('\n');
+    assert.equal(csv[0], 'time_s,speed_reference_rpm,motor_torque_nm,bench_inertia_torque_nm,load_torque_nm,load_power_w');
+    assert.equal(csv.length, 196 + 1);
+    await page.screenshot({ path: resolve(shots, 'dyno.png'), fullPage: true });
+  });
+
+  await check('a dynamic run streams in parts and can be cancelled', async () => {
+    await page.click('#tab-run');
+    await page.selectOption('#mode', 'dynamic');
+    await page.selectOption('#cycle', 'ece15');
+    await page.click('#start');
+    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 60000 });
+    const chunks = await page.evaluate(() => page.run.chunks);
+    assert.ok(chunks > 1, `${chunks} chunks`);
+    await page.screenshot({ path: resolve(shots, 'dynamic.png'), fullPage: true });
+    await page.selectOption('#cycle', 'ftp75');
+    await page.click('#start');
+    await page.waitForFunction(() => document.getElementById('progress').value > 0.05, null, { timeout: 60000 });
+    await page.click('#cancel');
+    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('cancelled'), null, { timeout: 10000 });
+    const progress = await page.evaluate(() => document.getElementById('progress').value);
+    assert.ok(progress < 1, `progress ${progress}`);
+  });
+
+  assert.deepEqual(problems, []);
+  console.log(`${results.length} browser checks passed`);
+} finally {
+  await browser.close();
+  server.kill();
+}
