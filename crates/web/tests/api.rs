@@ -24,11 +24,15 @@ fn start(limits: Limits) -> SocketAddr {
 
 /// One HTTP/1.1 request: (status, body).
 fn http(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, String) {
+    request(addr, "HTTP/1.1", method, path, body)
+}
+
+fn request(addr: SocketAddr, version: &str, method: &str, path: &str, body: &str) -> (u16, String) {
     let mut s = TcpStream::connect(addr).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
     write!(
         s,
-        "{method} {path} HTTP/1.1\r\nHost: localhost\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        "{method} {path} {version}\r\nHost: localhost\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
         body.len()
     )
     .unwrap();
@@ -40,6 +44,46 @@ fn http(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, String)
         .map_or("", |(_, b)| b)
         .to_string();
     (status, body)
+}
+
+/// A run's event stream to its end, as (event, data) pairs (asked over
+/// HTTP/1.0, so the body is not chunked).
+fn events(addr: SocketAddr, id: u64) -> Vec<(String, String)> {
+    let (status, body) = request(
+        addr,
+        "HTTP/1.0",
+        "GET",
+        &format!("/api/runs/{id}/events"),
+        "",
+    );
+    assert_eq!(status, 200, "{body}");
+    body.split("\n\n")
+        .filter_map(|block| {
+            let mut event = None;
+            let mut data = Vec::new();
+            for line in block.lines() {
+                if let Some(e) = line.strip_prefix("event: ") {
+                    event = Some(e.to_string());
+                } else if let Some(d) = line.strip_prefix("data: ") {
+                    data.push(d);
+                }
+            }
+            // Data lines join with newlines (as EventSource joins them).
+            event.map(|e| (e, data.join("\n")))
+        })
+        .collect()
+}
+
+/// This process's resident memory, KiB (0 where /proc is not there).
+fn rss_kib() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        })
+        .unwrap_or(0)
 }
 
 fn json(body: &str) -> serde_json::Value {
@@ -63,13 +107,18 @@ fn run(addr: SocketAddr, scenario: &str) -> serde_json::Value {
 }
 
 fn wait(addr: SocketAddr, id: u64) -> serde_json::Value {
+    json(&wait_raw(addr, id))
+}
+
+/// The finished state's body as the server wrote it.
+fn wait_raw(addr: SocketAddr, id: u64) -> String {
     let t0 = Instant::now();
     loop {
         let (status, body) = http(addr, "GET", &format!("/api/runs/{id}"), "");
         assert_eq!(status, 200, "{body}");
         let v = json(&body);
         if !matches!(v["state"].as_str(), Some("queued" | "running")) {
-            return v;
+            return body;
         }
         assert!(
             t0.elapsed() < Duration::from_secs(120),
@@ -211,16 +260,39 @@ fn bodies_and_queues_are_bounded_and_runs_can_be_cancelled() {
 
 #[test]
 fn two_hundred_runs_from_twenty_clients_all_come_back_right() {
+    // UDDS runs: about 0.65 MB of results each, 130 MB for all 200 if none
+    // were dropped. The budget keeps about 26, more than the 20 clients
+    // polling, so each finds its result before it is dropped.
+    let budget = 16 << 20;
     let addr = start(Limits {
-        max_kept: 64,
+        max_kept_bytes: budget,
         ..Default::default()
     });
+    let rss_before = rss_kib();
+    // A watcher asks for the vehicle list every 20 ms throughout: every
+    // answer must come (their latency is reported, not asserted).
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let watcher = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let mut latencies = Vec::new();
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let t = Instant::now();
+                assert_eq!(http(addr, "GET", "/api/vehicles", "").0, 200);
+                latencies.push(t.elapsed());
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            latencies.sort();
+            latencies
+        })
+    };
     // Each client runs the bench car with its own payload; every answer must
     // be the engine's for that payload.
     let expected = |payload: u32| {
         let text =
             format!("{BENCH}[vehicle]\npreset = \"bench_light_ev\"\npayload_kg = {payload}\n")
-                .replace("vehicle = \"bench_light_ev\"\n", "");
+                .replace("vehicle = \"bench_light_ev\"\n", "")
+                .replace("ece15", "udds");
         let r = tractive_io::load_str("<request>", &text, Path::new("."), &Default::default())
             .unwrap()
             .run()
@@ -233,12 +305,11 @@ fn two_hundred_runs_from_twenty_clients_all_come_back_right() {
             std::thread::spawn(move || {
                 for k in 0..10u32 {
                     let (text, want) = expected(c * 10 + k);
-                    let done = run(addr, &text);
-                    assert_eq!(done["state"], "done", "{done}");
-                    let id = done["id"].as_u64().unwrap();
-                    let (_, summary) =
-                        http(addr, "GET", &format!("/api/runs/{id}/summary.json"), "");
-                    let got = summary_number(&summary, "battery_net_energy_kwh");
+                    let (status, body) = http(addr, "POST", "/api/runs", &text);
+                    assert_eq!(status, 202, "{body}");
+                    let done = wait_raw(addr, json(&body)["id"].as_u64().unwrap());
+                    assert_eq!(json(&done)["state"], "done", "{done}");
+                    let got = summary_number(&done, "battery_net_energy_kwh");
                     assert_eq!(got, want, "client {c} run {k}");
                 }
             })
@@ -247,12 +318,209 @@ fn two_hundred_runs_from_twenty_clients_all_come_back_right() {
     for c in clients {
         c.join().unwrap();
     }
+    let elapsed = t0.elapsed();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let latencies = watcher.join().unwrap();
+    // The kept results stay within their byte budget and count; the
+    // process's resident memory is reported (the test process holds the
+    // server and the clients).
+    let status = json(&http(addr, "GET", "/api/status", "").1);
+    let rss_after = rss_kib();
+    let growth_mib = rss_after.saturating_sub(rss_before) as f64 / 1024.0;
+    eprintln!(
+        "200 runs from 20 clients in {:.2} s; list requests meanwhile: {} answered, median {:.1} ms, max {:.1} ms; kept {} runs, {} bytes; resident memory {rss_before} -> {rss_after} KiB",
+        elapsed.as_secs_f64(),
+        latencies.len(),
+        latencies[latencies.len() / 2].as_secs_f64() * 1e3,
+        latencies.last().unwrap().as_secs_f64() * 1e3,
+        status["kept"],
+        status["kept_bytes"],
+    );
+    assert!(
+        status["kept_bytes"].as_u64().unwrap() <= budget as u64,
+        "{status}"
+    );
+    assert!(status["kept"].as_u64().unwrap() < 200, "{status}");
+    // Bounded: well below the 130 MB the results would hold unbounded (the
+    // allocator may keep freed pages, hence the margin over the budget).
+    assert!(
+        growth_mib < 64.0,
+        "resident memory grew {growth_mib:.0} MiB"
+    );
     // The server kept answering throughout and keeps at most max_kept results.
-    assert!(t0.elapsed() < Duration::from_secs(120));
+    assert!(elapsed < Duration::from_secs(120));
     assert_eq!(
         http(addr, "GET", "/api/runs/1", "").0,
         404,
         "the oldest results were dropped"
     );
     assert_eq!(http(addr, "GET", "/api/runs/200", "").0, 200);
+}
+
+#[test]
+fn a_dynamic_run_streams_its_series_and_ends_with_its_summary() {
+    let addr = start(Limits::default());
+    let dynamic =
+        "vehicle = \"bench_light_ev\"\ncycle = \"ece15\"\n[options]\nmode = \"dynamic\"\n";
+    let (s, body) = http(addr, "POST", "/api/runs", dynamic);
+    assert_eq!(s, 202, "{body}");
+    let id = json(&body)["id"].as_u64().unwrap();
+    let all = events(addr, id);
+    let names: Vec<&str> = all.iter().map(|(e, _)| e.as_str()).collect();
+    assert_eq!(names.last(), Some(&"done"), "{names:?}");
+    let series: Vec<serde_json::Value> = all
+        .iter()
+        .filter(|(e, _)| e == "series")
+        .map(|(_, d)| json(d))
+        .collect();
+    assert!(series.len() > 1, "{names:?}");
+    // Progress only grows; the rows arrive in time order, each once.
+    let mut last_fraction = 0.0;
+    let mut times = Vec::new();
+    for m in &series {
+        let f = m["fraction"].as_f64().unwrap();
+        assert!(f >= last_fraction);
+        last_fraction = f;
+        for row in m["rows"].as_array().unwrap() {
+            times.push(row[0].as_f64().unwrap());
+        }
+    }
+    assert!(times.windows(2).all(|w| w[0] < w[1]));
+    assert_eq!((times[0], *times.last().unwrap()), (0.0, 195.0));
+    // The final state carries the summary; the cumulative energies of the
+    // last row are the summary's.
+    let done = &all.last().unwrap().1;
+    let direct = tractive_io::load_str("<request>", dynamic, Path::new("."), &Default::default())
+        .unwrap()
+        .run()
+        .unwrap();
+    let summary = tractive_io::output::summary_json(&direct.summary);
+    assert!(
+        done.contains(&summary),
+        "the streamed summary is the engine's"
+    );
+    let last = series.last().unwrap()["rows"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()
+        .clone();
+    let columns = tractive_web::LIVE_COLUMNS;
+    let at = |name: &str| {
+        last[columns.iter().position(|c| *c == name).unwrap()]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((at("energy_drawn_wh") - 1e3 * direct.summary.battery_energy_out_kwh).abs() < 1e-9);
+    assert!((at("energy_recovered_wh") - 1e3 * direct.summary.battery_energy_in_kwh).abs() < 1e-9);
+    // A finished run's stream replays it.
+    assert_eq!(events(addr, id).last().unwrap().0, "done");
+}
+
+#[test]
+fn a_cancelled_run_stops_where_it_is() {
+    let addr = start(Limits::default());
+    let slow = "vehicle = \"vw_ecrafter_leaf\"\ncycle = \"udds\"\n[options]\nmode = \"dynamic\"\n";
+    let (_, body) = http(addr, "POST", "/api/runs", slow);
+    let id = json(&body)["id"].as_u64().unwrap();
+    // Wait until it runs, then cancel it: the worker stops at its next cycle
+    // step, long before the run would have ended.
+    while json(&http(addr, "GET", &format!("/api/runs/{id}"), "").1)["state"] == "queued" {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (s, _) = http(addr, "DELETE", &format!("/api/runs/{id}"), "");
+    assert_eq!(s, 200);
+    let t0 = Instant::now();
+    loop {
+        let status = json(&http(addr, "GET", "/api/status", "").1);
+        if status["pending"] == 0 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the cancelled run went on"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(events(addr, id).last().unwrap().0, "cancelled");
+}
+
+#[test]
+fn json_scenarios_round_trip_and_cases_and_dyno_equal_the_engines() {
+    let addr = start(Limits::default());
+    // TOML to the page's JSON and back: the same run, byte for byte.
+    let (s, body) = http(addr, "POST", "/api/scenario", BENCH);
+    assert_eq!(s, 200, "{body}");
+    let page = json(&body);
+    assert_eq!(page["vehicle"]["mass_kg"], 200.0);
+    assert_eq!(page["cycle"], "ece15");
+    let a = run(addr, BENCH);
+    let b = run(addr, &body);
+    assert_eq!(a["summary"], b["summary"]);
+    let (s, toml) = http(addr, "POST", "/api/scenario.toml", &body);
+    assert_eq!(s, 200, "{toml}");
+    assert!(toml.contains("mass_kg = 200.0"), "{toml}");
+    // A JSON scenario's bad value names its field.
+    let mut bad = page.clone();
+    bad["vehicle"]["mass_kg"] = serde_json::json!("heavy");
+    let (s, e) = http(addr, "POST", "/api/validate", &bad.to_string());
+    assert_eq!(s, 400);
+    assert_eq!(json(&e)["error"]["field"], "vehicle.mass_kg", "{e}");
+    let (s, e) = http(addr, "POST", "/api/validate", "{\"cycle\": ");
+    assert!(s == 400 && e.contains("not valid JSON"), "{e}");
+
+    // The bundled case study (an empty body) as the library runs it.
+    let (s, body) = http(addr, "POST", "/api/cases", "");
+    assert_eq!(s, 200, "{body}");
+    let rows = json(&body)["rows"].as_array().unwrap().clone();
+    let study = tractive_io::cases::load_str(
+        "<example bench>",
+        tractive_io::cases::BENCH_EXAMPLE,
+        Path::new("."),
+    )
+    .unwrap();
+    let direct = tractive_io::cases::run(&study).unwrap();
+    assert_eq!(rows.len(), direct.len());
+    for (got, want) in rows.iter().zip(&direct) {
+        assert_eq!(got["case"], want.case.as_str());
+        // serde_json's default float parsing may miss the last place.
+        let got = got["net_energy_j"].as_f64().unwrap();
+        assert!((got - want.net_energy_j).abs() <= 1e-15 * want.net_energy_j.abs());
+    }
+    let (s, e) = http(addr, "POST", "/api/cases", "[base]\ncycle = \"ece15\"\n");
+    assert_eq!(s, 400, "{e}");
+
+    // The dynamometer's CSV as `tractive dyno` writes it.
+    let (s, csv) = http(
+        addr,
+        "POST",
+        "/api/dyno?bench_inertia_kgm2=0.05&format=csv",
+        BENCH,
+    );
+    assert_eq!(s, 200, "{csv}");
+    let sc =
+        tractive_io::load_str("<request>", BENCH, Path::new("."), &Default::default()).unwrap();
+    assert_eq!(
+        csv,
+        tractive_io::dyno::csv(&tractive_io::dyno::profile(&sc, 0.05).unwrap())
+    );
+    let (s, e) = http(addr, "POST", "/api/dyno?bench_inertia_kgm2=-1", BENCH);
+    assert!(s == 400 && e.contains("bench inertia"), "{e}");
+    let (s, _) = http(addr, "POST", "/api/dyno?format=xml", BENCH);
+    assert_eq!(s, 400);
+
+    // The page and its assets are served from the binary.
+    let (s, html) = http(addr, "GET", "/", "");
+    assert!(s == 200 && html.contains("/assets/app.js"));
+    for asset in ["app.js", "app.css", "uPlot.iife.min.js", "uPlot.min.css"] {
+        assert_eq!(
+            http(addr, "GET", &format!("/assets/{asset}"), "").0,
+            200,
+            "{asset}"
+        );
+    }
+    assert_eq!(http(addr, "GET", "/assets/../Cargo.toml", "").0, 404);
+    assert_eq!(http(addr, "GET", "/api/vehicles/nope", "").0, 404);
+    let (s, b) = http(addr, "GET", "/api/batteries/gel_12v60ah_6s", "");
+    assert!(s == 200 && json(&b)["cells_in_series"] == 36, "{b}");
 }

@@ -98,6 +98,20 @@ try {
     assert.ok(cards.includes(summary.distance_km.toFixed(2)), cards);
     assert.ok(cards.includes(summary.energy_wh_per_km.toFixed(1)), cards);
     assert.equal(await page.locator('#plots .uplot').count(), 4);
+    // Hover shows the values under the cursor in the legend.
+    const legend = page.locator('#plots .uplot').first().locator('.u-legend .u-value').nth(2);
+    assert.equal(await legend.textContent(), '--');
+    await page.locator('#plots .uplot .u-over').first().hover({ position: { x: 300, y: 60 } });
+    assert.match(await legend.textContent(), /^-?[0-9.]+$/);
+    // Dragging across a plot zooms it in time.
+    const over = await page.locator('#plots .uplot .u-over').first().boundingBox();
+    await page.mouse.move(over.x + 100, over.y + 50);
+    await page.mouse.down();
+    await page.mouse.move(over.x + 300, over.y + 50, { steps: 5 });
+    await page.mouse.up();
+    const span = await page.evaluate(() => page.plots[0].u.scales.x.max - page.plots[0].u.scales.x.min);
+    assert.ok(span < 1369 / 2, `zoomed span ${span} s`);
+    await page.locator('#plots .uplot .u-over').first().dblclick();
     const points = await page.evaluate(() => page.run.data[0].length);
     assert.ok(points > 500 && points <= 1501, `${points} points`);
     // The heavier vehicle uses more than the preset's on the same cycle.
