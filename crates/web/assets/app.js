@@ -364,13 +364,15 @@ function seedCases(base) {
   };
 }
 
-async function runCases(published) {
+// The cases: seed 004's on the panel's vehicle (no argument), the bundled
+// study as published (''), or a case-study file's text.
+async function runCases(study) {
   $('cases-state').textContent = 'running...';
-  if (!published && !(await validate())) {
+  if (study === undefined && !(await validate())) {
     $('cases-state').textContent = 'fix the parameters first';
     return;
   }
-  const r = await post('/api/cases', published ? '' : seedCases(scenario()));
+  const r = await post('/api/cases', study === undefined ? seedCases(scenario()) : study);
   if (!r.ok) {
     $('cases-state').textContent = r.body.error.text || r.body.error.message;
     return;
@@ -494,8 +496,12 @@ async function init() {
   $('upload-toml').addEventListener('change', (e) => e.target.files[0] && uploadToml(e.target.files[0]));
   $('start').addEventListener('click', start);
   $('cancel').addEventListener('click', cancel);
-  $('run-cases').addEventListener('click', () => runCases(false));
-  $('run-cases-bench').addEventListener('click', () => runCases(true));
+  $('run-cases').addEventListener('click', () => runCases());
+  $('run-cases-bench').addEventListener('click', () => runCases(''));
+  $('upload-cases').addEventListener('change', async (e) => {
+    if (e.target.files[0]) await runCases(await e.target.files[0].text());
+    e.target.value = '';
+  });
   $('run-dyno').addEventListener('click', runDyno);
   $('dl-dyno').addEventListener('click', downloadDyno);
   for (const b of document.querySelectorAll('.tab')) b.addEventListener('click', () => showView(b.dataset.view));

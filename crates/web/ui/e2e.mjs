@@ -167,6 +167,17 @@ try {
     await page.click('#run-cases');
     await page.waitForFunction(() => document.getElementById('cases-title').textContent.includes('udds'));
     assert.equal(await page.locator('#cases-table tbody tr').count(), 5);
+    // A user's own study, uploaded: three of the cases on a steeper hill.
+    const own = '[base]\ncycle = "ece15"\nvehicle = { preset = "bench_light_ev" }\n' +
+      '[[case]]\nname = "flat"\n[[case]]\nname = "6 % up"\nset = { "environment.grade_pct" = 6.0 }\n' +
+      '[[case]]\nname = "6 % up, regen off"\nset = { "environment.grade_pct" = 6.0, "vehicle.regen.enabled" = false }\n';
+    await page.setInputFiles('#upload-cases', { name: 'mine.toml', mimeType: 'text/plain', buffer: Buffer.from(own) });
+    await page.waitForFunction(() => document.querySelectorAll('#cases-table tbody tr').length === 3);
+    const names = await page.locator('#cases-table tbody tr td:first-child').allTextContents();
+    assert.deepEqual(names, ['flat', '6 % up', '6 % up, regen off']);
+    // A broken one gets its located message.
+    await page.setInputFiles('#upload-cases', { name: 'bad.toml', mimeType: 'text/plain', buffer: Buffer.from('[base]\ncycle = "ece15"\nvehicle = "nope"\n[[case]]\nname = "a"\n') });
+    await page.waitForFunction(() => document.getElementById('cases-state').textContent.includes('unknown'));
   });
 
   await check('the dynamometer view plots its references and exports them', async () => {
