@@ -393,9 +393,10 @@ async fn scenario_json(State(state): State<Arc<AppState>>, body: String) -> Resp
         Ok(sc) => sc,
         Err(r) => return r,
     };
-    let table: toml::Table = match toml::from_str(&body) {
-        Ok(t) => t,
-        Err(e) => return bad_request(e.to_string()),
+    let table: toml::Table = match toml_text(&body).map(|t| toml::from_str(&t)) {
+        Ok(Ok(t)) => t,
+        Ok(Err(e)) => return bad_request(e.to_string()),
+        Err(r) => return r,
     };
     let section = |key: &str| {
         table

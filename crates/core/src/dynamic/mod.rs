@@ -505,45 +505,22 @@ pub fn simulate_dynamic(
         None => machine.default_inner_step_s().min(h_max),
     };
     let supply = v.battery.ocv_at(v.battery.initial_soc);
+    let (rotor, max_w) = (machine.inertia_kg_m2(), v.motor.max_speed_rad_s);
+    // One engine, monomorphised per machine.
+    macro_rules! run_with {
+        ($drive:expr) => {
+            run($drive, rotor, v, env, cycle, opts, h, watch)
+        };
+    }
     match machine {
         MachineParams::SeparatelyExcitedDc { dc, chopper } => {
-            let drive = dc_drive::DcDrive::new(dc, chopper, supply, v.motor.max_speed_rad_s);
-            run(
-                drive,
-                machine.inertia_kg_m2(),
-                v,
-                env,
-                cycle,
-                opts,
-                h,
-                watch,
-            )
+            run_with!(dc_drive::DcDrive::new(dc, chopper, supply, max_w))
         }
         MachineParams::Pmsm { pmsm, inverter } => {
-            let drive = pmsm::PmsmDrive::new(pmsm, inverter, supply, v.motor.max_speed_rad_s);
-            run(
-                drive,
-                machine.inertia_kg_m2(),
-                v,
-                env,
-                cycle,
-                opts,
-                h,
-                watch,
-            )
+            run_with!(pmsm::PmsmDrive::new(pmsm, inverter, supply, max_w))
         }
         MachineParams::Bldc { bldc, inverter } => {
-            let drive = bldc::BldcDrive::new(bldc, inverter, supply, v.motor.max_speed_rad_s);
-            run(
-                drive,
-                machine.inertia_kg_m2(),
-                v,
-                env,
-                cycle,
-                opts,
-                h,
-                watch,
-            )
+            run_with!(bldc::BldcDrive::new(bldc, inverter, supply, max_w))
         }
     }
 }
