@@ -503,6 +503,27 @@ async fn start_run(State(state): State<Arc<AppState>>, body: String) -> Response
         .into_response()
 }
 
+/// A run's id from the path (a JSON 400 when it is not a number).
+struct RunId(u64);
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for RunId {
+    type Rejection = Response;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        state: &S,
+    ) -> Result<Self, Response> {
+        let UrlPath(text) = UrlPath::<String>::from_request_parts(parts, state)
+            .await
+            .map_err(IntoResponse::into_response)?;
+        text.parse().map(RunId).map_err(|_| {
+            bad_request(format!(
+                "run id `{text}`: allowed: the number POST /api/runs answered with"
+            ))
+        })
+    }
+}
+
 fn find(state: &AppState, id: u64) -> Result<(RunState, Arc<LiveRun>), Response> {
     state
         .runs()
@@ -536,7 +557,7 @@ fn state_json(id: u64, s: &RunState) -> String {
     }
 }
 
-async fn run_state(State(state): State<Arc<AppState>>, UrlPath(id): UrlPath<u64>) -> Response {
+async fn run_state(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Response {
     match find(&state, id) {
         Ok((s, _)) => (
             [(header::CONTENT_TYPE, "application/json")],
@@ -550,7 +571,7 @@ async fn run_state(State(state): State<Arc<AppState>>, UrlPath(id): UrlPath<u64>
 /// A run's progress as server-sent events: `state` (queued, running),
 /// `series` (new rows of the thinned plotting series with the progress),
 /// then one of `done` (the summary), `failed` or `cancelled`, and the end.
-async fn run_events(State(state): State<Arc<AppState>>, UrlPath(id): UrlPath<u64>) -> Response {
+async fn run_events(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Response {
     if let Err(r) = find(&state, id) {
         return r;
     }
@@ -644,15 +665,15 @@ fn result(
     }
 }
 
-async fn run_summary(State(state): State<Arc<AppState>>, UrlPath(id): UrlPath<u64>) -> Response {
+async fn run_summary(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Response {
     result(&state, id, |s, _| Some((s.to_string(), "application/json")))
 }
 
-async fn run_timeseries(State(state): State<Arc<AppState>>, UrlPath(id): UrlPath<u64>) -> Response {
+async fn run_timeseries(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Response {
     result(&state, id, |_, ts| ts.map(|t| (t.to_string(), "text/csv")))
 }
 
-async fn cancel_run(State(state): State<Arc<AppState>>, UrlPath(id): UrlPath<u64>) -> Response {
+async fn cancel_run(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Response {
     match find(&state, id) {
         Ok((s, _)) if s.finished() => error(
             StatusCode::CONFLICT,

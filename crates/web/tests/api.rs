@@ -217,6 +217,15 @@ fn bodies_and_queues_are_bounded_and_runs_can_be_cancelled() {
     assert_eq!(s, 413);
     let (s, body) = http(addr, "GET", "/api/runs/999", "");
     assert_eq!(s, 404, "{body}");
+    let (s, body) = http(addr, "GET", "/api/runs/abc/events", "");
+    assert!(
+        s == 400
+            && json(&body)["error"]["message"]
+                .as_str()
+                .unwrap()
+                .contains("`abc`"),
+        "{body}"
+    );
     let (s, body) = http(addr, "GET", "/nowhere", "");
     assert!(s == 404 && json(&body)["error"]["message"].is_string());
     let (s, body) = http(
