@@ -1474,3 +1474,178 @@ fn dyno_writes_the_bench_profile_and_refuses_a_negative_inertia() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("bench inertia: -1"), "{}", stderr(&o));
 }
+
+/// The seed-002 car's thermal tables as a `[vehicle.thermal...]` section.
+fn seed002_thermal_section() -> String {
+    let text = std::fs::read_to_string(data("vehicles/seed002_pmsm_car.toml")).unwrap();
+    let mut out = String::new();
+    let mut inside = false;
+    for line in text.lines() {
+        if line.starts_with('[') {
+            inside = line.starts_with("[thermal");
+        }
+        if inside {
+            out.push_str(&line.replacen("[thermal", "[vehicle.thermal", 1));
+            out.push('\n');
+        }
+    }
+    assert!(out.contains("[vehicle.thermal.coolant.radiator]"), "{out}");
+    out
+}
+
+#[test]
+fn dynamic_mode_carries_the_thermal_network_as_the_quasi_static_engine_does() {
+    // The van's PMSM with the seed-002 cooling loop on a hot day, dynamic,
+    // against the quasi-static engine on the loss map of the same machine
+    // with the same network (the map's losses do not grow with the copper's
+    // temperature; the dynamic machine's resistance does).
+    let dir = temp_dir("dynamic-thermal");
+    let map = tractive(&[
+        "motor",
+        "map",
+        &data("machines/ecrafter_pmsm.toml"),
+        "--max-speed-rpm",
+        "8000",
+    ]);
+    assert!(map.status.success(), "{}", stderr(&map));
+    let hot = "[environment]\nambient_temp_c = 27.0\n";
+    let section = format!("{}{}{hot}", stdout(&map), seed002_thermal_section());
+    let qs = run_with_section(&dir, "udds", "vw_ecrafter_leaf", &section);
+    let dy = run_with_section_and(
+        &dir,
+        "udds",
+        "vw_ecrafter_leaf",
+        &section,
+        &["--mode", "dynamic"],
+    );
+    assert!(
+        qs.status.success() && dy.status.success(),
+        "{}{}",
+        stderr(&qs),
+        stderr(&dy)
+    );
+    let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
+    let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
+    let (tq, td) = (&qs, &dy);
+    // The heat balance closes in the dynamic engine (generated = stored +
+    // to ambient), and so does the electrical one.
+    let generated = num(td, "heat_generated_kwh");
+    assert!(generated > 0.05, "{td}");
+    assert!(
+        num(td, "thermal_balance_residual_kwh").abs() < 1e-9 * generated,
+        "{td}"
+    );
+    assert!(
+        (num(td, "heat_stored_kwh") + num(td, "heat_to_ambient_kwh") - generated).abs()
+            < 1e-9 * generated,
+        "{td}"
+    );
+    let throughput = num(&dy, "kwh_throughput");
+    assert!(
+        num(&dy, "energy_balance_residual_kwh").abs() < 2e-5 * throughput,
+        "{dy}"
+    );
+    // Both engines see the same temperatures: the motor rises well above
+    // the ambient, the coolant stays below its 60 C limit (seed 002).
+    for key in [
+        "motor_max_temp_c",
+        "inverter_max_temp_c",
+        "coolant_max_temp_c",
+    ] {
+        assert!(
+            (num(td, key) - num(tq, key)).abs() < 1.5,
+            "{key}: {td} vs {tq}"
+        );
+    }
+    assert!(num(td, "motor_max_temp_c") > 35.0, "{td}");
+    assert!(num(td, "coolant_max_temp_c") < 60.0, "{td}");
+    assert!((num(td, "heat_generated_kwh") / num(tq, "heat_generated_kwh") - 1.0).abs() < 0.03);
+    // The pump and fan are loads on the battery in both.
+    let aux = |s: &serde_json::Value| {
+        s["aux_energy_by_load_kwh"]["coolant pump"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((aux(&dy) - aux(&qs)).abs() < 1e-9 && aux(&dy) > 0.0);
+    let ratio = num(&dy, "battery_net_energy_kwh") / num(&qs, "battery_net_energy_kwh");
+    assert!((ratio - 1.0).abs() < 0.02, "dynamic/quasi-static {ratio}");
+}
+
+#[test]
+fn in_dynamic_mode_hot_copper_loses_more_and_a_hot_machine_is_derated() {
+    let dir = temp_dir("dynamic-thermal-coupling");
+    let thermal = seed002_thermal_section();
+    let run = |extra: &str| {
+        let o = run_with_section_and(
+            &dir,
+            "ece15",
+            "vw_ecrafter_leaf",
+            &format!("[vehicle.thermal]\n{extra}{thermal}"),
+            &["--mode", "dynamic"],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str::<serde_json::Value>(&stdout(&o)).unwrap()
+    };
+    // Losses referred to -40 C: the copper starts 65 K hotter than that,
+    // 1 + 0.00393 x 65 = 1.26 times its resistance; only the copper part
+    // of the motor's loss grows, so the whole grows by less than 26 %.
+    let at_ambient = run("losses_reference_temp_c = 25.0\n");
+    let referred_cold = run("losses_reference_temp_c = -40.0\n");
+    let (a, b) = (
+        num(&at_ambient, "motor_loss_kwh"),
+        num(&referred_cold, "motor_loss_kwh"),
+    );
+    assert!(b > a * 1.01 && b < a * 1.27, "{a} -> {b} kWh");
+    // A motor limited to 24 C, derated from 21 C (it starts at the 20 C
+    // ambient and warms about 3 K on the ECE-15): the torque envelope shrinks as it
+    // warms, the run falls behind and says so rather than stopping.
+    let hot = thermal.replace(
+        "max_temp_c = 150.0",
+        "max_temp_c = 24.0\nderate_start_c = 21.0\nderate_floor = 0.3",
+    );
+    let o = run_with_section_and(
+        &dir,
+        "ece15",
+        "vw_ecrafter_leaf",
+        &hot,
+        &[
+            "--mode",
+            "dynamic",
+            "--out",
+            dir.join("hot").to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let derated: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(num(&derated, "time_derated_s") > 10.0, "{derated}");
+    let csv = std::fs::read_to_string(dir.join("hot/timeseries.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (derate, torque) = (col("torque_derate"), col("motor_torque_nm"));
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let lowest = rows.iter().map(|r| r[derate]).fold(1.0, f64::min);
+    assert!(lowest < 0.9, "lowest derate {lowest}");
+    // Where the envelope is cut to at most 0.6 of itself, the motor gives
+    // less than 0.6 of the peak torque it reaches cold, and the van falls
+    // further behind the trace (0.39 against 0.11 km/h measured).
+    let cold_peak = rows.iter().map(|r| r[torque]).fold(0.0, f64::max);
+    let derated_peak = rows
+        .iter()
+        .filter(|r| r[derate] <= 0.6)
+        .map(|r| r[torque])
+        .fold(0.0, f64::max);
+    assert!(
+        derated_peak <= 0.6 * cold_peak + 1e-9,
+        "{derated_peak} vs {cold_peak}"
+    );
+    assert!(
+        num(&derated, "max_speed_deficit_kmh") > 2.0 * num(&at_ambient, "max_speed_deficit_kmh"),
+        "{} vs {}",
+        num(&derated, "max_speed_deficit_kmh"),
+        num(&at_ambient, "max_speed_deficit_kmh")
+    );
+}

@@ -75,6 +75,20 @@ pub enum ArmatureResistance {
 }
 
 impl ArmatureResistance {
+    /// Every resistance times `factor`.
+    pub fn scaled(&self, factor: f64) -> Self {
+        match self {
+            ArmatureResistance::Constant(r) => ArmatureResistance::Constant(r * factor),
+            ArmatureResistance::Table {
+                current_a,
+                resistance_ohm,
+            } => ArmatureResistance::Table {
+                current_a: current_a.clone(),
+                resistance_ohm: resistance_ohm.iter().map(|r| r * factor).collect(),
+            },
+        }
+    }
+
     pub fn at(&self, i_a: f64) -> f64 {
         match self {
             ArmatureResistance::Constant(r) => *r,

@@ -608,21 +608,8 @@ impl<'a> Plant<'a> {
                 state.temperature_k,
                 state.soc,
             ));
-            if let Some(h) = &heat {
-                let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
-                let derate = thermal.map_or(1.0, |t| t.derate(h));
-                ts.push_extra(&[
-                    c(MOTOR),
-                    c(INVERTER),
-                    c(COOLANT),
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    derate,
-                ]);
+            if let (Some(t), Some(h)) = (thermal, &heat) {
+                ts.push_extra(&initial_thermal_row(t, h));
             }
             if let Some(c) = &cabin_state {
                 ts.push_extra(&[c.temp_k - ZERO_CELSIUS_K, 0.0, 0.0]);
@@ -858,24 +845,36 @@ impl<'a> Plant<'a> {
     }
 }
 
-/// Running totals of the thermal model (J, K, s).
+/// The thermal columns' initial row: the temperatures, no flows yet.
+pub(crate) fn initial_thermal_row(
+    t: &crate::thermal::ThermalParams,
+    h: &crate::thermal::ThermalState,
+) -> ThermalRow {
+    let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
+    let mut row = [0.0; THERMAL_COLUMNS.len()];
+    row[..3].copy_from_slice(&[c(MOTOR), c(INVERTER), c(COOLANT)]);
+    row[THERMAL_COLUMNS.len() - 1] = t.derate(h);
+    row
+}
+
+/// Running totals of the thermal model (J, K, s), shared by both engines.
 #[derive(Debug, Default)]
-struct ThermalTotals {
+pub(crate) struct ThermalTotals {
     limits_k: [f64; 3],
-    initial_heat_j: f64,
+    pub(crate) initial_heat_j: f64,
     max_k: [f64; 3],
     above_s: [f64; 3],
     derated_s: f64,
     generated_j: f64,
-    stored_j: f64,
+    pub(crate) stored_j: f64,
     to_ambient_j: f64,
     radiator_j: f64,
-    pump_j: f64,
-    fan_j: f64,
+    pub(crate) pump_j: f64,
+    pub(crate) fan_j: f64,
 }
 
 impl ThermalTotals {
-    fn new(p: &crate::thermal::ThermalParams, s: &crate::thermal::ThermalState) -> Self {
+    pub(crate) fn new(p: &crate::thermal::ThermalParams, s: &crate::thermal::ThermalState) -> Self {
         let mut limits_k = [0.0; 3];
         limits_k[MOTOR] = p.motor.max_temp_k;
         limits_k[INVERTER] = p.inverter.max_temp_k;
@@ -893,7 +892,7 @@ impl ThermalTotals {
     /// Out of line to keep the engine's loop short (callgrind counts the same
     /// either way).
     #[inline(never)]
-    fn advance(
+    pub(crate) fn advance(
         &mut self,
         p: &crate::thermal::ThermalParams,
         s: &mut crate::thermal::ThermalState,
@@ -944,7 +943,7 @@ impl ThermalTotals {
         self.fan_j += step.fan_w * dt;
     }
 
-    fn summary(&self, last: &crate::thermal::ThermalState) -> ThermalSummary {
+    pub(crate) fn summary(&self, last: &crate::thermal::ThermalState) -> ThermalSummary {
         let c = |k: f64| k - ZERO_CELSIUS_K;
         // The maxima start from the initial temperatures (a run that only cools).
         let max = |i: usize| c(self.max_k[i]);

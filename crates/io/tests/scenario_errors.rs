@@ -268,11 +268,16 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
     let mut s =
         load("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\n")
             .unwrap();
-    s.vehicle.thermal = tractive_io::preset("seed002_pmsm_car").unwrap().thermal;
-    assert!(s.vehicle.thermal.is_some());
+    let cabin = tractive_io::load_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/tesla_cabin.toml"),
+        &Default::default(),
+    )
+    .unwrap();
+    s.vehicle.cabin = cabin.vehicle.cabin;
+    assert!(s.vehicle.cabin.is_some());
     let e = s.run().unwrap_err().to_string();
     assert!(
-        e.contains("vehicle.thermal") && e.contains("quasi-static"),
+        e.contains("vehicle.cabin") && e.contains("quasi-static"),
         "{e}"
     );
     let e = err("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\ninner_step_ms = 500\n");

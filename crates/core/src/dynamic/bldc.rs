@@ -163,7 +163,9 @@ impl SixStepParams {
 
 /// The six-step inverter and its machine at run time.
 pub(crate) struct BldcDrive<'a> {
-    m: &'a BldcParams,
+    /// The machine at its present copper temperature, and as given.
+    m: BldcParams,
+    base: &'a BldcParams,
     c: &'a SixStepParams,
     calibration: Calibration,
     kp: f64,
@@ -190,7 +192,8 @@ impl<'a> BldcDrive<'a> {
         let wc = 2.0 * std::f64::consts::PI * c.current_loop_hz;
         // The line circuit is 2 R and 2 (L - M): pole-zero cancellation.
         BldcDrive {
-            m,
+            m: m.clone(),
+            base: m,
             c,
             calibration,
             kp: 2.0 * m.phase_inductance_h * wc,
@@ -224,7 +227,7 @@ impl Drive for BldcDrive<'_> {
         v_bus: f64,
         b: &Budget,
     ) -> Refs {
-        let m = self.m;
+        let m = &self.m;
         let (t, mut limit) = budget_torque(shaft_torque + m.drag(w), w, self.c.efficiency, b);
         let i_cap = m.max_torque(w, self.c.max_current_a, v_bus, t.signum())
             / (2.0 * m.back_emf_v_s_per_rad);
@@ -248,7 +251,7 @@ impl Drive for BldcDrive<'_> {
 
     #[inline]
     fn regulate(&mut self, x: [f64; 2], r: &Refs, w: f64, v_bus: f64, h: f64) -> Control {
-        let m = self.m;
+        let m = &self.m;
         let e_line = 2.0 * m.back_emf_v_s_per_rad * w;
         let error = r.values[0] - x[0];
         let supply = v_bus.max(1e-3);
@@ -269,7 +272,7 @@ impl Drive for BldcDrive<'_> {
 
     #[inline]
     fn current_derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> [f64; 2] {
-        let m = self.m;
+        let m = &self.m;
         let e_line = 2.0 * m.back_emf_v_s_per_rad * w;
         [
             (u[0] - 2.0 * m.phase_resistance_ohm * x[0] - e_line) / (2.0 * m.phase_inductance_h),
@@ -315,6 +318,10 @@ impl Drive for BldcDrive<'_> {
 
     #[inline]
     fn after_step(&mut self, _x: [f64; 2], _h: f64) {}
+
+    fn set_copper_factor(&mut self, factor: f64) {
+        self.m.phase_resistance_ohm = self.base.phase_resistance_ohm * factor;
+    }
 }
 
 #[cfg(test)]

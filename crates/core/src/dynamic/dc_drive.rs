@@ -115,7 +115,9 @@ impl ChopperParams {
 
 /// The chopper and its machine at run time.
 pub(crate) struct DcDrive<'a> {
-    m: &'a DcMachineParams,
+    /// The machine at its present copper temperature, and as given.
+    m: DcMachineParams,
+    base: &'a DcMachineParams,
     c: &'a ChopperParams,
     /// Least-loss field current over (torque, speed), and the envelopes.
     calibration: Calibration,
@@ -154,7 +156,8 @@ impl<'a> DcDrive<'a> {
         let wc_f = 2.0 * std::f64::consts::PI * c.field_loop_hz;
         let r_a = m.armature_resistance_ohm.at(0.0);
         DcDrive {
-            m,
+            m: m.clone(),
+            base: m,
             c,
             calibration,
             // Pole-zero cancellation of each circuit's L/R: the closed loop is
@@ -233,7 +236,7 @@ impl Drive for DcDrive<'_> {
         v_bus: f64,
         b: &Budget,
     ) -> Refs {
-        let m = self.m;
+        let m = &self.m;
         let [i_a, i_f] = x;
         let mut limit = Limit::None;
         // The armature current for the torque with the flux there is now
@@ -280,7 +283,7 @@ impl Drive for DcDrive<'_> {
 
     #[inline]
     fn regulate(&mut self, x: [f64; 2], r: &Refs, w: f64, v_bus: f64, h: f64) -> Control {
-        let m = self.m;
+        let m = &self.m;
         let [i_a, i_f] = x;
         let [i_ref, i_f_table] = r.values;
         // The least-loss field of the calibration, weakened further when the
@@ -363,6 +366,11 @@ impl Drive for DcDrive<'_> {
     }
 
     #[inline]
+    fn set_copper_factor(&mut self, factor: f64) {
+        self.m.armature_resistance_ohm = self.base.armature_resistance_ohm.scaled(factor);
+        self.m.field_resistance_ohm = self.base.field_resistance_ohm * factor;
+    }
+
     fn after_step(&mut self, x: [f64; 2], h: f64) {
         if let Some((i_c, tau)) = self.rating {
             let target = (x[0] / i_c).powi(2);

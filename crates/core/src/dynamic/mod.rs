@@ -28,8 +28,9 @@ use crate::dc_machine::DcMachineParams;
 use crate::environment::Environment;
 use crate::interp::{UniformGrid, UniformTable};
 use crate::num::rk4;
-use crate::quasi_static::{SimError, SimOptions};
-use crate::results::{DynamicSummary, Limit, SimResult, TimeSeries};
+use crate::quasi_static::{initial_thermal_row, SimError, SimOptions, ThermalTotals};
+use crate::results::{DynamicSummary, Limit, SimResult, TimeSeries, THERMAL_COLUMNS};
+use crate::thermal::Air;
 use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
 
@@ -300,6 +301,9 @@ pub(crate) trait Drive {
     fn current_amplitude(&self, x: [f64; 2]) -> f64;
     /// Advance the controller's own slow states (thermal ratings) by `h`.
     fn after_step(&mut self, x: [f64; 2], h: f64);
+    /// The copper's resistances times `factor` (its temperature, from the
+    /// thermal network); the controller keeps its calibration and gains.
+    fn set_copper_factor(&mut self, factor: f64);
 }
 
 /// Grid sizes of a controller's calibration.
@@ -464,7 +468,6 @@ pub fn simulate_dynamic(
         .within("vehicle")
     })?;
     for (present, key) in [
-        (v.thermal.is_some(), "thermal"),
         (v.cabin.is_some(), "cabin"),
         (
             v.aux_loads.iter().any(|a| a.schedule.is_some()),
@@ -619,9 +622,25 @@ fn run<D: Drive>(
     };
     let driver_p = &opts.driver;
     let brake_max_n = driver_p.max_brake_decel_mps2 * mass;
-    let pack = v.battery.pack(env.ambient_temp_k);
+    let mut pack = v.battery.pack(env.ambient_temp_k);
+    // A pack on the cooling loop is one of the loop's nodes.
+    if v.pack_on_cooling_loop() {
+        pack = pack.with_temperature_outside();
+    }
     let mut state = v.battery.initial_state(env.ambient_temp_k);
     let aux_w = v.active_aux_power_w(env);
+    // The thermal network, stepped once per record step with the step's
+    // mean losses; its temperatures at a step's start set the copper's
+    // resistance, the torque derating and the pump and fan load.
+    let thermal = v.thermal.as_ref();
+    let pack_heat = v.battery.thermal.as_ref().map(|p| (p, state.temperature_k));
+    let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
+    let couples_battery = v.pack_on_cooling_loop();
+    let mut th = match (thermal, &heat) {
+        (Some(t), Some(h)) => ThermalTotals::new(t, h),
+        _ => ThermalTotals::default(),
+    };
+    let rho = env.air_density();
     let (time, trace) = (cycle.time_s(), cycle.speed_mps());
     let n = time.len();
     let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
@@ -635,6 +654,9 @@ fn run<D: Drive>(
     };
     let mut extra: Vec<&'static str> = D::COLUMNS.to_vec();
     extra.extend(DRIVER_COLUMNS);
+    if thermal.is_some() {
+        extra.extend(THERMAL_COLUMNS);
+    }
     let mut ts = opts
         .record_timeseries
         .then(|| TimeSeries::with_rows(rows, body.radius, body.ratio).with_extra_columns(extra));
@@ -650,6 +672,9 @@ fn run<D: Drive>(
             state.soc,
         ));
         ts.push_extra(&[0.0; 9]);
+        if let (Some(t), Some(h)) = (thermal, &heat) {
+            ts.push_extra(&initial_thermal_row(t, h));
+        }
     }
     let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
     let mut driver = driver::Driver::default();
@@ -686,6 +711,13 @@ fn run<D: Drive>(
             let sin = g * cos;
             let now = pack.now(&mut state, dt);
             let limits = pack.limits(&now);
+            let (mut aux_w, mut derate) = (aux_w, 1.0);
+            if let (Some(t), Some(h)) = (thermal, &heat) {
+                let (copper, derating, load) = t.coupling(h);
+                drive.set_copper_factor(copper);
+                derate = derating;
+                aux_w += load;
+            }
             let budget = Budget {
                 discharge_w: (limits.discharge_w - aux_w).max(0.0),
                 charge_w: limits.charge_w + aux_w,
@@ -713,6 +745,7 @@ fn run<D: Drive>(
                     cos,
                     sin,
                     brake_max_n,
+                    derate,
                 };
                 let command = match &opts.pedals {
                     // A pedal log replayed: throttle minus brake.
@@ -864,6 +897,32 @@ fn run<D: Drive>(
             };
             op.loss_w += r * (s.current_sq * inv_dt - i_mean * i_mean).max(0.0);
             pack.update(&mut state, &now, &mut op, dt);
+            let thermal_row = match (thermal, heat.as_mut()) {
+                (Some(t), Some(h)) => {
+                    let row = th.advance(
+                        t,
+                        h,
+                        [
+                            (s.copper_j + s.drag_j) * inv_dt,
+                            (s.dc_j - s.terminal_j) * inv_dt,
+                            if couples_battery { op.loss_w } else { 0.0 },
+                        ],
+                        Air {
+                            speed_mps: s.distance * inv_dt,
+                            temp_k: env.ambient_temp_k,
+                            density: rho,
+                        },
+                        derate,
+                        dt,
+                    );
+                    if couples_battery {
+                        // The pack's temperature is the network's battery node.
+                        state.temperature_k = h.temp_k[crate::thermal::BATTERY];
+                    }
+                    Some(row)
+                }
+                _ => None,
+            };
             let t_end = t0 + dt;
             let target_end = trace[k - 1] + accel_trace * (t_end - time[k - 1]);
             let ke_j = s.wheel_j - s.rolling_j - s.aero_j - s.grade_j - s.brake_j;
@@ -941,6 +1000,9 @@ fn run<D: Drive>(
                     s.brake * inv_dt,
                     s.torque_ref * inv_dt,
                 ]);
+                if let Some(row) = &thermal_row {
+                    ts.push_extra(row);
+                }
             }
         }
         if !watch(time[k], ts.as_ref()) {
@@ -951,6 +1013,12 @@ fn run<D: Drive>(
     let duration = cycle.duration_s();
     let stored_j = drive.stored_energy(x) - initial_stored;
     let kinetic_j = 0.5 * body.m_eff * speed * speed - initial_ke;
+    let mut aux_by_load = aux_energy_by_load(v, env, &vec![0.0; v.aux_loads.len()], duration);
+    if let (Some(t), Some(h)) = (thermal, &heat) {
+        th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
+        aux_by_load.insert("coolant pump".into(), th.pump_j);
+        aux_by_load.insert("radiator fan".into(), th.fan_j);
+    }
     let mut summary = acc.summary(RunEnd {
         vehicle: v,
         cycle,
@@ -958,11 +1026,11 @@ fn run<D: Drive>(
         distance_m: distance,
         trace_distance_m: trace_distance,
         kinetic_j,
-        aux_j: aux_w * duration,
-        aux_by_load_j: aux_energy_by_load(v, env, &vec![0.0; v.aux_loads.len()], duration),
+        aux_j: aux_w * duration + th.pump_j + th.fan_j,
+        aux_by_load_j: aux_by_load,
         other_stored_j: stored_j,
         battery: &state,
-        thermal: None,
+        thermal: heat.map(|h| th.summary(&h)),
     });
     summary.dynamic = Some(DynamicSummary {
         machine: D::NAME.to_string(),
@@ -1006,6 +1074,8 @@ struct DriverInput {
     cos: f64,
     sin: f64,
     brake_max_n: f64,
+    /// Share of the machine's torque envelope the thermal derating leaves.
+    derate: f64,
 }
 
 /// One driver update: the command in [-1, 1] from the speed error, with
@@ -1051,6 +1121,7 @@ fn pedals_for<D: Drive>(
 ) -> Pedals {
     let w = i.speed * body.ratio / body.radius;
     let (t_mot, t_gen) = drive.envelope(w);
+    let (t_mot, t_gen) = (i.derate * t_mot, i.derate * t_gen);
     let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
     let brake_total = brake * i.brake_max_n;
     let torque_ref = if throttle > 0.0 {

@@ -244,7 +244,9 @@ const WEAKEN_ABOVE: f64 = 0.95;
 
 /// The inverter and its machine at run time.
 pub(crate) struct PmsmDrive<'a> {
-    m: &'a PmsmParams,
+    /// The machine at its present copper temperature, and as given.
+    m: PmsmParams,
+    base: &'a PmsmParams,
     c: &'a InverterParams,
     /// The least-current d-axis current over (torque, speed), and the envelopes.
     calibration: Calibration,
@@ -282,7 +284,8 @@ impl<'a> PmsmDrive<'a> {
         );
         let wc = 2.0 * std::f64::consts::PI * c.current_loop_hz;
         PmsmDrive {
-            m,
+            m: m.clone(),
+            base: m,
             c,
             calibration,
             kp_d: m.d_inductance_h * wc,
@@ -322,7 +325,7 @@ impl Drive for PmsmDrive<'_> {
         _v_bus: f64,
         b: &Budget,
     ) -> Refs {
-        let m = self.m;
+        let m = &self.m;
         let (t_ref, limit) = budget_torque(shaft_torque + m.drag(w), w, self.c.efficiency, b);
         Refs {
             values: [self.calibration.reference(t_ref, w), t_ref],
@@ -333,7 +336,7 @@ impl Drive for PmsmDrive<'_> {
 
     #[inline]
     fn regulate(&mut self, x: [f64; 2], r: &Refs, w: f64, v_bus: f64, h: f64) -> Control {
-        let m = self.m;
+        let m = &self.m;
         let [i_d, i_q] = x;
         let [i_d_table, t_ref] = r.values;
         let mut limit = Limit::None;
@@ -426,6 +429,10 @@ impl Drive for PmsmDrive<'_> {
 
     #[inline]
     fn after_step(&mut self, _x: [f64; 2], _h: f64) {}
+
+    fn set_copper_factor(&mut self, factor: f64) {
+        self.m.stator_resistance_ohm = self.base.stator_resistance_ohm * factor;
+    }
 }
 
 #[cfg(test)]
