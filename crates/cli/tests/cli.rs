@@ -1649,3 +1649,76 @@ fn in_dynamic_mode_hot_copper_loses_more_and_a_hot_machine_is_derated() {
         num(&at_ambient, "max_speed_deficit_kmh")
     );
 }
+
+#[test]
+fn dynamic_mode_carries_the_cabin_and_scheduled_loads_as_the_quasi_static_engine_does() {
+    // The van's PMSM on a cold morning with the Tesla scenario's cabin and a
+    // scheduled load (a rear-window heater for the first two minutes).
+    let dir = temp_dir("dynamic-cabin");
+    let map = tractive(&[
+        "motor",
+        "map",
+        &data("machines/ecrafter_pmsm.toml"),
+        "--max-speed-rpm",
+        "8000",
+    ]);
+    assert!(map.status.success(), "{}", stderr(&map));
+    let text = std::fs::read_to_string(data("scenarios/tesla_cabin.toml")).unwrap();
+    let cabin: String = text
+        .split("\n[")
+        .filter(|block| block.starts_with("vehicle.cabin"))
+        .map(|block| format!("[{block}\n"))
+        .collect();
+    assert!(cabin.contains("[vehicle.cabin.heating]"), "{cabin}");
+    let section = format!(
+        "{}{cabin}[[vehicle.aux_loads]]\nname = \"rear window heater\"\nschedule = {{ time_s = [0.0, 120.0], power_w = [800.0, 0.0] }}\n[environment]\nambient_temp_c = -5.0\n",
+        stdout(&map)
+    );
+    let qs = run_with_section(&dir, "udds", "vw_ecrafter_leaf", &section);
+    let dy = run_with_section_and(
+        &dir,
+        "udds",
+        "vw_ecrafter_leaf",
+        &section,
+        &[
+            "--mode",
+            "dynamic",
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ],
+    );
+    assert!(
+        qs.status.success() && dy.status.success(),
+        "{}{}",
+        stderr(&qs),
+        stderr(&dy)
+    );
+    let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
+    let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
+    // The loads depend on time and temperatures only: the same energies.
+    let load =
+        |s: &serde_json::Value, name: &str| s["aux_energy_by_load_kwh"][name].as_f64().unwrap();
+    for name in ["cabin heating", "rear window heater"] {
+        assert!(
+            (load(&dy, name) - load(&qs, name)).abs() < 1e-12,
+            "{name}: {dy} vs {qs}"
+        );
+    }
+    assert!(load(&dy, "cabin heating") > 0.3, "{dy}");
+    // The heater's 800 W for 120 s.
+    assert!((load(&dy, "rear window heater") - 800.0 * 120.0 / 3.6e6).abs() < 1e-12);
+    assert!((num(&dy, "aux_energy_kwh") - num(&qs, "aux_energy_kwh")).abs() < 1e-9);
+    let throughput = num(&dy, "kwh_throughput");
+    assert!(
+        num(&dy, "energy_balance_residual_kwh").abs() < 2e-5 * throughput,
+        "{dy}"
+    );
+    let ratio = num(&dy, "battery_net_energy_kwh") / num(&qs, "battery_net_energy_kwh");
+    assert!((ratio - 1.0).abs() < 0.02, "dynamic/quasi-static {ratio}");
+    let csv = std::fs::read_to_string(dir.join("out/timeseries.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with("cabin_temp_c,hvac_heating_power_w,hvac_cooling_power_w"));
+}

@@ -251,3 +251,101 @@ pub(crate) fn aux_energy_by_load(
     }
     m
 }
+
+/// The auxiliary loads whose power changes during a run, for both engines:
+/// scheduled loads (those switched on in this environment) and the cabin's
+/// HVAC, which depends on temperatures only, not on the drive.
+pub(crate) struct VaryingLoads<'a> {
+    scheduled: Vec<(usize, &'a crate::vehicle::AuxSchedule)>,
+    /// A lookup cursor per scheduled load.
+    cursors: Vec<usize>,
+    /// Energy per load, indexed like `v.aux_loads` (0 for constant ones), J.
+    pub scheduled_j: Vec<f64>,
+    cabin: Option<(&'a crate::cabin::CabinParams, crate::cabin::CabinState)>,
+    pub heating_j: f64,
+    pub cooling_j: f64,
+}
+
+impl<'a> VaryingLoads<'a> {
+    pub fn new(v: &'a VehicleParams, env: &Environment) -> Self {
+        let scheduled: Vec<_> = v
+            .aux_loads
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.active(env))
+            .filter_map(|(i, a)| a.schedule.as_ref().map(|s| (i, s)))
+            .collect();
+        VaryingLoads {
+            cursors: vec![0; scheduled.len()],
+            scheduled,
+            scheduled_j: vec![0.0; v.aux_loads.len()],
+            cabin: v
+                .cabin
+                .as_ref()
+                .map(|c| (c, c.initial_state(env.ambient_temp_k))),
+            heating_j: 0.0,
+            cooling_j: 0.0,
+        }
+    }
+
+    pub fn has_cabin(&self) -> bool {
+        self.cabin.is_some()
+    }
+
+    /// Whether there is any (else [`VaryingLoads::step`] does nothing).
+    pub fn any(&self) -> bool {
+        self.cabin.is_some() || !self.scheduled.is_empty()
+    }
+
+    /// The cabin's columns at the start: its temperature, no HVAC yet.
+    pub fn initial_cabin_row(&self) -> Option<[f64; 3]> {
+        self.cabin
+            .as_ref()
+            .map(|(_, s)| [s.temp_k - ZERO_CELSIUS_K, 0.0, 0.0])
+    }
+
+    /// The step from `t0` to `t1` (`dt` long): each load's mean power added
+    /// to `aux_w`, their energies summed; the cabin's columns, if it has one.
+    #[inline(always)]
+    pub fn step(
+        &mut self,
+        aux_w: &mut f64,
+        t0: f64,
+        t1: f64,
+        dt: f64,
+        env: &Environment,
+    ) -> Option<[f64; 3]> {
+        for ((i, s), cursor) in self.scheduled.iter().zip(self.cursors.iter_mut()) {
+            let p = s.mean_power(t0, t1, cursor);
+            *aux_w += p;
+            self.scheduled_j[*i] += p * dt;
+        }
+        let (c, s) = self.cabin.as_mut()?;
+        let st = c.step(s, env.ambient_temp_k, env.solar_irradiance_w_m2, dt);
+        *aux_w += st.heating_w + st.cooling_w;
+        self.heating_j += st.heating_w * dt;
+        self.cooling_j += st.cooling_w * dt;
+        Some([s.temp_k - ZERO_CELSIUS_K, st.heating_w, st.cooling_w])
+    }
+
+    /// Each load's energy over a run of `duration_s`, J (the constant ones
+    /// as switched on in `env`, the HVAC as heating and cooling).
+    pub fn by_load(
+        &self,
+        v: &VehicleParams,
+        env: &Environment,
+        duration_s: f64,
+    ) -> BTreeMap<String, f64> {
+        let mut m = aux_energy_by_load(v, env, &self.scheduled_j, duration_s);
+        if self.has_cabin() {
+            m.insert("cabin heating".into(), self.heating_j);
+            m.insert("cabin cooling".into(), self.cooling_j);
+        }
+        m
+    }
+
+    /// `other_j` plus their energy over the run, J.
+    pub fn total_j(&self, other_j: f64) -> f64 {
+        other_j + self.heating_j + self.cooling_j + self.scheduled_j.iter().sum::<f64>()
+    }
+}

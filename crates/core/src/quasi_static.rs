@@ -17,7 +17,7 @@ use thiserror::Error;
 
 use std::cell::Cell;
 
-use crate::accounting::{aux_energy_by_load, RunEnd, StepFlows, Totals};
+use crate::accounting::{RunEnd, StepFlows, Totals, VaryingLoads};
 use crate::battery::{kind, Pack};
 use crate::check::ParamError;
 use crate::cycle::{Cycle, GradeProfile};
@@ -581,20 +581,8 @@ impl<'a> Plant<'a> {
             _ => ThermalTotals::default(),
         };
         let rho = env.air_density();
-        // Scheduled loads (switched on in this environment): energy per load
-        // (0 for the others) and a lookup cursor each.
-        let scheduled: Vec<(usize, &crate::vehicle::AuxSchedule)> = v
-            .aux_loads
-            .iter()
-            .enumerate()
-            .filter(|(_, a)| a.active(env))
-            .filter_map(|(i, a)| a.schedule.as_ref().map(|s| (i, s)))
-            .collect();
-        let mut scheduled_j = vec![0.0; v.aux_loads.len()];
-        let mut cursors = vec![0usize; scheduled.len()];
-        let cabin = if EXTRAS { v.cabin.as_ref() } else { None };
-        let mut cabin_state = cabin.map(|c| c.initial_state(env.ambient_temp_k));
-        let (mut heating_j, mut cooling_j) = (0.0, 0.0);
+        let mut loads = VaryingLoads::new(v, env);
+        let varying = EXTRAS && loads.any();
 
         let first_ocv = battery.ocv_at(state.soc);
         if let Some(ts) = ts.as_mut() {
@@ -611,8 +599,8 @@ impl<'a> Plant<'a> {
             if let (Some(t), Some(h)) = (thermal, &heat) {
                 ts.push_extra(&initial_thermal_row(t, h));
             }
-            if let Some(c) = &cabin_state {
-                ts.push_extra(&[c.temp_k - ZERO_CELSIUS_K, 0.0, 0.0]);
+            if let Some(row) = loads.initial_cabin_row() {
+                ts.push_extra(&row);
             }
         }
         let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
@@ -638,23 +626,10 @@ impl<'a> Plant<'a> {
                 self.derate.set(derate);
                 aux_w += load;
             }
-            if EXTRAS {
-                for ((i, s), cursor) in scheduled.iter().zip(cursors.iter_mut()) {
-                    let p = s.mean_power(time[k - 1], time[k], cursor);
-                    aux_w += p;
-                    scheduled_j[*i] += p * dt;
-                }
-            }
-            // The cabin's HVAC depends on temperatures only, not on the drive.
-            let cabin_step = match (cabin, cabin_state.as_mut()) {
-                (Some(c), Some(s)) => {
-                    let st = c.step(s, env.ambient_temp_k, env.solar_irradiance_w_m2, dt);
-                    aux_w += st.heating_w + st.cooling_w;
-                    heating_j += st.heating_w * dt;
-                    cooling_j += st.cooling_w * dt;
-                    Some((s.temp_k, st))
-                }
-                _ => None,
+            let cabin_row = if varying {
+                loads.step(&mut aux_w, time[k - 1], time[k], dt, env)
+            } else {
+                None
             };
             let mut motion = Motion::full_step(speed, v_target, dt, inv_dt);
             let mut d = self.demand(&motion, slope);
@@ -795,8 +770,8 @@ impl<'a> Plant<'a> {
                 if let Some(row) = thermal_row {
                     ts.push_extra(&row);
                 }
-                if let Some((t, st)) = cabin_step {
-                    ts.push_extra(&[t - ZERO_CELSIUS_K, st.heating_w, st.cooling_w]);
+                if let Some(row) = cabin_row {
+                    ts.push_extra(&row);
                 }
             }
         }
@@ -807,23 +782,14 @@ impl<'a> Plant<'a> {
         let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
         let duration = cycle.duration_s();
         // Constant loads over the whole run, and the pump and fan.
-        let aux_j = self.aux_w * duration
-            + th.pump_j
-            + th.fan_j
-            + heating_j
-            + cooling_j
-            + scheduled_j.iter().sum::<f64>();
+        let aux_j = loads.total_j(self.aux_w * duration + th.pump_j + th.fan_j);
         if let (Some(t), Some(h)) = (thermal, &heat) {
             th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
         }
-        let mut aux_by_load = aux_energy_by_load(v, env, &scheduled_j, duration);
+        let mut aux_by_load = loads.by_load(v, env, duration);
         if thermal.is_some() {
             aux_by_load.insert("coolant pump".into(), th.pump_j);
             aux_by_load.insert("radiator fan".into(), th.fan_j);
-        }
-        if cabin.is_some() {
-            aux_by_load.insert("cabin heating".into(), heating_j);
-            aux_by_load.insert("cabin cooling".into(), cooling_j);
         }
         let summary = acc.summary(RunEnd {
             vehicle: v,

@@ -255,29 +255,13 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
         other => panic!("{other:?}"),
     }
     assert_eq!(s.options.inner_step_s, Some(2e-4));
-    // Dynamic mode on a vehicle without a machine, or with a model it does
-    // not have yet: a clear error, no panic.
+    // Dynamic mode on a vehicle without a machine: a clear error, no panic.
     let s =
         load("cycle = \"ece15\"\nvehicle = \"tesla_model3_rwd\"\n[options]\nmode = \"dynamic\"\n")
             .unwrap();
     let e = s.run().unwrap_err().to_string();
     assert!(
         e.contains("vehicle.machine") && e.contains("bradley_muev"),
-        "{e}"
-    );
-    let mut s =
-        load("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\n")
-            .unwrap();
-    let cabin = tractive_io::load_file(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/scenarios/tesla_cabin.toml"),
-        &Default::default(),
-    )
-    .unwrap();
-    s.vehicle.cabin = cabin.vehicle.cabin;
-    assert!(s.vehicle.cabin.is_some());
-    let e = s.run().unwrap_err().to_string();
-    assert!(
-        e.contains("vehicle.cabin") && e.contains("quasi-static"),
         "{e}"
     );
     let e = err("cycle = \"ece15\"\nvehicle = \"bradley_muev\"\n[options]\nmode = \"dynamic\"\ninner_step_ms = 500\n");

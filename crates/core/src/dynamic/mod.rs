@@ -20,7 +20,7 @@ pub mod pmsm;
 
 use serde::{Deserialize, Serialize};
 
-use crate::accounting::{aux_energy_by_load, RunEnd, StepFlows, Totals};
+use crate::accounting::{RunEnd, StepFlows, Totals, VaryingLoads};
 use crate::battery::Line;
 use crate::check::{self, Checked, ParamError};
 use crate::cycle::{Cycle, GradeProfile};
@@ -29,7 +29,9 @@ use crate::environment::Environment;
 use crate::interp::{UniformGrid, UniformTable};
 use crate::num::rk4;
 use crate::quasi_static::{initial_thermal_row, SimError, SimOptions, ThermalTotals};
-use crate::results::{DynamicSummary, Limit, SimResult, TimeSeries, THERMAL_COLUMNS};
+use crate::results::{
+    DynamicSummary, Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS,
+};
 use crate::thermal::Air;
 use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
@@ -467,29 +469,6 @@ pub fn simulate_dynamic(
         )
         .within("vehicle")
     })?;
-    for (present, key) in [
-        (v.cabin.is_some(), "cabin"),
-        (
-            v.aux_loads.iter().any(|a| a.schedule.is_some()),
-            "aux_loads",
-        ),
-    ] {
-        if present {
-            let what = if key == "aux_loads" {
-                "scheduled auxiliary loads"
-            } else {
-                key
-            };
-            return Err(ParamError::new(
-                key,
-                format!(
-                    "dynamic mode does not model {what} yet; remove it or run in quasi-static mode"
-                ),
-            )
-            .within("vehicle")
-            .into());
-        }
-    }
     let h_max = machine.max_inner_step_s();
     let h = match opts.inner_step_s {
         Some(h) if h > h_max => {
@@ -641,6 +620,7 @@ fn run<D: Drive>(
         _ => ThermalTotals::default(),
     };
     let rho = env.air_density();
+    let mut loads = VaryingLoads::new(v, env);
     let (time, trace) = (cycle.time_s(), cycle.speed_mps());
     let n = time.len();
     let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
@@ -656,6 +636,9 @@ fn run<D: Drive>(
     extra.extend(DRIVER_COLUMNS);
     if thermal.is_some() {
         extra.extend(THERMAL_COLUMNS);
+    }
+    if loads.has_cabin() {
+        extra.extend(CABIN_COLUMNS);
     }
     let mut ts = opts
         .record_timeseries
@@ -674,6 +657,9 @@ fn run<D: Drive>(
         ts.push_extra(&[0.0; 9]);
         if let (Some(t), Some(h)) = (thermal, &heat) {
             ts.push_extra(&initial_thermal_row(t, h));
+        }
+        if let Some(row) = loads.initial_cabin_row() {
+            ts.push_extra(&row);
         }
     }
     let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
@@ -718,6 +704,7 @@ fn run<D: Drive>(
                 derate = derating;
                 aux_w += load;
             }
+            let cabin_row = loads.step(&mut aux_w, t0, t0 + dt, dt, env);
             let budget = Budget {
                 discharge_w: (limits.discharge_w - aux_w).max(0.0),
                 charge_w: limits.charge_w + aux_w,
@@ -1003,6 +990,9 @@ fn run<D: Drive>(
                 if let Some(row) = &thermal_row {
                     ts.push_extra(row);
                 }
+                if let Some(row) = &cabin_row {
+                    ts.push_extra(row);
+                }
             }
         }
         if !watch(time[k], ts.as_ref()) {
@@ -1013,7 +1003,7 @@ fn run<D: Drive>(
     let duration = cycle.duration_s();
     let stored_j = drive.stored_energy(x) - initial_stored;
     let kinetic_j = 0.5 * body.m_eff * speed * speed - initial_ke;
-    let mut aux_by_load = aux_energy_by_load(v, env, &vec![0.0; v.aux_loads.len()], duration);
+    let mut aux_by_load = loads.by_load(v, env, duration);
     if let (Some(t), Some(h)) = (thermal, &heat) {
         th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
         aux_by_load.insert("coolant pump".into(), th.pump_j);
@@ -1026,7 +1016,7 @@ fn run<D: Drive>(
         distance_m: distance,
         trace_distance_m: trace_distance,
         kinetic_j,
-        aux_j: aux_w * duration + th.pump_j + th.fan_j,
+        aux_j: loads.total_j(aux_w * duration + th.pump_j + th.fan_j),
         aux_by_load_j: aux_by_load,
         other_stored_j: stored_j,
         battery: &state,
