@@ -417,6 +417,26 @@ impl NativeScenario {
         Ok((summary, ts))
     }
 
+    /// The dynamometer's references (as `tractive dyno`): the columns by name.
+    fn dyno(&self, py: Python<'_>, bench_inertia_kgm2: f64) -> PyResult<Py<PyAny>> {
+        let s = &self.scenario;
+        let p = py
+            .detach(|| tractive_io::dyno::profile(s, bench_inertia_kgm2))
+            .map_err(|m| scenario_error(py, &plain_error(&self.file, m)))?;
+        let d = PyDict::new(py);
+        for (name, column) in tractive_io::dyno::COLUMNS.iter().zip([
+            p.time_s,
+            p.speed_reference_rpm,
+            p.motor_torque_nm,
+            p.bench_inertia_torque_nm,
+            p.load_torque_nm,
+            p.load_power_w,
+        ]) {
+            d.set_item(*name, PyArray1::from_vec(py, column))?;
+        }
+        Ok(d.into_any().unbind())
+    }
+
     /// The scenario's vehicle as JSON (every key, defaults filled in).
     fn vehicle_json(&self) -> PyResult<String> {
         serde_json::to_string(&self.scenario.vehicle)
@@ -516,6 +536,35 @@ impl NativeScenario {
 }
 
 /// (name, description) of every bundled vehicle preset.
+/// A case study run side by side: (title, reference, rows as dicts).
+/// `kind`: "bench" (seed 004's bundled study), "path" or "toml".
+#[pyfunction]
+#[pyo3(signature = (kind, source=None))]
+fn cases(
+    py: Python<'_>,
+    kind: &str,
+    source: Option<&str>,
+) -> PyResult<(String, String, Py<PyAny>)> {
+    use tractive_io::cases;
+    let study = match (kind, source) {
+        ("bench", _) => cases::load_str("<example bench>", cases::BENCH_EXAMPLE, Path::new(".")),
+        ("path", Some(path)) => cases::load_file(Path::new(path)),
+        ("toml", Some(text)) => cases::load_str("<string>", text, Path::new(".")),
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "cases: kind `{kind}` needs a source"
+            )))
+        }
+    }
+    .map_err(|e| scenario_error(py, &e))?;
+    let rows = py
+        .detach(|| cases::run(&study))
+        .map_err(|m| scenario_error(py, &plain_error(&study.name, m)))?;
+    let rows = serde_json::to_value(&rows).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let reference = study.cases[study.reference].0.clone();
+    Ok((study.title().to_string(), reference, to_py(py, &rows)?))
+}
+
 #[pyfunction]
 fn vehicle_presets(py: Python<'_>) -> PyResult<Vec<(String, String)>> {
     tractive_io::presets::names()
@@ -565,6 +614,7 @@ fn _tractive(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cycle_from_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(cycle_from_csv, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(cases, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_json, m)?)?;
     m.add_function(wrap_pyfunction!(check_vehicle, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_toml, m)?)?;

@@ -225,3 +225,40 @@ def test_dask_sweep_of_ten_thousand_runs_equals_the_in_process_sweep():
             distributed.Client(cluster) as client:
         remote = tractive.dask.sweep(client, None, grid, chunk_size=1000)
     assert remote.equals(local)
+
+
+def test_cases_equal_the_cli_and_take_files_text_and_dicts():
+    df = tractive.cases()
+    assert len(df) == 5 and df.attrs["reference"] == "2 regen on, flat"
+    out = subprocess.run([str(CLI), "cases", "--example", "bench", "--json"], capture_output=True,
+                         text=True, check=True).stdout
+    rows = json.loads(out)
+    assert [r["case"] for r in rows] == list(df["case"])
+    assert [r["net_energy_j"] for r in rows] == list(df["net_energy_j"])
+    assert df.loc[0, "recovered_energy_j"] == 0.0
+    own = {"base": {"cycle": "ece15", "vehicle": {"preset": "bench_light_ev"}},
+           "case": [{"name": "flat"}, {"name": "up", "set": {"environment.grade_pct": 6.0}}]}
+    mine = tractive.cases(own)
+    assert list(mine["case"]) == ["flat", "up"]
+    assert mine.loc[1, "net_energy_j"] > mine.loc[0, "net_energy_j"]
+    text = 'reference = "up"\n[base]\ncycle = "ece15"\nvehicle = "bench_light_ev"\n' \
+        '[[case]]\nname = "flat"\n[[case]]\nname = "up"\nset = { "environment.grade_pct" = 6.0 }\n'
+    assert tractive.cases(text).attrs["reference"] == "up"
+    with pytest.raises(tractive.ScenarioError):
+        tractive.cases({"base": {"cycle": "ece15", "vehicle": "nope"}, "case": [{"name": "a"}]})
+
+
+def test_dyno_equals_the_cli_profile(tmp_path):
+    bench = str(ROOT / "data" / "scenarios" / "bench_ece15.toml")
+    p = tractive.dyno(bench, bench_inertia_kgm2=0.05)
+    out = tmp_path / "dyno.csv"
+    subprocess.run([str(CLI), "dyno", bench, "--bench-inertia-kgm2", "0.05", "--out", str(out)],
+                   capture_output=True, check=True)
+    with open(out) as f:
+        header = f.readline().strip().split(",")
+        data = np.loadtxt(f, delimiter=",")
+    assert header == list(p.keys())
+    for i, name in enumerate(header):
+        assert np.array_equal(p[name], data[:, i]), name
+    with pytest.raises(tractive.ScenarioError, match="bench inertia"):
+        tractive.dyno(bench_inertia_kgm2=-1.0)

@@ -41,6 +41,8 @@ __all__ = [
     "load",
     "run_many",
     "sweep",
+    "cases",
+    "dyno",
     "vehicles",
     "vehicle",
     "cycles",
@@ -330,6 +332,13 @@ class Scenario:
         summary, ts = self._native.run(timeseries)
         return Result(summary, ts)
 
+    def dyno(self, bench_inertia_kgm2: float = 0.0) -> Dict[str, np.ndarray]:
+        """What a servo dynamometer on the motor's shaft must follow to emulate
+        the road (as ``tractive dyno``): ``time_s``, ``speed_reference_rpm``,
+        ``motor_torque_nm``, ``bench_inertia_torque_nm``, ``load_torque_nm``,
+        ``load_power_w``, leaving out the inertia physically on the bench."""
+        return self._native.dyno(float(bench_inertia_kgm2))
+
     @property
     def vehicle(self) -> Vehicle:
         return Vehicle(json.loads(self._native.vehicle_json()))
@@ -424,6 +433,37 @@ def _frame(keys: List[str], runs: List[List[Any]], fields: List[str], data: np.n
 def _run_plan(base: Scenario, keys: List[str], runs: List[List[Any]], threads: int = 0):
     encoded = [[(k, json.dumps(v)) for k, v in zip(keys, r)] for r in runs]
     return base._native.run_sets(encoded, threads)
+
+
+def dyno(scenario: ScenarioLike = None, *, bench_inertia_kgm2: float = 0.0,
+         vehicle: Union[None, str, Vehicle] = None, cycle: Union[None, str, Cycle] = None,
+         **keywords: Any) -> Dict[str, np.ndarray]:
+    """The dynamometer's references for a scenario (see :meth:`Scenario.dyno`);
+    the scenario as for :func:`run`."""
+    return load(scenario, vehicle=vehicle, cycle=cycle, **keywords).dyno(bench_inertia_kgm2)
+
+
+def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None):
+    """A case study run side by side (as ``tractive cases``): a pandas
+    DataFrame, one row per case (energies in J as seed 004's Table 5), with
+    ``.attrs["title"]`` and ``.attrs["reference"]``. ``study``: a case-study
+    file, its TOML text, a dict of the same shape, or None for seed 004's
+    five bench cases."""
+    import pandas as pd
+
+    if study is None:
+        title, reference, rows = _tractive.cases("bench")
+    elif isinstance(study, Mapping):
+        toml_text = _tractive.vehicle_toml(json.dumps(_without_nulls(dict(study))))
+        title, reference, rows = _tractive.cases("toml", toml_text)
+    else:
+        text = os.fspath(study)
+        is_text = ("\n" in text or "=" in text) and not os.path.exists(text)
+        title, reference, rows = _tractive.cases("toml" if is_text else "path", text)
+    df = pd.DataFrame(rows)
+    df.attrs["title"] = title
+    df.attrs["reference"] = reference
+    return df
 
 
 def sweep(base: ScenarioLike, grid: Mapping[str, Iterable[Any]], *, threads: int = 0):
