@@ -243,7 +243,16 @@ function line(label, stroke, scale, dash) {
   return { label, stroke, scale, width: 1.5, dash, points: { show: false } };
 }
 
-function runPlots() {
+const TEMPERATURES = {
+  motor_temp_c: ['motor, °C', '#c0392b'],
+  inverter_temp_c: ['inverter, °C', '#7b3fa0'],
+  coolant_temp_c: ['coolant, °C', '#1f5fbf'],
+  cabin_temp_c: ['cabin, °C', '#2e8b57'],
+};
+
+// The run's plots for the columns its stream has (temperatures when the
+// vehicle has a thermal network or a cabin).
+function runPlots(columns) {
   const el = $('plots');
   el.innerHTML = '';
   const torqueLabel = $('mode').value === 'dynamic' ? 'torque reference' : 'torque required (M_te / ratio)';
@@ -253,14 +262,23 @@ function runPlots() {
     { cols: [5, 6], u: makePlot(el, 'Battery', [line('power, kW', COLORS.power, 'kw'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'kw', label: 'kW' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }]) },
     { cols: [7, 8, 9], u: makePlot(el, 'Battery energy (cumulative)', [line('drawn, Wh', COLORS.drawn, 'wh'), line('recovered, Wh', COLORS.recovered, 'wh'), line('net, Wh', COLORS.net, 'wh', [3, 3])], [{ scale: 'wh', label: 'Wh' }]) },
   ];
+  const temps = columns.map((c, i) => [c, i]).filter(([c]) => TEMPERATURES[c]);
+  if (temps.length) {
+    page.plots.push({
+      cols: temps.map(([, i]) => i),
+      u: makePlot(el, 'Temperatures', temps.map(([c]) => line(TEMPERATURES[c][0], TEMPERATURES[c][1], 'c')), [{ scale: 'c', label: '°C' }]),
+    });
+  }
 }
 
 function redraw() {
   const d = page.run && page.run.data;
   if (!d) return;
   const net = d[7].map((x, i) => x - d[8][i]);
-  const column = (c) => (c === 9 ? net : d[c]);
-  for (const p of page.plots) p.u.setData([d[0]].concat(p.cols.map(column)));
+  // Column 9 of the energy plot is the net energy, computed here; the
+  // temperatures' indices are the stream's own (from 9 on).
+  const column = (c, plot) => (plot === 3 && c === 9 ? net : d[c]);
+  page.plots.forEach((p, k) => p.u.setData([d[0]].concat(p.cols.map((c) => column(c, k)))));
 }
 
 window.addEventListener('resize', () => {
@@ -285,7 +303,10 @@ function showSummary(s) {
     card('max battery power', f(s.max_battery_power_kw, 2), 'kW'),
     card('final SOC', f(s.final_soc * 100, 1), '%'),
     card('trace miss', `${f(s.max_speed_deficit_kmh, 2)}`, `km/h max, ${f(s.time_below_trace_s, 0)} s below`),
-  ].join('');
+  ].concat(s.motor_max_temp_c == null ? [] : [
+    card('max temperatures', `${f(s.motor_max_temp_c, 0)} / ${f(s.coolant_max_temp_c, 0)}`, '°C motor / coolant'),
+    card('time derated', f(s.time_derated_s, 0), 's'),
+  ]).join('');
 }
 
 function setRunState(text) {
@@ -302,18 +323,22 @@ async function start() {
     return setRunState(r.status === 503 ? r.body.error.message : 'not started');
   }
   const id = r.body.id;
-  page.run = { id, data: Array.from({ length: 9 }, () => []), source: null, chunks: 0 };
+  page.run = { id, data: null, source: null, chunks: 0 };
   $('cards').innerHTML = '';
   $('progress').value = 0;
   for (const a of [$('dl-csv'), $('dl-json')]) a.classList.add('hidden');
   $('cancel').disabled = false;
-  runPlots();
+  $('plots').innerHTML = '';
   setRunState(`run ${id}: queued`);
   const source = new EventSource(`/api/runs/${id}/events`);
   page.run.source = source;
   source.addEventListener('running', () => setRunState(`run ${id}: running`));
   source.addEventListener('series', (ev) => {
     const m = JSON.parse(ev.data);
+    if (!page.run.data) {
+      page.run.data = m.columns.map(() => []);
+      runPlots(m.columns);
+    }
     page.run.chunks += 1;
     for (const row of m.rows) row.forEach((x, c) => page.run.data[c].push(x));
     $('progress').value = m.fraction;

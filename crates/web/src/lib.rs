@@ -615,7 +615,7 @@ async fn run_events(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Res
                 (l.rows.len() > c.sent_rows).then(|| {
                     let rows = &l.rows[c.sent_rows..];
                     let data = json!({
-                        "columns": LIVE_COLUMNS,
+                        "columns": l.columns(),
                         "rows": rows,
                         "t_s": l.t_s,
                         "fraction": l.fraction(),

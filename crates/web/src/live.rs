@@ -1,6 +1,8 @@
 //! A run's plotting series as it is computed: the time series thinned to
 //! about [`POINTS`] rows, with the battery energy drawn and recovered summed
-//! over every row (not only the kept ones), for the page's live plots.
+//! over every row (not only the kept ones), and the temperatures of the
+//! thermal network and cabin when the vehicle has them, for the page's live
+//! plots.
 
 use tractive_core::TimeSeries;
 
@@ -22,7 +24,16 @@ pub const COLUMNS: [&str; 9] = [
     "energy_recovered_wh",
 ];
 
-pub type LiveRow = [f64; COLUMNS.len()];
+/// Temperature columns a run may add after [`COLUMNS`], in this order.
+pub const TEMPERATURES: [&str; 4] = [
+    "motor_temp_c",
+    "inverter_temp_c",
+    "coolant_temp_c",
+    "cabin_temp_c",
+];
+
+/// One row: [`COLUMNS`], then the run's [`TEMPERATURES`].
+pub type LiveRow = Vec<f64>;
 
 /// Where the live columns come from in the full time series.
 #[derive(Debug, Clone, Copy)]
@@ -57,6 +68,8 @@ pub struct Live {
     last: Option<LiveRow>,
     last_kept: bool,
     src: Sources,
+    /// The temperatures the run has: (name, index among its extra columns).
+    temperatures: Vec<(&'static str, usize)>,
 }
 
 impl Live {
@@ -82,7 +95,15 @@ impl Live {
                 power: col("battery_power_w"),
                 soc: col("soc_pct"),
             },
+            temperatures: Vec::new(),
         }
+    }
+
+    /// The columns of the rows: [`COLUMNS`] and the run's temperatures.
+    pub fn columns(&self) -> Vec<&'static str> {
+        let mut c = COLUMNS.to_vec();
+        c.extend(self.temperatures.iter().map(|(name, _)| *name));
+        c
     }
 
     /// Share of the cycle simulated, 0..1.
@@ -105,6 +126,15 @@ impl Live {
             .iter()
             .position(|n| *n == "torque_reference_nm");
         let s = self.src;
+        if self.seen == 0 {
+            self.temperatures = TEMPERATURES
+                .iter()
+                .filter_map(|name| {
+                    let i = ts.extra_names().iter().position(|n| n == name)?;
+                    Some((*name, i))
+                })
+                .collect();
+        }
         for k in self.seen..ts.len() {
             let row = ts.row(k);
             if k > 0 {
@@ -120,7 +150,11 @@ impl Live {
                 Some(c) => ts.extra_row(k)[c],
                 None => row[s.wheel_torque] / gear_ratio,
             };
-            let live = [
+            self.last_kept = k % self.stride == 0;
+            if !self.last_kept && k + 1 < ts.len() {
+                continue;
+            }
+            let mut live = vec![
                 row[s.time],
                 row[s.target],
                 row[s.speed],
@@ -131,18 +165,20 @@ impl Live {
                 self.drawn_j / 3600.0,
                 self.recovered_j / 3600.0,
             ];
-            self.last_kept = k % self.stride == 0;
+            live.extend(self.temperatures.iter().map(|&(_, i)| ts.extra_row(k)[i]));
             if self.last_kept {
                 self.rows.push(live);
+            } else {
+                // The newest row, kept aside to close the series at the end.
+                self.last = Some(live);
             }
-            self.last = Some(live);
         }
         self.seen = ts.len();
     }
 
     /// The run has ended: keep its last row too.
     pub fn finish(&mut self) {
-        if let (Some(last), false) = (self.last, self.last_kept) {
+        if let (Some(last), false) = (self.last.take(), self.last_kept) {
             self.rows.push(last);
             self.last_kept = true;
         }
@@ -151,7 +187,8 @@ impl Live {
 
     /// Bytes held, for the server's memory budget.
     pub fn bytes(&self) -> usize {
-        self.rows.capacity() * std::mem::size_of::<LiveRow>()
+        let width = COLUMNS.len() + self.temperatures.len();
+        self.rows.capacity() * (std::mem::size_of::<LiveRow>() + width * 8)
     }
 }
 

@@ -127,6 +127,30 @@ try {
     await page.screenshot({ path: resolve(shots, 'run.png'), fullPage: true });
   });
 
+  await check('a vehicle with a cooling loop plots its temperatures', async () => {
+    await page.selectOption('#preset', 'seed002_pmsm_car');
+    await page.waitForFunction(() => document.getElementById('mass_kg').value !== '250');
+    await page.fill('#air_density_kg_m3', '');
+    await page.selectOption('#cycle', 'udds');
+    await page.click('#start');
+    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
+    assert.equal(await page.locator('#plots .uplot').count(), 5);
+    assert.equal(await page.locator('#plots .uplot .u-title').last().textContent(), 'Temperatures');
+    const columns = await page.evaluate(() => page.run.data.length);
+    assert.equal(columns, 12, 'motor, inverter and coolant temperatures streamed');
+    const id = await page.evaluate(() => page.run.id);
+    const summary = await (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
+    // The motor's temperature streamed reaches the summary's maximum.
+    const motor = await page.evaluate(() => Math.max(...page.run.data[9]));
+    assert.ok(Math.abs(motor - summary.motor_max_temp_c) < 0.5, `${motor} vs ${summary.motor_max_temp_c}`);
+    assert.ok((await page.textContent('#cards')).includes('max temperatures'));
+    await page.screenshot({ path: resolve(shots, 'thermal.png'), fullPage: true });
+    await page.selectOption('#preset', 'bench_light_ev');
+    await page.waitForFunction(() => document.getElementById('mass_kg').value === '200');
+    await page.fill('#mass_kg', '250');
+    await page.fill('#air_density_kg_m3', '1.2');
+  });
+
   await check('a bad value gets the CLI message at its field', async () => {
     await page.fill('#mass_kg', '-5');
     const note = page.locator('.field-error');
