@@ -1493,13 +1493,14 @@ fn seed002_thermal_section() -> String {
     out
 }
 
-#[test]
-fn dynamic_mode_carries_the_thermal_network_as_the_quasi_static_engine_does() {
-    // The van's PMSM with the seed-002 cooling loop on a hot day, dynamic,
-    // against the quasi-static engine on the loss map of the same machine
-    // with the same network (the map's losses do not grow with the copper's
-    // temperature; the dynamic machine's resistance does).
-    let dir = temp_dir("dynamic-thermal");
+/// The van (vw_ecrafter_leaf) on the UDDS with `section` added, run
+/// quasi-statically on the loss map `motor map` derives from its PMSM and
+/// dynamically on the machine itself (`dynamic_args` added): both summaries.
+fn van_on_its_map_and_dynamic(
+    dir: &std::path::Path,
+    section: &str,
+    dynamic_args: &[&str],
+) -> (serde_json::Value, serde_json::Value) {
     let map = tractive(&[
         "motor",
         "map",
@@ -1508,24 +1509,31 @@ fn dynamic_mode_carries_the_thermal_network_as_the_quasi_static_engine_does() {
         "8000",
     ]);
     assert!(map.status.success(), "{}", stderr(&map));
-    let hot = "[environment]\nambient_temp_c = 27.0\n";
-    let section = format!("{}{}{hot}", stdout(&map), seed002_thermal_section());
-    let qs = run_with_section(&dir, "udds", "vw_ecrafter_leaf", &section);
-    let dy = run_with_section_and(
-        &dir,
-        "udds",
-        "vw_ecrafter_leaf",
-        &section,
-        &["--mode", "dynamic"],
-    );
+    let section = format!("{}{section}", stdout(&map));
+    let qs = run_with_section(dir, "udds", "vw_ecrafter_leaf", &section);
+    let mut args = vec!["--mode", "dynamic"];
+    args.extend_from_slice(dynamic_args);
+    let dy = run_with_section_and(dir, "udds", "vw_ecrafter_leaf", &section, &args);
     assert!(
         qs.status.success() && dy.status.success(),
         "{}{}",
         stderr(&qs),
         stderr(&dy)
     );
-    let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
-    let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
+    let parse = |o: &Output| serde_json::from_str::<serde_json::Value>(&stdout(o)).unwrap();
+    (parse(&qs), parse(&dy))
+}
+
+#[test]
+fn dynamic_mode_carries_the_thermal_network_as_the_quasi_static_engine_does() {
+    // The van's PMSM with the seed-002 cooling loop on a hot day, dynamic,
+    // against the quasi-static engine on the loss map of the same machine
+    // with the same network (the map's losses do not grow with the copper's
+    // temperature; the dynamic machine's resistance does).
+    let dir = temp_dir("dynamic-thermal");
+    let hot = "[environment]\nambient_temp_c = 27.0\n";
+    let section = format!("{}{hot}", seed002_thermal_section());
+    let (qs, dy) = van_on_its_map_and_dynamic(&dir, &section, &[]);
     let (tq, td) = (&qs, &dy);
     // The heat balance closes in the dynamic engine (generated = stored +
     // to ambient), and so does the electrical one.
@@ -1655,14 +1663,6 @@ fn dynamic_mode_carries_the_cabin_and_scheduled_loads_as_the_quasi_static_engine
     // The van's PMSM on a cold morning with the Tesla scenario's cabin and a
     // scheduled load (a rear-window heater for the first two minutes).
     let dir = temp_dir("dynamic-cabin");
-    let map = tractive(&[
-        "motor",
-        "map",
-        &data("machines/ecrafter_pmsm.toml"),
-        "--max-speed-rpm",
-        "8000",
-    ]);
-    assert!(map.status.success(), "{}", stderr(&map));
     let text = std::fs::read_to_string(data("scenarios/tesla_cabin.toml")).unwrap();
     let cabin: String = text
         .split("\n[")
@@ -1671,30 +1671,10 @@ fn dynamic_mode_carries_the_cabin_and_scheduled_loads_as_the_quasi_static_engine
         .collect();
     assert!(cabin.contains("[vehicle.cabin.heating]"), "{cabin}");
     let section = format!(
-        "{}{cabin}[[vehicle.aux_loads]]\nname = \"rear window heater\"\nschedule = {{ time_s = [0.0, 120.0], power_w = [800.0, 0.0] }}\n[environment]\nambient_temp_c = -5.0\n",
-        stdout(&map)
+        "{cabin}[[vehicle.aux_loads]]\nname = \"rear window heater\"\nschedule = {{ time_s = [0.0, 120.0], power_w = [800.0, 0.0] }}\n[environment]\nambient_temp_c = -5.0\n"
     );
-    let qs = run_with_section(&dir, "udds", "vw_ecrafter_leaf", &section);
-    let dy = run_with_section_and(
-        &dir,
-        "udds",
-        "vw_ecrafter_leaf",
-        &section,
-        &[
-            "--mode",
-            "dynamic",
-            "--out",
-            dir.join("out").to_str().unwrap(),
-        ],
-    );
-    assert!(
-        qs.status.success() && dy.status.success(),
-        "{}{}",
-        stderr(&qs),
-        stderr(&dy)
-    );
-    let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
-    let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
+    let out = dir.join("out");
+    let (qs, dy) = van_on_its_map_and_dynamic(&dir, &section, &["--out", out.to_str().unwrap()]);
     // The loads depend on time and temperatures only: the same energies.
     let load =
         |s: &serde_json::Value, name: &str| s["aux_energy_by_load_kwh"][name].as_f64().unwrap();
