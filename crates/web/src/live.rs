@@ -60,8 +60,9 @@ pub struct Live {
     pub start_s: f64,
     pub end_s: f64,
     stride: usize,
-    /// Time-series rows read so far.
+    /// Time-series rows read so far, and the time of the last, s.
     seen: usize,
+    last_time_s: f64,
     drawn_j: f64,
     recovered_j: f64,
     /// The last row read, kept to close the series at the end.
@@ -82,6 +83,7 @@ impl Live {
             end_s,
             stride: expected_rows.div_ceil(POINTS).max(1),
             seen: 0,
+            last_time_s: start_s,
             drawn_j: 0.0,
             recovered_j: 0.0,
             last: None,
@@ -138,7 +140,7 @@ impl Live {
         for k in self.seen..ts.len() {
             let row = ts.row(k);
             if k > 0 {
-                let dt = row[s.time] - ts.row(k - 1)[s.time];
+                let dt = row[s.time] - self.last_time_s;
                 let p = row[s.power];
                 if p > 0.0 {
                     self.drawn_j += p * dt;
@@ -146,14 +148,15 @@ impl Live {
                     self.recovered_j -= p * dt;
                 }
             }
-            let torque_ref = match reference {
-                Some(c) => ts.extra_row(k)[c],
-                None => row[s.wheel_torque] / gear_ratio,
-            };
+            self.last_time_s = row[s.time];
             self.last_kept = k % self.stride == 0;
             if !self.last_kept && k + 1 < ts.len() {
                 continue;
             }
+            let torque_ref = match reference {
+                Some(c) => ts.extra_row(k)[c],
+                None => row[s.wheel_torque] / gear_ratio,
+            };
             let mut live = vec![
                 row[s.time],
                 row[s.target],
@@ -226,5 +229,38 @@ mod tests {
         assert!((last[7] / 1e3 - s.battery_energy_out_kwh).abs() < 1e-9);
         assert!((last[8] / 1e3 - s.battery_energy_in_kwh).abs() < 1e-9);
         assert_eq!(live.fraction(), 1.0);
+    }
+
+    #[test]
+    fn fed_step_by_step_it_keeps_what_it_keeps_fed_at_once() {
+        let sc = tractive_io::load_str(
+            "<test>",
+            "cycle = \"ece15\"\nvehicle = \"bench_light_ev\"\n[options]\nmode = \"dynamic\"\nrecord_interval_s = 0.25\n",
+            std::path::Path::new("."),
+            &Default::default(),
+        )
+        .unwrap();
+        let time = sc.cycle.time_s();
+        let (start, end) = (time[0], time[time.len() - 1]);
+        // Expecting about twice POINTS rows: every third row is kept (and the last).
+        let mut stepwise = Live::new(start, end, 2 * POINTS + 10);
+        let r = sc
+            .run_watched(&mut |t, ts| {
+                stepwise.absorb(t, ts);
+                true
+            })
+            .unwrap();
+        stepwise.finish();
+        let mut at_once = Live::new(start, end, 2 * POINTS + 10);
+        at_once.absorb(end, r.timeseries.as_ref());
+        at_once.finish();
+        assert_eq!(stepwise.rows, at_once.rows);
+        assert_eq!(stepwise.columns(), COLUMNS.to_vec());
+        let n = r.timeseries.as_ref().unwrap().len();
+        let stride = (2 * POINTS + 10).div_ceil(POINTS);
+        assert_eq!(stride, 3);
+        let last_extra = ((n - 1) % stride != 0) as usize;
+        assert_eq!(stepwise.rows.len(), n.div_ceil(stride) + last_extra);
+        assert_eq!(stepwise.rows.last().unwrap()[0], end);
     }
 }
