@@ -783,13 +783,9 @@ impl<'a> Plant<'a> {
         let duration = cycle.duration_s();
         // Constant loads over the whole run, and the pump and fan.
         let aux_j = loads.total_j(self.aux_w * duration + th.pump_j + th.fan_j);
-        if let (Some(t), Some(h)) = (thermal, &heat) {
-            th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
-        }
         let mut aux_by_load = loads.by_load(v, env, duration);
-        if thermal.is_some() {
-            aux_by_load.insert("coolant pump".into(), th.pump_j);
-            aux_by_load.insert("radiator fan".into(), th.fan_j);
+        if let (Some(t), Some(h)) = (thermal, &heat) {
+            th.close(t, h, &mut aux_by_load);
         }
         let summary = acc.summary(RunEnd {
             vehicle: v,
@@ -827,12 +823,12 @@ pub(crate) fn initial_thermal_row(
 #[derive(Debug, Default)]
 pub(crate) struct ThermalTotals {
     limits_k: [f64; 3],
-    pub(crate) initial_heat_j: f64,
+    initial_heat_j: f64,
     max_k: [f64; 3],
     above_s: [f64; 3],
     derated_s: f64,
     generated_j: f64,
-    pub(crate) stored_j: f64,
+    stored_j: f64,
     to_ambient_j: f64,
     radiator_j: f64,
     pub(crate) pump_j: f64,
@@ -907,6 +903,19 @@ impl ThermalTotals {
         self.radiator_j += step.radiator_w * dt;
         self.pump_j += step.pump_w * dt;
         self.fan_j += step.fan_w * dt;
+    }
+
+    /// The run has ended at `last`: the heat stored over it, and the pump's
+    /// and the fan's energy entered among the loads.
+    pub(crate) fn close(
+        &mut self,
+        p: &crate::thermal::ThermalParams,
+        last: &crate::thermal::ThermalState,
+        aux_by_load: &mut std::collections::BTreeMap<String, f64>,
+    ) {
+        self.stored_j = p.heat_content_j(last) - self.initial_heat_j;
+        aux_by_load.insert("coolant pump".into(), self.pump_j);
+        aux_by_load.insert("radiator fan".into(), self.fan_j);
     }
 
     pub(crate) fn summary(&self, last: &crate::thermal::ThermalState) -> ThermalSummary {

@@ -1005,9 +1005,7 @@ fn run<D: Drive>(
     let kinetic_j = 0.5 * body.m_eff * speed * speed - initial_ke;
     let mut aux_by_load = loads.by_load(v, env, duration);
     if let (Some(t), Some(h)) = (thermal, &heat) {
-        th.stored_j = t.heat_content_j(h) - th.initial_heat_j;
-        aux_by_load.insert("coolant pump".into(), th.pump_j);
-        aux_by_load.insert("radiator fan".into(), th.fan_j);
+        th.close(t, h, &mut aux_by_load);
     }
     let mut summary = acc.summary(RunEnd {
         vehicle: v,
