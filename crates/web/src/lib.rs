@@ -334,6 +334,14 @@ fn toml_text(body: &str) -> Result<String, Response> {
 
 /// The scenario in a request body, loaded and checked against the limits.
 fn load(limits: &Limits, body: &str) -> Result<tractive_io::Scenario, Response> {
+    load_with_text(limits, body).map(|(sc, _)| sc)
+}
+
+/// [`load`], with the scenario's TOML text (as sent, or written from JSON).
+fn load_with_text(
+    limits: &Limits,
+    body: &str,
+) -> Result<(tractive_io::Scenario, String), Response> {
     let text = toml_text(body)?;
     let sc = tractive_io::load_str(
         "<request>",
@@ -343,7 +351,7 @@ fn load(limits: &Limits, body: &str) -> Result<tractive_io::Scenario, Response> 
     )
     .map_err(|e| scenario_error(&e))?;
     check_size(limits, &sc)?;
-    Ok(sc)
+    Ok((sc, text))
 }
 
 /// A scenario within the server's bounds on cycle length and inner steps.
@@ -389,15 +397,12 @@ async fn validate(State(state): State<Arc<AppState>>, body: String) -> Response 
 /// A scenario (TOML) as the page's JSON: the loaded vehicle in full, the
 /// cycle's name, the environment and options as their TOML tables.
 async fn scenario_json(State(state): State<Arc<AppState>>, body: String) -> Response {
-    let sc = match load(&state.limits, &body) {
-        Ok(sc) => sc,
+    let (sc, text) = match load_with_text(&state.limits, &body) {
+        Ok(loaded) => loaded,
         Err(r) => return r,
     };
-    let table: toml::Table = match toml_text(&body).map(|t| toml::from_str(&t)) {
-        Ok(Ok(t)) => t,
-        Ok(Err(e)) => return bad_request(e.to_string()),
-        Err(r) => return r,
-    };
+    // The loader has read this text: it parses.
+    let table: toml::Table = toml::from_str(&text).unwrap_or_default();
     let section = |key: &str| {
         table
             .get(key)
@@ -417,11 +422,8 @@ async fn scenario_json(State(state): State<Arc<AppState>>, body: String) -> Resp
 
 /// A scenario (JSON) as TOML text, checked first.
 async fn scenario_toml(State(state): State<Arc<AppState>>, body: String) -> Response {
-    if let Err(r) = load(&state.limits, &body) {
-        return r;
-    }
-    match toml_text(&body) {
-        Ok(text) => ([(header::CONTENT_TYPE, "application/toml")], text).into_response(),
+    match load_with_text(&state.limits, &body) {
+        Ok((_, text)) => ([(header::CONTENT_TYPE, "application/toml")], text).into_response(),
         Err(r) => r,
     }
 }
