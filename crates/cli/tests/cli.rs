@@ -1604,12 +1604,37 @@ fn in_dynamic_mode_hot_copper_loses_more_and_a_hot_machine_is_derated() {
         num(&referred_cold, "motor_loss_kwh"),
     );
     assert!(b > a * 1.01 && b < a * 1.27, "{a} -> {b} kWh");
-    // A motor limited to 24 C, derated from 21 C (it starts at the 20 C
-    // ambient and warms about 3 K on the ECE-15): the torque envelope shrinks as it
-    // warms, the run falls behind and says so rather than stopping.
-    let hot = thermal.replace(
+    // Derated from 21 C to 0.3 at 24 C, the envelope still holds the
+    // ECE-15's torque: the driver's feed-forward reckons with the derated
+    // envelope as its pedals do, so the van tracks as well as cold (with
+    // the cold envelope in the feed-forward it fell 0.39 km/h behind).
+    let mild = thermal.replace(
         "max_temp_c = 150.0",
         "max_temp_c = 24.0\nderate_start_c = 21.0\nderate_floor = 0.3",
+    );
+    let o = run_with_section_and(
+        &dir,
+        "ece15",
+        "vw_ecrafter_leaf",
+        &mild,
+        &["--mode", "dynamic"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mild: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(num(&mild, "time_derated_s") > 10.0, "{mild}");
+    assert!(
+        num(&mild, "max_speed_deficit_kmh") <= 1.05 * num(&at_ambient, "max_speed_deficit_kmh"),
+        "{} vs {}",
+        num(&mild, "max_speed_deficit_kmh"),
+        num(&at_ambient, "max_speed_deficit_kmh")
+    );
+    // A motor limited to 22 C, derated from 20.5 C to a tenth of its
+    // envelope (it starts at the 20 C ambient and warms about 3 K on the
+    // ECE-15): the envelope shrinks as it warms, the run falls behind and
+    // says so rather than stopping.
+    let hot = thermal.replace(
+        "max_temp_c = 150.0",
+        "max_temp_c = 22.0\nderate_start_c = 20.5\nderate_floor = 0.1",
     );
     let o = run_with_section_and(
         &dir,
@@ -1637,19 +1662,19 @@ fn in_dynamic_mode_hot_copper_loses_more_and_a_hot_machine_is_derated() {
         .collect();
     let lowest = rows.iter().map(|r| r[derate]).fold(1.0, f64::min);
     assert!(lowest < 0.9, "lowest derate {lowest}");
-    // Where the envelope is cut to at most 0.6 of itself, the motor gives
-    // less than 0.6 of the peak torque it reaches cold, and the van falls
-    // further behind the trace (0.39 against 0.11 km/h measured).
-    let cold_peak = rows.iter().map(|r| r[torque]).fold(0.0, f64::max);
-    let derated_peak = rows
-        .iter()
-        .filter(|r| r[derate] <= 0.6)
-        .map(|r| r[torque])
-        .fold(0.0, f64::max);
-    assert!(
-        derated_peak <= 0.6 * cold_peak + 1e-9,
-        "{derated_peak} vs {cold_peak}"
-    );
+    // No step's torque exceeds the derated envelope (the machine's peak
+    // envelope torque, 300.7 N m from `motor map`, times the step's
+    // derating), and the van falls further behind the trace (9.8 against
+    // 0.11 km/h measured).
+    let peak_envelope_nm = 300.69;
+    for r in &rows {
+        assert!(
+            r[torque] <= r[derate] * peak_envelope_nm,
+            "{} N m at derating {}",
+            r[torque],
+            r[derate]
+        );
+    }
     assert!(
         num(&derated, "max_speed_deficit_kmh") > 2.0 * num(&at_ambient, "max_speed_deficit_kmh"),
         "{} vs {}",

@@ -1066,6 +1066,15 @@ struct DriverInput {
     derate: f64,
 }
 
+impl DriverInput {
+    /// The motoring and generating torque the driver can ask for at `w`:
+    /// the machine's envelope as derated.
+    fn envelope<D: Drive>(&self, drive: &D, w: f64) -> (f64, f64) {
+        let (t_mot, t_gen) = drive.envelope(w);
+        (self.derate * t_mot, self.derate * t_gen)
+    }
+}
+
 /// One driver update: the command in [-1, 1] from the speed error, with
 /// feed-forward of the force the trace needs.
 fn driver_command<D: Drive>(
@@ -1081,7 +1090,7 @@ fn driver_command<D: Drive>(
         let (r, a, gr) = body.resistance(i.target, i.cos, i.sin);
         let force = body.m_eff * i.accel_trace + r + a + gr;
         if force >= 0.0 {
-            let f_max = body.driveline.wheel_torque_from(drive.envelope(w).0) / body.radius;
+            let f_max = body.driveline.wheel_torque_from(i.envelope(drive, w).0) / body.radius;
             if f_max > 0.0 {
                 force / f_max
             } else {
@@ -1108,8 +1117,7 @@ fn pedals_for<D: Drive>(
     i: &DriverInput,
 ) -> Pedals {
     let w = i.speed * body.ratio / body.radius;
-    let (t_mot, t_gen) = drive.envelope(w);
-    let (t_mot, t_gen) = (i.derate * t_mot, i.derate * t_gen);
+    let (t_mot, t_gen) = i.envelope(drive, w);
     let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
     let brake_total = brake * i.brake_max_n;
     let torque_ref = if throttle > 0.0 {
