@@ -199,15 +199,20 @@ impl Live {
 mod tests {
     use super::*;
 
-    fn bench_run() -> tractive_core::SimResult {
-        let sc = tractive_io::load_str(
+    fn scenario(text: &str) -> tractive_io::Scenario {
+        tractive_io::load_str(
             "<test>",
-            "cycle = \"udds\"\nvehicle = \"bench_light_ev\"\n",
+            text,
             std::path::Path::new("."),
             &Default::default(),
         )
-        .unwrap();
-        sc.run().unwrap()
+        .unwrap()
+    }
+
+    fn bench_run() -> tractive_core::SimResult {
+        scenario("cycle = \"udds\"\nvehicle = \"bench_light_ev\"\n")
+            .run()
+            .unwrap()
     }
 
     #[test]
@@ -233,13 +238,9 @@ mod tests {
 
     #[test]
     fn fed_step_by_step_it_keeps_what_it_keeps_fed_at_once() {
-        let sc = tractive_io::load_str(
-            "<test>",
+        let sc = scenario(
             "cycle = \"ece15\"\nvehicle = \"bench_light_ev\"\n[options]\nmode = \"dynamic\"\nrecord_interval_s = 0.25\n",
-            std::path::Path::new("."),
-            &Default::default(),
-        )
-        .unwrap();
+        );
         let time = sc.cycle.time_s();
         let (start, end) = (time[0], time[time.len() - 1]);
         // Expecting about twice POINTS rows: every third row is kept (and the last).
