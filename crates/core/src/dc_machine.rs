@@ -75,17 +75,26 @@ pub enum ArmatureResistance {
 }
 
 impl ArmatureResistance {
-    /// Every resistance times `factor`.
-    pub fn scaled(&self, factor: f64) -> Self {
-        match self {
-            ArmatureResistance::Constant(r) => ArmatureResistance::Constant(r * factor),
-            ArmatureResistance::Table {
-                current_a,
-                resistance_ohm,
-            } => ArmatureResistance::Table {
-                current_a: current_a.clone(),
-                resistance_ohm: resistance_ohm.iter().map(|r| r * factor).collect(),
-            },
+    /// Set every resistance to `base`'s times `factor` (`self` a copy of
+    /// `base`; in place, without allocating: once per record step).
+    pub fn set_scaled(&mut self, base: &Self, factor: f64) {
+        match (self, base) {
+            (ArmatureResistance::Constant(r), ArmatureResistance::Constant(r0)) => *r = r0 * factor,
+            (
+                ArmatureResistance::Table { resistance_ohm, .. },
+                ArmatureResistance::Table {
+                    resistance_ohm: r0, ..
+                },
+            ) => {
+                for (r, r0) in resistance_ohm.iter_mut().zip(r0) {
+                    *r = r0 * factor;
+                }
+            }
+            // Not a copy of `base` after all: become one, then scale.
+            (this, base) => {
+                *this = base.clone();
+                this.set_scaled(base, factor);
+            }
         }
     }
 

@@ -367,7 +367,9 @@ impl Drive for DcDrive<'_> {
 
     #[inline]
     fn set_copper_factor(&mut self, factor: f64) {
-        self.m.armature_resistance_ohm = self.base.armature_resistance_ohm.scaled(factor);
+        self.m
+            .armature_resistance_ohm
+            .set_scaled(&self.base.armature_resistance_ohm, factor);
         self.m.field_resistance_ohm = self.base.field_resistance_ohm * factor;
     }
 
