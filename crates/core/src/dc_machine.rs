@@ -540,6 +540,22 @@ pub fn steady_loss_grid(
 mod tests {
     use super::*;
 
+    #[test]
+    fn armature_resistance_scales_in_place_from_its_base() {
+        let base = ArmatureResistance::Table {
+            current_a: vec![0.0, 100.0],
+            resistance_ohm: vec![0.02, 0.01],
+        };
+        let mut hot = base.clone();
+        hot.set_scaled(&base, 1.25);
+        hot.set_scaled(&base, 1.5);
+        assert_eq!(hot.at(0.0), 0.03);
+        assert!((hot.at(50.0) - 1.5 * base.at(50.0)).abs() < 1e-15);
+        let mut other = ArmatureResistance::Constant(1.0);
+        other.set_scaled(&base, 2.0);
+        assert_eq!(other.at(100.0), 0.02);
+    }
+
     /// A machine of the Bradley car's size: seed 000's K_m(i_f); the
     /// resistances, inductances and rotor values assumed typical of a 17 HP
     /// brushed machine (the seeds give none).
