@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::battery::PackThermal;
 use crate::check::{self, Checked};
+use crate::num::{fmax, fmin};
 use crate::units::{serde_celsius, serde_celsius_opt, ZERO_CELSIUS_K};
 
 /// Stefan-Boltzmann constant, W/(m^2 K^4).
@@ -145,14 +146,7 @@ fn default_derate_floor() -> f64 {
 impl ComponentThermal {
     /// Share of the torque envelope available at temperature `t_k`.
     pub fn derate(&self, t_k: f64) -> f64 {
-        let start = self.derate_start_k.unwrap_or(self.max_temp_k - 10.0);
-        if t_k <= start {
-            1.0
-        } else if t_k >= self.max_temp_k {
-            self.derate_floor
-        } else {
-            1.0 - (1.0 - self.derate_floor) * (t_k - start) / (self.max_temp_k - start)
-        }
+        DerateLine::of(self).at(t_k)
     }
 
     fn validate(&self) -> Checked {
@@ -173,13 +167,10 @@ impl ComponentThermal {
         check::in_range("derate_floor", self.derate_floor, 0.0, 1.0)
     }
 
-    /// Heat radiated to the surroundings at ambient temperature, W:
-    /// eps sigma A (T^4 - Ta^4). Taken at the start of the step (explicit):
-    /// its conductance, 4 eps sigma A T^3, is a few W/K against the node's
-    /// capacity of thousands of J/K, so this is stable at any vehicle step.
-    fn radiated_w(&self, t_k: f64, t_amb_k: f64) -> f64 {
-        let (t2, a2) = (t_k * t_k, t_amb_k * t_amb_k);
-        self.emissivity * STEFAN_BOLTZMANN * self.radiating_area_m2 * (t2 * t2 - a2 * a2)
+    /// eps sigma A, W/K^4: the surface radiates eps sigma A (T^4 - Ta^4)
+    /// to surroundings at ambient temperature (eq. 18).
+    fn radiation(&self) -> f64 {
+        self.emissivity * STEFAN_BOLTZMANN * self.radiating_area_m2
     }
 
     fn leaf(&self) -> Leaf {
@@ -256,6 +247,9 @@ impl Radiator {
     /// of a cross-flow exchanger with the air unmixed (between fins) and the
     /// coolant mixed, exact in closed form, times the smaller capacity rate,
     /// for coolant capacity rate `c_cool` (W/K) and air speed `v_air`.
+    /// Out of line: it runs only when its inputs change, and keeps the
+    /// step's own code free of the calls to `exp`.
+    #[inline(never)]
     pub fn conductance(&self, c_cool: f64, v_air: f64, air_density: f64) -> f64 {
         let c_air = air_density * self.face_area_m2 * v_air.max(0.0) * AIR_CP;
         let (c_min, c_max) = (c_cool.min(c_air), c_cool.max(c_air));
@@ -403,6 +397,11 @@ impl ThermalParams {
             // Built on the first step (dt NaN matches no step).
             star: self.star(battery, f64::NAN),
             radiator: (0.0, 0.0, 0.0),
+            k: Derived {
+                radiation: [self.motor.radiation(), self.inverter.radiation()],
+                derate: [DerateLine::of(&self.motor), DerateLine::of(&self.inverter)],
+                coolant_rate: self.coolant.capacity_rate(),
+            },
         }
     }
 
@@ -447,12 +446,25 @@ impl ThermalParams {
         let t_cool = s.temp_k[COOLANT];
         // Thermostat opening by the coolant's temperature at the start of the
         // step; the fan as switched at the end of the last one.
-        let opening = ((t_cool - r.thermostat_open_k) * (1.0 / THERMOSTAT_BAND_K)).clamp(0.0, 1.0);
+        let opening = fmin(
+            fmax(
+                (t_cool - r.thermostat_open_k) * (1.0 / THERMOSTAT_BAND_K),
+                0.0,
+            ),
+            1.0,
+        );
         let fan_air = if s.fan_on { r.fan_air_speed_mps } else { 0.0 };
         let v_air = (r.ram_air_share * v_mps).max(fan_air);
-        let c_cool = loop_.capacity_rate() * opening;
+        let c_cool = s.k.coolant_rate * opening;
         if (c_cool, v_air) != (s.radiator.0, s.radiator.1) {
-            s.radiator = (c_cool, v_air, r.conductance(c_cool, v_air, rho));
+            // No flow on either side (thermostat shut, or standing without
+            // the fan) rejects nothing: no need to evaluate the exchanger.
+            let g = if c_cool > 0.0 && v_air > 0.0 {
+                r.conductance(c_cool, v_air, rho)
+            } else {
+                0.0
+            };
+            s.radiator = (c_cool, v_air, g);
         }
         let g_radiator = s.radiator.2;
         if s.star.dt() != dt {
@@ -460,9 +472,14 @@ impl ThermalParams {
         }
         let star = &s.star;
         let before = s.temp_k;
+        // Radiation at the start of the step (explicit): its conductance,
+        // 4 eps sigma A T^3, is a few W/K against the node's capacity of
+        // thousands of J/K, so this is stable at any vehicle step.
+        let a2 = t_amb_k * t_amb_k;
+        let radiated = |coefficient: f64, t: f64| coefficient * (t * t * (t * t) - a2 * a2);
         let radiated = [
-            self.motor.radiated_w(before[MOTOR], t_amb_k),
-            self.inverter.radiated_w(before[INVERTER], t_amb_k),
+            radiated(s.k.radiation[0], before[MOTOR]),
+            radiated(s.k.radiation[1], before[INVERTER]),
         ];
         star.step(
             &mut s.temp_k,
@@ -515,9 +532,10 @@ impl ThermalParams {
     /// Share of the motor's torque envelope left at the present temperatures
     /// (the lower of the motor's and the inverter's derating).
     pub fn derate(&self, s: &ThermalState) -> f64 {
-        self.motor
-            .derate(s.temp_k[MOTOR])
-            .min(self.inverter.derate(s.temp_k[INVERTER]))
+        fmin(
+            s.k.derate[0].at(s.temp_k[MOTOR]),
+            s.k.derate[1].at(s.temp_k[INVERTER]),
+        )
     }
 }
 
@@ -541,6 +559,54 @@ pub struct ThermalState {
     star: Star<3>,
     /// The radiator's conductance for the last (coolant flow, air speed) (a cache only).
     radiator: (f64, f64, f64),
+    /// Constants of the parameters, derived once per run.
+    k: Derived,
+}
+
+/// What a step needs of the parameters, combined once per run so the step
+/// does not redo it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Derived {
+    /// eps sigma A of the motor and the inverter, W/K^4.
+    radiation: [f64; 2],
+    /// Derating of the motor and the inverter.
+    derate: [DerateLine; 2],
+    /// Capacity rate of the coolant with the thermostat open, W/K.
+    coolant_rate: f64,
+}
+
+/// Share of the envelope left: 1 up to `start_k`, falling linearly to
+/// `floor` at `max_k`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct DerateLine {
+    start_k: f64,
+    max_k: f64,
+    floor: f64,
+    /// (1 - floor) / (max - start), 1/K.
+    slope: f64,
+}
+
+impl DerateLine {
+    fn of(c: &ComponentThermal) -> Self {
+        let start_k = c.derate_start_k.unwrap_or(c.max_temp_k - 10.0);
+        DerateLine {
+            start_k,
+            max_k: c.max_temp_k,
+            floor: c.derate_floor,
+            slope: (1.0 - c.derate_floor) / (c.max_temp_k - start_k),
+        }
+    }
+
+    #[inline]
+    fn at(&self, t_k: f64) -> f64 {
+        if t_k <= self.start_k {
+            1.0
+        } else if t_k >= self.max_k {
+            self.floor
+        } else {
+            1.0 - self.slope * (t_k - self.start_k)
+        }
+    }
 }
 
 /// The air around the vehicle in a step.
@@ -735,5 +801,19 @@ mod tests {
         assert_eq!(m.derate(max - 10.0), 1.0);
         assert!((m.derate(max - 5.0) - 0.75).abs() < 1e-12);
         assert_eq!(m.derate(max + 1.0), 0.5);
+        // The network's derating, from the constants it derived at the start
+        // of the run: the lower of the motor's and the inverter's.
+        let p = params();
+        let mut s = p.initial_state(300.0, None);
+        s.temp_k[MOTOR] = p.motor.max_temp_k - 4.0;
+        s.temp_k[INVERTER] = p.inverter.max_temp_k - 8.0;
+        let expected = p.motor.derate(s.temp_k[MOTOR]);
+        assert!((expected - 0.7).abs() < 1e-12);
+        assert_eq!(
+            p.derate(&s),
+            expected.min(p.inverter.derate(s.temp_k[INVERTER]))
+        );
+        s.temp_k[INVERTER] = p.inverter.max_temp_k + 1.0;
+        assert_eq!(p.derate(&s), 0.5);
     }
 }
