@@ -29,6 +29,7 @@ pub mod results;
 pub mod road_load;
 pub mod root;
 pub mod thermal;
+pub mod tyre;
 pub mod units;
 pub mod vehicle;
 
