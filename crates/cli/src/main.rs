@@ -2663,6 +2663,19 @@ fn print_summary(out: &mut String, s: &Summary) {
             ),
         );
     }
+    if let Some(t) = &s.tyres {
+        row(
+            "tyres: slip loss / grip-limited",
+            format!(
+                "{:.4} kWh / {:.0} s",
+                t.tyre_slip_loss_kwh, t.time_traction_limited_s
+            ),
+        );
+        row(
+            "tyres: slip ratio range",
+            format!("{:.4} to {:.4}", t.min_slip_ratio, t.max_slip_ratio),
+        );
+    }
     if let Some(d) = &s.dynamic {
         row(
             "dynamic: machine / inner step",

@@ -9,7 +9,7 @@ use crate::battery::BatteryState;
 use crate::cycle::Cycle;
 use crate::environment::Environment;
 use crate::num::{fmax, fmin};
-use crate::results::{Limit, Summary, ThermalSummary};
+use crate::results::{Limit, Summary, ThermalSummary, TyreSummary};
 use crate::units::{mps_to_kmh, C_PER_AH, J_PER_KWH, ZERO_CELSIUS_K};
 use crate::vehicle::VehicleParams;
 
@@ -69,7 +69,7 @@ pub(crate) struct Totals {
     max_motor_w: f64,
     saturated: usize,
     /// Time spent under each limit, indexed by `Limit as usize`.
-    limited_s: [f64; 7],
+    limited_s: [f64; 8],
     max_deficit: f64,
     below_trace_s: f64,
     trace_tolerance_mps: f64,
@@ -90,6 +90,26 @@ pub(crate) struct RunEnd<'a> {
     pub other_stored_j: f64,
     pub battery: &'a BatteryState,
     pub thermal: Option<ThermalSummary>,
+    /// The tyres' slip, when the vehicle has them (part of the balance).
+    pub tyres: Option<TyreTotals>,
+}
+
+/// What the tyres' slip did over a run: the energy spent in the contact
+/// patches, J, and the slip ratio's extremes.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct TyreTotals {
+    pub slip_loss_j: f64,
+    pub max_slip: f64,
+    pub min_slip: f64,
+}
+
+impl TyreTotals {
+    #[inline]
+    pub fn add(&mut self, slip: f64, slip_loss_j: f64) {
+        self.slip_loss_j += slip_loss_j;
+        self.max_slip = fmax(self.max_slip, slip);
+        self.min_slip = fmin(self.min_slip, slip);
+    }
 }
 
 impl Totals {
@@ -152,6 +172,7 @@ impl Totals {
         let accounted = self.motor_loss_j
             + self.inverter_loss_j
             + self.driveline_loss_j
+            + end.tyres.as_ref().map_or(0.0, |t| t.slip_loss_j)
             + end.aux_j
             + self.friction_j
             + self.rolling_j
@@ -227,6 +248,12 @@ impl Totals {
             battery_saturated_steps: self.saturated,
             thermal: end.thermal,
             dynamic: None,
+            tyres: end.tyres.map(|t| TyreSummary {
+                tyre_slip_loss_kwh: kwh(t.slip_loss_j),
+                time_traction_limited_s: self.limited_s[Limit::Traction as usize],
+                max_slip_ratio: t.max_slip,
+                min_slip_ratio: t.min_slip,
+            }),
         }
     }
 }

@@ -76,20 +76,13 @@ fn crossing(time: &[f64], values: &[f64], target: f64) -> Option<(usize, f64)> {
 
 /// The limit in force for most of rows `from..to`.
 fn main_limit(limits: &[f64], from: usize, to: usize) -> Limit {
-    let mut counts = [0usize; 7];
+    let n = Limit::ALL.len();
+    let mut counts = vec![0usize; n];
     for l in &limits[from..to.max(from)] {
-        counts[(*l as usize).min(6)] += 1;
+        counts[(*l as usize).min(n - 1)] += 1;
     }
-    let code = (0..7).max_by_key(|&c| counts[c]).unwrap_or(0);
-    [
-        Limit::None,
-        Limit::MotorTorque,
-        Limit::MotorPower,
-        Limit::MotorSpeed,
-        Limit::BatteryDischarge,
-        Limit::RegenMotor,
-        Limit::RegenBattery,
-    ][code]
+    let code = (0..n).max_by_key(|&c| counts[c]).unwrap_or(0);
+    Limit::ALL[code]
 }
 
 /// Top speed: flat out for long enough to settle (the last 5 s gain under 0.05 km/h).

@@ -27,6 +27,7 @@ use crate::motor::inverter_dc_power;
 use crate::num::{fmax, fmin};
 use crate::results::{
     Limit, SimResult, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS,
+    TYRE_COLUMNS,
 };
 use crate::road_load::RoadLoadCoefficients;
 use crate::root;
@@ -189,6 +190,9 @@ struct Plant<'a> {
     /// while the rest of the plant stays fixed.
     copper: Cell<f64>,
     derate: Cell<f64>,
+    /// Tyre slip and grip (`vehicle.tyres`), read only in the loop with the
+    /// optional models.
+    tyres: Option<crate::tyre::Tyres>,
 }
 
 /// Kinematics of one step.
@@ -230,6 +234,13 @@ struct Demand {
     motor_speed: f64,
     /// Motor torque that would deliver the total wheel force with no friction braking.
     motor_torque: f64,
+    /// With tyres: the driven axle's normal load, N; the slip ratio while
+    /// driving (braking slip follows from the regenerative share); and how far
+    /// the force driving asks exceeds the tyres' peak, over the weight (> 0:
+    /// beyond grip).
+    axle_load_n: f64,
+    slip: f64,
+    over_grip: f64,
 }
 
 /// The motor's operating point in a step.
@@ -277,6 +288,7 @@ impl<'a> Plant<'a> {
             aux_w: v.active_aux_power_w(env),
             copper: Cell::new(1.0),
             derate: Cell::new(1.0),
+            tyres: v.tyres.as_ref().map(|t| t.model()),
         }
     }
 
@@ -291,7 +303,7 @@ impl<'a> Plant<'a> {
     }
 
     #[inline]
-    fn demand(&self, m: &Motion, slope: Slope) -> Demand {
+    fn demand<const X: bool>(&self, m: &Motion, slope: Slope) -> Demand {
         if m.distance <= 0.0 {
             // Standing still: brakes hold the vehicle, nothing turns, no work.
             return Demand::default();
@@ -301,7 +313,7 @@ impl<'a> Plant<'a> {
         let total = inertia + rolling + aero + grade;
         let wheel_torque = total * self.radius;
         let wheel_speed = m.v_avg * self.inv_radius;
-        Demand {
+        let mut d = Demand {
             inertia,
             rolling,
             aero,
@@ -310,7 +322,21 @@ impl<'a> Plant<'a> {
             wheel_speed,
             motor_speed: wheel_speed * self.ratio,
             motor_torque: self.driveline.motor_torque_for(wheel_torque),
+            // No tyres, or not driving: no grip to exceed.
+            over_grip: f64::NEG_INFINITY,
+            ..Demand::default()
+        };
+        if let (true, Some(t)) = (X, &self.tyres) {
+            let accel = (m.v1 - m.v0) * m.inv_duration;
+            d.axle_load_n = t.driven_load_n(self.mass, accel, slope.cos, slope.sin, aero);
+            if total > 0.0 {
+                let weight = self.mass * G;
+                d.over_grip = (total - t.grip_n(d.axle_load_n)) / weight;
+                d.slip = t.slip(total, d.axle_load_n).unwrap_or(t.peak_slip);
+                d.motor_speed *= 1.0 + d.slip;
+            }
         }
+        d
     }
 
     /// The copper factor and the torque derating of this step: 1 in a run
@@ -358,6 +384,9 @@ impl<'a> Plant<'a> {
     /// budget, or the limit that stops it.
     #[inline(always)]
     fn traction<const X: bool>(&self, d: &Demand, dc_budget_w: f64) -> Result<MotorPoint, Limit> {
+        if X && d.over_grip > 0.0 {
+            return Err(Limit::Traction);
+        }
         let t = d.motor_torque;
         let motor = &self.v.motor;
         let w = d.motor_speed;
@@ -392,7 +421,7 @@ impl<'a> Plant<'a> {
         budget: f64,
     ) -> (Motion, Limit) {
         let limit_at = |v1: f64| {
-            let d = self.demand(&Motion::full_step(v0, v1, dt, inv_dt), slope);
+            let d = self.demand::<X>(&Motion::full_step(v0, v1, dt, inv_dt), slope);
             if d.motor_torque <= 0.0 {
                 return None;
             }
@@ -405,7 +434,7 @@ impl<'a> Plant<'a> {
         // <= 0 exactly where `traction` accepts the demand, rising with v1.
         let motor = &self.v.motor;
         let margin = |v1: f64| {
-            let d = self.demand(&Motion::full_step(v0, v1, dt, inv_dt), slope);
+            let d = self.demand::<X>(&Motion::full_step(v0, v1, dt, inv_dt), slope);
             // Torque headroom, negative while feasible; at rest or braking it is
             // all headroom (the power check only matters while motoring).
             let t_max = motor.max_torque(d.motor_speed) * self.derate_now::<X>();
@@ -415,7 +444,9 @@ impl<'a> Plant<'a> {
             }
             let power = (self.motor_point::<X>(d.motor_torque, d.motor_speed).p_dc - budget)
                 / motor.peak_power_w;
-            fmax(torque, power)
+            // The tyres' margin rises with v1 too: the force grows with the
+            // acceleration faster than the load the transfer adds.
+            fmax(fmax(torque, power), d.over_grip)
         };
         // The motor's maximum speed caps the mean speed, so the end speed is at
         // most 2 v_max - v0: search below that cap, where the margin has no jump.
@@ -466,8 +497,9 @@ impl<'a> Plant<'a> {
     }
 
     /// The motor while braking: the regeneration share of the request, within
-    /// the generating envelope and the battery's charge limit (`dc_floor_w`, the
-    /// most negative DC power allowed).
+    /// the tyres' grip, the generating envelope and the battery's charge limit
+    /// (`dc_floor_w`, the most negative DC power allowed); with the slip ratio
+    /// it runs at (0 without tyres).
     #[inline(always)]
     fn regen<const X: bool>(
         &self,
@@ -475,9 +507,49 @@ impl<'a> Plant<'a> {
         soc: f64,
         v_avg: f64,
         dc_floor_w: f64,
-    ) -> (MotorPoint, Limit) {
-        let w = d.motor_speed;
+    ) -> (MotorPoint, Limit, f64) {
         let request = d.motor_torque * self.v.regen.share(v_avg, soc);
+        let Some(tyres) = self.tyres.as_ref().filter(|_| X) else {
+            let (point, limit) = self.regen_at::<X>(request, d.motor_speed, dc_floor_w);
+            return (point, limit, 0.0);
+        };
+        // The driven axle brakes no harder than its tyres grip; the friction
+        // brakes (on every wheel) take the rest.
+        let grip = tyres.grip_n(d.axle_load_n);
+        let grip_torque = self.driveline.motor_torque_for(-grip * self.radius);
+        let (request, grip_limited) = if request < grip_torque {
+            (grip_torque, true)
+        } else {
+            (request, false)
+        };
+        // The slip follows from the torque the motor ends with, which the
+        // envelope and the charge limit set at the slipping speed: the second
+        // pass takes the first one's torque (their slips differ by the
+        // torque's share of the limits, a fraction of a per cent of a slip
+        // of a few per cent).
+        let slip_of = |torque: f64| {
+            let force = self.driveline.wheel_torque_from(torque) * self.inv_radius;
+            tyres.slip(force, d.axle_load_n).unwrap_or(-tyres.peak_slip)
+        };
+        let mut slip = slip_of(request);
+        let (first, _) = self.regen_at::<X>(request, d.motor_speed * (1.0 + slip), dc_floor_w);
+        slip = slip_of(first.torque);
+        let (point, mut limit) =
+            self.regen_at::<X>(request, d.motor_speed * (1.0 + slip), dc_floor_w);
+        if grip_limited && limit == Limit::None {
+            limit = Limit::Traction;
+        }
+        (point, limit, slip)
+    }
+
+    /// The motor asked for braking torque `request` (<= 0) at speed `w`.
+    #[inline(always)]
+    fn regen_at<const X: bool>(
+        &self,
+        request: f64,
+        w: f64,
+        dc_floor_w: f64,
+    ) -> (MotorPoint, Limit) {
         let envelope = -self.v.motor.max_regen_torque(w) * self.derate_now::<X>();
         let (t, mut limit) = if request < envelope {
             (envelope, Limit::RegenMotor)
@@ -522,6 +594,7 @@ impl<'a> Plant<'a> {
         }
         let v = self.v;
         let extras = v.thermal.is_some()
+            || v.tyres.is_some()
             || v.cabin.is_some()
             || v.aux_loads.iter().any(|a| a.schedule.is_some());
         match (pack.kind(), extras) {
@@ -564,6 +637,10 @@ impl<'a> Plant<'a> {
         if v.cabin.is_some() {
             extra_columns.extend(CABIN_COLUMNS);
         }
+        let tyres = if EXTRAS { self.tyres.as_ref() } else { None };
+        if tyres.is_some() {
+            extra_columns.extend(TYRE_COLUMNS);
+        }
         let mut ts = opts.record_timeseries.then(|| {
             TimeSeries::with_rows(n, self.radius, self.ratio).with_extra_columns(extra_columns)
         });
@@ -602,8 +679,15 @@ impl<'a> Plant<'a> {
             if let Some(row) = loads.initial_cabin_row() {
                 ts.push_extra(&row);
             }
+            if let Some(t) = tyres {
+                // At the start: the static load on the first grade, no slip.
+                let at = Slope::of(grade_profile.at(0.0, &mut 0));
+                let load = t.driven_load_n(self.mass, 0.0, at.cos, at.sin, 0.0);
+                ts.push_extra(&[0.0, load, 0.0]);
+            }
         }
         let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
+        let mut tyre_totals = crate::accounting::TyreTotals::default();
 
         for k in 1..n {
             let dt = time[k] - time[k - 1];
@@ -632,7 +716,7 @@ impl<'a> Plant<'a> {
                 None
             };
             let mut motion = Motion::full_step(speed, v_target, dt, inv_dt);
-            let mut d = self.demand(&motion, slope);
+            let mut d = self.demand::<EXTRAS>(&motion, slope);
             // The pack's limits, only where a step needs them: the discharge
             // budget when the motor must push, the charge floor when it brakes.
             let dc_budget = if d.motor_torque > 0.0 {
@@ -649,31 +733,39 @@ impl<'a> Plant<'a> {
                         (motion, limit) = self.limited_motion::<EXTRAS>(
                             speed, v_target, dt, inv_dt, slope, dc_budget,
                         );
-                        d = self.demand(&motion, slope);
+                        d = self.demand::<EXTRAS>(&motion, slope);
                     }
                 }
             }
-            // Motor point actually used, and the wheel torque the friction brakes take.
-            let (point, friction_torque) = match point {
-                Some(p) => (p, 0.0),
+            // Motor point actually used, the wheel torque the friction brakes
+            // take, and the tyres' slip ratio (0 without tyres).
+            let (point, friction_torque, slip) = match point {
+                Some(p) => (p, 0.0, d.slip),
                 None if d.motor_torque >= 0.0 => (
                     self.motor_point::<EXTRAS>(d.motor_torque, d.motor_speed),
                     0.0,
+                    d.slip,
                 ),
                 None => {
                     let dc_floor = -(pack_model.charge_limit(&pack) + aux_w);
-                    let (p, l) = self.regen::<EXTRAS>(&d, state.soc, motion.v_avg, dc_floor);
+                    let (p, l, slip) = self.regen::<EXTRAS>(&d, state.soc, motion.v_avg, dc_floor);
                     if l != Limit::None {
                         limit = l;
                     }
                     (
                         p,
                         d.wheel_torque - self.driveline.wheel_torque_from(p.torque),
+                        slip,
                     )
                 }
             };
             let t_motor = point.torque;
-            let w_m = d.motor_speed;
+            // Driving, the demand's motor speed has the slip in it already.
+            let w_m = if tyres.is_none() || d.motor_torque >= 0.0 {
+                d.motor_speed
+            } else {
+                d.motor_speed * (1.0 + slip)
+            };
             let wheel_torque_motor = d.wheel_torque - friction_torque;
 
             // Powers while moving, then averaged over the step (`share` < 1 only
@@ -684,6 +776,16 @@ impl<'a> Plant<'a> {
             let p_dc = point.p_dc * share;
             let p_wheel_motor = wheel_torque_motor * d.wheel_speed * share;
             let p_friction = -friction_torque * d.wheel_speed * share;
+            // The driven wheels turn at (1 + slip) times the road's speed: the
+            // difference is spent in the contact patch.
+            let p_slip = if tyres.is_some() {
+                p_wheel_motor * slip
+            } else {
+                0.0
+            };
+            if tyres.is_some() {
+                tyre_totals.add(slip, p_slip * dt);
+            }
 
             let p_bus = p_dc + aux_w;
             let mut op = pack_model.operate_k::<K>(&pack, p_bus);
@@ -730,7 +832,7 @@ impl<'a> Plant<'a> {
                 potential_j: d.grade * motion.distance,
                 motor_loss_j: (p_elec - p_mech) * dt,
                 inverter_loss_j: (p_dc - p_elec) * dt,
-                driveline_loss_j: (p_mech - p_wheel_motor) * dt,
+                driveline_loss_j: (p_mech - p_wheel_motor - p_slip) * dt,
                 battery_loss_w: op.loss_w,
                 battery_stored_w: op.stored_w,
                 battery_temp_k: state.temperature_k,
@@ -751,11 +853,16 @@ impl<'a> Plant<'a> {
                     d.rolling,
                     d.aero,
                     d.grade,
-                    rad_s_to_rpm(d.wheel_speed),
+                    // The wheels' own speed: (1 + slip) times the road's.
+                    rad_s_to_rpm(if tyres.is_some() {
+                        d.wheel_speed * (1.0 + slip)
+                    } else {
+                        d.wheel_speed
+                    }),
                     t_motor * share,
                     p_elec,
                     p_dc - p_elec,
-                    p_mech - p_wheel_motor,
+                    p_mech - p_wheel_motor - p_slip,
                     op.current_a,
                     op.terminal_v,
                     op.ocv_v,
@@ -772,6 +879,9 @@ impl<'a> Plant<'a> {
                 }
                 if let Some(row) = cabin_row {
                     ts.push_extra(&row);
+                }
+                if tyres.is_some() {
+                    ts.push_extra(&[slip, d.axle_load_n, p_slip]);
                 }
             }
         }
@@ -799,6 +909,7 @@ impl<'a> Plant<'a> {
             other_stored_j: 0.0,
             battery: &state,
             thermal: heat.map(|h| th.summary(&h)),
+            tyres: tyres.map(|_| tyre_totals),
         });
         SimResult {
             summary,

@@ -20,6 +20,23 @@ pub enum Limit {
     RegenMotor = 5,
     /// Regeneration capped by the battery's charge current, voltage or power limit.
     RegenBattery = 6,
+    /// The driven tyres' grip: no more force than their peak, driving or
+    /// regenerating.
+    Traction = 7,
+}
+
+impl Limit {
+    /// Every limit, indexed by its code.
+    pub const ALL: [Limit; 8] = [
+        Limit::None,
+        Limit::MotorTorque,
+        Limit::MotorPower,
+        Limit::MotorSpeed,
+        Limit::BatteryDischarge,
+        Limit::RegenMotor,
+        Limit::RegenBattery,
+        Limit::Traction,
+    ];
 }
 
 /// Column names of the time series. Row 0 is the initial state; row k > 0
@@ -152,6 +169,11 @@ pub const THERMAL_COLUMNS: [&str; 10] = [
 
 /// A thermal row, in the order of [`THERMAL_COLUMNS`].
 pub type ThermalRow = [f64; THERMAL_COLUMNS.len()];
+
+/// Columns of the tyre model (`vehicle.tyres`), after the thermal and cabin
+/// ones: the slip ratio, the driven axle's normal load and the power slip
+/// spends, means over the step.
+pub const TYRE_COLUMNS: [&str; 3] = ["slip_ratio", "driven_axle_load_n", "tyre_slip_loss_w"];
 
 /// Columns of the cabin model (`vehicle.cabin`): its temperature and the
 /// HVAC's electrical power, means over the step.
@@ -403,6 +425,21 @@ pub struct Summary {
     /// The driver's tracking and the machine's extremes, in dynamic mode.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub dynamic: Option<DynamicSummary>,
+    /// Slip and grip, when the vehicle has tyres (`vehicle.tyres`).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub tyres: Option<TyreSummary>,
+}
+
+/// What the tyres did over a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct TyreSummary {
+    /// Energy spent in the driven tyres' contact patches by slip.
+    pub tyre_slip_loss_kwh: f64,
+    /// Time the tyres' grip held the motor's torque back, driving or braking.
+    pub time_traction_limited_s: f64,
+    /// The largest slip ratio driving and the most negative braking.
+    pub max_slip_ratio: f64,
+    pub min_slip_ratio: f64,
 }
 
 /// What only a dynamic-mode run has: the inner step, the driver's

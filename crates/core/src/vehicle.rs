@@ -12,6 +12,7 @@ use crate::motor::MotorParams;
 use crate::regen::RegenParams;
 use crate::road_load::RoadLoad;
 use crate::thermal::ThermalParams;
+use crate::tyre::TyreParams;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -45,6 +46,9 @@ pub struct VehicleParams {
     /// Cabin and HVAC (absent: no cabin loads).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cabin: Option<CabinParams>,
+    /// Tyre slip and grip on a two-axle body (absent: rigid wheels, no grip limit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tyres: Option<TyreParams>,
     /// The physical machine and its controller, for the dynamic mode
     /// (absent: the vehicle runs in quasi-static mode only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -223,6 +227,9 @@ impl VehicleParams {
         self.motor.validate().map_err(|e| e.within("motor"))?;
         self.battery.validate().map_err(|e| e.within("battery"))?;
         self.regen.validate().map_err(|e| e.within("regen"))?;
+        if let Some(t) = &self.tyres {
+            t.validate().map_err(|e| e.within("tyres"))?;
+        }
         if let Some(t) = &self.thermal {
             t.validate().map_err(|e| e.within("thermal"))?;
             if t.battery_to_coolant_w_per_k.is_some() && self.battery.thermal.is_none() {

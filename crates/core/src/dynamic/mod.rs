@@ -469,6 +469,15 @@ pub fn simulate_dynamic(
         )
         .within("vehicle")
     })?;
+    if v.tyres.is_some() {
+        return Err(ParamError::new(
+            "tyres",
+            "dynamic mode has rigid wheels; tyre slip and grip ([vehicle.tyres]) are modelled in the \
+             quasi-static mode (run without --mode dynamic, or remove [vehicle.tyres])",
+        )
+        .within("vehicle")
+        .into());
+    }
     let h_max = machine.max_inner_step_s();
     let h = match opts.inner_step_s {
         Some(h) if h > h_max => {
@@ -1019,6 +1028,7 @@ fn run<D: Drive>(
         other_stored_j: stored_j,
         battery: &state,
         thermal: heat.map(|h| th.summary(&h)),
+        tyres: None,
     });
     summary.dynamic = Some(DynamicSummary {
         machine: D::NAME.to_string(),

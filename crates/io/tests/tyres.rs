@@ -1,0 +1,172 @@
+//! Tyre slip and grip (`[vehicle.tyres]`): closed forms, the energy balance
+//! with the contact patches' loss, and the columns' consistency.
+
+use tractive_core::motor::MotorLosses;
+use tractive_core::perf::performance;
+use tractive_core::results::Limit;
+use tractive_core::road_load::RoadLoad;
+use tractive_core::tyre::{Axle, Surface, TyreParams};
+use tractive_core::units::G;
+use tractive_core::{simulate, Environment, SimOptions, SimResult, VehicleParams};
+
+/// Seed 003's van with its Table 1 body on `surface`.
+fn van(surface: Surface) -> VehicleParams {
+    let mut v = tractive_io::preset("vw_ecrafter_leaf").unwrap();
+    v.tyres = Some(TyreParams {
+        surface,
+        b: None,
+        c: None,
+        d: None,
+        e: None,
+        driven_axle: Axle::Rear,
+        cg_height_m: 0.254,
+        front_axle_to_cg_m: 1.0,
+        rear_axle_to_cg_m: 1.346,
+    });
+    v.validate().unwrap();
+    v
+}
+
+fn udds(v: &VehicleParams) -> SimResult {
+    let c = tractive_io::cycles::bundled("udds").unwrap();
+    simulate(v, &Environment::default(), &c, &SimOptions::default()).unwrap()
+}
+
+fn col(r: &SimResult, name: &str) -> Vec<f64> {
+    r.timeseries.as_ref().unwrap().column(name).unwrap()
+}
+
+/// On ice, with no road load and a motor far stronger than the grip, the van
+/// accelerates at the rear tyres' peak force: m_eff a = D F_z with the rear
+/// load (a_f m g + h m a) / L, so a = D a_f m g / L / (m_eff - D h m / L).
+/// The engine's step is exact for constant acceleration and the crossing is
+/// interpolated within a 0.01 s step, so 1 ms bounds the time to 40 km/h.
+#[test]
+fn grip_limited_acceleration_matches_closed_form() {
+    let mut v = van(Surface::Ice);
+    v.road_load = RoadLoad::Physical {
+        crr: 0.0,
+        cd: 0.0,
+        frontal_area_m2: 0.0,
+    };
+    v.motor.peak_power_w = 1e7;
+    v.motor.peak_torque_nm = 1e4;
+    v.motor.max_speed_rad_s = 1e4;
+    v.motor.inverter_efficiency = 1.0;
+    v.motor.losses = MotorLosses::ConstantEfficiency { efficiency: 1.0 };
+    v.battery.max_discharge_current_a = None;
+    v.battery.max_discharge_power_w = None;
+    v.aux_loads.clear();
+    let (m, m_eff) = (v.total_mass_kg(), v.effective_mass_kg());
+    let (d, a_f, h, l) = (0.1, 1.0, 0.254, 2.346);
+    let a = d * a_f * m * G / l / (m_eff - d * h * m / l);
+    let p = performance(&v, &Environment::default(), 0.0, 50.0).unwrap();
+    let t40 = (40.0 / 3.6) / a;
+    let got = p.t_0_40_kmh_s.unwrap();
+    assert!((got - t40).abs() < 1e-3, "{got} s vs {t40} s");
+    assert_eq!(p.acceleration_limit, Limit::Traction);
+    // On the level the grip, not the motor, also caps the steepest start.
+    let dry = {
+        let mut w = v.clone();
+        w.tyres.as_mut().unwrap().surface = Surface::DryTarmac;
+        performance(&w, &Environment::default(), 0.0, 50.0).unwrap()
+    };
+    assert!(p.max_grade_from_standstill_pct < dry.max_grade_from_standstill_pct);
+}
+
+/// The whole balance, with the slip's loss among the flows: 1e-9 of the
+/// throughput is far above rounding and far below the slip's share (about
+/// 2 % of the net energy here), so leaving the slip out fails it.
+#[test]
+fn the_energy_balance_closes_with_the_contact_patches_loss() {
+    let r = udds(&van(Surface::DryTarmac));
+    let s = &r.summary;
+    let t = s.tyres.as_ref().unwrap();
+    let parts = s.rolling_resistance_energy_kwh
+        + s.aero_drag_energy_kwh
+        + s.motor_loss_kwh
+        + s.inverter_loss_kwh
+        + s.driveline_loss_kwh
+        + t.tyre_slip_loss_kwh
+        + s.aux_energy_kwh
+        + s.friction_brake_energy_kwh
+        + s.kinetic_energy_change_kwh
+        + s.potential_energy_change_kwh;
+    let scale = s.battery_energy_out_kwh + s.battery_energy_in_kwh;
+    assert!((s.battery_net_energy_kwh - parts).abs() < 1e-9 * scale);
+    assert!(t.tyre_slip_loss_kwh > 0.005 * s.battery_net_energy_kwh);
+    // The same van on rigid wheels uses less: the slip turns its motor faster
+    // for the same torque.
+    let rigid = udds(&tractive_io::preset("vw_ecrafter_leaf").unwrap()).summary;
+    assert!(s.battery_net_energy_kwh > rigid.battery_net_energy_kwh + 0.5 * t.tyre_slip_loss_kwh);
+    assert!(rigid.tyres.is_none());
+    // Dry tarmac carries every UDDS step.
+    assert_eq!(t.time_traction_limited_s, 0.0);
+}
+
+/// Row by row: the driven axle carries the wheel force at the recorded slip
+/// (the Magic Formula of the recorded load), the load is seed 002's
+/// transfer, the loss is force x speed x slip, and the motor's speed (derived
+/// from the wheels') makes the motor loss column sum to the summary's.
+#[test]
+fn each_row_is_the_magic_formula_at_its_slip_and_load() {
+    let v = van(Surface::DryTarmac);
+    let tyres = v.tyres.as_ref().unwrap().model();
+    let r = udds(&v);
+    let (slip, load, loss) = (
+        col(&r, "slip_ratio"),
+        col(&r, "driven_axle_load_n"),
+        col(&r, "tyre_slip_loss_w"),
+    );
+    let (force, speed, accel) = (
+        col(&r, "wheel_force_n"),
+        col(&r, "speed_kmh"),
+        col(&r, "acceleration_mps2"),
+    );
+    let (aero, friction) = (col(&r, "force_aero_n"), col(&r, "friction_brake_power_w"));
+    let m = v.total_mass_kg();
+    let mut driving = 0;
+    for k in 1..slip.len() {
+        let moving = speed[k - 1] > 0.0 && speed[k] > 0.0;
+        if !moving {
+            continue;
+        }
+        let expected = (1.0 * m * G + 0.254 * (m * accel[k] + aero[k])) / 2.346;
+        assert!((load[k] - expected).abs() < 1e-6 * expected, "row {k}");
+        if force[k] > 0.0 {
+            driving += 1;
+            let ratio = tyres.formula.force_ratio(slip[k]);
+            assert!(
+                (ratio * load[k] - force[k]).abs() < 1e-6 * force[k],
+                "row {k}"
+            );
+            let v_mean = 0.5 * (speed[k - 1] + speed[k]) / 3.6;
+            assert!((loss[k] - force[k] * v_mean * slip[k]).abs() < 1e-6 * loss[k].max(1e-3));
+        } else if friction[k] == 0.0 && force[k] < 0.0 {
+            // All of the braking on the motor's axle: negative slip.
+            assert!(slip[k] < 0.0, "row {k}");
+        }
+    }
+    assert!(driving > 400, "{driving}");
+    let motor_loss_j: f64 = col(&r, "motor_loss_w").iter().skip(1).sum();
+    let s = &r.summary;
+    assert!((motor_loss_j / 3.6e6 - s.motor_loss_kwh).abs() < 1e-9 * s.motor_loss_kwh);
+}
+
+/// On ice the regeneration is held to the rear tyres' grip, the friction
+/// brakes take the rest, and the van falls behind the UDDS (it does not stop).
+#[test]
+fn on_ice_grip_limits_driving_and_regeneration() {
+    let dry = udds(&van(Surface::DryTarmac)).summary;
+    let r = udds(&van(Surface::Ice));
+    let s = &r.summary;
+    let t = s.tyres.as_ref().unwrap();
+    let peak = van(Surface::Ice).tyres.unwrap().model().peak_slip;
+    assert!(t.time_traction_limited_s > 100.0, "{t:?}");
+    assert!(t.max_slip_ratio <= peak * (1.0 + 1e-12) && t.min_slip_ratio >= -peak * (1.0 + 1e-12));
+    assert!(s.friction_brake_energy_kwh > 2.0 * dry.friction_brake_energy_kwh);
+    assert!(s.regen_energy_kwh < dry.regen_energy_kwh);
+    assert!(s.max_speed_deficit_kmh > 5.0 && s.distance_km > 0.5 * s.trace_distance_km);
+    let codes = col(&r, "limit_code");
+    assert!(codes.contains(&(Limit::Traction as u8 as f64)));
+}
