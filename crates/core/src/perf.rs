@@ -33,7 +33,8 @@ pub struct PerfResult {
     pub grade_pct: f64,
     pub top_speed_on_grade_kmh: f64,
     /// Steepest grade the vehicle can hold at `gradeability_speed_kmh`, and from
-    /// standstill, % (50 % at most: the search's bound; tyre grip is not modelled yet).
+    /// standstill, % (50 % at most: the search's bound; the tyres' grip
+    /// limits it when the vehicle has `tyres`).
     pub gradeability_speed_kmh: f64,
     pub max_grade_at_speed_pct: f64,
     pub max_grade_from_standstill_pct: f64,
