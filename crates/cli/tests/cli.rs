@@ -1727,3 +1727,58 @@ fn dynamic_mode_carries_the_cabin_and_scheduled_loads_as_the_quasi_static_engine
         .unwrap()
         .ends_with("cabin_temp_c,hvac_heating_power_w,hvac_cooling_power_w"));
 }
+
+#[test]
+fn tyres_run_report_and_refuse_what_they_cannot_do() {
+    let dir = temp_dir("tyres");
+    let body = "driven_axle = \"rear\"\ncg_height_m = 0.254\nfront_axle_to_cg_m = 1.0\nrear_axle_to_cg_m = 1.346\n";
+    // The bundled scenario: the summary has the tyres' keys, the text its rows.
+    let o = tractive(&["run", &data("scenarios/ecrafter_tyres.toml")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("tyres: slip loss / grip-limited"), "{out}");
+    let o = tractive(&["run", &data("scenarios/ecrafter_tyres.toml"), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(num(&v, "tyre_slip_loss_kwh") > 0.0 && num(&v, "max_slip_ratio") > 0.0);
+    // A shape factor without a peak, named with its line.
+    let o = run_with_section(
+        &dir,
+        "udds",
+        "vw_ecrafter_leaf",
+        &format!("[vehicle.tyres]\nc = 0.8\n{body}"),
+    );
+    let err = stderr(&o);
+    assert!(
+        !o.status.success()
+            && err.contains(":5:")
+            && err.contains("vehicle.tyres.c")
+            && err.contains("above 1"),
+        "{err}"
+    );
+    // An axle that is neither.
+    let o = run_with_section(
+        &dir,
+        "udds",
+        "vw_ecrafter_leaf",
+        &format!("[vehicle.tyres]\n{}", body.replace("rear\"", "middle\"")),
+    );
+    let err = stderr(&o);
+    assert!(
+        err.contains("driven_axle") && err.contains("`front` or `rear`"),
+        "{err}"
+    );
+    // Dynamic mode has rigid wheels and says so.
+    let o = run_with_section_and(
+        &dir,
+        "udds",
+        "vw_ecrafter_leaf",
+        &format!("[vehicle.tyres]\n{body}"),
+        &["--mode", "dynamic"],
+    );
+    let err = stderr(&o);
+    assert!(
+        !o.status.success() && err.contains("vehicle.tyres") && err.contains("quasi-static"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
