@@ -155,19 +155,21 @@ impl MagicFormula {
     /// The slip ratio >= 0 at which the force ratio is `mu`, on the rising
     /// branch (0 <= mu <= D): exact inversion. sin(C atan(phi)) = mu / D gives
     /// phi; then (1 - E) x + E atan(x) = phi, monotone in x = B k for E <= 1,
-    /// by Newton's method from x = phi, which converges monotonically after
-    /// at most one step (the function is concave for E > 0, convex for E < 0).
+    /// by Newton's method, which converges monotonically after at most one
+    /// step from any start (the function is concave for E > 0, convex for
+    /// E < 0). The start, phi + E phi^3 / 3 from atan(x) = x - x^3 / 3 + ...,
+    /// is within O(phi^5) for the small slips of ordinary driving.
     pub fn slip_for(&self, mu: f64) -> f64 {
         let s = (mu / self.d).clamp(0.0, 1.0);
         let phi = (s.asin() / self.c).tan();
         let e = self.e;
-        let mut x = phi;
+        let mut x = phi + e * phi * phi * phi / 3.0;
         for _ in 0..60 {
             let f = (1.0 - e) * x + e * x.atan() - phi;
             let slope = (1.0 - e) + e / (1.0 + x * x);
             let step = f / slope;
             x -= step;
-            if step.abs() <= 1e-15 * (1.0 + x.abs()) {
+            if step.abs() <= 1e-14 * (1.0 + x.abs()) {
                 break;
             }
         }
