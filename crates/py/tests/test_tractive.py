@@ -29,10 +29,20 @@ def test_default_run_equals_the_cli_bit_for_bit():
     assert tractive.run().summary == cli_json()
 
 
-@pytest.mark.parametrize("scenario", ["seed002_hot_day.toml", "tesla_cabin.toml", "hilly_commute.toml"])
+@pytest.mark.parametrize(
+    "scenario", ["seed002_hot_day.toml", "tesla_cabin.toml", "hilly_commute.toml", "ecrafter_tyres.toml"]
+)
 def test_scenario_files_equal_the_cli_bit_for_bit(scenario):
     path = ROOT / "data" / "scenarios" / scenario
     assert tractive.run(str(path)).summary == cli_json(str(path))
+
+
+def test_tyres_add_their_keys_and_columns():
+    r = tractive.run(str(ROOT / "data" / "scenarios" / "ecrafter_tyres.toml"))
+    assert r.summary["tyre_slip_loss_kwh"] > 0
+    slip = r.timeseries["slip_ratio"]
+    assert slip.max() == pytest.approx(r.summary["max_slip_ratio"])
+    assert slip.min() == pytest.approx(r.summary["min_slip_ratio"])
 
 
 def test_vehicle_and_cycle_overrides_equal_the_cli():
