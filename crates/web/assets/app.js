@@ -77,6 +77,16 @@ function scenario() {
     if (x !== undefined) v.battery[key] = x;
   }
   v.regen = Object.assign({}, v.regen, { enabled: $('regen').checked });
+  const surface = $('surface').value;
+  if (surface) {
+    v.tyres = Object.assign({}, v.tyres, { surface, driven_axle: $('driven_axle').value });
+    for (const key of TYRE_GEOMETRY) {
+      const x = typed(key);
+      if (x === undefined) delete v.tyres[key]; else v.tyres[key] = x;
+    }
+  } else {
+    delete v.tyres;
+  }
   const aux = typed('aux_w');
   if (aux !== undefined && aux !== 0) {
     v.aux_loads = (v.aux_loads || []).concat([{ name: 'extra (page)', power_w: aux }]);
@@ -109,8 +119,25 @@ function fill(v) {
   $('battery').value = '';
   fillBattery(v.battery);
   $('regen').checked = !!(v.regen && v.regen.enabled);
+  const t = v.tyres;
+  $('surface').value = t ? (t.surface || 'dry_tarmac') : '';
+  $('driven_axle').value = t ? t.driven_axle : 'rear';
+  for (const key of TYRE_GEOMETRY) $(key).value = t ? t[key] : '';
+  syncTyres();
   $('aux_w').value = '';
   $('preset-description').textContent = v.description || '';
+}
+
+// The body's geometry the tyre model needs (docs/user-guide.md, [vehicle.tyres]).
+const TYRE_GEOMETRY = ['cg_height_m', 'front_axle_to_cg_m', 'rear_axle_to_cg_m'];
+
+// The geometry fields count only with a tyre model.
+function syncTyres() {
+  const on = $('surface').value !== '';
+  for (const el of document.querySelectorAll('.tyres')) el.disabled = !on;
+  $('tyres-note').textContent = on && $('mode').value === 'dynamic'
+    ? 'The dynamic model has rigid wheels: choose the quasi-static model for tyres.'
+    : on ? 'Magic Formula slip and grip on the driven axle, with its load transfer.' : '';
 }
 
 function fillBattery(b) {
@@ -306,6 +333,9 @@ function showSummary(s) {
   ].concat(s.motor_max_temp_c == null ? [] : [
     card('max temperatures', `${f(s.motor_max_temp_c, 0)} / ${f(s.coolant_max_temp_c, 0)}`, '°C motor / coolant'),
     card('time derated', f(s.time_derated_s, 0), 's'),
+  ]).concat(s.tyre_slip_loss_kwh == null ? [] : [
+    card('tyre slip loss', f(s.tyre_slip_loss_kwh * 1000, 1), `Wh, max slip ${f(s.max_slip_ratio * 100, 1)} %`),
+    card('grip-limited', f(s.time_traction_limited_s, 0), 's'),
   ]).join('');
 }
 
@@ -514,6 +544,8 @@ async function init() {
   $('preset').addEventListener('change', (e) => choosePreset(e.target.value));
   $('battery').addEventListener('change', (e) => chooseBattery(e.target.value));
   $('cycle').addEventListener('change', () => { showCycle(); validateSoon(); });
+  $('surface').addEventListener('change', syncTyres);
+  $('mode').addEventListener('change', syncTyres);
   $('params').addEventListener('input', (e) => {
     if (!['preset', 'battery', 'upload-toml'].includes(e.target.id)) validateSoon();
   });

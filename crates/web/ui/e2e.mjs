@@ -151,6 +151,38 @@ try {
     await page.fill('#air_density_kg_m3', '1.2');
   });
 
+  await check('tyres on ice hold the van to its grip', async () => {
+    await page.selectOption('#preset', 'vw_ecrafter_leaf');
+    await page.waitForFunction(() => document.getElementById('mass_kg').value !== '250');
+    await page.fill('#air_density_kg_m3', '');
+    await page.selectOption('#cycle', 'ece15');
+    assert.ok(await page.locator('#cg_height_m').isDisabled(), 'geometry waits for a surface');
+    await page.selectOption('#surface', 'ice');
+    // The body's geometry is required: the CLI's message says which part.
+    await page.waitForFunction(() => document.querySelector('.field-error') &&
+      document.querySelector('.field-error').textContent.includes('cg_height_m'));
+    await page.fill('#cg_height_m', '0.254');
+    await page.fill('#front_axle_to_cg_m', '1.0');
+    await page.fill('#rear_axle_to_cg_m', '1.346');
+    await page.waitForFunction(() => !document.querySelector('.field-error'));
+    await page.click('#start');
+    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
+    const id = await page.evaluate(() => page.run.id);
+    const summary = await (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
+    assert.ok(summary.time_traction_limited_s > 0 && summary.tyre_slip_loss_kwh > 0, JSON.stringify(summary));
+    assert.ok((await page.textContent('#cards')).includes('grip-limited'));
+    // The downloaded scenario carries the tyres.
+    const toml = await (await fetch(`${base}/api/scenario.toml`, { method: 'POST', body: JSON.stringify(await page.evaluate(() => scenario())) })).text();
+    assert.ok(toml.includes('surface = "ice"') && toml.includes('cg_height_m = 0.254'), toml);
+    await page.screenshot({ path: resolve(shots, 'tyres.png'), fullPage: true });
+    await page.selectOption('#surface', '');
+    await page.selectOption('#cycle', 'udds');
+    await page.selectOption('#preset', 'bench_light_ev');
+    await page.waitForFunction(() => document.getElementById('mass_kg').value === '200');
+    await page.fill('#mass_kg', '250');
+    await page.fill('#air_density_kg_m3', '1.2');
+  });
+
   await check('a bad value gets the CLI message at its field', async () => {
     await page.fill('#mass_kg', '-5');
     const note = page.locator('.field-error');
