@@ -80,6 +80,28 @@ pub struct TyreParams {
 }
 
 impl TyreParams {
+    /// Tyres on `surface` (its coefficients as published) under a body of
+    /// this geometry.
+    pub fn new(
+        surface: Surface,
+        driven_axle: Axle,
+        cg_height_m: f64,
+        front_axle_to_cg_m: f64,
+        rear_axle_to_cg_m: f64,
+    ) -> Self {
+        TyreParams {
+            surface,
+            b: None,
+            c: None,
+            d: None,
+            e: None,
+            driven_axle,
+            cg_height_m,
+            front_axle_to_cg_m,
+            rear_axle_to_cg_m,
+        }
+    }
+
     pub fn validate(&self) -> Checked {
         let [b, c, d, e] = self.coefficients();
         check::in_range("b", b, 0.1, 100.0)?;
@@ -236,17 +258,7 @@ mod tests {
     fn van(surface: Surface) -> TyreParams {
         // Seed 003's e-Crafter, Table 1: CG 0.254 m high, axles 1 m and
         // 1.346 m from it, rear drive.
-        TyreParams {
-            surface,
-            b: None,
-            c: None,
-            d: None,
-            e: None,
-            driven_axle: Axle::Rear,
-            cg_height_m: 0.254,
-            front_axle_to_cg_m: 1.0,
-            rear_axle_to_cg_m: 1.346,
-        }
+        TyreParams::new(surface, Axle::Rear, 0.254, 1.0, 1.346)
     }
 
     #[test]

@@ -2,8 +2,28 @@
 
 use tractive_core::motor::MotorLosses;
 use tractive_core::perf::performance;
+use tractive_core::results::Limit;
 use tractive_core::road_load::RoadLoad;
-use tractive_core::Environment;
+use tractive_core::tyre::{Axle, Surface, TyreParams};
+use tractive_core::units::G;
+use tractive_core::{Environment, VehicleParams};
+
+/// No road load, no losses, no battery current limit, a motor of `power_w`
+/// up to 10 000 rad/s: the acceleration is the motor's torque (or the
+/// tyres' grip) alone.
+fn frictionless(v: &mut VehicleParams, power_w: f64) {
+    v.road_load = RoadLoad::Physical {
+        crr: 0.0,
+        cd: 0.0,
+        frontal_area_m2: 0.0,
+    };
+    v.motor.peak_power_w = power_w;
+    v.motor.max_speed_rad_s = 10_000.0;
+    v.motor.inverter_efficiency = 1.0;
+    v.motor.losses = MotorLosses::ConstantEfficiency { efficiency: 1.0 };
+    v.battery.max_discharge_current_a = None;
+    v.aux_loads.clear();
+}
 
 /// No road load, no losses, a constant 100 N m through a 0.278 m wheel on 200
 /// kg: a = 360 N / 200 kg = 1.8 m/s^2 exactly, so 0-100 km/h takes
@@ -13,17 +33,7 @@ use tractive_core::Environment;
 #[test]
 fn constant_force_acceleration_matches_closed_form() {
     let mut v = tractive_io::preset("bench_light_ev").unwrap();
-    v.road_load = RoadLoad::Physical {
-        crr: 0.0,
-        cd: 0.0,
-        frontal_area_m2: 0.0,
-    };
-    v.motor.peak_power_w = 1e6;
-    v.motor.max_speed_rad_s = 10_000.0;
-    v.motor.inverter_efficiency = 1.0;
-    v.motor.losses = MotorLosses::ConstantEfficiency { efficiency: 1.0 };
-    v.battery.max_discharge_current_a = None;
-    v.aux_loads.clear();
+    frictionless(&mut v, 1e6);
     let a = 100.0 / 0.278 / 200.0;
     let p = performance(&v, &Environment::default(), 0.0, 50.0).unwrap();
     let t100 = (100.0 / 3.6) / a;
@@ -97,4 +107,33 @@ fn top_speed_and_gradeability_follow_the_force_balance() {
         p.max_grade_at_speed_pct,
         100.0 * glo
     );
+}
+
+/// On ice, with no road load and a motor far stronger than the grip, the van
+/// accelerates at the rear tyres' peak force: m_eff a = D F_z with the rear
+/// load (a_f m g + h m a) / L, so a = D a_f m g / L / (m_eff - D h m / L).
+/// The engine's step is exact for constant acceleration and the crossing is
+/// interpolated within a 0.01 s step, so 1 ms bounds the time to 40 km/h.
+#[test]
+fn grip_limited_acceleration_matches_closed_form() {
+    let mut v = tractive_io::preset("vw_ecrafter_leaf").unwrap();
+    v.tyres = Some(TyreParams::new(Surface::Ice, Axle::Rear, 0.254, 1.0, 1.346));
+    frictionless(&mut v, 1e7);
+    v.motor.peak_torque_nm = 1e4;
+    v.battery.max_discharge_power_w = None;
+    let (m, m_eff) = (v.total_mass_kg(), v.effective_mass_kg());
+    let (d, a_f, h, l) = (0.1, 1.0, 0.254, 2.346);
+    let a = d * a_f * m * G / l / (m_eff - d * h * m / l);
+    let p = performance(&v, &Environment::default(), 0.0, 50.0).unwrap();
+    let t40 = (40.0 / 3.6) / a;
+    let got = p.t_0_40_kmh_s.unwrap();
+    assert!((got - t40).abs() < 1e-3, "{got} s vs {t40} s");
+    assert_eq!(p.acceleration_limit, Limit::Traction);
+    // On the level the grip, not the motor, also caps the steepest start.
+    let dry = {
+        let mut w = v.clone();
+        w.tyres.as_mut().unwrap().surface = Surface::DryTarmac;
+        performance(&w, &Environment::default(), 0.0, 50.0).unwrap()
+    };
+    assert!(p.max_grade_from_standstill_pct < dry.max_grade_from_standstill_pct);
 }

@@ -1,10 +1,7 @@
 //! Tyre slip and grip (`[vehicle.tyres]`): closed forms, the energy balance
 //! with the contact patches' loss, and the columns' consistency.
 
-use tractive_core::motor::MotorLosses;
-use tractive_core::perf::performance;
 use tractive_core::results::Limit;
-use tractive_core::road_load::RoadLoad;
 use tractive_core::tyre::{Axle, Surface, TyreParams};
 use tractive_core::units::G;
 use tractive_core::{simulate, Environment, SimOptions, SimResult, VehicleParams};
@@ -12,17 +9,7 @@ use tractive_core::{simulate, Environment, SimOptions, SimResult, VehicleParams}
 /// Seed 003's van with its Table 1 body on `surface`.
 fn van(surface: Surface) -> VehicleParams {
     let mut v = tractive_io::preset("vw_ecrafter_leaf").unwrap();
-    v.tyres = Some(TyreParams {
-        surface,
-        b: None,
-        c: None,
-        d: None,
-        e: None,
-        driven_axle: Axle::Rear,
-        cg_height_m: 0.254,
-        front_axle_to_cg_m: 1.0,
-        rear_axle_to_cg_m: 1.346,
-    });
+    v.tyres = Some(TyreParams::new(surface, Axle::Rear, 0.254, 1.0, 1.346));
     v.validate().unwrap();
     v
 }
@@ -34,44 +21,6 @@ fn udds(v: &VehicleParams) -> SimResult {
 
 fn col(r: &SimResult, name: &str) -> Vec<f64> {
     r.timeseries.as_ref().unwrap().column(name).unwrap()
-}
-
-/// On ice, with no road load and a motor far stronger than the grip, the van
-/// accelerates at the rear tyres' peak force: m_eff a = D F_z with the rear
-/// load (a_f m g + h m a) / L, so a = D a_f m g / L / (m_eff - D h m / L).
-/// The engine's step is exact for constant acceleration and the crossing is
-/// interpolated within a 0.01 s step, so 1 ms bounds the time to 40 km/h.
-#[test]
-fn grip_limited_acceleration_matches_closed_form() {
-    let mut v = van(Surface::Ice);
-    v.road_load = RoadLoad::Physical {
-        crr: 0.0,
-        cd: 0.0,
-        frontal_area_m2: 0.0,
-    };
-    v.motor.peak_power_w = 1e7;
-    v.motor.peak_torque_nm = 1e4;
-    v.motor.max_speed_rad_s = 1e4;
-    v.motor.inverter_efficiency = 1.0;
-    v.motor.losses = MotorLosses::ConstantEfficiency { efficiency: 1.0 };
-    v.battery.max_discharge_current_a = None;
-    v.battery.max_discharge_power_w = None;
-    v.aux_loads.clear();
-    let (m, m_eff) = (v.total_mass_kg(), v.effective_mass_kg());
-    let (d, a_f, h, l) = (0.1, 1.0, 0.254, 2.346);
-    let a = d * a_f * m * G / l / (m_eff - d * h * m / l);
-    let p = performance(&v, &Environment::default(), 0.0, 50.0).unwrap();
-    let t40 = (40.0 / 3.6) / a;
-    let got = p.t_0_40_kmh_s.unwrap();
-    assert!((got - t40).abs() < 1e-3, "{got} s vs {t40} s");
-    assert_eq!(p.acceleration_limit, Limit::Traction);
-    // On the level the grip, not the motor, also caps the steepest start.
-    let dry = {
-        let mut w = v.clone();
-        w.tyres.as_mut().unwrap().surface = Surface::DryTarmac;
-        performance(&w, &Environment::default(), 0.0, 50.0).unwrap()
-    };
-    assert!(p.max_grade_from_standstill_pct < dry.max_grade_from_standstill_pct);
 }
 
 /// The whole balance, with the slip's loss among the flows: 1e-9 of the
