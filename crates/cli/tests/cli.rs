@@ -1729,7 +1729,7 @@ fn dynamic_mode_carries_the_cabin_and_scheduled_loads_as_the_quasi_static_engine
 }
 
 #[test]
-fn tyres_run_report_and_refuse_what_they_cannot_do() {
+fn tyres_run_in_both_modes_and_name_their_errors() {
     let dir = temp_dir("tyres");
     let body = "driven_axle = \"rear\"\ncg_height_m = 0.254\nfront_axle_to_cg_m = 1.0\nrear_axle_to_cg_m = 1.346\n";
     // The bundled scenario: the summary has the tyres' keys, the text its rows.
@@ -1767,18 +1767,16 @@ fn tyres_run_report_and_refuse_what_they_cannot_do() {
         err.contains("driven_axle") && err.contains("`front` or `rear`"),
         "{err}"
     );
-    // Dynamic mode has rigid wheels and says so.
+    // Dynamic mode carries them too.
     let o = run_with_section_and(
         &dir,
-        "udds",
+        "ece15",
         "vw_ecrafter_leaf",
         &format!("[vehicle.tyres]\n{body}"),
         &["--mode", "dynamic"],
     );
-    let err = stderr(&o);
-    assert!(
-        !o.status.success() && err.contains("vehicle.tyres") && err.contains("quasi-static"),
-        "{err}"
-    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(num(&v, "tyre_slip_loss_kwh") > 0.0 && num(&v, "iae_m") > 0.0);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,6 +1,7 @@
 //! Tyre slip and grip (`[vehicle.tyres]`): closed forms, the energy balance
 //! with the contact patches' loss, and the columns' consistency.
 
+use tractive_core::dynamic::Mode;
 use tractive_core::results::Limit;
 use tractive_core::tyre::{Axle, Surface, TyreParams};
 use tractive_core::units::G;
@@ -15,8 +16,16 @@ fn van(surface: Surface) -> VehicleParams {
 }
 
 fn udds(v: &VehicleParams) -> SimResult {
+    udds_in(v, Mode::QuasiStatic)
+}
+
+fn udds_in(v: &VehicleParams, mode: Mode) -> SimResult {
     let c = tractive_io::cycles::bundled("udds").unwrap();
-    simulate(v, &Environment::default(), &c, &SimOptions::default()).unwrap()
+    let opts = SimOptions {
+        mode,
+        ..SimOptions::default()
+    };
+    simulate(v, &Environment::default(), &c, &opts).unwrap()
 }
 
 fn col(r: &SimResult, name: &str) -> Vec<f64> {
@@ -118,4 +127,76 @@ fn on_ice_grip_limits_driving_and_regeneration() {
     assert!(s.max_speed_deficit_kmh > 5.0 && s.distance_km > 0.5 * s.trace_distance_km);
     let codes = col(&r, "limit_code");
     assert!(codes.contains(&(Limit::Traction as u8 as f64)));
+}
+
+/// The dynamic engine carries the same tyres with quasi-steady slip at its
+/// driver step: on dry tarmac they cost the same energy over rigid wheels as
+/// in the quasi-static engine (within 5 %: the engines' motors differ, the
+/// dq machine against its map, and the driver tracks within half a km/h),
+/// the balance closes as tightly as on rigid wheels, and a rigid run is the
+/// one it always was.
+#[test]
+fn dynamic_mode_costs_the_same_slip_and_closes_its_balance() {
+    let rigid_v = tractive_io::preset("vw_ecrafter_leaf").unwrap();
+    let cost = |mode: Mode| {
+        let with = udds_in(&van(Surface::DryTarmac), mode).summary;
+        let without = udds_in(&rigid_v, mode).summary;
+        (
+            with.battery_net_energy_kwh - without.battery_net_energy_kwh,
+            with,
+        )
+    };
+    let (qs_cost, qs) = cost(Mode::QuasiStatic);
+    let (dyn_cost, dynamic) = cost(Mode::Dynamic);
+    assert!(
+        (dyn_cost / qs_cost - 1.0).abs() < 0.05,
+        "{dyn_cost} vs {qs_cost} kWh"
+    );
+    let (qs_t, dyn_t) = (qs.tyres.unwrap(), dynamic.tyres.clone().unwrap());
+    assert!((dyn_t.tyre_slip_loss_kwh / qs_t.tyre_slip_loss_kwh - 1.0).abs() < 0.03);
+    let scale = dynamic.battery_energy_out_kwh + dynamic.battery_energy_in_kwh;
+    assert!(dynamic.energy_balance_residual_kwh.abs() < 2e-5 * scale);
+    assert!(dynamic.dynamic.unwrap().max_tracking_error_kmh < 2.0);
+}
+
+/// On ice the dynamic van's traction control holds the wheel force to the
+/// rear tyres' grip in every driving row (the row's mean force against the
+/// grip at its end load: 2 % for the load's change within the step), uses
+/// most of it while limited, and falls behind like the quasi-static van.
+#[test]
+fn dynamic_mode_on_ice_drives_at_the_grip() {
+    let v = van(Surface::Ice);
+    let d = v.tyres.as_ref().unwrap().model().formula.d;
+    let r = udds_in(&v, Mode::Dynamic);
+    let s = &r.summary;
+    let (force, load, brake, limit) = (
+        col(&r, "wheel_force_n"),
+        col(&r, "driven_axle_load_n"),
+        col(&r, "friction_brake_power_w"),
+        col(&r, "limit_code"),
+    );
+    let mut at_grip = 0;
+    for k in 1..force.len() {
+        if brake[k] == 0.0 && force[k] > 0.0 {
+            assert!(
+                force[k] <= 1.02 * d * load[k],
+                "row {k}: {} > {}",
+                force[k],
+                d * load[k]
+            );
+            if limit[k] == Limit::Traction as u8 as f64 && force[k] > 0.9 * d * load[k] {
+                at_grip += 1;
+            }
+        }
+    }
+    assert!(at_grip > 100, "{at_grip}");
+    let scale = s.battery_energy_out_kwh + s.battery_energy_in_kwh;
+    assert!(s.energy_balance_residual_kwh.abs() < 2e-5 * scale);
+    let qs = udds(&v).summary;
+    assert!(
+        (s.distance_km / qs.distance_km - 1.0).abs() < 0.02,
+        "{} vs {}",
+        s.distance_km,
+        qs.distance_km
+    );
 }

@@ -135,9 +135,7 @@ const TYRE_GEOMETRY = ['cg_height_m', 'front_axle_to_cg_m', 'rear_axle_to_cg_m']
 function syncTyres() {
   const on = $('surface').value !== '';
   for (const el of document.querySelectorAll('.tyres')) el.disabled = !on;
-  $('tyres-note').textContent = on && $('mode').value === 'dynamic'
-    ? 'The dynamic model has rigid wheels: choose the quasi-static model for tyres.'
-    : on ? 'Magic Formula slip and grip on the driven axle, with its load transfer.' : '';
+  $('tyres-note').textContent = on ? 'Magic Formula slip and grip on the driven axle, with its load transfer.' : '';
 }
 
 function fillBattery(b) {
@@ -545,7 +543,6 @@ async function init() {
   $('battery').addEventListener('change', (e) => chooseBattery(e.target.value));
   $('cycle').addEventListener('change', () => { showCycle(); validateSoon(); });
   $('surface').addEventListener('change', syncTyres);
-  $('mode').addEventListener('change', syncTyres);
   $('params').addEventListener('input', (e) => {
     if (!['preset', 'battery', 'upload-toml'].includes(e.target.id)) validateSoon();
   });

@@ -30,7 +30,7 @@ use crate::interp::{UniformGrid, UniformTable};
 use crate::num::rk4;
 use crate::quasi_static::{initial_thermal_row, SimError, SimOptions, ThermalTotals};
 use crate::results::{
-    DynamicSummary, Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS,
+    DynamicSummary, Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
 };
 use crate::thermal::Air;
 use crate::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
@@ -469,15 +469,6 @@ pub fn simulate_dynamic(
         )
         .within("vehicle")
     })?;
-    if v.tyres.is_some() {
-        return Err(ParamError::new(
-            "tyres",
-            "dynamic mode has rigid wheels; tyre slip and grip ([vehicle.tyres]) are modelled in the \
-             quasi-static mode (run without --mode dynamic, or remove [vehicle.tyres])",
-        )
-        .within("vehicle")
-        .into());
-    }
     let h_max = machine.max_inner_step_s();
     let h = match opts.inner_step_s {
         Some(h) if h > h_max => {
@@ -525,6 +516,51 @@ struct Body {
     driveline: crate::driveline::DrivelineFactors,
     road: crate::road_load::RoadLoadCoefficients,
     headwind: f64,
+    tyres: Option<crate::tyre::Tyres>,
+}
+
+/// How the driven tyres stand in a driver step (quasi-steady slip, taken
+/// from the last driver step's force and acceleration, a millisecond old):
+/// the wheels turn at `spin` = 1 + slip times the road's speed and carry at
+/// most `grip_n`. Rigid wheels: spin 1, unlimited grip.
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    slip: f64,
+    spin: f64,
+    load_n: f64,
+    grip_n: f64,
+}
+
+impl Contact {
+    const RIGID: Contact = Contact {
+        slip: 0.0,
+        spin: 1.0,
+        load_n: 0.0,
+        grip_n: f64::INFINITY,
+    };
+
+    /// The tyres carrying the motor's wheel force `force_n` at acceleration
+    /// `accel` on a grade with (cos, sin) against `drag_n`.
+    fn of(
+        t: &crate::tyre::Tyres,
+        body: &Body,
+        force_n: f64,
+        accel: f64,
+        cos: f64,
+        sin: f64,
+        drag_n: f64,
+    ) -> Self {
+        let load_n = t.driven_load_n(body.mass, accel, cos, sin, drag_n);
+        let slip = t
+            .slip(force_n, load_n)
+            .unwrap_or(t.peak_slip.copysign(force_n));
+        Contact {
+            slip,
+            spin: 1.0 + slip,
+            load_n,
+            grip_n: t.grip_n(load_n),
+        }
+    }
 }
 
 /// Road forces at speed `v` on a grade with (cos, sin): rolling (only
@@ -558,7 +594,20 @@ struct Powers {
     rolling: f64,
     aero: f64,
     grade: f64,
+    /// Spent by the tyres' slip: the driven wheels' power at their own speed
+    /// minus the contact's at the road's (0 on rigid wheels).
+    slip: f64,
     w: f64,
+}
+
+/// The motor path's force at the road and the force the tyres pass on
+/// (at most their grip), N, at speed `vel`.
+#[inline]
+fn wheel_forces<D: Drive>(drive: &D, body: &Body, t_em: f64, vel: f64, c: &Contact) -> (f64, f64) {
+    let w = vel * body.ratio / body.radius * c.spin;
+    let t_sh = t_em - drive.drag_torque(w);
+    let force = body.driveline.wheel_torque_from(t_sh) / body.radius;
+    (force, force.clamp(-c.grip_n, c.grip_n))
 }
 
 #[inline]
@@ -569,20 +618,30 @@ fn mech_powers<D: Drive>(
     vel: f64,
     cos: f64,
     sin: f64,
+    c: &Contact,
 ) -> Powers {
-    let w = vel * body.ratio / body.radius;
+    let w = vel * body.ratio / body.radius * c.spin;
     let drag = drive.drag_torque(w);
     let t_sh = t_em - drag;
     let t_wheel = body.driveline.wheel_torque_from(t_sh);
     let (r, a, gr) = body.resistance(vel, cos, sin);
+    // The driven wheels' power at their own speed, and what reaches the road
+    // (written so that rigid wheels give exactly the products they always did).
+    let spinning = t_wheel * vel * c.spin / body.radius;
+    let wheel = if t_wheel.abs() <= c.grip_n * body.radius {
+        t_wheel * vel / body.radius
+    } else {
+        c.grip_n.copysign(t_wheel) * vel
+    };
     Powers {
         torque: t_em,
         drag: drag * w,
         shaft: t_sh * w,
-        wheel: t_wheel * vel / body.radius,
+        wheel,
         rolling: r * vel,
         aero: a * vel,
         grade: gr * vel,
+        slip: spinning - wheel,
         w,
     }
 }
@@ -607,6 +666,7 @@ fn run<D: Drive>(
         driveline: v.driveline.factors(),
         road: v.road_load.coefficients(mass, env.air_density()),
         headwind: env.headwind_mps,
+        tyres: v.tyres.as_ref().map(|t| t.model()),
     };
     let driver_p = &opts.driver;
     let brake_max_n = driver_p.max_brake_decel_mps2 * mass;
@@ -635,6 +695,16 @@ fn run<D: Drive>(
     let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
     let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
     let mut grade_cursor = 0usize;
+    // The driven tyres (rigid wheels without `vehicle.tyres`), from rest.
+    let mut contact = match &body.tyres {
+        Some(t) => {
+            let g0 = grade_profile.at(0.0, &mut 0);
+            let cos = 1.0 / (1.0 + g0 * g0).sqrt();
+            Contact::of(t, &body, 0.0, 0.0, cos, g0 * cos, 0.0)
+        }
+        None => Contact::RIGID,
+    };
+    let mut tyre_totals = crate::accounting::TyreTotals::default();
 
     let record = opts.record_interval_s;
     let rows = match record {
@@ -648,6 +718,9 @@ fn run<D: Drive>(
     }
     if loads.has_cabin() {
         extra.extend(CABIN_COLUMNS);
+    }
+    if body.tyres.is_some() {
+        extra.extend(TYRE_COLUMNS);
     }
     let mut ts = opts
         .record_timeseries
@@ -669,6 +742,9 @@ fn run<D: Drive>(
         }
         if let Some(row) = loads.initial_cabin_row() {
             ts.push_extra(&row);
+        }
+        if body.tyres.is_some() {
+            ts.push_extra(&[0.0, contact.load_n, 0.0]);
         }
     }
     let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
@@ -742,6 +818,8 @@ fn run<D: Drive>(
                     sin,
                     brake_max_n,
                     derate,
+                    contact,
+                    grip_torque: grip_torques(&body, &contact),
                 };
                 let command = match &opts.pedals {
                     // A pedal log replayed: throttle minus brake.
@@ -759,7 +837,7 @@ fn run<D: Drive>(
                     torque_ref,
                 } = pedals;
                 let v_mid = (speed + 0.5 * accel * big).max(0.0);
-                let w = v_mid * body.ratio / body.radius;
+                let w = v_mid * body.ratio / body.radius * contact.spin;
                 let refs = drive.reference(x, w, torque_ref, v_bus, &budget);
                 let brake_force = if brake > 0.0 {
                     let f_regen = if speed > 0.0 && torque_ref < 0.0 {
@@ -774,7 +852,12 @@ fn run<D: Drive>(
                 if refs.limit != Limit::None {
                     limit = refs.limit;
                 } else if throttle >= 1.0 {
-                    limit = Limit::MotorTorque;
+                    let w_now = input.machine_speed(&body);
+                    limit = if input.grip_torque.0 < derate * drive.envelope(w_now).0 {
+                        Limit::Traction
+                    } else {
+                        Limit::MotorTorque
+                    };
                 }
                 let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
                 let mut impulse = 0.0;
@@ -831,14 +914,10 @@ fn run<D: Drive>(
                 // electromagnetic torque of its inner steps.
                 let t_em = impulse / big;
                 let force_at = |vel: f64| {
-                    let w = vel * body.ratio / body.radius;
-                    let t_sh = t_em - drive.drag_torque(w);
+                    // What the tyres pass on of the motor path's force.
+                    let (_, passed) = wheel_forces(&drive, &body, t_em, vel, &contact);
                     let (r, a, gr) = body.resistance(vel, cos, sin);
-                    let force = body.driveline.wheel_torque_from(t_sh) / body.radius
-                        - brake_force
-                        - r
-                        - a
-                        - gr;
+                    let force = passed - brake_force - r - a - gr;
                     // At rest the brakes and the tyres hold the vehicle
                     // against anything that would roll it backwards.
                     if vel <= 0.0 && force <= body.road.f0_n * cos {
@@ -855,11 +934,12 @@ fn run<D: Drive>(
                 let v1 = v1.max(0.0);
                 // The powers at the step's start are the last step's end
                 // when the torque is the same (it is while standing still).
+                // (With tyres the contact changes every driver step: no reuse.)
                 let p0 = last_powers
                     .take()
-                    .filter(|p| p.torque == t_em)
-                    .unwrap_or_else(|| mech_powers(&drive, &body, t_em, speed, cos, sin));
-                let p1 = mech_powers(&drive, &body, t_em, v1, cos, sin);
+                    .filter(|p| p.torque == t_em && body.tyres.is_none())
+                    .unwrap_or_else(|| mech_powers(&drive, &body, t_em, speed, cos, sin, &contact));
+                let p1 = mech_powers(&drive, &body, t_em, v1, cos, sin, &contact);
                 let mean_big = |a: f64, b: f64| 0.5 * (a + b) * big;
                 s.drag_j += mean_big(p0.drag, p1.drag);
                 s.shaft_j += mean_big(p0.shaft, p1.shaft);
@@ -867,6 +947,7 @@ fn run<D: Drive>(
                 s.rolling_j += mean_big(p0.rolling, p1.rolling);
                 s.aero_j += mean_big(p0.aero, p1.aero);
                 s.grade_j += mean_big(p0.grade, p1.grade);
+                s.slip_j += mean_big(p0.slip, p1.slip);
                 s.brake_j += brake_force * mean_big(speed, v1);
                 s.w += mean_big(p0.w, p1.w);
                 s.distance += mean_big(speed, v1);
@@ -875,6 +956,16 @@ fn run<D: Drive>(
                 s.brake += brake * big;
                 indices.add(t_mid - time[0], target - 0.5 * (speed + v1), big);
                 accel = (v1 - speed) / big;
+                if let Some(t) = &body.tyres {
+                    // The contact for the next driver step, from this one's end.
+                    let (force, passed) = wheel_forces(&drive, &body, t_em, v1, &contact);
+                    if passed != force {
+                        limit = Limit::Traction;
+                    }
+                    let (_, drag, _) = body.resistance(v1, cos, sin);
+                    contact = Contact::of(t, &body, force, accel, cos, sin, drag);
+                    tyre_totals.add(contact.slip, 0.0);
+                }
                 last_powers = Some(p1);
                 speed = v1;
                 distance = start_distance + s.distance;
@@ -936,7 +1027,7 @@ fn run<D: Drive>(
                 potential_j: s.grade_j,
                 motor_loss_j: s.copper_j + s.drag_j,
                 inverter_loss_j: s.dc_j - s.terminal_j,
-                driveline_loss_j: s.shaft_j - s.wheel_j,
+                driveline_loss_j: s.shaft_j - s.wheel_j - s.slip_j,
                 battery_loss_w: op.loss_w,
                 battery_stored_w: op.stored_w,
                 battery_temp_k: state.temperature_k,
@@ -973,7 +1064,7 @@ fn run<D: Drive>(
                     },
                     s.terminal_j * inv_dt,
                     (s.dc_j - s.terminal_j) * inv_dt,
-                    (s.shaft_j - s.wheel_j) * inv_dt,
+                    (s.shaft_j - s.wheel_j - s.slip_j) * inv_dt,
                     i_mean,
                     s.voltage * inv_dt,
                     op.ocv_v,
@@ -1002,6 +1093,12 @@ fn run<D: Drive>(
                 if let Some(row) = &cabin_row {
                     ts.push_extra(row);
                 }
+                if body.tyres.is_some() {
+                    ts.push_extra(&[contact.slip, contact.load_n, s.slip_j * inv_dt]);
+                }
+            }
+            if body.tyres.is_some() {
+                tyre_totals.slip_loss_j += s.slip_j;
             }
         }
         if !watch(time[k], ts.as_ref()) {
@@ -1028,7 +1125,7 @@ fn run<D: Drive>(
         other_stored_j: stored_j,
         battery: &state,
         thermal: heat.map(|h| th.summary(&h)),
-        tyres: None,
+        tyres: body.tyres.map(|_| tyre_totals),
     });
     summary.dynamic = Some(DynamicSummary {
         machine: D::NAME.to_string(),
@@ -1074,15 +1171,40 @@ struct DriverInput {
     brake_max_n: f64,
     /// Share of the machine's torque envelope the thermal derating leaves.
     derate: f64,
+    /// The driven tyres, and the motoring and generating shaft torques their
+    /// grip passes (infinite on rigid wheels): traction control.
+    contact: Contact,
+    grip_torque: (f64, f64),
 }
 
 impl DriverInput {
     /// The motoring and generating torque the driver can ask for at `w`:
-    /// the machine's envelope as derated.
+    /// the machine's envelope as derated, within the tyres' grip.
     fn envelope<D: Drive>(&self, drive: &D, w: f64) -> (f64, f64) {
         let (t_mot, t_gen) = drive.envelope(w);
-        (self.derate * t_mot, self.derate * t_gen)
+        (
+            (self.derate * t_mot).min(self.grip_torque.0),
+            (self.derate * t_gen).min(self.grip_torque.1),
+        )
     }
+
+    /// The machine's speed at the vehicle's (the wheels slip by the contact's ratio).
+    fn machine_speed(&self, body: &Body) -> f64 {
+        self.speed * body.ratio / body.radius * self.contact.spin
+    }
+}
+
+/// The shaft torques, motoring and generating (magnitudes), whose wheel
+/// force is the tyres' grip.
+fn grip_torques(body: &Body, c: &Contact) -> (f64, f64) {
+    if c.grip_n.is_infinite() {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    let wheel = c.grip_n * body.radius;
+    (
+        body.driveline.motor_torque_for(wheel),
+        -body.driveline.motor_torque_for(-wheel),
+    )
 }
 
 /// One driver update: the command in [-1, 1] from the speed error, with
@@ -1095,7 +1217,7 @@ fn driver_command<D: Drive>(
     i: &DriverInput,
     h: f64,
 ) -> f64 {
-    let w = i.speed * body.ratio / body.radius;
+    let w = i.machine_speed(body);
     let feedforward = if p.feedforward {
         let (r, a, gr) = body.resistance(i.target, i.cos, i.sin);
         let force = body.m_eff * i.accel_trace + r + a + gr;
@@ -1126,7 +1248,7 @@ fn pedals_for<D: Drive>(
     regen: &crate::regen::RegenParams,
     i: &DriverInput,
 ) -> Pedals {
-    let w = i.speed * body.ratio / body.radius;
+    let w = i.machine_speed(body);
     let (t_mot, t_gen) = i.envelope(drive, w);
     let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
     let brake_total = brake * i.brake_max_n;
@@ -1166,6 +1288,7 @@ struct StepSums {
     aero_j: f64,
     grade_j: f64,
     brake_j: f64,
+    slip_j: f64,
     w: f64,
     distance: f64,
     torque_ref: f64,
