@@ -27,7 +27,7 @@ use crate::cycle::{Cycle, GradeProfile};
 use crate::dc_machine::DcMachineParams;
 use crate::environment::Environment;
 use crate::interp::{UniformGrid, UniformTable};
-use crate::num::rk4;
+use crate::num::{fmax, fmin, rk4};
 use crate::quasi_static::{initial_thermal_row, SimError, SimOptions, ThermalTotals};
 use crate::results::{
     DynamicSummary, Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
@@ -602,12 +602,13 @@ struct Powers {
 
 /// The motor path's force at the road and the force the tyres pass on
 /// (at most their grip), N, at speed `vel`.
-#[inline]
+#[inline(always)]
 fn wheel_forces<D: Drive>(drive: &D, body: &Body, t_em: f64, vel: f64, c: &Contact) -> (f64, f64) {
     let w = vel * body.ratio / body.radius * c.spin;
     let t_sh = t_em - drive.drag_torque(w);
     let force = body.driveline.wheel_torque_from(t_sh) / body.radius;
-    (force, force.clamp(-c.grip_n, c.grip_n))
+    // (fmin/fmax: no NaN handling or bounds assertion in the hot path.)
+    (force, fmin(fmax(force, -c.grip_n), c.grip_n))
 }
 
 #[inline]
