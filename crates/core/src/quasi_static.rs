@@ -305,8 +305,13 @@ impl<'a> Plant<'a> {
     #[inline]
     fn demand<const X: bool>(&self, m: &Motion, slope: Slope) -> Demand {
         if m.distance <= 0.0 {
-            // Standing still: brakes hold the vehicle, nothing turns, no work.
-            return Demand::default();
+            // Standing still: brakes hold the vehicle, nothing turns, no work;
+            // the tyres carry their static load.
+            let mut d = Demand::default();
+            if let (true, Some(t)) = (X, &self.tyres) {
+                d.axle_load_n = t.driven_load_n(self.mass, 0.0, slope.cos, slope.sin, 0.0);
+            }
+            return d;
         }
         let inertia = self.m_eff * (m.v1 - m.v0) * m.inv_duration;
         let (rolling, aero, grade) = self.resistance(m.v_avg, slope);

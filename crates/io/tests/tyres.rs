@@ -86,6 +86,10 @@ fn each_row_is_the_magic_formula_at_its_slip_and_load() {
     let mut driving = 0;
     for k in 1..slip.len() {
         let moving = speed[k - 1] > 0.0 && speed[k] > 0.0;
+        if speed[k - 1] == 0.0 && speed[k] == 0.0 {
+            // Standing: the static share, no slip.
+            assert!((load[k] - m * G / 2.346).abs() < 1e-6 * load[k] && slip[k] == 0.0);
+        }
         if !moving {
             continue;
         }

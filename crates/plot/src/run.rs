@@ -230,6 +230,27 @@ pub fn figures(run: &RunData) -> Vec<Figure> {
         ],
     ));
 
+    // Tyres (when the vehicle has them): slip, the driven axle's load and
+    // what the slip spends.
+    out.extend(time_figure(
+        "tyres",
+        "Tyres",
+        vec![
+            panel(
+                "slip ratio (%)",
+                named(&[("slip_ratio", "", 100.0)], Style::Line),
+            ),
+            panel(
+                "driven axle load (kN)",
+                named(&[("driven_axle_load_n", "", 1e-3)], Style::Line),
+            ),
+            panel(
+                "slip loss (W)",
+                named(&[("tyre_slip_loss_w", "", 1.0)], Style::Line),
+            ),
+        ],
+    ));
+
     // Dynamic mode: the machine's electrical signals, whichever machine ran,
     // the driver's pedals and the torque asked against the torque given.
     let mut torque = named(&[("torque_reference_nm", "reference", 1.0)], Style::Dashed);
@@ -534,6 +555,19 @@ mod tests {
         assert_eq!(p[0].y_label, "temperature (°C)");
         assert_eq!(p[0].series.len(), 3);
         assert_eq!(p[1].y_label, "motor output power (kW)");
+    }
+
+    #[test]
+    fn tyres_figure_only_with_tyre_columns() {
+        let mut run = sample();
+        assert!(!figures(&run).iter().any(|f| f.name == "tyres"));
+        for col in ["slip_ratio", "driven_axle_load_n", "tyre_slip_loss_w"] {
+            run.columns.insert(col.into(), vec![0.01; 5]);
+        }
+        let figs = figures(&run);
+        let p = panels(figs.iter().find(|f| f.name == "tyres").unwrap());
+        assert_eq!(p.len(), 3);
+        assert_eq!(p[0].y_label, "slip ratio (%)");
     }
 
     #[test]
