@@ -43,6 +43,13 @@ def test_tyres_add_their_keys_and_columns():
     slip = r.timeseries["slip_ratio"]
     assert slip.max() == pytest.approx(r.summary["max_slip_ratio"])
     assert slip.min() == pytest.approx(r.summary["min_slip_ratio"])
+    # On ice, through a dotted override, the grip binds; set as an attribute, the same.
+    ice = tractive.run(str(ROOT / "data" / "scenarios" / "ecrafter_tyres.toml"), vehicle__tyres__surface="ice")
+    assert ice.summary["time_traction_limited_s"] > 0
+    van = tractive.vehicle("vw_ecrafter_leaf")
+    van.tyres = {"surface": "ice", "driven_axle": "rear", "cg_height_m": 0.254,
+                 "front_axle_to_cg_m": 1.0, "rear_axle_to_cg_m": 1.346}
+    assert tractive.run(vehicle=van, cycle="udds").summary == ice.summary
 
 
 def test_vehicle_and_cycle_overrides_equal_the_cli():
