@@ -2584,6 +2584,16 @@ fn print_summary(out: &mut String, s: &Summary) {
         format!("{:.4} / {:.4} kWh", s.motor_loss_kwh, s.inverter_loss_kwh),
     );
     row(
+        "motor shaft: out / in / of battery",
+        format!(
+            "{:.4} / {:.4} kWh / {}",
+            s.motor_shaft_energy_out_kwh,
+            s.motor_shaft_energy_in_kwh,
+            s.battery_to_shaft_efficiency
+                .map_or("-".to_string(), |e| format!("{:.1} %", 100.0 * e))
+        ),
+    );
+    row(
         "losses: driveline / battery",
         format!(
             "{:.4} / {:.4} kWh",

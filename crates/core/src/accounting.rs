@@ -53,6 +53,8 @@ pub(crate) struct Totals {
     friction_j: f64,
     wheel_traction_j: f64,
     wheel_regen_j: f64,
+    shaft_out_j: f64,
+    shaft_in_j: f64,
     rolling_j: f64,
     aero_j: f64,
     potential_j: f64,
@@ -154,6 +156,11 @@ impl Totals {
         self.max_current = fmax(self.max_current, f.current_a);
         self.min_voltage = fmin(self.min_voltage, f.terminal_v);
         self.max_motor_w = fmax(self.max_motor_w, f.motor_mech_w);
+        if f.motor_mech_w >= 0.0 {
+            self.shaft_out_j += f.motor_mech_w * dt;
+        } else {
+            self.shaft_in_j -= f.motor_mech_w * dt;
+        }
         self.saturated += f.saturated as usize;
         self.limited_s[f.limit as usize] += dt;
         self.max_deficit = fmax(self.max_deficit, f.deficit_mps);
@@ -215,6 +222,10 @@ impl Totals {
                 .collect(),
             wheel_traction_energy_kwh: kwh(self.wheel_traction_j),
             wheel_regen_energy_kwh: kwh(self.wheel_regen_j),
+            motor_shaft_energy_out_kwh: kwh(self.shaft_out_j),
+            motor_shaft_energy_in_kwh: kwh(self.shaft_in_j),
+            battery_to_shaft_efficiency: (net_j > 0.0)
+                .then(|| (self.shaft_out_j - self.shaft_in_j) / net_j),
             rolling_resistance_energy_kwh: kwh(self.rolling_j),
             aero_drag_energy_kwh: kwh(self.aero_j),
             kinetic_energy_change_kwh: kwh(end.kinetic_j),

@@ -390,6 +390,14 @@ pub struct Summary {
     pub aux_energy_by_load_kwh: std::collections::BTreeMap<String, f64>,
     pub wheel_traction_energy_kwh: f64,
     pub wheel_regen_energy_kwh: f64,
+    /// Mechanical energy at the motor's shaft, driving (out of the motor)
+    /// and braking (into it).
+    pub motor_shaft_energy_out_kwh: f64,
+    pub motor_shaft_energy_in_kwh: f64,
+    /// Net shaft energy over net battery energy: seed 003's battery-to-motor
+    /// energy efficiency E_m / E_b (null when the battery's net energy is
+    /// not positive).
+    pub battery_to_shaft_efficiency: Option<f64>,
     pub rolling_resistance_energy_kwh: f64,
     pub aero_drag_energy_kwh: f64,
     pub kinetic_energy_change_kwh: f64,

@@ -778,3 +778,35 @@ fn a_fastsim_style_battery_runs_and_loses_what_its_efficiency_says() {
         s.battery_loss_kwh
     );
 }
+
+/// Seed 003's battery-to-motor efficiency: the net shaft energy over the net
+/// battery energy. Quasi-statically the battery's terminals deliver exactly
+/// the shaft's energy plus the motor's, the inverter's and the auxiliary
+/// loads' (1e-9 of the throughput: rounding); the shaft energies are the
+/// time series' shaft power summed, driving and braking apart.
+#[test]
+fn battery_to_shaft_efficiency_is_the_shaft_over_the_battery() {
+    let v = preset("vw_ecrafter_leaf");
+    let c = cycles::bundled("nedc").unwrap();
+    let r = run(&v, &Environment::default(), &c);
+    let s = &r.summary;
+    let shaft_net = s.motor_shaft_energy_out_kwh - s.motor_shaft_energy_in_kwh;
+    let scale = s.battery_energy_out_kwh + s.battery_energy_in_kwh;
+    let losses = s.motor_loss_kwh + s.inverter_loss_kwh + s.aux_energy_kwh;
+    assert!((s.battery_net_energy_kwh - shaft_net - losses).abs() < 1e-9 * scale);
+    let eta = s.battery_to_shaft_efficiency.unwrap();
+    assert!((eta - shaft_net / s.battery_net_energy_kwh).abs() < 1e-12);
+    assert!(eta > 0.7 && eta < 1.0, "{eta}");
+    let (t, p) = (col(&r, "time_s"), col(&r, "motor_mech_power_w"));
+    let (mut out, mut back) = (0.0, 0.0);
+    for k in 1..t.len() {
+        let j = p[k] * (t[k] - t[k - 1]);
+        if j >= 0.0 {
+            out += j;
+        } else {
+            back -= j;
+        }
+    }
+    assert!((out / J_PER_KWH - s.motor_shaft_energy_out_kwh).abs() < 1e-9 * scale);
+    assert!((back / J_PER_KWH - s.motor_shaft_energy_in_kwh).abs() < 1e-9 * scale);
+}
