@@ -204,3 +204,19 @@ fn dynamic_mode_on_ice_drives_at_the_grip() {
         qs.distance_km
     );
 }
+
+/// Seed 003's ramp test as bundled: the van in dynamic mode follows the ramp
+/// to 20 km/h on its tyres, slipping forward only (it never brakes), and its
+/// driver's indices are reported.
+#[test]
+fn the_bundled_seed_003_ramp_runs_on_its_tyres() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenarios/seed003_ramp.toml");
+    let sc = tractive_io::load_file(&path, &Default::default()).unwrap();
+    let s = sc.run().unwrap().summary;
+    let t = s.tyres.unwrap();
+    let d = s.dynamic.unwrap();
+    assert!(t.max_slip_ratio > 0.0 && t.min_slip_ratio == 0.0, "{t:?}");
+    assert!(d.max_tracking_error_kmh < 1.0 && d.iae_m > 0.0, "{d:?}");
+    assert!((s.distance_km - s.trace_distance_km).abs() < 1e-3);
+}
