@@ -71,6 +71,22 @@ try {
   // The page must not reach beyond the server.
   page.on('request', (r) => { if (!r.url().startsWith(base) && !r.url().startsWith('blob:')) problems.push(`request to ${r.url()}`); });
 
+  // Start a run and wait for it to finish; the summary the server kept.
+  async function runToDone(timeout = 30000) {
+    await page.click('#start');
+    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout });
+    const id = await page.evaluate(() => page.run.id);
+    return (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
+  }
+
+  // The panel as the later checks expect it: the bench at 250 kg, 1.2 kg/m^3.
+  async function backToBench() {
+    await page.selectOption('#preset', 'bench_light_ev');
+    await page.waitForFunction(() => document.getElementById('mass_kg').value === '200');
+    await page.fill('#mass_kg', '250');
+    await page.fill('#air_density_kg_m3', '1.2');
+  }
+
   await check('the page loads with the bench preset on ECE-15', async () => {
     await page.goto(base + '/');
     await page.waitForSelector('body[data-ready=yes]');
@@ -82,13 +98,10 @@ try {
   await check('a run with a changed mass and cycle streams its plots and summary', async () => {
     await page.fill('#mass_kg', '250');
     await page.selectOption('#cycle', 'udds');
-    await page.click('#start');
-    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
+    const summary = await runToDone();
     const sent = await page.evaluate(() => scenario());
     assert.equal(sent.vehicle.mass_kg, 250);
     assert.equal(sent.cycle, 'udds');
-    const id = await page.evaluate(() => page.run.id);
-    const summary = await (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
     assert.equal(summary.cycle, 'udds');
     // UDDS is 11.99 km; the bench's 800 rpm hub motor tops out at 84 km/h,
     // so the vehicle falls behind on the freeway hill and says so.
@@ -132,23 +145,17 @@ try {
     await page.waitForFunction(() => document.getElementById('mass_kg').value !== '250');
     await page.fill('#air_density_kg_m3', '');
     await page.selectOption('#cycle', 'udds');
-    await page.click('#start');
-    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
+    const summary = await runToDone();
     assert.equal(await page.locator('#plots .uplot').count(), 5);
     assert.equal(await page.locator('#plots .uplot .u-title').last().textContent(), 'Temperatures');
     const columns = await page.evaluate(() => page.run.data.length);
     assert.equal(columns, 12, 'motor, inverter and coolant temperatures streamed');
-    const id = await page.evaluate(() => page.run.id);
-    const summary = await (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
     // The motor's temperature streamed reaches the summary's maximum.
     const motor = await page.evaluate(() => Math.max(...page.run.data[9]));
     assert.ok(Math.abs(motor - summary.motor_max_temp_c) < 0.5, `${motor} vs ${summary.motor_max_temp_c}`);
     assert.ok((await page.textContent('#cards')).includes('max temperatures'));
     await page.screenshot({ path: resolve(shots, 'thermal.png'), fullPage: true });
-    await page.selectOption('#preset', 'bench_light_ev');
-    await page.waitForFunction(() => document.getElementById('mass_kg').value === '200');
-    await page.fill('#mass_kg', '250');
-    await page.fill('#air_density_kg_m3', '1.2');
+    await backToBench();
   });
 
   await check('tyres on ice hold the van to its grip', async () => {
@@ -165,10 +172,7 @@ try {
     await page.fill('#front_axle_to_cg_m', '1.0');
     await page.fill('#rear_axle_to_cg_m', '1.346');
     await page.waitForFunction(() => !document.querySelector('.field-error'));
-    await page.click('#start');
-    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
-    const id = await page.evaluate(() => page.run.id);
-    const summary = await (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
+    const summary = await runToDone();
     assert.ok(summary.time_traction_limited_s > 0 && summary.tyre_slip_loss_kwh > 0, JSON.stringify(summary));
     assert.ok((await page.textContent('#cards')).includes('grip-limited'));
     // The downloaded scenario carries the tyres.
@@ -177,10 +181,7 @@ try {
     await page.screenshot({ path: resolve(shots, 'tyres.png'), fullPage: true });
     await page.selectOption('#surface', '');
     await page.selectOption('#cycle', 'udds');
-    await page.selectOption('#preset', 'bench_light_ev');
-    await page.waitForFunction(() => document.getElementById('mass_kg').value === '200');
-    await page.fill('#mass_kg', '250');
-    await page.fill('#air_density_kg_m3', '1.2');
+    await backToBench();
   });
 
   await check('a bad value gets the CLI message at its field', async () => {
@@ -254,8 +255,7 @@ try {
     await page.click('#tab-run');
     await page.selectOption('#mode', 'dynamic');
     await page.selectOption('#cycle', 'ece15');
-    await page.click('#start');
-    await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 60000 });
+    await runToDone(60000);
     const chunks = await page.evaluate(() => page.run.chunks);
     assert.ok(chunks > 1, `${chunks} chunks`);
     await page.screenshot({ path: resolve(shots, 'dynamic.png'), fullPage: true });
