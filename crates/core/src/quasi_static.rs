@@ -784,13 +784,12 @@ impl<'a> Plant<'a> {
             // The driven wheels turn at (1 + slip) times the road's speed: the
             // difference is spent in the contact patch.
             let p_slip = if tyres.is_some() {
-                p_wheel_motor * slip
+                let p = p_wheel_motor * slip;
+                tyre_totals.add(slip, p * dt);
+                p
             } else {
                 0.0
             };
-            if tyres.is_some() {
-                tyre_totals.add(slip, p_slip * dt);
-            }
 
             let p_bus = p_dc + aux_w;
             let mut op = pack_model.operate_k::<K>(&pack, p_bus);

@@ -597,18 +597,22 @@ struct Powers {
     /// Spent by the tyres' slip: the driven wheels' power at their own speed
     /// minus the contact's at the road's (0 on rigid wheels).
     slip: f64,
+    /// The motor path's force at the road before the tyres' grip, N, and
+    /// whether the grip held it back.
+    force: f64,
+    beyond_grip: bool,
     w: f64,
 }
 
-/// The motor path's force at the road and the force the tyres pass on
-/// (at most their grip), N, at speed `vel`.
+/// The force the tyres pass on of the motor path's (at most their grip), N,
+/// at speed `vel`.
 #[inline(always)]
-fn wheel_forces<D: Drive>(drive: &D, body: &Body, t_em: f64, vel: f64, c: &Contact) -> (f64, f64) {
+fn passed_force<D: Drive>(drive: &D, body: &Body, t_em: f64, vel: f64, c: &Contact) -> f64 {
     let w = vel * body.ratio / body.radius * c.spin;
     let t_sh = t_em - drive.drag_torque(w);
     let force = body.driveline.wheel_torque_from(t_sh) / body.radius;
     // (fmin/fmax: no NaN handling or bounds assertion in the hot path.)
-    (force, fmin(fmax(force, -c.grip_n), c.grip_n))
+    fmin(fmax(force, -c.grip_n), c.grip_n)
 }
 
 #[inline]
@@ -629,10 +633,11 @@ fn mech_powers<D: Drive>(
     // The driven wheels' power at their own speed, and what reaches the road
     // (written so that rigid wheels give exactly the products they always did).
     let spinning = t_wheel * vel * c.spin / body.radius;
-    let wheel = if t_wheel.abs() <= c.grip_n * body.radius {
-        t_wheel * vel / body.radius
-    } else {
+    let beyond_grip = t_wheel.abs() > c.grip_n * body.radius;
+    let wheel = if beyond_grip {
         c.grip_n.copysign(t_wheel) * vel
+    } else {
+        t_wheel * vel / body.radius
     };
     Powers {
         torque: t_em,
@@ -643,6 +648,8 @@ fn mech_powers<D: Drive>(
         aero: a * vel,
         grade: gr * vel,
         slip: spinning - wheel,
+        force: t_wheel / body.radius,
+        beyond_grip,
         w,
     }
 }
@@ -836,6 +843,7 @@ fn run<D: Drive>(
                     brake,
                     brake_total,
                     torque_ref,
+                    full_throttle_limit,
                 } = pedals;
                 let v_mid = (speed + 0.5 * accel * big).max(0.0);
                 let w = v_mid * body.ratio / body.radius * contact.spin;
@@ -853,12 +861,7 @@ fn run<D: Drive>(
                 if refs.limit != Limit::None {
                     limit = refs.limit;
                 } else if throttle >= 1.0 {
-                    let w_now = input.machine_speed(&body);
-                    limit = if input.grip_torque.0 < derate * drive.envelope(w_now).0 {
-                        Limit::Traction
-                    } else {
-                        Limit::MotorTorque
-                    };
+                    limit = full_throttle_limit;
                 }
                 let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
                 let mut impulse = 0.0;
@@ -916,7 +919,7 @@ fn run<D: Drive>(
                 let t_em = impulse / big;
                 let force_at = |vel: f64| {
                     // What the tyres pass on of the motor path's force.
-                    let (_, passed) = wheel_forces(&drive, &body, t_em, vel, &contact);
+                    let passed = passed_force(&drive, &body, t_em, vel, &contact);
                     let (r, a, gr) = body.resistance(vel, cos, sin);
                     let force = passed - brake_force - r - a - gr;
                     // At rest the brakes and the tyres hold the vehicle
@@ -959,12 +962,11 @@ fn run<D: Drive>(
                 accel = (v1 - speed) / big;
                 if let Some(t) = &body.tyres {
                     // The contact for the next driver step, from this one's end.
-                    let (force, passed) = wheel_forces(&drive, &body, t_em, v1, &contact);
-                    if passed != force {
+                    if p1.beyond_grip {
                         limit = Limit::Traction;
                     }
                     let (_, drag, _) = body.resistance(v1, cos, sin);
-                    contact = Contact::of(t, &body, force, accel, cos, sin, drag);
+                    contact = Contact::of(t, &body, p1.force, accel, cos, sin, drag);
                     tyre_totals.add(contact.slip, 0.0);
                 }
                 last_powers = Some(p1);
@@ -1159,6 +1161,9 @@ struct Pedals {
     brake_total: f64,
     /// The shaft torque asked of the machine, N m.
     torque_ref: f64,
+    /// What a full throttle is held by: the machine's envelope, or the
+    /// tyres' grip when that is the lower.
+    full_throttle_limit: Limit,
 }
 
 /// What the driver sees.
@@ -1269,6 +1274,12 @@ fn pedals_for<D: Drive>(
         brake,
         brake_total,
         torque_ref,
+        // `envelope` took the grip's torque when it was the lower.
+        full_throttle_limit: if t_mot == i.grip_torque.0 {
+            Limit::Traction
+        } else {
+            Limit::MotorTorque
+        },
     }
 }
 
