@@ -71,7 +71,7 @@ pub(crate) struct Totals {
     max_motor_w: f64,
     saturated: usize,
     /// Time spent under each limit, indexed by `Limit as usize`.
-    limited_s: [f64; 8],
+    limited_s: [f64; Limit::ALL.len()],
     max_deficit: f64,
     below_trace_s: f64,
     trace_tolerance_mps: f64,
