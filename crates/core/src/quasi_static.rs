@@ -337,7 +337,7 @@ impl<'a> Plant<'a> {
             if total > 0.0 {
                 let weight = self.mass * G;
                 d.over_grip = (total - t.grip_n(d.axle_load_n)) / weight;
-                d.slip = t.slip(total, d.axle_load_n).unwrap_or(t.peak_slip);
+                d.slip = t.slip_held(total, d.axle_load_n);
                 d.motor_speed *= 1.0 + d.slip;
             }
         }
@@ -534,7 +534,7 @@ impl<'a> Plant<'a> {
         // of a few per cent).
         let slip_of = |torque: f64| {
             let force = self.driveline.wheel_torque_from(torque) * self.inv_radius;
-            tyres.slip(force, d.axle_load_n).unwrap_or(-tyres.peak_slip)
+            tyres.slip_held(force, d.axle_load_n)
         };
         let mut slip = slip_of(request);
         let (first, _) = self.regen_at::<X>(request, d.motor_speed * (1.0 + slip), dc_floor_w);

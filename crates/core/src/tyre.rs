@@ -245,6 +245,13 @@ impl Tyres {
         Some(k.copysign(force_n))
     }
 
+    /// [`Tyres::slip`], held at the peak slip beyond the grip (the slip a
+    /// traction control holds the wheels at).
+    pub fn slip_held(&self, force_n: f64, load_n: f64) -> f64 {
+        self.slip(force_n, load_n)
+            .unwrap_or(self.peak_slip.copysign(force_n))
+    }
+
     /// The most force the driven axle carries under `load_n`, N.
     pub fn grip_n(&self, load_n: f64) -> f64 {
         self.formula.d * load_n

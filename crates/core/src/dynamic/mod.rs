@@ -551,9 +551,7 @@ impl Contact {
         drag_n: f64,
     ) -> Self {
         let load_n = t.driven_load_n(body.mass, accel, cos, sin, drag_n);
-        let slip = t
-            .slip(force_n, load_n)
-            .unwrap_or(t.peak_slip.copysign(force_n));
+        let slip = t.slip_held(force_n, load_n);
         Contact {
             slip,
             spin: 1.0 + slip,
