@@ -476,10 +476,10 @@ impl ThermalParams {
         // 4 eps sigma A T^3, is a few W/K against the node's capacity of
         // thousands of J/K, so this is stable at any vehicle step.
         let a2 = t_amb_k * t_amb_k;
-        let radiated = |coefficient: f64, t: f64| coefficient * (t * t * (t * t) - a2 * a2);
+        let radiation_w = |coefficient: f64, t: f64| coefficient * (t * t * (t * t) - a2 * a2);
         let radiated = [
-            radiated(s.k.radiation[0], before[MOTOR]),
-            radiated(s.k.radiation[1], before[INVERTER]),
+            radiation_w(s.k.radiation[0], before[MOTOR]),
+            radiation_w(s.k.radiation[1], before[INVERTER]),
         ];
         star.step(
             &mut s.temp_k,
