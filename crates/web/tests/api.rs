@@ -112,17 +112,22 @@ fn wait(addr: SocketAddr, id: u64) -> serde_json::Value {
 
 /// The finished state's body as the server wrote it.
 fn wait_raw(addr: SocketAddr, id: u64) -> String {
+    wait_while(addr, id, &["queued", "running"])
+}
+
+/// The run's body once its state is none of `states`.
+fn wait_while(addr: SocketAddr, id: u64, states: &[&str]) -> String {
     let t0 = Instant::now();
     loop {
         let (status, body) = http(addr, "GET", &format!("/api/runs/{id}"), "");
         assert_eq!(status, 200, "{body}");
         let v = json(&body);
-        if !matches!(v["state"].as_str(), Some("queued" | "running")) {
+        if !states.contains(&v["state"].as_str().unwrap_or_default()) {
             return body;
         }
         assert!(
             t0.elapsed() < Duration::from_secs(120),
-            "run {id} never finished"
+            "run {id} stayed {states:?}"
         );
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -254,6 +259,10 @@ fn bodies_and_queues_are_bounded_and_runs_can_be_cancelled() {
     let (s, body) = http(addr, "POST", "/api/runs", slow);
     assert_eq!(s, 202, "{body}");
     let first = json(&body)["id"].as_u64().unwrap();
+    // Only once the slow run holds the one slot is the next one sure to
+    // queue behind it (the server's tasks may take the slot in either order).
+    let state = json(&wait_while(addr, first, &["queued"]))["state"].clone();
+    assert_eq!(state, "running");
     let (s, body) = http(addr, "POST", "/api/runs", BENCH);
     assert_eq!(s, 202, "{body}");
     let second = json(&body)["id"].as_u64().unwrap();
