@@ -569,11 +569,15 @@ fn load_scenario(
     path: Option<&std::path::Path>,
     overrides: &Overrides,
 ) -> Result<tractive_io::scenario::Scenario, String> {
-    match path {
+    let sc = match path {
         Some(path) => tractive_io::load_file(path, overrides),
         None => tractive_io::load_default(overrides),
     }
-    .map_err(|e| e.to_string())
+    .map_err(|e| e.to_string())?;
+    for w in &sc.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(sc)
 }
 
 /// A scenario file's label (for errors), text and directory (anchoring its
@@ -1032,7 +1036,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 max_s,
                 std::path::Path::new("."),
             )?;
-            let run = tractive_core::battery::profile::run(&params, &prof, ambient_k, dt);
+            let run = tractive_core::battery::profile::run(&params, &prof, ambient_k, dt)
+                .map_err(|e| format!("--dt {dt}: {}", e.message))?;
             let summary_json = json_text(&run.summary)?;
             if let Some(dir) = &out_dir {
                 let csv = output::table_csv(

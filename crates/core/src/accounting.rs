@@ -36,6 +36,8 @@ pub(crate) struct StepFlows {
     pub battery_stored_w: f64,
     pub battery_temp_k: f64,
     pub motor_mech_w: f64,
+    /// What the auxiliary loads asked of an empty pack and did not get, J.
+    pub aux_unmet_j: f64,
     pub saturated: bool,
     pub limit: Limit,
     /// Target minus achieved speed at the step's end, m/s.
@@ -69,6 +71,7 @@ pub(crate) struct Totals {
     max_current: f64,
     pub min_voltage: f64,
     max_motor_w: f64,
+    aux_unmet_j: f64,
     saturated: usize,
     /// Time spent under each limit, indexed by `Limit as usize`.
     limited_s: [f64; Limit::ALL.len()],
@@ -161,6 +164,7 @@ impl Totals {
         } else {
             self.shaft_in_j -= f.motor_mech_w * dt;
         }
+        self.aux_unmet_j += f.aux_unmet_j;
         self.saturated += f.saturated as usize;
         self.limited_s[f.limit as usize] += dt;
         self.max_deficit = fmax(self.max_deficit, f.deficit_mps);
@@ -176,11 +180,13 @@ impl Totals {
         let distance = end.distance_m;
         let distance_km = distance / 1000.0;
         let net_j = self.out_j - self.in_j;
+        // What the loads asked for, less what an empty pack could not give.
+        let aux_j = end.aux_j - self.aux_unmet_j;
         let accounted = self.motor_loss_j
             + self.inverter_loss_j
             + self.driveline_loss_j
             + end.tyres.as_ref().map_or(0.0, |t| t.slip_loss_j)
-            + end.aux_j
+            + aux_j
             + self.friction_j
             + self.rolling_j
             + self.aero_j
@@ -214,7 +220,8 @@ impl Totals {
             kwh_throughput: kwh(self.out_j + self.in_j),
             regen_energy_kwh: kwh(self.regen_j),
             friction_brake_energy_kwh: kwh(self.friction_j),
-            aux_energy_kwh: kwh(end.aux_j),
+            aux_energy_kwh: kwh(aux_j),
+            aux_unmet_energy_kwh: kwh(self.aux_unmet_j),
             aux_energy_by_load_kwh: end
                 .aux_by_load_j
                 .into_iter()
@@ -255,7 +262,8 @@ impl Totals {
                 + self.limited_s[Limit::MotorSpeed as usize],
             time_battery_limited_s: self.limited_s[Limit::BatteryDischarge as usize],
             time_regen_limited_s: self.limited_s[Limit::RegenMotor as usize]
-                + self.limited_s[Limit::RegenBattery as usize],
+                + self.limited_s[Limit::RegenBattery as usize]
+                + self.limited_s[Limit::RegenSoc as usize],
             battery_saturated_steps: self.saturated,
             thermal: end.thermal,
             dynamic: None,

@@ -49,6 +49,43 @@ impl GradeProfile {
     }
 }
 
+/// The most samples any time axis tractive builds may have: a cycle, a
+/// resampled log or GPS trace, a recorded time series, a battery profile's
+/// steps (10 million: a 1 kHz log of 2.8 hours, a 1 Hz trace of 115 days;
+/// a time series of that length holds about 2 GB). Longer axes are refused
+/// before they are allocated.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// The fastest speed a trace may ask for, m/s (500 km/h: beyond any road
+/// vehicle; a faster sample is a unit mistake or a corrupt file).
+pub const MAX_SPEED_MPS: f64 = 500.0 / 3.6;
+
+/// The longest step between two samples, s (a day: a longer gap is a stray
+/// time stamp, not a drive).
+pub const MAX_STEP_S: f64 = 86_400.0;
+
+/// The longest trace, s (about 3.2 years: range tests repeat a cycle
+/// thousands of times; anything longer is a corrupt time stamp).
+pub const MAX_DURATION_S: f64 = 1e8;
+
+/// How many samples an axis of `span` seconds at `step` seconds has
+/// (`floor(span / step) + 1`), or why it cannot be built: more than
+/// [`MAX_SAMPLES`], or not a finite count. `what` names the axis.
+pub fn axis_samples(what: &str, span: f64, step: f64) -> Result<usize, String> {
+    let n = (span / step).floor() + 1.0;
+    if !(n.is_finite() && n >= 1.0) {
+        return Err(format!(
+            "{what}: {span} s at a step of {step} s is not a time axis"
+        ));
+    }
+    if n > MAX_SAMPLES as f64 {
+        return Err(format!(
+            "{what}: {span:.6e} s at a step of {step} s would be {n:.3e} samples; at most {MAX_SAMPLES} are allowed"
+        ));
+    }
+    Ok(n as usize)
+}
+
 /// A speed trace sampled at increasing times. Built only through the checked
 /// constructors, so a `Cycle` is always valid (times finite and strictly
 /// increasing, speeds finite and non-negative, at least two samples) and the
@@ -82,6 +119,14 @@ pub enum CycleError {
     BadSpeed { index: usize, speed: f64 },
     #[error("sample {index}: grade {grade} is not allowed; grade must be finite and between -100 % and 100 %")]
     BadGrade { index: usize, grade: f64 },
+    #[error("{0} samples; a cycle may have at most {MAX_SAMPLES}")]
+    TooLong(usize),
+    #[error("sample {index}: speed {speed_kmh} km/h is faster than the {} km/h a trace may ask for", MAX_SPEED_MPS * 3.6)]
+    TooFast { index: usize, speed_kmh: f64 },
+    #[error("sample {index}: a step of {step_s} s since the previous sample; steps may be at most {MAX_STEP_S} s (a stray time stamp?)")]
+    StepTooLong { index: usize, step_s: f64 },
+    #[error("the trace spans {0} s; at most {MAX_DURATION_S} s is allowed")]
+    TooLongInTime(f64),
 }
 
 /// Cumulative distance by the trapezoidal rule, the same rule the engine
@@ -157,19 +202,23 @@ impl Cycle {
         let mut speed_mps = Vec::new();
         let mut dist_pts: Vec<f64> = Vec::new();
         let mut grade_pts: Vec<f64> = Vec::new();
-        let (mut t_off, mut d_off) = (0.0, 0.0);
+        let (mut t_off, mut d_off, mut counted) = (0.0, 0.0, 0);
         for (p, c) in parts.iter().enumerate() {
-            let skip = usize::from(p > 0);
+            // Where the parts' speeds meet the shared sample is kept once;
+            // where they do not, the next part starts 1 s later.
+            let meets = p == 0 || speed_mps.last() == Some(&c.speed_mps[0]);
+            let (skip, start) = match (p, meets) {
+                (0, _) => (0, 0.0),
+                (_, true) => (1, t_off),
+                (_, false) => (0, t_off + 1.0),
+            };
+            let total = time_s.len() + c.time_s.len() - skip;
+            if total > MAX_SAMPLES {
+                return Err(CycleError::TooLong(total));
+            }
             let t0 = c.time_s[0];
             for k in skip..c.time_s.len() {
-                // A 1 s gap between parts whose speeds do not meet.
-                let gap =
-                    if p > 0 && k == skip && c.speed_mps[0] != *speed_mps.last().unwrap_or(&0.0) {
-                        1.0
-                    } else {
-                        0.0
-                    };
-                time_s.push(t_off + gap + c.time_s[k] - t0);
+                time_s.push(start + c.time_s[k] - t0);
                 speed_mps.push(c.speed_mps[k]);
             }
             match &c.grade {
@@ -183,10 +232,12 @@ impl Cycle {
                 }
             }
             t_off = *time_s.last().unwrap_or(&0.0);
-            d_off = cumulative_distance(&time_s, &speed_mps)
-                .last()
-                .copied()
-                .unwrap_or(0.0);
+            // The distance so far, summed as `cumulative_distance` sums it
+            // (in order, so the same number), over the new samples only.
+            for i in counted.max(1)..time_s.len() {
+                d_off += 0.5 * (speed_mps[i - 1] + speed_mps[i]) * (time_s[i] - time_s[i - 1]);
+            }
+            counted = time_s.len();
         }
         let mut c = Cycle::new(name, time_s, speed_mps)?;
         c.grade = if grade_pts.iter().all(|g| *g == grade_pts[0]) {
@@ -268,6 +319,9 @@ impl Cycle {
         if n < 2 {
             return Err(CycleError::TooShort(n));
         }
+        if n > MAX_SAMPLES {
+            return Err(CycleError::TooLong(n));
+        }
         for i in 0..n {
             let t = self.time_s[i];
             if !t.is_finite() {
@@ -283,10 +337,26 @@ impl Cycle {
                     previous_s: self.time_s[i - 1],
                 });
             }
+            if i > 0 && t - self.time_s[i - 1] > MAX_STEP_S {
+                return Err(CycleError::StepTooLong {
+                    index: i,
+                    step_s: t - self.time_s[i - 1],
+                });
+            }
             let v = self.speed_mps[i];
             if !(v.is_finite() && v >= 0.0) {
                 return Err(CycleError::BadSpeed { index: i, speed: v });
             }
+            if v > MAX_SPEED_MPS {
+                return Err(CycleError::TooFast {
+                    index: i,
+                    speed_kmh: v * 3.6,
+                });
+            }
+        }
+        let duration = self.time_s[n - 1] - self.time_s[0];
+        if duration > MAX_DURATION_S {
+            return Err(CycleError::TooLongInTime(duration));
         }
         Ok(())
     }

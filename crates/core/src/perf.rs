@@ -11,8 +11,9 @@ use crate::results::{Limit, TimeSeries};
 use crate::units::kmh_to_mps;
 use crate::{Environment, VehicleParams};
 
-/// A speed the trace asks for that no road vehicle reaches: the vehicle gives all it has.
-const FLAT_OUT_KMH: f64 = 1000.0;
+/// A speed the trace asks for that no road vehicle reaches (the fastest a
+/// trace may ask for): the vehicle gives all it has.
+const FLAT_OUT_KMH: f64 = crate::cycle::MAX_SPEED_MPS * 3.6;
 /// Step of the acceleration runs, s: fine enough to time 0-50 km/h to 0.01 s.
 const DT: f64 = 0.01;
 

@@ -756,6 +756,8 @@ impl<'a> Plant<'a> {
                     let (p, l, slip) = self.regen::<EXTRAS>(&d, state.soc, motion.v_avg, dc_floor);
                     if l != Limit::None {
                         limit = l;
+                    } else if v.regen.gate_closed(state.soc) {
+                        limit = Limit::RegenSoc;
                     }
                     (
                         p,
@@ -791,8 +793,17 @@ impl<'a> Plant<'a> {
                 0.0
             };
 
-            let p_bus = p_dc + aux_w;
+            let mut p_bus = p_dc + aux_w;
             let mut op = pack_model.operate_k::<K>(&pack, p_bus);
+            let mut aux_unmet_w = 0.0;
+            if op.current_a > pack.max_step_current_a() && aux_w > 0.0 {
+                // The loads would take the SOC past soc_min: they get what
+                // the pack can still give, and stop.
+                let limit = pack_model.discharge_limit(&pack);
+                aux_unmet_w = fmin(fmax(p_bus - limit, 0.0), aux_w);
+                p_bus -= aux_unmet_w;
+                op = pack_model.operate_k::<K>(&pack, p_bus);
+            }
             pack_model.update_k::<K>(&mut state, &pack, &mut op, dt);
             let thermal_row = match (thermal, heat.as_mut()) {
                 (Some(t), Some(h)) => Some(th.advance(
@@ -841,6 +852,7 @@ impl<'a> Plant<'a> {
                 battery_stored_w: op.stored_w,
                 battery_temp_k: state.temperature_k,
                 motor_mech_w: p_mech,
+                aux_unmet_j: aux_unmet_w * dt,
                 saturated: op.saturated,
                 limit,
                 deficit_mps: v_target - speed,

@@ -64,6 +64,13 @@ impl Default for RegenParams {
 }
 
 impl RegenParams {
+    /// Whether the SOC gate refuses regeneration at `soc` (regeneration on,
+    /// SOC at or above `max_soc`).
+    #[inline]
+    pub fn gate_closed(&self, soc: f64) -> bool {
+        self.enabled && soc >= self.max_soc
+    }
+
     /// Share of the braking request for the motor at speed `v` (m/s) and SOC.
     #[inline]
     pub fn share(&self, v: f64, soc: f64) -> f64 {

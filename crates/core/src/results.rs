@@ -23,11 +23,14 @@ pub enum Limit {
     /// The driven tyres' grip: no more force than their peak, driving or
     /// regenerating.
     Traction = 7,
+    /// Regeneration refused by the SOC gate (`regen.max_soc`): the friction
+    /// brakes take the whole braking.
+    RegenSoc = 8,
 }
 
 impl Limit {
     /// Every limit, indexed by its code.
-    pub const ALL: [Limit; 8] = [
+    pub const ALL: [Limit; 9] = [
         Limit::None,
         Limit::MotorTorque,
         Limit::MotorPower,
@@ -36,6 +39,7 @@ impl Limit {
         Limit::RegenMotor,
         Limit::RegenBattery,
         Limit::Traction,
+        Limit::RegenSoc,
     ];
 }
 
@@ -386,8 +390,14 @@ pub struct Summary {
     /// Energy the motor path returned to the DC bus while braking.
     pub regen_energy_kwh: f64,
     pub friction_brake_energy_kwh: f64,
+    /// What the auxiliary loads drew from the bus (their demand less what
+    /// an empty pack could not give).
     pub aux_energy_kwh: f64,
+    /// Each load's demand over the run.
     pub aux_energy_by_load_kwh: std::collections::BTreeMap<String, f64>,
+    /// What the loads asked for while the pack was empty (at `soc_min`) and
+    /// did not get: they stop rather than take the SOC below its window.
+    pub aux_unmet_energy_kwh: f64,
     pub wheel_traction_energy_kwh: f64,
     pub wheel_regen_energy_kwh: f64,
     /// Mechanical energy at the motor's shaft, driving (out of the motor)

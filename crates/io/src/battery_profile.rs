@@ -20,6 +20,12 @@ pub fn battery_preset(name: &str) -> Result<BatteryParams, String> {
     Ok(b)
 }
 
+/// The largest current a profile may ask of a pack, A (100 kA: far beyond
+/// any traction pack; a larger value is a unit mistake or a corrupt file).
+pub const MAX_CURRENT_A: f64 = 1e5;
+/// The largest power a profile may ask of a pack, W (10 MW).
+pub const MAX_POWER_W: f64 = 1e7;
+
 /// A profile from a short spec or a CSV file:
 /// - `cc:CURRENT` constant current in A (positive discharging), e.g. `cc:30`;
 /// - `cp:POWER` constant power, `cp:5000` in W or `cp:5kW`;
@@ -47,10 +53,19 @@ pub fn parse_profile(
             Err(bad(&format!("'{s}' is not a finite number")))
         }
     };
+    let within = |v: f64, max: f64, unit: &str| {
+        if v.abs() <= max {
+            Ok(v)
+        } else {
+            Err(bad(&format!(
+                "{v} {unit} is out of range; allowed -{max:e} to {max:e} {unit}"
+            )))
+        }
+    };
     if let Some(rest) = spec.strip_prefix("cc:") {
         return Ok(Profile::constant(
             Demand::Current,
-            number(rest, "A")?,
+            within(number(rest, "A")?, MAX_CURRENT_A, "A")?,
             max_s,
         ));
     }
@@ -61,7 +76,11 @@ pub fn parse_profile(
         } else {
             number(r, "W")?
         };
-        return Ok(Profile::constant(Demand::Power, watts, max_s));
+        return Ok(Profile::constant(
+            Demand::Power,
+            within(watts, MAX_POWER_W, "W")?,
+            max_s,
+        ));
     }
     if let Some(rest) = spec.strip_prefix("pulses:") {
         let parts: Vec<&str> = rest.split(',').collect();
@@ -74,10 +93,17 @@ pub fn parse_profile(
             number(parts[2], "s")?,
             number(parts[3], "")?,
         );
-        if on <= 0.0 || off < 0.0 || count < 1.0 || count.fract() != 0.0 || count > 1e6 {
-            return Err(bad(
-                "ON_S must be > 0, OFF_S >= 0 and COUNT a whole number from 1 to 1000000",
-            ));
+        within(i, MAX_CURRENT_A, "A")?;
+        let step = tractive_core::cycle::MAX_STEP_S;
+        if !(on > 0.0 && on <= step)
+            || !(0.0..=step).contains(&off)
+            || count < 1.0
+            || count.fract() != 0.0
+            || count > 1e6
+        {
+            return Err(bad(&format!(
+                "ON_S must be > 0 and OFF_S >= 0, both up to {step} s, and COUNT a whole number from 1 to 1000000"
+            )));
         }
         return Ok(Profile::pulse_train(i, on, off, count as usize));
     }
@@ -92,12 +118,12 @@ pub fn parse_profile(
 pub fn read_profile_csv(path: &Path) -> Result<Profile, String> {
     let csv = NumericCsv::read(path)?;
     let time_col = csv.require(&["time_s", "time", "t"])?;
-    let (value_col, demand, scale) = if let Some(c) = csv.find(&["current_a", "current"]) {
-        (c, Demand::Current, 1.0)
+    let (value_col, demand, scale, max) = if let Some(c) = csv.find(&["current_a", "current"]) {
+        (c, Demand::Current, 1.0, MAX_CURRENT_A)
     } else if let Some(c) = csv.find(&["power_w"]) {
-        (c, Demand::Power, 1.0)
+        (c, Demand::Power, 1.0, MAX_POWER_W)
     } else if let Some(c) = csv.find(&["power_kw"]) {
-        (c, Demand::Power, 1e3)
+        (c, Demand::Power, 1e3, MAX_POWER_W / 1e3)
     } else {
         return Err(format!(
             "{}: no current_a, power_w or power_kw column",
@@ -105,7 +131,11 @@ pub fn read_profile_csv(path: &Path) -> Result<Profile, String> {
         ));
     };
     let mut time_s = csv.time_column(time_col)?;
-    let mut value: Vec<f64> = csv.column(value_col)?.iter().map(|v| v * scale).collect();
+    let mut value: Vec<f64> = csv
+        .column_in(value_col, -max, max)?
+        .iter()
+        .map(|v| v * scale)
+        .collect();
     if time_s.len() < 2 {
         return Err(format!(
             "{}: a profile needs at least 2 data rows",

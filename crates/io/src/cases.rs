@@ -17,6 +17,8 @@ use std::path::Path;
 use serde::Serialize;
 use tractive_core::Summary;
 
+use crate::files::FileAccess;
+use crate::locate::{self, Segment};
 use crate::scenario::{self, Overrides, Scenario, ScenarioError};
 
 /// The bundled example: the five case studies of seed 004.
@@ -57,6 +59,25 @@ fn err(file: &str, message: String) -> ScenarioError {
     }
 }
 
+/// An error at `path` (segments) of the case-study text, or at the nearest
+/// enclosing key that is written there.
+fn err_at(file: &str, text: &str, path: &[Segment], message: String) -> ScenarioError {
+    let (line, column) = locate::locate(text, path)
+        .map(|(_, span)| locate::line_col(text, span.start))
+        .unzip();
+    ScenarioError {
+        file: file.to_string(),
+        line,
+        column,
+        field: None,
+        message,
+    }
+}
+
+fn key(k: &str) -> Segment {
+    Segment::Key(k.to_string())
+}
+
 impl CaseStudy {
     /// What to call it: its description, or its name when it has none.
     pub fn title(&self) -> &str {
@@ -71,21 +92,41 @@ impl CaseStudy {
 /// Load a case-study file.
 pub fn load_file(path: &Path) -> Result<CaseStudy, ScenarioError> {
     let file = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| err(&file, format!("cannot read: {e}")))?;
+    let text = crate::files::read_text(path).map_err(|message| err(&file, message))?;
     load_str(&file, &text, path.parent().unwrap_or(Path::new(".")))
 }
 
 /// Load a case study from text; cycle files are found relative to `base_dir`.
 pub fn load_str(file: &str, text: &str, base_dir: &Path) -> Result<CaseStudy, ScenarioError> {
-    let mut doc: toml::Table =
-        toml::from_str(text).map_err(|e| err(file, e.message().trim().to_string()))?;
+    load_str_in(file, text, base_dir, &FileAccess::Any)
+}
+
+/// [`load_str`], reading the files its scenario names only as `access` allows.
+pub fn load_str_in(
+    file: &str,
+    text: &str,
+    base_dir: &Path,
+    access: &FileAccess,
+) -> Result<CaseStudy, ScenarioError> {
+    let mut doc: toml::Table = toml::from_str(text).map_err(|e| {
+        let (line, column) = e.span().map(|s| locate::line_col(text, s.start)).unzip();
+        ScenarioError {
+            line,
+            column,
+            ..err(file, e.message().trim().to_string())
+        }
+    })?;
     let known = ["name", "description", "reference", "base", "case"];
     if let Some(k) = doc.keys().find(|k| !known.contains(&k.as_str())) {
         let hint = crate::suggest::hint(k, known.iter().copied(), 0.7, || {
             format!("expected one of {}", known.join(", "))
         });
-        return Err(err(file, format!("unknown key `{k}`; {hint}")));
+        return Err(err_at(
+            file,
+            text,
+            &[key(k)],
+            format!("unknown key `{k}`; {hint}"),
+        ));
     }
     let text_of = |key: &str| {
         doc.get(key)
@@ -98,61 +139,88 @@ pub fn load_str(file: &str, text: &str, base_dir: &Path) -> Result<CaseStudy, Sc
         .get("reference")
         .and_then(|v| v.as_str())
         .map(str::to_string);
-    let Some(toml::Value::Table(base)) = doc.remove("base") else {
-        return Err(err(file, "missing the [base] scenario table".into()));
+    let base = match doc.remove("base") {
+        Some(toml::Value::Table(base)) => base,
+        Some(_) => {
+            return Err(err_at(
+                file,
+                text,
+                &[key("base")],
+                "base: expected the [base] scenario table".into(),
+            ))
+        }
+        None => return Err(err(file, "missing the [base] scenario table".into())),
     };
-    let Some(toml::Value::Array(list)) = doc.remove("case") else {
-        return Err(err(file, "no [[case]] entries".into()));
+    let list = match doc.remove("case") {
+        Some(toml::Value::Array(list)) if !list.is_empty() => list,
+        Some(toml::Value::Array(_)) | None => return Err(err(file, "no [[case]] entries".into())),
+        Some(_) => {
+            return Err(err_at(
+                file,
+                text,
+                &[key("case")],
+                "case: expected [[case]] tables".into(),
+            ))
+        }
     };
+    let loader = scenario::Loader {
+        overrides: Overrides::default(),
+        access: access.clone(),
+    };
+    let known_cycle = scenario::KnownCycle::default();
     let mut cases = Vec::with_capacity(list.len());
     for (i, entry) in list.into_iter().enumerate() {
+        let at_case = |rest: &[Segment], message: String| {
+            let mut path = vec![key("case"), Segment::Index(i)];
+            path.extend_from_slice(rest);
+            err_at(file, text, &path, message)
+        };
         let toml::Value::Table(mut entry) = entry else {
-            return Err(err(file, format!("case {}: expected a table", i + 1)));
+            return Err(at_case(&[], format!("case {}: expected a table", i + 1)));
         };
         let case_name = match entry.remove("name") {
             Some(toml::Value::String(s)) => s,
-            _ => return Err(err(file, format!("case {}: needs a name", i + 1))),
+            _ => return Err(at_case(&[], format!("case {}: needs a name", i + 1))),
         };
-        let label = format!("{file}, case '{case_name}'");
+        let label = format!("{file} (case '{case_name}')");
         let mut table = base.clone();
+        let mut set_keys = Vec::new();
         match entry.remove("set") {
             None => {}
             Some(toml::Value::Table(set)) => {
                 for (path, value) in set {
-                    set_path(&mut table, &path, value).map_err(|m| err(&label, m))?;
+                    set_path(&mut table, &path, value).map_err(|m| ScenarioError {
+                        file: label.clone(),
+                        ..at_case(&[key("set"), key(&path)], m)
+                    })?;
+                    set_keys.push(path);
                 }
             }
             Some(_) => {
-                return Err(err(
-                    &label,
+                return Err(at_case(
+                    &[key("set")],
                     "`set` must be a table of dotted keys and values".into(),
                 ))
             }
         }
         if let Some(k) = entry.keys().next() {
-            return Err(err(
-                &label,
+            return Err(at_case(
+                &[key(k)],
                 format!("unknown key `{k}`; a case has `name` and `set`"),
             ));
         }
-        let scenario_text = toml::to_string(&table).map_err(|e| err(&label, e.to_string()))?;
-        // Locations would point into generated text: report the field and message only.
-        let sc = scenario::load_str(&label, &scenario_text, base_dir, &Overrides::default())
-            .map_err(|e| ScenarioError {
-                line: None,
-                column: None,
-                ..e
-            })?;
+        let sc = loader
+            .table(&label, table, base_dir, &known_cycle)
+            .map_err(|e| locate_case_error(e, text, i, &set_keys))?;
         cases.push((case_name, sc));
-    }
-    if cases.is_empty() {
-        return Err(err(file, "no [[case]] entries".into()));
     }
     let reference = match reference_name {
         None => 0,
         Some(r) => cases.iter().position(|(n, _)| *n == r).ok_or_else(|| {
-            err(
+            err_at(
                 file,
+                text,
+                &[key("reference")],
                 format!(
                     "reference `{r}` is not one of the cases ({})",
                     cases
@@ -170,6 +238,46 @@ pub fn load_str(file: &str, text: &str, base_dir: &Path) -> Result<CaseStudy, Sc
         reference,
         cases,
     })
+}
+
+/// A case's scenario error placed in the case-study text: at the `set` key
+/// that wrote the field, else at the field under `[base]`, else at the case.
+/// An error already located in a preset keeps its place there.
+fn locate_case_error(
+    e: ScenarioError,
+    text: &str,
+    case: usize,
+    set_keys: &[String],
+) -> ScenarioError {
+    if e.line.is_some() && e.file.contains("(vehicle") {
+        return e;
+    }
+    let field = e.field.clone().unwrap_or_default();
+    let case_path = vec![key("case"), Segment::Index(case)];
+    let path = match set_keys
+        .iter()
+        .find(|k| field == **k || field.starts_with(&format!("{k}.")) || k.starts_with(&field))
+    {
+        Some(k) => [case_path, vec![key("set"), key(k)]].concat(),
+        None => match locate::locate(
+            text,
+            &[vec![key("base")], locate::parse_path(&field)].concat(),
+        ) {
+            Some((n, _)) if n == 1 + locate::parse_path(&field).len() => {
+                [vec![key("base")], locate::parse_path(&field)].concat()
+            }
+            _ => case_path,
+        },
+    };
+    let (line, column) = locate::locate(text, &path)
+        .map(|(_, span)| locate::line_col(text, span.start))
+        .unzip();
+    ScenarioError {
+        file: e.file,
+        line,
+        column,
+        ..e
+    }
 }
 
 /// Set `a.b.c = value` in a table, creating tables on the way.

@@ -188,7 +188,9 @@ const AT_STEP_END: [&str; 6] = [
 /// The measured speed as a cycle at `step_s`: a mean over a step centred on each sample.
 pub fn trace(log: &MeasuredLog, step_s: f64) -> Result<Cycle, String> {
     let end = log.time_s[log.time_s.len() - 1];
-    let n = (end / step_s).floor() as usize;
+    let n = tractive_core::cycle::axis_samples("the replayed log", end, step_s)
+        .map_err(|m| format!("{}: {m}", log.file))?
+        - 1;
     let edges: Vec<f64> = (0..=n).map(|k| k as f64 * step_s).collect();
     let speed = &log.signals[0].1;
     let means = centred_means(&log.time_s, speed, &edges, step_s);

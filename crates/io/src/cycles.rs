@@ -10,7 +10,10 @@
 
 use std::path::Path;
 
+use crate::files::FileAccess;
+
 use thiserror::Error;
+use tractive_core::cycle::{MAX_SAMPLES, MAX_SPEED_MPS, MAX_STEP_S};
 use tractive_core::units::{kmh_to_mps, MPS_PER_MPH};
 use tractive_core::{Cycle, CycleStats};
 
@@ -113,34 +116,91 @@ pub fn bundled_names() -> impl Iterator<Item = &'static str> {
 
 /// A bundled cycle name, or else a CSV file (relative paths against `base_dir`).
 pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, CycleFileError> {
+    resolve_in(name_or_file, base_dir, &FileAccess::Any)
+}
+
+/// [`resolve`], reading a file only as `access` allows.
+pub fn resolve_in(
+    name_or_file: &str,
+    base_dir: &Path,
+    access: &FileAccess,
+) -> Result<Cycle, CycleFileError> {
+    resolve_noted(name_or_file, base_dir, access).map(|(c, _)| c)
+}
+
+/// [`resolve_in`], with the warnings of the reading (a GPS trace's
+/// dropped fixes).
+pub fn resolve_noted(
+    name_or_file: &str,
+    base_dir: &Path,
+    access: &FileAccess,
+) -> Result<(Cycle, Vec<String>), CycleFileError> {
     if let Some(c) = bundled(name_or_file) {
-        return Ok(c);
+        return Ok((c, Vec::new()));
     }
-    let path = base_dir.join(name_or_file);
-    let display = path.display().to_string();
-    if !path.exists() {
-        let hint = crate::suggest::hint(name_or_file, bundled_names(), 0.85, || {
+    let hint = || {
+        crate::suggest::hint(name_or_file, bundled_names(), 0.85, || {
             "run `tractive cycles list` for the bundled cycles".to_string()
-        });
+        })
+    };
+    if !access.reads_files() {
         return Err(CycleFileError::File {
             file: name_or_file.to_string(),
-            message: format!("not a bundled cycle and no such file; {hint}"),
+            message: format!(
+                "not a bundled cycle ({}); the server reads no files: send the cycle inline, \
+                 cycle = {{ name = \"...\", csv = \"time_s,speed_kmh\\n...\" }} (see docs/web.md)",
+                hint()
+            ),
         });
     }
-    let text = std::fs::read_to_string(&path).map_err(|e| CycleFileError::File {
-        file: display.clone(),
-        message: format!("cannot read: {e}"),
-    })?;
+    let path = access.base(base_dir).join(name_or_file);
+    let display = path.display().to_string();
+    if *access == FileAccess::Any && !path.exists() {
+        return Err(CycleFileError::File {
+            file: name_or_file.to_string(),
+            message: format!("not a bundled cycle and no such file; {}", hint()),
+        });
+    }
+    let text = access
+        .read(&path, "cycle")
+        .map_err(|message| CycleFileError::File {
+            file: name_or_file.to_string(),
+            message,
+        })?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    // A GPS trace (GPX, or CSV with latitude and longitude) is cleaned into a cycle.
-    if display.to_ascii_lowercase().ends_with(".gpx") || crate::gps::is_gps_csv(&text) {
+    from_text(
+        &stem,
+        &display,
+        &text,
+        display.to_ascii_lowercase().ends_with(".gpx"),
+    )
+}
+
+/// A cycle from a file's text: a GPS trace (GPX when `gpx`, or CSV with
+/// latitude and longitude) cleaned into a cycle, else a cycle CSV. `file`
+/// names it in errors; the warnings are the GPS cleaning's.
+pub fn from_text(
+    name: &str,
+    file: &str,
+    text: &str,
+    gpx: bool,
+) -> Result<(Cycle, Vec<String>), CycleFileError> {
+    if gpx || crate::gps::is_gps_csv(text) {
         let o = crate::gps::GpsOptions::default();
-        return crate::gps::cycle_from_text(&display, &stem, &text, &o).map(|(c, _)| c);
+        return crate::gps::cycle_from_text(file, name, text, &o)
+            .map(|(c, report)| (c, prefixed(file, report.warnings)));
     }
-    parse_csv_named(&stem, &display, &text)
+    parse_csv_named(name, file, text).map(|c| (c, Vec::new()))
+}
+
+fn prefixed(file: &str, warnings: Vec<String>) -> Vec<String> {
+    warnings
+        .into_iter()
+        .map(|w| format!("{file}: {w}"))
+        .collect()
 }
 
 /// Named cycle sequences for range tests: `j1634` is an SAE J1634-style
@@ -334,32 +394,56 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
             }
             Ok(v)
         };
-        let t = get(time_col)?;
-        if let Some(&prev) = time.last() {
-            if t <= prev {
-                return Err(CycleFileError::Cell {
-                    file: file.to_string(),
-                    line,
-                    column: headers[time_col].to_string(),
-                    message: format!("time {t} s is not greater than the previous row's {prev} s; time must increase strictly"),
-                });
-            }
-        }
-        let v = get(speed_col)?;
-        if v < 0.0 {
+        if time.len() >= MAX_SAMPLES {
             return Err(CycleFileError::Cell {
                 file: file.to_string(),
                 line,
-                column: headers[speed_col].to_string(),
-                message: format!("speed {v} is negative; speeds must be 0 or greater"),
+                column: "*".into(),
+                message: format!(
+                    "more than {MAX_SAMPLES} rows; a cycle may have at most that many"
+                ),
             });
         }
-        time.push(t);
-        speed.push(match unit {
+        let t = get(time_col)?;
+        if let Some(&prev) = time.last() {
+            let at_time = |message: String| CycleFileError::Cell {
+                file: file.to_string(),
+                line,
+                column: headers[time_col].to_string(),
+                message,
+            };
+            if t <= prev {
+                return Err(at_time(format!("time {t} s is not greater than the previous row's {prev} s; time must increase strictly")));
+            }
+            if t - prev > MAX_STEP_S {
+                return Err(at_time(format!("time {t} s is {} s after the previous row's; steps may be at most {MAX_STEP_S} s (a stray time stamp?)", t - prev)));
+            }
+        }
+        let v = get(speed_col)?;
+        let at_speed = |message: String| CycleFileError::Cell {
+            file: file.to_string(),
+            line,
+            column: headers[speed_col].to_string(),
+            message,
+        };
+        if v < 0.0 {
+            return Err(at_speed(format!(
+                "speed {v} is negative; speeds must be 0 or greater"
+            )));
+        }
+        let mps = match unit {
             SpeedUnit::Kmh => kmh_to_mps(v),
             SpeedUnit::Mps => v,
             SpeedUnit::Mph => v * MPS_PER_MPH,
-        });
+        };
+        if mps > MAX_SPEED_MPS {
+            return Err(at_speed(format!(
+                "speed {v} is faster than the {} km/h a trace may ask for",
+                MAX_SPEED_MPS * 3.6
+            )));
+        }
+        time.push(t);
+        speed.push(mps);
         if let Some(c) = grade_col.or(elev_col) {
             let x = get(c)?;
             if grade_col.is_some() && x.abs() > 100.0 {

@@ -50,11 +50,15 @@ pub struct DynoProfile {
     pub load_power_w: Vec<f64>,
 }
 
+/// The largest inertia on a bench's shaft, kg m^2 (a bench's rotors,
+/// coupling and flywheel are a few kg m^2; 100 is a large flywheel).
+pub const MAX_BENCH_INERTIA_KG_M2: f64 = 100.0;
+
 /// The profile for `scenario` with `bench_inertia_kg_m2` on the shaft.
 pub fn profile(scenario: &Scenario, bench_inertia_kg_m2: f64) -> Result<DynoProfile, String> {
-    if !(bench_inertia_kg_m2.is_finite() && bench_inertia_kg_m2 >= 0.0) {
+    if !(0.0..=MAX_BENCH_INERTIA_KG_M2).contains(&bench_inertia_kg_m2) {
         return Err(format!(
-            "bench inertia: {bench_inertia_kg_m2} kg m^2; allowed: a finite value >= 0"
+            "bench inertia: {bench_inertia_kg_m2} kg m^2 is out of range; allowed 0 to {MAX_BENCH_INERTIA_KG_M2}"
         ));
     }
     let mut sc = scenario.clone();

@@ -86,19 +86,99 @@ fn location(line: Option<usize>, column: Option<usize>) -> String {
 /// Read a FASTSim 3 vehicle file from disk.
 pub fn import_file(path: &std::path::Path) -> Result<Imported, ImportError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ImportError {
+    let text = crate::files::read_text(path).map_err(|message| ImportError {
         file: file.clone(),
         line: None,
         column: None,
         field: None,
-        message: format!("cannot read: {e}"),
+        message: message
+            .strip_prefix(&format!("{file}: "))
+            .unwrap_or(&message)
+            .to_string(),
     })?;
     import_str(&file, &text)
+}
+
+/// The most YAML nodes a vehicle file may expand to, aliases counted at
+/// their expanded size (a FASTSim vehicle has about 300; an "alias bomb"
+/// of nested aliases expands exponentially and is refused before it is
+/// built).
+pub const MAX_YAML_NODES: usize = 1_000_000;
+
+/// Counts the nodes the YAML text expands to, each alias at the size of
+/// the node it refers to, stopping at the first that passes the limit.
+#[derive(Default)]
+struct NodeCount {
+    /// (anchor of the open collection, nodes in it so far).
+    open: Vec<(usize, usize)>,
+    anchored: std::collections::HashMap<usize, usize>,
+    total: usize,
+    over_at: Option<yaml_rust2::scanner::Marker>,
+}
+
+impl NodeCount {
+    fn add(&mut self, nodes: usize, mark: yaml_rust2::scanner::Marker) {
+        match self.open.last_mut() {
+            Some((_, n)) => *n = n.saturating_add(nodes),
+            None => self.total = self.total.saturating_add(nodes),
+        }
+        let inner: usize = self
+            .open
+            .iter()
+            .map(|(_, n)| *n)
+            .fold(0, usize::saturating_add);
+        if self.over_at.is_none() && self.total.saturating_add(inner) > MAX_YAML_NODES {
+            self.over_at = Some(mark);
+        }
+    }
+}
+
+impl yaml_rust2::parser::MarkedEventReceiver for NodeCount {
+    fn on_event(&mut self, ev: yaml_rust2::Event, mark: yaml_rust2::scanner::Marker) {
+        use yaml_rust2::Event;
+        match ev {
+            Event::Scalar(_, _, anchor, _) => {
+                if anchor > 0 {
+                    self.anchored.insert(anchor, 1);
+                }
+                self.add(1, mark);
+            }
+            Event::SequenceStart(anchor, _) | Event::MappingStart(anchor, _) => {
+                self.open.push((anchor, 1));
+            }
+            Event::SequenceEnd | Event::MappingEnd => {
+                if let Some((anchor, n)) = self.open.pop() {
+                    if anchor > 0 {
+                        self.anchored.insert(anchor, n);
+                    }
+                    self.add(n, mark);
+                }
+            }
+            Event::Alias(anchor) => {
+                let n = self.anchored.get(&anchor).copied().unwrap_or(1);
+                self.add(n, mark);
+            }
+            _ => {}
+        }
+    }
 }
 
 /// Import a FASTSim 3 vehicle given as YAML text; `file` names it in errors
 /// and in the vehicle file's header.
 pub fn import_str(file: &str, text: &str) -> Result<Imported, ImportError> {
+    let mut count = NodeCount::default();
+    let scanned = yaml_rust2::parser::Parser::new_from_str(text).load(&mut count, true);
+    if let (Ok(()), Some(mark)) = (scanned, count.over_at) {
+        return Err(ImportError {
+            file: file.to_string(),
+            line: Some(mark.line()),
+            column: Some(mark.col() + 1),
+            field: None,
+            message: format!(
+                "the YAML expands to more than {MAX_YAML_NODES} nodes (aliases counted expanded); a FASTSim vehicle has a few hundred"
+            ),
+        });
+    }
     let docs = YamlLoader::load_from_str(text).map_err(|e| ImportError {
         file: file.to_string(),
         line: Some(e.marker().line()),

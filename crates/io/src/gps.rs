@@ -73,7 +73,18 @@ pub struct GpsReport {
     pub receiver_speed: bool,
     pub elevation: bool,
     pub elevation_outliers: usize,
+    /// Fixes left out: apart from the track by a jump in time longer than
+    /// [`MAX_GAP_S`] (a receiver's week rollover stamps a fix years away),
+    /// and what was done, in words.
+    pub dropped_fixes: usize,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
+
+/// The longest gap between two fixes of one track, s (ten minutes: a
+/// longer gap is a receiver outage or a stray time stamp; the track is
+/// split there and its longest part kept).
+pub const MAX_GAP_S: f64 = 600.0;
 
 /// Whether a CSV header looks like a GPS log (it names latitude and longitude).
 pub fn is_gps_csv(text: &str) -> bool {
@@ -105,16 +116,35 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
     let mut point: Option<Pending> = None;
     let mut field: Option<&'static str> = None;
     let mut t0: Option<f64> = None;
+    // Where a byte is, as file:line:column.
+    let place = |at: u64| {
+        let (l, c) = crate::locate::line_col(text, at as usize);
+        format!("{file}:{l}:{c}")
+    };
+    let mut point_at = 0;
     loop {
         let at = reader.buffer_position();
-        let event = reader
-            .read_event()
-            .map_err(|e| file_err(file, format!("not valid XML at byte {at}: {e}")))?;
+        let event = reader.read_event().map_err(|e| {
+            file_err(
+                &place(reader.error_position()),
+                format!("not valid XML (byte {at}): {e}"),
+            )
+        })?;
         match event {
             Event::Start(e) | Event::Empty(e)
                 if matches!(e.local_name().as_ref(), "trkpt" | "rtept") =>
             {
                 let n = fixes.len() + 1;
+                point_at = at;
+                if fixes.len() >= tractive_core::cycle::MAX_SAMPLES {
+                    return Err(file_err(
+                        &place(at),
+                        format!(
+                            "more than {} track points; a trace may have at most that many",
+                            tractive_core::cycle::MAX_SAMPLES
+                        ),
+                    ));
+                }
                 let mut lat = None;
                 let mut lon = None;
                 for a in e.attributes().flatten() {
@@ -127,7 +157,7 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
                 }
                 let (Some(lat), Some(lon)) = (lat, lon) else {
                     return Err(file_err(
-                        file,
+                        &place(at),
                         format!("track point {n}: lat and lon must be numbers"),
                     ));
                 };
@@ -157,7 +187,7 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
                             .filter(|x| x.is_finite())
                             .ok_or_else(|| {
                                 file_err(
-                                    file,
+                                    &place(at),
                                     format!("track point {n}: {f} '{s}' is not a number"),
                                 )
                             })
@@ -182,12 +212,12 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
                         let n = fixes.len() + 1;
                         let Some(time) = time else {
                             return Err(file_err(
-                                file,
+                                &place(point_at),
                                 format!("track point {n} has no <time>: a cycle needs times"),
                             ));
                         };
                         let t = parse_time(&time).ok_or_else(|| {
-                            file_err(file, format!("track point {n}: time '{time}' is not ISO 8601 (2024-05-01T08:00:00Z)"))
+                            file_err(&place(point_at), format!("track point {n}: time '{time}' is not ISO 8601 (2024-05-01T08:00:00Z)"))
                         })?;
                         let t0 = *t0.get_or_insert(t);
                         fixes.push(Fix {
@@ -439,6 +469,15 @@ pub fn to_cycle(
             format!("{} GPS fix(es); a cycle needs at least 2", fixes.len()),
         ));
     }
+    let (kept, warnings) = longest_track(fixes);
+    let dropped_fixes = fixes.len() - kept.len();
+    let fixes = &kept[..];
+    if fixes.len() < 2 {
+        return Err(file_err(
+            file,
+            format!("no two fixes within {MAX_GAP_S} s of each other; a cycle needs at least 2"),
+        ));
+    }
     for (i, f) in fixes.iter().enumerate() {
         if !(f.lat_deg.abs() <= 90.0 && f.lon_deg.abs() <= 180.0) {
             return Err(file_err(
@@ -545,7 +584,9 @@ pub fn to_cycle(
 
     // Resample at the step.
     let duration = fixes[n - 1].time_s;
-    let steps = (duration / o.step_s).floor() as usize;
+    let steps = tractive_core::cycle::axis_samples("the resampled track", duration, o.step_s)
+        .map_err(|m| file_err(file, m))?
+        - 1;
     let mut time = Vec::with_capacity(steps + 1);
     let mut v = Vec::with_capacity(steps + 1);
     let mut j = 0;
@@ -617,8 +658,50 @@ pub fn to_cycle(
         receiver_speed,
         elevation: has_elevation,
         elevation_outliers: outliers,
+        dropped_fixes,
+        warnings,
     };
     Ok((cycle, report))
+}
+
+/// The longest run of fixes with no jump in time over [`MAX_GAP_S`],
+/// its times from its own first fix, and a warning for what was left out.
+fn longest_track(fixes: &[Fix]) -> (Vec<Fix>, Vec<String>) {
+    let mut best = 0..0;
+    let mut start = 0;
+    for i in 1..=fixes.len() {
+        let breaks = i == fixes.len() || {
+            // Far apart either way; a small step back stays in the track,
+            // to be reported as out of order.
+            let step = fixes[i].time_s - fixes[i - 1].time_s;
+            !(step.abs() <= MAX_GAP_S)
+        };
+        if breaks {
+            if i - start > best.len() {
+                best = start..i;
+            }
+            start = i;
+        }
+    }
+    let t0 = fixes[best.start].time_s;
+    let kept: Vec<Fix> = fixes[best.clone()]
+        .iter()
+        .map(|f| Fix {
+            time_s: f.time_s - t0,
+            ..*f
+        })
+        .collect();
+    let mut warnings = Vec::new();
+    if kept.len() < fixes.len() {
+        warnings.push(format!(
+            "{} of {} GPS fixes left out: the track was split where fixes are more than {MAX_GAP_S} s apart, and fixes {} to {} kept (a stray time stamp, e.g. a receiver's week rollover, or an outage)",
+            fixes.len() - kept.len(),
+            fixes.len(),
+            best.start + 1,
+            best.end
+        ));
+    }
+    (kept, warnings)
 }
 
 /// Half the window over which a stop is judged, s: with a few metres of

@@ -12,6 +12,7 @@ pub mod cycles;
 pub mod dc_fit;
 pub mod dyno;
 pub mod fastsim;
+pub mod files;
 pub mod gps;
 pub mod locate;
 pub mod lsq;

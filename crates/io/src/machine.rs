@@ -41,9 +41,31 @@ pub fn read(file: &str, text: &str) -> Result<MachineFile, String> {
         ));
     }
     let machine: MachineParams = serde_path_to_error::deserialize(toml::Value::Table(table))
-        .map_err(|e| format!("{file}: {}: {}", e.path(), e.inner()))?;
+        .map_err(|e| {
+            let path = e.path().to_string();
+            let message = crate::scenario::serde_message(&e.inner().to_string());
+            // At the root, serde names no key: the variant's tag is what is wrong.
+            let path = if path == "." {
+                "kind".to_string()
+            } else {
+                path
+            };
+            at(file, text, &path, &message)
+        })?;
     machine
         .validate()
-        .map_err(|e| format!("{file}: {}: {}", e.field, e.message))?;
+        .map_err(|e| at(file, text, &e.field, &e.message))?;
     Ok(MachineFile { machine, supply_v })
+}
+
+/// `file:line:column: path: message`, at the key `path` names (or the
+/// nearest enclosing key written in the file).
+fn at(file: &str, text: &str, path: &str, message: &str) -> String {
+    let place = crate::locate::locate(text, &crate::locate::parse_path(path))
+        .map(|(_, span)| {
+            let (l, c) = crate::locate::line_col(text, span.start);
+            format!(":{l}:{c}")
+        })
+        .unwrap_or_default();
+    format!("{file}{place}: {path}: {message}")
 }

@@ -10,6 +10,7 @@ use std::path::Path;
 use tractive_core::dynamic::PedalLog;
 use tractive_core::Cycle;
 
+use crate::files::FileAccess;
 use crate::table::NumericCsv;
 
 /// A pedal log and the trace it carries.
@@ -20,10 +21,24 @@ pub struct PedalFile {
 }
 
 pub fn read(path: &Path) -> Result<PedalFile, String> {
-    parse(&NumericCsv::read(path)?, path)
+    read_in(path, &FileAccess::Any)
 }
 
-fn parse(t: &NumericCsv, path: &Path) -> Result<PedalFile, String> {
+/// [`read`], reading the file only as `access` allows.
+pub fn read_in(path: &Path, access: &FileAccess) -> Result<PedalFile, String> {
+    let text = access.read(path, "pedal log")?;
+    let name = path
+        .file_stem()
+        .map_or("pedals".to_string(), |s| s.to_string_lossy().into_owned());
+    parse_text(&path.display().to_string(), &name, &text)
+}
+
+/// A pedal log from its CSV text; `file` names it in errors, `name` names the trace.
+pub fn parse_text(file: &str, name: &str, text: &str) -> Result<PedalFile, String> {
+    parse(&NumericCsv::parse(file, text)?, name)
+}
+
+fn parse(t: &NumericCsv, name: &str) -> Result<PedalFile, String> {
     let time_s = t.time_column(t.require(&["time_s"])?)?;
     // A pedal as a fraction, or in percent; `required` pedals must be there.
     let pedal = |name: &str, required: bool| -> Result<Vec<f64>, String> {
@@ -56,9 +71,6 @@ fn parse(t: &NumericCsv, path: &Path) -> Result<PedalFile, String> {
             .collect(),
         None => vec![0.0; time_s.len()],
     };
-    let name = path
-        .file_stem()
-        .map_or("pedals".to_string(), |s| s.to_string_lossy().into_owned());
     let cycle = Cycle::new(name, time_s, speed_mps).map_err(|e| format!("{}: {e}", t.file))?;
     Ok(PedalFile { log, cycle })
 }
@@ -68,7 +80,7 @@ mod tests {
     use super::*;
 
     fn parsed(text: &str) -> Result<PedalFile, String> {
-        parse(&NumericCsv::parse("p.csv", text)?, Path::new("p.csv"))
+        parse_text("p.csv", "p", text)
     }
 
     #[test]

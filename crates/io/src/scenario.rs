@@ -24,6 +24,7 @@ use thiserror::Error;
 use tractive_core::{Cycle, Environment, SimOptions, VehicleParams};
 
 use crate::cycles::{self, CycleFileError};
+use crate::files::FileAccess;
 use crate::locate::{self, line_col, parse_path};
 use crate::presets;
 
@@ -39,6 +40,9 @@ pub struct Scenario {
     pub cycle: Cycle,
     pub environment: Environment,
     pub options: SimOptions,
+    /// What the loading changed or left out and the user should know (a
+    /// GPS trace's dropped fixes); the CLI prints them to stderr.
+    pub warnings: Vec<String>,
 }
 
 impl Scenario {
@@ -71,6 +75,59 @@ pub struct Overrides {
     /// A pedal log (CSV, relative to the working directory) driving a dynamic
     /// run instead of the driver; its time and measured speed replace the cycle.
     pub pedals: Option<String>,
+}
+
+/// How scenarios are loaded: what the command line changes after a file is
+/// read, and which files the load may read (the CLI any, the server none).
+#[derive(Debug, Clone, Default)]
+pub struct Loader {
+    pub overrides: Overrides,
+    pub access: FileAccess,
+}
+
+impl Loader {
+    /// A loader that reads only bundled names and inline data.
+    pub fn no_files() -> Loader {
+        Loader {
+            access: FileAccess::None,
+            ..Default::default()
+        }
+    }
+
+    /// A scenario from TOML text; `file` names it in errors, `base_dir`
+    /// anchors its relative paths.
+    pub fn text(&self, file: &str, text: &str, base_dir: &Path) -> Result<Scenario, ScenarioError> {
+        let ctx = Ctx {
+            file,
+            text,
+            preset: None,
+            access: &self.access,
+        };
+        let table: toml::Table = toml::from_str(text).map_err(|e| {
+            let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
+            ctx.err(line, column, None, e.message().trim().to_string())
+        })?;
+        load_with(ctx, table, base_dir, &self.overrides, None)
+    }
+
+    /// A scenario given as a TOML table (a sweep's run); errors name the
+    /// file label and the field but no line. A cycle as in `known` is
+    /// taken from there.
+    pub fn table(
+        &self,
+        file: &str,
+        table: toml::Table,
+        base_dir: &Path,
+        known: &KnownCycle,
+    ) -> Result<Scenario, ScenarioError> {
+        let ctx = Ctx {
+            file,
+            text: "",
+            preset: None,
+            access: &self.access,
+        };
+        load_with(ctx, table, base_dir, &self.overrides, Some(known))
+    }
 }
 
 /// A scenario problem, located as precisely as the input allows.
@@ -106,9 +163,6 @@ struct ScenarioDoc {
     #[serde(default)]
     description: String,
     vehicle: VehicleParams,
-    /// Absent only when a pedal log gives the run its time.
-    #[serde(default)]
-    cycle: Option<String>,
     #[serde(default)]
     environment: Environment,
     #[serde(default)]
@@ -118,12 +172,15 @@ struct ScenarioDoc {
 /// Load a scenario file from disk; cycle files are found relative to it.
 pub fn load_file(path: &Path, overrides: &Overrides) -> Result<Scenario, ScenarioError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+    let text = crate::files::read_text(path).map_err(|message| ScenarioError {
         file: file.clone(),
         line: None,
         column: None,
         field: None,
-        message: format!("cannot read: {e}"),
+        message: message
+            .strip_prefix(&format!("{file}: "))
+            .unwrap_or(&message)
+            .to_string(),
     })?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     load_str(&file, &text, &base, overrides)
@@ -139,23 +196,19 @@ pub fn load_default(overrides: &Overrides) -> Result<Scenario, ScenarioError> {
     )
 }
 
-/// Load a scenario from text; `file` names it in errors, `base_dir` anchors cycle paths.
+/// Load a scenario from text; `file` names it in errors, `base_dir` anchors
+/// its paths (read as the command line reads them: any file).
 pub fn load_str(
     file: &str,
     text: &str,
     base_dir: &Path,
     overrides: &Overrides,
 ) -> Result<Scenario, ScenarioError> {
-    let ctx = Ctx {
-        file,
-        text,
-        preset: None,
-    };
-    let table: toml::Table = toml::from_str(text).map_err(|e| {
-        let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
-        ctx.err(line, column, None, e.message().trim().to_string())
-    })?;
-    load_with(ctx, table, base_dir, overrides, None)
+    Loader {
+        overrides: overrides.clone(),
+        access: FileAccess::Any,
+    }
+    .text(file, text, base_dir)
 }
 
 /// A cycle already read, for scenarios loaded many times from tables that
@@ -163,31 +216,32 @@ pub fn load_str(
 /// parsed once, not once per run.
 #[derive(Debug, Clone, Default)]
 pub struct KnownCycle {
-    known: Option<(String, Cycle)>,
+    known: Option<(toml::Value, Cycle)>,
 }
 
 impl KnownCycle {
-    /// The cycle `table` names, resolved against `base_dir`; nothing when it
-    /// cannot be (each load then reports the error itself).
+    /// The cycle `table` names (or carries inline), resolved against
+    /// `base_dir`; nothing when it cannot be (each load then reports the
+    /// error itself).
     pub fn of(table: &toml::Table, base_dir: &Path) -> KnownCycle {
-        let known = table
-            .get("cycle")
-            .and_then(toml::Value::as_str)
-            .and_then(|name| Some((name.to_string(), cycles::resolve(name, base_dir).ok()?)));
+        let known = table.get("cycle").and_then(|value| {
+            let (cycle, _) = cycle_of_value(value, base_dir, &FileAccess::Any).ok()?;
+            Some((value.clone(), cycle))
+        });
         KnownCycle { known }
     }
 
     /// `cycle` under the name `name`.
     pub fn named(name: &str, cycle: Cycle) -> KnownCycle {
         KnownCycle {
-            known: Some((name.to_string(), cycle)),
+            known: Some((toml::Value::String(name.to_string()), cycle)),
         }
     }
 
-    fn get(&self, name: &str) -> Option<&Cycle> {
+    fn get(&self, value: &toml::Value) -> Option<&Cycle> {
         self.known
             .as_ref()
-            .filter(|(n, _)| n == name)
+            .filter(|(v, _)| v == value)
             .map(|(_, c)| c)
     }
 }
@@ -201,17 +255,60 @@ pub fn load_table(
     base_dir: &Path,
     known: &KnownCycle,
 ) -> Result<Scenario, ScenarioError> {
-    load_with(
-        Ctx {
-            file,
-            text: "",
-            preset: None,
-        },
-        table,
-        base_dir,
-        &Overrides::default(),
-        Some(known),
-    )
+    Loader::default().table(file, table, base_dir, known)
+}
+
+/// A scenario's `cycle` value: a bundled name or a file (as `access`
+/// allows), or a table carrying the cycle inline (`name`, and `csv` or
+/// `gpx` text). The error is (the key it is at, the message).
+fn cycle_of_value(
+    value: &toml::Value,
+    base_dir: &Path,
+    access: &FileAccess,
+) -> Result<(Cycle, Vec<String>), (String, CycleFileError)> {
+    let t = match value {
+        toml::Value::String(name) => {
+            return cycles::resolve_noted(name, base_dir, access).map_err(|e| ("cycle".into(), e))
+        }
+        toml::Value::Table(t) => t,
+        other => {
+            let message = format!(
+                "expected a bundled cycle's name, a file name or an inline table {{ name, csv }}, found {}",
+                other.type_str()
+            );
+            return Err(("cycle".into(), cycles::file_err("cycle", message)));
+        }
+    };
+    let allowed = ["name", "csv", "gpx"];
+    if let Some(k) = t.keys().find(|k| !allowed.contains(&k.as_str())) {
+        let message = format!("unknown key `{k}`; an inline cycle has name, and csv or gpx");
+        return Err((format!("cycle.{k}"), cycles::file_err("cycle", message)));
+    }
+    let text_at = |key: &str| match t.get(key) {
+        None => Ok(None),
+        Some(toml::Value::String(s)) => Ok(Some(s.as_str())),
+        Some(other) => Err((
+            format!("cycle.{key}"),
+            cycles::file_err(
+                "cycle",
+                format!("expected text, found {}", other.type_str()),
+            ),
+        )),
+    };
+    let name = text_at("name")?.unwrap_or("inline");
+    match (text_at("csv")?, text_at("gpx")?) {
+        (Some(csv), None) => cycles::from_text(name, "cycle.csv (inline)", csv, false)
+            .map_err(|e| ("cycle.csv".into(), e)),
+        (None, Some(gpx)) => cycles::from_text(name, "cycle.gpx (inline)", gpx, true)
+            .map_err(|e| ("cycle.gpx".into(), e)),
+        _ => Err((
+            "cycle".into(),
+            cycles::file_err(
+                "cycle",
+                "an inline cycle gives its data as one of csv = \"...\" or gpx = \"...\"",
+            ),
+        )),
+    }
 }
 
 fn load_with(
@@ -237,16 +334,20 @@ fn load_with(
     // to the working directory (and it puts the run in dynamic mode).
     let options = table.get_mut("options").and_then(toml::Value::as_table_mut);
     let in_file = match options.and_then(|o| o.remove("pedals")) {
-        Some(toml::Value::String(p)) => Some(base_dir.join(p)),
+        Some(toml::Value::String(p)) => Some(PedalSource::File(base_dir.join(p))),
+        Some(toml::Value::Table(t)) => Some(PedalSource::Inline(pedals_inline(&ctx, t)?)),
         Some(other) => {
             return Err(ctx.at(
                 "options.pedals",
-                format!("expected a CSV file name, found {}", other.type_str()),
+                format!(
+                    "expected a CSV file name or an inline {{ csv = \"...\" }}, found {}",
+                    other.type_str()
+                ),
             ))
         }
         None => None,
     };
-    let pedal_path = match &overrides.pedals {
+    let pedal_source = match &overrides.pedals {
         Some(p) => {
             let options = table
                 .entry("options")
@@ -254,10 +355,11 @@ fn load_with(
             if let Some(o) = options.as_table_mut() {
                 o.insert("mode".into(), toml::Value::String("dynamic".into()));
             }
-            Some(PathBuf::from(p))
+            Some(PedalSource::File(PathBuf::from(p)))
         }
         None => in_file,
     };
+    let cycle_value = table.remove("cycle");
     let (vehicle, preset) = resolve_vehicle(&ctx, table.remove("vehicle"), &vehicle_base)?;
     table.insert("vehicle".into(), vehicle);
     let ctx = Ctx { preset, ..ctx };
@@ -290,15 +392,20 @@ fn load_with(
         .validate()
         .map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
     let mut options = doc.options;
-    if let Some(path) = pedal_path {
-        let file = crate::pedals::read(&path).map_err(|message| ScenarioError {
-            file: file.to_string(),
-            line: None,
-            column: None,
-            field: Some("options.pedals".into()),
-            message,
-        })?;
-        options.pedals = Some(file.log);
+    if let Some(source) = pedal_source {
+        let pedals = match source {
+            PedalSource::Inline(p) => p,
+            PedalSource::File(path) => {
+                crate::pedals::read_in(&path, ctx.access).map_err(|message| ScenarioError {
+                    file: file.to_string(),
+                    line: None,
+                    column: None,
+                    field: Some("options.pedals".into()),
+                    message,
+                })?
+            }
+        };
+        options.pedals = Some(pedals.log);
         options
             .validate()
             .map_err(|e| ctx.at(&format!("options.{}", e.field), e.message))?;
@@ -306,29 +413,33 @@ fn load_with(
             name: doc.name,
             description: doc.description,
             vehicle: doc.vehicle,
-            cycle: file.cycle,
+            cycle: pedals.cycle,
             environment: doc.environment,
             options,
+            warnings: Vec::new(),
         });
     }
-    let Some(cycle_name) = doc.cycle else {
+    let Some(cycle_value) = cycle_value else {
         return Err(ctx.err(None, None, Some("cycle".into()), "missing; give a bundled cycle name (cycle = \"udds\"), a CSV or GPX file, or a pedal log (options.pedals)".into()));
     };
-    let known = known.and_then(|k| k.get(&cycle_name)).cloned();
-    let cycle = known
-        .map_or_else(|| cycles::resolve(&cycle_name, &cycle_base), Ok)
-        .map_err(|e| match e {
-            CycleFileError::File { .. } if overrides.cycle.is_none() => {
-                ctx.at("cycle", e.to_string())
-            }
-            _ => ScenarioError {
-                file: file.to_string(),
-                line: None,
-                column: None,
-                field: Some("cycle".into()),
-                message: e.to_string(),
-            },
-        })?;
+    let known = known.and_then(|k| k.get(&cycle_value)).cloned();
+    let (cycle, warnings) = match known {
+        Some(c) => (c, Vec::new()),
+        None => {
+            cycle_of_value(&cycle_value, &cycle_base, ctx.access).map_err(|(key, e)| match e {
+                CycleFileError::File { .. } if overrides.cycle.is_none() => {
+                    ctx.at(&key, e.to_string())
+                }
+                _ => ScenarioError {
+                    file: file.to_string(),
+                    line: None,
+                    column: None,
+                    field: Some(key),
+                    message: e.to_string(),
+                },
+            })?
+        }
+    };
     Ok(Scenario {
         name: doc.name,
         description: doc.description,
@@ -336,7 +447,32 @@ fn load_with(
         cycle,
         environment: doc.environment,
         options,
+        warnings,
     })
+}
+
+/// Where a scenario's pedal log comes from.
+enum PedalSource {
+    File(PathBuf),
+    Inline(crate::pedals::PedalFile),
+}
+
+/// `options.pedals = { csv = "..." }`: a pedal log carried in the scenario.
+fn pedals_inline(ctx: &Ctx, t: toml::Table) -> Result<crate::pedals::PedalFile, ScenarioError> {
+    if let Some(k) = t.keys().find(|k| *k != "csv") {
+        return Err(ctx.at(
+            &format!("options.pedals.{k}"),
+            format!("unknown key `{k}`; an inline pedal log has csv = \"...\" only"),
+        ));
+    }
+    let Some(toml::Value::String(csv)) = t.get("csv") else {
+        return Err(ctx.at(
+            "options.pedals",
+            "an inline pedal log gives its CSV as csv = \"...\"".into(),
+        ));
+    };
+    crate::pedals::parse_text("options.pedals.csv (inline)", "pedals", csv)
+        .map_err(|message| ctx.at("options.pedals.csv", message))
 }
 
 /// A JSON value (a web page's or Python's scenario) as the TOML value a
@@ -362,8 +498,17 @@ pub fn toml_of_json(v: &serde_json::Value) -> Result<toml::Value, String> {
     })
 }
 
-/// A vehicle preset by name, parsed and validated.
+/// A bundled vehicle preset by name, parsed and validated (never a file).
 pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
+    if presets::text(name).is_none() {
+        return Err(ScenarioError {
+            file: "<preset>".into(),
+            line: None,
+            column: None,
+            field: Some("vehicle".into()),
+            message: presets::unknown(name),
+        });
+    }
     let text = format!(
         "cycle = \"udds\"\nvehicle = {}\n",
         toml::Value::String(name.to_string())
@@ -376,6 +521,8 @@ struct Ctx<'a> {
     text: &'a str,
     /// The preset the vehicle started from, if any.
     preset: PresetSource,
+    /// Which files the load may read.
+    access: &'a FileAccess,
 }
 
 impl Ctx<'_> {
@@ -409,17 +556,23 @@ impl Ctx<'_> {
         }
         if let (Some(source), Some(rest)) = (&self.preset, path.strip_prefix("vehicle.")) {
             let psegs = parse_path(rest);
-            if let Some((n, span)) = locate::locate(&source.text, &psegs) {
-                if n == psegs.len() {
-                    let (l, c) = line_col(&source.text, span.start);
-                    return ScenarioError {
-                        file: format!("{} ({})", self.file, source.label),
-                        line: Some(l),
-                        column: Some(c),
-                        field,
-                        message,
-                    };
-                }
+            let there = locate::locate(&source.text, &psegs);
+            let in_scenario = here.as_ref().map_or(0, |(n, _)| *n);
+            // The vehicle's own keys: in its file when it has them (or when
+            // the scenario names no key under `vehicle`), never at the
+            // scenario's `vehicle = ...` line.
+            let written_there = there.as_ref().is_some_and(|(n, _)| *n == psegs.len());
+            if written_there || (!self.text.is_empty() && in_scenario <= 1) {
+                let (line, column) = there
+                    .map(|(_, span)| line_col(&source.text, span.start))
+                    .unzip();
+                return ScenarioError {
+                    file: format!("{} ({})", self.file, source.label),
+                    line,
+                    column,
+                    field,
+                    message,
+                };
             }
         }
         match here {
@@ -450,10 +603,21 @@ fn vehicle_file(
     name: &str,
     base_dir: &Path,
 ) -> Result<(toml::Table, VehicleSource), ScenarioError> {
-    let path = base_dir.join(name);
+    if !ctx.access.reads_files() {
+        return Err(ctx.at(
+            "vehicle",
+            format!(
+                "`{name}` is not a bundled preset, and the server reads no files: name a preset \
+                 or send the vehicle as a table (see docs/web.md)"
+            ),
+        ));
+    }
+    let path = ctx.access.base(base_dir).join(name);
     let label = format!("vehicle file {}", path.display());
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| ctx.at("vehicle", format!("cannot read {}: {e}", path.display())))?;
+    let text = ctx
+        .access
+        .read(&path, "vehicle file")
+        .map_err(|message| ctx.at("vehicle", message))?;
     let table: toml::Table = toml::from_str(&text).map_err(|e| {
         let (line, column) = e.span().map(|s| line_col(&text, s.start)).unzip();
         ScenarioError {
@@ -616,6 +780,12 @@ fn changes_variant(base: &toml::Table, over: &toml::Table) -> bool {
     ["model", "kind"]
         .iter()
         .any(|tag| matches!((base.get(*tag), over.get(*tag)), (Some(a), Some(b)) if a != b))
+}
+
+/// A serde error's message as a scenario error shows it: on one line, with
+/// "did you mean" for a misspelt key or variant.
+pub(crate) fn serde_message(message: &str) -> String {
+    with_suggestion(&one_line(message))
 }
 
 /// A serde message without the "in `path`" lines toml appends (the path is

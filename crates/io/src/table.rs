@@ -16,15 +16,13 @@ pub struct NumericCsv {
     pub file: String,
     pub headers: Vec<String>,
     /// (line number, cells) per data row.
-    rows: Vec<(u64, Vec<String>)>,
+    rows: Vec<(u64, csv::StringRecord)>,
 }
 
 impl NumericCsv {
     pub fn read(path: &Path) -> Result<Self, String> {
-        let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
-        Self::parse(&file, &text)
+        let text = crate::files::read_text(path)?;
+        Self::parse(&path.display().to_string(), &text)
     }
 
     /// The table in `text`; `file` names it in errors.
@@ -40,16 +38,25 @@ impl NumericCsv {
         let mut rows = Vec::new();
         for rec in rdr.records() {
             let rec = rec.map_err(|e| format!("{file}: {e}"))?;
-            rows.push((
-                rec.position().map_or(0, |p| p.line()),
-                rec.iter().map(str::to_string).collect(),
-            ));
+            let line = rec.position().map_or(0, |p| p.line());
+            if rows.len() >= tractive_core::cycle::MAX_SAMPLES {
+                return Err(format!(
+                    "{file}, line {line}: more than {} data rows; a table may have at most that many",
+                    tractive_core::cycle::MAX_SAMPLES
+                ));
+            }
+            rows.push((line, rec));
         }
         Ok(NumericCsv {
             file,
             headers,
             rows,
         })
+    }
+
+    /// The file's line of data row `i` (0-based), for messages.
+    pub fn line_of(&self, i: usize) -> u64 {
+        self.rows.get(i).map_or(0, |r| r.0)
     }
 
     /// The first column named any of `names` (case-insensitive).
@@ -85,7 +92,7 @@ impl NumericCsv {
         self.rows
             .iter()
             .map(|(line, cells)| {
-                let raw = cells.get(c).map(String::as_str).unwrap_or("");
+                let raw = cells.get(c).unwrap_or("");
                 raw.parse::<f64>()
                     .ok()
                     .filter(|v| v.is_finite())
@@ -110,7 +117,7 @@ impl NumericCsv {
         self.rows
             .iter()
             .map(|(line, cells)| {
-                let raw = cells.get(c).map(String::as_str).unwrap_or("");
+                let raw = cells.get(c).unwrap_or("");
                 if raw.is_empty() || raw.eq_ignore_ascii_case("nan") {
                     return Ok(f64::NAN);
                 }
@@ -126,22 +133,32 @@ impl NumericCsv {
     pub fn text_column(&self, c: usize) -> Vec<&str> {
         self.rows
             .iter()
-            .map(|(_, cells)| cells.get(c).map(String::as_str).unwrap_or(""))
+            .map(|(_, cells)| cells.get(c).unwrap_or(""))
             .collect()
     }
 
-    /// Column `c` as times in seconds, strictly increasing.
+    /// Column `c` as times in seconds, strictly increasing, no step longer
+    /// than [`MAX_STEP_S`](tractive_core::cycle::MAX_STEP_S).
     pub fn time_column(&self, c: usize) -> Result<Vec<f64>, String> {
+        use tractive_core::cycle::MAX_STEP_S;
         let t = self.column(c)?;
         for k in 1..t.len() {
-            if t[k] <= t[k - 1] {
-                let msg = format!(
+            let msg = if t[k] <= t[k - 1] {
+                format!(
                     "time {} s is not greater than the previous row's {} s",
                     t[k],
                     t[k - 1]
-                );
-                return Err(self.at(self.rows[k].0, c, &msg));
-            }
+                )
+            } else if t[k] - t[k - 1] > MAX_STEP_S {
+                format!(
+                    "time {} s is {} s after the previous row's; steps may be at most {MAX_STEP_S} s (a stray time stamp?)",
+                    t[k],
+                    t[k] - t[k - 1]
+                )
+            } else {
+                continue;
+            };
+            return Err(self.at(self.rows[k].0, c, &msg));
         }
         Ok(t)
     }

@@ -45,9 +45,32 @@ pub struct Measurement {
     pub column: String,
     /// The data row, for messages (1 = the first row under the header).
     pub row: usize,
+    /// Where the row is: "FILE, line L (data row R)", and the columns it
+    /// sets the vehicle's mass, road load and pack from (errors in those
+    /// name the table, not the powertrain file).
+    place: String,
+    row_columns: [(&'static str, String); 3],
     test_weight_kg: f64,
     road_load: [f64; 3],
     usable_energy_wh: Option<f64>,
+}
+
+impl Measurement {
+    /// A scenario error of this row's run: in the table when the field is
+    /// one the row sets, else in the powertrain assumption.
+    fn located(&self, e: scenario::ScenarioError) -> String {
+        let field = e.field.as_deref().unwrap_or("");
+        match self
+            .row_columns
+            .iter()
+            .find(|(prefix, header)| !header.is_empty() && field.starts_with(prefix))
+        {
+            Some((_, header)) => {
+                format!("{}, column '{header}': {field}: {}", self.place, e.message)
+            }
+            None => e.to_string(),
+        }
+    }
 }
 
 /// A measurement beside its simulation.
@@ -71,16 +94,27 @@ pub fn read(
 ) -> Result<Vec<Measurement>, String> {
     let t = NumericCsv::parse(file, text)?;
     let names = t.text_column(t.require(&["vehicle"])?);
-    let weight = match (t.find(&["etw_lb"]), t.find(&["test_weight_kg"])) {
-        (Some(c), _) => t.column(c)?.into_iter().map(|lb| lb * KG_PER_LB).collect(),
-        (None, Some(c)) => t.column(c)?,
-        (None, None) => {
-            return Err(format!(
-                "{file}: no test weight column (etw_lb or test_weight_kg); found: {}",
-                t.headers.join(", ")
-            ))
-        }
-    };
+    let (weight, weight_header): (Vec<f64>, _) =
+        match (t.find(&["etw_lb"]), t.find(&["test_weight_kg"])) {
+            (Some(c), _) => (
+                t.column(c)?.into_iter().map(|lb| lb * KG_PER_LB).collect(),
+                t.headers[c].clone(),
+            ),
+            (None, Some(c)) => (t.column(c)?, t.headers[c].clone()),
+            (None, None) => {
+                return Err(format!(
+                    "{file}: no test weight column (etw_lb or test_weight_kg); found: {}",
+                    t.headers.join(", ")
+                ))
+            }
+        };
+    let road_header = ["target_a_lbf", "a_n"]
+        .iter()
+        .find_map(|n| t.find(&[n]))
+        .map_or(String::new(), |c| t.headers[c].clone());
+    let energy_header = t
+        .find(&["usable_battery_energy_dc_wh"])
+        .map_or(String::new(), |c| t.headers[c].clone());
     let road: Vec<[f64; 3]> = if let Some(a) = t.find(&["target_a_lbf"]) {
         let b = t.column(t.require(&["target_b_lbf_per_mph"])?)?;
         let c = t.column(t.require(&["target_c_lbf_per_mph2"])?)?;
@@ -151,6 +185,12 @@ pub fn read(
                 measured_wh_per_km: dc / per_m * 1000.0,
                 column: header.clone(),
                 row: i + 1,
+                place: format!("{file}, line {} (data row {})", t.line_of(i), i + 1),
+                row_columns: [
+                    ("vehicle.mass_kg", weight_header.clone()),
+                    ("vehicle.road_load", road_header.clone()),
+                    ("vehicle.battery", energy_header.clone()),
+                ],
                 test_weight_kg: weight[i],
                 road_load: road[i],
                 usable_energy_wh: (!energy[i].is_nan()).then_some(energy[i]),
@@ -228,7 +268,7 @@ pub fn run(
             let table = scenario_for(&assumption.table, Some(m))?;
             let label = format!("{} ({}, data row {})", assumption.file, m.column, m.row);
             let sc = scenario::load_table(&label, table, Path::new("."), &KnownCycle::default())
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| m.located(e))?;
             let s = sc.run().map_err(|e| format!("{label}: {e}"))?.summary;
             Ok(ValidationRow {
                 vehicle: m.vehicle.clone(),
@@ -400,6 +440,21 @@ mod tests {
         let err = read("t.csv", text, None).unwrap_err();
         assert!(
             err.contains("t.csv") && err.contains("test_weight_kg") && err.contains("heavy"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn validation_rows_out_of_range_name_the_table_not_the_powertrain() {
+        let text = "vehicle,test_weight_kg,a_n,b_n_per_mps,c_n_per_mps2,dc_udds_Wh_per_km\n\
+                    car,1500,100,1,0.4,200\nbig,1e9,100,1,0.4,200\n";
+        let m = read("t.csv", text, None).unwrap();
+        let a = Assumption::load("pt.toml", GENERIC_POWERTRAIN).unwrap();
+        let err = run(&m, &a).unwrap_err();
+        assert!(
+            err.starts_with(
+                "t.csv, line 3 (data row 2), column 'test_weight_kg': vehicle.mass_kg:"
+            ),
             "{err}"
         );
     }

@@ -49,10 +49,11 @@ fn bad_case_files_say_what_is_wrong() {
             .unwrap_err()
             .to_string()
     };
+    // Located at the `set` key that wrote the field (line 6, column 9).
     assert!(e(&format!(
         "{base}[[case]]\nname = \"a\"\nset = {{ \"vehicle.payload_kgg\" = 1.0 }}\n"
     ))
-    .contains("c.toml, case 'a': vehicle.payload_kgg: unknown field"));
+    .contains("c.toml (case 'a'):6:9: vehicle.payload_kgg: unknown field"));
     assert!(e(&format!(
         "{base}[[case]]\nname = \"a\"\nset = {{ \"vehicle.mass_kg\" = -1.0 }}\n"
     ))

@@ -89,7 +89,7 @@ fn the_bench_inertia_is_left_to_the_motor_and_nets_to_zero_over_the_cycle() {
 fn a_negative_bench_inertia_is_refused() {
     let err = dyno::profile(&bench(), -1.0).unwrap_err();
     assert!(
-        err.contains("bench inertia") && err.contains(">= 0"),
+        err.contains("bench inertia") && err.contains("allowed 0 to 100"),
         "{err}"
     );
 }

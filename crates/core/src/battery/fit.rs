@@ -405,7 +405,7 @@ mod tests {
         b.max_charge_power_w = None;
         b.cell_min_voltage_v = 2.5;
         b.cell_max_voltage_v = 4.3;
-        let run = profile::run(&b, &Profile::hppc(30.0, 0.1, 9, 1800.0), 298.15, 1.0);
+        let run = profile::run(&b, &Profile::hppc(30.0, 0.1, 9, 1800.0), 298.15, 1.0).unwrap();
         assert_eq!(run.summary.stop_reason, profile::StopReason::EndOfProfile);
         // 1 mV RMS voltage noise, as a good cell tester's.
         let e = noise(run.rows.len(), 1e-3, 0x5eed);

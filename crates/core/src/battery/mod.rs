@@ -302,9 +302,20 @@ pub struct PackNow {
     capacity_c: f64,
     discharge_factor: f64,
     charge_factor: f64,
-    /// The most current this step may draw before SOC would pass `soc_min`, A.
+    /// The most current this step may draw before SOC would pass `soc_min`,
+    /// and take before it would pass `soc_max`, A (terminal currents: Rint's
+    /// efficiency and Peukert's law taken in).
     max_step_current_a: f64,
+    max_step_charge_a: f64,
     inv_capacity_c: f64,
+}
+
+impl PackNow {
+    /// The most current this step may draw before SOC would pass `soc_min`, A.
+    #[inline]
+    pub fn max_step_current_a(&self) -> f64 {
+        self.max_step_current_a
+    }
 }
 
 /// Which cell model the per-step functions are compiled for: the engine
@@ -374,6 +385,10 @@ pub struct Pack {
     /// Rint's one-way efficiency and its reciprocal (1 for the other models).
     efficiency: f64,
     inv_efficiency: f64,
+    /// Peukert's reference current and exponent, and the fastest SOC drop
+    /// (in amperes of rated charge) any current the pack may give causes:
+    /// below it the step's SOC floor is solved through Peukert's law.
+    peukert: Option<(f64, f64, f64)>,
     /// The pack's temperature is advanced by a thermal network outside (the
     /// vehicle's cooling loop), not by the pack's own exchange with the air.
     temperature_outside: bool,
@@ -460,6 +475,15 @@ impl BatteryParams {
             inv_np: 1.0 / self.cells_in_parallel as f64,
             efficiency: self.rint_efficiency(),
             inv_efficiency: 1.0 / self.rint_efficiency(),
+            peukert: self.peukert.as_ref().map(|pk| {
+                let cell_side =
+                    self.max_discharge_current_a.unwrap_or(f64::INFINITY) / self.rint_efficiency();
+                let worst = cell_side
+                    * (cell_side / pk.reference_current_a)
+                        .max(1.0)
+                        .powf(pk.exponent - 1.0);
+                (pk.reference_current_a, pk.exponent, worst)
+            }),
             temperature_outside: false,
             params: self.clone(),
         }
@@ -515,7 +539,17 @@ impl BatteryParams {
                 format!("{} (soc_max must not be below soc_min)", e.message),
             )
         })?;
-        check::in_range("initial_soc", self.initial_soc, 0.0, 1.0)?;
+        check::in_range("initial_soc", self.initial_soc, self.soc_min, self.soc_max).map_err(
+            |e| {
+                ParamError::new(
+                    e.field,
+                    format!(
+                        "{} (the initial SOC must be within the usable window soc_min..soc_max)",
+                        e.message
+                    ),
+                )
+            },
+        )?;
         for (key, v) in [
             ("max_discharge_current_a", self.max_discharge_current_a),
             ("max_charge_current_a", self.max_charge_current_a),
@@ -644,6 +678,20 @@ impl Pack {
         }
     }
 
+    /// The terminal current that takes the SOC down by `room_a` x dt of
+    /// rated charge over a step (to `soc_min`): Rint's efficiency on the
+    /// cells' side, and Peukert's law where the current passes its reference.
+    #[inline]
+    fn step_discharge_cap(&self, room_a: f64) -> f64 {
+        match self.peukert {
+            // Only where a current the pack may give could reach the floor.
+            Some((i_ref, k, worst)) if room_a > i_ref && room_a < worst => {
+                (room_a * i_ref.powf(k - 1.0)).powf(1.0 / k) * self.efficiency
+            }
+            _ => room_a * self.efficiency,
+        }
+    }
+
     /// [`Pack::now`] compiled for one model kind `K` (which must be `self.kind()`).
     #[inline(always)]
     pub fn now_k<const K: u8>(&self, s: &mut BatteryState, dt: f64) -> PackNow {
@@ -678,9 +726,13 @@ impl Pack {
             capacity_c,
             discharge_factor,
             charge_factor,
-            max_step_current_a: fmax(s.soc - p.soc_min, 0.0)
+            max_step_current_a: self.step_discharge_cap(
+                fmax(s.soc - p.soc_min, 0.0) * capacity_c * s.decay_cache.inv_dt(dt),
+            ),
+            max_step_charge_a: fmax(p.soc_max - s.soc, 0.0)
                 * capacity_c
-                * s.decay_cache.inv_dt(dt),
+                * s.decay_cache.inv_dt(dt)
+                * self.inv_efficiency,
             inv_capacity_c: if q_factor == 1.0 {
                 self.inv_capacity_c
             } else {
@@ -922,9 +974,13 @@ impl Pack {
             r_ohm: r,
             inv_r,
         } = now.charge;
+        // ... and never so much that SOC would pass soc_max within the step.
         let i = fmin(
-            fmax(self.max_voltage_v - e, 0.0) * inv_r,
-            self.max_charge_current_a * now.charge_factor,
+            fmin(
+                fmax(self.max_voltage_v - e, 0.0) * inv_r,
+                self.max_charge_current_a * now.charge_factor,
+            ),
+            now.max_step_charge_a,
         );
         fmin(
             e * i + i * i * r,

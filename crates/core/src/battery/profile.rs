@@ -157,8 +157,17 @@ pub struct BatteryRun {
 /// ambient temperature (K). Profile breakpoints should fall on whole steps
 /// for exact piecewise-constant current (each step takes the value in force
 /// at its start). The run stops at the end of the profile or when the pack
-/// leaves its voltage or SOC window.
-pub fn run(params: &BatteryParams, profile: &Profile, ambient_k: f64, dt_s: f64) -> BatteryRun {
+/// leaves its voltage or SOC window. A profile of more steps than
+/// [`crate::cycle::MAX_SAMPLES`] at `dt_s` is refused before it starts.
+pub fn run(
+    params: &BatteryParams,
+    profile: &Profile,
+    ambient_k: f64,
+    dt_s: f64,
+) -> Result<BatteryRun, crate::check::ParamError> {
+    let span = profile.end_s - profile.time_s[0];
+    crate::cycle::axis_samples("the profile", span, dt_s)
+        .map_err(|m| crate::check::ParamError::new("dt", m))?;
     let pack = params.pack(ambient_k);
     let mut s = params.initial_state(ambient_k);
     let ns = params.cells_in_series as f64;
@@ -248,5 +257,5 @@ pub fn run(params: &BatteryParams, profile: &Profile, ambient_k: f64, dt_s: f64)
         rows.push(row(t0 + dt_s, i, v_end, ocv_end, p, &s, op.loss_w));
     }
     sum.final_soc = s.soc;
-    BatteryRun { rows, summary: sum }
+    Ok(BatteryRun { rows, summary: sum })
 }

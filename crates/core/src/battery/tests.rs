@@ -142,6 +142,7 @@ fn ideal_pack() -> BatteryParams {
     }));
     b.initial_soc = 1.0;
     b.soc_min = 0.0;
+    b.soc_max = 1.0;
     b.max_discharge_current_a = None;
     b
 }
@@ -155,7 +156,8 @@ fn constant_current_discharge_time_of_an_ideal_cell() {
         &Profile::constant(Demand::Current, 30.0, 10_000.0),
         AMBIENT,
         1.0,
-    );
+    )
+    .unwrap();
     assert_eq!(run.summary.stop_reason, StopReason::SocLimit);
     assert_eq!(run.summary.duration_s, 7200.0);
     assert!((run.summary.charge_out_ah - 60.0).abs() < 1e-9);
@@ -220,7 +222,8 @@ fn peukert_run_time_at_two_currents() {
             &Profile::constant(Demand::Current, i, 1e6),
             AMBIENT,
             1.0,
-        );
+        )
+        .unwrap();
         let expect = 60.0 / 3.0 * (3.0f64 / i).powf(1.2) * 3600.0;
         // The run ends on the first whole step that reaches empty: within one step.
         assert!(
@@ -253,7 +256,8 @@ fn rc_step_response_is_exact_at_any_step() {
             &Profile::constant(Demand::Current, i, t_end),
             AMBIENT,
             dt,
-        );
+        )
+        .unwrap();
         for r in run.rows.iter().skip(1) {
             assert!(
                 (r[2] - exact(r[0])).abs() < 1e-12,
@@ -334,7 +338,8 @@ fn pack_temperature_approaches_heat_over_conductance() {
         &Profile::constant(Demand::Current, 100.0, 5000.0),
         AMBIENT,
         1.0,
-    );
+    )
+    .unwrap();
     let heat = 100.0 * 100.0 * 0.1; // pack R = 0.002 * 100 / 2
     let tau = 50_000.0 / 10.0;
     for r in run.rows.iter().skip(1) {

@@ -714,8 +714,12 @@ fn run<D: Drive>(
 
     let record = opts.record_interval_s;
     let rows = match record {
-        Some(r) => (cycle.duration_s() / r).ceil() as usize + n,
-        None => n,
+        Some(r) if opts.record_timeseries => {
+            crate::cycle::axis_samples("the recorded time series", cycle.duration_s(), r)
+                .map_err(|m| SimError::Param(ParamError::new("options.record_interval_s", m)))?
+                + n
+        }
+        _ => n,
     };
     let mut extra: Vec<&'static str> = D::COLUMNS.to_vec();
     extra.extend(DRIVER_COLUMNS);
@@ -796,6 +800,10 @@ fn run<D: Drive>(
                 aux_w += load;
             }
             let cabin_row = loads.step(&mut aux_w, t0, t0 + dt, dt, env);
+            // An empty pack gives the loads what it can; they stop rather
+            // than take the SOC below its window.
+            let aux_unmet_w = fmax(aux_w - limits.discharge_w, 0.0);
+            aux_w -= aux_unmet_w;
             let budget = Budget {
                 discharge_w: (limits.discharge_w - aux_w).max(0.0),
                 charge_w: limits.charge_w + aux_w,
@@ -860,6 +868,8 @@ fn run<D: Drive>(
                     limit = refs.limit;
                 } else if throttle >= 1.0 {
                     limit = full_throttle_limit;
+                } else if brake > 0.0 && speed > 0.0 && v.regen.gate_closed(state.soc) {
+                    limit = Limit::RegenSoc;
                 }
                 let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
                 let mut impulse = 0.0;
@@ -1033,6 +1043,7 @@ fn run<D: Drive>(
                 battery_stored_w: op.stored_w,
                 battery_temp_k: state.temperature_k,
                 motor_mech_w: s.shaft_j * inv_dt,
+                aux_unmet_j: aux_unmet_w * dt,
                 saturated: op.saturated,
                 limit,
                 deficit_mps: target_end - speed,
