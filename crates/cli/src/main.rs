@@ -345,6 +345,11 @@ enum Command {
         /// Port (0: any free port).
         #[arg(long, default_value_t = 8470)]
         port: u16,
+        /// A folder whose files scenarios sent to the server may name (its
+        /// cycles, vehicles, pedal logs); without one the server reads no
+        /// file and scenarios carry their data inline (docs/web.md).
+        #[arg(long, value_name = "DIR")]
+        data_dir: Option<PathBuf>,
     },
     /// Electric machines from their physics.
     Motor {
@@ -2288,13 +2293,28 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Serve { port } => {
+        Command::Serve { port, data_dir } => {
             let runtime = tokio::runtime::Builder::new_multi_thread()
                 .enable_all()
                 .build()
                 .map_err(|e| format!("cannot start the server's runtime: {e}"))?;
-            runtime.block_on(tractive_web::serve(port, Default::default(), |addr| {
-                eprintln!("tractive serving on http://{addr}/ (the page; the API under /api; Ctrl-C stops it; see docs/web.md)");
+            let files = match &data_dir {
+                Some(d) => format!("files from {} only", d.display()),
+                None => "no files (scenarios carry their data inline)".into(),
+            };
+            let config = tractive_web::Config {
+                port,
+                data_dir,
+                ..Default::default()
+            };
+            runtime.block_on(tractive_web::serve(config, |ready| {
+                eprintln!(
+                    "tractive serving on {} (the page; Ctrl-C stops it; see docs/web.md)\n  \
+                     reads {files}\n  API token for scripts: {} (header {})",
+                    ready.url(),
+                    ready.token,
+                    tractive_web::TOKEN_HEADER
+                );
             }))
         }
         Command::Tune {

@@ -95,12 +95,12 @@ pub fn parse_profile(
         );
         within(i, MAX_CURRENT_A, "A")?;
         let step = tractive_core::cycle::MAX_STEP_S;
-        if !(on > 0.0 && on <= step)
-            || !(0.0..=step).contains(&off)
-            || count < 1.0
-            || count.fract() != 0.0
-            || count > 1e6
-        {
+        let valid = on > 0.0
+            && on <= step
+            && (0.0..=step).contains(&off)
+            && (1.0..=1e6).contains(&count)
+            && count.fract() == 0.0;
+        if !valid {
             return Err(bad(&format!(
                 "ON_S must be > 0 and OFF_S >= 0, both up to {step} s, and COUNT a whole number from 1 to 1000000"
             )));

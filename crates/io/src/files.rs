@@ -86,8 +86,8 @@ impl FileAccess {
 /// The refusal of a file on a server that reads none.
 fn refusal(what: &str) -> String {
     format!(
-        "the server reads no files: name a bundled {what} or send its content inline (see docs/web.md); \
-         `tractive serve --data-dir DIR` serves files from one folder"
+        "the server reads no files: send the {what} inline (see docs/web.md); \
+         `tractive serve --data-dir DIR` serves the files of one folder"
     )
 }
 

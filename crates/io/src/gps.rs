@@ -674,7 +674,7 @@ fn longest_track(fixes: &[Fix]) -> (Vec<Fix>, Vec<String>) {
             // Far apart either way; a small step back stays in the track,
             // to be reported as out of order.
             let step = fixes[i].time_s - fixes[i - 1].time_s;
-            !(step.abs() <= MAX_GAP_S)
+            step.is_nan() || step.abs() > MAX_GAP_S
         };
         if breaks {
             if i - start > best.len() {

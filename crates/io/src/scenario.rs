@@ -475,6 +475,79 @@ fn pedals_inline(ctx: &Ctx, t: toml::Table) -> Result<crate::pedals::PedalFile, 
         .map_err(|message| ctx.at("options.pedals.csv", message))
 }
 
+/// JSON text (a web page's scenario) as the TOML value a scenario file would
+/// hold, read straight from the text so that a key given twice is refused
+/// as TOML refuses it (a JSON parser would silently keep the last); errors
+/// give the line and column.
+pub fn toml_of_json_text(text: &str) -> Result<toml::Value, String> {
+    use serde::de::DeserializeSeed;
+    let mut de = serde_json::Deserializer::from_str(text);
+    let value = TomlOfJson
+        .deserialize(&mut de)
+        .and_then(|v| de.end().map(|()| v))
+        .map_err(|e| format!("the body is not valid JSON: {e}"))?;
+    Ok(value)
+}
+
+/// Builds the TOML value of a JSON document as it is read.
+#[derive(Clone, Copy)]
+struct TomlOfJson;
+
+impl<'de> serde::de::DeserializeSeed<'de> for TomlOfJson {
+    type Value = toml::Value;
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<toml::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for TomlOfJson {
+    type Value = toml::Value;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a scenario value")
+    }
+    fn visit_bool<E>(self, b: bool) -> Result<toml::Value, E> {
+        Ok(toml::Value::Boolean(b))
+    }
+    fn visit_i64<E>(self, i: i64) -> Result<toml::Value, E> {
+        Ok(toml::Value::Integer(i))
+    }
+    fn visit_u64<E: serde::de::Error>(self, u: u64) -> Result<toml::Value, E> {
+        i64::try_from(u)
+            .map(toml::Value::Integer)
+            .map_err(|_| E::custom(format!("{u} is too large an integer")))
+    }
+    fn visit_f64<E>(self, x: f64) -> Result<toml::Value, E> {
+        Ok(toml::Value::Float(x))
+    }
+    fn visit_str<E>(self, s: &str) -> Result<toml::Value, E> {
+        Ok(toml::Value::String(s.to_string()))
+    }
+    fn visit_unit<E: serde::de::Error>(self) -> Result<toml::Value, E> {
+        Err(E::custom("null (None) is not a value a scenario can hold"))
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut a: A) -> Result<toml::Value, A::Error> {
+        let mut out = Vec::new();
+        while let Some(v) = a.next_element_seed(self)? {
+            out.push(v);
+        }
+        Ok(toml::Value::Array(out))
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut a: A) -> Result<toml::Value, A::Error> {
+        let mut t = toml::Table::new();
+        while let Some(k) = a.next_key::<String>()? {
+            if t.contains_key(&k) {
+                return Err(serde::de::Error::custom(format!(
+                    "duplicate key `{k}` (give each key once)"
+                )));
+            }
+            let v = a.next_value_seed(self)?;
+            t.insert(k, v);
+        }
+        Ok(toml::Value::Table(t))
+    }
+}
+
 /// A JSON value (a web page's or Python's scenario) as the TOML value a
 /// scenario file would hold.
 pub fn toml_of_json(v: &serde_json::Value) -> Result<toml::Value, String> {

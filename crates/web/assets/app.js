@@ -17,16 +17,30 @@ const page = {
   validateSeq: 0,
 };
 
+// Every API request carries the server's token (in the page it served) and
+// this tab's name, which keeps the server's queue fair between tabs.
+const TOKEN = document.querySelector('meta[name="tractive-token"]').content;
+const CLIENT = (self.crypto && crypto.randomUUID ? crypto.randomUUID() : String(Math.random()).slice(2)).slice(0, 36);
+
+// A GET link (downloads, the event stream) with the token in its query.
+function withToken(path) {
+  return `${path}${path.includes('?') ? '&' : '?'}token=${TOKEN}`;
+}
+
 async function api(path, options = {}) {
-  const r = await fetch(path, options);
+  const headers = Object.assign({ 'X-Tractive-Token': TOKEN, 'X-Tractive-Client': CLIENT }, options.headers || {});
+  const r = await fetch(path, Object.assign({}, options, { headers }));
   const text = await r.text();
   let body = text;
   try { body = JSON.parse(text); } catch (_) { /* CSV or TOML */ }
   return { ok: r.ok, status: r.status, body, text };
 }
 
+// A scenario or case study: JSON (an object, or text that is one) or TOML text.
 function post(path, body) {
-  return api(path, { method: 'POST', body: typeof body === 'string' ? body : JSON.stringify(body) });
+  const text = typeof body === 'string' ? body : JSON.stringify(body);
+  const type = text.trimStart().startsWith('{') ? 'application/json' : 'application/toml';
+  return api(path, { method: 'POST', body: text, headers: { 'Content-Type': type } });
 }
 
 function download(name, text, type) {
@@ -358,7 +372,7 @@ async function start() {
   $('cancel').disabled = false;
   $('plots').innerHTML = '';
   setRunState(`run ${id}: queued`);
-  const source = new EventSource(`/api/runs/${id}/events`);
+  const source = new EventSource(withToken(`/api/runs/${id}/events`));
   page.run.source = source;
   source.addEventListener('running', () => setRunState(`run ${id}: running`));
   source.addEventListener('series', (ev) => {
@@ -382,8 +396,8 @@ async function start() {
     page.run.summary = m.summary;
     showSummary(m.summary);
     $('progress').value = 1;
-    $('dl-csv').href = `/api/runs/${id}/timeseries.csv`;
-    $('dl-json').href = `/api/runs/${id}/summary.json`;
+    $('dl-csv').href = withToken(`/api/runs/${id}/timeseries.csv`);
+    $('dl-json').href = withToken(`/api/runs/${id}/summary.json`);
     for (const a of [$('dl-csv'), $('dl-json')]) a.classList.remove('hidden');
     end(`run ${id}: done`);
   });

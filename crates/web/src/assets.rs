@@ -3,9 +3,13 @@
 //! `node_modules` (the versions in crates/web/ui/package-lock.json) and the
 //! browser tests check the copy is that one.
 
-use axum::extract::Path;
+use std::sync::Arc;
+
+use axum::extract::{Path, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
+
+use crate::AppState;
 
 const INDEX: &str = include_str!("../assets/index.html");
 
@@ -33,8 +37,17 @@ const FILES: &[(&str, &str, &str)] = &[
     ),
 ];
 
-pub async fn index() -> Response {
-    ([(header::CONTENT_TYPE, "text/html; charset=utf-8")], INDEX).into_response()
+/// The page, carrying the server's token (another web page cannot read
+/// it: no cross-origin read is allowed, and a foreign Host is refused).
+pub async fn index(State(state): State<Arc<AppState>>) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, "text/html; charset=utf-8"),
+            (header::CACHE_CONTROL, "no-store"),
+        ],
+        INDEX.replace("{{token}}", state.gate.token()),
+    )
+        .into_response()
 }
 
 pub async fn file(Path(name): Path<String>) -> Response {

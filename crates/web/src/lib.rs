@@ -1,53 +1,78 @@
 //! `tractive serve`: a local HTTP server (bound to 127.0.0.1) serving the
 //! page (embedded in the binary, no internet needed) and a JSON API over the
 //! engine: the bundled vehicles, batteries and cycles, scenario validation
-//! with the CLI's located messages, runs queued behind a limit on concurrent
-//! runs with their progress streamed (server-sent events), results,
-//! cancellation, case studies and dynamometer profiles. Request bodies, run
-//! lengths and the memory kept for finished runs are bounded; bad input gets
-//! a 4xx with the field and message and never takes the server down. The
-//! endpoints are listed in docs/web.md.
+//! with the CLI's located messages, runs queued fairly between clients with
+//! their progress streamed (server-sent events), results, cancellation, case
+//! studies and dynamometer profiles.
+//!
+//! The server reads no file (a scenario names bundled data or carries its
+//! own inline) unless started with a data folder, answers only requests to
+//! its own address that carry its token and come from no other web page
+//! (`guard`), and bounds every request's body, every run's cost before it
+//! starts, each client's share of the queue, connections and their idle
+//! time; every refusal is a JSON error. The threat model and the endpoints
+//! are in docs/web.md.
 //!
 //! A scenario in a request body is TOML text, or JSON of the same shape
 //! (a body starting with `{`), as the page sends it.
 
 mod assets;
+mod guard;
 mod live;
+mod queue;
 
 use std::collections::{BTreeMap, VecDeque};
 use std::convert::Infallible;
-use std::path::Path;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-use axum::extract::{DefaultBodyLimit, Path as UrlPath, Query, State};
-use axum::http::{header, StatusCode};
+use axum::extract::{DefaultBodyLimit, Path as UrlPath, RawQuery, State};
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use serde_json::{json, Value};
-use tokio::sync::Semaphore;
+use tractive_io::files::FileAccess;
 
+use guard::{Gate, Text};
+pub use guard::{CLIENT_HEADER, TOKEN_HEADER};
 pub use live::{Live, COLUMNS as LIVE_COLUMNS, POINTS as LIVE_POINTS};
+use queue::{Cost, Queue};
 
 /// What the server accepts.
 #[derive(Debug, Clone)]
 pub struct Limits {
     pub max_body_bytes: usize,
-    /// Runs at once (the rest wait in the queue).
+    /// Jobs at once (runs, case studies, profiles; the rest wait in the queue).
     pub max_concurrent: usize,
     /// Runs queued or running at once; more get 503.
     pub max_pending: usize,
+    /// Jobs one client (one page's tab) may have queued or running.
+    pub max_pending_per_client: usize,
+    /// CPU time one client's queued and running jobs may take, s (estimated).
+    pub max_client_cpu_s: f64,
     /// Finished runs kept for download (the oldest are dropped).
     pub max_kept: usize,
-    /// Bytes the kept runs' results may hold (the oldest are dropped first).
+    /// Bytes the kept runs' results may hold (the oldest are dropped first);
+    /// running jobs' results are held within it too.
     pub max_kept_bytes: usize,
+    /// Results one run may hold, bytes (estimated before it starts).
+    pub max_run_bytes: usize,
+    /// CPU time one run may take, s (estimated before it starts).
+    pub max_run_cpu_s: f64,
     /// Longest cycle, s.
     pub max_duration_s: f64,
     /// Most inner steps of a dynamic run.
     pub max_inner_steps: f64,
+    /// Connections open at once (the rest are closed as they arrive).
+    pub max_connections: usize,
+    /// A connection that sends no request (or no whole header) for this
+    /// long is closed.
+    pub idle_timeout: Duration,
 }
 
 impl Default for Limits {
@@ -56,11 +81,43 @@ impl Default for Limits {
             max_body_bytes: 1 << 20,
             max_concurrent: std::thread::available_parallelism().map_or(2, |n| n.get()),
             max_pending: 256,
+            max_pending_per_client: 32,
+            max_client_cpu_s: 600.0,
             max_kept: 512,
             max_kept_bytes: 256 << 20,
+            max_run_bytes: 64 << 20,
+            max_run_cpu_s: 120.0,
             max_duration_s: 86_400.0,
             max_inner_steps: 2e8,
+            max_connections: 512,
+            idle_timeout: Duration::from_secs(10),
         }
+    }
+}
+
+/// How to start the server.
+#[derive(Debug, Clone, Default)]
+pub struct Config {
+    /// Port on 127.0.0.1 (0: any free port).
+    pub port: u16,
+    pub limits: Limits,
+    /// A folder whose files scenarios may name (`tractive serve --data-dir`);
+    /// without one the server reads no file.
+    pub data_dir: Option<PathBuf>,
+}
+
+/// The server, once it listens.
+#[derive(Debug, Clone)]
+pub struct Ready {
+    pub addr: SocketAddr,
+    /// The token every API request carries (the page has it).
+    pub token: String,
+}
+
+impl Ready {
+    /// The page's address.
+    pub fn url(&self) -> String {
+        format!("http://{}/", self.addr)
     }
 }
 
@@ -134,13 +191,17 @@ struct Runs {
 pub struct AppState {
     limits: Limits,
     runs: Mutex<Runs>,
-    permits: Semaphore,
+    queue: Arc<Queue>,
+    gate: Gate,
+    access: FileAccess,
 }
 
 impl AppState {
-    pub fn new(limits: Limits) -> Arc<Self> {
+    /// For a server at `addr` with `token`, reading files as `access`
+    /// allows; within a Tokio runtime (its blocking pool runs the jobs).
+    pub fn new(limits: Limits, addr: SocketAddr, token: String, access: FileAccess) -> Arc<Self> {
         Arc::new(AppState {
-            permits: Semaphore::new(limits.max_concurrent.max(1)),
+            queue: Queue::new(&limits, tokio::runtime::Handle::current()),
             limits,
             runs: Mutex::new(Runs {
                 next_id: 1,
@@ -148,6 +209,8 @@ impl AppState {
                 finished: VecDeque::new(),
                 kept_bytes: 0,
             }),
+            gate: Gate::new(addr, token),
+            access,
         })
     }
 
@@ -219,25 +282,75 @@ pub fn router(state: Arc<AppState>) -> Router {
                 "no such path; the page is at / and the API under /api (see docs/web.md)",
             )
         })
+        .method_not_allowed_fallback(|| async {
+            error(
+                StatusCode::METHOD_NOT_ALLOWED,
+                "this path does not take that method (see docs/web.md)",
+            )
+        })
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            guard::guard,
+        ))
         .layer(DefaultBodyLimit::max(limit))
         .with_state(state)
 }
 
-/// Serve on 127.0.0.1:`port` (0: any free port) until the process ends;
-/// `ready` gets the address bound.
-pub async fn serve(
-    port: u16,
-    limits: Limits,
-    ready: impl FnOnce(std::net::SocketAddr),
-) -> Result<(), String> {
+/// Serve on 127.0.0.1 until the process ends; `ready` gets the address
+/// bound and the token.
+pub async fn serve(config: Config, ready: impl FnOnce(&Ready)) -> Result<(), String> {
+    let port = config.port;
+    let access = match &config.data_dir {
+        Some(dir) => FileAccess::within(dir)?,
+        None => FileAccess::None,
+    };
     let listener = tokio::net::TcpListener::bind(("127.0.0.1", port))
         .await
         .map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}"))?;
     let addr = listener.local_addr().map_err(|e| e.to_string())?;
-    ready(addr);
-    axum::serve(listener, router(AppState::new(limits)))
-        .await
-        .map_err(|e| e.to_string())
+    let token = guard::new_token()?;
+    let limits = config.limits.clone();
+    let app = router(AppState::new(limits.clone(), addr, token.clone(), access));
+    ready(&Ready { addr, token });
+    accept(listener, app, &limits).await
+}
+
+/// Accept connections: at most `max_connections` at once (more are closed
+/// as they arrive), each closed when idle for `idle_timeout`.
+async fn accept(
+    listener: tokio::net::TcpListener,
+    app: Router,
+    limits: &Limits,
+) -> Result<(), String> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    let open = Arc::new(tokio::sync::Semaphore::new(limits.max_connections.max(1)));
+    let idle = limits.idle_timeout;
+    loop {
+        let stream = match listener.accept().await {
+            Ok((stream, _)) => stream,
+            // Out of descriptors or a connection reset before it was
+            // accepted: wait a moment rather than spin.
+            Err(_) => {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                continue;
+            }
+        };
+        let Ok(permit) = open.clone().try_acquire_owned() else {
+            drop(stream);
+            continue;
+        };
+        let service = hyper_util::service::TowerToHyperService::new(app.clone());
+        tokio::spawn(async move {
+            // The header timeout also closes a kept-alive connection that
+            // sends no next request.
+            let _ = hyper::server::conn::http1::Builder::new()
+                .timer(TokioTimer::new())
+                .header_read_timeout(idle)
+                .serve_connection(TokioIo::new(stream), service)
+                .await;
+            drop(permit);
+        });
+    }
 }
 
 fn error(status: StatusCode, message: impl Into<String>) -> Response {
@@ -321,41 +434,78 @@ async fn cycles() -> Response {
 }
 
 /// A request body as scenario TOML text: TOML as sent, or JSON of the same
-/// shape written as TOML.
+/// shape written as TOML (a key given twice is refused, as in TOML).
 fn toml_text(body: &str) -> Result<String, Response> {
     if !body.trim_start().starts_with('{') {
         return Ok(body.to_string());
     }
-    let v: Value = serde_json::from_str(body)
-        .map_err(|e| bad_request(format!("the body is not valid JSON: {e}")))?;
-    let t = tractive_io::scenario::toml_of_json(&v).map_err(bad_request)?;
+    let t = tractive_io::scenario::toml_of_json_text(body).map_err(bad_request)?;
     toml::to_string(&t).map_err(|e| bad_request(format!("cannot write the scenario as TOML: {e}")))
 }
 
-/// The scenario in a request body, loaded and checked against the limits.
-fn load(limits: &Limits, body: &str) -> Result<tractive_io::Scenario, Response> {
-    load_with_text(limits, body).map(|(sc, _)| sc)
+/// The longest a body's scenario may take to load (parsing, an inline GPS
+/// trace's cleaning).
+const LOAD_TIME: Duration = Duration::from_secs(10);
+
+/// Blocking work on the runtime's blocking pool, within [`LOAD_TIME`].
+async fn off_workers<T: Send + 'static>(
+    work: impl FnOnce() -> Result<T, Response> + Send + 'static,
+) -> Result<T, Response> {
+    match tokio::time::timeout(LOAD_TIME, tokio::task::spawn_blocking(work)).await {
+        Ok(Ok(done)) => done,
+        Ok(Err(e)) => Err(error(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("the loading stopped: {e}"),
+        )),
+        Err(_) => Err(error(
+            StatusCode::REQUEST_TIMEOUT,
+            format!(
+                "the scenario took longer than {} s to load",
+                LOAD_TIME.as_secs()
+            ),
+        )),
+    }
 }
 
-/// [`load`], with the scenario's TOML text (as sent, or written from JSON).
-fn load_with_text(
-    limits: &Limits,
-    body: &str,
-) -> Result<(tractive_io::Scenario, String), Response> {
-    let text = toml_text(body)?;
-    let sc = tractive_io::load_str(
-        "<request>",
-        &text,
-        Path::new("."),
-        &tractive_io::Overrides::default(),
-    )
-    .map_err(|e| scenario_error(&e))?;
-    check_size(limits, &sc)?;
-    Ok((sc, text))
+/// A scenario from a request body, loaded and costed.
+struct Loaded {
+    sc: tractive_io::Scenario,
+    /// Its TOML text (as sent, or written from JSON).
+    text: String,
+    cost: Cost,
 }
 
-/// A scenario within the server's bounds on cycle length and inner steps.
-fn check_size(limits: &Limits, sc: &tractive_io::Scenario) -> Result<(), Response> {
+/// Bodies up to this size load on the async worker (tens of microseconds);
+/// larger ones (an inline GPS trace to clean) off it, within [`LOAD_TIME`].
+const INLINE_LOAD_BYTES: usize = 64 << 10;
+
+/// The scenario in a request body, loaded (reading files only as the
+/// server allows) and checked against the limits.
+async fn load(state: &Arc<AppState>, body: String) -> Result<Loaded, Response> {
+    let (body_len, reads_files) = (body.len(), state.access.reads_files());
+    let state = state.clone();
+    let work = move || {
+        let text = toml_text(&body)?;
+        let loader = tractive_io::scenario::Loader {
+            access: state.access.clone(),
+            ..Default::default()
+        };
+        let sc = loader
+            .text("<request>", &text, state.access.base(Path::new(".")))
+            .map_err(|e| scenario_error(&e))?;
+        let cost = check_size(&state.limits, &sc)?;
+        Ok(Loaded { sc, text, cost })
+    };
+    // With a data folder a load reads files: always off the workers.
+    if body_len <= INLINE_LOAD_BYTES && !reads_files {
+        work()
+    } else {
+        off_workers(work).await
+    }
+}
+
+/// A scenario within the server's bounds on cycle length and run cost.
+fn check_size(limits: &Limits, sc: &tractive_io::Scenario) -> Result<Cost, Response> {
     let duration = sc.cycle.duration_s();
     if duration > limits.max_duration_s {
         return Err(bad_request(format!(
@@ -363,29 +513,12 @@ fn check_size(limits: &Limits, sc: &tractive_io::Scenario) -> Result<(), Respons
             limits.max_duration_s
         )));
     }
-    if sc.options.mode == tractive_core::dynamic::Mode::Dynamic {
-        let h = sc.options.inner_step_s.or_else(|| {
-            sc.vehicle
-                .machine
-                .as_ref()
-                .map(|m| m.default_inner_step_s())
-        });
-        if let Some(h) = h {
-            if duration / h > limits.max_inner_steps {
-                return Err(bad_request(format!(
-                    "options.inner_step_ms: {:.0} inner steps is more than this server runs (up to {:.0})",
-                    duration / h,
-                    limits.max_inner_steps
-                )));
-            }
-        }
-    }
-    Ok(())
+    Cost::of(sc, limits).map_err(bad_request)
 }
 
-async fn validate(State(state): State<Arc<AppState>>, body: String) -> Response {
-    match load(&state.limits, &body) {
-        Ok(sc) => Json(
+async fn validate(State(state): State<Arc<AppState>>, Text(body): Text) -> Response {
+    match load(&state, body).await {
+        Ok(Loaded { sc, .. }) => Json(
             json!({ "ok": true, "vehicle": sc.vehicle.name, "cycle": sc.cycle.name,
                                "duration_s": sc.cycle.duration_s() }),
         )
@@ -396,8 +529,8 @@ async fn validate(State(state): State<Arc<AppState>>, body: String) -> Response 
 
 /// A scenario (TOML) as the page's JSON: the loaded vehicle in full, the
 /// cycle's name, the environment and options as their TOML tables.
-async fn scenario_json(State(state): State<Arc<AppState>>, body: String) -> Response {
-    let (sc, text) = match load_with_text(&state.limits, &body) {
+async fn scenario_json(State(state): State<Arc<AppState>>, Text(body): Text) -> Response {
+    let Loaded { sc, text, .. } = match load(&state, body).await {
         Ok(loaded) => loaded,
         Err(r) => return r,
     };
@@ -421,16 +554,22 @@ async fn scenario_json(State(state): State<Arc<AppState>>, body: String) -> Resp
 }
 
 /// A scenario (JSON) as TOML text, checked first.
-async fn scenario_toml(State(state): State<Arc<AppState>>, body: String) -> Response {
-    match load_with_text(&state.limits, &body) {
-        Ok((_, text)) => ([(header::CONTENT_TYPE, "application/toml")], text).into_response(),
+async fn scenario_toml(State(state): State<Arc<AppState>>, Text(body): Text) -> Response {
+    match load(&state, body).await {
+        Ok(Loaded { text, .. }) => {
+            ([(header::CONTENT_TYPE, "application/toml")], text).into_response()
+        }
         Err(r) => r,
     }
 }
 
-async fn start_run(State(state): State<Arc<AppState>>, body: String) -> Response {
-    let sc = match load(&state.limits, &body) {
-        Ok(sc) => sc,
+async fn start_run(
+    State(state): State<Arc<AppState>>,
+    headers: HeaderMap,
+    Text(body): Text,
+) -> Response {
+    let Loaded { sc, cost, .. } = match load(&state, body).await {
+        Ok(loaded) => loaded,
         Err(r) => return r,
     };
     let time = sc.cycle.time_s();
@@ -464,40 +603,35 @@ async fn start_run(State(state): State<Arc<AppState>>, body: String) -> Response
         id
     };
     let worker = state.clone();
-    tokio::spawn(async move {
-        let Ok(_permit) = worker.permits.acquire().await else {
-            return;
-        };
+    let job = move || {
         if live.cancel.load(Ordering::Relaxed) {
             return;
         }
         worker.set(id, RunState::Running);
-        let watched = live.clone();
-        let outcome = tokio::task::spawn_blocking(move || {
-            let result = sc.run_watched(&mut |t, ts| {
-                watched.series().absorb(t, ts);
-                !watched.cancel.load(Ordering::Relaxed)
-            });
-            if result.is_ok() {
-                watched.series().finish();
-            }
-            result.map(|r| RunState::Done {
+        let result = sc.run_watched(&mut |t, ts| {
+            live.series().absorb(t, ts);
+            !live.cancel.load(Ordering::Relaxed)
+        });
+        if result.is_ok() {
+            live.series().finish();
+        }
+        let state = match result {
+            Ok(r) => RunState::Done {
                 summary: tractive_io::output::summary_json(&r.summary).into(),
                 timeseries: r
                     .timeseries
                     .as_ref()
                     .map(|ts| tractive_io::output::timeseries_csv(ts).into()),
-            })
-        })
-        .await;
-        let state = match outcome {
-            Ok(Ok(done)) => done,
-            Ok(Err(tractive_core::SimError::Stopped { .. })) => RunState::Cancelled,
-            Ok(Err(e)) => RunState::Failed(e.to_string()),
-            Err(e) => RunState::Failed(format!("the run stopped: {e}")),
+            },
+            Err(tractive_core::SimError::Stopped { .. }) => RunState::Cancelled,
+            Err(e) => RunState::Failed(e.to_string()),
         };
         worker.set(id, state);
-    });
+    };
+    if let Err(why) = state.queue.submit(&guard::client_of(&headers), cost, job) {
+        state.set(id, RunState::Failed(why.clone()));
+        return error(StatusCode::SERVICE_UNAVAILABLE, why);
+    }
     (
         StatusCode::ACCEPTED,
         Json(json!({ "id": id, "state": "queued" })),
@@ -690,42 +824,55 @@ async fn cancel_run(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Res
     }
 }
 
-/// Blocking work (a case study, a profile) under the server's run limit.
-async fn blocking<T: Send + 'static>(
+/// A job (a case study, a profile) through the queue, for the client
+/// `headers` name; its result.
+async fn queued<T: Send + 'static>(
     state: &AppState,
+    headers: &HeaderMap,
+    cost: Cost,
     work: impl FnOnce() -> T + Send + 'static,
 ) -> Result<T, Response> {
-    let _permit = state
-        .permits
-        .acquire()
-        .await
-        .map_err(|_| error(StatusCode::SERVICE_UNAVAILABLE, "the server is stopping"))?;
-    tokio::task::spawn_blocking(work).await.map_err(|e| {
-        error(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            format!("the work stopped: {e}"),
-        )
-    })
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    state
+        .queue
+        .submit(&guard::client_of(headers), cost, move || {
+            let _ = tx.send(work());
+        })
+        .map_err(|why| error(StatusCode::SERVICE_UNAVAILABLE, why))?;
+    rx.await
+        .map_err(|_| error(StatusCode::INTERNAL_SERVER_ERROR, "the work stopped"))
 }
 
 /// A case study (TOML, or JSON of the same shape; an empty body: seed 004's
 /// five cases) run side by side: its title and rows.
-async fn case_study(State(state): State<Arc<AppState>>, body: String) -> Response {
-    let study = if body.trim().is_empty() {
-        tractive_io::cases::load_str(
-            "<example bench>",
-            tractive_io::cases::BENCH_EXAMPLE,
-            Path::new("."),
-        )
-    } else {
-        match toml_text(&body) {
-            Ok(text) => tractive_io::cases::load_str("<request>", &text, Path::new(".")),
-            Err(r) => return r,
-        }
-    };
+async fn case_study(
+    State(state): State<Arc<AppState>>,
+    headers: HeaderMap,
+    Text(body): Text,
+) -> Response {
+    let loading = state.clone();
+    let study = off_workers(move || {
+        let study = if body.trim().is_empty() {
+            tractive_io::cases::load_str(
+                "<example bench>",
+                tractive_io::cases::BENCH_EXAMPLE,
+                Path::new("."),
+            )
+        } else {
+            let text = toml_text(&body)?;
+            tractive_io::cases::load_str_in(
+                "<request>",
+                &text,
+                loading.access.base(Path::new(".")),
+                &loading.access,
+            )
+        };
+        study.map_err(|e| scenario_error(&e))
+    })
+    .await;
     let study = match study {
         Ok(s) => s,
-        Err(e) => return scenario_error(&e),
+        Err(r) => return r,
     };
     const MAX_CASES: usize = 32;
     if study.cases.len() > MAX_CASES {
@@ -734,14 +881,29 @@ async fn case_study(State(state): State<Arc<AppState>>, body: String) -> Respons
             study.cases.len()
         ));
     }
+    let mut cost = Cost::default();
     for (_, sc) in &study.cases {
-        if let Err(r) = check_size(&state.limits, sc) {
-            return r;
+        match check_size(&state.limits, sc) {
+            Ok(c) => {
+                cost.bytes = cost.bytes.max(c.bytes);
+                cost.cpu_s += c.cpu_s;
+            }
+            Err(r) => return r,
         }
+    }
+    if cost.cpu_s > state.limits.max_run_cpu_s {
+        return bad_request(format!(
+            "the cases would take about {:.0} s of CPU together; this server runs up to {} s per job",
+            cost.cpu_s, state.limits.max_run_cpu_s
+        ));
     }
     let title = study.title().to_string();
     let reference = study.cases[study.reference].0.clone();
-    match blocking(&state, move || tractive_io::cases::run(&study)).await {
+    match queued(&state, &headers, cost, move || {
+        tractive_io::cases::run(&study)
+    })
+    .await
+    {
         Ok(Ok(rows)) => {
             Json(json!({ "title": title, "reference": reference, "rows": rows })).into_response()
         }
@@ -750,33 +912,80 @@ async fn case_study(State(state): State<Arc<AppState>>, body: String) -> Respons
     }
 }
 
-#[derive(serde::Deserialize)]
+/// The dynamometer's query: `bench_inertia_kgm2` and `format`, each once.
 struct DynoQuery {
-    #[serde(default)]
     bench_inertia_kgm2: f64,
-    #[serde(default)]
-    format: Option<String>,
+    csv: bool,
+}
+
+impl DynoQuery {
+    fn parse(query: Option<&str>) -> Result<DynoQuery, Response> {
+        let mut q = DynoQuery {
+            bench_inertia_kgm2: 0.0,
+            csv: false,
+        };
+        let mut seen = Vec::new();
+        for pair in query.unwrap_or("").split('&').filter(|p| !p.is_empty()) {
+            let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
+            if seen.contains(&key) {
+                return Err(bad_request(format!("`{key}` is given twice")));
+            }
+            seen.push(key);
+            match key {
+                "bench_inertia_kgm2" => {
+                    q.bench_inertia_kgm2 = value.parse().map_err(|_| {
+                        bad_request(format!(
+                            "bench_inertia_kgm2: `{value}` is not a number (kg m^2)"
+                        ))
+                    })?
+                }
+                "format" => {
+                    q.csv = match value {
+                        "json" => false,
+                        "csv" => true,
+                        other => {
+                            return Err(bad_request(format!(
+                                "format: `{other}`; allowed: json, csv"
+                            )))
+                        }
+                    }
+                }
+                // The token may travel in the query too.
+                "token" => {}
+                other => {
+                    return Err(bad_request(format!(
+                        "unknown query key `{other}`; allowed: bench_inertia_kgm2, format"
+                    )))
+                }
+            }
+        }
+        Ok(q)
+    }
 }
 
 /// The dynamometer's references for a scenario (`?bench_inertia_kgm2=J`,
 /// `&format=csv` for the CSV).
 async fn dyno(
     State(state): State<Arc<AppState>>,
-    Query(q): Query<DynoQuery>,
-    body: String,
+    RawQuery(query): RawQuery,
+    headers: HeaderMap,
+    Text(body): Text,
 ) -> Response {
-    let sc = match load(&state.limits, &body) {
-        Ok(sc) => sc,
+    let q = match DynoQuery::parse(query.as_deref()) {
+        Ok(q) => q,
         Err(r) => return r,
     };
-    let csv = match q.format.as_deref() {
-        None | Some("json") => false,
-        Some("csv") => true,
-        Some(other) => return bad_request(format!("format: `{other}`; allowed: json, csv")),
+    let Loaded { sc, cost, .. } = match load(&state, body).await {
+        Ok(loaded) => loaded,
+        Err(r) => return r,
     };
     let j = q.bench_inertia_kgm2;
-    match blocking(&state, move || tractive_io::dyno::profile(&sc, j)).await {
-        Ok(Ok(p)) if csv => (
+    match queued(&state, &headers, cost, move || {
+        tractive_io::dyno::profile(&sc, j)
+    })
+    .await
+    {
+        Ok(Ok(p)) if q.csv => (
             [(header::CONTENT_TYPE, "text/csv")],
             tractive_io::dyno::csv(&p),
         )

@@ -36,16 +36,23 @@ function startServer() {
     server.stderr.on('data', (d) => {
       err += d;
       const m = err.match(/http:\/\/(127\.0\.0\.1:\d+)\//);
-      if (m) {
+      const t = err.match(/token for scripts: ([0-9a-f]+)/);
+      if (m && t) {
         clearTimeout(timer);
-        ok({ server, base: `http://${m[1]}` });
+        ok({ server, base: `http://${m[1]}`, token: t[1] });
       }
     });
     server.on('exit', (code) => fail(new Error(`the server exited (${code}): ${err}`)));
   });
 }
 
-const { server, base } = await startServer();
+const { server, base, token } = await startServer();
+
+// The API as a script calls it: the server's token, a JSON body.
+function api(path, options = {}) {
+  const headers = Object.assign({ 'X-Tractive-Token': token }, options.body ? { 'Content-Type': 'application/json' } : {});
+  return fetch(`${base}${path}`, Object.assign({}, options, { headers }));
+}
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
   args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
@@ -76,7 +83,7 @@ try {
     await page.click('#start');
     await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout });
     const id = await page.evaluate(() => page.run.id);
-    return (await fetch(`${base}/api/runs/${id}/summary.json`)).json();
+    return (await api(`/api/runs/${id}/summary.json`)).json();
   }
 
   // The panel as the later checks expect it: the bench at 250 kg, 1.2 kg/m^3.
@@ -128,11 +135,11 @@ try {
     const points = await page.evaluate(() => page.run.data[0].length);
     assert.ok(points > 500 && points <= 1501, `${points} points`);
     // The heavier vehicle uses more than the preset's on the same cycle.
-    const light = await fetch(`${base}/api/runs`, { method: 'POST', body: JSON.stringify(Object.assign(sent, { vehicle: Object.assign(sent.vehicle, { mass_kg: 200 }) })) });
+    const light = await api('/api/runs', { method: 'POST', body: JSON.stringify(Object.assign(sent, { vehicle: Object.assign(sent.vehicle, { mass_kg: 200 }) })) });
     const lid = (await light.json()).id;
     let ls;
     for (;;) {
-      ls = await (await fetch(`${base}/api/runs/${lid}`)).json();
+      ls = await (await api(`/api/runs/${lid}`)).json();
       if (ls.state === 'done') break;
       await new Promise((r) => setTimeout(r, 20));
     }
@@ -176,7 +183,7 @@ try {
     assert.ok(summary.time_traction_limited_s > 0 && summary.tyre_slip_loss_kwh > 0, JSON.stringify(summary));
     assert.ok((await page.textContent('#cards')).includes('grip-limited'));
     // The downloaded scenario carries the tyres.
-    const toml = await (await fetch(`${base}/api/scenario.toml`, { method: 'POST', body: JSON.stringify(await page.evaluate(() => scenario())) })).text();
+    const toml = await (await api('/api/scenario.toml', { method: 'POST', body: JSON.stringify(await page.evaluate(() => scenario())) })).text();
     assert.ok(toml.includes('surface = "ice"') && toml.includes('cg_height_m = 0.254'), toml);
     await page.screenshot({ path: resolve(shots, 'tyres.png'), fullPage: true });
     await page.selectOption('#surface', '');
