@@ -21,6 +21,11 @@ use tractive_io::{cycles, output, presets, Overrides};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Replace earlier results at an --out path (a file, or a folder
+    /// tractive wrote); without it, existing results are kept and the
+    /// command stops. Inputs are never written over.
+    #[arg(long, global = true)]
+    force: bool,
 }
 
 #[derive(Subcommand)]
@@ -612,7 +617,7 @@ fn range_by_ambient(
     sc: &tractive_io::Scenario,
     (parts, what, trace_miss_kmh): (&[&tractive_core::Cycle], &str, f64),
     ambient_c: &[f64],
-    out_file: Option<PathBuf>,
+    (out_file, policy): (Option<PathBuf>, output::Overwrite),
     json: bool,
 ) -> Result<(), String> {
     use rayon::prelude::*;
@@ -662,7 +667,7 @@ fn range_by_ambient(
                 [
                     *c,
                     r.range_km,
-                    r.consumption_wh_per_km,
+                    r.consumption_wh_per_km.unwrap_or(f64::NAN),
                     r.energy_used_kwh,
                     r.hvac_energy_kwh,
                     hvac_share(r),
@@ -670,8 +675,7 @@ fn range_by_ambient(
                 ]
             }),
         );
-        output::write_atomic(path, csv.as_bytes())
-            .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        output::write_file(path, csv.as_bytes(), &policy)?;
     }
     if json {
         let list: Vec<serde_json::Value> = rows
@@ -704,14 +708,14 @@ fn range_by_ambient(
     for (c, r) in &rows {
         say!(
             out,
-            "{:>10.1} {:>10.1} {:>8.1} {:>10.2} {:>10.1} {:>10}  {:?}",
+            "{:>10.1} {:>10.1} {:>8} {:>10.2} {:>10.1} {:>10}  {}",
             c,
             r.range_km,
-            r.consumption_wh_per_km,
+            or_na(r.consumption_wh_per_km, |x| format!("{x:.1}")),
             r.hvac_energy_kwh,
             hvac_share(r),
             reference.map_or("-".to_string(), |_| format!("{:+.1}", change(r.range_km))),
-            r.end
+            name_of(&r.end)
         );
     }
     if let Some(path) = &out_file {
@@ -924,6 +928,22 @@ fn json_text(value: &impl serde::Serialize) -> Result<String, String> {
         .map_err(|e| e.to_string())
 }
 
+/// A value's name as its JSON says it (`motor_power`, `battery_empty`):
+/// text and JSON name things alike.
+fn name_of(value: &impl serde::Serialize) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        Ok(other) => other.to_string(),
+        Err(_) => String::new(),
+    }
+}
+
+/// `x` formatted by `f`, or `n/a` where the figure does not apply (no
+/// distance, no trace).
+fn or_na(x: Option<f64>, f: impl Fn(f64) -> String) -> String {
+    x.map_or_else(|| "n/a".to_string(), f)
+}
+
 /// One line per file written.
 fn say_written(out: &mut String, paths: &[std::path::PathBuf]) {
     for p in paths {
@@ -931,7 +951,22 @@ fn say_written(out: &mut String, paths: &[std::path::PathBuf]) {
     }
 }
 
+/// What a command that read `sc` (from `file`) may write over.
+fn policy(
+    force: bool,
+    file: Option<&std::path::Path>,
+    sc: &tractive_io::Scenario,
+) -> output::Overwrite {
+    output::Overwrite::new(
+        force,
+        file.map(PathBuf::from)
+            .into_iter()
+            .chain(sc.inputs.iter().cloned()),
+    )
+}
+
 fn run(cli: Cli, out: &mut String) -> Result<(), String> {
+    let force = cli.force;
     match cli.command {
         Command::Run {
             scenario,
@@ -955,34 +990,36 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 None => {}
             }
             let result = sc.run().map_err(|e| e.to_string())?;
-            let mut plots = Vec::new();
+            let mut written = Vec::new();
             if let Some(dir) = &out_dir {
+                let mut set =
+                    output::OutputDir::create(dir, &policy(force, scenario.as_deref(), &sc))?;
                 output::write_run(
-                    dir,
+                    &mut set,
                     &result.summary,
                     result.timeseries.as_ref(),
                     &sc.vehicle.motor,
-                )
-                .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+                )?;
                 if plot {
                     // Drawn from the files just written: the same figures as `tractive plot DIR`.
-                    let (figures, plot_dir) = tractive_plot::figures_for(dir, &Default::default())?;
-                    plots =
-                        tractive_plot::write(&figures, &plot_dir, tractive_plot::Formats::BOTH)?;
+                    let (figures, _) = tractive_plot::figures_for(set.path(), &Default::default())?;
+                    tractive_plot::write_into(
+                        &figures,
+                        &mut set,
+                        "plots/",
+                        tractive_plot::Formats::BOTH,
+                    )?;
                 }
+                written = set.commit()?;
             }
             if json {
                 out.push_str(&output::summary_json(&result.summary));
             } else {
                 print_summary(out, &result.summary);
-                if let Some(dir) = &out_dir {
-                    say!(
-                        out,
-                        "\nwrote {}/timeseries.csv, summary.json, motor_map.csv and motor_envelope.csv",
-                        dir.display()
-                    );
+                if !written.is_empty() {
+                    say!(out, "");
                 }
-                say_written(out, &plots);
+                say_written(out, &written);
             }
             Ok(())
         }
@@ -1044,19 +1081,22 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let run = tractive_core::battery::profile::run(&params, &prof, ambient_k, dt)
                 .map_err(|e| format!("--dt {dt}: {}", e.message))?;
             let summary_json = json_text(&run.summary)?;
+            let mut written = Vec::new();
             if let Some(dir) = &out_dir {
                 let csv = output::table_csv(
                     &tractive_core::battery::profile::COLUMNS,
                     run.rows.iter().copied(),
                 );
-                output::write_atomic(&dir.join("battery.csv"), csv.as_bytes())
-                    .and_then(|_| {
-                        output::write_atomic(
-                            &dir.join("battery_summary.json"),
-                            summary_json.as_bytes(),
-                        )
-                    })
-                    .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+                let profile_file = std::path::Path::new(&profile);
+                let inputs = policy(force, scenario.as_deref(), &sc)
+                    .inputs
+                    .into_iter()
+                    .chain(profile_file.is_file().then(|| profile_file.to_path_buf()));
+                let mut set =
+                    output::OutputDir::create(dir, &output::Overwrite::new(force, inputs))?;
+                set.write("battery.csv", csv.as_bytes())?;
+                set.write("battery_summary.json", summary_json.as_bytes())?;
+                written = set.commit()?;
             }
             if json {
                 out.push_str(&summary_json);
@@ -1065,9 +1105,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 say!(out, "battery run on {profile}");
                 say!(
                     out,
-                    "  duration                {:.0} s ({:?})",
+                    "  duration                {:.0} s ({})",
                     s.duration_s,
-                    s.stop_reason
+                    name_of(&s.stop_reason)
                 );
                 say!(
                     out,
@@ -1099,14 +1139,10 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     "  max temperature         {:.1} C",
                     s.max_temperature_c
                 );
-                if let Some(dir) = &out_dir {
-                    say!(
-                        out,
-                        "\nwrote {}/battery.csv and {}/battery_summary.json",
-                        dir.display(),
-                        dir.display()
-                    );
+                if !written.is_empty() {
+                    say!(out, "");
                 }
+                say_written(out, &written);
             }
             Ok(())
         }
@@ -1438,7 +1474,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             if !ambient_c.is_empty() {
                 let what = sequence.unwrap_or_else(|| sc.cycle.name.clone());
                 let test = (parts.as_slice(), what.as_str(), trace_miss_kmh);
-                return range_by_ambient(out, &sc, test, &ambient_c, out_file, json);
+                let policy = policy(force, scenario.as_deref(), &sc);
+                return range_by_ambient(out, &sc, test, &ambient_c, (out_file, policy), json);
             }
             let r = tractive_core::range::range_test(
                 &sc.vehicle,
@@ -1462,8 +1499,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             say!(out, "  range                   {:.1} km", r.range_km);
             say!(
                 out,
-                "  ended                   {:?} in repetition {}, cycle {}",
-                r.end,
+                "  ended                   {} in repetition {}, cycle {}",
+                name_of(&r.end),
                 r.repetition,
                 r.cycle
             );
@@ -1474,9 +1511,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             );
             say!(
                 out,
-                "  battery energy used     {:.2} kWh ({:.1} Wh/km)",
+                "  battery energy used     {:.2} kWh ({} Wh/km)",
                 r.energy_used_kwh,
-                r.consumption_wh_per_km
+                or_na(r.consumption_wh_per_km, |x| format!("{x:.1}"))
             );
             say!(
                 out,
@@ -1555,14 +1592,14 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             );
             say!(
                 out,
-                "  acceleration limited by    {:?}",
-                p.acceleration_limit
+                "  acceleration limited by    {}",
+                name_of(&p.acceleration_limit)
             );
             say!(
                 out,
-                "  top speed                  {:.1} km/h ({:?})",
+                "  top speed                  {:.1} km/h ({})",
                 p.top_speed_kmh,
-                p.top_speed_limit
+                name_of(&p.top_speed_limit)
             );
             say!(
                 out,
@@ -1602,8 +1639,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
         } => {
             let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
             // Check the base as a scenario first, for located errors.
-            tractive_io::load_str(&label, &text, &base_dir, &Overrides::default())
+            let checked = tractive_io::load_str(&label, &text, &base_dir, &Overrides::default())
                 .map_err(|e| e.to_string())?;
+            let sweep_policy = policy(force, scenario.as_deref(), &checked);
             let base: toml::Table = toml::from_str(&text).map_err(|e| format!("{label}: {e}"))?;
             let specs = sets
                 .iter()
@@ -1615,6 +1653,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 _ => tractive_io::sweep::Sampling::Grid,
             };
             let runs = tractive_io::sweep::plan(&specs, sampling, samples, seed)?;
+            tractive_io::sweep::check_keys(&base, &base_dir, &runs)?;
             if let Some(n) = threads {
                 if n == 0 || n > 1024 {
                     return Err(format!("--threads {n} is out of range; allowed 1 to 1024"));
@@ -1641,8 +1680,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     } else {
                         tractive_io::sweep::csv(&runs, &results).into_bytes()
                     };
-                    output::write_atomic(path, &bytes)
-                        .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+                    output::write_file(path, &bytes, &sweep_policy)?;
                     say!(
                         out,
                         "{finished} runs ({failed} failed) in {elapsed:.3} s on {} threads ({:.0} runs/s); wrote {}",
@@ -1654,6 +1692,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 None => out.push_str(&tractive_io::sweep::csv(&runs, &results)),
             }
             if let Some(Err(e)) = results.iter().flatten().find(|r| r.is_err()) {
+                if failed == finished && !interrupted {
+                    return Err(format!("every run failed; the first: {e}"));
+                }
                 eprintln!("note: {failed} runs failed; the first: {e}");
             }
             if interrupted {
@@ -1802,19 +1843,28 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
             let rows = tractive_io::cases::run(&study)?;
             if let Some(dir) = &out_dir {
-                output::write_atomic(&dir.join("cases.csv"), output::cases_csv(&rows).as_bytes())
-                    .map_err(|e| format!("{}: cannot write results: {e}", dir.display()))?;
+                let inputs = file.iter().cloned().chain(
+                    study
+                        .cases
+                        .iter()
+                        .flat_map(|(_, sc)| sc.inputs.iter().cloned()),
+                );
+                let mut set =
+                    output::OutputDir::create(dir, &output::Overwrite::new(force, inputs))?;
+                set.write("cases.csv", output::cases_csv(&rows).as_bytes())?;
                 if plot {
                     let figure = tractive_plot::compare::cases_figure(study.title(), &rows);
-                    let written = tractive_plot::write(
+                    tractive_plot::write_into(
                         &[figure],
-                        &dir.join("plots"),
+                        &mut set,
+                        "plots/",
                         tractive_plot::Formats::BOTH,
                     )?;
-                    let mut note = String::new();
-                    say_written(&mut note, &written);
-                    eprint!("{note}");
                 }
+                let written = set.commit()?;
+                let mut note = String::new();
+                say_written(&mut note, &written);
+                eprint!("{note}");
             }
             if json {
                 out.push_str(&json_text(&rows)?);
@@ -1840,18 +1890,15 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 };
                 say!(
                     out,
-                    "{:<28} {:>12.0} {:>13.0} {:>12.0} {:>11.0} {:>+10.1} {:>9.2}{mark}",
+                    "{:<28} {:>12.0} {:>13.0} {:>12.0} {:>11.0} {:>+10.1} {:>9}{mark}",
                     r.case,
                     r.total_energy_j,
                     r.recovered_energy_j,
                     r.net_energy_j,
                     r.max_power_w,
                     r.net_energy_change_pct,
-                    r.energy_wh_per_km
+                    or_na(r.energy_wh_per_km, |x| format!("{x:.2}"))
                 );
-            }
-            if let Some(dir) = &out_dir {
-                say!(out, "\nwrote {}/cases.csv", dir.display());
             }
             Ok(())
         }
@@ -1904,7 +1951,20 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let request = tractive_plot::PlotRequest { x, y };
             let (figures, default_dir) = tractive_plot::figures_for(&path, &request)?;
             let dir = out_dir.unwrap_or(default_dir);
-            let written = tractive_plot::write(&figures, &dir, formats)?;
+            // What it drew from: the file, or every file of the folder.
+            let inputs: Vec<PathBuf> = if path.is_dir() {
+                std::fs::read_dir(&path)
+                    .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                    .unwrap_or_default()
+            } else {
+                vec![path.clone()]
+            };
+            let written = tractive_plot::write(
+                &figures,
+                &dir,
+                formats,
+                &output::Overwrite::new(force, inputs),
+            )?;
             say_written(out, &written);
             Ok(())
         }
@@ -1993,8 +2053,11 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 tractive_io::output::table_csv(&["time_s", "speed_kmh", "grade_pct"], rows.iter());
             match &target {
                 Some(path) => {
-                    tractive_io::output::write_atomic(path, csv.as_bytes())
-                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    output::write_file(
+                        path,
+                        csv.as_bytes(),
+                        &output::Overwrite::new(force, [file.clone()]),
+                    )?;
                     say!(
                         out,
                         "{display}: {} fixes, {:.3} km along the smoothed track{}{}",
@@ -2070,6 +2133,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 .as_ref()
                 .ok_or("the run recorded no time series")?;
             let mut stats = compare::compare(&log, ts);
+            let mut written = Vec::new();
             if pedals {
                 // The pedals drove the run: they match by construction.
                 stats.retain(|s| s.signal != "throttle" && s.signal != "brake");
@@ -2094,21 +2158,24 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     .collect();
                 let header: Vec<&str> = names.iter().map(String::as_str).collect();
                 let csv = output::table_csv(&header, rows.iter());
-                output::write_atomic(&dir.join("compare.csv"), csv.as_bytes())
-                    .map_err(|e| format!("{}: {e}", dir.display()))?;
-                output::write_atomic(&dir.join("compare.json"), json_text(&stats)?.as_bytes())
-                    .map_err(|e| format!("{}: {e}", dir.display()))?;
+                let inputs = policy(force, scenario.as_deref(), &sc)
+                    .inputs
+                    .into_iter()
+                    .chain([measured.clone()]);
+                let mut set =
+                    output::OutputDir::create(dir, &output::Overwrite::new(force, inputs))?;
+                set.write("compare.csv", csv.as_bytes())?;
+                set.write("compare.json", json_text(&stats)?.as_bytes())?;
                 if plot {
                     let figures = compare_figures(&time, &stats);
-                    let written = tractive_plot::write(
+                    tractive_plot::write_into(
                         &figures,
-                        &dir.join("plots"),
+                        &mut set,
+                        "plots/",
                         tractive_plot::Formats::BOTH,
                     )?;
-                    for f in written {
-                        eprintln!("wrote {}", f.display());
-                    }
                 }
+                written = set.commit()?;
             }
             if json {
                 out.push_str(&json_text(&stats)?);
@@ -2145,9 +2212,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     st.integral_error_pct
                 );
             }
-            if let Some(dir) = &out_dir {
-                say!(out, "wrote {}/compare.csv and compare.json", dir.display());
-            }
+            say_written(out, &written);
             Ok(())
         }
         Command::Validate {
@@ -2183,8 +2248,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                         r.max_speed_deficit_kmh
                     );
                 }
-                tractive_io::output::write_atomic(path, csv.as_bytes())
-                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                let inputs = data.iter().chain(&powertrain).cloned();
+                output::write_file(path, csv.as_bytes(), &output::Overwrite::new(force, inputs))?;
             }
             if json {
                 out.push_str(&json_text(&serde_json::json!({
@@ -2287,8 +2352,11 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 peak(&p.load_power_w) / 1e3
             );
             if let Some(path) = out {
-                output::write_atomic(&path, tractive_io::dyno::csv(&p).as_bytes())
-                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                output::write_file(
+                    &path,
+                    tractive_io::dyno::csv(&p).as_bytes(),
+                    &policy(force, scenario.as_deref(), &sc),
+                )?;
                 println!("  wrote {} ({} rows)", path.display(), p.time_s.len());
             }
             Ok(())
@@ -2386,15 +2454,17 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 "max km/h"
             );
             let line = |t: &tractive_io::tune::Trial, tag: &str| {
+                // Tuning refuses runs without a trace: the indices are there.
+                let i = |x: Option<f64>| x.unwrap_or(f64::NAN);
                 format!(
                     "{:>9.4} {:>9.4} {:>10.4} {:>12.4e} {:>10.2} {:>12.4e} {:>9.3}{tag}",
                     t.kp,
                     t.ki,
-                    t.indices.iae_m,
-                    t.indices.ise_m2_per_s,
-                    t.indices.itae_m_s,
-                    t.indices.itse_m2,
-                    t.indices.max_tracking_error_kmh
+                    i(t.indices.iae_m),
+                    i(t.indices.ise_m2_per_s),
+                    i(t.indices.itae_m_s),
+                    i(t.indices.itse_m2),
+                    i(t.indices.max_tracking_error_kmh)
                 )
             };
             for t in result.trials.iter().take(8) {
@@ -2450,19 +2520,20 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     .loss_grid(file.supply_v, max_speed_rpm / rpm, speeds, torques)
             });
             let section = machine_map_section(&display, &file, &map, losses.as_ref())?;
+            let read = output::Overwrite::new(force, [machine.clone()]);
             if let Some(dir) = &plot {
                 for f in tractive_plot::write(
                     &[machine_map_figure(&display, &map)],
                     dir,
                     tractive_plot::Formats::BOTH,
+                    &read,
                 )? {
                     eprintln!("wrote {}", f.display());
                 }
             }
             match target {
                 Some(path) => {
-                    output::write_atomic(&path, section.as_bytes())
-                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    output::write_file(&path, section.as_bytes(), &read)?;
                     say!(out, "wrote {}", path.display());
                 }
                 None => out.push_str(&section),
@@ -2481,8 +2552,11 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             }
             match target {
                 Some(path) => {
-                    tractive_io::output::write_atomic(&path, imported.toml.as_bytes())
-                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    output::write_file(
+                        &path,
+                        imported.toml.as_bytes(),
+                        &output::Overwrite::new(force, [file.clone()]),
+                    )?;
                     say!(out, "wrote {}", path.display());
                 }
                 None => out.push_str(&imported.toml),
@@ -2560,6 +2634,16 @@ fn print_cycle_stats(out: &mut String, c: &tractive_core::Cycle) {
     );
 }
 
+/// An energy to four places, never "-0.0000": a total that rounds to zero
+/// prints as zero whatever the sign of its rounding error.
+fn f4(x: f64) -> String {
+    let text = format!("{x:.4}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => text,
+    }
+}
+
 fn print_summary(out: &mut String, s: &Summary) {
     say!(out, "{} on {}", s.vehicle, s.cycle);
     let mut row = |label: &str, value: String| {
@@ -2568,24 +2652,27 @@ fn print_summary(out: &mut String, s: &Summary) {
     row(
         "distance",
         format!(
-            "{:.3} km (trace {:.3} km)",
-            s.distance_km, s.trace_distance_km
+            "{:.3} km (trace {})",
+            s.distance_km,
+            or_na(s.trace_distance_km, |x| format!("{x:.3} km"))
         ),
     );
     row("duration", format!("{:.0} s", s.duration_s));
     row(
         "battery energy out / in / net",
         format!(
-            "{:.4} / {:.4} / {:.4} kWh",
-            s.battery_energy_out_kwh, s.battery_energy_in_kwh, s.battery_net_energy_kwh
+            "{} / {} / {} kWh",
+            f4(s.battery_energy_out_kwh),
+            f4(s.battery_energy_in_kwh),
+            f4(s.battery_net_energy_kwh)
         ),
     );
     row(
         "consumption",
-        format!(
-            "{:.1} Wh/km ({:.2} kWh/100 km)",
-            s.energy_wh_per_km, s.energy_kwh_per_100km
-        ),
+        match (s.energy_wh_per_km, s.energy_kwh_per_100km) {
+            (Some(wh), Some(kwh)) => format!("{wh:.1} Wh/km ({kwh:.2} kWh/100 km)"),
+            _ => "n/a (no distance driven)".to_string(),
+        },
     );
     row(
         "SOC",
@@ -2597,23 +2684,23 @@ fn print_summary(out: &mut String, s: &Summary) {
     );
     row(
         "regen returned to DC bus",
-        format!("{:.4} kWh", s.regen_energy_kwh),
+        format!("{} kWh", f4(s.regen_energy_kwh)),
     );
     row(
         "friction brakes",
-        format!("{:.4} kWh", s.friction_brake_energy_kwh),
+        format!("{} kWh", f4(s.friction_brake_energy_kwh)),
     );
-    row("aux loads", format!("{:.4} kWh", s.aux_energy_kwh));
+    row("aux loads", format!("{} kWh", f4(s.aux_energy_kwh)));
     row(
         "losses: motor / inverter",
-        format!("{:.4} / {:.4} kWh", s.motor_loss_kwh, s.inverter_loss_kwh),
+        format!("{} / {} kWh", f4(s.motor_loss_kwh), f4(s.inverter_loss_kwh)),
     );
     row(
         "motor shaft: out / in / of battery",
         format!(
-            "{:.4} / {:.4} kWh / {}",
-            s.motor_shaft_energy_out_kwh,
-            s.motor_shaft_energy_in_kwh,
+            "{} / {} kWh / {}",
+            f4(s.motor_shaft_energy_out_kwh),
+            f4(s.motor_shaft_energy_in_kwh),
             s.battery_to_shaft_efficiency
                 .map_or("-".to_string(), |e| format!("{:.1} %", 100.0 * e))
         ),
@@ -2621,15 +2708,17 @@ fn print_summary(out: &mut String, s: &Summary) {
     row(
         "losses: driveline / battery",
         format!(
-            "{:.4} / {:.4} kWh",
-            s.driveline_loss_kwh, s.battery_loss_kwh
+            "{} / {} kWh",
+            f4(s.driveline_loss_kwh),
+            f4(s.battery_loss_kwh)
         ),
     );
     row(
         "road load: rolling / aero",
         format!(
-            "{:.4} / {:.4} kWh",
-            s.rolling_resistance_energy_kwh, s.aero_drag_energy_kwh
+            "{} / {} kWh",
+            f4(s.rolling_resistance_energy_kwh),
+            f4(s.aero_drag_energy_kwh)
         ),
     );
     row(
@@ -2648,14 +2737,14 @@ fn print_summary(out: &mut String, s: &Summary) {
     );
     row(
         "trace: max speed deficit",
-        format!("{:.2} km/h", s.max_speed_deficit_kmh),
+        or_na(s.max_speed_deficit_kmh, |x| format!("{x:.2} km/h")),
     );
     row(
         "trace: time below / distance lost",
-        format!(
-            "{:.0} s / {:.3} km",
-            s.time_below_trace_s, s.distance_lost_km
-        ),
+        match (s.time_below_trace_s, s.distance_lost_km) {
+            (Some(t), Some(d)) => format!("{t:.0} s / {d:.3} km"),
+            _ => "n/a (no trace: a pedal replay without a measured speed)".to_string(),
+        },
     );
     row(
         "time limited: motor / battery / regen",
@@ -2693,8 +2782,11 @@ fn print_summary(out: &mut String, s: &Summary) {
         row(
             "heat: generated / stored / to air",
             format!(
-                "{:.4} / {:.4} / {:.4} kWh (radiator {:.4})",
-                t.heat_generated_kwh, t.heat_stored_kwh, t.heat_to_ambient_kwh, t.radiator_heat_kwh
+                "{} / {} / {} kWh (radiator {})",
+                f4(t.heat_generated_kwh),
+                f4(t.heat_stored_kwh),
+                f4(t.heat_to_ambient_kwh),
+                f4(t.radiator_heat_kwh)
             ),
         );
     }
@@ -2702,13 +2794,14 @@ fn print_summary(out: &mut String, s: &Summary) {
         row(
             "tyres: slip loss / grip-limited",
             format!(
-                "{:.4} kWh / {:.0} s",
-                t.tyre_slip_loss_kwh, t.time_traction_limited_s
+                "{} kWh / {:.0} s",
+                f4(t.tyre_slip_loss_kwh),
+                t.time_traction_limited_s
             ),
         );
         row(
             "tyres: slip ratio range",
-            format!("{:.4} to {:.4}", t.min_slip_ratio, t.max_slip_ratio),
+            format!("{} to {}", f4(t.min_slip_ratio), f4(t.max_slip_ratio)),
         );
     }
     if let Some(d) = &s.dynamic {
@@ -2723,14 +2816,16 @@ fn print_summary(out: &mut String, s: &Summary) {
         );
         row(
             "driver: IAE / ISE / ITAE / ITSE",
-            format!(
-                "{:.3} m / {:.3e} m2/s / {:.1} m s / {:.3e} m2",
-                d.iae_m, d.ise_m2_per_s, d.itae_m_s, d.itse_m2
-            ),
+            match (d.iae_m, d.ise_m2_per_s, d.itae_m_s, d.itse_m2) {
+                (Some(a), Some(b), Some(c), Some(e)) => {
+                    format!("{a:.3} m / {b:.3e} m2/s / {c:.1} m s / {e:.3e} m2")
+                }
+                _ => "n/a (no trace to follow)".to_string(),
+            },
         );
         row(
             "driver: max tracking error",
-            format!("{:.2} km/h", d.max_tracking_error_kmh),
+            or_na(d.max_tracking_error_kmh, |x| format!("{x:.2} km/h")),
         );
         row(
             "machine: max current / limited",

@@ -131,7 +131,8 @@ fn run_writes_timeseries_and_summary() {
         );
     }
     assert_eq!(json["cycle"], "ece15");
-    // No temporary files left behind.
+    // No temporary files left behind: the run's files and the manifest
+    // that marks the folder as tractive's.
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -141,6 +142,7 @@ fn run_writes_timeseries_and_summary() {
     assert_eq!(
         names,
         [
+            ".tractive-output.json",
             "motor_envelope.csv",
             "motor_map.csv",
             "summary.json",
@@ -341,7 +343,7 @@ voltage_v = [3.3, 3.7, 4.1]
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("EndOfProfile"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("end_of_profile"), "{}", stdout(&o));
     let header = std::fs::read_to_string(out.join("battery.csv")).unwrap();
     assert!(header.starts_with("time_s,current_a,voltage_v,ocv_v,power_w,soc_pct,temperature_c"));
     let summary: serde_json::Value =
@@ -629,6 +631,7 @@ fn run_plot_and_plot_draw_the_figures() {
     assert_eq!(
         written,
         [
+            ".tractive-output.json",
             "battery.svg",
             "energy_flow.svg",
             "motor.svg",

@@ -87,6 +87,9 @@ pub(crate) struct RunEnd<'a> {
     pub env: &'a Environment,
     pub distance_m: f64,
     pub trace_distance_m: f64,
+    /// Whether there was a trace to follow (not a pedal replay without a
+    /// measured speed).
+    pub followed_trace: bool,
     pub kinetic_j: f64,
     pub aux_j: f64,
     pub aux_by_load_j: BTreeMap<String, f64>,
@@ -175,6 +178,8 @@ impl Totals {
 
     pub fn summary(&self, end: RunEnd) -> Summary {
         let kwh = |j: f64| j / J_PER_KWH;
+        // Trace figures only where there was a trace.
+        let trace = |x: f64| end.followed_trace.then_some(x);
         let (v, env) = (end.vehicle, end.env);
         let battery = &v.battery;
         let distance = end.distance_m;
@@ -198,20 +203,12 @@ impl Totals {
             cycle: end.cycle.name.clone(),
             duration_s: end.cycle.duration_s(),
             distance_km,
-            trace_distance_km: end.trace_distance_m / 1000.0,
+            trace_distance_km: trace(end.trace_distance_m / 1000.0),
             battery_energy_out_kwh: kwh(self.out_j),
             battery_energy_in_kwh: kwh(self.in_j),
             battery_net_energy_kwh: kwh(net_j),
-            energy_wh_per_km: if distance > 0.0 {
-                net_j / 3600.0 / distance_km
-            } else {
-                0.0
-            },
-            energy_kwh_per_100km: if distance > 0.0 {
-                kwh(net_j) / distance_km * 100.0
-            } else {
-                0.0
-            },
+            energy_wh_per_km: (distance > 0.0).then(|| net_j / 3600.0 / distance_km),
+            energy_kwh_per_100km: (distance > 0.0).then(|| kwh(net_j) / distance_km * 100.0),
             initial_soc: battery.initial_soc,
             final_soc: end.battery.soc,
             charge_out_ah: self.out_c / C_PER_AH,
@@ -249,9 +246,9 @@ impl Totals {
             ) - ZERO_CELSIUS_K,
             battery_mass_kg: battery.pack_mass_kg(),
             energy_balance_residual_kwh: kwh(net_j - accounted),
-            max_speed_deficit_kmh: mps_to_kmh(self.max_deficit.max(0.0)),
-            time_below_trace_s: self.below_trace_s,
-            distance_lost_km: (end.trace_distance_m - distance) / 1000.0,
+            max_speed_deficit_kmh: trace(mps_to_kmh(self.max_deficit.max(0.0))),
+            time_below_trace_s: trace(self.below_trace_s),
+            distance_lost_km: trace((end.trace_distance_m - distance) / 1000.0),
             max_battery_power_kw: self.max_battery_w / 1e3,
             max_regen_power_kw: self.max_regen_w / 1e3,
             max_battery_current_a: self.max_current,

@@ -127,7 +127,7 @@ fn holds(
         },
     )?
     .summary;
-    Ok(s.max_speed_deficit_kmh < 1e-9)
+    Ok(s.max_speed_deficit_kmh.is_some_and(|d| d < 1e-9))
 }
 
 /// Can the vehicle start on `grade` and reach 5 km/h within 10 s?

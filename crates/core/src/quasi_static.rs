@@ -919,6 +919,7 @@ impl<'a> Plant<'a> {
             env,
             distance_m: distance,
             trace_distance_m: trace_distance,
+            followed_trace: true,
             kinetic_j,
             aux_j,
             aux_by_load_j: aux_by_load,

@@ -25,7 +25,8 @@ pub struct RangeResult {
     pub duration_s: f64,
     /// Net battery energy from full to the end, kWh.
     pub energy_used_kwh: f64,
-    pub consumption_wh_per_km: f64,
+    /// Net energy per km (none when the test goes nowhere).
+    pub consumption_wh_per_km: Option<f64>,
     /// 1-based repetition of the sequence, and the cycle within it, where the test ended.
     pub repetition: usize,
     pub cycle: String,
@@ -126,11 +127,7 @@ pub fn range_test(
                     end: kind,
                     duration_s: t,
                     energy_used_kwh: energy_j / 3.6e6,
-                    consumption_wh_per_km: if range_km > 0.0 {
-                        energy_j / 3600.0 / range_km
-                    } else {
-                        0.0
-                    },
+                    consumption_wh_per_km: (range_km > 0.0).then(|| energy_j / 3600.0 / range_km),
                     repetition,
                     cycle: name,
                     initial_soc: v.battery.initial_soc,

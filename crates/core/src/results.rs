@@ -372,15 +372,17 @@ pub struct Summary {
     pub cycle: String,
     pub duration_s: f64,
     pub distance_km: f64,
-    pub trace_distance_km: f64,
+    /// The trace's own distance (none for a pedal replay without a measured
+    /// speed: no trace to follow).
+    pub trace_distance_km: Option<f64>,
     /// Energy out of the battery terminals while discharging.
     pub battery_energy_out_kwh: f64,
     /// Energy into the battery terminals while charging (regeneration).
     pub battery_energy_in_kwh: f64,
     pub battery_net_energy_kwh: f64,
-    /// Net battery energy per km driven.
-    pub energy_wh_per_km: f64,
-    pub energy_kwh_per_100km: f64,
+    /// Net battery energy per km driven (none when the run goes nowhere).
+    pub energy_wh_per_km: Option<f64>,
+    pub energy_kwh_per_100km: Option<f64>,
     pub initial_soc: f64,
     pub final_soc: f64,
     pub charge_out_ah: f64,
@@ -424,9 +426,10 @@ pub struct Summary {
     pub battery_mass_kg: Option<f64>,
     /// Battery net energy minus the sum of where it went; zero up to rounding.
     pub energy_balance_residual_kwh: f64,
-    pub max_speed_deficit_kmh: f64,
-    pub time_below_trace_s: f64,
-    pub distance_lost_km: f64,
+    /// How the vehicle kept to the trace (none without a trace).
+    pub max_speed_deficit_kmh: Option<f64>,
+    pub time_below_trace_s: Option<f64>,
+    pub distance_lost_km: Option<f64>,
     pub max_battery_power_kw: f64,
     pub max_regen_power_kw: f64,
     pub max_battery_current_a: f64,
@@ -468,16 +471,17 @@ pub struct DynamicSummary {
     pub machine: String,
     pub inner_step_s: f64,
     pub inner_steps: u64,
-    /// Integral of |e| dt, m.
-    pub iae_m: f64,
+    /// Integral of |e| dt, m (this and the other indices: none for a pedal
+    /// replay without a measured speed, which has no trace to follow).
+    pub iae_m: Option<f64>,
     /// Integral of e^2 dt, m^2/s.
-    pub ise_m2_per_s: f64,
+    pub ise_m2_per_s: Option<f64>,
     /// Integral of t |e| dt, m s.
-    pub itae_m_s: f64,
+    pub itae_m_s: Option<f64>,
     /// Integral of t e^2 dt, m^2.
-    pub itse_m2: f64,
+    pub itse_m2: Option<f64>,
     /// Largest |e| while the trace asks for motion, km/h.
-    pub max_tracking_error_kmh: f64,
+    pub max_tracking_error_kmh: Option<f64>,
     /// Change of the energy in the machine's inductances (in the balance).
     pub machine_stored_energy_change_kwh: f64,
     /// Largest armature (DC) or phase-current amplitude (PMSM), A.

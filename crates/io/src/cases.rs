@@ -42,11 +42,12 @@ pub struct CaseRow {
     pub net_energy_j: f64,
     pub max_power_w: f64,
     pub friction_brake_energy_j: f64,
-    pub energy_wh_per_km: f64,
+    /// None when the case goes nowhere.
+    pub energy_wh_per_km: Option<f64>,
     pub final_soc: f64,
     /// Net energy relative to the reference case, %.
     pub net_energy_change_pct: f64,
-    pub max_speed_deficit_kmh: f64,
+    pub max_speed_deficit_kmh: Option<f64>,
 }
 
 fn err(file: &str, message: String) -> ScenarioError {

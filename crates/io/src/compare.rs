@@ -213,6 +213,8 @@ pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::dynamic::PedalLog, 
         time_s: log.time_s.clone(),
         throttle: throttle.clone(),
         brake,
+        // The log's measured speed is mapped (it is required).
+        has_trace: true,
     };
     p.validate()
         .map_err(|e| format!("{}: {}: {}", log.file, e.field, e.message))?;

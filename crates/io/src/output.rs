@@ -1,16 +1,81 @@
-//! Result writers. Each file is written to a temporary name beside its target
-//! and renamed into place, so a reader sees the whole file or none of it.
+//! Result writers. A single file is written to a temporary name beside its
+//! target and renamed into place, so a reader sees the whole file or none of
+//! it; a folder of results is written as one set ([`OutputDir`]), so its
+//! files never mix with an older run's. Neither overwrites an input, and
+//! neither replaces earlier results unless asked to ([`Overwrite`]).
 
 use std::fmt::Write as _;
 use std::io::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use tractive_core::motor::{EfficiencyGrid, MotorParams};
 use tractive_core::units::rad_s_to_rpm;
 use tractive_core::{Summary, TimeSeries};
 
+/// What a command may write over.
+#[derive(Debug, Clone, Default)]
+pub struct Overwrite {
+    /// Replace earlier results (`--force`): a file, or a folder tractive wrote.
+    pub force: bool,
+    /// The files the command read: never written over, never inside a
+    /// folder that is replaced.
+    pub inputs: Vec<PathBuf>,
+}
+
+impl Overwrite {
+    pub fn new(force: bool, inputs: impl IntoIterator<Item = PathBuf>) -> Self {
+        Overwrite {
+            force,
+            inputs: inputs.into_iter().collect(),
+        }
+    }
+
+    /// `path` is one of the inputs (the same file, by any name).
+    fn is_input(&self, path: &Path) -> Option<&Path> {
+        let target = path.canonicalize().ok()?;
+        self.inputs
+            .iter()
+            .find(|i| i.canonicalize().ok().as_deref() == Some(target.as_path()))
+            .map(PathBuf::as_path)
+    }
+
+    /// An input inside the folder `dir`.
+    fn input_inside(&self, dir: &Path) -> Option<&Path> {
+        let dir = dir.canonicalize().ok()?;
+        self.inputs
+            .iter()
+            .find(|i| i.canonicalize().is_ok_and(|c| c.starts_with(&dir)))
+            .map(PathBuf::as_path)
+    }
+
+    /// Whether `path` may be written as a single file; errors say why not.
+    pub fn check_file(&self, path: &Path) -> Result<(), String> {
+        let shown = path.display();
+        if let Some(input) = self.is_input(path) {
+            return Err(format!(
+                "{shown}: is an input of this command ({}); write the output elsewhere",
+                input.display()
+            ));
+        }
+        match std::fs::metadata(path) {
+            Ok(m) if m.is_dir() => Err(format!("{shown}: is a folder; give a file name")),
+            Ok(_) if !self.force => Err(format!("{shown}: exists; --force replaces it")),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Write `bytes` to the file `path` (temporary file + rename, creating
+/// missing parent folders) if `policy` allows.
+pub fn write_file(path: &Path, bytes: &[u8], policy: &Overwrite) -> Result<(), String> {
+    policy.check_file(path)?;
+    write_atomic(path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
 /// Write `bytes` to `path` atomically (temporary file + rename), creating
-/// missing parent directories.
+/// missing parent directories; temporary files a killed earlier write left
+/// beside it are removed first.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
@@ -21,6 +86,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
+    remove_stale(dir, &format!(".{name}."), ".tmp");
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -32,6 +98,210 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// The marker a folder of results carries: it is tractive's, and may be
+/// replaced whole (with `--force`).
+pub const MANIFEST: &str = ".tractive-output.json";
+
+/// Staging folders of this process, told apart.
+static STAGING: AtomicU64 = AtomicU64::new(0);
+
+/// A folder of results written as one set: the files go to a fresh hidden
+/// folder beside the target, and only when all are written is the set
+/// renamed into place (an earlier set moved aside and removed). A reader
+/// never sees files of two runs together; a run killed halfway leaves the
+/// earlier set as it was, and its staging folder is removed by the next
+/// write beside it. Dropped without [`OutputDir::commit`], it removes what
+/// it staged.
+#[derive(Debug)]
+pub struct OutputDir {
+    target: PathBuf,
+    staging: PathBuf,
+    files: Vec<String>,
+    committed: bool,
+}
+
+impl OutputDir {
+    /// A set to be written at `target`, if `policy` allows: a new or empty
+    /// folder, or (with `--force`) one tractive wrote that holds no input.
+    pub fn create(target: &Path, policy: &Overwrite) -> Result<OutputDir, String> {
+        let shown = target.display();
+        match std::fs::metadata(target) {
+            Ok(m) if !m.is_dir() => {
+                return Err(format!("{shown}: exists and is not a folder"));
+            }
+            Ok(_) => {
+                let entries: Vec<_> = std::fs::read_dir(target)
+                    .map_err(|e| format!("{shown}: cannot read: {e}"))?
+                    .filter_map(Result::ok)
+                    .collect();
+                if !entries.is_empty() {
+                    if !target.join(MANIFEST).is_file() {
+                        return Err(format!(
+                            "{shown}: holds files tractive did not write; give a new or empty folder"
+                        ));
+                    }
+                    if !policy.force {
+                        return Err(format!(
+                            "{shown}: holds earlier results; --force replaces them"
+                        ));
+                    }
+                    if let Some(input) = policy.input_inside(target) {
+                        return Err(format!(
+                            "{shown}: holds an input of this command ({}); write the results elsewhere",
+                            input.display()
+                        ));
+                    }
+                }
+            }
+            Err(_) => {}
+        }
+        let (parent, name) = split(target);
+        std::fs::create_dir_all(&parent)
+            .map_err(|e| format!("{}: cannot create: {e}", parent.display()))?;
+        remove_stale(&parent, &format!(".{name}.tractive-"), "");
+        let staging = parent.join(format!(
+            ".{name}.tractive-{}-{}",
+            std::process::id(),
+            STAGING.fetch_add(1, Ordering::Relaxed)
+        ));
+        std::fs::create_dir(&staging)
+            .map_err(|e| format!("{}: cannot create: {e}", staging.display()))?;
+        Ok(OutputDir {
+            target: target.to_path_buf(),
+            staging,
+            files: Vec::new(),
+            committed: false,
+        })
+    }
+
+    /// Where the files are being written (readable before the commit).
+    pub fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    /// The folder the set goes to.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Write the file `name` (a path relative to the folder) of the set.
+    pub fn write(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
+        let path = self.staging.join(name);
+        let written = (|| {
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir)?;
+            }
+            let mut f = std::fs::File::create(&path)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })();
+        written.map_err(|e| format!("{}: cannot write {name}: {e}", self.target.display()))?;
+        self.files.push(name.to_string());
+        Ok(())
+    }
+
+    /// A file written into the staged folder by other means (a nested set).
+    pub fn adopt(&mut self, name: &str) {
+        self.files.push(name.to_string());
+    }
+
+    /// Put the set in place; the paths of its files there.
+    pub fn commit(mut self) -> Result<Vec<PathBuf>, String> {
+        let manifest = serde_json::json!({
+            "tractive": env!("CARGO_PKG_VERSION"),
+            "files": self.files,
+        });
+        self.write(MANIFEST, manifest.to_string().as_bytes())?;
+        self.files.pop();
+        let shown = self.target.display().to_string();
+        let (parent, name) = split(&self.target);
+        let old = parent.join(format!(
+            ".{name}.tractive-old-{}-{}",
+            std::process::id(),
+            STAGING.fetch_add(1, Ordering::Relaxed)
+        ));
+        let had_old = self.target.exists();
+        if had_old {
+            std::fs::rename(&self.target, &old)
+                .map_err(|e| format!("{shown}: cannot move the earlier results aside: {e}"))?;
+        }
+        if let Err(e) = std::fs::rename(&self.staging, &self.target) {
+            if had_old {
+                let _ = std::fs::rename(&old, &self.target);
+            }
+            return Err(format!("{shown}: cannot put the results in place: {e}"));
+        }
+        self.committed = true;
+        if had_old {
+            let _ = std::fs::remove_dir_all(&old);
+        }
+        Ok(self.files.iter().map(|f| self.target.join(f)).collect())
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
+}
+
+/// A path's parent folder (`.` for a bare name) and its last component.
+fn split(path: &Path) -> (PathBuf, String) {
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".to_string(), |n| n.to_string_lossy().into_owned());
+    (parent, name)
+}
+
+/// Remove what an earlier tractive process left in `dir`: entries named
+/// `PREFIX[old-]PID...SUFFIX` whose process is gone (or, where the process
+/// table cannot be read, older than a day).
+fn remove_stale(dir: &Path, prefix: &str, suffix: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.filter_map(Result::ok) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name
+            .strip_prefix(prefix)
+            .and_then(|r| r.strip_suffix(suffix))
+        else {
+            continue;
+        };
+        let rest = rest.strip_prefix("old-").unwrap_or(rest);
+        let Ok(pid) = rest.split(['-', '.']).next().unwrap_or("").parse::<u32>() else {
+            continue;
+        };
+        if pid == std::process::id() || !is_stale(pid, &e.path()) {
+            continue;
+        }
+        let path = e.path();
+        let _ = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+    }
+}
+
+/// Whether what process `pid` left at `path` is abandoned.
+fn is_stale(pid: u32, path: &Path) -> bool {
+    if Path::new("/proc/self").exists() {
+        return !Path::new(&format!("/proc/{pid}")).exists();
+    }
+    path.metadata()
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .is_some_and(|age| age.as_secs() > 86_400)
 }
 
 /// The time series as CSV text: a header of column names (units in each), one
@@ -83,25 +353,22 @@ pub fn summary_json(summary: &Summary) -> String {
         + "\n"
 }
 
-/// Write `DIR/timeseries.csv` (when recorded), `DIR/summary.json` and, for
-/// plots over the machine's map, `DIR/motor_map.csv` and
-/// `DIR/motor_envelope.csv`, creating DIR.
+/// A run's files into `out`: `timeseries.csv` (when recorded),
+/// `summary.json` and, for plots over the machine's map, `motor_map.csv`
+/// and `motor_envelope.csv`.
 pub fn write_run(
-    dir: &Path,
+    out: &mut OutputDir,
     summary: &Summary,
     ts: Option<&TimeSeries>,
     motor: &MotorParams,
-) -> std::io::Result<()> {
+) -> Result<(), String> {
     if let Some(ts) = ts {
-        write_atomic(&dir.join("timeseries.csv"), timeseries_csv(ts).as_bytes())?;
+        out.write("timeseries.csv", timeseries_csv(ts).as_bytes())?;
     }
     let grid = motor.efficiency_grid(MAP_SPEEDS, MAP_TORQUES);
-    write_atomic(&dir.join("motor_map.csv"), motor_map_csv(&grid).as_bytes())?;
-    write_atomic(
-        &dir.join("motor_envelope.csv"),
-        motor_envelope_csv(&grid).as_bytes(),
-    )?;
-    write_atomic(&dir.join("summary.json"), summary_json(summary).as_bytes())
+    out.write("motor_map.csv", motor_map_csv(&grid).as_bytes())?;
+    out.write("motor_envelope.csv", motor_envelope_csv(&grid).as_bytes())?;
+    out.write("summary.json", summary_json(summary).as_bytes())
 }
 
 /// Grid of the written motor map (speed cells; torque cells per side): fine
@@ -147,6 +414,8 @@ pub fn cases_csv(rows: &[crate::cases::CaseRow]) -> String {
     let mut out = String::from(
         "case,total_energy_j,recovered_energy_j,net_energy_j,max_power_w,friction_brake_energy_j,energy_wh_per_km,final_soc,net_energy_change_pct,max_speed_deficit_kmh\n",
     );
+    // An empty cell where a figure does not apply.
+    let cell = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     for r in rows {
         let _ = writeln!(
             out,
@@ -157,10 +426,10 @@ pub fn cases_csv(rows: &[crate::cases::CaseRow]) -> String {
             r.net_energy_j,
             r.max_power_w,
             r.friction_brake_energy_j,
-            r.energy_wh_per_km,
+            cell(r.energy_wh_per_km),
             r.final_soc,
             r.net_energy_change_pct,
-            r.max_speed_deficit_kmh
+            cell(r.max_speed_deficit_kmh)
         );
     }
     out

@@ -62,6 +62,7 @@ fn parse(t: &NumericCsv, name: &str) -> Result<PedalFile, String> {
         throttle: pedal("throttle", true)?,
         brake: pedal("brake", false)?,
         time_s: time_s.clone(),
+        has_trace: t.find(&["speed_kmh"]).is_some(),
     };
     let speed_mps = match t.find(&["speed_kmh"]) {
         Some(c) => t

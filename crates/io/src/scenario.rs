@@ -43,6 +43,10 @@ pub struct Scenario {
     /// What the loading changed or left out and the user should know (a
     /// GPS trace's dropped fixes); the CLI prints them to stderr.
     pub warnings: Vec<String>,
+    /// The files the loading read besides the scenario itself (a vehicle
+    /// file, a cycle or GPS file, a pedal log): a run's outputs must not
+    /// overwrite them.
+    pub inputs: Vec<PathBuf>,
 }
 
 impl Scenario {
@@ -362,6 +366,7 @@ fn load_with(
     let cycle_value = table.remove("cycle");
     let (vehicle, preset) = resolve_vehicle(&ctx, table.remove("vehicle"), &vehicle_base)?;
     table.insert("vehicle".into(), vehicle);
+    let mut inputs: Vec<PathBuf> = preset.iter().filter_map(|p| p.path.clone()).collect();
     let ctx = Ctx { preset, ..ctx };
 
     let doc: ScenarioDoc =
@@ -396,6 +401,7 @@ fn load_with(
         let pedals = match source {
             PedalSource::Inline(p) => p,
             PedalSource::File(path) => {
+                inputs.push(path.clone());
                 crate::pedals::read_in(&path, ctx.access).map_err(|message| ScenarioError {
                     file: file.to_string(),
                     line: None,
@@ -417,11 +423,17 @@ fn load_with(
             environment: doc.environment,
             options,
             warnings: Vec::new(),
+            inputs,
         });
     }
     let Some(cycle_value) = cycle_value else {
         return Err(ctx.err(None, None, Some("cycle".into()), "missing; give a bundled cycle name (cycle = \"udds\"), a CSV or GPX file, or a pedal log (options.pedals)".into()));
     };
+    if let toml::Value::String(name) = &cycle_value {
+        if cycles::bundled(name).is_none() && ctx.access.reads_files() {
+            inputs.push(ctx.access.base(&cycle_base).join(name));
+        }
+    }
     let known = known.and_then(|k| k.get(&cycle_value)).cloned();
     let (cycle, warnings) = match known {
         Some(c) => (c, Vec::new()),
@@ -448,6 +460,7 @@ fn load_with(
         environment: doc.environment,
         options,
         warnings,
+        inputs,
     })
 }
 
@@ -667,6 +680,8 @@ struct VehicleSource {
     /// "vehicle file PATH".
     label: String,
     text: std::borrow::Cow<'static, str>,
+    /// The vehicle file's path (none for a preset).
+    path: Option<PathBuf>,
 }
 
 /// A vehicle file named in place of a preset (`vehicle = "my_car.toml"`,
@@ -706,6 +721,7 @@ fn vehicle_file(
         VehicleSource {
             label,
             text: text.into(),
+            path: Some(path),
         },
     ))
 }
@@ -778,6 +794,7 @@ fn resolve_vehicle(
         Some(VehicleSource {
             label: format!("vehicle preset `{canonical}`, data/vehicles/{canonical}.toml"),
             text: text.into(),
+            path: None,
         }),
     ))
 }

@@ -212,6 +212,35 @@ pub fn run(
         .collect()
 }
 
+/// Each swept key tried alone on `base` with its first value: a key the
+/// scenario has no place for (a misspelt one) is refused before any run,
+/// with the scenario's own message and its suggestion.
+pub fn check_keys(
+    base: &toml::Table,
+    base_dir: &Path,
+    runs: &[Vec<(String, toml::Value)>],
+) -> Result<(), String> {
+    let Some(first) = runs.first() else {
+        return Ok(());
+    };
+    let known = KnownCycle::of(base, base_dir);
+    for set in first {
+        let key = &set.0;
+        if let Err(e) = variant("--set", base, base_dir, std::slice::from_ref(set), &known) {
+            let at_key = e.field.as_deref().is_some_and(|f| {
+                f == key || key.starts_with(&format!("{f}.")) || f.starts_with(&format!("{key}."))
+            });
+            let misplaced = e.message.starts_with("unknown field")
+                || e.message.starts_with("unknown variant")
+                || e.message.contains("is not a table");
+            if at_key && misplaced {
+                return Err(format!("--set {key}: {}", e.message));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// `base` with `sets` applied, loaded as a scenario without a time series
 /// (its cycle from `known` when it names that one).
 pub fn variant(

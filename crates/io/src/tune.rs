@@ -31,7 +31,8 @@ impl Index {
         }
     }
 
-    pub fn of(self, d: &DynamicSummary) -> f64 {
+    /// The index of a run (none without a trace to follow).
+    pub fn of(self, d: &DynamicSummary) -> Option<f64> {
         match self {
             Index::Iae => d.iae_m,
             Index::Ise => d.ise_m2_per_s,
@@ -100,10 +101,13 @@ fn evaluate(base: &Scenario, kp: f64, ki: f64, index: Index) -> Result<Trial, St
         .summary
         .dynamic
         .ok_or_else(|| "the run has no dynamic summary".to_string())?;
+    let value = index.of(&indices).ok_or_else(|| {
+        "the run has no trace to follow (a pedal log without a measured speed): nothing to tune on".to_string()
+    })?;
     Ok(Trial {
         kp,
         ki,
-        value: index.of(&indices),
+        value,
         indices,
     })
 }

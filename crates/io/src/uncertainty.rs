@@ -440,6 +440,7 @@ mod tests {
                 .unwrap()
                 .summary
                 .energy_wh_per_km
+                .unwrap()
         };
         let predicted_std = (at(1.01) - at(0.99)) / 2.0;
         let e = energy(&stats);

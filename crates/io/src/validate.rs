@@ -270,13 +270,17 @@ pub fn run(
             let sc = scenario::load_table(&label, table, Path::new("."), &KnownCycle::default())
                 .map_err(|e| m.located(e))?;
             let s = sc.run().map_err(|e| format!("{label}: {e}"))?.summary;
+            // A bundled cycle goes somewhere, and the run follows its trace.
+            let predicted = s
+                .energy_wh_per_km
+                .ok_or_else(|| format!("{label}: the run covered no distance"))?;
             Ok(ValidationRow {
                 vehicle: m.vehicle.clone(),
                 cycle: m.cycle.clone(),
                 measured_wh_per_km: m.measured_wh_per_km,
-                predicted_wh_per_km: s.energy_wh_per_km,
-                error_pct: 100.0 * (s.energy_wh_per_km / m.measured_wh_per_km - 1.0),
-                max_speed_deficit_kmh: s.max_speed_deficit_kmh,
+                predicted_wh_per_km: predicted,
+                error_pct: 100.0 * (predicted / m.measured_wh_per_km - 1.0),
+                max_speed_deficit_kmh: s.max_speed_deficit_kmh.unwrap_or(0.0),
             })
         })
         .collect()

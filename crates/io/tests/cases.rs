@@ -21,7 +21,7 @@ fn the_seed_004_cases_run_and_compare_as_the_physics_says() {
     assert_eq!(on.net_energy_change_pct, 0.0);
     // The bench vehicle follows ECE-15 in every case (seed 004, Figure 10).
     assert!(
-        rows.iter().all(|r| r.max_speed_deficit_kmh < 0.5),
+        rows.iter().all(|r| r.max_speed_deficit_kmh.unwrap() < 0.5),
         "{rows:?}"
     );
 }

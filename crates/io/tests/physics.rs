@@ -191,7 +191,7 @@ fn check_invariants(v: &VehicleParams, c: &Cycle, r: &SimResult) {
         speed.iter().zip(&target).all(|(a, t)| *a <= *t + 1e-9),
         "{label}: ahead of trace"
     );
-    assert!(s.max_speed_deficit_kmh >= 0.0 && s.distance_lost_km >= -1e-12);
+    assert!(s.max_speed_deficit_kmh.unwrap() >= 0.0 && s.distance_lost_km.unwrap() >= -1e-12);
     assert!(s.battery_saturated_steps == 0, "{label}: battery saturated");
 }
 
@@ -225,7 +225,7 @@ fn energy_balance_closes_with_grade_wind_and_cold_air() {
         let r = run(&v, &env, &hilly);
         check_invariants(&v, &hilly, &r);
         // A vehicle that follows the trace climbs exactly the profile's net height.
-        if r.summary.distance_lost_km.abs() < 1e-12 {
+        if r.summary.distance_lost_km.unwrap().abs() < 1e-12 {
             let dpe = v.total_mass_kg() * G * (h[h.len() - 1] - h[0]) / J_PER_KWH;
             assert!(
                 (r.summary.potential_energy_change_kwh - dpe).abs() < 1e-9,
@@ -250,7 +250,7 @@ fn full_battery_on_a_steep_downhill_finishes_on_the_friction_brakes() {
     check_invariants(&v, &c, &r);
     assert_eq!(r.summary.battery_energy_in_kwh, 0.0);
     assert!(r.summary.friction_brake_energy_kwh > 1.0);
-    assert_eq!(r.summary.max_speed_deficit_kmh, 0.0);
+    assert_eq!(r.summary.max_speed_deficit_kmh.unwrap(), 0.0);
     // Falling 8 % over 12 km releases m g h of potential energy.
     let h = 11990.2 * 0.08 / (1.0f64 + 0.0064).sqrt();
     assert!(
@@ -269,14 +269,16 @@ fn undersized_motor_falls_behind_and_reports_the_shortfall() {
     check_invariants(&v, &c, &r);
     let s = &r.summary;
     assert!(
-        s.max_speed_deficit_kmh > 20.0,
-        "{}",
+        s.max_speed_deficit_kmh.unwrap() > 20.0,
+        "{:?}",
         s.max_speed_deficit_kmh
     );
-    assert!(s.time_below_trace_s > 100.0);
-    assert!(s.distance_lost_km > 1.0);
+    assert!(s.time_below_trace_s.unwrap() > 100.0);
+    assert!(s.distance_lost_km.unwrap() > 1.0);
     assert!(s.time_motor_limited_s > 100.0);
-    assert!((s.trace_distance_km - s.distance_km - s.distance_lost_km).abs() < 1e-12);
+    assert!(
+        (s.trace_distance_km.unwrap() - s.distance_km - s.distance_lost_km.unwrap()).abs() < 1e-12
+    );
     // Where it is limited, the motor runs on its power envelope.
     let p = col(&r, "motor_mech_power_w");
     assert!(p.iter().cloned().fold(0.0, f64::max) <= 8e3 * (1.0 + 1e-9));
@@ -295,7 +297,7 @@ fn impossible_hill_stops_the_vehicle_without_aborting() {
     let r = run(&v, &env, &c);
     check_invariants(&v, &c, &r);
     assert!(r.summary.distance_km < 0.05, "{}", r.summary.distance_km);
-    assert!(r.summary.max_speed_deficit_kmh > 45.0);
+    assert!(r.summary.max_speed_deficit_kmh.unwrap() > 45.0);
 }
 
 /// An empty battery: no traction power below soc_min; the vehicle coasts and the run finishes.
@@ -530,7 +532,7 @@ fn a_hot_machine_is_derated_and_the_run_reports_it() {
         hot.time_motor_limited_s,
         cool.time_motor_limited_s
     );
-    assert!(hot.max_speed_deficit_kmh > cool.max_speed_deficit_kmh + 1.0);
+    assert!(hot.max_speed_deficit_kmh.unwrap() > cool.max_speed_deficit_kmh.unwrap() + 1.0);
     assert_eq!(cool.thermal.as_ref().unwrap().time_derated_s, 0.0);
     let r = run(&v, &env, &c);
     let torque = col(&r, "motor_torque_nm");

@@ -29,7 +29,7 @@ fn constant_speed_range_is_usable_energy_over_consumption() {
     let one = simulate(&v, &env, &hour, &SimOptions::default())
         .unwrap()
         .summary;
-    let wh_per_km = one.energy_wh_per_km;
+    let wh_per_km = one.energy_wh_per_km.unwrap();
     let b = &v.battery;
     let usable_wh =
         3.7 * b.cells_in_series as f64 * b.capacity_c() / 3600.0 * (b.soc_max - b.soc_min);

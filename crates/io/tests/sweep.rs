@@ -184,7 +184,10 @@ fn parquet_holds_the_same_table_as_the_csv() {
         );
         match result.as_ref().unwrap() {
             Ok(s) => {
-                assert_eq!(col("energy_wh_per_km"), Field::Double(s.energy_wh_per_km));
+                assert_eq!(
+                    col("energy_wh_per_km"),
+                    Field::Double(s.energy_wh_per_km.unwrap())
+                );
                 assert_eq!(col("error"), Field::Null);
             }
             Err(e) => {

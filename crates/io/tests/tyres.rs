@@ -128,7 +128,10 @@ fn on_ice_grip_limits_driving_and_regeneration() {
     assert!(t.max_slip_ratio <= peak * (1.0 + 1e-12) && t.min_slip_ratio >= -peak * (1.0 + 1e-12));
     assert!(s.friction_brake_energy_kwh > 2.0 * dry.friction_brake_energy_kwh);
     assert!(s.regen_energy_kwh < dry.regen_energy_kwh);
-    assert!(s.max_speed_deficit_kmh > 5.0 && s.distance_km > 0.5 * s.trace_distance_km);
+    assert!(
+        s.max_speed_deficit_kmh.unwrap() > 5.0
+            && s.distance_km > 0.5 * s.trace_distance_km.unwrap()
+    );
     let codes = col(&r, "limit_code");
     assert!(codes.contains(&(Limit::Traction as u8 as f64)));
 }
@@ -160,7 +163,7 @@ fn dynamic_mode_costs_the_same_slip_and_closes_its_balance() {
     assert!((dyn_t.tyre_slip_loss_kwh / qs_t.tyre_slip_loss_kwh - 1.0).abs() < 0.03);
     let scale = dynamic.battery_energy_out_kwh + dynamic.battery_energy_in_kwh;
     assert!(dynamic.energy_balance_residual_kwh.abs() < 2e-5 * scale);
-    assert!(dynamic.dynamic.unwrap().max_tracking_error_kmh < 2.0);
+    assert!(dynamic.dynamic.unwrap().max_tracking_error_kmh.unwrap() < 2.0);
 }
 
 /// On ice the dynamic van's traction control holds the wheel force to the
@@ -217,6 +220,9 @@ fn the_bundled_seed_003_ramp_runs_on_its_tyres() {
     let t = s.tyres.unwrap();
     let d = s.dynamic.unwrap();
     assert!(t.max_slip_ratio > 0.0 && t.min_slip_ratio == 0.0, "{t:?}");
-    assert!(d.max_tracking_error_kmh < 1.0 && d.iae_m > 0.0, "{d:?}");
-    assert!((s.distance_km - s.trace_distance_km).abs() < 1e-3);
+    assert!(
+        d.max_tracking_error_kmh.unwrap() < 1.0 && d.iae_m.unwrap() > 0.0,
+        "{d:?}"
+    );
+    assert!((s.distance_km - s.trace_distance_km.unwrap()).abs() < 1e-3);
 }

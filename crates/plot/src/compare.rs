@@ -251,10 +251,10 @@ mod tests {
             net_energy_j: 1500.0,
             max_power_w: 3000.0,
             friction_brake_energy_j: 0.0,
-            energy_wh_per_km: 10.0,
+            energy_wh_per_km: Some(10.0),
             final_soc: 0.8,
             net_energy_change_pct: 0.0,
-            max_speed_deficit_kmh: 0.0,
+            max_speed_deficit_kmh: Some(0.0),
         };
         let f = cases_figure("Cases", &[row]);
         let Body::Bars { categories, panels } = &f.body else {

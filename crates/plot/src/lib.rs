@@ -13,6 +13,7 @@ pub mod run;
 use std::path::{Path, PathBuf};
 
 pub use figure::Figure;
+use tractive_io::output::{OutputDir, Overwrite};
 
 /// Which files to write per figure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,28 +47,38 @@ impl Formats {
     }
 }
 
-/// Write each figure as `DIR/<name>.png` and/or `.svg` (each file whole or not
-/// at all), creating DIR; returns the paths written.
-pub fn write(figures: &[Figure], dir: &Path, formats: Formats) -> Result<Vec<PathBuf>, String> {
-    let mut written = Vec::new();
+/// Write each figure as `DIR/<name>.png` and/or `.svg`, as one set
+/// ([`OutputDir`]: the folder is new, empty, or earlier figures that
+/// `policy` lets it replace); returns the paths written.
+pub fn write(
+    figures: &[Figure],
+    dir: &Path,
+    formats: Formats,
+    policy: &Overwrite,
+) -> Result<Vec<PathBuf>, String> {
+    let mut out = OutputDir::create(dir, policy)?;
+    write_into(figures, &mut out, "", formats)?;
+    out.commit()
+}
+
+/// Write each figure into the set `out` as `<prefix><name>.png` and/or `.svg`.
+pub fn write_into(
+    figures: &[Figure],
+    out: &mut OutputDir,
+    prefix: &str,
+    formats: Formats,
+) -> Result<(), String> {
     for fig in figures {
-        let mut put = |ext: &str, bytes: &[u8]| -> Result<(), String> {
-            let path = dir.join(format!("{}.{ext}", fig.name));
-            tractive_io::output::write_atomic(&path, bytes)
-                .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
-            written.push(path);
-            Ok(())
-        };
         if formats.svg {
             let text = render::svg(fig).map_err(|e| format!("figure {}: {e}", fig.name))?;
-            put("svg", text.as_bytes())?;
+            out.write(&format!("{prefix}{}.svg", fig.name), text.as_bytes())?;
         }
         if formats.png {
             let bytes = render::png(fig).map_err(|e| format!("figure {}: {e}", fig.name))?;
-            put("png", &bytes)?;
+            out.write(&format!("{prefix}{}.png", fig.name), &bytes)?;
         }
     }
-    Ok(written)
+    Ok(())
 }
 
 /// What `tractive plot PATH` draws, and where by default.

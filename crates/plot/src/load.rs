@@ -140,15 +140,20 @@ pub fn cases_csv(path: &Path) -> Result<Vec<CaseRow>, String> {
     let csv = NumericCsv::read(path)?;
     let names = csv.text_column(csv.require(&["case"])?);
     let col = |name: &str| -> Result<Vec<f64>, String> { csv.column(csv.require(&[name])?) };
+    // A figure that does not apply is an empty cell.
+    let optional = |name: &str| -> Result<Vec<Option<f64>>, String> {
+        let v = csv.column_with_gaps(csv.require(&[name])?)?;
+        Ok(v.into_iter().map(|x| (!x.is_nan()).then_some(x)).collect())
+    };
     let total = col("total_energy_j")?;
     let recovered = col("recovered_energy_j")?;
     let net = col("net_energy_j")?;
     let max_power = col("max_power_w")?;
     let friction = col("friction_brake_energy_j")?;
-    let per_km = col("energy_wh_per_km")?;
+    let per_km = optional("energy_wh_per_km")?;
     let soc = col("final_soc")?;
     let change = col("net_energy_change_pct")?;
-    let deficit = col("max_speed_deficit_kmh")?;
+    let deficit = optional("max_speed_deficit_kmh")?;
     Ok((0..names.len())
         .map(|k| CaseRow {
             case: names[k].to_string(),

@@ -20,13 +20,15 @@ fn bench_run() -> run::RunData {
     let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let dir =
         std::env::temp_dir().join(format!("tractive-plot-test-{}-{call}", std::process::id()));
+    let mut set = tractive_io::output::OutputDir::create(&dir, &Default::default()).unwrap();
     tractive_io::output::write_run(
-        &dir,
+        &mut set,
         &result.summary,
         result.timeseries.as_ref(),
         &sc.vehicle.motor,
     )
     .unwrap();
+    set.commit().unwrap();
     let data = load::run_dir(&dir).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     data

@@ -404,6 +404,9 @@ pub struct PedalLog {
     pub time_s: Vec<f64>,
     pub throttle: Vec<f64>,
     pub brake: Vec<f64>,
+    /// Whether the log came with the measured speed, the run's trace
+    /// (without it there is no trace, and no tracking figures).
+    pub has_trace: bool,
 }
 
 impl PedalLog {
@@ -1119,6 +1122,7 @@ fn run<D: Drive>(
     }
 
     let duration = cycle.duration_s();
+    let followed_trace = opts.pedals.as_ref().is_none_or(|p| p.has_trace);
     let stored_j = drive.stored_energy(x) - initial_stored;
     let kinetic_j = 0.5 * body.m_eff * speed * speed - initial_ke;
     let mut aux_by_load = loads.by_load(v, env, duration);
@@ -1131,6 +1135,7 @@ fn run<D: Drive>(
         env,
         distance_m: distance,
         trace_distance_m: trace_distance,
+        followed_trace,
         kinetic_j,
         aux_j: loads.total_j(aux_w * duration + th.pump_j + th.fan_j),
         aux_by_load_j: aux_by_load,
@@ -1143,11 +1148,11 @@ fn run<D: Drive>(
         machine: D::NAME.to_string(),
         inner_step_s: h_target,
         inner_steps,
-        iae_m: indices.iae,
-        ise_m2_per_s: indices.ise,
-        itae_m_s: indices.itae,
-        itse_m2: indices.itse,
-        max_tracking_error_kmh: mps_to_kmh(indices.max_abs),
+        iae_m: followed_trace.then_some(indices.iae),
+        ise_m2_per_s: followed_trace.then_some(indices.ise),
+        itae_m_s: followed_trace.then_some(indices.itae),
+        itse_m2: followed_trace.then_some(indices.itse),
+        max_tracking_error_kmh: followed_trace.then(|| mps_to_kmh(indices.max_abs)),
         machine_stored_energy_change_kwh: stored_j / J_PER_KWH,
         max_machine_current_a: max_current,
         time_controller_limited_s: limited_s,
