@@ -1,27 +1,10 @@
 //! The real `tractive` binary, as a user runs it.
 
-use std::path::PathBuf;
+mod common;
+
 use std::process::{Command, Output};
 
-fn tractive(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tractive"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A file of the repository's data/ folder.
-fn data(path: &str) -> String {
-    format!("{}/../../data/{path}", env!("CARGO_MANIFEST_DIR"))
-}
+use common::*;
 
 /// Run `cycle` with `preset` and a pasted scenario `section` (what a fit or a
 /// map printed) from a scenario file in `dir`; the run's output.
@@ -46,13 +29,6 @@ fn run_with_section_and(
     let mut all = vec!["run", scenario.to_str().unwrap(), "--json"];
     all.extend_from_slice(args);
     tractive(&all)
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tractive-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 #[test]

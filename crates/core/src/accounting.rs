@@ -36,8 +36,6 @@ pub(crate) struct StepFlows {
     pub battery_stored_w: f64,
     pub battery_temp_k: f64,
     pub motor_mech_w: f64,
-    /// What the auxiliary loads asked of an empty pack and did not get, J.
-    pub aux_unmet_j: f64,
     pub saturated: bool,
     pub limit: Limit,
     /// Target minus achieved speed at the step's end, m/s.
@@ -71,7 +69,9 @@ pub(crate) struct Totals {
     max_current: f64,
     pub min_voltage: f64,
     max_motor_w: f64,
-    aux_unmet_j: f64,
+    /// What the auxiliary loads asked of an empty pack and did not get, J
+    /// (added only in the steps where it happens).
+    pub aux_unmet_j: f64,
     saturated: usize,
     /// Time spent under each limit, indexed by `Limit as usize`.
     limited_s: [f64; Limit::ALL.len()],
@@ -129,7 +129,9 @@ impl Totals {
         }
     }
 
-    #[inline]
+    // Inlined into each engine's loop: the step's flows stay in registers
+    // instead of being written out for a call (about 30 instructions a step).
+    #[inline(always)]
     pub fn add(&mut self, f: &StepFlows) {
         let dt = f.dt;
         if f.bus_w >= 0.0 {
@@ -167,7 +169,6 @@ impl Totals {
         } else {
             self.shaft_in_j -= f.motor_mech_w * dt;
         }
-        self.aux_unmet_j += f.aux_unmet_j;
         self.saturated += f.saturated as usize;
         self.limited_s[f.limit as usize] += dt;
         self.max_deficit = fmax(self.max_deficit, f.deficit_mps);

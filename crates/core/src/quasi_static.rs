@@ -513,7 +513,17 @@ impl<'a> Plant<'a> {
         v_avg: f64,
         dc_floor_w: f64,
     ) -> (MotorPoint, Limit, f64) {
-        let request = d.motor_torque * self.v.regen.share(v_avg, soc);
+        let share = self.v.regen.share(v_avg, soc);
+        // Refused by the SOC gate: the friction brakes take it all, the
+        // motor idles.
+        if share == 0.0 && self.v.regen.gate_closed(soc) {
+            return (
+                self.motor_point::<X>(0.0, d.motor_speed),
+                Limit::RegenSoc,
+                0.0,
+            );
+        }
+        let request = d.motor_torque * share;
         let Some(tyres) = self.tyres.as_ref().filter(|_| X) else {
             let (point, limit) = self.regen_at::<X>(request, d.motor_speed, dc_floor_w);
             return (point, limit, 0.0);
@@ -756,8 +766,6 @@ impl<'a> Plant<'a> {
                     let (p, l, slip) = self.regen::<EXTRAS>(&d, state.soc, motion.v_avg, dc_floor);
                     if l != Limit::None {
                         limit = l;
-                    } else if v.regen.gate_closed(state.soc) {
-                        limit = Limit::RegenSoc;
                     }
                     (
                         p,
@@ -795,13 +803,13 @@ impl<'a> Plant<'a> {
 
             let mut p_bus = p_dc + aux_w;
             let mut op = pack_model.operate_k::<K>(&pack, p_bus);
-            let mut aux_unmet_w = 0.0;
             if op.current_a > pack.max_step_current_a() && aux_w > 0.0 {
                 // The loads would take the SOC past soc_min: they get what
                 // the pack can still give, and stop.
                 let limit = pack_model.discharge_limit(&pack);
-                aux_unmet_w = fmin(fmax(p_bus - limit, 0.0), aux_w);
-                p_bus -= aux_unmet_w;
+                let unmet_w = fmin(fmax(p_bus - limit, 0.0), aux_w);
+                acc.aux_unmet_j += unmet_w * dt;
+                p_bus -= unmet_w;
                 op = pack_model.operate_k::<K>(&pack, p_bus);
             }
             pack_model.update_k::<K>(&mut state, &pack, &mut op, dt);
@@ -852,7 +860,6 @@ impl<'a> Plant<'a> {
                 battery_stored_w: op.stored_w,
                 battery_temp_k: state.temperature_k,
                 motor_mech_w: p_mech,
-                aux_unmet_j: aux_unmet_w * dt,
                 saturated: op.saturated,
                 limit,
                 deficit_mps: v_target - speed,

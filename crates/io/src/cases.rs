@@ -212,7 +212,7 @@ pub fn load_str_in(
         }
         let sc = loader
             .table(&label, table, base_dir, &known_cycle)
-            .map_err(|e| locate_case_error(e, text, i, &set_keys))?;
+            .map_err(|e| locate_case_error(e, &label, text, i, &set_keys))?;
         cases.push((case_name, sc));
     }
     let reference = match reference_name {
@@ -242,31 +242,26 @@ pub fn load_str_in(
 }
 
 /// A case's scenario error placed in the case-study text: at the `set` key
-/// that wrote the field, else at the field under `[base]`, else at the case.
-/// An error already located in a preset keeps its place there.
+/// that wrote the field, else at the field under `[base]`; else where the
+/// scenario placed it (in a preset), else at the case.
 fn locate_case_error(
     e: ScenarioError,
+    label: &str,
     text: &str,
     case: usize,
     set_keys: &[String],
 ) -> ScenarioError {
-    if e.line.is_some() && e.file.contains("(vehicle") {
-        return e;
-    }
     let field = e.field.clone().unwrap_or_default();
     let case_path = vec![key("case"), Segment::Index(case)];
+    let in_base = [vec![key("base")], locate::parse_path(&field)].concat();
     let path = match set_keys
         .iter()
         .find(|k| field == **k || field.starts_with(&format!("{k}.")) || k.starts_with(&field))
     {
         Some(k) => [case_path, vec![key("set"), key(k)]].concat(),
-        None => match locate::locate(
-            text,
-            &[vec![key("base")], locate::parse_path(&field)].concat(),
-        ) {
-            Some((n, _)) if n == 1 + locate::parse_path(&field).len() => {
-                [vec![key("base")], locate::parse_path(&field)].concat()
-            }
+        None => match locate::locate(text, &in_base) {
+            Some((n, _)) if n == in_base.len() => in_base,
+            _ if e.line.is_some() => return e,
             _ => case_path,
         },
     };
@@ -274,7 +269,7 @@ fn locate_case_error(
         .map(|(_, span)| locate::line_col(text, span.start))
         .unzip();
     ScenarioError {
-        file: e.file,
+        file: label.to_string(),
         line,
         column,
         ..e

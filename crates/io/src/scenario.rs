@@ -632,6 +632,19 @@ impl Ctx<'_> {
     /// else in the preset it came from, else at the nearest enclosing key.
     fn at(&self, path: &str, message: String) -> ScenarioError {
         let field = (!path.is_empty()).then(|| path.to_string());
+        // What is wrong with a vehicle file as a whole (a missing key) is
+        // the file's, not the scenario line that names it.
+        if let (Some(source), "vehicle") = (&self.preset, path) {
+            if source.path.is_some() {
+                return ScenarioError {
+                    file: format!("{} ({})", self.file, source.label),
+                    line: None,
+                    column: None,
+                    field,
+                    message,
+                };
+            }
+        }
         let segs = parse_path(path);
         let here = locate::locate(self.text, &segs);
         if let Some((n, span)) = &here {

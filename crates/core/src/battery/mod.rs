@@ -387,8 +387,10 @@ pub struct Pack {
     inv_efficiency: f64,
     /// Peukert's reference current and exponent, and the fastest SOC drop
     /// (in amperes of rated charge) any current the pack may give causes:
-    /// below it the step's SOC floor is solved through Peukert's law.
-    peukert: Option<(f64, f64, f64)>,
+    /// between the two the step's SOC floor is solved through Peukert's law.
+    /// Without one the reference is infinite.
+    peukert_from_a: f64,
+    peukert: (f64, f64, f64),
     /// The pack's temperature is advanced by a thermal network outside (the
     /// vehicle's cooling loop), not by the pack's own exchange with the air.
     temperature_outside: bool,
@@ -475,7 +477,11 @@ impl BatteryParams {
             inv_np: 1.0 / self.cells_in_parallel as f64,
             efficiency: self.rint_efficiency(),
             inv_efficiency: 1.0 / self.rint_efficiency(),
-            peukert: self.peukert.as_ref().map(|pk| {
+            peukert_from_a: self
+                .peukert
+                .as_ref()
+                .map_or(f64::INFINITY, |pk| pk.reference_current_a),
+            peukert: self.peukert.as_ref().map_or((0.0, 1.0, 0.0), |pk| {
                 let cell_side =
                     self.max_discharge_current_a.unwrap_or(f64::INFINITY) / self.rint_efficiency();
                 let worst = cell_side
@@ -683,12 +689,13 @@ impl Pack {
     /// cells' side, and Peukert's law where the current passes its reference.
     #[inline]
     fn step_discharge_cap(&self, room_a: f64) -> f64 {
-        match self.peukert {
-            // Only where a current the pack may give could reach the floor.
-            Some((i_ref, k, worst)) if room_a > i_ref && room_a < worst => {
-                (room_a * i_ref.powf(k - 1.0)).powf(1.0 / k) * self.efficiency
-            }
-            _ => room_a * self.efficiency,
+        // Only where a current the pack may give could reach the floor (no
+        // Peukert law: `peukert_from_a` is infinite).
+        if room_a > self.peukert_from_a && room_a < self.peukert.2 {
+            let (i_ref, k, _) = self.peukert;
+            (room_a * i_ref.powf(k - 1.0)).powf(1.0 / k) * self.efficiency
+        } else {
+            room_a * self.efficiency
         }
     }
 
@@ -705,6 +712,7 @@ impl Pack {
             .as_ref()
             .map_or((1.0, 1.0), |d| d.factors(s.soc, s.temperature_k));
         let capacity_c = p.cell_capacity_c * self.np * q_factor;
+        let charge_rate_a = capacity_c * s.decay_cache.inv_dt(dt);
         // Pack resistance = cell resistance x series / parallel.
         let k = r_factor * self.series_over_parallel;
         let mut now = PackNow {
@@ -726,13 +734,9 @@ impl Pack {
             capacity_c,
             discharge_factor,
             charge_factor,
-            max_step_current_a: self.step_discharge_cap(
-                fmax(s.soc - p.soc_min, 0.0) * capacity_c * s.decay_cache.inv_dt(dt),
-            ),
-            max_step_charge_a: fmax(p.soc_max - s.soc, 0.0)
-                * capacity_c
-                * s.decay_cache.inv_dt(dt)
-                * self.inv_efficiency,
+            max_step_current_a: self
+                .step_discharge_cap(fmax(s.soc - p.soc_min, 0.0) * charge_rate_a),
+            max_step_charge_a: (p.soc_max - s.soc) * charge_rate_a * self.inv_efficiency,
             inv_capacity_c: if q_factor == 1.0 {
                 self.inv_capacity_c
             } else {
@@ -974,7 +978,8 @@ impl Pack {
             r_ohm: r,
             inv_r,
         } = now.charge;
-        // ... and never so much that SOC would pass soc_max within the step.
+        // ... and never so much that SOC would pass soc_max within the step
+        // (Rint's efficiency takes its share of the charge on the way in).
         let i = fmin(
             fmin(
                 fmax(self.max_voltage_v - e, 0.0) * inv_r,

@@ -807,6 +807,7 @@ fn run<D: Drive>(
             // than take the SOC below its window.
             let aux_unmet_w = fmax(aux_w - limits.discharge_w, 0.0);
             aux_w -= aux_unmet_w;
+            acc.aux_unmet_j += aux_unmet_w * dt;
             let budget = Budget {
                 discharge_w: (limits.discharge_w - aux_w).max(0.0),
                 charge_w: limits.charge_w + aux_w,
@@ -1046,7 +1047,6 @@ fn run<D: Drive>(
                 battery_stored_w: op.stored_w,
                 battery_temp_k: state.temperature_k,
                 motor_mech_w: s.shaft_j * inv_dt,
-                aux_unmet_j: aux_unmet_w * dt,
                 saturated: op.saturated,
                 limit,
                 deficit_mps: target_end - speed,
