@@ -116,7 +116,11 @@ pub fn parse_profile(
 /// A profile CSV: `time_s` and `current_a` (positive discharging), `power_w` or `power_kw`.
 /// Each row's value holds until the next row's time; the last row ends the profile.
 pub fn read_profile_csv(path: &Path) -> Result<Profile, String> {
-    let csv = NumericCsv::read(path)?;
+    profile_of(&NumericCsv::read(path)?)
+}
+
+/// [`read_profile_csv`] of a table already read.
+pub fn profile_of(csv: &NumericCsv) -> Result<Profile, String> {
     let time_col = csv.require(&["time_s", "time", "t"])?;
     let (value_col, demand, scale, max) = if let Some(c) = csv.find(&["current_a", "current"]) {
         (c, Demand::Current, 1.0, MAX_CURRENT_A)
@@ -159,7 +163,15 @@ pub fn read_pulse_log(
     cells_in_series: u32,
     cells_in_parallel: u32,
 ) -> Result<PulseLog, String> {
-    let csv = NumericCsv::read(path)?;
+    pulse_log_of(&NumericCsv::read(path)?, cells_in_series, cells_in_parallel)
+}
+
+/// [`read_pulse_log`] of a table already read.
+pub fn pulse_log_of(
+    csv: &NumericCsv,
+    cells_in_series: u32,
+    cells_in_parallel: u32,
+) -> Result<PulseLog, String> {
     let (tc, ic, vc) = (
         csv.require(&["time_s"])?,
         csv.require(&["current_a"])?,

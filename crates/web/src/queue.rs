@@ -30,12 +30,13 @@ const DC_INNER_STEP: f64 = 2_500.0;
 /// Instructions per second assumed of one core: a slow one (these
 /// machines do 2 to 4 x 10^9), so the estimate errs on the long side.
 const INSTRUCTIONS_PER_S: f64 = 1e9;
-/// Bytes per recorded value: 8 in the time series while the run goes, and
-/// about 16 of CSV text kept after it.
-const BYTES_PER_VALUE: f64 = 24.0;
-/// Columns of a recorded row: the standard ones, and the most the optional
-/// models add (the dynamic machine's, thermal, cabin, tyres).
-const COLUMNS: f64 = 33.0 + 9.0 + 10.0 + 3.0 + 3.0;
+/// Bytes a recorded row holds: 8 per stored value in the time series while
+/// the run goes (24 standard values, the 9 others derived on reading), and
+/// then about 13 per value of CSV text kept (11.9 measured on the default
+/// run's 33 columns), both at once while the text is written.
+fn bytes_per_row(extra_columns: f64) -> f64 {
+    (24.0 + extra_columns) * 8.0 + (33.0 + extra_columns) * 13.0
+}
 
 impl Cost {
     /// The cost of running `sc`, or why it is more than `limits` allow.
@@ -70,8 +71,21 @@ impl Cost {
             }
             _ => samples * QUASI_STATIC_STEP,
         };
+        // The optional models' columns: the dynamic machine's and driver's,
+        // the thermal network's, the cabin's and the tyres'.
+        let v = &sc.vehicle;
+        let extra = [
+            (dynamic, 9.0),
+            (v.thermal.is_some(), 10.0),
+            (v.cabin.is_some(), 3.0),
+            (v.tyres.is_some(), 3.0),
+        ]
+        .iter()
+        .filter(|(has, _)| *has)
+        .map(|(_, n)| n)
+        .sum();
         let cost = Cost {
-            bytes: rows * COLUMNS * BYTES_PER_VALUE,
+            bytes: rows * bytes_per_row(extra),
             cpu_s: instructions / INSTRUCTIONS_PER_S,
         };
         if cost.bytes > limits.max_run_bytes as f64 {
