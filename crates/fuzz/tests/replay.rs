@@ -18,12 +18,10 @@ fn inputs(dir: &str, name: &str) -> Vec<(PathBuf, Vec<u8>)> {
         .filter(|p| p.is_file())
         .collect();
     files.sort();
+    // (A file a running fuzzer has just replaced is skipped.)
     files
         .into_iter()
-        .map(|p| {
-            let bytes = std::fs::read(&p).unwrap();
-            (p, bytes)
-        })
+        .filter_map(|p| std::fs::read(&p).ok().map(|bytes| (p, bytes)))
         .collect()
 }
 

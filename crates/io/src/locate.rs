@@ -34,9 +34,13 @@ pub fn parse_path(path: &str) -> Vec<Segment> {
     out
 }
 
-/// 1-based line and column of a byte offset.
+/// 1-based line and column of a byte offset (an offset past the end, or
+/// inside a character, counts as the character's start).
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
     let before = &text[..offset];
     let line = before.matches('\n').count() + 1;
     let col = before
@@ -85,6 +89,14 @@ pub fn locate(text: &str, path: &[Segment]) -> Option<(usize, std::ops::Range<us
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_offset_inside_a_character_is_that_character() {
+        let text = "\u{feff}<gpx>\né";
+        assert_eq!(line_col(text, 2), (1, 1));
+        assert_eq!(line_col(text, 9), (2, 1));
+        assert_eq!(line_col(text, 1000), (2, 2));
+    }
 
     #[test]
     fn finds_nested_keys_and_array_items() {
