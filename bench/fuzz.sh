@@ -9,13 +9,14 @@
 #
 #   bash bench/fuzz.sh            # 10 minutes per target
 #   SECONDS_PER_TARGET=30 bash bench/fuzz.sh
+#   FUZZ_TARGETS="cycle log" bash bench/fuzz.sh   # some targets only
 set -euo pipefail
 cd "$(dirname "$0")/.."
 per=${SECONDS_PER_TARGET:-600}
 jobs=${FUZZ_JOBS:-2}
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 cargo run -q -p tractive-fuzz --example seeds -- fuzz/corpus
-targets=$(grep -o '^name = "[a-z_]*"' fuzz/Cargo.toml | sed 's/name = "\(.*\)"/\1/' | grep -v tractive)
+targets=${FUZZ_TARGETS:-$(grep -o '^name = "[a-z_]*"' fuzz/Cargo.toml | sed 's/name = "\(.*\)"/\1/' | grep -v tractive)}
 cargo +nightly fuzz build -O
 log=fuzz/last-run.txt
 : > "$log"
