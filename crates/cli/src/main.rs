@@ -628,16 +628,22 @@ fn range_by_ambient(
             ));
         }
     }
-    let rows: Vec<(f64, tractive_core::range::RangeResult)> = ambient_c
+    let rows: Vec<(f64, tractive_core::procedures::range::RangeResult)> = ambient_c
         .par_iter()
         .map(|&c| {
             let env = tractive_core::Environment {
-                ambient_temp_k: c + tractive_core::units::ZERO_CELSIUS_K,
+                ambient_temp_k: c + tractive_core::util::units::ZERO_CELSIUS_K,
                 ..sc.environment.clone()
             };
-            tractive_core::range::range_test(&sc.vehicle, &env, parts, trace_miss_kmh, &sc.options)
-                .map(|r| (c, r))
-                .map_err(|e| format!("at {c} C: {e}"))
+            tractive_core::procedures::range::range_test(
+                &sc.vehicle,
+                &env,
+                parts,
+                trace_miss_kmh,
+                &sc.options,
+            )
+            .map(|r| (c, r))
+            .map_err(|e| format!("at {c} C: {e}"))
         })
         .collect::<Result<_, _>>()?;
     let reference = rows
@@ -645,7 +651,7 @@ fn range_by_ambient(
         .find(|(c, _)| *c == 20.0)
         .map(|(_, r)| r.range_km);
     let change = |km: f64| reference.map_or(f64::NAN, |r| 100.0 * (km / r - 1.0));
-    let hvac_share = |r: &tractive_core::range::RangeResult| {
+    let hvac_share = |r: &tractive_core::procedures::range::RangeResult| {
         if r.energy_used_kwh > 0.0 {
             100.0 * r.hvac_energy_kwh / r.energy_used_kwh
         } else {
@@ -731,13 +737,13 @@ fn range_by_ambient(
 fn machine_map_section(
     file: &str,
     machine: &tractive_io::machine::MachineFile,
-    map: &tractive_core::dc_machine::MachineMap,
-    losses: Option<&tractive_core::dc_machine::LossGrid>,
+    map: &tractive_core::components::dc_machine::MachineMap,
+    losses: Option<&tractive_core::components::dc_machine::LossGrid>,
 ) -> Result<String, String> {
     let rows = map.filled().ok_or_else(|| {
         format!("{file}: the limits allow no torque at the lowest speed of the map; check supply_v and the controller's current limits")
     })?;
-    let rpm = tractive_core::units::RPM_PER_RAD_S;
+    let rpm = tractive_core::util::units::RPM_PER_RAD_S;
     let peak_t = map.envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
     let peak_p = map
         .envelope_torque_nm
@@ -825,10 +831,10 @@ fn machine_map_section(
 /// A machine's steady-state efficiency over its envelope.
 fn machine_map_figure(
     file: &str,
-    map: &tractive_core::dc_machine::MachineMap,
+    map: &tractive_core::components::dc_machine::MachineMap,
 ) -> tractive_plot::figure::Figure {
     use tractive_plot::figure::{Body, Figure, MapPlot, Series, Style};
-    let rpm = tractive_core::units::RPM_PER_RAD_S;
+    let rpm = tractive_core::util::units::RPM_PER_RAD_S;
     let speeds: Vec<f64> = map.speed_rad_s.iter().map(|w| w * rpm).collect();
     Figure {
         name: "motor_map".into(),
@@ -985,8 +991,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             };
             let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
             match mode.as_deref() {
-                Some("dynamic") => sc.options.mode = tractive_core::dynamic::Mode::Dynamic,
-                Some(_) => sc.options.mode = tractive_core::dynamic::Mode::QuasiStatic,
+                Some("dynamic") => sc.options.mode = tractive_core::engine::dynamic::Mode::Dynamic,
+                Some(_) => sc.options.mode = tractive_core::engine::dynamic::Mode::QuasiStatic,
                 None => {}
             }
             let result = sc.run().map_err(|e| e.to_string())?;
@@ -1062,7 +1068,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 ));
             }
             let ambient_k = match ambient_c {
-                Some(c) if (-60.0..=70.0).contains(&c) => c + tractive_core::units::ZERO_CELSIUS_K,
+                Some(c) if (-60.0..=70.0).contains(&c) => {
+                    c + tractive_core::util::units::ZERO_CELSIUS_K
+                }
                 Some(c) => {
                     return Err(format!(
                         "--ambient-c {c} is out of range; allowed -60 to 70"
@@ -1078,13 +1086,14 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 max_s,
                 std::path::Path::new("."),
             )?;
-            let run = tractive_core::battery::profile::run(&params, &prof, ambient_k, dt)
-                .map_err(|e| format!("--dt {dt}: {}", e.message))?;
+            let run =
+                tractive_core::procedures::battery_profile::run(&params, &prof, ambient_k, dt)
+                    .map_err(|e| format!("--dt {dt}: {}", e.message))?;
             let summary_json = json_text(&run.summary)?;
             let mut written = Vec::new();
             if let Some(dir) = &out_dir {
                 let csv = output::table_csv(
-                    &tractive_core::battery::profile::COLUMNS,
+                    &tractive_core::procedures::battery_profile::COLUMNS,
                     run.rows.iter().copied(),
                 );
                 let profile_file = std::path::Path::new(&profile);
@@ -1255,7 +1264,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 }
                 let max_t = p.torque_nm.iter().fold(0.0f64, |m, t| m.max(t.abs()));
                 let max_rpm = p.speed_rad_s.iter().fold(0.0f64, |m, w| m.max(w.abs()))
-                    * tractive_core::units::RPM_PER_RAD_S;
+                    * tractive_core::util::units::RPM_PER_RAD_S;
                 let (speeds, torques, eff) =
                     motor_fit::efficiency_map(&f, max_t, max_rpm, map_points);
                 let list = |v: &[f64], digits: usize| {
@@ -1319,7 +1328,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let (display, text) = read_text(&log)?;
             let data = coastdown::read_log(&display, &text).map_err(|e| e.to_string())?;
             let env = tractive_core::Environment {
-                ambient_temp_k: ambient_c + tractive_core::units::ZERO_CELSIUS_K,
+                ambient_temp_k: ambient_c + tractive_core::util::units::ZERO_CELSIUS_K,
                 ..Default::default()
             };
             let rho = air_density.unwrap_or_else(|| env.air_density());
@@ -1413,12 +1422,12 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 cells_in_series,
                 cells_in_parallel,
             )?;
-            let opts = tractive_core::battery::fit::FitOptions {
+            let opts = tractive_core::procedures::battery_fit::FitOptions {
                 capacity_ah: capacity_ah / cells_in_parallel as f64,
                 initial_soc,
                 min_rest_s,
             };
-            let fit = tractive_core::battery::fit::fit_thevenin(&pulses, &opts)
+            let fit = tractive_core::procedures::battery_fit::fit_thevenin(&pulses, &opts)
                 .map_err(|e| format!("{}: {e}", log.display()))?;
             say!(
                 out,
@@ -1477,7 +1486,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 let policy = policy(force, scenario.as_deref(), &sc);
                 return range_by_ambient(out, &sc, test, &ambient_c, (out_file, policy), json);
             }
-            let r = tractive_core::range::range_test(
+            let r = tractive_core::procedures::range::range_test(
                 &sc.vehicle,
                 &sc.environment,
                 &parts,
@@ -1525,7 +1534,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 let mut bare = sc.vehicle.clone();
                 bare.aux_loads.clear();
                 bare.cabin = None;
-                let without = tractive_core::range::range_test(
+                let without = tractive_core::procedures::range::range_test(
                     &bare,
                     &sc.environment,
                     &parts,
@@ -1563,7 +1572,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 ..Default::default()
             };
             let sc = load_scenario(scenario.as_deref(), &overrides)?;
-            let p = tractive_core::perf::performance(
+            let p = tractive_core::procedures::perf::performance(
                 &sc.vehicle,
                 &sc.environment,
                 grade_pct,
@@ -1916,9 +1925,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             for name in presets::battery_names() {
                 let b = tractive_io::battery_profile::battery_preset(name)?;
                 let model = match b.cell {
-                    tractive_core::battery::CellModel::Rint(_) => "rint",
-                    tractive_core::battery::CellModel::Thevenin2Rc(_) => "thevenin_2rc",
-                    tractive_core::battery::CellModel::Shepherd(_) => "shepherd",
+                    tractive_core::components::battery::CellModel::Rint(_) => "rint",
+                    tractive_core::components::battery::CellModel::Thevenin2Rc(_) => "thevenin_2rc",
+                    tractive_core::components::battery::CellModel::Shepherd(_) => "shepherd",
                 };
                 say!(
                     out,
@@ -2125,7 +2134,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             sc.options.record_timeseries = true;
             if pedals {
                 sc.options.pedals = Some(compare::pedal_log(&log)?);
-                sc.options.mode = tractive_core::dynamic::Mode::Dynamic;
+                sc.options.mode = tractive_core::engine::dynamic::Mode::Dynamic;
             }
             let result = sc.run().map_err(|e| e.to_string())?;
             let ts = result
@@ -2511,7 +2520,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     "--max-speed-rpm {max_speed_rpm}: allowed 100 to 50000"
                 ));
             }
-            let rpm = tractive_core::units::RPM_PER_RAD_S;
+            let rpm = tractive_core::util::units::RPM_PER_RAD_S;
             let map =
                 file.machine
                     .efficiency_map(file.supply_v, max_speed_rpm / rpm, speeds, torques);

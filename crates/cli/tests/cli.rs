@@ -1365,7 +1365,7 @@ fn fit_dc_motor_recovers_the_machine_its_bench_logs_were_made_from() {
             [0.0, 50.0, 100.0, 200.0, 400.0],
             [0.030, 0.020, 0.016, 0.013, 0.012],
         );
-        tractive_core::interp::lerp_table(&xs, &ys, i)
+        tractive_core::util::interp::lerp_table(&xs, &ys, i)
     };
     for (i, ohm) in r["current_a"]
         .as_array()

@@ -3,7 +3,7 @@
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::units::mps_to_kmh;
+use crate::util::units::mps_to_kmh;
 
 /// Road grade along the route, as a function of distance travelled.
 ///

@@ -9,32 +9,14 @@
 //! a small `Copy` state where it has one, and steady-state functions used by the
 //! quasi-static engine. Alternatives are serde-tagged enums dispatched by `match`.
 
-mod accounting;
-pub mod battery;
-pub mod cabin;
-pub mod check;
+pub mod components;
 pub mod cycle;
-pub mod dc_machine;
-pub mod driveline;
-pub mod dynamic;
-pub mod environment;
-pub mod interp;
-pub mod motor;
-pub mod num;
-pub mod perf;
-pub mod quasi_static;
-pub mod range;
-pub mod regen;
-pub mod results;
-pub mod road_load;
-pub mod root;
-pub mod thermal;
-pub mod tyre;
-pub mod units;
-pub mod vehicle;
+pub mod engine;
+pub mod procedures;
+pub mod util;
 
+pub use components::environment::Environment;
+pub use components::vehicle::VehicleParams;
 pub use cycle::{Cycle, CycleStats, GradeProfile};
-pub use environment::Environment;
-pub use quasi_static::{simulate, simulate_watched, SimError, SimOptions, Watch};
-pub use results::{SimResult, Summary, TimeSeries};
-pub use vehicle::VehicleParams;
+pub use engine::quasi_static::{simulate, simulate_watched, SimError, SimOptions, Watch};
+pub use engine::results::{SimResult, Summary, TimeSeries};

@@ -48,7 +48,7 @@ const RUN_SECONDS: f64 = 100_000.0;
 
 /// Run a loaded scenario when it is quick to, and check what it reports.
 fn run_if_quick(sc: &tractive_io::Scenario) {
-    let quick = sc.options.mode == tractive_core::dynamic::Mode::QuasiStatic
+    let quick = sc.options.mode == tractive_core::engine::dynamic::Mode::QuasiStatic
         && sc.cycle.len() <= RUN_SAMPLES
         && sc.cycle.duration_s() <= RUN_SECONDS;
     if !quick {
@@ -130,20 +130,23 @@ pub fn component(data: &[u8]) {
             let Ok(value) = toml::from_str::<toml::Value>(&body) else {
                 return;
             };
-            let Ok(b) =
-                serde_path_to_error::deserialize::<_, tractive_core::battery::BatteryParams>(value)
-            else {
+            let Ok(b) = serde_path_to_error::deserialize::<
+                _,
+                tractive_core::components::battery::BatteryParams,
+            >(value) else {
                 return;
             };
             if b.validate().is_err() {
                 return;
             }
-            let profile = tractive_core::battery::profile::Profile::constant(
-                tractive_core::battery::profile::Demand::Current,
+            let profile = tractive_core::procedures::battery_profile::Profile::constant(
+                tractive_core::procedures::battery_profile::Demand::Current,
                 b.capacity_c() / 3600.0,
                 7200.0,
             );
-            if let Ok(run) = tractive_core::battery::profile::run(&b, &profile, 298.15, 1.0) {
+            if let Ok(run) =
+                tractive_core::procedures::battery_profile::run(&b, &profile, 298.15, 1.0)
+            {
                 let s = format!("{:?}", run.summary);
                 assert!(!s.contains("NaN") && !s.contains("inf"), "{s}");
             }
@@ -223,12 +226,12 @@ pub fn log(data: &[u8]) {
         5 => {
             if let Ok(t) = NumericCsv::parse("<fuzz>", &body) {
                 if let Ok(log) = tractive_io::battery_profile::pulse_log_of(&t, 1, 1) {
-                    let opts = tractive_core::battery::fit::FitOptions {
+                    let opts = tractive_core::procedures::battery_fit::FitOptions {
                         capacity_ah: 30.0,
                         initial_soc: 1.0,
                         min_rest_s: 300.0,
                     };
-                    let _ = tractive_core::battery::fit::fit_thevenin(&log, &opts);
+                    let _ = tractive_core::procedures::battery_fit::fit_thevenin(&log, &opts);
                 }
             }
         }
@@ -236,7 +239,9 @@ pub fn log(data: &[u8]) {
             if let Ok(t) = NumericCsv::parse("<fuzz>", &body) {
                 if let Ok(profile) = tractive_io::battery_profile::profile_of(&t) {
                     if let Ok(b) = tractive_io::battery_profile::battery_preset("gel_12v60ah_6s") {
-                        let _ = tractive_core::battery::profile::run(&b, &profile, 298.15, 1.0);
+                        let _ = tractive_core::procedures::battery_profile::run(
+                            &b, &profile, 298.15, 1.0,
+                        );
                     }
                 }
             }

@@ -48,17 +48,17 @@ fn udds_battery_model(bencher: divan::Bencher, model: &str) {
     match model {
         "rint" => {}
         "thevenin_2rc" => {
-            v.battery = tractive_core::battery::BatteryParams {
+            v.battery = tractive_core::components::battery::BatteryParams {
                 thermal: None,
                 ..leaf_pack
             }
         }
         "thevenin_2rc_thermal" => v.battery = leaf_pack,
         _ => {
-            let cell = tractive_core::battery::ShepherdCell::from_preset(
-                tractive_core::battery::ShepherdPreset::LiIonNmc,
+            let cell = tractive_core::components::battery::ShepherdCell::from_preset(
+                tractive_core::components::battery::ShepherdPreset::LiIonNmc,
             );
-            v.battery.cell = tractive_core::battery::CellModel::Shepherd(cell);
+            v.battery.cell = tractive_core::components::battery::CellModel::Shepherd(cell);
         }
     }
     v.validate().unwrap();

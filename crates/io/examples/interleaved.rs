@@ -3,7 +3,7 @@
 //! `cargo run --release -p tractive-io --example interleaved -- 2000`
 use std::time::Instant;
 
-use tractive_core::battery::BatteryParams;
+use tractive_core::components::battery::BatteryParams;
 use tractive_core::{simulate, SimOptions, VehicleParams};
 
 fn main() {

@@ -24,7 +24,7 @@
 //! tractive's DC machine model ([`dc_test_machine`]: the ES-10E-33 of
 //! data/machines with a brush-drop armature resistance table), every
 //! reading with the same 1 % noise, for `tractive fit dc-motor`.
-use tractive_core::vehicle::RotatingInertia;
+use tractive_core::components::vehicle::RotatingInertia;
 
 fn main() {
     let v = tractive_io::preset("nissan_leaf_2013").unwrap();
@@ -119,7 +119,7 @@ fn drive_log(v: &tractive_core::VehicleParams, env: &tractive_core::Environment)
     out
 }
 
-fn motor_points(m: &tractive_core::motor::MotorParams) -> String {
+fn motor_points(m: &tractive_core::components::motor::MotorParams) -> String {
     let mut gauss = tractive_io::coastdown::gaussian(4);
     let mut uniform = tractive_io::coastdown::uniform(5);
     let mut out = String::from(
@@ -141,7 +141,7 @@ fn motor_points(m: &tractive_core::motor::MotorParams) -> String {
         out.push_str(&format!(
             "{:.3},{:.2},{:.1}\n",
             noisy(t, g1),
-            noisy(w * tractive_core::units::RPM_PER_RAD_S, g2),
+            noisy(w * tractive_core::util::units::RPM_PER_RAD_S, g2),
             noisy(p, g3)
         ));
     }
@@ -150,8 +150,10 @@ fn motor_points(m: &tractive_core::motor::MotorParams) -> String {
 
 /// The machine the DC bench logs are simulated from: the bundled ES-10E-33
 /// with an armature resistance falling with current (the brush drop).
-pub fn dc_test_machine() -> tractive_core::dc_machine::DcMachineParams {
-    use tractive_core::dc_machine::{ArmatureResistance, DcMachineParams, MachineConstant};
+pub fn dc_test_machine() -> tractive_core::components::dc_machine::DcMachineParams {
+    use tractive_core::components::dc_machine::{
+        ArmatureResistance, DcMachineParams, MachineConstant,
+    };
     DcMachineParams {
         armature_resistance_ohm: ArmatureResistance::Table {
             current_a: vec![0.0, 50.0, 100.0, 200.0, 400.0],
@@ -173,7 +175,7 @@ pub fn dc_test_machine() -> tractive_core::dc_machine::DcMachineParams {
 
 /// Locked-rotor, no-load and spin-down logs of [`dc_test_machine`].
 fn dc_motor_tests() -> (String, String, String) {
-    use tractive_core::dc_machine::{DcInputs, DcState};
+    use tractive_core::components::dc_machine::{DcInputs, DcState};
     let truth = dc_test_machine();
     let mut gauss = tractive_io::coastdown::gaussian(6);
     let mut noisy = move |x: f64| x * (1.0 + 0.01 * gauss());
@@ -217,7 +219,7 @@ fn dc_motor_tests() -> (String, String, String) {
     let mut no_load = format!("{header}# No load.\ntime_s,armature_voltage_v,armature_current_a,field_current_a,speed_rpm\n");
     let mut s = DcState::default();
     let h = 1e-5;
-    let rpm = tractive_core::units::RPM_PER_RAD_S;
+    let rpm = tractive_core::util::units::RPM_PER_RAD_S;
     for k in 0..3600 {
         let t = k as f64 * 5e-3;
         let step = ((t / 1.5) as usize).min(11);

@@ -3,9 +3,9 @@
 
 use std::path::Path;
 
-use tractive_core::battery::fit::PulseLog;
-use tractive_core::battery::profile::{Demand, Profile};
-use tractive_core::battery::{BatteryParams, CellModel, TheveninCell};
+use tractive_core::components::battery::{BatteryParams, CellModel, TheveninCell};
+use tractive_core::procedures::battery_fit::PulseLog;
+use tractive_core::procedures::battery_profile::{Demand, Profile};
 
 use crate::presets;
 use crate::table::NumericCsv;

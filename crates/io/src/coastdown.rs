@@ -37,7 +37,7 @@ pub fn read_log(file: &str, text: &str) -> Result<CoastLog, CycleFileError> {
     } else if let Some(c) = t.find(&["speed_kmh"]) {
         (c, 1.0 / 3.6)
     } else if let Some(c) = t.find(&["speed_mph"]) {
-        (c, tractive_core::units::MPS_PER_MPH)
+        (c, tractive_core::util::units::MPS_PER_MPH)
     } else {
         return Err(file_err(
             file,
@@ -114,7 +114,7 @@ pub struct CoastFit {
 
 /// Fit A, B, C to a coast-down log.
 pub fn fit(file: &str, log: &CoastLog, o: &CoastOptions) -> Result<CoastFit, CycleFileError> {
-    use tractive_core::units::G;
+    use tractive_core::util::units::G;
     if !(o.mass_kg > 0.0 && o.inertia_factor >= 1.0 && o.air_density > 0.0 && o.window_s > 0.0) {
         return Err(file_err(
             file,

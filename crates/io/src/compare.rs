@@ -39,9 +39,9 @@ pub fn parse_mapping(arg: &str) -> Result<Mapping, String> {
         None => (rhs, 1.0),
     };
     let signal = signal.trim().to_string();
-    let dynamic = tractive_core::dynamic::column_names();
+    let dynamic = tractive_core::engine::dynamic::column_names();
     if TimeSeries::index_of(&signal).is_none() && !dynamic.contains(&signal.as_str()) {
-        let mut names: Vec<&str> = tractive_core::results::COLUMNS.to_vec();
+        let mut names: Vec<&str> = tractive_core::engine::results::COLUMNS.to_vec();
         names.extend(dynamic);
         let hint = crate::suggest::hint(&signal, names.iter().copied(), 0.8, || {
             format!("signals: {}", names.join(", "))
@@ -200,7 +200,7 @@ pub fn trace(log: &MeasuredLog, step_s: f64) -> Result<Cycle, String> {
 
 /// The log's throttle and brake (mapped as `throttle` and `brake`, 0..1)
 /// as a pedal log for the dynamic mode; a missing brake is zero.
-pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::dynamic::PedalLog, String> {
+pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::engine::dynamic::PedalLog, String> {
     let find = |name: &str| log.signals.iter().find(|(m, _)| m.signal == name);
     let Some((_, throttle)) = find("throttle") else {
         return Err(
@@ -209,7 +209,7 @@ pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::dynamic::PedalLog, 
         );
     };
     let brake = find("brake").map_or_else(|| vec![0.0; throttle.len()], |(_, b)| b.clone());
-    let p = tractive_core::dynamic::PedalLog {
+    let p = tractive_core::engine::dynamic::PedalLog {
         time_s: log.time_s.clone(),
         throttle: throttle.clone(),
         brake,

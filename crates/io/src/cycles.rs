@@ -14,7 +14,7 @@ use crate::files::FileAccess;
 
 use thiserror::Error;
 use tractive_core::cycle::{MAX_SAMPLES, MAX_SPEED_MPS, MAX_STEP_S};
-use tractive_core::units::{kmh_to_mps, MPS_PER_MPH};
+use tractive_core::util::units::{kmh_to_mps, MPS_PER_MPH};
 use tractive_core::{Cycle, CycleStats};
 
 /// The cycles built into the binary: (name, CSV text). Copied from the

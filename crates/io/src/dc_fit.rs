@@ -176,7 +176,7 @@ pub fn locked_rotor(log: &NumericCsv) -> Result<LockedRotor, String> {
 fn resistance_at(table: &[(f64, f64)], i: f64) -> f64 {
     let xs: Vec<f64> = table.iter().map(|p| p.0).collect();
     let ys: Vec<f64> = table.iter().map(|p| p.1).collect();
-    tractive_core::interp::lerp_table(&xs, &ys, i.abs())
+    tractive_core::util::interp::lerp_table(&xs, &ys, i.abs())
 }
 
 /// The log's `speed_rpm` in rad/s.
@@ -184,7 +184,7 @@ fn speed_rad_s(log: &NumericCsv) -> Result<Vec<f64>, String> {
     Ok(log
         .column(log.require(&["speed_rpm"])?)?
         .iter()
-        .map(|n| n / tractive_core::units::RPM_PER_RAD_S)
+        .map(|n| n / tractive_core::util::units::RPM_PER_RAD_S)
         .collect())
 }
 

@@ -377,7 +377,7 @@ fn read_vehicle(r: &Reader, out: &mut Builder) -> Result<(), ImportError> {
     out.line("kind = \"physical\"");
     out.line(format!(
         "crr = {}   # wheel_rr_coef {crr} x 9.8 / 9.80665: FASTSim's g is 9.8",
-        crr * FASTSIM_G / tractive_core::units::G
+        crr * FASTSIM_G / tractive_core::util::units::G
     ));
     out.line(format!("cd = {cd}"));
     out.line(format!("frontal_area_m2 = {area}"));
@@ -517,7 +517,7 @@ fn read_battery_efficiency(
         .map(|(c, row)| {
             (
                 c.abs(),
-                1.0 - tractive_core::interp::lerp_table(&temps_c, row, start_c),
+                1.0 - tractive_core::util::interp::lerp_table(&temps_c, row, start_c),
             )
         })
         .collect();

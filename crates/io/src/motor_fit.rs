@@ -9,7 +9,7 @@
 use crate::cycles::{file_err, CycleFileError};
 use crate::lsq;
 use crate::table::NumericCsv;
-use tractive_core::units::RPM_PER_RAD_S;
+use tractive_core::util::units::RPM_PER_RAD_S;
 
 /// Measured operating points.
 #[derive(Debug, Clone, PartialEq)]

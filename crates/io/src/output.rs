@@ -9,8 +9,8 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use tractive_core::motor::{EfficiencyGrid, MotorParams};
-use tractive_core::units::rad_s_to_rpm;
+use tractive_core::components::motor::{EfficiencyGrid, MotorParams};
+use tractive_core::util::units::rad_s_to_rpm;
 use tractive_core::{Summary, TimeSeries};
 
 /// What a command may write over.

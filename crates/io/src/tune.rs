@@ -6,8 +6,8 @@
 //! thread count).
 
 use rayon::prelude::*;
-use tractive_core::dynamic::Mode;
-use tractive_core::results::DynamicSummary;
+use tractive_core::engine::dynamic::Mode;
+use tractive_core::engine::results::DynamicSummary;
 
 use crate::scenario::Scenario;
 

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use crate::cases::set_path;
 use crate::scenario::{self, KnownCycle};
 use crate::table::NumericCsv;
-use tractive_core::units::{MPS_PER_MPH, N_PER_LBF};
+use tractive_core::util::units::{MPS_PER_MPH, N_PER_LBF};
 
 /// The bundled example: EPA battery-side figures of a production BEV.
 pub const EXAMPLE: &str = include_str!("../../../data/validation/epa_dc_consumption_examples.csv");
@@ -288,7 +288,7 @@ pub fn run(
 
 /// The assumption in one line: what every row shares.
 pub fn describe(v: &tractive_core::VehicleParams) -> String {
-    use tractive_core::motor::MotorLosses;
+    use tractive_core::components::motor::MotorLosses;
     let losses = match &v.motor.losses {
         MotorLosses::EfficiencyMap { .. } => "an efficiency map".to_string(),
         MotorLosses::LossMap { .. } => "a loss map".to_string(),

@@ -81,7 +81,7 @@ fn the_intervals_cover_the_truth_about_as_often_as_they_claim() {
 fn a_grade_and_a_headwind_are_taken_out() {
     // The same coast on a 1 % downhill into a 3 m/s headwind: the fit must
     // still give the flat, still-air coefficients.
-    use tractive_core::units::G;
+    use tractive_core::util::units::G;
     let (mut t, mut v) = (vec![0.0], vec![30.0_f64]);
     let grade: f64 = -0.01;
     let h = 1e-3;

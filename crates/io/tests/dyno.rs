@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use tractive_core::road_load::RoadLoad;
-use tractive_core::units::{G, RPM_PER_RAD_S};
+use tractive_core::components::road_load::RoadLoad;
+use tractive_core::util::units::{G, RPM_PER_RAD_S};
 use tractive_io::{dyno, load_str, Overrides};
 
 fn bench() -> tractive_io::Scenario {

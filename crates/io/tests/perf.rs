@@ -1,11 +1,11 @@
 //! Performance tests against closed form.
 
-use tractive_core::motor::MotorLosses;
-use tractive_core::perf::performance;
-use tractive_core::results::Limit;
-use tractive_core::road_load::RoadLoad;
-use tractive_core::tyre::{Axle, Surface, TyreParams};
-use tractive_core::units::G;
+use tractive_core::components::motor::MotorLosses;
+use tractive_core::components::road_load::RoadLoad;
+use tractive_core::components::tyre::{Axle, Surface, TyreParams};
+use tractive_core::engine::results::Limit;
+use tractive_core::procedures::perf::performance;
+use tractive_core::util::units::G;
 use tractive_core::{Environment, VehicleParams};
 
 /// No road load, no losses, no battery current limit, a motor of `power_w`
@@ -51,7 +51,7 @@ fn constant_force_acceleration_matches_closed_form() {
     );
     assert_eq!(
         p.acceleration_limit,
-        tractive_core::results::Limit::MotorTorque
+        tractive_core::engine::results::Limit::MotorTorque
     );
 }
 

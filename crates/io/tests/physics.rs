@@ -1,9 +1,9 @@
 //! Physics invariants and closed-form reference cases, over the real presets.
 
-use tractive_core::battery::CellModel;
-use tractive_core::road_load::RoadLoad;
-use tractive_core::units::{G, J_PER_KWH};
-use tractive_core::vehicle::RotatingInertia;
+use tractive_core::components::battery::CellModel;
+use tractive_core::components::road_load::RoadLoad;
+use tractive_core::components::vehicle::RotatingInertia;
+use tractive_core::util::units::{G, J_PER_KWH};
 use tractive_core::{simulate, Cycle, Environment, SimOptions, SimResult, VehicleParams};
 use tractive_io::{cycles, presets};
 
@@ -345,7 +345,7 @@ fn constant_speed_matches_hand_computed_road_load() {
     let w_wheel = speed / v.wheel_radius_m;
     let t_motor = f * v.wheel_radius_m / (dl.gear_ratio * dl.efficiency) + dl.coulomb_torque_nm;
     let w_motor = w_wheel * dl.gear_ratio;
-    let tractive_core::motor::MotorLosses::Polynomial {
+    let tractive_core::components::motor::MotorLosses::Polynomial {
         kc_w_per_nm2,
         ki_w_per_rad_s,
         kw_w_per_rad3_s3,
@@ -428,7 +428,7 @@ fn constant_power_discharge_matches_closed_form() {
         panic!("the Leaf preset is Rint")
     };
     cell.ocv.voltage_v = vec![3.7; cell.ocv.soc.len()];
-    v.aux_loads = vec![tractive_core::vehicle::AuxLoad {
+    v.aux_loads = vec![tractive_core::components::vehicle::AuxLoad {
         name: "heater".into(),
         power_w: 5000.0,
         ..Default::default()
@@ -499,10 +499,13 @@ fn copper_losses_rise_with_the_machine_temperature() {
     v.thermal.as_mut().unwrap().initial_temp_k = Some(120.0 + 273.15);
     let hot = loss_at(&v);
     let t = col(&run(&v, &env, &c), "motor_torque_nm")[1];
-    let tractive_core::motor::MotorLosses::Polynomial { kc_w_per_nm2, .. } = v.motor.losses else {
+    let tractive_core::components::motor::MotorLosses::Polynomial { kc_w_per_nm2, .. } =
+        v.motor.losses
+    else {
         panic!()
     };
-    let expected = kc_w_per_nm2 * t * t * tractive_core::thermal::COPPER_ALPHA_PER_K * 100.0;
+    let expected =
+        kc_w_per_nm2 * t * t * tractive_core::components::thermal::COPPER_ALPHA_PER_K * 100.0;
     assert!(
         (hot - cold - expected).abs() < 1e-9 * cold,
         "{hot} - {cold} vs {expected}"
@@ -683,7 +686,7 @@ efficiency = [0.84, 0.92, 0.95, 0.93]
     for k in 1..mech.len() {
         if mech[k] > 1.0 {
             let f = mech[k] / 208e3;
-            let eta = tractive_core::interp::lerp_table(
+            let eta = tractive_core::util::interp::lerp_table(
                 &[0.0, 0.1, 0.4, 1.0],
                 &[0.84, 0.92, 0.95, 0.93],
                 f,

@@ -1,7 +1,7 @@
 //! Range tests.
 
-use tractive_core::battery::CellModel;
-use tractive_core::range::{range_test, RangeEnd};
+use tractive_core::components::battery::CellModel;
+use tractive_core::procedures::range::{range_test, RangeEnd};
 use tractive_core::{simulate, Cycle, Environment, SimOptions};
 
 /// At constant speed the range is the usable energy over the consumption: with

@@ -1,10 +1,10 @@
 //! Tyre slip and grip (`[vehicle.tyres]`): closed forms, the energy balance
 //! with the contact patches' loss, and the columns' consistency.
 
-use tractive_core::dynamic::Mode;
-use tractive_core::results::Limit;
-use tractive_core::tyre::{Axle, Surface, TyreParams};
-use tractive_core::units::G;
+use tractive_core::components::tyre::{Axle, Surface, TyreParams};
+use tractive_core::engine::dynamic::Mode;
+use tractive_core::engine::results::Limit;
+use tractive_core::util::units::G;
 use tractive_core::{simulate, Environment, SimOptions, SimResult, VehicleParams};
 
 /// Seed 003's van with its Table 1 body on `surface`.

@@ -10,7 +10,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString};
 use rayon::prelude::*;
-use tractive_core::results::{COLUMNS, DERIVED, STORED};
+use tractive_core::engine::results::{COLUMNS, DERIVED, STORED};
 use tractive_io::scenario::{self, KnownCycle, ScenarioError as IoError};
 use tractive_io::sweep;
 
@@ -377,7 +377,7 @@ impl NativeTimeSeries {
         let (rows, _) = flat.as_chunks::<{ STORED.len() }>();
         let (radius, ratio) = self.constants;
         let n = rows.len();
-        let values = tractive_core::results::derived_columns(rows, radius, ratio);
+        let values = tractive_core::engine::results::derived_columns(rows, radius, ratio);
         let array = PyArray1::from_vec(py, values).reshape([DERIVED.len(), n])?;
         let _ = self.derived.set(array.clone().unbind());
         Ok(array)

@@ -7,7 +7,7 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use tractive_core::dynamic::{MachineParams, Mode};
+use tractive_core::engine::dynamic::{MachineParams, Mode};
 
 use crate::Limits;
 

@@ -1,0 +1,293 @@
+//! The whole vehicle: body, road load, rotating inertia, driveline, motor,
+//! battery, regenerative braking and auxiliary loads.
+
+use serde::{Deserialize, Serialize};
+
+use crate::components::battery::BatteryParams;
+use crate::components::cabin::CabinParams;
+use crate::components::driveline::Driveline;
+use crate::components::motor::MotorParams;
+use crate::components::regen::RegenParams;
+use crate::components::road_load::RoadLoad;
+use crate::components::thermal::ThermalParams;
+use crate::components::tyre::TyreParams;
+use crate::engine::dynamic::MachineParams;
+use crate::util::check::{self, Checked, ParamError};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleParams {
+    /// Short identifier, e.g. "tesla_model3_rwd".
+    #[serde(default)]
+    pub name: String,
+    /// What the vehicle is and where its numbers come from.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    /// Mass of the vehicle ready to drive, kg (everything but the payload).
+    pub mass_kg: f64,
+    /// Passengers and cargo, kg. Default 0.
+    #[serde(default)]
+    pub payload_kg: f64,
+    /// Dynamic rolling radius of the driven wheels, m.
+    pub wheel_radius_m: f64,
+    pub rotating_inertia: RotatingInertia,
+    pub road_load: RoadLoad,
+    pub driveline: Driveline,
+    pub motor: MotorParams,
+    pub battery: BatteryParams,
+    #[serde(default)]
+    pub regen: RegenParams,
+    /// Named constant electrical loads on the traction bus.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub aux_loads: Vec<AuxLoad>,
+    /// Motor, inverter and coolant-loop temperatures (absent: not modelled).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<ThermalParams>,
+    /// Cabin and HVAC (absent: no cabin loads).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cabin: Option<CabinParams>,
+    /// Tyre slip and grip on a two-axle body (absent: rigid wheels, no grip limit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tyres: Option<TyreParams>,
+    /// The physical machine and its controller, for the dynamic mode
+    /// (absent: the vehicle runs in quasi-static mode only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<MachineParams>,
+}
+
+/// Inertia of wheels, axles and motor, as an equivalent mass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RotatingInertia {
+    /// Effective mass = factor x (mass + payload); 1.04 in seed 003 eq. 5.
+    MassFactor { factor: f64 },
+    /// Effective mass = mass + payload + (J_motor N^2 + J_wheels) / r^2 (seed 001
+    /// slide 52), with J_motor from `motor.inertia_kg_m2`.
+    Components {
+        /// All wheels, axles and brake discs together, kg m^2.
+        wheels_kg_m2: f64,
+    },
+}
+
+/// A named electrical load on the traction bus (lights, radio, heater, data
+/// logger): constant, or following a schedule over the trip's time; and
+/// switched on only at night or only below or above an ambient temperature.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuxLoad {
+    pub name: String,
+    /// Power while on, W (0 when a schedule gives it).
+    #[serde(default)]
+    pub power_w: f64,
+    /// Power over time instead: each value holds from its time to the next.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<AuxSchedule>,
+    /// On only at night (`environment.night`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub at_night: bool,
+    /// On only with the ambient below (above) this temperature (file: C).
+    #[serde(
+        rename = "below_ambient_c",
+        with = "crate::util::units::serde_celsius_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub below_ambient_k: Option<f64>,
+    #[serde(
+        rename = "above_ambient_c",
+        with = "crate::util::units::serde_celsius_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub above_ambient_k: Option<f64>,
+}
+
+/// A piecewise-constant power schedule over the trip's time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuxSchedule {
+    pub time_s: Vec<f64>,
+    pub power_w: Vec<f64>,
+}
+
+impl AuxSchedule {
+    /// Mean power over [t0, t1], W: the schedule's first value before its
+    /// first time. `cursor` is the segment of the last call (a lookup hint).
+    pub fn mean_power(&self, t0: f64, t1: f64, cursor: &mut usize) -> f64 {
+        let (t, p) = (&self.time_s, &self.power_w);
+        // Segment j holds p[j] over [t[j], t[j+1]); before t[0], p[0].
+        while *cursor + 1 < t.len() && t[*cursor + 1] <= t0 {
+            *cursor += 1;
+        }
+        let mut energy = 0.0;
+        let mut from = t0;
+        let mut j = *cursor;
+        loop {
+            let end = if j + 1 < t.len() {
+                t[j + 1].min(t1)
+            } else {
+                t1
+            };
+            if end > from {
+                energy += p[j] * (end - from);
+                from = end;
+            }
+            if from >= t1 || j + 1 >= t.len() {
+                break;
+            }
+            j += 1;
+        }
+        if t1 > t0 {
+            energy / (t1 - t0)
+        } else {
+            p[*cursor]
+        }
+    }
+}
+
+impl AuxLoad {
+    /// Whether the load's conditions hold in `env` (they hold for a whole run).
+    pub fn active(&self, env: &crate::components::environment::Environment) -> bool {
+        (!self.at_night || env.night)
+            && self.below_ambient_k.is_none_or(|t| env.ambient_temp_k < t)
+            && self.above_ambient_k.is_none_or(|t| env.ambient_temp_k > t)
+    }
+}
+
+impl VehicleParams {
+    /// Mass carried, kg.
+    pub fn total_mass_kg(&self) -> f64 {
+        self.mass_kg + self.payload_kg
+    }
+
+    /// Translational mass plus the rotating parts' equivalent mass, kg.
+    pub fn effective_mass_kg(&self) -> f64 {
+        self.effective_mass_with_rotor_kg(self.motor.inertia_kg_m2)
+    }
+
+    /// [`VehicleParams::effective_mass_kg`] with a rotor of inertia `rotor_kg_m2`
+    /// (the dynamic mode's machine) in place of `motor.inertia_kg_m2`.
+    pub fn effective_mass_with_rotor_kg(&self, rotor_kg_m2: f64) -> f64 {
+        let m = self.total_mass_kg();
+        match self.rotating_inertia {
+            RotatingInertia::MassFactor { factor } => factor * m,
+            RotatingInertia::Components { wheels_kg_m2 } => {
+                let n = self.driveline.gear_ratio;
+                m + (rotor_kg_m2 * n * n + wheels_kg_m2)
+                    / (self.wheel_radius_m * self.wheel_radius_m)
+            }
+        }
+    }
+
+    pub fn aux_power_w(&self) -> f64 {
+        self.aux_loads
+            .iter()
+            .filter(|a| a.schedule.is_none())
+            .map(|a| a.power_w)
+            .sum()
+    }
+
+    /// Whether the pack is a node of the cooling loop (`thermal.battery_to_coolant_w_per_k`
+    /// with the pack's own thermal model).
+    pub fn pack_on_cooling_loop(&self) -> bool {
+        self.battery.thermal.is_some()
+            && self
+                .thermal
+                .as_ref()
+                .is_some_and(|t| t.battery_to_coolant_w_per_k.is_some())
+    }
+
+    /// The constant loads switched on in `env`, W.
+    pub fn active_aux_power_w(&self, env: &crate::components::environment::Environment) -> f64 {
+        self.aux_loads
+            .iter()
+            .filter(|a| a.schedule.is_none() && a.active(env))
+            .map(|a| a.power_w)
+            .sum()
+    }
+
+    /// Check every parameter; the error names the offending key's path.
+    pub fn validate(&self) -> Checked {
+        check::in_range("mass_kg", self.mass_kg, 1.0, 100_000.0)?;
+        check::in_range("payload_kg", self.payload_kg, 0.0, 50_000.0)?;
+        check::in_range("wheel_radius_m", self.wheel_radius_m, 0.05, 2.0)?;
+        match self.rotating_inertia {
+            RotatingInertia::MassFactor { factor } => check::in_range("factor", factor, 1.0, 2.0),
+            RotatingInertia::Components { wheels_kg_m2 } => {
+                check::in_range("wheels_kg_m2", wheels_kg_m2, 0.0, 1000.0)
+            }
+        }
+        .map_err(|e| e.within("rotating_inertia"))?;
+        self.road_load
+            .validate()
+            .map_err(|e| e.within("road_load"))?;
+        self.driveline
+            .validate()
+            .map_err(|e| e.within("driveline"))?;
+        self.motor.validate().map_err(|e| e.within("motor"))?;
+        self.battery.validate().map_err(|e| e.within("battery"))?;
+        self.regen.validate().map_err(|e| e.within("regen"))?;
+        if let Some(t) = &self.tyres {
+            t.validate().map_err(|e| e.within("tyres"))?;
+        }
+        if let Some(t) = &self.thermal {
+            t.validate().map_err(|e| e.within("thermal"))?;
+            if t.battery_to_coolant_w_per_k.is_some() && self.battery.thermal.is_none() {
+                return Err(ParamError::new(
+                    "battery_to_coolant_w_per_k",
+                    "needs the pack's thermal model, [vehicle.battery.thermal] (its heat capacity and conductance to ambient)",
+                )
+                .within("thermal"));
+            }
+        }
+        if let Some(c) = &self.cabin {
+            c.validate().map_err(|e| e.within("cabin"))?;
+        }
+        if let Some(m) = &self.machine {
+            m.validate().map_err(|e| e.within("machine"))?;
+        }
+        for (i, a) in self.aux_loads.iter().enumerate() {
+            let at = |e: ParamError| e.within(&format!("aux_loads[{i}]"));
+            check::in_range("power_w", a.power_w, 0.0, 100_000.0).map_err(at)?;
+            if a.name.trim().is_empty() {
+                return Err(at(ParamError::new("name", "must not be empty")));
+            }
+            if let Some(s) = &a.schedule {
+                let at_s = |e: ParamError| at(e.within("schedule"));
+                if a.power_w != 0.0 {
+                    return Err(at(ParamError::new(
+                        "power_w",
+                        "give power_w or a schedule, not both",
+                    )));
+                }
+                check::breakpoints("time_s", &s.time_s, 1).map_err(at_s)?;
+                check::same_len("power_w", s.power_w.len(), s.time_s.len(), "time_s")
+                    .map_err(at_s)?;
+                check::all_in_range("power_w", &s.power_w, 0.0, 100_000.0).map_err(at_s)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod aux_tests {
+    use super::*;
+
+    #[test]
+    fn schedule_means_integrate_the_steps() {
+        let s = AuxSchedule {
+            time_s: vec![10.0, 20.0, 25.0],
+            power_w: vec![100.0, 300.0, 0.0],
+        };
+        let mut c = 0;
+        // Before the first time: the first value.
+        assert_eq!(s.mean_power(0.0, 5.0, &mut c), 100.0);
+        // Across two changes: (5 x 100 + 5 x 300 + 5 x 0) / 15.
+        let mut c = 0;
+        assert!((s.mean_power(15.0, 30.0, &mut c) - 2000.0 / 15.0).abs() < 1e-12);
+        // After the last time: the last value; the cursor only moves forward.
+        assert_eq!(s.mean_power(26.0, 27.0, &mut c), 0.0);
+        assert_eq!(c, 2);
+    }
+}

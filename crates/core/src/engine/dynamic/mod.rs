@@ -1,0 +1,1359 @@
+//! The dynamic (forward-facing) engine: a driver turns the speed error into
+//! throttle and brake, the machine's controller turns the torque asked for
+//! into voltages, the machine's electrical states are integrated at a fixed
+//! inner step (classical RK4, voltages held over the step), and every
+//! driver step (1 ms, an integer number of inner steps) the vehicle's speed
+//! advances under the mean electromagnetic torque against road load. The
+//! battery is stepped at the record step with the mean of the inner steps'
+//! currents; within a record step the bus voltage follows the pack's line
+//! (e - r i) at every inner step.
+//!
+//! Energy is counted by the trapezoid rule on the states at both ends of
+//! each step (electrical at the inner step, mechanical at the driver step),
+//! so the balance (battery = losses + road work + kinetic and potential
+//! energy + energy in the inductances) closes to the integration error.
+
+pub mod bldc;
+pub mod dc_drive;
+pub mod driver;
+pub mod pmsm;
+
+use serde::{Deserialize, Serialize};
+
+use crate::components::battery::Line;
+use crate::components::dc_machine::DcMachineParams;
+use crate::components::environment::Environment;
+use crate::components::thermal::Air;
+use crate::components::vehicle::VehicleParams;
+use crate::cycle::{Cycle, GradeProfile};
+use crate::engine::accounting::{RunEnd, StepFlows, Totals, VaryingLoads};
+use crate::engine::quasi_static::{initial_thermal_row, SimError, SimOptions, ThermalTotals};
+use crate::engine::results::{
+    DynamicSummary, Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
+};
+use crate::util::check::{self, Checked, ParamError};
+use crate::util::interp::{UniformGrid, UniformTable};
+use crate::util::num::{fmax, fmin, rk4};
+use crate::util::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
+
+pub use bldc::{BldcParams, SixStepParams};
+pub use dc_drive::{ChopperParams, CurrentRating};
+pub use driver::DriverParams;
+pub use pmsm::{InverterParams, PmsmParams};
+
+/// A physical machine with its controller, for the dynamic mode
+/// (`[vehicle.machine]`). The quasi-static mode uses `[vehicle.motor]`;
+/// `tractive motor map` derives one from the other.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MachineParams {
+    /// Separately-excited DC machine behind a two-quadrant chopper.
+    SeparatelyExcitedDc {
+        dc: DcMachineParams,
+        chopper: ChopperParams,
+    },
+    /// Permanent-magnet synchronous machine (dq) behind a field-oriented inverter.
+    Pmsm {
+        pmsm: PmsmParams,
+        inverter: InverterParams,
+    },
+    /// Brushless DC machine (trapezoidal back EMF) behind a six-step inverter.
+    Bldc {
+        bldc: BldcParams,
+        inverter: SixStepParams,
+    },
+}
+
+impl MachineParams {
+    pub fn validate(&self) -> Checked {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => {
+                dc.validate().map_err(|e| e.within("dc"))?;
+                chopper.validate().map_err(|e| e.within("chopper"))
+            }
+            MachineParams::Pmsm { pmsm, inverter } => {
+                pmsm.validate().map_err(|e| e.within("pmsm"))?;
+                inverter.validate().map_err(|e| e.within("inverter"))
+            }
+            MachineParams::Bldc { bldc, inverter } => {
+                bldc.validate().map_err(|e| e.within("bldc"))?;
+                inverter.validate().map_err(|e| e.within("inverter"))
+            }
+        }
+    }
+
+    /// Rotor inertia, kg m^2.
+    pub fn inertia_kg_m2(&self) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, .. } => dc.inertia_kg_m2,
+            MachineParams::Pmsm { pmsm, .. } => pmsm.inertia_kg_m2,
+            MachineParams::Bldc { bldc, .. } => bldc.inertia_kg_m2,
+        }
+    }
+
+    /// The longest inner step that integrates this machine and its current
+    /// loops stably and accurately, s: half its fastest electrical time
+    /// constant (RK4's error there is below 1e-3 per step), and a current
+    /// loop that moves at most half a radian of its bandwidth per step.
+    pub fn max_inner_step_s(&self) -> f64 {
+        let (tau, loop_hz) = match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => (
+                (dc.armature_inductance_h / dc.armature_resistance_ohm.at(0.0))
+                    .min(dc.field_inductance_h / dc.field_resistance_ohm),
+                chopper.armature_loop_hz.max(chopper.field_loop_hz),
+            ),
+            MachineParams::Pmsm { pmsm, inverter } => (
+                pmsm.d_inductance_h.min(pmsm.q_inductance_h) / pmsm.stator_resistance_ohm,
+                inverter.current_loop_hz,
+            ),
+            MachineParams::Bldc { bldc, inverter } => (
+                bldc.phase_inductance_h / bldc.phase_resistance_ohm,
+                inverter.current_loop_hz,
+            ),
+        };
+        (0.5 * tau).min(0.5 / (2.0 * std::f64::consts::PI * loop_hz))
+    }
+
+    /// The inner step used when the scenario gives none, s.
+    pub fn default_inner_step_s(&self) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { .. } => 1e-3,
+            MachineParams::Pmsm { .. } | MachineParams::Bldc { .. } => 1e-4,
+        }
+    }
+
+    /// Conversion efficiency of the machine's converter (chopper or inverter).
+    pub fn converter_efficiency(&self) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { chopper, .. } => chopper.efficiency,
+            MachineParams::Pmsm { inverter, .. } => inverter.efficiency,
+            MachineParams::Bldc { inverter, .. } => inverter.efficiency,
+        }
+    }
+
+    /// Largest steady shaft torque of sign `sign` (motoring +1, generating
+    /// -1) at speed `w` from a supply of `supply_v` volts, N m (>= 0).
+    pub fn steady_envelope(&self, supply_v: f64, w: f64, sign: f64) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => {
+                let l = chopper.steady_limits(supply_v);
+                if sign > 0.0 {
+                    dc.max_torque(w, &l)
+                } else {
+                    dc.max_generating_torque(w, &l)
+                }
+            }
+            MachineParams::Pmsm { pmsm, inverter } => {
+                pmsm.shaft_envelope(inverter, w, supply_v * pmsm::FRAC_1_SQRT_3, sign)
+            }
+            MachineParams::Bldc { bldc, inverter } => {
+                bldc.shaft_envelope(inverter, w, supply_v, sign)
+            }
+        }
+    }
+
+    /// Steady electrical power at shaft torque `t` (negative generating)
+    /// and speed `w`, or None beyond the limits, W: DC with the least-loss
+    /// field current, PMSM with the least current (MTPA, field weakening
+    /// where the voltage limit binds).
+    pub fn steady_power(&self, supply_v: f64, t: f64, w: f64) -> Option<f64> {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, chopper } => dc
+                .steady_state(t, w, &chopper.steady_limits(supply_v))
+                .map(|p| p.elec_w),
+            MachineParams::Pmsm { pmsm, inverter } => {
+                pmsm.steady_power(inverter, t, w, supply_v * pmsm::FRAC_1_SQRT_3)
+            }
+            MachineParams::Bldc { bldc, inverter } => bldc.steady_power(inverter, t, w, supply_v),
+        }
+    }
+
+    /// The steady-state efficiency map at a supply of `supply_v` volts (the
+    /// machine alone; the converter's efficiency applies on top).
+    pub fn efficiency_map(
+        &self,
+        supply_v: f64,
+        max_speed_rad_s: f64,
+        speeds: usize,
+        torques: usize,
+    ) -> crate::components::dc_machine::MachineMap {
+        crate::components::dc_machine::steady_map(
+            |w| self.steady_envelope(supply_v, w, 1.0),
+            |t, w| self.steady_power(supply_v, t, w),
+            max_speed_rad_s,
+            speeds,
+            torques,
+        )
+    }
+
+    /// The steady-state loss grid at the same operating points, over signed
+    /// torque and from standstill, with the drag at zero torque.
+    pub fn loss_grid(
+        &self,
+        supply_v: f64,
+        max_speed_rad_s: f64,
+        speeds: usize,
+        torques: usize,
+    ) -> crate::components::dc_machine::LossGrid {
+        crate::components::dc_machine::steady_loss_grid(
+            |w| self.steady_envelope(supply_v, w, 1.0),
+            |w| self.steady_envelope(supply_v, w, -1.0),
+            |t, w| self.steady_power(supply_v, t, w),
+            max_speed_rad_s,
+            speeds,
+            torques,
+        )
+    }
+
+    /// What bounds the map, in words.
+    pub fn limits_text(&self, supply_v: f64) -> String {
+        match self {
+            MachineParams::SeparatelyExcitedDc { chopper, .. } => format!(
+                "{supply_v} V supply, {} A armature, {} A field; the field current at each point is the one that loses least",
+                chopper.max_armature_a, chopper.max_field_a
+            ),
+            MachineParams::Pmsm { inverter, .. } => format!(
+                "{supply_v} V supply, {} A phase current; the least current at each point (MTPA, field weakening at the voltage limit)",
+                inverter.max_current_a
+            ),
+            MachineParams::Bldc { inverter, .. } => format!(
+                "{supply_v} V supply, {} A line current, six-step commutation",
+                inverter.max_current_a
+            ),
+        }
+    }
+}
+
+/// What the battery can give and take during a record step, at the
+/// machine's converter (the auxiliary loads taken off), W (both >= 0).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Budget {
+    pub discharge_w: f64,
+    pub charge_w: f64,
+}
+
+/// The battery's budget as a bound on electromagnetic torque `t` at speed
+/// `w` through a converter of efficiency `eta` (copper losses aside): the
+/// torque within it and the limit that held it, if any.
+#[inline]
+pub(crate) fn budget_torque(t: f64, w: f64, eta: f64, b: &Budget) -> (f64, Limit) {
+    if w <= 1e-3 {
+        return (t, Limit::None);
+    }
+    let (t_hi, t_lo) = (eta * b.discharge_w / w, -b.charge_w / (eta * w));
+    if t > t_hi {
+        (t_hi, Limit::BatteryDischarge)
+    } else if t < t_lo {
+        (t_lo, Limit::RegenBattery)
+    } else {
+        (t, Limit::None)
+    }
+}
+
+/// A controller's output for one inner step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Control {
+    /// The machine's two terminal voltages (DC: armature, field), V.
+    pub u: [f64; 2],
+    /// The converter's duties (or modulation), 0..1.
+    pub duty: [f64; 2],
+    /// What held the current below the request, if anything.
+    pub limit: Limit,
+}
+
+/// A controller's references for one driver step: two values the current
+/// loops regulate to (their meaning is the drive's), and what they give.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Refs {
+    pub values: [f64; 2],
+    /// The shaft torque the references give, within the limits, N m (the
+    /// brake blending gives the friction brakes what it falls short by).
+    pub torque_nm: f64,
+    /// What held the references below the request, if anything.
+    pub limit: Limit,
+}
+
+/// One machine and its controller, as the engine drives them: two
+/// electrical states, two terminal voltages, a torque.
+pub(crate) trait Drive {
+    /// Names of the time-series columns of the two states, the two
+    /// voltages and the two duties, in that order.
+    const COLUMNS: [&'static str; 6];
+    const NAME: &'static str;
+    /// Largest motoring and generating shaft torque at speed `w`, N m (>= 0).
+    fn envelope(&self, w: f64) -> (f64, f64);
+    /// The references for shaft torque `shaft_torque` at speed `w` (rad/s),
+    /// within the limits (once per driver step).
+    fn reference(&mut self, x: [f64; 2], w: f64, shaft_torque: f64, v_bus: f64, b: &Budget)
+        -> Refs;
+    /// The voltages that drive the currents toward the references (each inner step).
+    fn regulate(&mut self, x: [f64; 2], r: &Refs, w: f64, v_bus: f64, h: f64) -> Control;
+    /// Time derivatives of the two states at speed `w` under voltages `u`.
+    fn current_derivatives(&self, x: [f64; 2], u: [f64; 2], w: f64) -> [f64; 2];
+    /// Electromagnetic torque, N m.
+    fn torque(&self, x: [f64; 2]) -> f64;
+    /// Electrical power into the machine's terminals, W.
+    fn terminal_power(&self, x: [f64; 2], u: [f64; 2]) -> f64;
+    fn copper_loss(&self, x: [f64; 2]) -> f64;
+    /// Friction (and iron) torque against the rotor at `w`, N m.
+    fn drag_torque(&self, w: f64) -> f64;
+    /// Energy in the inductances, J.
+    fn stored_energy(&self, x: [f64; 2]) -> f64;
+    fn converter_efficiency(&self) -> f64;
+    fn current_amplitude(&self, x: [f64; 2]) -> f64;
+    /// Advance the controller's own slow states (thermal ratings) by `h`.
+    fn after_step(&mut self, x: [f64; 2], h: f64);
+    /// The copper's resistances times `factor` (its temperature, from the
+    /// thermal network); the controller keeps its calibration and gains.
+    fn set_copper_factor(&mut self, factor: f64);
+}
+
+/// Grid sizes of a controller's calibration.
+const CALIBRATION_SPEEDS: usize = 41;
+const CALIBRATION_TORQUES: usize = 41;
+
+/// A controller's calibration, computed once per run from the machine's
+/// steady state: the motoring and generating envelopes over speed (from 0
+/// to the top speed) and one reference quantity (the DC field current, the
+/// PMSM's d current) over torque x speed. Read in constant time.
+pub(crate) struct Calibration {
+    top_speed: f64,
+    motoring: UniformTable,
+    generating: UniformTable,
+    reference: UniformGrid,
+}
+
+impl Calibration {
+    /// `motoring(w)` and `generating(w)` the largest torques (>= 0) at
+    /// speed w; `reference(t, w)` the reference for torque t (negative
+    /// braking), None beyond the limits, where the table holds the value of
+    /// the nearest feasible torque toward zero at that speed (`fallback`
+    /// where not even zero torque is).
+    pub fn new(
+        top_speed: f64,
+        motoring: impl Fn(f64) -> f64,
+        generating: impl Fn(f64) -> f64,
+        reference: impl Fn(f64, f64) -> Option<f64>,
+        fallback: f64,
+    ) -> Self {
+        let dw = top_speed / (CALIBRATION_SPEEDS - 1) as f64;
+        let speeds: Vec<f64> = (0..CALIBRATION_SPEEDS).map(|k| dw * k as f64).collect();
+        let mot: Vec<f64> = speeds.iter().map(|&w| motoring(w)).collect();
+        let gen: Vec<f64> = speeds.iter().map(|&w| generating(w)).collect();
+        let peak = mot.iter().chain(&gen).fold(1.0f64, |a, &b| a.max(b));
+        let dt = 2.0 * peak / (CALIBRATION_TORQUES - 1) as f64;
+        let torque = |k: usize| -peak + dt * k as f64;
+        let zero = CALIBRATION_TORQUES / 2;
+        let mut z = vec![vec![fallback; CALIBRATION_SPEEDS]; CALIBRATION_TORQUES];
+        // Indexed: each cell reads the one next to it toward zero torque.
+        #[allow(clippy::needless_range_loop)]
+        for (wi, &w) in speeds.iter().enumerate() {
+            let at_zero = reference(0.0, w).unwrap_or(fallback);
+            z[zero][wi] = at_zero;
+            let mut last = at_zero;
+            for ti in (zero + 1)..CALIBRATION_TORQUES {
+                last = reference(torque(ti), w).unwrap_or(last);
+                z[ti][wi] = last;
+            }
+            last = at_zero;
+            for ti in (0..zero).rev() {
+                last = reference(torque(ti), w).unwrap_or(last);
+                z[ti][wi] = last;
+            }
+        }
+        Calibration {
+            top_speed,
+            motoring: UniformTable::new(0.0, dw, mot),
+            generating: UniformTable::new(0.0, dw, gen),
+            reference: UniformGrid::new(0.0, dw, -peak, dt, &z),
+        }
+    }
+
+    /// Largest motoring and generating torque at `w`. No motoring past the
+    /// top speed: a governor tapers the envelope to zero over its last 2 %,
+    /// so the speed settles there instead of the torque chattering on and off.
+    #[inline]
+    pub fn envelope(&self, w: f64) -> (f64, f64) {
+        let w = w.abs();
+        let governor = ((self.top_speed - w) / (0.02 * self.top_speed)).clamp(0.0, 1.0);
+        (governor * self.motoring.at(w), self.generating.at(w))
+    }
+
+    #[inline]
+    pub fn reference(&self, torque: f64, w: f64) -> f64 {
+        self.reference.at(w, torque)
+    }
+}
+
+/// How the run is driven: the dynamic mode's scenario options.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Backward-facing: the trace is followed wherever the powertrain can.
+    #[default]
+    QuasiStatic,
+    /// Forward-facing: a driver, the controller and the machine in time.
+    Dynamic,
+}
+
+/// Throttle and brake over time, in [0, 1], replacing the driver (a
+/// measured pedal log replayed, or a test such as seed 001's "throttle 50 %
+/// for 30 s"); linear between samples, held after the last.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PedalLog {
+    pub time_s: Vec<f64>,
+    pub throttle: Vec<f64>,
+    pub brake: Vec<f64>,
+    /// Whether the log came with the measured speed, the run's trace
+    /// (without it there is no trace, and no tracking figures).
+    pub has_trace: bool,
+}
+
+impl PedalLog {
+    pub fn validate(&self) -> Checked {
+        if !crate::util::interp::strictly_increasing(&self.time_s, 2) {
+            return Err(ParamError::new(
+                "pedals.time_s",
+                "needs at least two strictly increasing times",
+            ));
+        }
+        check::same_len(
+            "pedals.throttle",
+            self.throttle.len(),
+            self.time_s.len(),
+            "time_s",
+        )?;
+        check::same_len(
+            "pedals.brake",
+            self.brake.len(),
+            self.time_s.len(),
+            "time_s",
+        )?;
+        check::all_in_range("pedals.throttle", &self.throttle, 0.0, 1.0)?;
+        check::all_in_range("pedals.brake", &self.brake, 0.0, 1.0)
+    }
+
+    /// Throttle and brake at time `t`.
+    #[inline]
+    fn at(&self, t: f64) -> (f64, f64) {
+        (
+            crate::util::interp::lerp_table(&self.time_s, &self.throttle, t),
+            crate::util::interp::lerp_table(&self.time_s, &self.brake, t),
+        )
+    }
+}
+
+/// Extra columns of a dynamic run, after the machine's six.
+pub const DRIVER_COLUMNS: [&str; 3] = ["throttle", "brake", "torque_reference_nm"];
+
+/// Every extra column a dynamic run may have (any machine's and the driver's).
+pub fn column_names() -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = Vec::new();
+    v.extend(<dc_drive::DcDrive as Drive>::COLUMNS);
+    v.extend(<pmsm::PmsmDrive as Drive>::COLUMNS);
+    v.extend(<bldc::BldcDrive as Drive>::COLUMNS);
+    v.extend(DRIVER_COLUMNS);
+    v
+}
+
+/// Run in dynamic mode (`options.mode = "dynamic"`).
+pub fn simulate_dynamic(
+    v: &VehicleParams,
+    env: &Environment,
+    cycle: &Cycle,
+    opts: &SimOptions,
+    watch: crate::engine::quasi_static::Watch<'_>,
+) -> Result<SimResult, SimError> {
+    let machine = v.machine.as_ref().ok_or_else(|| {
+        ParamError::new(
+            "machine",
+            "dynamic mode needs a physical machine with its controller, [vehicle.machine] \
+             (e.g. kind = \"separately_excited_dc\", as the bradley_muev preset has; see docs/dynamic.md)",
+        )
+        .within("vehicle")
+    })?;
+    let h_max = machine.max_inner_step_s();
+    let h = match opts.inner_step_s {
+        Some(h) if h > h_max => {
+            return Err(ParamError::new(
+                "inner_step_ms",
+                format!(
+                    "{} ms is too long for this machine: allowed up to {:.4} ms (half its fastest electrical time constant, and half a radian of its current loop's bandwidth per step)",
+                    h * 1e3,
+                    h_max * 1e3
+                ),
+            )
+            .within("options")
+            .into())
+        }
+        Some(h) => h,
+        None => machine.default_inner_step_s().min(h_max),
+    };
+    let supply = v.battery.ocv_at(v.battery.initial_soc);
+    let (rotor, max_w) = (machine.inertia_kg_m2(), v.motor.max_speed_rad_s);
+    // One engine, monomorphised per machine.
+    macro_rules! run_with {
+        ($drive:expr) => {
+            run($drive, rotor, v, env, cycle, opts, h, watch)
+        };
+    }
+    match machine {
+        MachineParams::SeparatelyExcitedDc { dc, chopper } => {
+            run_with!(dc_drive::DcDrive::new(dc, chopper, supply, max_w))
+        }
+        MachineParams::Pmsm { pmsm, inverter } => {
+            run_with!(pmsm::PmsmDrive::new(pmsm, inverter, supply, max_w))
+        }
+        MachineParams::Bldc { bldc, inverter } => {
+            run_with!(bldc::BldcDrive::new(bldc, inverter, supply, max_w))
+        }
+    }
+}
+
+/// The vehicle's constants for the inner loop.
+struct Body {
+    m_eff: f64,
+    mass: f64,
+    radius: f64,
+    ratio: f64,
+    driveline: crate::components::driveline::DrivelineFactors,
+    road: crate::components::road_load::RoadLoadCoefficients,
+    headwind: f64,
+    tyres: Option<crate::components::tyre::Tyres>,
+}
+
+/// How the driven tyres stand in a driver step (quasi-steady slip, taken
+/// from the last driver step's force and acceleration, a millisecond old):
+/// the wheels turn at `spin` = 1 + slip times the road's speed and carry at
+/// most `grip_n`. Rigid wheels: spin 1, unlimited grip.
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    slip: f64,
+    spin: f64,
+    load_n: f64,
+    grip_n: f64,
+}
+
+impl Contact {
+    const RIGID: Contact = Contact {
+        slip: 0.0,
+        spin: 1.0,
+        load_n: 0.0,
+        grip_n: f64::INFINITY,
+    };
+
+    /// The tyres carrying the motor's wheel force `force_n` at acceleration
+    /// `accel` on a grade with (cos, sin) against `drag_n`.
+    fn of(
+        t: &crate::components::tyre::Tyres,
+        body: &Body,
+        force_n: f64,
+        accel: f64,
+        cos: f64,
+        sin: f64,
+        drag_n: f64,
+    ) -> Self {
+        let load_n = t.driven_load_n(body.mass, accel, cos, sin, drag_n);
+        let slip = t.slip_held(force_n, load_n);
+        Contact {
+            slip,
+            spin: 1.0 + slip,
+            load_n,
+            grip_n: t.grip_n(load_n),
+        }
+    }
+}
+
+/// Road forces at speed `v` on a grade with (cos, sin): rolling (only
+/// while moving), aerodynamic, grade; N.
+impl Body {
+    #[inline]
+    fn resistance(&self, v: f64, cos: f64, sin: f64) -> (f64, f64, f64) {
+        let rolling = if v > 0.0 {
+            self.road.f0_n * cos + self.road.f1_n_per_mps * v
+        } else {
+            0.0
+        };
+        let air = v + self.headwind;
+        (
+            rolling,
+            self.road.f2_n_per_mps2 * air * air.abs(),
+            self.mass * G * sin,
+        )
+    }
+}
+
+/// The mechanical powers at one speed of a driver step under a held
+/// electromagnetic torque, W.
+#[derive(Debug, Clone, Copy, Default)]
+struct Powers {
+    /// The torque they were computed for, N m.
+    torque: f64,
+    drag: f64,
+    shaft: f64,
+    wheel: f64,
+    rolling: f64,
+    aero: f64,
+    grade: f64,
+    /// Spent by the tyres' slip: the driven wheels' power at their own speed
+    /// minus the contact's at the road's (0 on rigid wheels).
+    slip: f64,
+    /// The motor path's force at the road before the tyres' grip, N, and
+    /// whether the grip held it back.
+    force: f64,
+    beyond_grip: bool,
+    w: f64,
+}
+
+/// The force the tyres pass on of the motor path's (at most their grip), N,
+/// at speed `vel`.
+#[inline(always)]
+fn passed_force<D: Drive>(drive: &D, body: &Body, t_em: f64, vel: f64, c: &Contact) -> f64 {
+    let w = vel * body.ratio / body.radius * c.spin;
+    let t_sh = t_em - drive.drag_torque(w);
+    let force = body.driveline.wheel_torque_from(t_sh) / body.radius;
+    // (fmin/fmax: no NaN handling or bounds assertion in the hot path.)
+    fmin(fmax(force, -c.grip_n), c.grip_n)
+}
+
+#[inline]
+fn mech_powers<D: Drive>(
+    drive: &D,
+    body: &Body,
+    t_em: f64,
+    vel: f64,
+    cos: f64,
+    sin: f64,
+    c: &Contact,
+) -> Powers {
+    let w = vel * body.ratio / body.radius * c.spin;
+    let drag = drive.drag_torque(w);
+    let t_sh = t_em - drag;
+    let t_wheel = body.driveline.wheel_torque_from(t_sh);
+    let (r, a, gr) = body.resistance(vel, cos, sin);
+    // The driven wheels' power at their own speed, and what reaches the road
+    // (written so that rigid wheels give exactly the products they always did).
+    let spinning = t_wheel * vel * c.spin / body.radius;
+    let beyond_grip = t_wheel.abs() > c.grip_n * body.radius;
+    let wheel = if beyond_grip {
+        c.grip_n.copysign(t_wheel) * vel
+    } else {
+        t_wheel * vel / body.radius
+    };
+    Powers {
+        torque: t_em,
+        drag: drag * w,
+        shaft: t_sh * w,
+        wheel,
+        rolling: r * vel,
+        aero: a * vel,
+        grade: gr * vel,
+        slip: spinning - wheel,
+        force: t_wheel / body.radius,
+        beyond_grip,
+        w,
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run<D: Drive>(
+    mut drive: D,
+    rotor_inertia: f64,
+    v: &VehicleParams,
+    env: &Environment,
+    cycle: &Cycle,
+    opts: &SimOptions,
+    h_target: f64,
+    watch: crate::engine::quasi_static::Watch<'_>,
+) -> Result<SimResult, SimError> {
+    let mass = v.total_mass_kg();
+    let body = Body {
+        m_eff: v.effective_mass_with_rotor_kg(rotor_inertia),
+        mass,
+        radius: v.wheel_radius_m,
+        ratio: v.driveline.gear_ratio,
+        driveline: v.driveline.factors(),
+        road: v.road_load.coefficients(mass, env.air_density()),
+        headwind: env.headwind_mps,
+        tyres: v.tyres.as_ref().map(|t| t.model()),
+    };
+    let driver_p = &opts.driver;
+    let brake_max_n = driver_p.max_brake_decel_mps2 * mass;
+    let mut pack = v.battery.pack(env.ambient_temp_k);
+    // A pack on the cooling loop is one of the loop's nodes.
+    if v.pack_on_cooling_loop() {
+        pack = pack.with_temperature_outside();
+    }
+    let mut state = v.battery.initial_state(env.ambient_temp_k);
+    let aux_w = v.active_aux_power_w(env);
+    // The thermal network, stepped once per record step with the step's
+    // mean losses; its temperatures at a step's start set the copper's
+    // resistance, the torque derating and the pump and fan load.
+    let thermal = v.thermal.as_ref();
+    let pack_heat = v.battery.thermal.as_ref().map(|p| (p, state.temperature_k));
+    let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
+    let couples_battery = v.pack_on_cooling_loop();
+    let mut th = match (thermal, &heat) {
+        (Some(t), Some(h)) => ThermalTotals::new(t, h),
+        _ => ThermalTotals::default(),
+    };
+    let rho = env.air_density();
+    let mut loads = VaryingLoads::new(v, env);
+    let (time, trace) = (cycle.time_s(), cycle.speed_mps());
+    let n = time.len();
+    let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
+    let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
+    let mut grade_cursor = 0usize;
+    // The driven tyres (rigid wheels without `vehicle.tyres`), from rest.
+    let mut contact = match &body.tyres {
+        Some(t) => {
+            let g0 = grade_profile.at(0.0, &mut 0);
+            let cos = 1.0 / (1.0 + g0 * g0).sqrt();
+            Contact::of(t, &body, 0.0, 0.0, cos, g0 * cos, 0.0)
+        }
+        None => Contact::RIGID,
+    };
+    let mut tyre_totals = crate::engine::accounting::TyreTotals::default();
+
+    let record = opts.record_interval_s;
+    let rows = match record {
+        Some(r) if opts.record_timeseries => {
+            crate::cycle::axis_samples("the recorded time series", cycle.duration_s(), r)
+                .map_err(|m| SimError::Param(ParamError::new("options.record_interval_s", m)))?
+                + n
+        }
+        _ => n,
+    };
+    let mut extra: Vec<&'static str> = D::COLUMNS.to_vec();
+    extra.extend(DRIVER_COLUMNS);
+    if thermal.is_some() {
+        extra.extend(THERMAL_COLUMNS);
+    }
+    if loads.has_cabin() {
+        extra.extend(CABIN_COLUMNS);
+    }
+    if body.tyres.is_some() {
+        extra.extend(TYRE_COLUMNS);
+    }
+    let mut ts = opts
+        .record_timeseries
+        .then(|| TimeSeries::with_rows(rows, body.radius, body.ratio).with_extra_columns(extra));
+    let first_ocv = v.battery.ocv_at(state.soc);
+    if let Some(ts) = ts.as_mut() {
+        ts.push(crate::engine::results::initial_row(
+            time[0],
+            trace[0],
+            trace[0],
+            grade_profile.at(0.0, &mut 0),
+            first_ocv,
+            state.temperature_k,
+            state.soc,
+        ));
+        ts.push_extra(&[0.0; 9]);
+        if let (Some(t), Some(h)) = (thermal, &heat) {
+            ts.push_extra(&initial_thermal_row(t, h));
+        }
+        if let Some(row) = loads.initial_cabin_row() {
+            ts.push_extra(&row);
+        }
+        if body.tyres.is_some() {
+            ts.push_extra(&[0.0, contact.load_n, 0.0]);
+        }
+    }
+    let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
+    let mut driver = driver::Driver::default();
+    // The driver (and the torque it asks for) updates every millisecond, or
+    // every inner step when that is longer: an integer number of inner steps.
+    let driver_every = ((DRIVER_STEP_S / h_target).round() as usize).max(1);
+    // The vehicle's acceleration over the last driver step, m/s^2: it
+    // predicts the speed the currents see through the next one.
+    let mut accel = 0.0;
+    let mut indices = driver::Indices::default();
+    let mut x = [0.0f64; 2];
+    let mut speed = trace[0];
+    let mut distance = 0.0;
+    let mut trace_distance = 0.0;
+    let mut v_bus = first_ocv;
+    let mut inner_steps = 0u64;
+    let mut limited_s = 0.0;
+    let mut max_current = 0.0f64;
+    let initial_stored = drive.stored_energy(x);
+    let initial_ke = 0.5 * body.m_eff * speed * speed;
+
+    for k in 1..n {
+        let dt_cycle = time[k] - time[k - 1];
+        let accel_trace = (trace[k] - trace[k - 1]) / dt_cycle;
+        trace_distance += 0.5 * (trace[k - 1] + trace[k]) * dt_cycle;
+        let parts = record.map_or(1, |r| ((dt_cycle / r).round() as usize).max(1));
+        let dt = dt_cycle / parts as f64;
+        let inner = ((dt / h_target).round() as usize).max(1);
+        let h = dt / inner as f64;
+        for part in 0..parts {
+            let t0 = time[k - 1] + part as f64 * dt;
+            let g = grade_profile.at(distance, &mut grade_cursor);
+            let cos = 1.0 / (1.0 + g * g).sqrt();
+            let sin = g * cos;
+            let now = pack.now(&mut state, dt);
+            let limits = pack.limits(&now);
+            let (mut aux_w, mut derate) = (aux_w, 1.0);
+            if let (Some(t), Some(h)) = (thermal, &heat) {
+                let (copper, derating, load) = t.coupling(h);
+                drive.set_copper_factor(copper);
+                derate = derating;
+                aux_w += load;
+            }
+            let cabin_row = loads.step(&mut aux_w, t0, t0 + dt, dt, env);
+            // An empty pack gives the loads what it can; they stop rather
+            // than take the SOC below its window.
+            let aux_unmet_w = fmax(aux_w - limits.discharge_w, 0.0);
+            aux_w -= aux_unmet_w;
+            acc.aux_unmet_j += aux_unmet_w * dt;
+            let budget = Budget {
+                discharge_w: (limits.discharge_w - aux_w).max(0.0),
+                charge_w: limits.charge_w + aux_w,
+            };
+            let eta = drive.converter_efficiency();
+            let mut s = StepSums::default();
+            let mut last_powers: Option<Powers> = None;
+            let mut limit = Limit::None;
+            let start_distance = distance;
+            // Driver steps of `driver_every` inner steps: the driver, the
+            // references and the vehicle's speed advance once per driver
+            // step, the machine's currents at every inner step within it,
+            // at the speed predicted for the driver step's middle.
+            let mut j = 0;
+            while j < inner {
+                let steps = driver_every.min(inner - j);
+                let big = h * steps as f64;
+                let t_mid = t0 + (j as f64 + 0.5 * steps as f64) * h;
+                let target = trace[k - 1] + accel_trace * (t_mid - time[k - 1]);
+                let input = DriverInput {
+                    target,
+                    accel_trace,
+                    speed,
+                    soc: state.soc,
+                    cos,
+                    sin,
+                    brake_max_n,
+                    derate,
+                    contact,
+                    grip_torque: grip_torques(&body, &contact),
+                };
+                let command = match &opts.pedals {
+                    // A pedal log replayed: throttle minus brake.
+                    Some(log) => {
+                        let (throttle, brake) = log.at(t_mid);
+                        throttle - brake
+                    }
+                    None => driver_command(&mut driver, driver_p, &drive, &body, &input, big),
+                };
+                let pedals = pedals_for(command, &drive, &body, &v.regen, &input);
+                let Pedals {
+                    throttle,
+                    brake,
+                    brake_total,
+                    torque_ref,
+                    full_throttle_limit,
+                } = pedals;
+                let v_mid = (speed + 0.5 * accel * big).max(0.0);
+                let w = v_mid * body.ratio / body.radius * contact.spin;
+                let refs = drive.reference(x, w, torque_ref, v_bus, &budget);
+                let brake_force = if brake > 0.0 {
+                    let f_regen = if speed > 0.0 && torque_ref < 0.0 {
+                        -body.driveline.wheel_torque_from(refs.torque_nm.min(0.0)) / body.radius
+                    } else {
+                        0.0
+                    };
+                    (brake_total - f_regen.max(0.0)).max(0.0)
+                } else {
+                    0.0
+                };
+                if refs.limit != Limit::None {
+                    limit = refs.limit;
+                } else if throttle >= 1.0 {
+                    limit = full_throttle_limit;
+                } else if brake > 0.0 && speed > 0.0 && v.regen.gate_closed(state.soc) {
+                    limit = Limit::RegenSoc;
+                }
+                let mean = |a: f64, b: f64| 0.5 * (a + b) * h;
+                let mut impulse = 0.0;
+                // State-only quantities at a step's start are the last step's end.
+                let (mut t_em0, mut copper0) = (drive.torque(x), drive.copper_loss(x));
+                for _ in 0..steps {
+                    let ctrl = drive.regulate(x, &refs, w, v_bus, h);
+                    if ctrl.limit != Limit::None {
+                        limit = ctrl.limit;
+                    }
+                    if ctrl.limit != Limit::None || refs.limit != Limit::None {
+                        s.limited += h;
+                    }
+                    let x1 = rk4(|x| drive.current_derivatives(x, ctrl.u, w), x, h);
+                    let (t_em1, copper1) = (drive.torque(x1), drive.copper_loss(x1));
+                    impulse += mean(t_em0, t_em1);
+                    let terminal_j = mean(
+                        drive.terminal_power(x, ctrl.u),
+                        drive.terminal_power(x1, ctrl.u),
+                    );
+                    let dc_j = if terminal_j >= 0.0 {
+                        terminal_j / eta
+                    } else {
+                        terminal_j * eta
+                    };
+                    let bus_w = dc_j / h + aux_w;
+                    // The pack's line for this direction: v = e - r i with v i = P.
+                    let line = if bus_w >= 0.0 {
+                        now.discharge
+                    } else {
+                        now.charge
+                    };
+                    let (i_bus, v_now) = bus_solve(line, bus_w);
+                    s.current += i_bus * h;
+                    s.current_sq += i_bus * i_bus * h;
+                    s.voltage += v_now * h;
+                    s.bus_j += bus_w * h;
+                    s.dc_j += dc_j;
+                    s.terminal_j += terminal_j;
+                    s.copper_j += mean(copper0, copper1);
+                    for i in 0..2 {
+                        s.x[i] += mean(x[i], x1[i]);
+                        s.u[i] += ctrl.u[i] * h;
+                        s.duty[i] += ctrl.duty[i] * h;
+                    }
+                    drive.after_step(x1, h);
+                    max_current = max_current.max(drive.current_amplitude(x1));
+                    x = x1;
+                    (t_em0, copper0) = (t_em1, copper1);
+                    v_bus = v_now;
+                    inner_steps += 1;
+                }
+                // The vehicle over the driver step under the mean
+                // electromagnetic torque of its inner steps.
+                let t_em = impulse / big;
+                let force_at = |vel: f64| {
+                    // What the tyres pass on of the motor path's force.
+                    let passed = passed_force(&drive, &body, t_em, vel, &contact);
+                    let (r, a, gr) = body.resistance(vel, cos, sin);
+                    let force = passed - brake_force - r - a - gr;
+                    // At rest the brakes and the tyres hold the vehicle
+                    // against anything that would roll it backwards.
+                    if vel <= 0.0 && force <= body.road.f0_n * cos {
+                        0.0
+                    } else {
+                        force
+                    }
+                };
+                let [v1] = rk4(
+                    |y: [f64; 1]| [force_at(y[0].max(0.0)) / body.m_eff],
+                    [speed],
+                    big,
+                );
+                let v1 = v1.max(0.0);
+                // The powers at the step's start are the last step's end
+                // when the torque is the same (it is while standing still).
+                // (With tyres the contact changes every driver step: no reuse.)
+                let p0 = last_powers
+                    .take()
+                    .filter(|p| p.torque == t_em && body.tyres.is_none())
+                    .unwrap_or_else(|| mech_powers(&drive, &body, t_em, speed, cos, sin, &contact));
+                let p1 = mech_powers(&drive, &body, t_em, v1, cos, sin, &contact);
+                let mean_big = |a: f64, b: f64| 0.5 * (a + b) * big;
+                s.drag_j += mean_big(p0.drag, p1.drag);
+                s.shaft_j += mean_big(p0.shaft, p1.shaft);
+                s.wheel_j += mean_big(p0.wheel, p1.wheel);
+                s.rolling_j += mean_big(p0.rolling, p1.rolling);
+                s.aero_j += mean_big(p0.aero, p1.aero);
+                s.grade_j += mean_big(p0.grade, p1.grade);
+                s.slip_j += mean_big(p0.slip, p1.slip);
+                s.brake_j += brake_force * mean_big(speed, v1);
+                s.w += mean_big(p0.w, p1.w);
+                s.distance += mean_big(speed, v1);
+                s.torque_ref += torque_ref * big;
+                s.throttle += throttle * big;
+                s.brake += brake * big;
+                indices.add(t_mid - time[0], target - 0.5 * (speed + v1), big);
+                accel = (v1 - speed) / big;
+                if let Some(t) = &body.tyres {
+                    // The contact for the next driver step, from this one's end.
+                    if p1.beyond_grip {
+                        limit = Limit::Traction;
+                    }
+                    let (_, drag, _) = body.resistance(v1, cos, sin);
+                    contact = Contact::of(t, &body, p1.force, accel, cos, sin, drag);
+                    tyre_totals.add(contact.slip, 0.0);
+                }
+                last_powers = Some(p1);
+                speed = v1;
+                distance = start_distance + s.distance;
+                j += steps;
+            }
+            limited_s += s.limited;
+            // The pack over the record step at the mean current; the ohmic
+            // heat of the current's ripple about its mean is added to its loss.
+            let inv_dt = 1.0 / dt;
+            let i_mean = s.current * inv_dt;
+            let mut op = pack.operate_current(&now, i_mean);
+            let r = if i_mean >= 0.0 {
+                now.discharge.r_ohm
+            } else {
+                now.charge.r_ohm
+            };
+            op.loss_w += r * (s.current_sq * inv_dt - i_mean * i_mean).max(0.0);
+            pack.update(&mut state, &now, &mut op, dt);
+            let thermal_row = match (thermal, heat.as_mut()) {
+                (Some(t), Some(h)) => {
+                    let row = th.advance(
+                        t,
+                        h,
+                        [
+                            (s.copper_j + s.drag_j) * inv_dt,
+                            (s.dc_j - s.terminal_j) * inv_dt,
+                            if couples_battery { op.loss_w } else { 0.0 },
+                        ],
+                        Air {
+                            speed_mps: s.distance * inv_dt,
+                            temp_k: env.ambient_temp_k,
+                            density: rho,
+                        },
+                        derate,
+                        dt,
+                    );
+                    if couples_battery {
+                        // The pack's temperature is the network's battery node.
+                        state.temperature_k = h.temp_k[crate::components::thermal::BATTERY];
+                    }
+                    Some(row)
+                }
+                _ => None,
+            };
+            let t_end = t0 + dt;
+            let target_end = trace[k - 1] + accel_trace * (t_end - time[k - 1]);
+            let ke_j = s.wheel_j - s.rolling_j - s.aero_j - s.grade_j - s.brake_j;
+            let bus_w = s.bus_j * inv_dt;
+            acc.add(&StepFlows {
+                dt,
+                bus_w,
+                current_a: i_mean,
+                terminal_v: s.voltage * inv_dt,
+                motor_dc_w: s.dc_j * inv_dt,
+                wheel_motor_w: s.wheel_j * inv_dt,
+                friction_brake_j: s.brake_j,
+                rolling_j: s.rolling_j,
+                aero_j: s.aero_j,
+                potential_j: s.grade_j,
+                motor_loss_j: s.copper_j + s.drag_j,
+                inverter_loss_j: s.dc_j - s.terminal_j,
+                driveline_loss_j: s.shaft_j - s.wheel_j - s.slip_j,
+                battery_loss_w: op.loss_w,
+                battery_stored_w: op.stored_w,
+                battery_temp_k: state.temperature_k,
+                motor_mech_w: s.shaft_j * inv_dt,
+                saturated: op.saturated,
+                limit,
+                deficit_mps: target_end - speed,
+            });
+            if let Some(ts) = ts.as_mut() {
+                let per_m = |j: f64| {
+                    if s.distance > 0.0 {
+                        j / s.distance
+                    } else {
+                        0.0
+                    }
+                };
+                let w_mean = s.w * inv_dt;
+                ts.push([
+                    t_end,
+                    mps_to_kmh(target_end),
+                    mps_to_kmh(speed),
+                    distance,
+                    100.0 * g,
+                    per_m(ke_j),
+                    per_m(s.rolling_j),
+                    per_m(s.aero_j),
+                    per_m(s.grade_j),
+                    rad_s_to_rpm(w_mean / body.ratio),
+                    // The torque whose product with the mean speed is the mean shaft power.
+                    if w_mean > 0.0 {
+                        s.shaft_j * inv_dt / w_mean
+                    } else {
+                        0.0
+                    },
+                    s.terminal_j * inv_dt,
+                    (s.dc_j - s.terminal_j) * inv_dt,
+                    (s.shaft_j - s.wheel_j - s.slip_j) * inv_dt,
+                    i_mean,
+                    s.voltage * inv_dt,
+                    op.ocv_v,
+                    bus_w,
+                    op.loss_w,
+                    op.stored_w,
+                    state.temperature_k - ZERO_CELSIUS_K,
+                    100.0 * state.soc,
+                    s.brake_j * inv_dt,
+                    limit as u8 as f64,
+                ]);
+                ts.push_extra(&[
+                    s.x[0] * inv_dt,
+                    s.x[1] * inv_dt,
+                    s.u[0] * inv_dt,
+                    s.u[1] * inv_dt,
+                    s.duty[0] * inv_dt,
+                    s.duty[1] * inv_dt,
+                    s.throttle * inv_dt,
+                    s.brake * inv_dt,
+                    s.torque_ref * inv_dt,
+                ]);
+                if let Some(row) = &thermal_row {
+                    ts.push_extra(row);
+                }
+                if let Some(row) = &cabin_row {
+                    ts.push_extra(row);
+                }
+                if body.tyres.is_some() {
+                    ts.push_extra(&[contact.slip, contact.load_n, s.slip_j * inv_dt]);
+                }
+            }
+            if body.tyres.is_some() {
+                tyre_totals.slip_loss_j += s.slip_j;
+            }
+        }
+        if !watch(time[k], ts.as_ref()) {
+            return Err(SimError::Stopped { at_s: time[k] });
+        }
+    }
+
+    let duration = cycle.duration_s();
+    let followed_trace = opts.pedals.as_ref().is_none_or(|p| p.has_trace);
+    let stored_j = drive.stored_energy(x) - initial_stored;
+    let kinetic_j = 0.5 * body.m_eff * speed * speed - initial_ke;
+    let mut aux_by_load = loads.by_load(v, env, duration);
+    if let (Some(t), Some(h)) = (thermal, &heat) {
+        th.close(t, h, &mut aux_by_load);
+    }
+    let mut summary = acc.summary(RunEnd {
+        vehicle: v,
+        cycle,
+        env,
+        distance_m: distance,
+        trace_distance_m: trace_distance,
+        followed_trace,
+        kinetic_j,
+        aux_j: loads.total_j(aux_w * duration + th.pump_j + th.fan_j),
+        aux_by_load_j: aux_by_load,
+        other_stored_j: stored_j,
+        battery: &state,
+        thermal: heat.map(|h| th.summary(&h)),
+        tyres: body.tyres.map(|_| tyre_totals),
+    });
+    summary.dynamic = Some(DynamicSummary {
+        machine: D::NAME.to_string(),
+        inner_step_s: h_target,
+        inner_steps,
+        iae_m: followed_trace.then_some(indices.iae),
+        ise_m2_per_s: followed_trace.then_some(indices.ise),
+        itae_m_s: followed_trace.then_some(indices.itae),
+        itse_m2: followed_trace.then_some(indices.itse),
+        max_tracking_error_kmh: followed_trace.then(|| mps_to_kmh(indices.max_abs)),
+        machine_stored_energy_change_kwh: stored_j / J_PER_KWH,
+        max_machine_current_a: max_current,
+        time_controller_limited_s: limited_s,
+    });
+    Ok(SimResult {
+        summary,
+        timeseries: ts,
+    })
+}
+
+/// The driver's update period, s.
+const DRIVER_STEP_S: f64 = 1e-3;
+
+/// The driver's output for one driver step.
+#[derive(Debug, Clone, Copy)]
+struct Pedals {
+    throttle: f64,
+    brake: f64,
+    /// The brakes' whole force the brake pedal asks for, N.
+    brake_total: f64,
+    /// The shaft torque asked of the machine, N m.
+    torque_ref: f64,
+    /// What a full throttle is held by: the machine's envelope, or the
+    /// tyres' grip when that is the lower.
+    full_throttle_limit: Limit,
+}
+
+/// What the driver sees.
+struct DriverInput {
+    target: f64,
+    accel_trace: f64,
+    speed: f64,
+    soc: f64,
+    cos: f64,
+    sin: f64,
+    brake_max_n: f64,
+    /// Share of the machine's torque envelope the thermal derating leaves.
+    derate: f64,
+    /// The driven tyres, and the motoring and generating shaft torques their
+    /// grip passes (infinite on rigid wheels): traction control.
+    contact: Contact,
+    grip_torque: (f64, f64),
+}
+
+impl DriverInput {
+    /// The motoring and generating torque the driver can ask for at `w`:
+    /// the machine's envelope as derated, within the tyres' grip.
+    fn envelope<D: Drive>(&self, drive: &D, w: f64) -> (f64, f64) {
+        let (t_mot, t_gen) = drive.envelope(w);
+        (
+            (self.derate * t_mot).min(self.grip_torque.0),
+            (self.derate * t_gen).min(self.grip_torque.1),
+        )
+    }
+
+    /// The machine's speed at the vehicle's (the wheels slip by the contact's ratio).
+    fn machine_speed(&self, body: &Body) -> f64 {
+        self.speed * body.ratio / body.radius * self.contact.spin
+    }
+}
+
+/// The shaft torques, motoring and generating (magnitudes), whose wheel
+/// force is the tyres' grip.
+fn grip_torques(body: &Body, c: &Contact) -> (f64, f64) {
+    if c.grip_n.is_infinite() {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    let wheel = c.grip_n * body.radius;
+    (
+        body.driveline.motor_torque_for(wheel),
+        -body.driveline.motor_torque_for(-wheel),
+    )
+}
+
+/// One driver update: the command in [-1, 1] from the speed error, with
+/// feed-forward of the force the trace needs.
+fn driver_command<D: Drive>(
+    driver: &mut driver::Driver,
+    p: &DriverParams,
+    drive: &D,
+    body: &Body,
+    i: &DriverInput,
+    h: f64,
+) -> f64 {
+    let w = i.machine_speed(body);
+    let feedforward = if p.feedforward {
+        let (r, a, gr) = body.resistance(i.target, i.cos, i.sin);
+        let force = body.m_eff * i.accel_trace + r + a + gr;
+        if force >= 0.0 {
+            let f_max = body.driveline.wheel_torque_from(i.envelope(drive, w).0) / body.radius;
+            if f_max > 0.0 {
+                force / f_max
+            } else {
+                1.0
+            }
+        } else {
+            force / i.brake_max_n
+        }
+    } else {
+        0.0
+    };
+    driver.command(p, i.target - i.speed, feedforward, h)
+}
+
+/// A command in [-1, 1] as pedals: throttle asks for a share of the
+/// motoring envelope, the brake pedal for a share of the brakes' force, of
+/// which the regenerative share goes to the machine as far as its
+/// generating envelope allows (the friction brakes take the rest).
+fn pedals_for<D: Drive>(
+    command: f64,
+    drive: &D,
+    body: &Body,
+    regen: &crate::components::regen::RegenParams,
+    i: &DriverInput,
+) -> Pedals {
+    let w = i.machine_speed(body);
+    let (t_mot, t_gen) = i.envelope(drive, w);
+    let (throttle, brake) = (command.max(0.0), (-command).max(0.0));
+    let brake_total = brake * i.brake_max_n;
+    let torque_ref = if throttle > 0.0 {
+        throttle * t_mot
+    } else if brake > 0.0 && i.speed > 0.0 {
+        let share = regen.share(i.speed, i.soc);
+        body.driveline
+            .motor_torque_for(-share * brake_total * body.radius)
+            .max(-t_gen)
+            .min(0.0)
+    } else {
+        0.0
+    };
+    Pedals {
+        throttle,
+        brake,
+        brake_total,
+        torque_ref,
+        // `envelope` took the grip's torque when it was the lower.
+        full_throttle_limit: if t_mot == i.grip_torque.0 {
+            Limit::Traction
+        } else {
+            Limit::MotorTorque
+        },
+    }
+}
+
+/// Sums over a record step's inner steps (J, A s, V s, m, ...).
+#[derive(Debug, Default)]
+struct StepSums {
+    current: f64,
+    current_sq: f64,
+    voltage: f64,
+    bus_j: f64,
+    dc_j: f64,
+    terminal_j: f64,
+    copper_j: f64,
+    drag_j: f64,
+    shaft_j: f64,
+    wheel_j: f64,
+    rolling_j: f64,
+    aero_j: f64,
+    grade_j: f64,
+    brake_j: f64,
+    slip_j: f64,
+    w: f64,
+    distance: f64,
+    torque_ref: f64,
+    throttle: f64,
+    brake: f64,
+    limited: f64,
+    x: [f64; 2],
+    u: [f64; 2],
+    duty: [f64; 2],
+}
+
+/// Current and terminal voltage of a pack line e - r i delivering `p_w`
+/// (the root nearer zero; past the line's maximum power, its maximum).
+#[inline]
+fn bus_solve(line: Line, p_w: f64) -> (f64, f64) {
+    let Line {
+        e_v: e,
+        r_ohm: r,
+        inv_r,
+    } = line;
+    let disc = e * e - 4.0 * r * p_w;
+    let i = if disc <= 0.0 {
+        0.5 * e * inv_r
+    } else {
+        2.0 * p_w / (e + disc.sqrt())
+    };
+    (i, e - r * i)
+}
+
+/// The dynamic options' checks (called from `SimOptions::validate`).
+pub(crate) fn validate_options(
+    inner_step_s: Option<f64>,
+    record_interval_s: Option<f64>,
+) -> Checked {
+    if let Some(h) = inner_step_s {
+        check::in_range("inner_step_ms", h * 1e3, 1e-3, 100.0)?;
+    }
+    if let Some(r) = record_interval_s {
+        check::in_range("record_interval_s", r, 1e-3, 3600.0)?;
+    }
+    Ok(())
+}

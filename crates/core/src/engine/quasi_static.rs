@@ -1,0 +1,1091 @@
+//! The quasi-static (backward-facing) engine.
+//!
+//! Each step asks what force the trace needs, carries it back through wheel,
+//! driveline, motor, inverter and battery, and checks every limit. Where a limit
+//! binds, the achieved speed at the end of the step is the highest one the
+//! powertrain can deliver (found by bisection, since demand rises monotonically
+//! with end speed): the vehicle falls behind and catches up when it can. Braking
+//! beyond what regeneration may take goes to the friction brakes. Nothing aborts.
+//!
+//! Kinematics per step: constant acceleration from `v0` to `v1`; forces use the
+//! mean speed; distance is the trapezoid. Energy per step is force x distance,
+//! so the inertial term is exactly the change in kinetic energy and the grade
+//! term exactly the change in potential energy: the balance closes by construction.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use std::cell::Cell;
+
+use crate::components::battery::{kind, Pack};
+use crate::components::driveline::DrivelineFactors;
+use crate::components::environment::Environment;
+use crate::components::motor::inverter_dc_power;
+use crate::components::road_load::RoadLoadCoefficients;
+use crate::components::thermal::{Air, COOLANT, INVERTER, MOTOR};
+use crate::components::vehicle::VehicleParams;
+use crate::cycle::{Cycle, GradeProfile};
+use crate::engine::accounting::{RunEnd, StepFlows, Totals, VaryingLoads};
+use crate::engine::results::{
+    Limit, SimResult, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS,
+    TYRE_COLUMNS,
+};
+use crate::util::check::ParamError;
+use crate::util::num::{fmax, fmin};
+use crate::util::root;
+use crate::util::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, G, J_PER_KWH, ZERO_CELSIUS_K};
+
+/// Knobs of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimOptions {
+    /// A step counts as "below the trace" when the achieved speed is lower than
+    /// the target by more than this (file: km/h). Default 0.1 km/h.
+    #[serde(
+        rename = "trace_tolerance_kmh",
+        with = "serde_kmh",
+        default = "default_tolerance"
+    )]
+    pub trace_tolerance_mps: f64,
+    /// Record the full time series (otherwise only the summary). Default true.
+    #[serde(default = "yes")]
+    pub record_timeseries: bool,
+    /// `quasi-static` (default) or `dynamic` (driver, controller and machine
+    /// in time; needs `[vehicle.machine]`).
+    #[serde(default)]
+    pub mode: crate::engine::dynamic::Mode,
+    /// Dynamic mode: the fixed inner step of the machine's electrical states
+    /// (file: ms). Default: 1 ms for a DC machine, 0.1 ms for a PMSM. Each
+    /// cycle (or record) step is split into a whole number of inner steps.
+    #[serde(
+        rename = "inner_step_ms",
+        with = "crate::util::units::serde_ms_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub inner_step_s: Option<f64>,
+    /// Dynamic mode: record the time series every this many seconds
+    /// (rounded to divide each cycle step). Default: each cycle step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record_interval_s: Option<f64>,
+    /// Dynamic mode: the driver's gains.
+    #[serde(default)]
+    pub driver: crate::engine::dynamic::DriverParams,
+    /// Dynamic mode: throttle and brake replayed instead of the driver
+    /// (the scenario file names a CSV, `pedals = "log.csv"`; read by the I/O crate).
+    #[serde(skip)]
+    pub pedals: Option<crate::engine::dynamic::PedalLog>,
+}
+
+fn default_tolerance() -> f64 {
+    0.1 / 3.6
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions {
+            trace_tolerance_mps: default_tolerance(),
+            record_timeseries: true,
+            mode: crate::engine::dynamic::Mode::QuasiStatic,
+            inner_step_s: None,
+            record_interval_s: None,
+            driver: crate::engine::dynamic::DriverParams::default(),
+            pedals: None,
+        }
+    }
+}
+
+impl SimOptions {
+    pub fn validate(&self) -> crate::util::check::Checked {
+        crate::util::check::in_range(
+            "trace_tolerance_kmh",
+            self.trace_tolerance_mps * 3.6,
+            0.0,
+            50.0,
+        )?;
+        crate::engine::dynamic::validate_options(self.inner_step_s, self.record_interval_s)?;
+        if let Some(p) = &self.pedals {
+            p.validate()?;
+            if self.mode != crate::engine::dynamic::Mode::Dynamic {
+                return Err(ParamError::new(
+                    "pedals",
+                    "a pedal log drives the dynamic mode: set options.mode = \"dynamic\"",
+                ));
+            }
+        }
+        self.driver.validate().map_err(|e| e.within("driver"))
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    #[error("invalid parameter {0}")]
+    Param(#[from] ParamError),
+    /// The run's watcher asked it to stop (e.g. the user cancelled it).
+    #[error("stopped at {at_s} s")]
+    Stopped { at_s: f64 },
+}
+
+/// Whoever watches a run as it goes: called after each cycle step with the
+/// time reached and the rows recorded so far; returning `false` stops the
+/// run ([`SimError::Stopped`]). The dynamic engine calls it every cycle
+/// step; a quasi-static run (microseconds per step) calls it once, at its end.
+pub type Watch<'a> = &'a mut dyn FnMut(f64, Option<&crate::engine::results::TimeSeries>) -> bool;
+
+/// Run `vehicle` over `cycle`. Parameters are validated first; a limit reached
+/// during the run never makes it fail.
+pub fn simulate(
+    vehicle: &VehicleParams,
+    environment: &Environment,
+    cycle: &Cycle,
+    options: &SimOptions,
+) -> Result<SimResult, SimError> {
+    simulate_watched(vehicle, environment, cycle, options, &mut |_, _| true)
+}
+
+/// [`simulate`], with `watch` told the progress (see [`Watch`]).
+pub fn simulate_watched(
+    vehicle: &VehicleParams,
+    environment: &Environment,
+    cycle: &Cycle,
+    options: &SimOptions,
+    watch: Watch<'_>,
+) -> Result<SimResult, SimError> {
+    vehicle.validate().map_err(|e| e.within("vehicle"))?;
+    environment
+        .validate()
+        .map_err(|e| e.within("environment"))?;
+    options.validate().map_err(|e| e.within("options"))?;
+    if options.mode == crate::engine::dynamic::Mode::Dynamic {
+        return crate::engine::dynamic::simulate_dynamic(
+            vehicle,
+            environment,
+            cycle,
+            options,
+            watch,
+        );
+    }
+    let plant = Plant::new(vehicle, environment);
+    let result = plant.run(cycle, environment, options);
+    let end = cycle.time_s().last().copied().unwrap_or(0.0);
+    if !watch(end, result.timeseries.as_ref()) {
+        return Err(SimError::Stopped { at_s: end });
+    }
+    Ok(result)
+}
+
+/// Constants of a run, derived once from the parameters.
+struct Plant<'a> {
+    v: &'a VehicleParams,
+    mass: f64,
+    m_eff: f64,
+    radius: f64,
+    inv_radius: f64,
+    driveline: DrivelineFactors,
+    inv_inverter_efficiency: f64,
+    ratio: f64,
+    road: RoadLoadCoefficients,
+    headwind: f64,
+    aux_w: f64,
+    /// The machine's copper resistance factor and the share of its torque
+    /// envelope left, from the thermal model's temperatures at the start of
+    /// the step (1 without a thermal model). Cells: they change once per step
+    /// while the rest of the plant stays fixed.
+    copper: Cell<f64>,
+    derate: Cell<f64>,
+    /// Tyre slip and grip (`vehicle.tyres`), read only in the loop with the
+    /// optional models.
+    tyres: Option<crate::components::tyre::Tyres>,
+}
+
+/// Kinematics of one step.
+#[derive(Debug, Clone, Copy)]
+struct Motion {
+    v0: f64,
+    v1: f64,
+    /// Time spent moving: the whole step, or less when the vehicle stops early.
+    duration: f64,
+    inv_duration: f64,
+    distance: f64,
+    v_avg: f64,
+}
+
+impl Motion {
+    /// Constant acceleration over the whole step (`inv_dt` = 1 / dt).
+    fn full_step(v0: f64, v1: f64, dt: f64, inv_dt: f64) -> Self {
+        let v_avg = 0.5 * (v0 + v1);
+        Motion {
+            v0,
+            v1,
+            duration: dt,
+            inv_duration: inv_dt,
+            distance: v_avg * dt,
+            v_avg,
+        }
+    }
+}
+
+/// Forces of one step and what they ask of the motor.
+#[derive(Debug, Clone, Copy, Default)]
+struct Demand {
+    inertia: f64,
+    rolling: f64,
+    aero: f64,
+    grade: f64,
+    wheel_torque: f64,
+    wheel_speed: f64,
+    motor_speed: f64,
+    /// Motor torque that would deliver the total wheel force with no friction braking.
+    motor_torque: f64,
+    /// With tyres: the driven axle's normal load, N; the slip ratio while
+    /// driving (braking slip follows from the regenerative share); and how far
+    /// the force driving asks exceeds the tyres' peak, over the weight (> 0:
+    /// beyond grip).
+    axle_load_n: f64,
+    slip: f64,
+    over_grip: f64,
+}
+
+/// The motor's operating point in a step.
+#[derive(Debug, Clone, Copy)]
+struct MotorPoint {
+    torque: f64,
+    /// Electrical power at the machine terminals, W.
+    p_ac: f64,
+    /// Power drawn from the DC bus by the inverter, W (negative when generating).
+    p_dc: f64,
+}
+
+/// Grade as cos and sin of the road angle.
+#[derive(Debug, Clone, Copy)]
+struct Slope {
+    cos: f64,
+    sin: f64,
+}
+
+impl Slope {
+    /// From a grade (rise over run).
+    fn of(grade: f64) -> Self {
+        let cos = 1.0 / (1.0 + grade * grade).sqrt();
+        Slope {
+            cos,
+            sin: grade * cos,
+        }
+    }
+}
+
+impl<'a> Plant<'a> {
+    fn new(v: &'a VehicleParams, env: &Environment) -> Self {
+        let mass = v.total_mass_kg();
+        Plant {
+            v,
+            mass,
+            m_eff: v.effective_mass_kg(),
+            radius: v.wheel_radius_m,
+            inv_radius: 1.0 / v.wheel_radius_m,
+            driveline: v.driveline.factors(),
+            inv_inverter_efficiency: 1.0 / v.motor.inverter_efficiency,
+            ratio: v.driveline.gear_ratio,
+            road: v.road_load.coefficients(mass, env.air_density()),
+            headwind: env.headwind_mps,
+            aux_w: v.active_aux_power_w(env),
+            copper: Cell::new(1.0),
+            derate: Cell::new(1.0),
+            tyres: v.tyres.as_ref().map(|t| t.model()),
+        }
+    }
+
+    /// Resistive forces at mean speed `v_avg` while moving.
+    #[inline]
+    fn resistance(&self, v_avg: f64, slope: Slope) -> (f64, f64, f64) {
+        let rolling = self.road.f0_n * slope.cos + self.road.f1_n_per_mps * v_avg;
+        let air = v_avg + self.headwind;
+        let aero = self.road.f2_n_per_mps2 * air * air.abs();
+        let grade = self.mass * G * slope.sin;
+        (rolling, aero, grade)
+    }
+
+    #[inline]
+    fn demand<const X: bool>(&self, m: &Motion, slope: Slope) -> Demand {
+        if m.distance <= 0.0 {
+            // Standing still: brakes hold the vehicle, nothing turns, no work;
+            // the tyres carry their static load.
+            let mut d = Demand::default();
+            if let (true, Some(t)) = (X, &self.tyres) {
+                d.axle_load_n = t.driven_load_n(self.mass, 0.0, slope.cos, slope.sin, 0.0);
+            }
+            return d;
+        }
+        let inertia = self.m_eff * (m.v1 - m.v0) * m.inv_duration;
+        let (rolling, aero, grade) = self.resistance(m.v_avg, slope);
+        let total = inertia + rolling + aero + grade;
+        let wheel_torque = total * self.radius;
+        let wheel_speed = m.v_avg * self.inv_radius;
+        let mut d = Demand {
+            inertia,
+            rolling,
+            aero,
+            grade,
+            wheel_torque,
+            wheel_speed,
+            motor_speed: wheel_speed * self.ratio,
+            motor_torque: self.driveline.motor_torque_for(wheel_torque),
+            // No tyres, or not driving: no grip to exceed.
+            over_grip: f64::NEG_INFINITY,
+            ..Demand::default()
+        };
+        if let (true, Some(t)) = (X, &self.tyres) {
+            let accel = (m.v1 - m.v0) * m.inv_duration;
+            d.axle_load_n = t.driven_load_n(self.mass, accel, slope.cos, slope.sin, aero);
+            if total > 0.0 {
+                let weight = self.mass * G;
+                d.over_grip = (total - t.grip_n(d.axle_load_n)) / weight;
+                d.slip = t.slip_held(total, d.axle_load_n);
+                d.motor_speed *= 1.0 + d.slip;
+            }
+        }
+        d
+    }
+
+    /// The copper factor and the torque derating of this step: 1 in a run
+    /// without optional models (`X` false), known at compile time.
+    #[inline(always)]
+    fn copper_now<const X: bool>(&self) -> f64 {
+        if X {
+            self.copper.get()
+        } else {
+            1.0
+        }
+    }
+
+    #[inline(always)]
+    fn derate_now<const X: bool>(&self) -> f64 {
+        if X {
+            self.derate.get()
+        } else {
+            1.0
+        }
+    }
+
+    /// The motor at torque `t` and speed `w`, with its AC and DC power.
+    #[inline]
+    fn motor_point<const X: bool>(&self, t: f64, w: f64) -> MotorPoint {
+        let motor = &self.v.motor;
+        // Nothing turns and nothing pushes: the inverter idles.
+        let p_ac = if w > 0.0 || t != 0.0 {
+            motor.electrical_power_with_copper(t, w, self.copper_now::<X>())
+        } else {
+            0.0
+        };
+        MotorPoint {
+            torque: t,
+            p_ac,
+            p_dc: inverter_dc_power(
+                p_ac,
+                motor.inverter_efficiency,
+                self.inv_inverter_efficiency,
+            ),
+        }
+    }
+
+    /// The motor point delivering `d.motor_torque` (>= 0) within a DC power
+    /// budget, or the limit that stops it.
+    #[inline(always)]
+    fn traction<const X: bool>(&self, d: &Demand, dc_budget_w: f64) -> Result<MotorPoint, Limit> {
+        if X && d.over_grip > 0.0 {
+            return Err(Limit::Traction);
+        }
+        let t = d.motor_torque;
+        let motor = &self.v.motor;
+        let w = d.motor_speed;
+        let t_max = motor.max_torque(w) * self.derate_now::<X>();
+        if t > t_max {
+            return Err(if w > motor.max_speed_rad_s {
+                Limit::MotorSpeed
+            } else if t_max < motor.peak_torque_nm * self.derate_now::<X>() {
+                Limit::MotorPower
+            } else {
+                Limit::MotorTorque
+            });
+        }
+        let point = self.motor_point::<X>(t, w);
+        if t > 0.0 && point.p_dc > dc_budget_w {
+            return Err(Limit::BatteryDischarge);
+        }
+        Ok(point)
+    }
+
+    /// The fastest feasible end speed when `v_target` is not: bisection on `v1`
+    /// in [0, v_target]. Returns the motion and the limit that binds just above
+    /// it, or a stop within the step when even ending at rest needs more than
+    /// the powertrain has (e.g. a hill too steep).
+    fn limited_motion<const X: bool>(
+        &self,
+        v0: f64,
+        v_target: f64,
+        dt: f64,
+        inv_dt: f64,
+        slope: Slope,
+        budget: f64,
+    ) -> (Motion, Limit) {
+        let limit_at = |v1: f64| {
+            let d = self.demand::<X>(&Motion::full_step(v0, v1, dt, inv_dt), slope);
+            if d.motor_torque <= 0.0 {
+                return None;
+            }
+            self.traction::<X>(&d, budget).err()
+        };
+        if let Some(l) = limit_at(0.0) {
+            return (self.stop_early(v0, dt, slope), l);
+        }
+        // Margin to the nearest traction limit, scaled by the motor's peaks:
+        // <= 0 exactly where `traction` accepts the demand, rising with v1.
+        let motor = &self.v.motor;
+        let margin = |v1: f64| {
+            let d = self.demand::<X>(&Motion::full_step(v0, v1, dt, inv_dt), slope);
+            // Torque headroom, negative while feasible; at rest or braking it is
+            // all headroom (the power check only matters while motoring).
+            let t_max = motor.max_torque(d.motor_speed) * self.derate_now::<X>();
+            let torque = (d.motor_torque - t_max) / motor.peak_torque_nm;
+            if d.motor_torque <= 0.0 {
+                return fmin(torque, -f64::EPSILON);
+            }
+            let power = (self.motor_point::<X>(d.motor_torque, d.motor_speed).p_dc - budget)
+                / motor.peak_power_w;
+            // The tyres' margin rises with v1 too: the force grows with the
+            // acceleration faster than the load the transfer adds.
+            fmax(fmax(torque, power), d.over_grip)
+        };
+        // The motor's maximum speed caps the mean speed, so the end speed is at
+        // most 2 v_max - v0: search below that cap, where the margin has no jump.
+        let v_cap = 2.0 * motor.max_speed_rad_s * self.radius / self.ratio - v0;
+        let mut upper = v_target;
+        if v_cap > 0.0 && v_cap < v_target {
+            if margin(v_cap) <= 0.0 {
+                return (Motion::full_step(v0, v_cap, dt, inv_dt), Limit::MotorSpeed);
+            }
+            upper = v_cap;
+        }
+        let (ok, bad) = root::boundary(
+            (0.0, margin(0.0)),
+            (upper, margin(upper)),
+            1e-12 * fmax(upper, 1.0),
+            1e-12,
+            margin,
+        );
+        // Name the limit just past the boundary (the far end of the bracket may
+        // sit behind a different limit).
+        let probe = fmin(ok + 1e-9 * fmax(upper, 1.0), bad);
+        let limit = limit_at(probe)
+            .or_else(|| limit_at(bad))
+            .unwrap_or(Limit::None);
+        (Motion::full_step(v0, ok, dt, inv_dt), limit)
+    }
+
+    /// Coasting to rest with the motor off, before the step ends: constant
+    /// deceleration under the resistance at mean speed v0 / 2.
+    fn stop_early(&self, v0: f64, dt: f64, slope: Slope) -> Motion {
+        let v_avg = 0.5 * v0;
+        let (rolling, aero, grade) = self.resistance(v_avg, slope);
+        let driveline_drag = -self.driveline.wheel_torque_from(0.0) / self.radius;
+        let resist = rolling + aero + grade + driveline_drag;
+        let duration = if resist > 0.0 {
+            (self.m_eff * v0 / resist).min(dt)
+        } else {
+            dt
+        };
+        Motion {
+            v0,
+            v1: 0.0,
+            duration,
+            inv_duration: 1.0 / duration,
+            distance: v_avg * duration,
+            v_avg,
+        }
+    }
+
+    /// The motor while braking: the regeneration share of the request, within
+    /// the tyres' grip, the generating envelope and the battery's charge limit
+    /// (`dc_floor_w`, the most negative DC power allowed); with the slip ratio
+    /// it runs at (0 without tyres).
+    #[inline(always)]
+    fn regen<const X: bool>(
+        &self,
+        d: &Demand,
+        soc: f64,
+        v_avg: f64,
+        dc_floor_w: f64,
+    ) -> (MotorPoint, Limit, f64) {
+        let share = self.v.regen.share(v_avg, soc);
+        // Refused by the SOC gate: the friction brakes take it all, the
+        // motor idles.
+        if share == 0.0 && self.v.regen.gate_closed(soc) {
+            return (
+                self.motor_point::<X>(0.0, d.motor_speed),
+                Limit::RegenSoc,
+                0.0,
+            );
+        }
+        let request = d.motor_torque * share;
+        let Some(tyres) = self.tyres.as_ref().filter(|_| X) else {
+            let (point, limit) = self.regen_at::<X>(request, d.motor_speed, dc_floor_w);
+            return (point, limit, 0.0);
+        };
+        // The driven axle brakes no harder than its tyres grip; the friction
+        // brakes (on every wheel) take the rest.
+        let grip = tyres.grip_n(d.axle_load_n);
+        let grip_torque = self.driveline.motor_torque_for(-grip * self.radius);
+        let (request, grip_limited) = if request < grip_torque {
+            (grip_torque, true)
+        } else {
+            (request, false)
+        };
+        // The slip follows from the torque the motor ends with, which the
+        // envelope and the charge limit set at the slipping speed: the second
+        // pass takes the first one's torque (their slips differ by the
+        // torque's share of the limits, a fraction of a per cent of a slip
+        // of a few per cent).
+        let slip_of = |torque: f64| {
+            let force = self.driveline.wheel_torque_from(torque) * self.inv_radius;
+            tyres.slip_held(force, d.axle_load_n)
+        };
+        let mut slip = slip_of(request);
+        let (first, _) = self.regen_at::<X>(request, d.motor_speed * (1.0 + slip), dc_floor_w);
+        slip = slip_of(first.torque);
+        let (point, mut limit) =
+            self.regen_at::<X>(request, d.motor_speed * (1.0 + slip), dc_floor_w);
+        if grip_limited && limit == Limit::None {
+            limit = Limit::Traction;
+        }
+        (point, limit, slip)
+    }
+
+    /// The motor asked for braking torque `request` (<= 0) at speed `w`.
+    #[inline(always)]
+    fn regen_at<const X: bool>(
+        &self,
+        request: f64,
+        w: f64,
+        dc_floor_w: f64,
+    ) -> (MotorPoint, Limit) {
+        let envelope = -self.v.motor.max_regen_torque(w) * self.derate_now::<X>();
+        let (t, mut limit) = if request < envelope {
+            (envelope, Limit::RegenMotor)
+        } else {
+            (request, Limit::None)
+        };
+        let mut point = self.motor_point::<X>(t, w);
+        // Regenerating must return more than idling would; otherwise leave it to the brakes.
+        if point.p_dc >= 0.0 {
+            let idle = self.motor_point::<X>(0.0, w);
+            if t == 0.0 || point.p_dc >= idle.p_dc {
+                return (idle, Limit::None);
+            }
+        }
+        if point.p_dc < dc_floor_w {
+            // Between the request (charging too hard) and no torque (feasible:
+            // p_dc >= 0 >= floor), the torque where the charge limit binds.
+            let scale = self.v.motor.peak_power_w;
+            let margin = |t: f64| (dc_floor_w - self.motor_point::<X>(t, w).p_dc) / scale;
+            let (ok, _) = root::boundary(
+                (0.0, margin(0.0)),
+                (t, margin(t)),
+                1e-12 * fmax(-t, 1.0),
+                1e-12,
+                margin,
+            );
+            point = self.motor_point::<X>(ok, w);
+            limit = Limit::RegenBattery;
+        }
+        (point, limit)
+    }
+
+    fn run(&self, cycle: &Cycle, env: &Environment, opts: &SimOptions) -> SimResult {
+        // One copy of the loop per battery model and per presence of the
+        // optional models (thermal network, cabin, scheduled loads): no
+        // dispatch per step, and a run without them runs the loop it had
+        // before there were any.
+        let mut pack = self.v.battery.pack(env.ambient_temp_k);
+        // A pack on the cooling loop is one of the loop's nodes.
+        if self.v.pack_on_cooling_loop() {
+            pack = pack.with_temperature_outside();
+        }
+        let v = self.v;
+        let extras = v.thermal.is_some()
+            || v.tyres.is_some()
+            || v.cabin.is_some()
+            || v.aux_loads.iter().any(|a| a.schedule.is_some());
+        match (pack.kind(), extras) {
+            (kind::RINT, false) => self.run_k::<{ kind::RINT }, false>(&pack, cycle, env, opts),
+            (kind::RINT, true) => self.run_k::<{ kind::RINT }, true>(&pack, cycle, env, opts),
+            (kind::THEVENIN, false) => {
+                self.run_k::<{ kind::THEVENIN }, false>(&pack, cycle, env, opts)
+            }
+            (kind::THEVENIN, true) => {
+                self.run_k::<{ kind::THEVENIN }, true>(&pack, cycle, env, opts)
+            }
+            (_, false) => self.run_k::<{ kind::SHEPHERD }, false>(&pack, cycle, env, opts),
+            (_, true) => self.run_k::<{ kind::SHEPHERD }, true>(&pack, cycle, env, opts),
+        }
+    }
+
+    fn run_k<const K: u8, const EXTRAS: bool>(
+        &self,
+        pack_model: &Pack,
+        cycle: &Cycle,
+        env: &Environment,
+        opts: &SimOptions,
+    ) -> SimResult {
+        let v = self.v;
+        let (time, trace) = (cycle.time_s(), cycle.speed_mps());
+        let battery = &v.battery;
+        let n = time.len();
+        let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
+        let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
+        let mut grade_cursor = 0usize;
+        // cos and sin of the road angle change only when the grade does.
+        let mut last_grade = 0.0;
+        let mut slope = Slope::of(0.0);
+
+        // Columns of the optional models, in the order their values are pushed.
+        let mut extra_columns = Vec::new();
+        if EXTRAS && v.thermal.is_some() {
+            extra_columns.extend(THERMAL_COLUMNS);
+        }
+        if v.cabin.is_some() {
+            extra_columns.extend(CABIN_COLUMNS);
+        }
+        let tyres = if EXTRAS { self.tyres.as_ref() } else { None };
+        if tyres.is_some() {
+            extra_columns.extend(TYRE_COLUMNS);
+        }
+        let mut ts = opts.record_timeseries.then(|| {
+            TimeSeries::with_rows(n, self.radius, self.ratio).with_extra_columns(extra_columns)
+        });
+        let mut speed = trace[0];
+        let mut distance = 0.0;
+        let mut trace_distance = 0.0;
+
+        let thermal = if EXTRAS { v.thermal.as_ref() } else { None };
+        let mut state = battery.initial_state(env.ambient_temp_k);
+        let pack_heat = battery.thermal.as_ref().map(|p| (p, state.temperature_k));
+        let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
+        let couples_battery = thermal.is_some() && v.pack_on_cooling_loop();
+        let mut th = match (thermal, &heat) {
+            (Some(t), Some(h)) => ThermalTotals::new(t, h),
+            _ => ThermalTotals::default(),
+        };
+        let rho = env.air_density();
+        let mut loads = VaryingLoads::new(v, env);
+        let varying = EXTRAS && loads.any();
+
+        let first_ocv = battery.ocv_at(state.soc);
+        if let Some(ts) = ts.as_mut() {
+            // The initial state: at the first sample's speed, nothing flowing yet.
+            ts.push(crate::engine::results::initial_row(
+                time[0],
+                trace[0],
+                speed,
+                grade_profile.at(0.0, &mut 0),
+                first_ocv,
+                state.temperature_k,
+                state.soc,
+            ));
+            if let (Some(t), Some(h)) = (thermal, &heat) {
+                ts.push_extra(&initial_thermal_row(t, h));
+            }
+            if let Some(row) = loads.initial_cabin_row() {
+                ts.push_extra(&row);
+            }
+            if let Some(t) = tyres {
+                // At the start: the static load on the first grade, no slip.
+                let at = Slope::of(grade_profile.at(0.0, &mut 0));
+                let load = t.driven_load_n(self.mass, 0.0, at.cos, at.sin, 0.0);
+                ts.push_extra(&[0.0, load, 0.0]);
+            }
+        }
+        let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
+        let mut tyre_totals = crate::engine::accounting::TyreTotals::default();
+
+        for k in 1..n {
+            let dt = time[k] - time[k - 1];
+            let inv_dt = 1.0 / dt;
+            let v_target = trace[k];
+            trace_distance += 0.5 * (trace[k - 1] + v_target) * dt;
+            let g = grade_profile.at(distance, &mut grade_cursor);
+            if g != last_grade {
+                last_grade = g;
+                slope = Slope::of(g);
+            }
+
+            let pack = pack_model.now_k::<K>(&mut state, dt);
+            // Temperatures as the step starts set the copper's resistance,
+            // the torque derating and the pump and fan load.
+            let mut aux_w = self.aux_w;
+            if let (Some(t), Some(h)) = (thermal, &heat) {
+                let (copper, derate, load) = t.coupling(h);
+                self.copper.set(copper);
+                self.derate.set(derate);
+                aux_w += load;
+            }
+            let cabin_row = if varying {
+                loads.step(&mut aux_w, time[k - 1], time[k], dt, env)
+            } else {
+                None
+            };
+            let mut motion = Motion::full_step(speed, v_target, dt, inv_dt);
+            let mut d = self.demand::<EXTRAS>(&motion, slope);
+            // The pack's limits, only where a step needs them: the discharge
+            // budget when the motor must push, the charge floor when it brakes.
+            let dc_budget = if d.motor_torque > 0.0 {
+                fmax(pack_model.discharge_limit(&pack) - aux_w, 0.0)
+            } else {
+                f64::INFINITY
+            };
+            let mut limit = Limit::None;
+            let mut point = None;
+            if d.motor_torque >= 0.0 {
+                match self.traction::<EXTRAS>(&d, dc_budget) {
+                    Ok(p) => point = Some(p),
+                    Err(_) => {
+                        (motion, limit) = self.limited_motion::<EXTRAS>(
+                            speed, v_target, dt, inv_dt, slope, dc_budget,
+                        );
+                        d = self.demand::<EXTRAS>(&motion, slope);
+                    }
+                }
+            }
+            // Motor point actually used, the wheel torque the friction brakes
+            // take, and the tyres' slip ratio (0 without tyres).
+            let (point, friction_torque, slip) = match point {
+                Some(p) => (p, 0.0, d.slip),
+                None if d.motor_torque >= 0.0 => (
+                    self.motor_point::<EXTRAS>(d.motor_torque, d.motor_speed),
+                    0.0,
+                    d.slip,
+                ),
+                None => {
+                    let dc_floor = -(pack_model.charge_limit(&pack) + aux_w);
+                    let (p, l, slip) = self.regen::<EXTRAS>(&d, state.soc, motion.v_avg, dc_floor);
+                    if l != Limit::None {
+                        limit = l;
+                    }
+                    (
+                        p,
+                        d.wheel_torque - self.driveline.wheel_torque_from(p.torque),
+                        slip,
+                    )
+                }
+            };
+            let t_motor = point.torque;
+            // Driving, the demand's motor speed has the slip in it already.
+            let w_m = if tyres.is_none() || d.motor_torque >= 0.0 {
+                d.motor_speed
+            } else {
+                d.motor_speed * (1.0 + slip)
+            };
+            let wheel_torque_motor = d.wheel_torque - friction_torque;
+
+            // Powers while moving, then averaged over the step (`share` < 1 only
+            // when the vehicle stops early).
+            let share = motion.duration * inv_dt;
+            let p_mech = t_motor * w_m * share;
+            let p_elec = point.p_ac * share;
+            let p_dc = point.p_dc * share;
+            let p_wheel_motor = wheel_torque_motor * d.wheel_speed * share;
+            let p_friction = -friction_torque * d.wheel_speed * share;
+            // The driven wheels turn at (1 + slip) times the road's speed: the
+            // difference is spent in the contact patch.
+            let p_slip = if tyres.is_some() {
+                let p = p_wheel_motor * slip;
+                tyre_totals.add(slip, p * dt);
+                p
+            } else {
+                0.0
+            };
+
+            let mut p_bus = p_dc + aux_w;
+            let mut op = pack_model.operate_k::<K>(&pack, p_bus);
+            if op.current_a > pack.max_step_current_a() && aux_w > 0.0 {
+                // The loads would take the SOC past soc_min: they get what
+                // the pack can still give, and stop.
+                let limit = pack_model.discharge_limit(&pack);
+                let unmet_w = fmin(fmax(p_bus - limit, 0.0), aux_w);
+                acc.aux_unmet_j += unmet_w * dt;
+                p_bus -= unmet_w;
+                op = pack_model.operate_k::<K>(&pack, p_bus);
+            }
+            pack_model.update_k::<K>(&mut state, &pack, &mut op, dt);
+            let thermal_row = match (thermal, heat.as_mut()) {
+                (Some(t), Some(h)) => Some(th.advance(
+                    t,
+                    h,
+                    [
+                        p_elec - p_mech,
+                        p_dc - p_elec,
+                        if couples_battery { op.loss_w } else { 0.0 },
+                    ],
+                    Air {
+                        speed_mps: motion.distance * inv_dt,
+                        temp_k: env.ambient_temp_k,
+                        density: rho,
+                    },
+                    self.derate.get(),
+                    dt,
+                )),
+                _ => None,
+            };
+            if couples_battery {
+                // The pack's temperature is the network's battery node.
+                if let Some(h) = &heat {
+                    state.temperature_k = h.temp_k[crate::components::thermal::BATTERY];
+                }
+            }
+
+            speed = motion.v1;
+            distance += motion.distance;
+
+            acc.add(&StepFlows {
+                dt,
+                bus_w: p_bus,
+                current_a: op.current_a,
+                terminal_v: op.terminal_v,
+                motor_dc_w: p_dc,
+                wheel_motor_w: p_wheel_motor,
+                friction_brake_j: p_friction * dt,
+                rolling_j: d.rolling * motion.distance,
+                aero_j: d.aero * motion.distance,
+                potential_j: d.grade * motion.distance,
+                motor_loss_j: (p_elec - p_mech) * dt,
+                inverter_loss_j: (p_dc - p_elec) * dt,
+                driveline_loss_j: (p_mech - p_wheel_motor - p_slip) * dt,
+                battery_loss_w: op.loss_w,
+                battery_stored_w: op.stored_w,
+                battery_temp_k: state.temperature_k,
+                motor_mech_w: p_mech,
+                saturated: op.saturated,
+                limit,
+                deficit_mps: v_target - speed,
+            });
+
+            if let Some(ts) = ts.as_mut() {
+                ts.push([
+                    time[k],
+                    mps_to_kmh(v_target),
+                    mps_to_kmh(speed),
+                    distance,
+                    100.0 * g,
+                    d.inertia,
+                    d.rolling,
+                    d.aero,
+                    d.grade,
+                    // The wheels' own speed: (1 + slip) times the road's.
+                    rad_s_to_rpm(if tyres.is_some() {
+                        d.wheel_speed * (1.0 + slip)
+                    } else {
+                        d.wheel_speed
+                    }),
+                    t_motor * share,
+                    p_elec,
+                    p_dc - p_elec,
+                    p_mech - p_wheel_motor - p_slip,
+                    op.current_a,
+                    op.terminal_v,
+                    op.ocv_v,
+                    p_bus,
+                    op.loss_w,
+                    op.stored_w,
+                    state.temperature_k - ZERO_CELSIUS_K,
+                    100.0 * state.soc,
+                    p_friction,
+                    limit as u8 as f64,
+                ]);
+                if let Some(row) = thermal_row {
+                    ts.push_extra(&row);
+                }
+                if let Some(row) = cabin_row {
+                    ts.push_extra(&row);
+                }
+                if tyres.is_some() {
+                    ts.push_extra(&[slip, d.axle_load_n, p_slip]);
+                }
+            }
+        }
+
+        // The inertial work of every step is exactly its change of kinetic
+        // energy (constant acceleration, mean-speed forces), so the sum is the
+        // change between the first and the last speed.
+        let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
+        let duration = cycle.duration_s();
+        // Constant loads over the whole run, and the pump and fan.
+        let aux_j = loads.total_j(self.aux_w * duration + th.pump_j + th.fan_j);
+        let mut aux_by_load = loads.by_load(v, env, duration);
+        if let (Some(t), Some(h)) = (thermal, &heat) {
+            th.close(t, h, &mut aux_by_load);
+        }
+        let summary = acc.summary(RunEnd {
+            vehicle: v,
+            cycle,
+            env,
+            distance_m: distance,
+            trace_distance_m: trace_distance,
+            followed_trace: true,
+            kinetic_j,
+            aux_j,
+            aux_by_load_j: aux_by_load,
+            other_stored_j: 0.0,
+            battery: &state,
+            thermal: heat.map(|h| th.summary(&h)),
+            tyres: tyres.map(|_| tyre_totals),
+        });
+        SimResult {
+            summary,
+            timeseries: ts,
+        }
+    }
+}
+
+/// The thermal columns' initial row: the temperatures, no flows yet.
+pub(crate) fn initial_thermal_row(
+    t: &crate::components::thermal::ThermalParams,
+    h: &crate::components::thermal::ThermalState,
+) -> ThermalRow {
+    let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
+    let mut row = [0.0; THERMAL_COLUMNS.len()];
+    row[..3].copy_from_slice(&[c(MOTOR), c(INVERTER), c(COOLANT)]);
+    row[THERMAL_COLUMNS.len() - 1] = t.derate(h);
+    row
+}
+
+/// Running totals of the thermal model (J, K, s), shared by both engines.
+#[derive(Debug, Default)]
+pub(crate) struct ThermalTotals {
+    limits_k: [f64; 3],
+    initial_heat_j: f64,
+    max_k: [f64; 3],
+    above_s: [f64; 3],
+    derated_s: f64,
+    generated_j: f64,
+    stored_j: f64,
+    to_ambient_j: f64,
+    radiator_j: f64,
+    pub(crate) pump_j: f64,
+    pub(crate) fan_j: f64,
+}
+
+impl ThermalTotals {
+    pub(crate) fn new(
+        p: &crate::components::thermal::ThermalParams,
+        s: &crate::components::thermal::ThermalState,
+    ) -> Self {
+        let mut limits_k = [0.0; 3];
+        limits_k[MOTOR] = p.motor.max_temp_k;
+        limits_k[INVERTER] = p.inverter.max_temp_k;
+        limits_k[COOLANT] = p.coolant.max_temp_k;
+        ThermalTotals {
+            limits_k,
+            initial_heat_j: p.heat_content_j(s),
+            max_k: [s.temp_k[0], s.temp_k[1], s.temp_k[2]],
+            ..Default::default()
+        }
+    }
+
+    /// One step of the thermal model with the step's motor and inverter
+    /// losses `q` (W) in the surrounding `air`; the step's time-series row.
+    /// Out of line to keep the engine's loop short (callgrind counts the same
+    /// either way).
+    #[inline(never)]
+    pub(crate) fn advance(
+        &mut self,
+        p: &crate::components::thermal::ThermalParams,
+        s: &mut crate::components::thermal::ThermalState,
+        q: [f64; 3],
+        air: Air,
+        derate: f64,
+        dt: f64,
+    ) -> ThermalRow {
+        let step = p.step(s, q, air, dt);
+        self.add(s, &step, q[0] + q[1] + q[2], derate, dt);
+        let c = |i: usize| s.temp_k[i] - ZERO_CELSIUS_K;
+        [
+            c(MOTOR),
+            c(INVERTER),
+            c(COOLANT),
+            q[0],
+            q[1],
+            step.radiator_w,
+            step.to_ambient_w,
+            step.pump_w,
+            step.fan_w,
+            derate,
+        ]
+    }
+
+    #[inline]
+    fn add(
+        &mut self,
+        s: &crate::components::thermal::ThermalState,
+        step: &crate::components::thermal::ThermalStep,
+        generated_w: f64,
+        derate: f64,
+        dt: f64,
+    ) {
+        for i in 0..3 {
+            self.max_k[i] = fmax(self.max_k[i], s.temp_k[i]);
+            if s.temp_k[i] > self.limits_k[i] {
+                self.above_s[i] += dt;
+            }
+        }
+        if derate < 1.0 {
+            self.derated_s += dt;
+        }
+        self.generated_j += generated_w * dt;
+        self.to_ambient_j += step.to_ambient_w * dt;
+        self.radiator_j += step.radiator_w * dt;
+        self.pump_j += step.pump_w * dt;
+        self.fan_j += step.fan_w * dt;
+    }
+
+    /// The run has ended at `last`: the heat stored over it, and the pump's
+    /// and the fan's energy entered among the loads.
+    pub(crate) fn close(
+        &mut self,
+        p: &crate::components::thermal::ThermalParams,
+        last: &crate::components::thermal::ThermalState,
+        aux_by_load: &mut std::collections::BTreeMap<String, f64>,
+    ) {
+        self.stored_j = p.heat_content_j(last) - self.initial_heat_j;
+        aux_by_load.insert("coolant pump".into(), self.pump_j);
+        aux_by_load.insert("radiator fan".into(), self.fan_j);
+    }
+
+    pub(crate) fn summary(
+        &self,
+        last: &crate::components::thermal::ThermalState,
+    ) -> ThermalSummary {
+        let c = |k: f64| k - ZERO_CELSIUS_K;
+        // The maxima start from the initial temperatures (a run that only cools).
+        let max = |i: usize| c(self.max_k[i]);
+        let kwh = |j: f64| j / J_PER_KWH;
+        ThermalSummary {
+            motor_max_temp_c: max(MOTOR),
+            inverter_max_temp_c: max(INVERTER),
+            coolant_max_temp_c: max(COOLANT),
+            motor_final_temp_c: c(last.temp_k[MOTOR]),
+            inverter_final_temp_c: c(last.temp_k[INVERTER]),
+            coolant_final_temp_c: c(last.temp_k[COOLANT]),
+            time_motor_above_limit_s: self.above_s[MOTOR],
+            time_inverter_above_limit_s: self.above_s[INVERTER],
+            time_coolant_above_limit_s: self.above_s[COOLANT],
+            time_derated_s: self.derated_s,
+            heat_generated_kwh: kwh(self.generated_j),
+            heat_stored_kwh: kwh(self.stored_j),
+            heat_to_ambient_kwh: kwh(self.to_ambient_j),
+            radiator_heat_kwh: kwh(self.radiator_j),
+            thermal_balance_residual_kwh: kwh(self.generated_j - self.stored_j - self.to_ambient_j),
+        }
+    }
+}

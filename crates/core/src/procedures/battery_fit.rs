@@ -1,0 +1,458 @@
+//! Fitting a Thevenin 2-RC cell to a pulse test (HPPC-like: rests, discharge
+//! and charge pulses at several SOC levels), by least squares.
+//!
+//! Convention of the log, as `tractive battery` writes it: each row's current
+//! flowed over the interval ending at that row's time, and its voltage was
+//! read at that time (positive current discharging).
+//!
+//! Method: SOC by coulomb counting from a known initial SOC and capacity; OCV
+//! points from the voltage at the end of each rest; R0 from the voltage steps
+//! at current edges; then Levenberg-Marquardt on (R0, R1, tau1, R2, tau2) in
+//! log space against the whole voltage trace, simulated with the same exact
+//! RC update the engine uses. The OCV points are then corrected for the RC
+//! voltage still present at the end of each rest, and the fit repeated.
+
+use thiserror::Error;
+
+use crate::components::battery::{OcvCurve, TheveninCell};
+use crate::util::interp::lerp_table;
+
+/// A pulse-test log at cell level.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PulseLog {
+    pub time_s: Vec<f64>,
+    pub current_a: Vec<f64>,
+    pub voltage_v: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOptions {
+    pub capacity_ah: f64,
+    pub initial_soc: f64,
+    /// A rest must last this long for its end to give an OCV point, s.
+    pub min_rest_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct TheveninFit {
+    pub cell: TheveninCell,
+    pub rms_error_v: f64,
+    pub max_error_v: f64,
+    pub samples: usize,
+    pub evaluations: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FitError {
+    #[error("the log needs at least 20 samples, got {0}")]
+    TooShort(usize),
+    #[error("row {0}: time does not increase")]
+    TimeNotIncreasing(usize),
+    #[error("found {0} rest periods of at least {1} s; need at least 2 to build an OCV curve")]
+    TooFewRests(usize, f64),
+    #[error("found no current steps to estimate R0 from")]
+    NoPulses,
+    #[error("the fit did not converge to finite parameters")]
+    Diverged,
+}
+
+/// The model's voltage trace for parameters `p` = [R0, R1, tau1, R2, tau2].
+#[allow(clippy::needless_range_loop)] // k indexes four parallel arrays and k - 1
+fn simulate(log: &PulseLog, soc: &[f64], ocv: &OcvCurve, p: &[f64; 5], out: &mut Vec<f64>) {
+    out.clear();
+    let mut v = [0.0f64; 2];
+    let mut cached_dt = f64::NAN;
+    let mut decay = [0.0; 2];
+    for k in 0..log.time_s.len() {
+        let i = log.current_a[k];
+        if k > 0 {
+            let dt = log.time_s[k] - log.time_s[k - 1];
+            if dt != cached_dt {
+                cached_dt = dt;
+                decay = [(-dt / p[2]).exp(), (-dt / p[4]).exp()];
+            }
+            v[0] = p[1] * i + (v[0] - p[1] * i) * decay[0];
+            v[1] = p[3] * i + (v[1] - p[3] * i) * decay[1];
+        }
+        out.push(lerp_table(&ocv.soc, &ocv.voltage_v, soc[k]) - p[0] * i - v[0] - v[1]);
+    }
+}
+
+/// RC voltages at every sample for parameters `p` (for the OCV correction).
+fn rc_voltages(log: &PulseLog, p: &[f64; 5]) -> Vec<f64> {
+    let mut v = [0.0f64; 2];
+    let mut out = Vec::with_capacity(log.time_s.len());
+    for k in 0..log.time_s.len() {
+        let i = log.current_a[k];
+        if k > 0 {
+            let dt = log.time_s[k] - log.time_s[k - 1];
+            v[0] = p[1] * i + (v[0] - p[1] * i) * (-dt / p[2]).exp();
+            v[1] = p[3] * i + (v[1] - p[3] * i) * (-dt / p[4]).exp();
+        }
+        out.push(v[0] + v[1]);
+    }
+    out
+}
+
+/// Solve the 5x5 system `a x = b` by Gaussian elimination with partial pivoting.
+fn solve5(mut a: [[f64; 5]; 5], mut b: [f64; 5]) -> Option<[f64; 5]> {
+    for c in 0..5 {
+        let piv = (c..5).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[piv][c].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(c, piv);
+        b.swap(c, piv);
+        let pivot_row = a[c];
+        for r in c + 1..5 {
+            let f = a[r][c] / pivot_row[c];
+            for (x, p) in a[r][c..].iter_mut().zip(&pivot_row[c..]) {
+                *x -= f * p;
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = [0.0; 5];
+    for r in (0..5).rev() {
+        let s: f64 = (r + 1..5).map(|k| a[r][k] * x[k]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// Levenberg-Marquardt on log-parameters; returns the best parameters and evaluations used.
+fn levenberg_marquardt(
+    log: &PulseLog,
+    soc: &[f64],
+    ocv: &OcvCurve,
+    start: [f64; 5],
+) -> ([f64; 5], usize) {
+    let n = log.time_s.len();
+    let mut x: [f64; 5] = start.map(f64::ln);
+    let mut model = Vec::with_capacity(n);
+    let mut evals = 0;
+    let residuals = |x: &[f64; 5], model: &mut Vec<f64>, evals: &mut usize| -> Vec<f64> {
+        *evals += 1;
+        simulate(log, soc, ocv, &x.map(f64::exp), model);
+        model
+            .iter()
+            .zip(&log.voltage_v)
+            .map(|(m, v)| m - v)
+            .collect()
+    };
+    let cost = |r: &[f64]| r.iter().map(|e| e * e).sum::<f64>();
+    let mut r = residuals(&x, &mut model, &mut evals);
+    let mut c = cost(&r);
+    let mut lambda = 1e-3;
+    for _ in 0..200 {
+        // Forward-difference Jacobian in log space.
+        let h = 1e-6;
+        let mut jac = vec![[0.0; 5]; n];
+        for p in 0..5 {
+            let mut xp = x;
+            xp[p] += h;
+            let rp = residuals(&xp, &mut model, &mut evals);
+            for k in 0..n {
+                jac[k][p] = (rp[k] - r[k]) / h;
+            }
+        }
+        let mut jtj = [[0.0; 5]; 5];
+        let mut jtr = [0.0; 5];
+        for k in 0..n {
+            for a in 0..5 {
+                jtr[a] += jac[k][a] * r[k];
+                for b in 0..5 {
+                    jtj[a][b] += jac[k][a] * jac[k][b];
+                }
+            }
+        }
+        let mut improved = false;
+        for _ in 0..20 {
+            let mut a = jtj;
+            for d in 0..5 {
+                a[d][d] += lambda * jtj[d][d].max(1e-12);
+            }
+            let Some(step) = solve5(a, jtr.map(|v| -v)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut xn = x;
+            for p in 0..5 {
+                // Keep each step within a factor e^2 of the current value.
+                xn[p] += step[p].clamp(-2.0, 2.0);
+            }
+            let rn = residuals(&xn, &mut model, &mut evals);
+            let cn = cost(&rn);
+            if cn.is_finite() && cn < c {
+                let rel = (c - cn) / c.max(1e-300);
+                x = xn;
+                r = rn;
+                c = cn;
+                lambda = (lambda / 3.0).max(1e-12);
+                improved = true;
+                if rel < 1e-12 {
+                    return (x.map(f64::exp), evals);
+                }
+                break;
+            }
+            lambda *= 4.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    (x.map(f64::exp), evals)
+}
+
+/// Fit a Thevenin 2-RC cell to a pulse-test log.
+pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, FitError> {
+    let n = log.time_s.len();
+    if n < 20 {
+        return Err(FitError::TooShort(n));
+    }
+    if let Some(k) = (1..n).find(|&k| log.time_s[k] <= log.time_s[k - 1]) {
+        return Err(FitError::TimeNotIncreasing(k));
+    }
+    let q = opts.capacity_ah * 3600.0;
+    let mut soc = Vec::with_capacity(n);
+    soc.push(opts.initial_soc);
+    for k in 1..n {
+        let prev = soc[k - 1];
+        soc.push(prev - log.current_a[k] * (log.time_s[k] - log.time_s[k - 1]) / q);
+    }
+    // Rests: runs of near-zero current.
+    let i_max = log.current_a.iter().fold(0.0f64, |m, i| m.max(i.abs()));
+    let quiet = 1e-3 * i_max.max(1e-9);
+    // Each rest as (first, last) sample index.
+    let mut rests = Vec::new();
+    let mut start = None;
+    for k in 0..n {
+        let resting = log.current_a[k].abs() <= quiet;
+        match (resting, start) {
+            (true, None) => start = Some(k),
+            (false, Some(s)) => {
+                if log.time_s[k - 1] - log.time_s[s] >= opts.min_rest_s {
+                    rests.push((s, k - 1));
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        if log.time_s[n - 1] - log.time_s[s] >= opts.min_rest_s {
+            rests.push((s, n - 1));
+        }
+    }
+    if rests.len() < 2 {
+        return Err(FitError::TooFewRests(rests.len(), opts.min_rest_s));
+    }
+    // R0 from the voltage step at each large current edge.
+    let mut r0s: Vec<f64> = (1..n)
+        .filter(|&k| (log.current_a[k] - log.current_a[k - 1]).abs() > 0.1 * i_max)
+        .map(|k| {
+            -(log.voltage_v[k] - log.voltage_v[k - 1]) / (log.current_a[k] - log.current_a[k - 1])
+        })
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .collect();
+    if r0s.is_empty() {
+        return Err(FitError::NoPulses);
+    }
+    r0s.sort_by(f64::total_cmp);
+    let r0 = r0s[r0s.len() / 2];
+
+    // An OCV point per rest: the mean of (voltage + RC voltage still present)
+    // over its last tenth, which averages the measurement noise.
+    let ocv_from = |corr: &[f64]| -> OcvCurve {
+        let mut pts: Vec<(f64, f64)> = rests
+            .iter()
+            .map(|&(first, last)| {
+                let from = last - (last - first) / 10;
+                let m = (from..=last)
+                    .map(|k| log.voltage_v[k] + corr[k])
+                    .sum::<f64>()
+                    / (last - from + 1) as f64;
+                (soc[last], m)
+            })
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Merge rests at the same SOC (within 1e-6).
+        let mut merged: Vec<(f64, f64, usize)> = Vec::new();
+        for (s, v) in pts {
+            match merged.last_mut() {
+                Some(last) if (s - last.0).abs() < 1e-6 => {
+                    last.1 += v;
+                    last.2 += 1;
+                }
+                _ => merged.push((s, v, 1)),
+            }
+        }
+        OcvCurve {
+            soc: merged.iter().map(|m| m.0).collect(),
+            voltage_v: merged.iter().map(|m| m.1 / m.2 as f64).collect(),
+        }
+    };
+    let mut ocv = ocv_from(&vec![0.0; n]);
+    if ocv.soc.len() < 2 {
+        return Err(FitError::TooFewRests(ocv.soc.len(), opts.min_rest_s));
+    }
+    // Start: the edge R0 shared out, a short and a long time constant.
+    let mut p = [0.8 * r0, 0.5 * r0, 10.0, 0.5 * r0, 300.0];
+    let mut evaluations = 0;
+    // Alternate: fit the dynamics on the current OCV points, then correct the
+    // points for the RC voltage the fit says is left at each rest's end; stop
+    // when the points move by less than 1 uV.
+    for _ in 0..30 {
+        let (fitted, used) = levenberg_marquardt(log, &soc, &ocv, p);
+        evaluations += used;
+        p = fitted;
+        let next = ocv_from(&rc_voltages(log, &p));
+        let moved = next
+            .voltage_v
+            .iter()
+            .zip(&ocv.voltage_v)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        ocv = next;
+        if moved < 1e-6 {
+            break;
+        }
+    }
+    let (mut fitted, used) = levenberg_marquardt(log, &soc, &ocv, p);
+    evaluations += used;
+    if !fitted.iter().all(|v| v.is_finite() && *v > 0.0) {
+        return Err(FitError::Diverged);
+    }
+    // Name the branches by time constant: 1 short, 2 long.
+    if fitted[2] > fitted[4] {
+        fitted.swap(1, 3);
+        fitted.swap(2, 4);
+    }
+    let mut model = Vec::new();
+    simulate(log, &soc, &ocv, &fitted, &mut model);
+    let errors: Vec<f64> = model
+        .iter()
+        .zip(&log.voltage_v)
+        .map(|(m, v)| m - v)
+        .collect();
+    let rms = (errors.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
+    let max = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    Ok(TheveninFit {
+        cell: TheveninCell {
+            r0_ohm: fitted[0],
+            r0_charge_ohm: None,
+            r1_ohm: fitted[1],
+            c1_f: fitted[2] / fitted[1],
+            r2_ohm: fitted[3],
+            c2_f: fitted[4] / fitted[3],
+            ocv,
+            tables: None,
+        },
+        rms_error_v: rms,
+        max_error_v: max,
+        samples: n,
+        evaluations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::battery::{tests::pack_with, CellModel};
+    use crate::procedures::battery_profile::{self as profile, Profile};
+
+    /// Deterministic Gaussian noise (xorshift + Box-Muller).
+    fn noise(n: usize, sigma: f64, mut seed: u64) -> Vec<f64> {
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| {
+                let (u1, u2) = (next().max(1e-300), next());
+                sigma * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn recovers_known_parameters_from_a_noisy_synthetic_hppc() {
+        let truth = TheveninCell {
+            r0_ohm: 0.0015,
+            r0_charge_ohm: None,
+            r1_ohm: 0.0008,
+            c1_f: 12_500.0, // tau1 = 10 s
+            r2_ohm: 0.0012,
+            c2_f: 250_000.0, // tau2 = 300 s
+            ocv: OcvCurve {
+                soc: vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
+                voltage_v: vec![
+                    3.0, 3.45, 3.55, 3.62, 3.67, 3.72, 3.79, 3.86, 3.94, 4.03, 4.15,
+                ],
+            },
+            tables: None,
+        };
+        let mut b = pack_with(CellModel::Thevenin2Rc(truth.clone()));
+        b.cells_in_series = 1;
+        b.cells_in_parallel = 1;
+        b.cell_capacity_c = 30.0 * 3600.0;
+        b.initial_soc = 1.0;
+        b.soc_min = 0.0;
+        b.soc_max = 1.0;
+        b.max_discharge_current_a = None;
+        b.max_charge_current_a = None;
+        b.max_charge_power_w = None;
+        b.cell_min_voltage_v = 2.5;
+        b.cell_max_voltage_v = 4.3;
+        let run = profile::run(&b, &Profile::hppc(30.0, 0.1, 9, 1800.0), 298.15, 1.0).unwrap();
+        assert_eq!(run.summary.stop_reason, profile::StopReason::EndOfProfile);
+        // 1 mV RMS voltage noise, as a good cell tester's.
+        let e = noise(run.rows.len(), 1e-3, 0x5eed);
+        let log = PulseLog {
+            time_s: run.rows.iter().map(|r| r[0]).collect(),
+            current_a: run.rows.iter().map(|r| r[1]).collect(),
+            voltage_v: run.rows.iter().zip(&e).map(|(r, e)| r[2] + e).collect(),
+        };
+        let fit = fit_thevenin(
+            &log,
+            &FitOptions {
+                capacity_ah: 30.0,
+                initial_soc: 1.0,
+                min_rest_s: 300.0,
+            },
+        )
+        .unwrap();
+        let c = &fit.cell;
+        let rel = |a: f64, b: f64| (a - b).abs() / b;
+        // The residual is the noise itself when the model is recovered.
+        assert!(
+            (fit.rms_error_v - 1e-3).abs() < 2e-5,
+            "rms {}",
+            fit.rms_error_v
+        );
+        // Over four noise seeds the largest errors were 0.25 % (R0), 0.24 % (R1),
+        // 0.87 % (tau1), 0.53 % (R2) and 0.82 % (tau2); the tolerances are about
+        // three times those.
+        assert!(rel(c.r0_ohm, truth.r0_ohm) < 0.01, "R0 {}", c.r0_ohm);
+        assert!(rel(c.r1_ohm, truth.r1_ohm) < 0.02, "R1 {}", c.r1_ohm);
+        assert!(
+            rel(c.r1_ohm * c.c1_f, 10.0) < 0.03,
+            "tau1 {}",
+            c.r1_ohm * c.c1_f
+        );
+        assert!(rel(c.r2_ohm, truth.r2_ohm) < 0.02, "R2 {}", c.r2_ohm);
+        assert!(
+            rel(c.r2_ohm * c.c2_f, 300.0) < 0.03,
+            "tau2 {}",
+            c.r2_ohm * c.c2_f
+        );
+        // OCV at the rest SOCs, 1.0 down to 0.1: a 180-sample mean of 1 mV noise
+        // is good to about 0.1 mV.
+        assert_eq!(c.ocv.soc.len(), 10);
+        for (s, v) in c.ocv.soc.iter().zip(&c.ocv.voltage_v) {
+            let t = lerp_table(&truth.ocv.soc, &truth.ocv.voltage_v, *s);
+            assert!((v - t).abs() < 1e-3, "OCV at {s}: {v} vs {t}");
+        }
+    }
+}
