@@ -7,8 +7,8 @@
 #
 #   bash bench/same_results.sh /tmp/base/tractive target/release/tractive
 set -euo pipefail
-base=${1:?the base build's tractive binary}
-new=${2:?the new build's tractive binary}
+base=$(realpath "${1:?the tractive binary of the base build}")
+new=$(realpath "${2:?the tractive binary of the new build}")
 cd "$(dirname "$0")/.."
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

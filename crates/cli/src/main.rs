@@ -1924,11 +1924,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             );
             for name in presets::battery_names() {
                 let b = tractive_io::battery_profile::battery_preset(name)?;
-                let model = match b.cell {
-                    tractive_core::components::battery::CellModel::Rint(_) => "rint",
-                    tractive_core::components::battery::CellModel::Thevenin2Rc(_) => "thevenin_2rc",
-                    tractive_core::components::battery::CellModel::Shepherd(_) => "shepherd",
-                };
+                let model = b.cell.tag();
                 say!(
                     out,
                     "{:<24} {:>8} {:>10.2} {:>9}  {model}",

@@ -17,7 +17,7 @@ use thiserror::Error;
 
 use std::cell::Cell;
 
-use crate::components::battery::{kind, Pack};
+use crate::components::battery::{AnyPack, CellStep, Pack};
 use crate::components::driveline::DrivelineFactors;
 use crate::components::environment::Environment;
 use crate::components::motor::inverter_dc_power;
@@ -169,7 +169,7 @@ pub fn simulate_watched(
         );
     }
     let plant = Plant::new(vehicle, environment);
-    let result = plant.run(cycle, environment, options);
+    let result = plant.run(cycle, environment, options)?;
     let end = cycle.time_s().last().copied().unwrap_or(0.0);
     if !watch(end, result.timeseries.as_ref()) {
         return Err(SimError::Stopped { at_s: end });
@@ -603,12 +603,21 @@ impl<'a> Plant<'a> {
         (point, limit)
     }
 
-    fn run(&self, cycle: &Cycle, env: &Environment, opts: &SimOptions) -> SimResult {
+    fn run(
+        &self,
+        cycle: &Cycle,
+        env: &Environment,
+        opts: &SimOptions,
+    ) -> Result<SimResult, SimError> {
         // One copy of the loop per battery model and per presence of the
         // optional models (thermal network, cabin, scheduled loads): no
         // dispatch per step, and a run without them runs the loop it had
         // before there were any.
-        let mut pack = self.v.battery.pack(env.ambient_temp_k);
+        let mut pack = self
+            .v
+            .battery
+            .pack(env.ambient_temp_k)
+            .map_err(|e| e.within("battery").within("vehicle"))?;
         // A pack on the cooling loop is one of the loop's nodes.
         if self.v.pack_on_cooling_loop() {
             pack = pack.with_temperature_outside();
@@ -618,23 +627,19 @@ impl<'a> Plant<'a> {
             || v.tyres.is_some()
             || v.cabin.is_some()
             || v.aux_loads.iter().any(|a| a.schedule.is_some());
-        match (pack.kind(), extras) {
-            (kind::RINT, false) => self.run_k::<{ kind::RINT }, false>(&pack, cycle, env, opts),
-            (kind::RINT, true) => self.run_k::<{ kind::RINT }, true>(&pack, cycle, env, opts),
-            (kind::THEVENIN, false) => {
-                self.run_k::<{ kind::THEVENIN }, false>(&pack, cycle, env, opts)
-            }
-            (kind::THEVENIN, true) => {
-                self.run_k::<{ kind::THEVENIN }, true>(&pack, cycle, env, opts)
-            }
-            (_, false) => self.run_k::<{ kind::SHEPHERD }, false>(&pack, cycle, env, opts),
-            (_, true) => self.run_k::<{ kind::SHEPHERD }, true>(&pack, cycle, env, opts),
-        }
+        Ok(match (&pack, extras) {
+            (AnyPack::Rint(p), false) => self.run_k::<_, false>(p, cycle, env, opts),
+            (AnyPack::Rint(p), true) => self.run_k::<_, true>(p, cycle, env, opts),
+            (AnyPack::Thevenin(p), false) => self.run_k::<_, false>(p, cycle, env, opts),
+            (AnyPack::Thevenin(p), true) => self.run_k::<_, true>(p, cycle, env, opts),
+            (AnyPack::Shepherd(p), false) => self.run_k::<_, false>(p, cycle, env, opts),
+            (AnyPack::Shepherd(p), true) => self.run_k::<_, true>(p, cycle, env, opts),
+        })
     }
 
-    fn run_k<const K: u8, const EXTRAS: bool>(
+    fn run_k<M: CellStep, const EXTRAS: bool>(
         &self,
-        pack_model: &Pack,
+        pack_model: &Pack<M>,
         cycle: &Cycle,
         env: &Environment,
         opts: &SimOptions,
@@ -721,7 +726,7 @@ impl<'a> Plant<'a> {
                 slope = Slope::of(g);
             }
 
-            let pack = pack_model.now_k::<K>(&mut state, dt);
+            let pack = pack_model.now(&state, dt);
             // Temperatures as the step starts set the copper's resistance,
             // the torque derating and the pump and fan load.
             let mut aux_w = self.aux_w;
@@ -808,7 +813,7 @@ impl<'a> Plant<'a> {
             };
 
             let mut p_bus = p_dc + aux_w;
-            let mut op = pack_model.operate_k::<K>(&pack, p_bus);
+            let mut op = pack_model.operate(&pack, p_bus);
             if op.current_a > pack.max_step_current_a() && aux_w > 0.0 {
                 // The loads would take the SOC past soc_min: they get what
                 // the pack can still give, and stop.
@@ -816,9 +821,9 @@ impl<'a> Plant<'a> {
                 let unmet_w = fmin(fmax(p_bus - limit, 0.0), aux_w);
                 acc.aux_unmet_j += unmet_w * dt;
                 p_bus -= unmet_w;
-                op = pack_model.operate_k::<K>(&pack, p_bus);
+                op = pack_model.operate(&pack, p_bus);
             }
-            pack_model.update_k::<K>(&mut state, &pack, &mut op, dt);
+            pack_model.update(&mut state, &pack, &mut op, dt);
             let thermal_row = match (thermal, heat.as_mut()) {
                 (Some(t), Some(h)) => Some(th.advance(
                     t,

@@ -168,7 +168,7 @@ pub fn run(
     let span = profile.end_s - profile.time_s[0];
     crate::cycle::axis_samples("the profile", span, dt_s)
         .map_err(|m| crate::util::check::ParamError::new("dt", m))?;
-    let pack = params.pack(ambient_k);
+    let pack = params.pack(ambient_k)?;
     let mut s = params.initial_state(ambient_k);
     let ns = params.cells_in_series as f64;
     let row = |t: f64, i: f64, v: f64, ocv: f64, p: f64, s: &BatteryState, loss: f64| {
@@ -212,7 +212,7 @@ pub fn run(
     for k in 0..steps {
         let t0 = profile.time_s[0] + k as f64 * dt_s;
         let demand = profile.at(t0 + 1e-9 * dt_s, &mut cursor);
-        let now = pack.now(&mut s, dt_s);
+        let now = pack.now(&s, dt_s);
         let mut op = match profile.demand {
             Demand::Power => pack.operate(&now, demand),
             Demand::Current => {
@@ -230,7 +230,7 @@ pub fn run(
             (i > 0.0 && now.soc <= params.soc_min) || (i < 0.0 && now.soc >= params.soc_max);
         let mut next = s;
         pack.update(&mut next, &now, &mut op, dt_s);
-        let v_end = pack.instant_voltage(&mut next, i);
+        let v_end = pack.instant_voltage(&next, i);
         if soc_bound || op.saturated || (i > 0.0 && v_end < v_lo) || (i < 0.0 && v_end > v_hi) {
             sum.stop_reason = if soc_bound {
                 StopReason::SocLimit

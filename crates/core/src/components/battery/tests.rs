@@ -63,21 +63,21 @@ fn power_balances_at_the_terminals_for_every_model() {
     let models = [
         rint().cell,
         CellModel::Thevenin2Rc(thevenin()),
-        CellModel::Shepherd(ShepherdCell::from_preset(models::ShepherdPreset::LiIonNmc)),
+        CellModel::Shepherd(ShepherdCell::from_preset(ShepherdPreset::LiIonNmc)),
     ];
     for cell in models {
         let b = pack_with(cell);
         b.validate().unwrap();
-        let pack = b.pack(AMBIENT);
+        let pack = b.pack(AMBIENT).unwrap();
         let mut s = b.initial_state(AMBIENT);
         // Give the RC branches and the filter some history first.
         for p in [40e3, -20e3, 60e3] {
-            let now = pack.now(&mut s, 1.0);
+            let now = pack.now(&s, 1.0);
             let mut op = pack.operate(&now, p);
             pack.update(&mut s, &now, &mut op, 1.0);
         }
         for p in [-30e3, -1.0, 0.0, 1.0, 50e3, 150e3] {
-            let now = pack.now(&mut s, 1.0);
+            let now = pack.now(&s, 1.0);
             let mut op = pack.operate(&now, p);
             assert!(
                 (op.terminal_v * op.current_a - p).abs() < 1e-6 * p.abs().max(1.0),
@@ -98,16 +98,16 @@ fn power_balances_at_the_terminals_for_every_model() {
 #[test]
 fn limits_follow_current_and_voltage() {
     let b = rint();
-    let pack = b.pack(AMBIENT);
-    let mut s = b.initial_state(AMBIENT);
-    let now = pack.now(&mut s, 1.0);
+    let pack = b.pack(AMBIENT).unwrap();
+    let s = b.initial_state(AMBIENT);
+    let now = pack.now(&s, 1.0);
     assert!((now.ocv_v - 396.0).abs() < 1e-9); // 100 * (3.4 + 0.8 * 0.7)
     let l = pack.limits(&now);
     // 400 A at 0.1 ohm pack: 396 * 400 - 400^2 * 0.1
     assert!((l.discharge_w - (396.0 * 400.0 - 16000.0)).abs() < 1e-6);
     assert!((l.charge_w - 30e3).abs() < 1e-9);
-    let mut empty = BatteryState { soc: 0.1, ..s };
-    assert_eq!(pack.limits(&pack.now(&mut empty, 1.0)).discharge_w, 0.0);
+    let empty = BatteryState { soc: 0.1, ..s };
+    assert_eq!(pack.limits(&pack.now(&empty, 1.0)).discharge_w, 0.0);
 }
 
 #[test]
@@ -120,16 +120,16 @@ fn derating_scales_the_limits() {
         charge: vec![vec![0.0, 0.0], vec![1.0, 1.0]],
     });
     b.validate().unwrap();
-    let pack = b.pack(AMBIENT);
-    let mut s = b.initial_state(AMBIENT);
-    let now = pack.now(&mut s, 1.0);
+    let pack = b.pack(AMBIENT).unwrap();
+    let s = b.initial_state(AMBIENT);
+    let now = pack.now(&s, 1.0);
     let l = pack.limits(&now);
     assert!((l.discharge_w - (396.0 * 200.0 - 200.0 * 200.0 * 0.1)).abs() < 1e-6);
-    let mut cold = BatteryState {
+    let cold = BatteryState {
         temperature_k: 243.15,
         ..s
     };
-    assert_eq!(pack.limits(&pack.now(&mut cold, 1.0)).charge_w, 0.0);
+    assert_eq!(pack.limits(&pack.now(&cold, 1.0)).charge_w, 0.0);
 }
 
 /// A 60 Ah pack of ideal cells: flat OCV, negligible resistance, full, usable to empty.
@@ -175,7 +175,7 @@ fn a_one_way_efficiency_costs_charge_both_ways_like_fastsims_battery() {
     c.efficiency = 0.95;
     b.validate().unwrap();
     let cap_ah = b.capacity_c() / 3600.0;
-    let pack = b.pack(AMBIENT);
+    let pack = b.pack(AMBIENT).unwrap();
     let v = 3.7 * b.cells_in_series as f64;
     for (current, soc_change, heat) in [
         (30.0, -30.0 / 0.95 / cap_ah, v * 30.0 * (1.0 / 0.95 - 1.0)),
@@ -185,7 +185,7 @@ fn a_one_way_efficiency_costs_charge_both_ways_like_fastsims_battery() {
         s.soc = 0.5;
         let mut heat_j = 0.0;
         for _ in 0..3600 {
-            let now = pack.now(&mut s, 1.0);
+            let now = pack.now(&s, 1.0);
             let mut op = pack.operate_current(&now, current);
             heat_j += op.loss_w;
             pack.update(&mut s, &now, &mut op, 1.0);
@@ -273,7 +273,7 @@ fn rc_step_response_is_exact_at_any_step() {
 
 #[test]
 fn shepherd_passes_through_its_datasheet_points_for_every_preset() {
-    use models::{ShepherdDatasheet, ShepherdPreset};
+    use super::{ShepherdDatasheet, ShepherdPreset};
     for preset in [
         ShepherdPreset::LeadAcid,
         ShepherdPreset::LiIonNmc,
@@ -303,13 +303,13 @@ fn shepherd_passes_through_its_datasheet_points_for_every_preset() {
         b.cells_in_series = 1;
         b.cells_in_parallel = 1;
         b.cell_capacity_c = cap;
-        let pack = b.pack(AMBIENT);
-        let mut s = BatteryState {
+        let pack = b.pack(AMBIENT).unwrap();
+        let s = BatteryState {
             soc: 1.0 - d.nominal_capacity_ah / 40.0,
             i_filtered: d.nominal_current_a,
             ..b.initial_state(AMBIENT)
         };
-        let v = pack.instant_voltage(&mut s, d.nominal_current_a);
+        let v = pack.instant_voltage(&s, d.nominal_current_a);
         assert!((v - d.nominal_voltage_v).abs() < 1e-9, "{preset:?}: {v}");
     }
 }
@@ -365,9 +365,9 @@ fn cold_raises_resistance_and_lowers_capacity() {
         resistance_coefficient_per_k: 0.03,
         capacity_coefficient_per_k: 0.006,
     });
-    let pack = b.pack(253.15);
-    let mut s = b.initial_state(253.15);
-    let now = pack.now(&mut s, 1.0);
+    let pack = b.pack(253.15).unwrap();
+    let s = b.initial_state(253.15);
+    let now = pack.now(&s, 1.0);
     assert!((now.discharge.r_ohm - 0.1 * (0.03f64 * 45.0).exp()).abs() < 1e-12);
     assert!((now.capacity_c - 60.0 * 3600.0 * (1.0 - 0.006 * 45.0)).abs() < 1e-6);
 }
@@ -380,4 +380,17 @@ fn pack_mass_from_specific_energy() {
     assert!((b.pack_mass_kg().unwrap() - 22_500.0 / 120.0).abs() < 1e-9);
     b.mass_kg = Some(200.0);
     assert_eq!(b.pack_mass_kg(), Some(200.0));
+}
+
+#[test]
+fn each_model_names_the_tag_its_files_use() {
+    let models = [
+        rint().cell,
+        CellModel::Thevenin2Rc(thevenin()),
+        CellModel::Shepherd(ShepherdCell::from_preset(ShepherdPreset::Lfp)),
+    ];
+    for cell in models {
+        let json = serde_json::to_value(&cell).unwrap();
+        assert_eq!(json["model"].as_str(), Some(cell.tag()));
+    }
 }

@@ -20,7 +20,6 @@ pub mod pmsm;
 
 use serde::{Deserialize, Serialize};
 
-use crate::components::battery::Line;
 use crate::components::dc_machine::DcMachineParams;
 use crate::components::environment::Environment;
 use crate::components::thermal::Air;
@@ -679,7 +678,10 @@ fn run<D: Drive>(
     };
     let driver_p = &opts.driver;
     let brake_max_n = driver_p.max_brake_decel_mps2 * mass;
-    let mut pack = v.battery.pack(env.ambient_temp_k);
+    let mut pack = v
+        .battery
+        .pack(env.ambient_temp_k)
+        .map_err(|e| e.within("battery").within("vehicle"))?;
     // A pack on the cooling loop is one of the loop's nodes.
     if v.pack_on_cooling_loop() {
         pack = pack.with_temperature_outside();
@@ -793,7 +795,7 @@ fn run<D: Drive>(
             let g = grade_profile.at(distance, &mut grade_cursor);
             let cos = 1.0 / (1.0 + g * g).sqrt();
             let sin = g * cos;
-            let now = pack.now(&mut state, dt);
+            let now = pack.now(&state, dt);
             let limits = pack.limits(&now);
             let (mut aux_w, mut derate) = (aux_w, 1.0);
             if let (Some(t), Some(h)) = (thermal, &heat) {
@@ -906,7 +908,8 @@ fn run<D: Drive>(
                     } else {
                         now.charge
                     };
-                    let (i_bus, v_now) = bus_solve(line, bus_w);
+                    let (i_bus, _) = line.current_for_power(bus_w);
+                    let v_now = line.voltage_at(i_bus);
                     s.current += i_bus * h;
                     s.current_sq += i_bus * i_bus * h;
                     s.voltage += v_now * h;
@@ -1324,24 +1327,6 @@ struct StepSums {
     x: [f64; 2],
     u: [f64; 2],
     duty: [f64; 2],
-}
-
-/// Current and terminal voltage of a pack line e - r i delivering `p_w`
-/// (the root nearer zero; past the line's maximum power, its maximum).
-#[inline]
-fn bus_solve(line: Line, p_w: f64) -> (f64, f64) {
-    let Line {
-        e_v: e,
-        r_ohm: r,
-        inv_r,
-    } = line;
-    let disc = e * e - 4.0 * r * p_w;
-    let i = if disc <= 0.0 {
-        0.5 * e * inv_r
-    } else {
-        2.0 * p_w / (e + disc.sqrt())
-    };
-    (i, e - r * i)
 }
 
 /// The dynamic options' checks (called from `SimOptions::validate`).

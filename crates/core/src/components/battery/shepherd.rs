@@ -1,172 +1,14 @@
-//! The cell models' parameters and their steady-state pieces.
+//! Shepherd / Tremblay: the generic battery model built from data-sheet
+//! points (seed 001 slide 40, seed 003 eqs. 29-31), with its polarisation
+//! acting on a filtered current.
+
+use std::cell::Cell;
 
 use serde::{Deserialize, Serialize};
 
+use super::pack::{BatteryOperating, BranchStep, CellLines, CellStep, Line, StepScale};
+use super::BatteryState;
 use crate::util::check::{self, Checked, ParamError};
-use crate::util::interp::{bilinear, lerp_table};
-use crate::util::units::ZERO_CELSIUS_K;
-
-use super::CellModel;
-
-/// Open-circuit voltage of a cell over SOC.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct OcvCurve {
-    /// SOC breakpoints, 0..1, strictly increasing.
-    pub soc: Vec<f64>,
-    /// Cell voltage at each, V.
-    pub voltage_v: Vec<f64>,
-}
-
-impl OcvCurve {
-    fn validate(&self) -> Checked {
-        check::breakpoints("soc", &self.soc, 2)?;
-        check::all_in_range("soc", &self.soc, 0.0, 1.0)?;
-        check::same_len("voltage_v", self.voltage_v.len(), self.soc.len(), "soc")?;
-        check::all_in_range("voltage_v", &self.voltage_v, 0.01, 1000.0)
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RintCell {
-    pub r_discharge_ohm: f64,
-    pub r_charge_ohm: f64,
-    pub ocv: OcvCurve,
-    /// One-way efficiency between the cells' chemical energy and the OCV
-    /// side of the resistance, applied each way: discharging draws I / eta of
-    /// charge, charging stores I eta (round trip eta^2). 1 (the default)
-    /// leaves the resistance as the only loss; with a negligible resistance
-    /// this is NREL FASTSim's battery (constant `eff_interp`).
-    #[serde(default = "unit", skip_serializing_if = "is_unit")]
-    pub efficiency: f64,
-}
-
-fn unit() -> f64 {
-    1.0
-}
-
-fn is_unit(x: &f64) -> bool {
-    *x == 1.0
-}
-
-/// Series resistance R0 and two RC branches: a short time constant (R1, C1)
-/// and a long one (R2, C2). Values per cell; optional tables over SOC and
-/// temperature replace the constants they give.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TheveninCell {
-    pub r0_ohm: f64,
-    /// R0 while charging, when it differs. Default: `r0_ohm`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r0_charge_ohm: Option<f64>,
-    pub r1_ohm: f64,
-    pub c1_f: f64,
-    pub r2_ohm: f64,
-    pub c2_f: f64,
-    pub ocv: OcvCurve,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tables: Option<TheveninTables>,
-}
-
-/// Thevenin parameters over SOC (columns) and temperature (rows).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TheveninTables {
-    pub soc: Vec<f64>,
-    pub temperature_c: Vec<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r0_ohm: Option<Vec<Vec<f64>>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r1_ohm: Option<Vec<Vec<f64>>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub c1_f: Option<Vec<Vec<f64>>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r2_ohm: Option<Vec<Vec<f64>>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub c2_f: Option<Vec<Vec<f64>>>,
-}
-
-/// The Thevenin cell's values at one SOC and temperature.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TheveninBranches {
-    pub r0_discharge: f64,
-    pub r0_charge: f64,
-    /// (R, C) of the two branches.
-    pub rc: [(f64, f64); 2],
-}
-
-impl TheveninCell {
-    pub fn branches(&self, soc: f64, temperature_k: f64) -> TheveninBranches {
-        let Some(t) = &self.tables else {
-            return TheveninBranches {
-                r0_discharge: self.r0_ohm,
-                r0_charge: self.r0_charge_ohm.unwrap_or(self.r0_ohm),
-                rc: [(self.r1_ohm, self.c1_f), (self.r2_ohm, self.c2_f)],
-            };
-        };
-        let temp_c = temperature_k - ZERO_CELSIUS_K;
-        let at = |table: &Option<Vec<Vec<f64>>>, constant: f64| match table {
-            Some(values) => bilinear(&t.soc, &t.temperature_c, values, soc, temp_c),
-            None => constant,
-        };
-        let r0 = at(&t.r0_ohm, self.r0_ohm);
-        TheveninBranches {
-            r0_discharge: r0,
-            // A tabulated R0 serves both directions.
-            r0_charge: if t.r0_ohm.is_some() {
-                r0
-            } else {
-                self.r0_charge_ohm.unwrap_or(r0)
-            },
-            rc: [
-                (at(&t.r1_ohm, self.r1_ohm), at(&t.c1_f, self.c1_f)),
-                (at(&t.r2_ohm, self.r2_ohm), at(&t.c2_f, self.c2_f)),
-            ],
-        }
-    }
-
-    fn validate(&self) -> Checked {
-        check::in_range("r0_ohm", self.r0_ohm, 1e-7, 10.0)?;
-        if let Some(r) = self.r0_charge_ohm {
-            check::in_range("r0_charge_ohm", r, 1e-7, 10.0)?;
-        }
-        check::in_range("r1_ohm", self.r1_ohm, 1e-7, 10.0)?;
-        check::in_range("c1_f", self.c1_f, 1e-3, 1e8)?;
-        check::in_range("r2_ohm", self.r2_ohm, 1e-7, 10.0)?;
-        check::in_range("c2_f", self.c2_f, 1e-3, 1e8)?;
-        self.ocv.validate().map_err(|e| e.within("ocv"))?;
-        if let Some(t) = &self.tables {
-            t.validate().map_err(|e| e.within("tables"))?;
-        }
-        Ok(())
-    }
-}
-
-impl TheveninTables {
-    fn validate(&self) -> Checked {
-        check::breakpoints("soc", &self.soc, 2)?;
-        check::breakpoints("temperature_c", &self.temperature_c, 2)?;
-        for (name, table, lo, hi) in [
-            ("r0_ohm", &self.r0_ohm, 1e-7, 10.0),
-            ("r1_ohm", &self.r1_ohm, 1e-7, 10.0),
-            ("c1_f", &self.c1_f, 1e-3, 1e8),
-            ("r2_ohm", &self.r2_ohm, 1e-7, 10.0),
-            ("c2_f", &self.c2_f, 1e-3, 1e8),
-        ] {
-            let Some(rows) = table else { continue };
-            check::grid(
-                name,
-                rows,
-                (self.temperature_c.len(), "temperature_c"),
-                (self.soc.len(), "soc"),
-                lo,
-                hi,
-            )?;
-        }
-        Ok(())
-    }
-}
 
 /// The Shepherd / Tremblay generic model (as in the Simulink generic battery):
 ///
@@ -337,21 +179,22 @@ impl ShepherdCell {
     }
 
     /// E0, K, A, B from the data sheet (Tremblay & Dessaint 2009): B = 3 / Q_exp,
-    /// and the model through the three points at the nominal current, solved exactly.
-    pub fn constants(&self, capacity_c: f64) -> ShepherdConstants {
-        self.datasheet(capacity_c)
-            .ok()
-            .and_then(|d| d.constants())
-            .unwrap_or_else(|| {
-                unreachable!("validated Shepherd cell has consistent data-sheet points")
-            })
+    /// and the model through the three points at the nominal current, solved
+    /// exactly; an error names the point that makes no curve.
+    pub fn constants(&self, capacity_c: f64) -> Result<ShepherdConstants, ParamError> {
+        self.datasheet(capacity_c)?.constants().ok_or_else(|| {
+            ParamError::new(
+                "nominal_voltage_v",
+                "the data-sheet points give no Shepherd curve; check that voltage falls from full to exponential to nominal",
+            )
+        })
     }
 
-    /// Cell voltage at zero current with no polarisation (the model's open-circuit voltage).
+    /// Cell voltage at zero current with no polarisation (the model's
+    /// open-circuit voltage); NaN for a cell that does not validate.
     pub fn ocv(&self, soc: f64, capacity_c: f64) -> f64 {
-        let c = self.constants(capacity_c);
-        let it = ((1.0 - soc) * c.q_ah).clamp(0.0, 0.999 * c.q_ah);
-        c.e0 - c.k * c.q_ah / (c.q_ah - it) * it + c.a * (-c.b * it).exp()
+        self.constants(capacity_c)
+            .map_or(f64::NAN, |c| c.open_circuit(c.extracted_ah(soc, 1.0)))
     }
 
     pub fn validate(&self, capacity_c: f64) -> Checked {
@@ -396,6 +239,26 @@ impl ShepherdCell {
                 "the data-sheet points give no Shepherd curve with a positive polarisation constant; check that voltage falls from full to exponential to nominal",
             )),
         }
+    }
+}
+
+impl ShepherdConstants {
+    /// Extracted charge at a SOC for a capacity factor, Ah, kept below the
+    /// capacity where the model diverges.
+    #[inline(always)]
+    fn extracted_ah(&self, soc: f64, q_factor: f64) -> f64 {
+        let q = self.q_ah * q_factor;
+        ((1.0 - soc) * q).clamp(0.0, 0.999 * q)
+    }
+
+    /// E0 - K Q/(Q - it) it + A exp(-B it): the voltage at zero current and no polarisation.
+    #[inline(always)]
+    fn open_circuit_at(&self, q: f64, it: f64) -> f64 {
+        self.e0 - self.k * q / (q - it) * it + self.a * (-self.b * it).exp()
+    }
+
+    fn open_circuit(&self, it: f64) -> f64 {
+        self.open_circuit_at(self.q_ah, it)
     }
 }
 
@@ -454,74 +317,100 @@ impl ShepherdDatasheet {
     }
 }
 
-/// Battery chemistries of seed 003 Table 5, for pack mass and rough sizing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Chemistry {
-    LeadAcid,
-    Nimh,
-    LiIon,
-    Lto,
+/// A Shepherd cell prepared for a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shepherd {
+    constants: ShepherdConstants,
+    filter_time_s: f64,
+    /// (dt, decay, share) of the current filter for the last dt (a cache only).
+    filter: Cell<(f64, f64, f64)>,
+    /// (r, 1/r) of the discharge and charge lines of the last step (a cache only).
+    inv_r: [Cell<(f64, f64)>; 2],
 }
 
-/// Typical properties of a chemistry (mid-range of the table's spans).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ChemistryProperties {
-    pub cell_voltage_v: f64,
-    pub specific_energy_wh_per_kg: f64,
-    /// Specific power, W/kg (none published for LTO in the table).
-    pub specific_power_w_per_kg: Option<f64>,
+impl Shepherd {
+    /// The cell prepared for a run; an error for data-sheet points that make no curve.
+    pub(crate) fn new(c: &ShepherdCell, capacity_c: f64) -> Result<Self, ParamError> {
+        Ok(Shepherd {
+            constants: c.constants(capacity_c)?,
+            filter_time_s: c.filter_time_s,
+            filter: Cell::new((f64::NAN, 0.0, 0.0)),
+            inv_r: [Cell::new((0.0, 0.0)), Cell::new((0.0, 0.0))],
+        })
+    }
+
+    /// exp(-dt / tau) and tau / dt (1 - exp(-dt / tau)) of the current filter.
+    #[inline(always)]
+    fn filter(&self, dt: f64) -> (f64, f64) {
+        let mut f = self.filter.get();
+        if f.0 != dt {
+            let decay = (-dt / self.filter_time_s).exp();
+            f = (dt, decay, self.filter_time_s / dt * (1.0 - decay));
+            self.filter.set(f);
+        }
+        (f.1, f.2)
+    }
 }
 
-impl Chemistry {
-    pub fn properties(self) -> ChemistryProperties {
-        let (v, e, p) = match self {
-            Chemistry::LeadAcid => (2.0, 35.0, Some(375.0)),
-            Chemistry::Nimh => (1.2, 65.0, Some(400.0)),
-            Chemistry::LiIon => (3.8, 120.0, Some(425.0)),
-            Chemistry::Lto => (2.5, 75.0, None),
+impl CellStep for Shepherd {
+    #[inline(always)]
+    fn lines(&self, s: &BatteryState, dt: f64, at: &StepScale) -> CellLines {
+        let sh = &self.constants;
+        let q = sh.q_ah * at.q_factor;
+        let it = sh.extracted_ah(s.soc, at.q_factor);
+        let e_oc = sh.open_circuit_at(q, it);
+        let (decay, g) = self.filter(dt);
+        // Polarisation resistance, discharge and charge forms (cell level, ohm).
+        let k_dis = sh.k * q / (q - it);
+        let k_chg = sh.k * q / (it + 0.1 * q);
+        let r = sh.r_ohm * at.r_factor;
+        // Mean filtered current = i*0 g + (1 - g) I; at pack level the
+        // cell current is I / np and the voltage ns times the cell's.
+        let i0 = s.i_filtered;
+        let pack = at.series_over_parallel;
+        let r0 = r * pack;
+        CellLines {
+            ocv_v: e_oc * at.ns,
+            r0_ohm: (r0, r0),
+            discharge: Line::cached(
+                (e_oc - k_dis * i0 * g) * at.ns,
+                r0 + k_dis * pack * (1.0 - g),
+                &self.inv_r[0],
+            ),
+            charge: Line::cached(
+                (e_oc - k_chg * i0 * g) * at.ns,
+                r0 + k_chg * pack * (1.0 - g),
+                &self.inv_r[1],
+            ),
+            step: BranchStep {
+                decay: [decay, 0.0],
+                ..BranchStep::default()
+            },
+        }
+    }
+
+    #[inline(always)]
+    fn advance(
+        &self,
+        step: &BranchStep,
+        s: &mut BatteryState,
+        i_cell: f64,
+        _op: &mut BatteryOperating,
+        _inv_dt: f64,
+    ) {
+        s.i_filtered = i_cell + (s.i_filtered - i_cell) * step.decay[0];
+    }
+
+    fn instant_voltage(&self, s: &BatteryState, current_a: f64, at: &StepScale) -> f64 {
+        let sh = &self.constants;
+        let q = sh.q_ah * at.q_factor;
+        let it = sh.extracted_ah(s.soc, at.q_factor);
+        let pol = if current_a >= 0.0 {
+            sh.k * q / (q - it)
+        } else {
+            sh.k * q / (it + 0.1 * q)
         };
-        ChemistryProperties {
-            cell_voltage_v: v,
-            specific_energy_wh_per_kg: e,
-            specific_power_w_per_kg: p,
-        }
-    }
-}
-
-impl CellModel {
-    /// The OCV table of the models that have one.
-    pub fn ocv_curve(&self) -> Option<&OcvCurve> {
-        match self {
-            CellModel::Rint(c) => Some(&c.ocv),
-            CellModel::Thevenin2Rc(c) => Some(&c.ocv),
-            CellModel::Shepherd(_) => None,
-        }
-    }
-
-    /// Cell open-circuit voltage at a SOC.
-    pub fn ocv(&self, soc: f64, capacity_c: f64) -> f64 {
-        match self {
-            CellModel::Shepherd(c) => c.ocv(soc, capacity_c),
-            _ => {
-                let c = self
-                    .ocv_curve()
-                    .unwrap_or_else(|| unreachable!("table models have a curve"));
-                lerp_table(&c.soc, &c.voltage_v, soc)
-            }
-        }
-    }
-
-    pub fn validate(&self, capacity_c: f64) -> Checked {
-        match self {
-            CellModel::Rint(c) => {
-                check::in_range("r_discharge_ohm", c.r_discharge_ohm, 1e-7, 10.0)?;
-                check::in_range("r_charge_ohm", c.r_charge_ohm, 1e-7, 10.0)?;
-                check::in_range("efficiency", c.efficiency, 0.5, 1.0)?;
-                c.ocv.validate().map_err(|e| e.within("ocv"))
-            }
-            CellModel::Thevenin2Rc(c) => c.validate(),
-            CellModel::Shepherd(c) => c.validate(capacity_c),
-        }
+        let i_cell = current_a / at.np;
+        (sh.open_circuit_at(q, it) - pol * s.i_filtered - sh.r_ohm * at.r_factor * i_cell) * at.ns
     }
 }
