@@ -737,8 +737,8 @@ fn range_by_ambient(
 fn machine_map_section(
     file: &str,
     machine: &tractive_io::machine::MachineFile,
-    map: &tractive_core::components::dc_machine::MachineMap,
-    losses: Option<&tractive_core::components::dc_machine::LossGrid>,
+    map: &tractive_core::components::machine::dc_machine::MachineMap,
+    losses: Option<&tractive_core::components::machine::dc_machine::LossGrid>,
 ) -> Result<String, String> {
     let rows = map.filled().ok_or_else(|| {
         format!("{file}: the limits allow no torque at the lowest speed of the map; check supply_v and the controller's current limits")
@@ -831,7 +831,7 @@ fn machine_map_section(
 /// A machine's steady-state efficiency over its envelope.
 fn machine_map_figure(
     file: &str,
-    map: &tractive_core::components::dc_machine::MachineMap,
+    map: &tractive_core::components::machine::dc_machine::MachineMap,
 ) -> tractive_plot::figure::Figure {
     use tractive_plot::figure::{Body, Figure, MapPlot, Series, Style};
     let rpm = tractive_core::util::units::RPM_PER_RAD_S;
@@ -991,8 +991,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             };
             let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
             match mode.as_deref() {
-                Some("dynamic") => sc.options.mode = tractive_core::engine::dynamic::Mode::Dynamic,
-                Some(_) => sc.options.mode = tractive_core::engine::dynamic::Mode::QuasiStatic,
+                Some("dynamic") => sc.options.mode = tractive_core::engine::options::Mode::Dynamic,
+                Some(_) => sc.options.mode = tractive_core::engine::options::Mode::QuasiStatic,
                 None => {}
             }
             let result = sc.run().map_err(|e| e.to_string())?;
@@ -2130,7 +2130,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             sc.options.record_timeseries = true;
             if pedals {
                 sc.options.pedals = Some(compare::pedal_log(&log)?);
-                sc.options.mode = tractive_core::engine::dynamic::Mode::Dynamic;
+                sc.options.mode = tractive_core::engine::options::Mode::Dynamic;
             }
             let result = sc.run().map_err(|e| e.to_string())?;
             let ts = result

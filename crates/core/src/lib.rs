@@ -12,11 +12,12 @@
 pub mod components;
 pub mod cycle;
 pub mod engine;
+pub mod limit;
 pub mod procedures;
 pub mod util;
 
 pub use components::environment::Environment;
 pub use components::vehicle::VehicleParams;
 pub use cycle::{Cycle, CycleStats, GradeProfile};
-pub use engine::quasi_static::{simulate, simulate_watched, SimError, SimOptions, Watch};
 pub use engine::results::{SimResult, Summary, TimeSeries};
+pub use engine::{simulate, simulate_watched, SimError, SimOptions, Watch};

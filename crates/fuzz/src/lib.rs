@@ -48,7 +48,7 @@ const RUN_SECONDS: f64 = 100_000.0;
 
 /// Run a loaded scenario when it is quick to, and check what it reports.
 fn run_if_quick(sc: &tractive_io::Scenario) {
-    let quick = sc.options.mode == tractive_core::engine::dynamic::Mode::QuasiStatic
+    let quick = sc.options.mode == tractive_core::engine::options::Mode::QuasiStatic
         && sc.cycle.len() <= RUN_SAMPLES
         && sc.cycle.duration_s() <= RUN_SECONDS;
     if !quick {

@@ -7,7 +7,7 @@
 //! beside the quasi-static run of the same vehicle, a same-run baseline:
 //! on a shared, noisy machine report medians and the ratio between them.
 
-use tractive_core::engine::dynamic::Mode;
+use tractive_core::engine::options::Mode;
 use tractive_core::{simulate, SimOptions};
 use tractive_io::{cycles, preset};
 

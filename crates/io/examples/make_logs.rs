@@ -150,8 +150,8 @@ fn motor_points(m: &tractive_core::components::motor::MotorParams) -> String {
 
 /// The machine the DC bench logs are simulated from: the bundled ES-10E-33
 /// with an armature resistance falling with current (the brush drop).
-pub fn dc_test_machine() -> tractive_core::components::dc_machine::DcMachineParams {
-    use tractive_core::components::dc_machine::{
+pub fn dc_test_machine() -> tractive_core::components::machine::dc_machine::DcMachineParams {
+    use tractive_core::components::machine::dc_machine::{
         ArmatureResistance, DcMachineParams, MachineConstant,
     };
     DcMachineParams {
@@ -175,7 +175,7 @@ pub fn dc_test_machine() -> tractive_core::components::dc_machine::DcMachinePara
 
 /// Locked-rotor, no-load and spin-down logs of [`dc_test_machine`].
 fn dc_motor_tests() -> (String, String, String) {
-    use tractive_core::components::dc_machine::{DcInputs, DcState};
+    use tractive_core::components::machine::dc_machine::{DcInputs, DcState};
     let truth = dc_test_machine();
     let mut gauss = tractive_io::coastdown::gaussian(6);
     let mut noisy = move |x: f64| x * (1.0 + 0.01 * gauss());

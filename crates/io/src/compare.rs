@@ -200,7 +200,7 @@ pub fn trace(log: &MeasuredLog, step_s: f64) -> Result<Cycle, String> {
 
 /// The log's throttle and brake (mapped as `throttle` and `brake`, 0..1)
 /// as a pedal log for the dynamic mode; a missing brake is zero.
-pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::engine::dynamic::PedalLog, String> {
+pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::engine::options::PedalLog, String> {
     let find = |name: &str| log.signals.iter().find(|(m, _)| m.signal == name);
     let Some((_, throttle)) = find("throttle") else {
         return Err(
@@ -209,7 +209,7 @@ pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::engine::dynamic::Pe
         );
     };
     let brake = find("brake").map_or_else(|| vec![0.0; throttle.len()], |(_, b)| b.clone());
-    let p = tractive_core::engine::dynamic::PedalLog {
+    let p = tractive_core::engine::options::PedalLog {
         time_s: log.time_s.clone(),
         throttle: throttle.clone(),
         brake,

@@ -62,7 +62,7 @@ pub fn profile(scenario: &Scenario, bench_inertia_kg_m2: f64) -> Result<DynoProf
         ));
     }
     let mut sc = scenario.clone();
-    sc.options.mode = tractive_core::engine::dynamic::Mode::QuasiStatic;
+    sc.options.mode = tractive_core::engine::options::Mode::QuasiStatic;
     sc.options.record_timeseries = true;
     sc.options.pedals = None;
     let result = sc.run().map_err(|e: SimError| e.to_string())?;

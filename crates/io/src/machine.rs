@@ -3,7 +3,7 @@
 //! reads, plus the supply voltage `tractive motor map` derives the
 //! quasi-static engine's efficiency map at.
 
-use tractive_core::engine::dynamic::MachineParams;
+use tractive_core::components::machine::MachineParams;
 
 /// A machine file's contents, checked.
 #[derive(Debug, Clone, PartialEq)]

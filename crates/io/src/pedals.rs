@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use tractive_core::engine::dynamic::PedalLog;
+use tractive_core::engine::options::PedalLog;
 use tractive_core::Cycle;
 
 use crate::files::FileAccess;

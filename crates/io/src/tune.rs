@@ -6,7 +6,7 @@
 //! thread count).
 
 use rayon::prelude::*;
-use tractive_core::engine::dynamic::Mode;
+use tractive_core::engine::options::Mode;
 use tractive_core::engine::results::DynamicSummary;
 
 use crate::scenario::Scenario;

@@ -3,7 +3,7 @@
 use tractive_core::components::motor::MotorLosses;
 use tractive_core::components::road_load::RoadLoad;
 use tractive_core::components::tyre::{Axle, Surface, TyreParams};
-use tractive_core::engine::results::Limit;
+use tractive_core::limit::Limit;
 use tractive_core::procedures::perf::performance;
 use tractive_core::util::units::G;
 use tractive_core::{Environment, VehicleParams};
@@ -51,7 +51,7 @@ fn constant_force_acceleration_matches_closed_form() {
     );
     assert_eq!(
         p.acceleration_limit,
-        tractive_core::engine::results::Limit::MotorTorque
+        tractive_core::limit::Limit::MotorTorque
     );
 }
 

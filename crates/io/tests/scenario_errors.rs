@@ -248,7 +248,7 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
     // Overrides merge onto the machine preset.
     let s = load("cycle = \"ece15\"\n[vehicle]\npreset = \"vw_ecrafter_leaf\"\n[vehicle.machine.inverter]\nmax_current_a = 400\n[options]\nmode = \"dynamic\"\ninner_step_ms = 0.2\n").unwrap();
     match s.vehicle.machine.as_ref().unwrap() {
-        tractive_core::engine::dynamic::MachineParams::Pmsm { inverter, pmsm } => {
+        tractive_core::components::machine::MachineParams::Pmsm { inverter, pmsm } => {
             assert_eq!(inverter.max_current_a, 400.0);
             assert_eq!(pmsm.pole_pairs, 4);
         }

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use tractive_core::engine::results::Limit;
+use tractive_core::limit::Limit;
 use tractive_io::Scenario;
 
 fn scenario(text: &str) -> Scenario {

@@ -2,8 +2,8 @@
 //! with the contact patches' loss, and the columns' consistency.
 
 use tractive_core::components::tyre::{Axle, Surface, TyreParams};
-use tractive_core::engine::dynamic::Mode;
-use tractive_core::engine::results::Limit;
+use tractive_core::engine::options::Mode;
+use tractive_core::limit::Limit;
 use tractive_core::util::units::G;
 use tractive_core::{simulate, Environment, SimOptions, SimResult, VehicleParams};
 

@@ -575,7 +575,7 @@ async fn start_run(
     let time = sc.cycle.time_s();
     let (start, end) = (time[0], time[time.len() - 1]);
     let expected_rows = match (sc.options.mode, sc.options.record_interval_s) {
-        (tractive_core::engine::dynamic::Mode::Dynamic, Some(r)) => {
+        (tractive_core::engine::options::Mode::Dynamic, Some(r)) => {
             ((end - start) / r) as usize + 1
         }
         _ => time.len(),

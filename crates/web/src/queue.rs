@@ -7,7 +7,8 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use tractive_core::engine::dynamic::{MachineParams, Mode};
+use tractive_core::components::machine::MachineParams;
+use tractive_core::engine::options::Mode;
 
 use crate::Limits;
 

@@ -4,9 +4,9 @@
 
 pub mod battery;
 pub mod cabin;
-pub mod dc_machine;
 pub mod driveline;
 pub mod environment;
+pub mod machine;
 pub mod motor;
 pub mod regen;
 pub mod road_load;

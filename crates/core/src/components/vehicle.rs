@@ -6,12 +6,12 @@ use serde::{Deserialize, Serialize};
 use crate::components::battery::BatteryParams;
 use crate::components::cabin::CabinParams;
 use crate::components::driveline::Driveline;
+use crate::components::machine::MachineParams;
 use crate::components::motor::MotorParams;
 use crate::components::regen::RegenParams;
 use crate::components::road_load::RoadLoad;
 use crate::components::thermal::ThermalParams;
 use crate::components::tyre::TyreParams;
-use crate::engine::dynamic::MachineParams;
 use crate::util::check::{self, Checked, ParamError};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

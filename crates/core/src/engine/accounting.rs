@@ -7,9 +7,12 @@ use std::collections::BTreeMap;
 
 use crate::components::battery::BatteryState;
 use crate::components::environment::Environment;
+use crate::components::thermal::{Air, COOLANT, INVERTER, MOTOR};
 use crate::components::vehicle::VehicleParams;
 use crate::cycle::Cycle;
-use crate::engine::results::{Limit, Summary, ThermalSummary, TyreSummary};
+use crate::engine::results::{
+    Limit, Summary, ThermalRow, ThermalSummary, TyreSummary, THERMAL_COLUMNS,
+};
 use crate::util::num::{fmax, fmin};
 use crate::util::units::{mps_to_kmh, C_PER_AH, J_PER_KWH, ZERO_CELSIUS_K};
 
@@ -394,5 +397,147 @@ impl<'a> VaryingLoads<'a> {
     /// `other_j` plus their energy over the run, J.
     pub fn total_j(&self, other_j: f64) -> f64 {
         other_j + self.heating_j + self.cooling_j + self.scheduled_j.iter().sum::<f64>()
+    }
+}
+
+/// The thermal columns' initial row: the temperatures, no flows yet.
+pub(crate) fn initial_thermal_row(
+    t: &crate::components::thermal::ThermalParams,
+    h: &crate::components::thermal::ThermalState,
+) -> ThermalRow {
+    let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
+    let mut row = [0.0; THERMAL_COLUMNS.len()];
+    row[..3].copy_from_slice(&[c(MOTOR), c(INVERTER), c(COOLANT)]);
+    row[THERMAL_COLUMNS.len() - 1] = t.derate(h);
+    row
+}
+
+/// Running totals of the thermal model (J, K, s), shared by both engines.
+#[derive(Debug, Default)]
+pub(crate) struct ThermalTotals {
+    limits_k: [f64; 3],
+    initial_heat_j: f64,
+    max_k: [f64; 3],
+    above_s: [f64; 3],
+    derated_s: f64,
+    generated_j: f64,
+    stored_j: f64,
+    to_ambient_j: f64,
+    radiator_j: f64,
+    pub(crate) pump_j: f64,
+    pub(crate) fan_j: f64,
+}
+
+impl ThermalTotals {
+    pub(crate) fn new(
+        p: &crate::components::thermal::ThermalParams,
+        s: &crate::components::thermal::ThermalState,
+    ) -> Self {
+        let mut limits_k = [0.0; 3];
+        limits_k[MOTOR] = p.motor.max_temp_k;
+        limits_k[INVERTER] = p.inverter.max_temp_k;
+        limits_k[COOLANT] = p.coolant.max_temp_k;
+        ThermalTotals {
+            limits_k,
+            initial_heat_j: p.heat_content_j(s),
+            max_k: [s.temp_k[0], s.temp_k[1], s.temp_k[2]],
+            ..Default::default()
+        }
+    }
+
+    /// One step of the thermal model with the step's motor and inverter
+    /// losses `q` (W) in the surrounding `air`; the step's time-series row.
+    /// Out of line to keep the engine's loop short (callgrind counts the same
+    /// either way).
+    #[inline(never)]
+    pub(crate) fn advance(
+        &mut self,
+        p: &crate::components::thermal::ThermalParams,
+        s: &mut crate::components::thermal::ThermalState,
+        q: [f64; 3],
+        air: Air,
+        derate: f64,
+        dt: f64,
+    ) -> ThermalRow {
+        let step = p.step(s, q, air, dt);
+        self.add(s, &step, q[0] + q[1] + q[2], derate, dt);
+        let c = |i: usize| s.temp_k[i] - ZERO_CELSIUS_K;
+        [
+            c(MOTOR),
+            c(INVERTER),
+            c(COOLANT),
+            q[0],
+            q[1],
+            step.radiator_w,
+            step.to_ambient_w,
+            step.pump_w,
+            step.fan_w,
+            derate,
+        ]
+    }
+
+    #[inline]
+    fn add(
+        &mut self,
+        s: &crate::components::thermal::ThermalState,
+        step: &crate::components::thermal::ThermalStep,
+        generated_w: f64,
+        derate: f64,
+        dt: f64,
+    ) {
+        for i in 0..3 {
+            self.max_k[i] = fmax(self.max_k[i], s.temp_k[i]);
+            if s.temp_k[i] > self.limits_k[i] {
+                self.above_s[i] += dt;
+            }
+        }
+        if derate < 1.0 {
+            self.derated_s += dt;
+        }
+        self.generated_j += generated_w * dt;
+        self.to_ambient_j += step.to_ambient_w * dt;
+        self.radiator_j += step.radiator_w * dt;
+        self.pump_j += step.pump_w * dt;
+        self.fan_j += step.fan_w * dt;
+    }
+
+    /// The run has ended at `last`: the heat stored over it, and the pump's
+    /// and the fan's energy entered among the loads.
+    pub(crate) fn close(
+        &mut self,
+        p: &crate::components::thermal::ThermalParams,
+        last: &crate::components::thermal::ThermalState,
+        aux_by_load: &mut std::collections::BTreeMap<String, f64>,
+    ) {
+        self.stored_j = p.heat_content_j(last) - self.initial_heat_j;
+        aux_by_load.insert("coolant pump".into(), self.pump_j);
+        aux_by_load.insert("radiator fan".into(), self.fan_j);
+    }
+
+    pub(crate) fn summary(
+        &self,
+        last: &crate::components::thermal::ThermalState,
+    ) -> ThermalSummary {
+        let c = |k: f64| k - ZERO_CELSIUS_K;
+        // The maxima start from the initial temperatures (a run that only cools).
+        let max = |i: usize| c(self.max_k[i]);
+        let kwh = |j: f64| j / J_PER_KWH;
+        ThermalSummary {
+            motor_max_temp_c: max(MOTOR),
+            inverter_max_temp_c: max(INVERTER),
+            coolant_max_temp_c: max(COOLANT),
+            motor_final_temp_c: c(last.temp_k[MOTOR]),
+            inverter_final_temp_c: c(last.temp_k[INVERTER]),
+            coolant_final_temp_c: c(last.temp_k[COOLANT]),
+            time_motor_above_limit_s: self.above_s[MOTOR],
+            time_inverter_above_limit_s: self.above_s[INVERTER],
+            time_coolant_above_limit_s: self.above_s[COOLANT],
+            time_derated_s: self.derated_s,
+            heat_generated_kwh: kwh(self.generated_j),
+            heat_stored_kwh: kwh(self.stored_j),
+            heat_to_ambient_kwh: kwh(self.to_ambient_j),
+            radiator_heat_kwh: kwh(self.radiator_j),
+            thermal_balance_residual_kwh: kwh(self.generated_j - self.stored_j - self.to_ambient_j),
+        }
     }
 }

@@ -12,9 +12,6 @@
 //! so the inertial term is exactly the change in kinetic energy and the grade
 //! term exactly the change in potential energy: the balance closes by construction.
 
-use serde::{Deserialize, Serialize};
-use thiserror::Error;
-
 use std::cell::Cell;
 
 use crate::components::battery::{AnyPack, CellStep, Pack};
@@ -22,159 +19,28 @@ use crate::components::driveline::DrivelineFactors;
 use crate::components::environment::Environment;
 use crate::components::motor::inverter_dc_power;
 use crate::components::road_load::RoadLoadCoefficients;
-use crate::components::thermal::{Air, COOLANT, INVERTER, MOTOR};
+use crate::components::thermal::Air;
 use crate::components::vehicle::VehicleParams;
 use crate::cycle::{Cycle, GradeProfile};
-use crate::engine::accounting::{RunEnd, StepFlows, Totals, VaryingLoads};
-use crate::engine::results::{
-    Limit, SimResult, ThermalRow, ThermalSummary, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS,
-    TYRE_COLUMNS,
+use crate::engine::accounting::{
+    initial_thermal_row, RunEnd, StepFlows, ThermalTotals, Totals, VaryingLoads,
 };
-use crate::util::check::ParamError;
+use crate::engine::options::{SimError, SimOptions};
+use crate::engine::results::{
+    Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
+};
 use crate::util::num::{fmax, fmin};
 use crate::util::root;
-use crate::util::units::{mps_to_kmh, rad_s_to_rpm, serde_kmh, G, J_PER_KWH, ZERO_CELSIUS_K};
+use crate::util::units::{mps_to_kmh, rad_s_to_rpm, G, ZERO_CELSIUS_K};
 
-/// Knobs of a run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimOptions {
-    /// A step counts as "below the trace" when the achieved speed is lower than
-    /// the target by more than this (file: km/h). Default 0.1 km/h.
-    #[serde(
-        rename = "trace_tolerance_kmh",
-        with = "serde_kmh",
-        default = "default_tolerance"
-    )]
-    pub trace_tolerance_mps: f64,
-    /// Record the full time series (otherwise only the summary). Default true.
-    #[serde(default = "yes")]
-    pub record_timeseries: bool,
-    /// `quasi-static` (default) or `dynamic` (driver, controller and machine
-    /// in time; needs `[vehicle.machine]`).
-    #[serde(default)]
-    pub mode: crate::engine::dynamic::Mode,
-    /// Dynamic mode: the fixed inner step of the machine's electrical states
-    /// (file: ms). Default: 1 ms for a DC machine, 0.1 ms for a PMSM. Each
-    /// cycle (or record) step is split into a whole number of inner steps.
-    #[serde(
-        rename = "inner_step_ms",
-        with = "crate::util::units::serde_ms_opt",
-        default,
-        skip_serializing_if = "Option::is_none"
-    )]
-    pub inner_step_s: Option<f64>,
-    /// Dynamic mode: record the time series every this many seconds
-    /// (rounded to divide each cycle step). Default: each cycle step.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub record_interval_s: Option<f64>,
-    /// Dynamic mode: the driver's gains.
-    #[serde(default)]
-    pub driver: crate::engine::dynamic::DriverParams,
-    /// Dynamic mode: throttle and brake replayed instead of the driver
-    /// (the scenario file names a CSV, `pedals = "log.csv"`; read by the I/O crate).
-    #[serde(skip)]
-    pub pedals: Option<crate::engine::dynamic::PedalLog>,
-}
-
-fn default_tolerance() -> f64 {
-    0.1 / 3.6
-}
-fn yes() -> bool {
-    true
-}
-
-impl Default for SimOptions {
-    fn default() -> Self {
-        SimOptions {
-            trace_tolerance_mps: default_tolerance(),
-            record_timeseries: true,
-            mode: crate::engine::dynamic::Mode::QuasiStatic,
-            inner_step_s: None,
-            record_interval_s: None,
-            driver: crate::engine::dynamic::DriverParams::default(),
-            pedals: None,
-        }
-    }
-}
-
-impl SimOptions {
-    pub fn validate(&self) -> crate::util::check::Checked {
-        crate::util::check::in_range(
-            "trace_tolerance_kmh",
-            self.trace_tolerance_mps * 3.6,
-            0.0,
-            50.0,
-        )?;
-        crate::engine::dynamic::validate_options(self.inner_step_s, self.record_interval_s)?;
-        if let Some(p) = &self.pedals {
-            p.validate()?;
-            if self.mode != crate::engine::dynamic::Mode::Dynamic {
-                return Err(ParamError::new(
-                    "pedals",
-                    "a pedal log drives the dynamic mode: set options.mode = \"dynamic\"",
-                ));
-            }
-        }
-        self.driver.validate().map_err(|e| e.within("driver"))
-    }
-}
-
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum SimError {
-    #[error("invalid parameter {0}")]
-    Param(#[from] ParamError),
-    /// The run's watcher asked it to stop (e.g. the user cancelled it).
-    #[error("stopped at {at_s} s")]
-    Stopped { at_s: f64 },
-}
-
-/// Whoever watches a run as it goes: called after each cycle step with the
-/// time reached and the rows recorded so far; returning `false` stops the
-/// run ([`SimError::Stopped`]). The dynamic engine calls it every cycle
-/// step; a quasi-static run (microseconds per step) calls it once, at its end.
-pub type Watch<'a> = &'a mut dyn FnMut(f64, Option<&crate::engine::results::TimeSeries>) -> bool;
-
-/// Run `vehicle` over `cycle`. Parameters are validated first; a limit reached
-/// during the run never makes it fail.
-pub fn simulate(
-    vehicle: &VehicleParams,
-    environment: &Environment,
+/// Run the quasi-static engine on validated parameters.
+pub(crate) fn simulate_quasi_static(
+    v: &VehicleParams,
+    env: &Environment,
     cycle: &Cycle,
-    options: &SimOptions,
+    opts: &SimOptions,
 ) -> Result<SimResult, SimError> {
-    simulate_watched(vehicle, environment, cycle, options, &mut |_, _| true)
-}
-
-/// [`simulate`], with `watch` told the progress (see [`Watch`]).
-pub fn simulate_watched(
-    vehicle: &VehicleParams,
-    environment: &Environment,
-    cycle: &Cycle,
-    options: &SimOptions,
-    watch: Watch<'_>,
-) -> Result<SimResult, SimError> {
-    vehicle.validate().map_err(|e| e.within("vehicle"))?;
-    environment
-        .validate()
-        .map_err(|e| e.within("environment"))?;
-    options.validate().map_err(|e| e.within("options"))?;
-    if options.mode == crate::engine::dynamic::Mode::Dynamic {
-        return crate::engine::dynamic::simulate_dynamic(
-            vehicle,
-            environment,
-            cycle,
-            options,
-            watch,
-        );
-    }
-    let plant = Plant::new(vehicle, environment);
-    let result = plant.run(cycle, environment, options)?;
-    let end = cycle.time_s().last().copied().unwrap_or(0.0);
-    if !watch(end, result.timeseries.as_ref()) {
-        return Err(SimError::Stopped { at_s: end });
-    }
-    Ok(result)
+    Plant::new(v, env).run(cycle, env, opts)
 }
 
 /// Constants of a run, derived once from the parameters.
@@ -949,148 +815,6 @@ impl<'a> Plant<'a> {
         SimResult {
             summary,
             timeseries: ts,
-        }
-    }
-}
-
-/// The thermal columns' initial row: the temperatures, no flows yet.
-pub(crate) fn initial_thermal_row(
-    t: &crate::components::thermal::ThermalParams,
-    h: &crate::components::thermal::ThermalState,
-) -> ThermalRow {
-    let c = |i: usize| h.temp_k[i] - ZERO_CELSIUS_K;
-    let mut row = [0.0; THERMAL_COLUMNS.len()];
-    row[..3].copy_from_slice(&[c(MOTOR), c(INVERTER), c(COOLANT)]);
-    row[THERMAL_COLUMNS.len() - 1] = t.derate(h);
-    row
-}
-
-/// Running totals of the thermal model (J, K, s), shared by both engines.
-#[derive(Debug, Default)]
-pub(crate) struct ThermalTotals {
-    limits_k: [f64; 3],
-    initial_heat_j: f64,
-    max_k: [f64; 3],
-    above_s: [f64; 3],
-    derated_s: f64,
-    generated_j: f64,
-    stored_j: f64,
-    to_ambient_j: f64,
-    radiator_j: f64,
-    pub(crate) pump_j: f64,
-    pub(crate) fan_j: f64,
-}
-
-impl ThermalTotals {
-    pub(crate) fn new(
-        p: &crate::components::thermal::ThermalParams,
-        s: &crate::components::thermal::ThermalState,
-    ) -> Self {
-        let mut limits_k = [0.0; 3];
-        limits_k[MOTOR] = p.motor.max_temp_k;
-        limits_k[INVERTER] = p.inverter.max_temp_k;
-        limits_k[COOLANT] = p.coolant.max_temp_k;
-        ThermalTotals {
-            limits_k,
-            initial_heat_j: p.heat_content_j(s),
-            max_k: [s.temp_k[0], s.temp_k[1], s.temp_k[2]],
-            ..Default::default()
-        }
-    }
-
-    /// One step of the thermal model with the step's motor and inverter
-    /// losses `q` (W) in the surrounding `air`; the step's time-series row.
-    /// Out of line to keep the engine's loop short (callgrind counts the same
-    /// either way).
-    #[inline(never)]
-    pub(crate) fn advance(
-        &mut self,
-        p: &crate::components::thermal::ThermalParams,
-        s: &mut crate::components::thermal::ThermalState,
-        q: [f64; 3],
-        air: Air,
-        derate: f64,
-        dt: f64,
-    ) -> ThermalRow {
-        let step = p.step(s, q, air, dt);
-        self.add(s, &step, q[0] + q[1] + q[2], derate, dt);
-        let c = |i: usize| s.temp_k[i] - ZERO_CELSIUS_K;
-        [
-            c(MOTOR),
-            c(INVERTER),
-            c(COOLANT),
-            q[0],
-            q[1],
-            step.radiator_w,
-            step.to_ambient_w,
-            step.pump_w,
-            step.fan_w,
-            derate,
-        ]
-    }
-
-    #[inline]
-    fn add(
-        &mut self,
-        s: &crate::components::thermal::ThermalState,
-        step: &crate::components::thermal::ThermalStep,
-        generated_w: f64,
-        derate: f64,
-        dt: f64,
-    ) {
-        for i in 0..3 {
-            self.max_k[i] = fmax(self.max_k[i], s.temp_k[i]);
-            if s.temp_k[i] > self.limits_k[i] {
-                self.above_s[i] += dt;
-            }
-        }
-        if derate < 1.0 {
-            self.derated_s += dt;
-        }
-        self.generated_j += generated_w * dt;
-        self.to_ambient_j += step.to_ambient_w * dt;
-        self.radiator_j += step.radiator_w * dt;
-        self.pump_j += step.pump_w * dt;
-        self.fan_j += step.fan_w * dt;
-    }
-
-    /// The run has ended at `last`: the heat stored over it, and the pump's
-    /// and the fan's energy entered among the loads.
-    pub(crate) fn close(
-        &mut self,
-        p: &crate::components::thermal::ThermalParams,
-        last: &crate::components::thermal::ThermalState,
-        aux_by_load: &mut std::collections::BTreeMap<String, f64>,
-    ) {
-        self.stored_j = p.heat_content_j(last) - self.initial_heat_j;
-        aux_by_load.insert("coolant pump".into(), self.pump_j);
-        aux_by_load.insert("radiator fan".into(), self.fan_j);
-    }
-
-    pub(crate) fn summary(
-        &self,
-        last: &crate::components::thermal::ThermalState,
-    ) -> ThermalSummary {
-        let c = |k: f64| k - ZERO_CELSIUS_K;
-        // The maxima start from the initial temperatures (a run that only cools).
-        let max = |i: usize| c(self.max_k[i]);
-        let kwh = |j: f64| j / J_PER_KWH;
-        ThermalSummary {
-            motor_max_temp_c: max(MOTOR),
-            inverter_max_temp_c: max(INVERTER),
-            coolant_max_temp_c: max(COOLANT),
-            motor_final_temp_c: c(last.temp_k[MOTOR]),
-            inverter_final_temp_c: c(last.temp_k[INVERTER]),
-            coolant_final_temp_c: c(last.temp_k[COOLANT]),
-            time_motor_above_limit_s: self.above_s[MOTOR],
-            time_inverter_above_limit_s: self.above_s[INVERTER],
-            time_coolant_above_limit_s: self.above_s[COOLANT],
-            time_derated_s: self.derated_s,
-            heat_generated_kwh: kwh(self.generated_j),
-            heat_stored_kwh: kwh(self.stored_j),
-            heat_to_ambient_kwh: kwh(self.to_ambient_j),
-            radiator_heat_kwh: kwh(self.radiator_j),
-            thermal_balance_residual_kwh: kwh(self.generated_j - self.stored_j - self.to_ambient_j),
         }
     }
 }

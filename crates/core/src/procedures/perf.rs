@@ -6,8 +6,8 @@
 use serde::Serialize;
 
 use crate::cycle::Cycle;
-use crate::engine::quasi_static::{simulate, SimError, SimOptions};
 use crate::engine::results::{Limit, TimeSeries};
+use crate::engine::{simulate, SimError, SimOptions};
 use crate::util::units::kmh_to_mps;
 use crate::{Environment, VehicleParams};
 

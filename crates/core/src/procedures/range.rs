@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::cycle::{Cycle, CycleError};
-use crate::engine::quasi_static::{simulate, SimError, SimOptions};
+use crate::engine::{simulate, SimError, SimOptions};
 use crate::{Environment, VehicleParams};
 
 /// Why a range test ended.

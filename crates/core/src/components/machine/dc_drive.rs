@@ -8,8 +8,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::components::dc_machine::{DcLimits, DcMachineParams};
-use crate::engine::results::Limit;
+use crate::components::machine::dc_machine::{DcLimits, DcMachineParams};
+use crate::limit::Limit;
 use crate::util::check::{self, Checked, ParamError};
 
 use super::{Budget, Calibration, Control, Drive, Refs};

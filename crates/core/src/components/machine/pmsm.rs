@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::results::Limit;
+use crate::limit::Limit;
 use crate::util::check::{self, Checked};
 
 use super::{budget_torque, Budget, Calibration, Control, Drive, Refs};
