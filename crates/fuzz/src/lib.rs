@@ -19,7 +19,10 @@ use std::path::Path;
 use tractive_io::files::FileAccess;
 
 /// (name, function) of every target; `fuzz/fuzz_targets/NAME.rs` calls it.
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+/// A fuzz target: takes any bytes, must never panic.
+pub type Target = fn(&[u8]);
+
+pub const TARGETS: &[(&str, Target)] = &[
     ("scenario", scenario),
     ("component", component),
     ("cycle", cycle),

@@ -16,18 +16,43 @@ use crate::engine::results::{
 use crate::util::num::{fmax, fmin};
 use crate::util::units::{mps_to_kmh, C_PER_AH, J_PER_KWH, ZERO_CELSIUS_K};
 
-/// What flowed in one step, as means over the step (W) and works (J).
+/// One recorded step, as both engines report it: the totals add it and
+/// the time series shows it (`StepRecord::stored_row`, beside the column
+/// names). Means over the step (W), works over it as the engine integrated
+/// them (J), and the state at its end. SI throughout.
 #[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct StepFlows {
+pub(crate) struct StepRecord {
+    /// The step's end, and its length, s.
+    pub time_s: f64,
     pub dt: f64,
-    /// Battery terminal power (positive discharging) and current, W and A.
-    pub bus_w: f64,
-    pub current_a: f64,
-    pub terminal_v: f64,
+    /// The trace's and the vehicle's speed at the step's end, m/s.
+    pub target_mps: f64,
+    pub speed_mps: f64,
+    pub distance_m: f64,
+    /// Rise over run.
+    pub grade: f64,
+    /// Forces while moving, N.
+    pub inertia_n: f64,
+    pub rolling_n: f64,
+    pub aero_n: f64,
+    pub grade_n: f64,
+    /// The driven wheels' own speed, rad/s.
+    pub wheel_speed_rad_s: f64,
+    /// The motor's torque whose product with its mean speed is its mean
+    /// shaft power, N m.
+    pub motor_torque_nm: f64,
+    /// Electrical power into the motor's terminals, W.
+    pub motor_elec_w: f64,
     /// DC power of the motor's converter (negative regenerating), W.
     pub motor_dc_w: f64,
+    /// Shaft power of the motor, W.
+    pub motor_mech_w: f64,
     /// Wheel power from the motor path, W.
     pub wheel_motor_w: f64,
+    pub inverter_loss_w: f64,
+    pub driveline_loss_w: f64,
+    pub friction_brake_w: f64,
+    /// Works over the step, J.
     pub friction_brake_j: f64,
     pub rolling_j: f64,
     pub aero_j: f64,
@@ -35,14 +60,40 @@ pub(crate) struct StepFlows {
     pub motor_loss_j: f64,
     pub inverter_loss_j: f64,
     pub driveline_loss_j: f64,
+    /// Battery terminal power (positive discharging), current, voltage and OCV.
+    pub bus_w: f64,
+    pub current_a: f64,
+    pub terminal_v: f64,
+    pub ocv_v: f64,
     pub battery_loss_w: f64,
     pub battery_stored_w: f64,
+    /// The pack's temperature (K) and SOC (0..1) at the step's end.
     pub battery_temp_k: f64,
-    pub motor_mech_w: f64,
+    pub soc: f64,
+    /// The pack was asked for more than it can transfer at all.
     pub saturated: bool,
     pub limit: Limit,
     /// Target minus achieved speed at the step's end, m/s.
     pub deficit_mps: f64,
+}
+
+impl StepRecord {
+    /// A run's first row: its initial state at time `t` (s) at the trace's
+    /// first speed (m/s), the grade, the pack's open-circuit voltage,
+    /// temperature (K) and SOC; nothing flowing yet.
+    pub fn initial(t: f64, speed_mps: f64, grade: f64, ocv_v: f64, temp_k: f64, soc: f64) -> Self {
+        StepRecord {
+            time_s: t,
+            target_mps: speed_mps,
+            speed_mps,
+            grade,
+            terminal_v: ocv_v,
+            ocv_v,
+            battery_temp_k: temp_k,
+            soc,
+            ..StepRecord::default()
+        }
+    }
 }
 
 /// Running totals of a run (J, C, W, s).
@@ -135,7 +186,7 @@ impl Totals {
     // Inlined into each engine's loop: the step's flows stay in registers
     // instead of being written out for a call (about 30 instructions a step).
     #[inline(always)]
-    pub fn add(&mut self, f: &StepFlows) {
+    pub fn add(&mut self, f: &StepRecord) {
         let dt = f.dt;
         if f.bus_w >= 0.0 {
             self.out_j += f.bus_w * dt;

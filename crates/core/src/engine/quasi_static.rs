@@ -19,19 +19,15 @@ use crate::components::driveline::DrivelineFactors;
 use crate::components::environment::Environment;
 use crate::components::motor::inverter_dc_power;
 use crate::components::road_load::RoadLoadCoefficients;
-use crate::components::thermal::Air;
 use crate::components::vehicle::VehicleParams;
-use crate::cycle::{Cycle, GradeProfile};
-use crate::engine::accounting::{
-    initial_thermal_row, RunEnd, StepFlows, ThermalTotals, Totals, VaryingLoads,
-};
+use crate::cycle::Cycle;
+use crate::engine::accounting::StepRecord;
+use crate::engine::chassis::{Chassis, EngineEnd, Road, Setup};
 use crate::engine::options::{SimError, SimOptions};
-use crate::engine::results::{
-    Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
-};
+use crate::engine::results::{Limit, SimResult};
 use crate::util::num::{fmax, fmin};
 use crate::util::root;
-use crate::util::units::{mps_to_kmh, rad_s_to_rpm, G, ZERO_CELSIUS_K};
+use crate::util::units::G;
 
 /// Run the quasi-static engine on validated parameters.
 pub(crate) fn simulate_quasi_static(
@@ -512,74 +508,44 @@ impl<'a> Plant<'a> {
     ) -> SimResult {
         let v = self.v;
         let (time, trace) = (cycle.time_s(), cycle.speed_mps());
-        let battery = &v.battery;
         let n = time.len();
-        let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
-        let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
+        let tyres = if EXTRAS { self.tyres.as_ref() } else { None };
+        let road = Road::new(env, cycle);
+        let grade_profile = road.grade();
+        let (mut ch, mut log, mut state) = Chassis::<EXTRAS>::new(
+            v,
+            env,
+            cycle,
+            opts,
+            Setup {
+                thermal: if EXTRAS { v.thermal.as_ref() } else { None },
+                tyres: tyres.is_some(),
+                engine_columns: &[],
+                rows: n,
+                radius_m: self.radius,
+                gear_ratio: self.ratio,
+            },
+        );
+        let varying = EXTRAS && ch.loads.any();
+        // At the start: the static load on the first grade, no slip.
+        let axle_load = tyres.map(|t| {
+            let at = Slope::of(grade_profile.at(0.0, &mut 0));
+            t.driven_load_n(self.mass, 0.0, at.cos, at.sin, 0.0)
+        });
+        ch.record_initial(
+            &mut log,
+            &state,
+            grade_profile.at(0.0, &mut 0),
+            &[],
+            axle_load,
+        );
         let mut grade_cursor = 0usize;
         // cos and sin of the road angle change only when the grade does.
         let mut last_grade = 0.0;
         let mut slope = Slope::of(0.0);
-
-        // Columns of the optional models, in the order their values are pushed.
-        let mut extra_columns = Vec::new();
-        if EXTRAS && v.thermal.is_some() {
-            extra_columns.extend(THERMAL_COLUMNS);
-        }
-        if v.cabin.is_some() {
-            extra_columns.extend(CABIN_COLUMNS);
-        }
-        let tyres = if EXTRAS { self.tyres.as_ref() } else { None };
-        if tyres.is_some() {
-            extra_columns.extend(TYRE_COLUMNS);
-        }
-        let mut ts = opts.record_timeseries.then(|| {
-            TimeSeries::with_rows(n, self.radius, self.ratio).with_extra_columns(extra_columns)
-        });
         let mut speed = trace[0];
         let mut distance = 0.0;
         let mut trace_distance = 0.0;
-
-        let thermal = if EXTRAS { v.thermal.as_ref() } else { None };
-        let mut state = battery.initial_state(env.ambient_temp_k);
-        let pack_heat = battery.thermal.as_ref().map(|p| (p, state.temperature_k));
-        let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
-        let couples_battery = thermal.is_some() && v.pack_on_cooling_loop();
-        let mut th = match (thermal, &heat) {
-            (Some(t), Some(h)) => ThermalTotals::new(t, h),
-            _ => ThermalTotals::default(),
-        };
-        let rho = env.air_density();
-        let mut loads = VaryingLoads::new(v, env);
-        let varying = EXTRAS && loads.any();
-
-        let first_ocv = battery.ocv_at(state.soc);
-        if let Some(ts) = ts.as_mut() {
-            // The initial state: at the first sample's speed, nothing flowing yet.
-            ts.push(crate::engine::results::initial_row(
-                time[0],
-                trace[0],
-                speed,
-                grade_profile.at(0.0, &mut 0),
-                first_ocv,
-                state.temperature_k,
-                state.soc,
-            ));
-            if let (Some(t), Some(h)) = (thermal, &heat) {
-                ts.push_extra(&initial_thermal_row(t, h));
-            }
-            if let Some(row) = loads.initial_cabin_row() {
-                ts.push_extra(&row);
-            }
-            if let Some(t) = tyres {
-                // At the start: the static load on the first grade, no slip.
-                let at = Slope::of(grade_profile.at(0.0, &mut 0));
-                let load = t.driven_load_n(self.mass, 0.0, at.cos, at.sin, 0.0);
-                ts.push_extra(&[0.0, load, 0.0]);
-            }
-        }
-        let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
-        let mut tyre_totals = crate::engine::accounting::TyreTotals::default();
 
         for k in 1..n {
             let dt = time[k] - time[k - 1];
@@ -596,14 +562,13 @@ impl<'a> Plant<'a> {
             // Temperatures as the step starts set the copper's resistance,
             // the torque derating and the pump and fan load.
             let mut aux_w = self.aux_w;
-            if let (Some(t), Some(h)) = (thermal, &heat) {
-                let (copper, derate, load) = t.coupling(h);
+            if let Some((copper, derate, load)) = ch.coupling() {
                 self.copper.set(copper);
                 self.derate.set(derate);
                 aux_w += load;
             }
             let cabin_row = if varying {
-                loads.step(&mut aux_w, time[k - 1], time[k], dt, env)
+                ch.loads.step(&mut aux_w, time[k - 1], time[k], dt, env)
             } else {
                 None
             };
@@ -672,7 +637,7 @@ impl<'a> Plant<'a> {
             // difference is spent in the contact patch.
             let p_slip = if tyres.is_some() {
                 let p = p_wheel_motor * slip;
-                tyre_totals.add(slip, p * dt);
+                ch.tyre_totals.add(slip, p * dt);
                 p
             } else {
                 0.0
@@ -685,136 +650,96 @@ impl<'a> Plant<'a> {
                 // the pack can still give, and stop.
                 let limit = pack_model.discharge_limit(&pack);
                 let unmet_w = fmin(fmax(p_bus - limit, 0.0), aux_w);
-                acc.aux_unmet_j += unmet_w * dt;
+                log.acc.aux_unmet_j += unmet_w * dt;
                 p_bus -= unmet_w;
                 op = pack_model.operate(&pack, p_bus);
             }
             pack_model.update(&mut state, &pack, &mut op, dt);
-            let thermal_row = match (thermal, heat.as_mut()) {
-                (Some(t), Some(h)) => Some(th.advance(
-                    t,
-                    h,
-                    [
-                        p_elec - p_mech,
-                        p_dc - p_elec,
-                        if couples_battery { op.loss_w } else { 0.0 },
-                    ],
-                    Air {
-                        speed_mps: motion.distance * inv_dt,
-                        temp_k: env.ambient_temp_k,
-                        density: rho,
-                    },
-                    self.derate.get(),
-                    dt,
-                )),
-                _ => None,
-            };
-            if couples_battery {
-                // The pack's temperature is the network's battery node.
-                if let Some(h) = &heat {
-                    state.temperature_k = h.temp_k[crate::components::thermal::BATTERY];
-                }
-            }
+            let thermal_row = ch.thermal_step(
+                &mut state,
+                p_elec - p_mech,
+                p_dc - p_elec,
+                op.loss_w,
+                motion.distance * inv_dt,
+                self.derate.get(),
+                dt,
+            );
 
             speed = motion.v1;
             distance += motion.distance;
-
-            acc.add(&StepFlows {
-                dt,
-                bus_w: p_bus,
-                current_a: op.current_a,
-                terminal_v: op.terminal_v,
-                motor_dc_w: p_dc,
-                wheel_motor_w: p_wheel_motor,
-                friction_brake_j: p_friction * dt,
-                rolling_j: d.rolling * motion.distance,
-                aero_j: d.aero * motion.distance,
-                potential_j: d.grade * motion.distance,
-                motor_loss_j: (p_elec - p_mech) * dt,
-                inverter_loss_j: (p_dc - p_elec) * dt,
-                driveline_loss_j: (p_mech - p_wheel_motor - p_slip) * dt,
-                battery_loss_w: op.loss_w,
-                battery_stored_w: op.stored_w,
-                battery_temp_k: state.temperature_k,
-                motor_mech_w: p_mech,
-                saturated: op.saturated,
-                limit,
-                deficit_mps: v_target - speed,
-            });
-
-            if let Some(ts) = ts.as_mut() {
-                ts.push([
-                    time[k],
-                    mps_to_kmh(v_target),
-                    mps_to_kmh(speed),
-                    distance,
-                    100.0 * g,
-                    d.inertia,
-                    d.rolling,
-                    d.aero,
-                    d.grade,
+            let inverter_loss_w = p_dc - p_elec;
+            let driveline_loss_w = p_mech - p_wheel_motor - p_slip;
+            log.record::<EXTRAS>(
+                &StepRecord {
+                    time_s: time[k],
+                    dt,
+                    target_mps: v_target,
+                    speed_mps: speed,
+                    distance_m: distance,
+                    grade: g,
+                    inertia_n: d.inertia,
+                    rolling_n: d.rolling,
+                    aero_n: d.aero,
+                    grade_n: d.grade,
                     // The wheels' own speed: (1 + slip) times the road's.
-                    rad_s_to_rpm(if tyres.is_some() {
+                    wheel_speed_rad_s: if tyres.is_some() {
                         d.wheel_speed * (1.0 + slip)
                     } else {
                         d.wheel_speed
-                    }),
-                    t_motor * share,
-                    p_elec,
-                    p_dc - p_elec,
-                    p_mech - p_wheel_motor - p_slip,
-                    op.current_a,
-                    op.terminal_v,
-                    op.ocv_v,
-                    p_bus,
-                    op.loss_w,
-                    op.stored_w,
-                    state.temperature_k - ZERO_CELSIUS_K,
-                    100.0 * state.soc,
-                    p_friction,
-                    limit as u8 as f64,
-                ]);
-                if let Some(row) = thermal_row {
-                    ts.push_extra(&row);
-                }
-                if let Some(row) = cabin_row {
-                    ts.push_extra(&row);
-                }
-                if tyres.is_some() {
-                    ts.push_extra(&[slip, d.axle_load_n, p_slip]);
-                }
-            }
+                    },
+                    motor_torque_nm: t_motor * share,
+                    motor_elec_w: p_elec,
+                    motor_dc_w: p_dc,
+                    motor_mech_w: p_mech,
+                    wheel_motor_w: p_wheel_motor,
+                    inverter_loss_w,
+                    driveline_loss_w,
+                    friction_brake_w: p_friction,
+                    friction_brake_j: p_friction * dt,
+                    rolling_j: d.rolling * motion.distance,
+                    aero_j: d.aero * motion.distance,
+                    potential_j: d.grade * motion.distance,
+                    motor_loss_j: (p_elec - p_mech) * dt,
+                    inverter_loss_j: inverter_loss_w * dt,
+                    driveline_loss_j: driveline_loss_w * dt,
+                    bus_w: p_bus,
+                    current_a: op.current_a,
+                    terminal_v: op.terminal_v,
+                    ocv_v: op.ocv_v,
+                    battery_loss_w: op.loss_w,
+                    battery_stored_w: op.stored_w,
+                    battery_temp_k: state.temperature_k,
+                    soc: state.soc,
+                    saturated: op.saturated,
+                    limit,
+                    deficit_mps: v_target - speed,
+                },
+                &[],
+                thermal_row.as_ref(),
+                cabin_row.as_ref(),
+                tyres.map(|_| [slip, d.axle_load_n, p_slip]),
+            );
         }
 
         // The inertial work of every step is exactly its change of kinetic
         // energy (constant acceleration, mean-speed forces), so the sum is the
         // change between the first and the last speed.
-        let kinetic_j = 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]);
-        let duration = cycle.duration_s();
-        // Constant loads over the whole run, and the pump and fan.
-        let aux_j = loads.total_j(self.aux_w * duration + th.pump_j + th.fan_j);
-        let mut aux_by_load = loads.by_load(v, env, duration);
-        if let (Some(t), Some(h)) = (thermal, &heat) {
-            th.close(t, h, &mut aux_by_load);
-        }
-        let summary = acc.summary(RunEnd {
-            vehicle: v,
-            cycle,
-            env,
-            distance_m: distance,
-            trace_distance_m: trace_distance,
-            followed_trace: true,
-            kinetic_j,
-            aux_j,
-            aux_by_load_j: aux_by_load,
-            other_stored_j: 0.0,
-            battery: &state,
-            thermal: heat.map(|h| th.summary(&h)),
-            tyres: tyres.map(|_| tyre_totals),
-        });
+        let (summary, timeseries) = ch.close(
+            log,
+            &state,
+            EngineEnd {
+                distance_m: distance,
+                trace_distance_m: trace_distance,
+                followed_trace: true,
+                kinetic_j: 0.5 * self.m_eff * (speed * speed - trace[0] * trace[0]),
+                constant_aux_w: self.aux_w,
+                other_stored_j: 0.0,
+                tyres: tyres.is_some(),
+            },
+        );
         SimResult {
             summary,
-            timeseries: ts,
+            timeseries,
         }
     }
 }

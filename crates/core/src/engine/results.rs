@@ -96,28 +96,37 @@ pub const DERIVED: [&str; 9] = [
 /// A stored row, in the order of [`STORED`].
 pub type StoredRow = [f64; STORED.len()];
 
-/// A run's first row: its initial state at time `t` (s), the trace's and the
-/// vehicle's speed (m/s), the grade (rise over run), the pack's open-circuit
-/// voltage, temperature (K) and SOC (0..1); nothing flowing yet.
-pub fn initial_row(
-    t: f64,
-    target_mps: f64,
-    speed_mps: f64,
-    grade: f64,
-    ocv_v: f64,
-    temp_k: f64,
-    soc: f64,
-) -> StoredRow {
-    let mut row: StoredRow = [0.0; STORED.len()];
-    row[0] = t;
-    row[1] = target_mps * KMH_PER_MPS;
-    row[2] = speed_mps * KMH_PER_MPS;
-    row[4] = 100.0 * grade;
-    row[15] = ocv_v;
-    row[16] = ocv_v;
-    row[20] = temp_k - crate::util::units::ZERO_CELSIUS_K;
-    row[21] = 100.0 * soc;
-    row
+impl crate::engine::accounting::StepRecord {
+    /// The step's stored row, in the order of [`STORED`] and in its units.
+    #[inline(always)]
+    pub(crate) fn stored_row(&self) -> StoredRow {
+        [
+            self.time_s,
+            self.target_mps * KMH_PER_MPS,
+            self.speed_mps * KMH_PER_MPS,
+            self.distance_m,
+            100.0 * self.grade,
+            self.inertia_n,
+            self.rolling_n,
+            self.aero_n,
+            self.grade_n,
+            self.wheel_speed_rad_s * RPM_PER_RAD_S,
+            self.motor_torque_nm,
+            self.motor_elec_w,
+            self.inverter_loss_w,
+            self.driveline_loss_w,
+            self.current_a,
+            self.terminal_v,
+            self.ocv_v,
+            self.bus_w,
+            self.battery_loss_w,
+            self.battery_stored_w,
+            self.battery_temp_k - crate::util::units::ZERO_CELSIUS_K,
+            100.0 * self.soc,
+            self.friction_brake_w,
+            self.limit as u8 as f64,
+        ]
+    }
 }
 
 /// Columns of the thermal model, recorded beside the others when the vehicle

@@ -257,6 +257,8 @@ pub struct Pack<M> {
 /// A pack whichever cell model it has. The engines match on it once per
 /// run and step a `Pack<M>`; other callers use its methods, which match on
 /// it per call.
+// One per run, held by the engine that steps it: boxing would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyPack {
     Rint(Pack<super::rint::Rint>),

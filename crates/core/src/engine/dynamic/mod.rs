@@ -17,18 +17,15 @@ pub mod driver;
 
 use crate::components::environment::Environment;
 use crate::components::machine::{bldc, dc_drive, pmsm, Budget, Drive, MachineParams};
-use crate::components::thermal::Air;
 use crate::components::vehicle::VehicleParams;
-use crate::cycle::{Cycle, GradeProfile};
-use crate::engine::accounting::{initial_thermal_row, ThermalTotals};
-use crate::engine::accounting::{RunEnd, StepFlows, Totals, VaryingLoads};
+use crate::cycle::Cycle;
+use crate::engine::accounting::StepRecord;
+use crate::engine::chassis::{Chassis, EngineEnd, Road, Setup};
 use crate::engine::options::{DriverParams, SimError, SimOptions};
-use crate::engine::results::{
-    DynamicSummary, Limit, SimResult, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
-};
+use crate::engine::results::{DynamicSummary, Limit, SimResult};
 use crate::util::check::ParamError;
 use crate::util::num::{fmax, fmin, rk4};
-use crate::util::units::{mps_to_kmh, rad_s_to_rpm, G, J_PER_KWH, ZERO_CELSIUS_K};
+use crate::util::units::{mps_to_kmh, G, J_PER_KWH};
 
 /// Extra columns of a dynamic run, after the machine's six.
 pub const DRIVER_COLUMNS: [&str; 3] = ["throttle", "brake", "torque_reference_nm"];
@@ -274,25 +271,39 @@ fn run<D: Drive>(
     if v.pack_on_cooling_loop() {
         pack = pack.with_temperature_outside();
     }
-    let mut state = v.battery.initial_state(env.ambient_temp_k);
     let aux_w = v.active_aux_power_w(env);
+    let (time, trace) = (cycle.time_s(), cycle.speed_mps());
+    let n = time.len();
+    let record = opts.record_interval_s;
+    let rows = match record {
+        Some(r) if opts.record_timeseries => {
+            crate::cycle::axis_samples("the recorded time series", cycle.duration_s(), r)
+                .map_err(|m| SimError::Param(ParamError::new("options.record_interval_s", m)))?
+                + n
+        }
+        _ => n,
+    };
+    let mut engine_columns: Vec<&'static str> = D::COLUMNS.to_vec();
+    engine_columns.extend(DRIVER_COLUMNS);
     // The thermal network, stepped once per record step with the step's
     // mean losses; its temperatures at a step's start set the copper's
     // resistance, the torque derating and the pump and fan load.
-    let thermal = v.thermal.as_ref();
-    let pack_heat = v.battery.thermal.as_ref().map(|p| (p, state.temperature_k));
-    let mut heat = thermal.map(|t| t.initial_state(env.ambient_temp_k, pack_heat));
-    let couples_battery = v.pack_on_cooling_loop();
-    let mut th = match (thermal, &heat) {
-        (Some(t), Some(h)) => ThermalTotals::new(t, h),
-        _ => ThermalTotals::default(),
-    };
-    let rho = env.air_density();
-    let mut loads = VaryingLoads::new(v, env);
-    let (time, trace) = (cycle.time_s(), cycle.speed_mps());
-    let n = time.len();
-    let override_grade = env.grade_pct.map(|g| GradeProfile::Constant(g / 100.0));
-    let grade_profile = override_grade.as_ref().unwrap_or(cycle.grade());
+    let road = Road::new(env, cycle);
+    let grade_profile = road.grade();
+    let (mut ch, mut log, mut state) = Chassis::<true>::new(
+        v,
+        env,
+        cycle,
+        opts,
+        Setup {
+            thermal: v.thermal.as_ref(),
+            tyres: body.tyres.is_some(),
+            engine_columns: &engine_columns,
+            rows,
+            radius_m: body.radius,
+            gear_ratio: body.ratio,
+        },
+    );
     let mut grade_cursor = 0usize;
     // The driven tyres (rigid wheels without `vehicle.tyres`), from rest.
     let mut contact = match &body.tyres {
@@ -303,54 +314,14 @@ fn run<D: Drive>(
         }
         None => Contact::RIGID,
     };
-    let mut tyre_totals = crate::engine::accounting::TyreTotals::default();
-
-    let record = opts.record_interval_s;
-    let rows = match record {
-        Some(r) if opts.record_timeseries => {
-            crate::cycle::axis_samples("the recorded time series", cycle.duration_s(), r)
-                .map_err(|m| SimError::Param(ParamError::new("options.record_interval_s", m)))?
-                + n
-        }
-        _ => n,
-    };
-    let mut extra: Vec<&'static str> = D::COLUMNS.to_vec();
-    extra.extend(DRIVER_COLUMNS);
-    if thermal.is_some() {
-        extra.extend(THERMAL_COLUMNS);
-    }
-    if loads.has_cabin() {
-        extra.extend(CABIN_COLUMNS);
-    }
-    if body.tyres.is_some() {
-        extra.extend(TYRE_COLUMNS);
-    }
-    let mut ts = opts
-        .record_timeseries
-        .then(|| TimeSeries::with_rows(rows, body.radius, body.ratio).with_extra_columns(extra));
-    let first_ocv = v.battery.ocv_at(state.soc);
-    if let Some(ts) = ts.as_mut() {
-        ts.push(crate::engine::results::initial_row(
-            time[0],
-            trace[0],
-            trace[0],
-            grade_profile.at(0.0, &mut 0),
-            first_ocv,
-            state.temperature_k,
-            state.soc,
-        ));
-        ts.push_extra(&[0.0; 9]);
-        if let (Some(t), Some(h)) = (thermal, &heat) {
-            ts.push_extra(&initial_thermal_row(t, h));
-        }
-        if let Some(row) = loads.initial_cabin_row() {
-            ts.push_extra(&row);
-        }
-        if body.tyres.is_some() {
-            ts.push_extra(&[0.0, contact.load_n, 0.0]);
-        }
-    }
-    let mut acc = Totals::new(first_ocv, opts.trace_tolerance_mps);
+    ch.record_initial(
+        &mut log,
+        &state,
+        grade_profile.at(0.0, &mut 0),
+        &vec![0.0; engine_columns.len()],
+        body.tyres.as_ref().map(|_| contact.load_n),
+    );
+    let first_ocv = ch.first_ocv_v;
     let mut driver = driver::Driver::default();
     // The driver (and the torque it asks for) updates every millisecond, or
     // every inner step when that is longer: an integer number of inner steps.
@@ -386,18 +357,17 @@ fn run<D: Drive>(
             let now = pack.now(&state, dt);
             let limits = pack.limits(&now);
             let (mut aux_w, mut derate) = (aux_w, 1.0);
-            if let (Some(t), Some(h)) = (thermal, &heat) {
-                let (copper, derating, load) = t.coupling(h);
+            if let Some((copper, derating, load)) = ch.coupling() {
                 drive.set_copper_factor(copper);
                 derate = derating;
                 aux_w += load;
             }
-            let cabin_row = loads.step(&mut aux_w, t0, t0 + dt, dt, env);
+            let cabin_row = ch.loads.step(&mut aux_w, t0, t0 + dt, dt, env);
             // An empty pack gives the loads what it can; they stop rather
             // than take the SOC below its window.
             let aux_unmet_w = fmax(aux_w - limits.discharge_w, 0.0);
             aux_w -= aux_unmet_w;
-            acc.aux_unmet_j += aux_unmet_w * dt;
+            log.acc.aux_unmet_j += aux_unmet_w * dt;
             let budget = Budget {
                 discharge_w: (limits.discharge_w - aux_w).max(0.0),
                 charge_w: limits.charge_w + aux_w,
@@ -570,7 +540,7 @@ fn run<D: Drive>(
                     }
                     let (_, drag, _) = body.resistance(v1, cos, sin);
                     contact = Contact::of(t, &body, p1.force, accel, cos, sin, drag);
-                    tyre_totals.add(contact.slip, 0.0);
+                    ch.tyre_totals.add(contact.slip, 0.0);
                 }
                 last_powers = Some(p1);
                 speed = v1;
@@ -590,99 +560,72 @@ fn run<D: Drive>(
             };
             op.loss_w += r * (s.current_sq * inv_dt - i_mean * i_mean).max(0.0);
             pack.update(&mut state, &now, &mut op, dt);
-            let thermal_row = match (thermal, heat.as_mut()) {
-                (Some(t), Some(h)) => {
-                    let row = th.advance(
-                        t,
-                        h,
-                        [
-                            (s.copper_j + s.drag_j) * inv_dt,
-                            (s.dc_j - s.terminal_j) * inv_dt,
-                            if couples_battery { op.loss_w } else { 0.0 },
-                        ],
-                        Air {
-                            speed_mps: s.distance * inv_dt,
-                            temp_k: env.ambient_temp_k,
-                            density: rho,
-                        },
-                        derate,
-                        dt,
-                    );
-                    if couples_battery {
-                        // The pack's temperature is the network's battery node.
-                        state.temperature_k = h.temp_k[crate::components::thermal::BATTERY];
-                    }
-                    Some(row)
-                }
-                _ => None,
-            };
+            let thermal_row = ch.thermal_step(
+                &mut state,
+                (s.copper_j + s.drag_j) * inv_dt,
+                (s.dc_j - s.terminal_j) * inv_dt,
+                op.loss_w,
+                s.distance * inv_dt,
+                derate,
+                dt,
+            );
             let t_end = t0 + dt;
             let target_end = trace[k - 1] + accel_trace * (t_end - time[k - 1]);
             let ke_j = s.wheel_j - s.rolling_j - s.aero_j - s.grade_j - s.brake_j;
-            let bus_w = s.bus_j * inv_dt;
-            acc.add(&StepFlows {
-                dt,
-                bus_w,
-                current_a: i_mean,
-                terminal_v: s.voltage * inv_dt,
-                motor_dc_w: s.dc_j * inv_dt,
-                wheel_motor_w: s.wheel_j * inv_dt,
-                friction_brake_j: s.brake_j,
-                rolling_j: s.rolling_j,
-                aero_j: s.aero_j,
-                potential_j: s.grade_j,
-                motor_loss_j: s.copper_j + s.drag_j,
-                inverter_loss_j: s.dc_j - s.terminal_j,
-                driveline_loss_j: s.shaft_j - s.wheel_j - s.slip_j,
-                battery_loss_w: op.loss_w,
-                battery_stored_w: op.stored_w,
-                battery_temp_k: state.temperature_k,
-                motor_mech_w: s.shaft_j * inv_dt,
-                saturated: op.saturated,
-                limit,
-                deficit_mps: target_end - speed,
-            });
-            if let Some(ts) = ts.as_mut() {
-                let per_m = |j: f64| {
-                    if s.distance > 0.0 {
-                        j / s.distance
-                    } else {
-                        0.0
-                    }
-                };
-                let w_mean = s.w * inv_dt;
-                ts.push([
-                    t_end,
-                    mps_to_kmh(target_end),
-                    mps_to_kmh(speed),
-                    distance,
-                    100.0 * g,
-                    per_m(ke_j),
-                    per_m(s.rolling_j),
-                    per_m(s.aero_j),
-                    per_m(s.grade_j),
-                    rad_s_to_rpm(w_mean / body.ratio),
+            let per_m = |j: f64| {
+                if s.distance > 0.0 {
+                    j / s.distance
+                } else {
+                    0.0
+                }
+            };
+            let w_mean = s.w * inv_dt;
+            log.record::<true>(
+                &StepRecord {
+                    time_s: t_end,
+                    dt,
+                    target_mps: target_end,
+                    speed_mps: speed,
+                    distance_m: distance,
+                    grade: g,
+                    inertia_n: per_m(ke_j),
+                    rolling_n: per_m(s.rolling_j),
+                    aero_n: per_m(s.aero_j),
+                    grade_n: per_m(s.grade_j),
+                    wheel_speed_rad_s: w_mean / body.ratio,
                     // The torque whose product with the mean speed is the mean shaft power.
-                    if w_mean > 0.0 {
+                    motor_torque_nm: if w_mean > 0.0 {
                         s.shaft_j * inv_dt / w_mean
                     } else {
                         0.0
                     },
-                    s.terminal_j * inv_dt,
-                    (s.dc_j - s.terminal_j) * inv_dt,
-                    (s.shaft_j - s.wheel_j - s.slip_j) * inv_dt,
-                    i_mean,
-                    s.voltage * inv_dt,
-                    op.ocv_v,
-                    bus_w,
-                    op.loss_w,
-                    op.stored_w,
-                    state.temperature_k - ZERO_CELSIUS_K,
-                    100.0 * state.soc,
-                    s.brake_j * inv_dt,
-                    limit as u8 as f64,
-                ]);
-                ts.push_extra(&[
+                    motor_elec_w: s.terminal_j * inv_dt,
+                    motor_dc_w: s.dc_j * inv_dt,
+                    motor_mech_w: s.shaft_j * inv_dt,
+                    wheel_motor_w: s.wheel_j * inv_dt,
+                    inverter_loss_w: (s.dc_j - s.terminal_j) * inv_dt,
+                    driveline_loss_w: (s.shaft_j - s.wheel_j - s.slip_j) * inv_dt,
+                    friction_brake_w: s.brake_j * inv_dt,
+                    friction_brake_j: s.brake_j,
+                    rolling_j: s.rolling_j,
+                    aero_j: s.aero_j,
+                    potential_j: s.grade_j,
+                    motor_loss_j: s.copper_j + s.drag_j,
+                    inverter_loss_j: s.dc_j - s.terminal_j,
+                    driveline_loss_j: s.shaft_j - s.wheel_j - s.slip_j,
+                    bus_w: s.bus_j * inv_dt,
+                    current_a: i_mean,
+                    terminal_v: s.voltage * inv_dt,
+                    ocv_v: op.ocv_v,
+                    battery_loss_w: op.loss_w,
+                    battery_stored_w: op.stored_w,
+                    battery_temp_k: state.temperature_k,
+                    soc: state.soc,
+                    saturated: op.saturated,
+                    limit,
+                    deficit_mps: target_end - speed,
+                },
+                &[
                     s.x[0] * inv_dt,
                     s.x[1] * inv_dt,
                     s.u[0] * inv_dt,
@@ -692,49 +635,37 @@ fn run<D: Drive>(
                     s.throttle * inv_dt,
                     s.brake * inv_dt,
                     s.torque_ref * inv_dt,
-                ]);
-                if let Some(row) = &thermal_row {
-                    ts.push_extra(row);
-                }
-                if let Some(row) = &cabin_row {
-                    ts.push_extra(row);
-                }
-                if body.tyres.is_some() {
-                    ts.push_extra(&[contact.slip, contact.load_n, s.slip_j * inv_dt]);
-                }
-            }
+                ],
+                thermal_row.as_ref(),
+                cabin_row.as_ref(),
+                body.tyres
+                    .as_ref()
+                    .map(|_| [contact.slip, contact.load_n, s.slip_j * inv_dt]),
+            );
             if body.tyres.is_some() {
-                tyre_totals.slip_loss_j += s.slip_j;
+                ch.tyre_totals.slip_loss_j += s.slip_j;
             }
         }
-        if !watch(time[k], ts.as_ref()) {
+        if !watch(time[k], log.ts.as_ref()) {
             return Err(SimError::Stopped { at_s: time[k] });
         }
     }
 
-    let duration = cycle.duration_s();
     let followed_trace = opts.pedals.as_ref().is_none_or(|p| p.has_trace);
     let stored_j = drive.stored_energy(x) - initial_stored;
-    let kinetic_j = 0.5 * body.m_eff * speed * speed - initial_ke;
-    let mut aux_by_load = loads.by_load(v, env, duration);
-    if let (Some(t), Some(h)) = (thermal, &heat) {
-        th.close(t, h, &mut aux_by_load);
-    }
-    let mut summary = acc.summary(RunEnd {
-        vehicle: v,
-        cycle,
-        env,
-        distance_m: distance,
-        trace_distance_m: trace_distance,
-        followed_trace,
-        kinetic_j,
-        aux_j: loads.total_j(aux_w * duration + th.pump_j + th.fan_j),
-        aux_by_load_j: aux_by_load,
-        other_stored_j: stored_j,
-        battery: &state,
-        thermal: heat.map(|h| th.summary(&h)),
-        tyres: body.tyres.map(|_| tyre_totals),
-    });
+    let (mut summary, timeseries) = ch.close(
+        log,
+        &state,
+        EngineEnd {
+            distance_m: distance,
+            trace_distance_m: trace_distance,
+            followed_trace,
+            kinetic_j: 0.5 * body.m_eff * speed * speed - initial_ke,
+            constant_aux_w: aux_w,
+            other_stored_j: stored_j,
+            tyres: body.tyres.is_some(),
+        },
+    );
     summary.dynamic = Some(DynamicSummary {
         machine: D::NAME.to_string(),
         inner_step_s: h_target,
@@ -750,7 +681,7 @@ fn run<D: Drive>(
     });
     Ok(SimResult {
         summary,
-        timeseries: ts,
+        timeseries,
     })
 }
 
