@@ -1048,7 +1048,7 @@ fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() 
         );
         let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
         let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
-        // Issue 4: battery energy within 2 % (measured with the loss maps
+        // The two modes agree on battery energy within 2 % (measured with the loss maps
         // `motor map` writes: see docs/dynamic.md).
         let ratio = num(&dy, "battery_net_energy_kwh") / num(&qs, "battery_net_energy_kwh");
         assert!(
@@ -1105,7 +1105,7 @@ fn the_driver_tracks_the_trace_except_where_the_powertrain_is_at_its_limit() {
     ] {
         col(name);
     }
-    // Within 2 km/h (issue 4) wherever the vehicle is not catching up from a
+    // Within 2 km/h wherever the vehicle is not catching up from a
     // step where the powertrain was at a limit.
     let (mut catching_up, mut limited_steps, mut worst_free) = (false, 0, 0.0f64);
     for row in r.records() {
@@ -1208,7 +1208,7 @@ fn a_pedal_log_drives_the_dynamic_mode_and_a_recorded_run_replays() {
     assert!((e - 1.0).abs() < 1e-3, "energy ratio {e}");
 
     // The same recording as a measured log, compared with its pedals driving
-    // the run (issue 10): the replay reproduces the log's speed and current.
+    // the run: the replay reproduces the log's speed and current.
     let measured = dir.join("measured.csv");
     copy_columns(
         &ts,

@@ -1,7 +1,7 @@
 //! The dynamic mode's real-time factor on a full UDDS (1369 s of driving):
 //! the Bradley car's DC machine at a 1 ms inner step and the e-Crafter's
-//! PMSM at 0.1 ms (issue 4's target: at least 1000 x faster than real time
-//! for the PMSM). `cargo bench -p tractive-io --bench dynamic`
+//! PMSM at 0.1 ms (the target: at least 1000 x faster than real time for
+//! the PMSM, see docs/performance.md). `cargo bench -p tractive-io --bench dynamic`
 //!
 //! Real-time factor = 1369 s / the run's median. Each dynamic run is
 //! beside the quasi-static run of the same vehicle, a same-run baseline:

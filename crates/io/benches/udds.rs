@@ -39,8 +39,8 @@ fn udds_cycle_stats(bencher: divan::Bencher) {
     bencher.bench(|| divan::black_box(&c).stats());
 }
 
-/// The same vehicle (Nissan Leaf 2013) with each battery model: the issue's
-/// budget is 2-RC <= 1.5 x Rint.
+/// The same vehicle (Nissan Leaf 2013) with each battery model: the budget
+/// is 2-RC <= 1.5 x Rint.
 #[divan::bench(args = ["rint", "thevenin_2rc", "thevenin_2rc_thermal", "shepherd"])]
 fn udds_battery_model(bencher: divan::Bencher, model: &str) {
     let mut v = preset("nissan_leaf_2013").unwrap();
@@ -69,7 +69,7 @@ fn udds_battery_model(bencher: divan::Bencher, model: &str) {
 }
 
 /// The seed-002 car with and without its motor / inverter / coolant thermal
-/// model: the budget is < 25 % extra time.
+/// model (its cost is reported in docs/performance.md).
 #[divan::bench(args = ["without", "with"])]
 fn udds_thermal(bencher: divan::Bencher, thermal: &str) {
     let mut v = preset("seed002_pmsm_car").unwrap();

@@ -1,6 +1,6 @@
 //! Pedal logs: throttle and brake over time, replayed by the dynamic mode
-//! instead of its driver (issue 4: "throttle 50 % for 30 s"; issue 10:
-//! measured pedal logs). A CSV with `time_s`, `throttle` (0..1) or
+//! instead of its driver (a test such as seed 001's "throttle 50 % for
+//! 30 s", or a measured pedal log). A CSV with `time_s`, `throttle` (0..1) or
 //! `throttle_pct` (0..100), optionally `brake` / `brake_pct`, and
 //! optionally the measured `speed_kmh`, which becomes the run's trace (the
 //! target the summary's tracking figures compare against; zero without it).

@@ -90,7 +90,7 @@ fn a_noisy_trace_becomes_the_route_it_was_recorded_on() {
         let (cycle, report) =
             gps::cycle_from_text("trip.gpx", "trip", &gpx, &GpsOptions::default()).unwrap();
         assert_eq!(cycle.len(), v_true.len());
-        // Distance: within 1 % (the requirement).
+        // Distance: within 1 %.
         let d = cycle.distance_m();
         assert!(
             (d / s_true - 1.0).abs() < 0.01,

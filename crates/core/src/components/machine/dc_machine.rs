@@ -10,7 +10,7 @@
 //! together, the flux linkage is `K_m(i_f) i_f`, saturating as `K_m` falls
 //! with `i_f`: `E_g = K_m(i_f) i_f w` and `T_e = K_m(i_f) i_f i_a`, the same
 //! constant both ways, so electrical power `E_g i_a` equals mechanical `T_e
-//! w` exactly. This is the building block of the dynamic mode (issue 4),
+//! w` exactly. This is the building block of the dynamic mode,
 //! tested here against the closed forms of its linear special cases.
 
 use serde::{Deserialize, Serialize};
@@ -348,7 +348,7 @@ impl DcMachineParams {
 }
 
 /// A machine at steady state over its envelope, as the quasi-static
-/// engine's map motor reads it (item 7 of issue 4: maps from physics).
+/// engine's map motor reads it (maps from physics).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MachineMap {
     /// Largest torque the limits allow at each of `speed_rad_s`, N m.
