@@ -738,31 +738,9 @@ fn machine_map_section(
     file: &str,
     machine: &tractive_io::machine::MachineFile,
     map: &tractive_core::components::machine::dc_machine::MachineMap,
-    losses: Option<&tractive_core::components::machine::dc_machine::LossGrid>,
+    motor: &tractive_core::components::motor::MotorParams,
 ) -> Result<String, String> {
-    let rows = map.filled().ok_or_else(|| {
-        format!("{file}: the limits allow no torque at the lowest speed of the map; check supply_v and the controller's current limits")
-    })?;
     let rpm = tractive_core::util::units::RPM_PER_RAD_S;
-    let peak_t = map.envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
-    let peak_p = map
-        .envelope_torque_nm
-        .iter()
-        .zip(&map.speed_rad_s)
-        .fold(0.0f64, |a, (t, w)| a.max(t * w));
-    let top = map
-        .speed_rad_s
-        .iter()
-        .zip(&map.envelope_torque_nm)
-        .filter(|(_, t)| **t > 0.0)
-        .map(|(w, _)| *w)
-        .fold(0.0f64, f64::max);
-    let list = |v: &[f64], d: usize| {
-        v.iter()
-            .map(|x| format!("{x:.d$}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -783,48 +761,14 @@ fn machine_map_section(
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let _ = writeln!(s, "[vehicle.motor]");
-    let _ = writeln!(s, "peak_torque_nm = {peak_t:.2}");
-    let _ = writeln!(s, "peak_power_kw = {:.3}", peak_p / 1e3);
-    let _ = writeln!(s, "max_speed_rpm = {:.0}", top * rpm);
-    let _ = writeln!(s, "inertia_kg_m2 = {}", machine.machine.inertia_kg_m2());
-    let _ = writeln!(
-        s,
-        "inverter_efficiency = {}   # the converter's",
-        machine.machine.converter_efficiency()
+    let mut vehicle = toml::Table::new();
+    vehicle.insert(
+        "motor".into(),
+        toml::Value::try_from(motor).map_err(|e| e.to_string())?,
     );
-    // A loss map keeps what an efficiency map cannot: the losses at zero
-    // torque (the machine's drag while it turns).
-    let (kind, speeds, torques, key, rows, digits) = match losses {
-        Some(g) => (
-            "loss_map",
-            &g.speed_rad_s,
-            &g.torque_nm,
-            "loss_w",
-            g.loss_w.clone(),
-            2,
-        ),
-        None => (
-            "efficiency_map",
-            &map.speed_rad_s,
-            &map.torque_nm,
-            "efficiency",
-            rows,
-            4,
-        ),
-    };
-    let _ = writeln!(s, "\n[vehicle.motor.losses]\nkind = \"{kind}\"");
-    let _ = writeln!(
-        s,
-        "speed_rpm = [{}]",
-        list(&speeds.iter().map(|w| w * rpm).collect::<Vec<_>>(), 1)
-    );
-    let _ = writeln!(s, "torque_nm = [{}]", list(torques, 3));
-    let _ = writeln!(s, "{key} = [");
-    for r in &rows {
-        let _ = writeln!(s, "  [{}],", list(r, digits));
-    }
-    let _ = writeln!(s, "]");
+    let mut root = toml::Table::new();
+    root.insert("vehicle".into(), toml::Value::Table(vehicle));
+    s.push_str(&toml::to_string_pretty(&root).map_err(|e| e.to_string())?);
     Ok(s)
 }
 
@@ -2508,23 +2452,28 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
         } => {
             let (display, text) = read_text(&machine)?;
             let file = tractive_io::machine::read(&display, &text)?;
-            if !(2..=60).contains(&speeds) || !(2..=60).contains(&torques) {
-                return Err("--speeds and --torques: allowed 2 to 60".into());
-            }
-            if !(100.0..=50_000.0).contains(&max_speed_rpm) {
-                return Err(format!(
-                    "--max-speed-rpm {max_speed_rpm}: allowed 100 to 50000"
-                ));
-            }
+            let grid = tractive_core::components::machine::MapGrid {
+                speeds,
+                torques,
+                losses: if efficiency {
+                    tractive_core::components::machine::MapKind::EfficiencyMap
+                } else {
+                    tractive_core::components::machine::MapKind::LossMap
+                },
+            };
+            grid.validate().map_err(|e| format!("--{e}"))?;
+            tractive_core::util::check::in_range("max-speed-rpm", max_speed_rpm, 100.0, 50_000.0)
+                .map_err(|e| format!("--{e}"))?;
             let rpm = tractive_core::util::units::RPM_PER_RAD_S;
-            let map =
-                file.machine
-                    .efficiency_map(file.supply_v, max_speed_rpm / rpm, speeds, torques);
-            let losses = (!efficiency).then(|| {
-                file.machine
-                    .loss_grid(file.supply_v, max_speed_rpm / rpm, speeds, torques)
-            });
-            let section = machine_map_section(&display, &file, &map, losses.as_ref())?;
+            let max_w = max_speed_rpm / rpm;
+            let map = file
+                .machine
+                .efficiency_map(file.supply_v, max_w, speeds, torques);
+            let motor = file
+                .machine
+                .quasi_static_motor(file.supply_v, max_w, grid)
+                .map_err(|e| format!("{display}: {e}"))?;
+            let section = machine_map_section(&display, &file, &map, &motor)?;
             let read = output::Overwrite::new(force, [machine.clone()]);
             if let Some(dir) = &plot {
                 for f in tractive_plot::write(

@@ -955,10 +955,13 @@ fn motor_map_from_the_dc_machine_runs_the_bradley_car() {
         "{}",
         stdout(&eff)
     );
-    let run = run_with_section(&dir, "ece15", "bradley_muev", &stdout(&eff));
+    // The section is a motor a vehicle without a machine runs on (the
+    // Bradley car itself derives the same map from its machine): its keys
+    // merge onto the preset's motor; its losses, another kind, replace the
+    // preset's whole.
+    let run = run_with_section(&dir, "ece15", "seed002_pmsm_car", &stdout(&eff));
     assert!(run.status.success(), "{}", stderr(&run));
-    // The map's keys merge onto the preset's motor; its losses, another kind, replace the preset's whole.
-    let run = run_with_section(&dir, "ece15", "bradley_muev", &section);
+    let run = run_with_section(&dir, "ece15", "seed002_pmsm_car", &section);
     assert!(run.status.success(), "{}", stderr(&run));
     let s: serde_json::Value = serde_json::from_str(&stdout(&run)).unwrap();
     assert!(s["motor_loss_kwh"].as_f64().unwrap() > 0.0);
@@ -1033,13 +1036,18 @@ fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() 
         ("bench_bldc_hub", "bench_light_ev", "800", "bldc", "ece15"),
     ];
     for (machine, preset, top_rpm, kind, cycle) in cases {
-        let file = data(&format!("machines/{machine}.toml"));
-        let map = tractive(&["motor", "map", &file, "--max-speed-rpm", top_rpm]);
-        assert!(map.status.success(), "{}", stderr(&map));
-        let section = stdout(&map);
-        let qs = run_with_section(&dir, cycle, preset, &section);
+        // The preset's quasi-static motor is derived from its machine (the
+        // loss map `motor map` writes, at the pack's voltage), so both modes
+        // drive one machine.
+        let shown = stdout(&tractive(&["vehicles", "show", preset]));
+        let file = std::fs::read_to_string(data(&format!("machines/{machine}.toml"))).unwrap();
+        assert!(
+            !shown.contains("[motor]") && file.contains(&format!("max_speed_rpm = {top_rpm}")),
+            "{machine}: {shown}"
+        );
+        let qs = run_with_section(&dir, cycle, preset, "");
         let dynamic = ["--mode", "dynamic"];
-        let dy = run_with_section_and(&dir, cycle, preset, &section, &dynamic);
+        let dy = run_with_section_and(&dir, cycle, preset, "", &dynamic);
         assert!(
             qs.status.success() && dy.status.success(),
             "{}{}",
@@ -1048,8 +1056,7 @@ fn dynamic_mode_agrees_with_the_map_of_its_own_machine_and_closes_its_balance() 
         );
         let qs: serde_json::Value = serde_json::from_str(&stdout(&qs)).unwrap();
         let dy: serde_json::Value = serde_json::from_str(&stdout(&dy)).unwrap();
-        // The two modes agree on battery energy within 2 % (measured with the loss maps
-        // `motor map` writes: see docs/dynamic.md).
+        // The two modes agree on battery energy within 2 % (see docs/dynamic.md).
         let ratio = num(&dy, "battery_net_energy_kwh") / num(&qs, "battery_net_energy_kwh");
         assert!(
             (ratio - 1.0).abs() < 0.02,
@@ -1473,26 +1480,17 @@ fn seed002_thermal_section() -> String {
 }
 
 /// The van (vw_ecrafter_leaf) on the UDDS with `section` added, run
-/// quasi-statically on the loss map `motor map` derives from its PMSM and
-/// dynamically on the machine itself (`dynamic_args` added): both summaries.
+/// quasi-statically on the loss map derived from its PMSM and dynamically
+/// on the machine itself (`dynamic_args` added): both summaries.
 fn van_on_its_map_and_dynamic(
     dir: &std::path::Path,
     section: &str,
     dynamic_args: &[&str],
 ) -> (serde_json::Value, serde_json::Value) {
-    let map = tractive(&[
-        "motor",
-        "map",
-        &data("machines/ecrafter_pmsm.toml"),
-        "--max-speed-rpm",
-        "8000",
-    ]);
-    assert!(map.status.success(), "{}", stderr(&map));
-    let section = format!("{}{section}", stdout(&map));
-    let qs = run_with_section(dir, "udds", "vw_ecrafter_leaf", &section);
+    let qs = run_with_section(dir, "udds", "vw_ecrafter_leaf", section);
     let mut args = vec!["--mode", "dynamic"];
     args.extend_from_slice(dynamic_args);
-    let dy = run_with_section_and(dir, "udds", "vw_ecrafter_leaf", &section, &args);
+    let dy = run_with_section_and(dir, "udds", "vw_ecrafter_leaf", section, &args);
     assert!(
         qs.status.success() && dy.status.success(),
         "{}{}",
@@ -1546,7 +1544,10 @@ fn dynamic_mode_carries_the_thermal_network_as_the_quasi_static_engine_does() {
     }
     assert!(num(td, "motor_max_temp_c") > 35.0, "{td}");
     assert!(num(td, "coolant_max_temp_c") < 60.0, "{td}");
-    assert!((num(td, "heat_generated_kwh") / num(tq, "heat_generated_kwh") - 1.0).abs() < 0.03);
+    assert!(
+        (num(td, "heat_generated_kwh") / num(tq, "heat_generated_kwh") - 1.0).abs() < 0.03,
+        "heat: {td} vs {tq}"
+    );
     // The pump and fan are loads on the battery in both.
     let aux = |s: &serde_json::Value| {
         s["aux_energy_by_load_kwh"]["coolant pump"]

@@ -168,6 +168,7 @@ pub fn dc_test_machine() -> tractive_core::components::machine::dc_machine::DcMa
             c2: 1.16e-4,
         },
         inertia_kg_m2: 0.04,
+        max_speed_rad_s: None,
         viscous_nm_per_rad_s: 0.002,
         coulomb_nm: 0.3,
     }

@@ -374,6 +374,24 @@ fn load_with(
             let path = e.path().to_string();
             let message = with_suggestion(&one_line(&e.inner().to_string()));
             let path = if path == "." { String::new() } else { path };
+            // A component checked as it is read (a vehicle's machine, before
+            // its motor is derived from it) names the key within it.
+            let (path, message) = match message.split_once(": ") {
+                Some((key, rest))
+                    if !key.is_empty()
+                        && key
+                            .chars()
+                            .all(|c| c.is_ascii_alphanumeric() || "._[]".contains(c)) =>
+                {
+                    let joined = if path.is_empty() {
+                        key.to_string()
+                    } else {
+                        format!("{path}.{key}")
+                    };
+                    (joined, rest.to_string())
+                }
+                _ => (path, message),
+            };
             let path = match unknown_name(&message) {
                 Some(name) if !path.ends_with(&name) => {
                     if path.is_empty() {

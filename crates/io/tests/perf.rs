@@ -8,19 +8,30 @@ use tractive_core::procedures::perf::performance;
 use tractive_core::util::units::G;
 use tractive_core::{Environment, VehicleParams};
 
+/// The bench car's motor as the closed forms below take it: 100 N m and
+/// 4.2 kW, no losses, up to 10 000 rad/s (the preset derives its own from
+/// its BLDC machine).
+fn ideal_motor(v: &mut VehicleParams) {
+    v.motor.peak_torque_nm = 100.0;
+    v.motor.peak_power_w = 4200.0;
+    v.motor.regen_peak_torque_nm = None;
+    v.motor.regen_peak_power_w = None;
+    v.motor.inverter_efficiency = 1.0;
+    v.motor.losses = MotorLosses::ConstantEfficiency { efficiency: 1.0 };
+    v.motor.max_speed_rad_s = 10_000.0;
+}
+
 /// No road load, no losses, no battery current limit, a motor of `power_w`
 /// up to 10 000 rad/s: the acceleration is the motor's torque (or the
 /// tyres' grip) alone.
 fn frictionless(v: &mut VehicleParams, power_w: f64) {
+    ideal_motor(v);
     v.road_load = RoadLoad::Physical {
         crr: 0.0,
         cd: 0.0,
         frontal_area_m2: 0.0,
     };
     v.motor.peak_power_w = power_w;
-    v.motor.max_speed_rad_s = 10_000.0;
-    v.motor.inverter_efficiency = 1.0;
-    v.motor.losses = MotorLosses::ConstantEfficiency { efficiency: 1.0 };
     v.battery.max_discharge_current_a = None;
     v.aux_loads.clear();
 }
@@ -60,9 +71,7 @@ fn constant_force_acceleration_matches_closed_form() {
 #[test]
 fn top_speed_and_gradeability_follow_the_force_balance() {
     let mut v = tractive_io::preset("bench_light_ev").unwrap();
-    v.motor.inverter_efficiency = 1.0;
-    v.motor.losses = MotorLosses::ConstantEfficiency { efficiency: 1.0 };
-    v.motor.max_speed_rad_s = 10_000.0;
+    ideal_motor(&mut v);
     v.battery.max_discharge_current_a = None;
     v.aux_loads.clear();
     let env = Environment {

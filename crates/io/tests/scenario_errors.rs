@@ -255,6 +255,35 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
         other => panic!("{other:?}"),
     }
     assert_eq!(s.options.inner_step_s, Some(2e-4));
+    // A machine beside a motor of its own: two descriptions of one machine
+    // that could disagree, refused with both named.
+    let e = err("cycle = \"ece15\"\n[vehicle]\npreset = \"seed002_pmsm_car\"\n[vehicle.machine]\npreset = \"ecrafter_pmsm\"\n");
+    assert!(
+        e.contains("[vehicle.motor]") && e.contains("[vehicle.machine]") && e.contains("not both"),
+        "{e}"
+    );
+    // The van's motor is its PMSM's: at standstill the MTPA torque of its
+    // 460 A, 1.5 p (psi iq + (Ld - Lq) id iq) on the current circle, less
+    // the hysteresis drag; its inverter's 80 kW; its 8000 rpm and rotor.
+    let van = tractive_io::preset("vw_ecrafter_leaf").unwrap();
+    assert!(van.motor_from_machine);
+    let m = &van.motor;
+    let mtpa = (0..=15_708)
+        .map(|k| {
+            let (id, iq) = (
+                -460.0 * (k as f64 * 1e-4).sin(),
+                460.0 * (k as f64 * 1e-4).cos(),
+            );
+            1.5 * 4.0 * (0.08 * iq + (0.2e-3 - 0.4e-3) * id * iq)
+        })
+        .fold(0.0f64, f64::max);
+    assert!(
+        (m.peak_torque_nm / (mtpa - 0.6) - 1.0).abs() < 1e-3,
+        "{m:?} vs {mtpa}"
+    );
+    assert!((m.peak_power_w / 80e3 - 1.0).abs() < 1e-9, "{m:?}");
+    assert!((m.max_speed_rad_s * 30.0 / std::f64::consts::PI - 8000.0).abs() < 1.0);
+    assert_eq!(m.inertia_kg_m2, 0.00039);
     // Dynamic mode on a vehicle without a machine: a clear error, no panic.
     let s =
         load("cycle = \"ece15\"\nvehicle = \"tesla_model3_rwd\"\n[options]\nmode = \"dynamic\"\n")

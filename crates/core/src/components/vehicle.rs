@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::components::battery::BatteryParams;
 use crate::components::cabin::CabinParams;
 use crate::components::driveline::Driveline;
-use crate::components::machine::MachineParams;
+use crate::components::machine::{MachineParams, MapGrid};
 use crate::components::motor::MotorParams;
 use crate::components::regen::RegenParams;
 use crate::components::road_load::RoadLoad;
@@ -14,45 +14,158 @@ use crate::components::thermal::ThermalParams;
 use crate::components::tyre::TyreParams;
 use crate::util::check::{self, Checked, ParamError};
 
+/// A vehicle. In a file its quasi-static motor (`[vehicle.motor]`: a map or
+/// a loss model) and its physical machine (`[vehicle.machine]`, for the
+/// dynamic mode) are one or the other: given a machine, the motor is
+/// derived from it at steady state ([`MachineParams::quasi_static_motor`]
+/// at the pack's nominal voltage, up to the machine's top speed), so the
+/// two modes drive the same machine.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "VehicleFile", into = "VehicleFile")]
 pub struct VehicleParams {
     /// Short identifier, e.g. "tesla_model3_rwd".
-    #[serde(default)]
     pub name: String,
     /// What the vehicle is and where its numbers come from.
-    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
     /// Mass of the vehicle ready to drive, kg (everything but the payload).
     pub mass_kg: f64,
     /// Passengers and cargo, kg. Default 0.
-    #[serde(default)]
     pub payload_kg: f64,
     /// Dynamic rolling radius of the driven wheels, m.
     pub wheel_radius_m: f64,
     pub rotating_inertia: RotatingInertia,
     pub road_load: RoadLoad,
     pub driveline: Driveline,
+    /// The quasi-static engine's motor: given, or derived from `machine`.
     pub motor: MotorParams,
     pub battery: BatteryParams,
-    #[serde(default)]
     pub regen: RegenParams,
     /// Named constant electrical loads on the traction bus.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub aux_loads: Vec<AuxLoad>,
     /// Motor, inverter and coolant-loop temperatures (absent: not modelled).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thermal: Option<ThermalParams>,
     /// Cabin and HVAC (absent: no cabin loads).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cabin: Option<CabinParams>,
     /// Tyre slip and grip on a two-axle body (absent: rigid wheels, no grip limit).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tyres: Option<TyreParams>,
     /// The physical machine and its controller, for the dynamic mode
     /// (absent: the vehicle runs in quasi-static mode only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub machine: Option<MachineParams>,
+    /// Whether `motor` was derived from `machine` (a file then gives only the machine).
+    pub motor_from_machine: bool,
+}
+
+/// A vehicle as a file gives it: [`VehicleParams`] with its quasi-static
+/// motor optional (derived from the machine when absent).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VehicleFile {
+    #[serde(default)]
+    name: String,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    description: String,
+    mass_kg: f64,
+    #[serde(default)]
+    payload_kg: f64,
+    wheel_radius_m: f64,
+    rotating_inertia: RotatingInertia,
+    road_load: RoadLoad,
+    driveline: Driveline,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    motor: Option<MotorParams>,
+    battery: BatteryParams,
+    #[serde(default)]
+    regen: RegenParams,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    aux_loads: Vec<AuxLoad>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    thermal: Option<ThermalParams>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    cabin: Option<CabinParams>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    tyres: Option<TyreParams>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    machine: Option<MachineParams>,
+}
+
+impl TryFrom<VehicleFile> for VehicleParams {
+    type Error = String;
+
+    fn try_from(f: VehicleFile) -> Result<Self, String> {
+        let (motor, motor_from_machine) = match (f.motor, &f.machine) {
+            (Some(_), Some(_)) => {
+                return Err("give [vehicle.motor] (a map or loss model) or [vehicle.machine] (a physical machine, from which the quasi-static motor is derived), not both: two descriptions of one machine can disagree".into())
+            }
+            (Some(m), None) => (m, false),
+            (None, None) => {
+                return Err("motor: missing; give [vehicle.motor] (a map or loss model) or [vehicle.machine] (a physical machine to derive it from)".into())
+            }
+            (None, Some(machine)) => (derived_motor(machine, &f.battery)?, true),
+        };
+        Ok(VehicleParams {
+            name: f.name,
+            description: f.description,
+            mass_kg: f.mass_kg,
+            payload_kg: f.payload_kg,
+            wheel_radius_m: f.wheel_radius_m,
+            rotating_inertia: f.rotating_inertia,
+            road_load: f.road_load,
+            driveline: f.driveline,
+            motor,
+            battery: f.battery,
+            regen: f.regen,
+            aux_loads: f.aux_loads,
+            thermal: f.thermal,
+            cabin: f.cabin,
+            tyres: f.tyres,
+            machine: f.machine,
+            motor_from_machine,
+        })
+    }
+}
+
+impl From<VehicleParams> for VehicleFile {
+    fn from(v: VehicleParams) -> Self {
+        VehicleFile {
+            name: v.name,
+            description: v.description,
+            mass_kg: v.mass_kg,
+            payload_kg: v.payload_kg,
+            wheel_radius_m: v.wheel_radius_m,
+            rotating_inertia: v.rotating_inertia,
+            road_load: v.road_load,
+            driveline: v.driveline,
+            // A derived motor is the machine's: the file gives the machine only.
+            motor: (!v.motor_from_machine).then_some(v.motor),
+            battery: v.battery,
+            regen: v.regen,
+            aux_loads: v.aux_loads,
+            thermal: v.thermal,
+            cabin: v.cabin,
+            tyres: v.tyres,
+            machine: v.machine,
+        }
+    }
+}
+
+/// The quasi-static motor of a machine at the pack's nominal voltage (its
+/// open-circuit voltage at the middle of its SOC window: the bus the
+/// dynamic machine sees, between a full pack and the sag under load), up to
+/// the machine's top speed. Machine and pack are
+/// checked first: the steady state of an invalid machine means nothing.
+fn derived_motor(machine: &MachineParams, battery: &BatteryParams) -> Result<MotorParams, String> {
+    let at = |e: ParamError| e.within("machine").to_string();
+    machine.validate().map_err(at)?;
+    battery
+        .validate()
+        .map_err(|e| e.within("battery").to_string())?;
+    let top = machine.max_speed_rad_s().ok_or_else(|| {
+        "machine: max_speed_rpm: missing in the machine's own table (dc, pmsm or bldc); the quasi-static motor is derived from the machine up to its top speed".to_string()
+    })?;
+    let supply_v = battery.ocv_at(0.5 * (battery.soc_min + battery.soc_max));
+    machine
+        .quasi_static_motor(supply_v, top, MapGrid::VEHICLE)
+        .map_err(|e| e.to_string())
 }
 
 /// Inertia of wheels, axles and motor, as an equivalent mass.

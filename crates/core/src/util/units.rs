@@ -68,6 +68,21 @@ scaled_serde!(
 );
 scaled_serde!(serde_ah, 3600.0, "File in Ah, struct in coulombs.");
 
+/// Optional speeds: file in rpm, struct in rad/s.
+pub mod serde_rpm_opt {
+    use serde::{Deserialize, Deserializer, Serializer};
+    const F: f64 = std::f64::consts::PI / 30.0;
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(w) => s.serialize_some(&(w / F)),
+            None => s.serialize_none(),
+        }
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.map(|rpm| rpm * F))
+    }
+}
+
 /// Vectors in rpm (file) and rad/s (struct).
 pub mod serde_rpm_vec {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};

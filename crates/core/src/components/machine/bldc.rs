@@ -28,6 +28,15 @@ pub struct BldcParams {
     pub back_emf_v_s_per_rad: f64,
     pub pole_pairs: u32,
     pub inertia_kg_m2: f64,
+    /// The machine's top speed (file: rpm): the quasi-static motor derived
+    /// from it is mapped up to here, and neither mode drives it faster.
+    #[serde(
+        rename = "max_speed_rpm",
+        with = "crate::util::units::serde_rpm_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max_speed_rad_s: Option<f64>,
     #[serde(default)]
     pub viscous_nm_per_rad_s: f64,
     #[serde(default)]
@@ -61,6 +70,14 @@ fn default_bandwidth() -> f64 {
 
 impl BldcParams {
     pub fn validate(&self) -> Checked {
+        if let Some(w) = self.max_speed_rad_s {
+            check::in_range(
+                "max_speed_rpm",
+                w * crate::util::units::RPM_PER_RAD_S,
+                100.0,
+                50_000.0,
+            )?;
+        }
         check::in_range(
             "phase_resistance_ohm",
             self.phase_resistance_ohm,
@@ -335,6 +352,7 @@ mod tests {
             back_emf_v_s_per_rad: 0.39,
             pole_pairs: 23,
             inertia_kg_m2: 0.05,
+            max_speed_rad_s: None,
             viscous_nm_per_rad_s: 0.0,
             coulomb_nm: 0.0,
             hysteresis_w_per_rad_s: 0.0,

@@ -120,6 +120,15 @@ pub struct DcMachineParams {
     pub machine_constant: MachineConstant,
     /// Rotor inertia, kg m^2.
     pub inertia_kg_m2: f64,
+    /// The machine's top speed (file: rpm): the quasi-static motor derived
+    /// from it is mapped up to here, and neither mode drives it faster.
+    #[serde(
+        rename = "max_speed_rpm",
+        with = "crate::util::units::serde_rpm_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max_speed_rad_s: Option<f64>,
     /// Viscous friction, N m per rad/s.
     #[serde(default)]
     pub viscous_nm_per_rad_s: f64,
@@ -228,6 +237,14 @@ impl DcMachineParams {
     }
 
     pub fn validate(&self) -> Checked {
+        if let Some(w) = self.max_speed_rad_s {
+            check::in_range(
+                "max_speed_rpm",
+                w * crate::util::units::RPM_PER_RAD_S,
+                100.0,
+                50_000.0,
+            )?;
+        }
         match &self.armature_resistance_ohm {
             ArmatureResistance::Constant(r) => {
                 check::in_range("armature_resistance_ohm", *r, 1e-6, 100.0)?
@@ -571,6 +588,7 @@ mod tests {
                 c2: 1.16e-4,
             },
             inertia_kg_m2: 0.04,
+            max_speed_rad_s: None,
             viscous_nm_per_rad_s: 0.002,
             coulomb_nm: 0.0,
         }

@@ -13,8 +13,9 @@ pub mod pmsm;
 use serde::{Deserialize, Serialize};
 
 use crate::components::machine::dc_machine::DcMachineParams;
+use crate::components::motor::{MotorLosses, MotorParams};
 use crate::limit::Limit;
-use crate::util::check::Checked;
+use crate::util::check::{Checked, ParamError};
 use crate::util::interp::{UniformGrid, UniformTable};
 
 pub use bldc::{BldcParams, SixStepParams};
@@ -185,6 +186,91 @@ impl MachineParams {
         )
     }
 
+    /// The machine's top speed, rad/s (its `max_speed_rpm`), if given.
+    pub fn max_speed_rad_s(&self) -> Option<f64> {
+        match self {
+            MachineParams::SeparatelyExcitedDc { dc, .. } => dc.max_speed_rad_s,
+            MachineParams::Pmsm { pmsm, .. } => pmsm.max_speed_rad_s,
+            MachineParams::Bldc { bldc, .. } => bldc.max_speed_rad_s,
+        }
+    }
+
+    /// The quasi-static engine's motor this machine gives at steady state
+    /// from a supply of `supply_v` volts, mapped from standstill to
+    /// `max_speed_rad_s` over `grid`: its envelope as peak torque, peak
+    /// power and top speed, its rotor inertia, its converter's efficiency,
+    /// and its losses as a loss map (which, unlike an efficiency map, holds
+    /// the drag at zero torque) or an efficiency map. An error when the
+    /// limits allow no torque at the lowest speed.
+    pub fn quasi_static_motor(
+        &self,
+        supply_v: f64,
+        max_speed_rad_s: f64,
+        grid: MapGrid,
+    ) -> Result<MotorParams, ParamError> {
+        grid.validate()?;
+        crate::util::check::in_range(
+            "max_speed_rpm",
+            max_speed_rad_s * crate::util::units::RPM_PER_RAD_S,
+            100.0,
+            50_000.0,
+        )?;
+        let map = self.efficiency_map(supply_v, max_speed_rad_s, grid.speeds, grid.torques);
+        let rows = map.filled().ok_or_else(|| {
+            ParamError::new(
+                "machine",
+                format!(
+                    "at {supply_v:.1} V the limits allow no torque at the lowest speed of the map; check the supply and the controller's current limits"
+                ),
+            )
+        })?;
+        let peak_torque_nm = map.envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
+        let peak_power_w = map
+            .envelope_torque_nm
+            .iter()
+            .zip(&map.speed_rad_s)
+            .fold(0.0f64, |a, (t, w)| a.max(t * w));
+        let top = map
+            .speed_rad_s
+            .iter()
+            .zip(&map.envelope_torque_nm)
+            .filter(|(_, t)| **t > 0.0)
+            .map(|(w, _)| *w)
+            .fold(0.0f64, f64::max);
+        let losses = match grid.losses {
+            MapKind::LossMap => {
+                let g = self.loss_grid(supply_v, max_speed_rad_s, grid.speeds, grid.torques);
+                MotorLosses::LossMap {
+                    speed_rad_s: g.speed_rad_s,
+                    torque_nm: g.torque_nm,
+                    loss_w: g.loss_w,
+                }
+            }
+            MapKind::EfficiencyMap => MotorLosses::EfficiencyMap {
+                speed_rad_s: map.speed_rad_s.clone(),
+                torque_nm: map.torque_nm.clone(),
+                efficiency: rows,
+            },
+        };
+        let motor = MotorParams {
+            peak_torque_nm,
+            peak_power_w,
+            max_speed_rad_s: top,
+            regen_peak_torque_nm: None,
+            regen_peak_power_w: None,
+            inertia_kg_m2: self.inertia_kg_m2(),
+            inverter_efficiency: self.converter_efficiency(),
+            losses,
+        };
+        motor.validate().map_err(|e| {
+            ParamError::new(
+                "machine",
+                format!("the map derived from the machine is not a valid motor: {e}"),
+            )
+        })?;
+        Ok(motor)
+    }
+
     /// What bounds the map, in words.
     pub fn limits_text(&self, supply_v: f64) -> String {
         match self {
@@ -201,6 +287,45 @@ impl MachineParams {
                 inverter.max_current_a
             ),
         }
+    }
+}
+
+/// The grid of a quasi-static map derived from a machine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapGrid {
+    /// Points along speed and along torque.
+    pub speeds: usize,
+    pub torques: usize,
+    pub losses: MapKind,
+}
+
+/// How a derived map holds the machine's losses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapKind {
+    /// Loss power over speed x torque (holds the drag at zero torque).
+    LossMap,
+    /// Efficiency over speed x torque.
+    EfficiencyMap,
+}
+
+impl MapGrid {
+    /// The grid a vehicle's quasi-static motor is derived on: 24 speeds x 20
+    /// torques each way. Finer grids move ECE-15 and UDDS battery energy of
+    /// the bundled machines by less than 0.2 % (docs/dynamic.md).
+    pub const VEHICLE: MapGrid = MapGrid {
+        speeds: 24,
+        torques: 20,
+        losses: MapKind::LossMap,
+    };
+
+    /// The sizes a caller may ask for: 2 to 60 each way.
+    pub fn validate(&self) -> Checked {
+        for (key, n) in [("speeds", self.speeds), ("torques", self.torques)] {
+            if !(2..=60).contains(&n) {
+                return Err(ParamError::new(key, format!("{n}: allowed 2 to 60")));
+            }
+        }
+        Ok(())
     }
 }
 

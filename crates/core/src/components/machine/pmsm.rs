@@ -29,6 +29,15 @@ pub struct PmsmParams {
     pub magnet_flux_wb: f64,
     pub pole_pairs: u32,
     pub inertia_kg_m2: f64,
+    /// The machine's top speed (file: rpm): the quasi-static motor derived
+    /// from it is mapped up to here, and neither mode drives it faster.
+    #[serde(
+        rename = "max_speed_rpm",
+        with = "crate::util::units::serde_rpm_opt",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub max_speed_rad_s: Option<f64>,
     #[serde(default)]
     pub viscous_nm_per_rad_s: f64,
     #[serde(default)]
@@ -71,6 +80,14 @@ fn default_bandwidth() -> f64 {
 
 impl PmsmParams {
     pub fn validate(&self) -> Checked {
+        if let Some(w) = self.max_speed_rad_s {
+            check::in_range(
+                "max_speed_rpm",
+                w * crate::util::units::RPM_PER_RAD_S,
+                100.0,
+                50_000.0,
+            )?;
+        }
         check::in_range(
             "stator_resistance_ohm",
             self.stator_resistance_ohm,
@@ -448,6 +465,7 @@ mod tests {
             magnet_flux_wb: 0.08,
             pole_pairs: 4,
             inertia_kg_m2: 0.05,
+            max_speed_rad_s: None,
             viscous_nm_per_rad_s: 0.0,
             coulomb_nm: 0.0,
             hysteresis_w_per_rad_s: 0.0,
