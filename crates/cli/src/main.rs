@@ -817,7 +817,7 @@ fn machine_map_figure(
 /// One overlay per compared signal: simulated against measured over time.
 fn compare_figures(
     time: &[f64],
-    stats: &[tractive_io::compare::SignalStats],
+    stats: &[tractive_studies::compare::SignalStats],
 ) -> Vec<tractive_plot::figure::Figure> {
     use tractive_plot::figure::{Body, Figure, Panel, Series, Style};
     stats
@@ -1107,7 +1107,8 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     spin_down,
                 },
         } => {
-            use tractive_io::{dc_fit, table::NumericCsv};
+            use tractive_io::table::NumericCsv;
+            use tractive_studies::dc_fit;
             let lr = dc_fit::locked_rotor(&NumericCsv::read(&locked_rotor)?)?;
             let nl = dc_fit::no_load(&NumericCsv::read(&no_load)?, &lr)?;
             let j = spin_down
@@ -1192,7 +1193,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     json,
                 },
         } => {
-            use tractive_io::motor_fit;
+            use tractive_studies::motor_fit;
             let (display, text) = read_text(&points)?;
             let p = motor_fit::read_points(&display, &text).map_err(|e| e.to_string())?;
             let f = motor_fit::fit(&display, &p).map_err(|e| e.to_string())?;
@@ -1268,7 +1269,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     json,
                 },
         } => {
-            use tractive_io::coastdown;
+            use tractive_studies::coastdown;
             let (display, text) = read_text(&log)?;
             let data = coastdown::read_log(&display, &text).map_err(|e| e.to_string())?;
             let env = tractive_core::Environment {
@@ -1598,15 +1599,15 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             let base: toml::Table = toml::from_str(&text).map_err(|e| format!("{label}: {e}"))?;
             let specs = sets
                 .iter()
-                .map(|a| tractive_io::sweep::parse_set(a))
+                .map(|a| tractive_studies::sweep::parse_set(a))
                 .collect::<Result<Vec<_>, _>>()?;
             let sampling = match method.as_str() {
-                "random" => tractive_io::sweep::Sampling::Random,
-                "lhs" => tractive_io::sweep::Sampling::LatinHypercube,
-                _ => tractive_io::sweep::Sampling::Grid,
+                "random" => tractive_studies::sweep::Sampling::Random,
+                "lhs" => tractive_studies::sweep::Sampling::LatinHypercube,
+                _ => tractive_studies::sweep::Sampling::Grid,
             };
-            let runs = tractive_io::sweep::plan(&specs, sampling, samples, seed)?;
-            tractive_io::sweep::check_keys(&base, &base_dir, &runs)?;
+            let runs = tractive_studies::sweep::plan(&specs, sampling, samples, seed)?;
+            tractive_studies::sweep::check_keys(&base, &base_dir, &runs)?;
             if let Some(n) = threads {
                 if n == 0 || n > 1024 {
                     return Err(format!("--threads {n} is out of range; allowed 1 to 1024"));
@@ -1618,7 +1619,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             let t0 = std::time::Instant::now();
             let (results, interrupted) = progress::watched("sweep", runs.len(), |p| {
-                pool.install(|| tractive_io::sweep::run(&base, &base_dir, &runs, p))
+                pool.install(|| tractive_studies::sweep::run(&base, &base_dir, &runs, p))
             });
             let elapsed = t0.elapsed().as_secs_f64();
             let finished = results.iter().flatten().count();
@@ -1629,9 +1630,9 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                         .extension()
                         .is_some_and(|e| e.eq_ignore_ascii_case("parquet"))
                     {
-                        tractive_io::sweep::parquet(&runs, &results)?
+                        tractive_studies::sweep::parquet(&runs, &results)?
                     } else {
-                        tractive_io::sweep::csv(&runs, &results).into_bytes()
+                        tractive_studies::sweep::csv(&runs, &results).into_bytes()
                     };
                     output::write_file(path, &bytes, &sweep_policy)?;
                     say!(
@@ -1642,7 +1643,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                         path.display()
                     );
                 }
-                None => out.push_str(&tractive_io::sweep::csv(&runs, &results)),
+                None => out.push_str(&tractive_studies::sweep::csv(&runs, &results)),
             }
             if let Some(Err(e)) = results.iter().flatten().find(|r| r.is_err()) {
                 if failed == finished && !interrupted {
@@ -1692,12 +1693,12 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             };
             let tolerances = params
                 .iter()
-                .map(|p| tractive_io::uncertainty::parse_tolerance(p))
+                .map(|p| tractive_studies::uncertainty::parse_tolerance(p))
                 .collect::<Result<Vec<_>, _>>()?;
             let speed_noise = match &input_noise {
                 None => 0.0,
                 Some(spec) => {
-                    let t = tractive_io::uncertainty::parse_tolerance(spec)?;
+                    let t = tractive_studies::uncertainty::parse_tolerance(spec)?;
                     if t.key != "speed" {
                         return Err(format!("--input-noise {spec}: only speed=TOL is supported"));
                     }
@@ -1708,14 +1709,14 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 return Err("give at least one --param KEY=TOL or --input-noise speed=TOL".into());
             }
             let outs: Vec<String> = if outputs.is_empty() {
-                tractive_io::uncertainty::OUTPUTS
+                tractive_studies::uncertainty::OUTPUTS
                     .iter()
                     .map(|s| s.to_string())
                     .collect()
             } else {
                 outputs
             };
-            let settings = tractive_io::uncertainty::Settings {
+            let settings = tractive_studies::uncertainty::Settings {
                 params: tolerances,
                 speed_noise,
                 samples,
@@ -1723,7 +1724,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 outputs: outs,
             };
             let (stats, interrupted) = progress::watched("uncertainty", samples, |p| {
-                tractive_io::uncertainty::run(&sc, &cycle_ref, &base_dir, &settings, p)
+                tractive_studies::uncertainty::run(&sc, &cycle_ref, &base_dir, &settings, p)
             });
             let stats = stats?;
             let used = stats.first().map_or(0, |s| s.samples);
@@ -1782,10 +1783,10 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             json,
         } => {
             let study = match (&file, &example) {
-                (Some(path), None) => tractive_io::cases::load_file(path),
-                (None, Some(_)) => tractive_io::cases::load_str(
+                (Some(path), None) => tractive_studies::cases::load_file(path),
+                (None, Some(_)) => tractive_studies::cases::load_str(
                     "<example bench>",
-                    tractive_io::cases::BENCH_EXAMPLE,
+                    tractive_studies::cases::BENCH_EXAMPLE,
                     std::path::Path::new("."),
                 ),
                 (Some(_), Some(_)) => {
@@ -1794,7 +1795,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 (None, None) => return Err("give a case-study file, or --example bench".into()),
             }
             .map_err(|e| e.to_string())?;
-            let rows = tractive_io::cases::run(&study)?;
+            let rows = tractive_studies::cases::run(&study)?;
             if let Some(dir) = &out_dir {
                 let inputs = file.iter().cloned().chain(
                     study
@@ -1804,7 +1805,10 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 );
                 let mut set =
                     output::OutputDir::create(dir, &output::Overwrite::new(force, inputs))?;
-                set.write("cases.csv", output::cases_csv(&rows).as_bytes())?;
+                set.write(
+                    "cases.csv",
+                    tractive_studies::cases::cases_csv(&rows).as_bytes(),
+                )?;
                 if plot {
                     let figure = tractive_plot::compare::cases_figure(study.title(), &rows);
                     tractive_plot::write_into(
@@ -2054,7 +2058,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             plot,
             json,
         } => {
-            use tractive_io::compare;
+            use tractive_studies::compare;
             if !(0.01..=60.0).contains(&step) {
                 return Err(format!("--step {step}: allowed 0.01 to 60 s"));
             }
@@ -2171,7 +2175,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             out: target,
             json,
         } => {
-            use tractive_io::validate;
+            use tractive_studies::validate;
             let (data_file, data_text) =
                 file_or_bundled(data.as_deref(), "<bundled EPA example>", validate::EXAMPLE)?;
             let (pt_file, pt_text) = file_or_bundled(
@@ -2289,7 +2293,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 pedals: None,
             };
             let sc = load_scenario(scenario.as_deref(), &overrides)?;
-            let p = tractive_io::dyno::profile(&sc, bench_inertia_kgm2)?;
+            let p = tractive_studies::dyno::profile(&sc, bench_inertia_kgm2)?;
             let peak = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             println!(
                 "{} on {}: bench inertia {} kg m^2\n  peak speed reference {:.0} rpm, peak load torque {:.1} N m, peak load power {:.2} kW",
@@ -2303,7 +2307,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
             if let Some(path) = out {
                 output::write_file(
                     &path,
-                    tractive_io::dyno::csv(&p).as_bytes(),
+                    tractive_studies::dyno::csv(&p).as_bytes(),
                     &policy(force, scenario.as_deref(), &sc),
                 )?;
                 println!("  wrote {} ({} rows)", path.display(), p.time_s.len());
@@ -2357,15 +2361,15 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                     .and_then(|(a, b)| Some((a.trim().parse().ok()?, b.trim().parse().ok()?)));
                 parsed.ok_or_else(|| format!("--{flag} {text}: give LOW:HIGH, e.g. 0.02:5"))
             };
-            let options = tractive_io::tune::TuneOptions {
-                index: tractive_io::tune::Index::parse(&index)?,
+            let options = tractive_studies::tune::TuneOptions {
+                index: tractive_studies::tune::Index::parse(&index)?,
                 kp_range: range("kp", &kp)?,
                 ki_range: range("ki", &ki)?,
                 grid,
                 refinements,
             };
-            let result = tractive_io::tune::tune(&sc, &options)?;
-            let row = |t: &tractive_io::tune::Trial| {
+            let result = tractive_studies::tune::tune(&sc, &options)?;
+            let row = |t: &tractive_studies::tune::Trial| {
                 serde_json::json!({
                     "kp": t.kp, "ki": t.ki, "iae_m": t.indices.iae_m,
                     "ise_m2_per_s": t.indices.ise_m2_per_s, "itae_m_s": t.indices.itae_m_s,
@@ -2402,7 +2406,7 @@ fn run(cli: Cli, out: &mut String) -> Result<(), String> {
                 "ITSE m2",
                 "max km/h"
             );
-            let line = |t: &tractive_io::tune::Trial, tag: &str| {
+            let line = |t: &tractive_studies::tune::Trial, tag: &str| {
                 // Tuning refuses runs without a trace: the indices are there.
                 let i = |x: Option<f64>| x.unwrap_or(f64::NAN);
                 format!(

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use signal_hook::consts::SIGINT;
-use tractive_io::progress::Progress;
+use tractive_studies::progress::Progress;
 
 /// How long a batch runs before its progress line appears: short ones stay quiet.
 const QUIET_FOR: Duration = Duration::from_millis(500);

@@ -186,42 +186,42 @@ pub fn log(data: &[u8]) {
     match kind % 7 {
         0 => {
             let maps = [
-                tractive_io::compare::parse_mapping("speed_kmh=speed_kmh"),
-                tractive_io::compare::parse_mapping("battery_current_a=current_a"),
+                tractive_studies::compare::parse_mapping("speed_kmh=speed_kmh"),
+                tractive_studies::compare::parse_mapping("battery_current_a=current_a"),
             ];
             let maps: Vec<_> = maps.into_iter().flatten().collect();
-            if let Ok(log) = tractive_io::compare::read_log("<fuzz>", &body, &maps) {
-                let _ = tractive_io::compare::trace(&log, 1.0);
-                let _ = tractive_io::compare::pedal_log(&log);
+            if let Ok(log) = tractive_studies::compare::read_log("<fuzz>", &body, &maps) {
+                let _ = tractive_studies::compare::trace(&log, 1.0);
+                let _ = tractive_studies::compare::pedal_log(&log);
             }
         }
         1 => {
             let _ = tractive_io::pedals::parse_text("<fuzz>", "fuzz", &body);
         }
         2 => {
-            if let Ok(log) = tractive_io::coastdown::read_log("<fuzz>", &body) {
-                let o = tractive_io::coastdown::CoastOptions {
+            if let Ok(log) = tractive_studies::coastdown::read_log("<fuzz>", &body) {
+                let o = tractive_studies::coastdown::CoastOptions {
                     mass_kg: 1500.0,
                     inertia_factor: 1.03,
                     air_density: 1.2,
                     window_s: 5.0,
                     min_speed_mps: 15.0 / 3.6,
                 };
-                let _ = tractive_io::coastdown::fit("<fuzz>", &log, &o);
+                let _ = tractive_studies::coastdown::fit("<fuzz>", &log, &o);
             }
         }
         3 => {
-            if let Ok(p) = tractive_io::motor_fit::read_points("<fuzz>", &body) {
-                if let Ok(f) = tractive_io::motor_fit::fit("<fuzz>", &p) {
-                    let _ = tractive_io::motor_fit::efficiency_map(&f, 100.0, 3000.0, 5);
+            if let Ok(p) = tractive_studies::motor_fit::read_points("<fuzz>", &body) {
+                if let Ok(f) = tractive_studies::motor_fit::fit("<fuzz>", &p) {
+                    let _ = tractive_studies::motor_fit::efficiency_map(&f, 100.0, 3000.0, 5);
                 }
             }
         }
         4 => {
             if let Ok(t) = NumericCsv::parse("<fuzz>", &body) {
-                if let Ok(lr) = tractive_io::dc_fit::locked_rotor(&t) {
-                    if let Ok(nl) = tractive_io::dc_fit::no_load(&t, &lr) {
-                        let _ = tractive_io::dc_fit::spin_down(&t, &nl);
+                if let Ok(lr) = tractive_studies::dc_fit::locked_rotor(&t) {
+                    if let Ok(nl) = tractive_studies::dc_fit::no_load(&t, &lr) {
+                        let _ = tractive_studies::dc_fit::spin_down(&t, &nl);
                     }
                 }
             }
@@ -264,7 +264,7 @@ pub fn fastsim(data: &[u8]) {
 pub fn cases(data: &[u8]) {
     let Some(body) = text(data) else { return };
     if let Ok(study) =
-        tractive_io::cases::load_str_in("<fuzz>", &body, Path::new("."), &FileAccess::None)
+        tractive_studies::cases::load_str_in("<fuzz>", &body, Path::new("."), &FileAccess::None)
     {
         for (_, sc) in study.cases.iter().take(4) {
             run_if_quick(sc);
@@ -275,14 +275,14 @@ pub fn cases(data: &[u8]) {
 /// A validation table, and its first rows run on the generic powertrain.
 pub fn validation(data: &[u8]) {
     let Some(body) = text(data) else { return };
-    let Ok(rows) = tractive_io::validate::read("<fuzz>", &body, None) else {
+    let Ok(rows) = tractive_studies::validate::read("<fuzz>", &body, None) else {
         return;
     };
-    let Ok(assumption) = tractive_io::validate::Assumption::load(
+    let Ok(assumption) = tractive_studies::validate::Assumption::load(
         "<generic>",
-        tractive_io::validate::GENERIC_POWERTRAIN,
+        tractive_studies::validate::GENERIC_POWERTRAIN,
     ) else {
         return;
     };
-    let _ = tractive_io::validate::run(&rows[..rows.len().min(2)], &assumption);
+    let _ = tractive_studies::validate::run(&rows[..rows.len().min(2)], &assumption);
 }

@@ -83,7 +83,7 @@ pub enum CycleFileError {
 }
 
 /// A problem with a whole file (not one cell): the file and what is wrong.
-pub(crate) fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
+pub fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
     CycleFileError::File {
         file: file.to_string(),
         message: message.into(),

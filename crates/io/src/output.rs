@@ -408,29 +408,3 @@ pub fn motor_envelope_csv(grid: &EfficiencyGrid) -> String {
     });
     table_csv(MOTOR_ENVELOPE_COLUMNS, rows)
 }
-
-/// Case-study rows as CSV.
-pub fn cases_csv(rows: &[crate::cases::CaseRow]) -> String {
-    let mut out = String::from(
-        "case,total_energy_j,recovered_energy_j,net_energy_j,max_power_w,friction_brake_energy_j,energy_wh_per_km,final_soc,net_energy_change_pct,max_speed_deficit_kmh\n",
-    );
-    // An empty cell where a figure does not apply.
-    let cell = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
-    for r in rows {
-        let _ = writeln!(
-            out,
-            "\"{}\",{},{},{},{},{},{},{},{},{}",
-            r.case.replace('"', "\"\""),
-            r.total_energy_j,
-            r.recovered_energy_j,
-            r.net_energy_j,
-            r.max_power_w,
-            r.friction_brake_energy_j,
-            cell(r.energy_wh_per_km),
-            r.final_soc,
-            r.net_energy_change_pct,
-            cell(r.max_speed_deficit_kmh)
-        );
-    }
-    out
-}

@@ -19,7 +19,7 @@ fn hill(s: f64) -> (f64, f64) {
 fn synthetic(seed: u64, with_speed: bool) -> (Vec<f64>, f64, Vec<f64>, String) {
     let udds = tractive_io::cycles::bundled("udds").unwrap();
     let v: Vec<f64> = udds.speed_mps()[..506].to_vec();
-    let mut gauss = tractive_io::coastdown::gaussian(seed);
+    let mut gauss = tractive_studies::coastdown::gaussian(seed);
     let (mut north, mut east, mut s) = (0.0, 0.0, 0.0);
     let mut gpx = String::from("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"tractive test\" xmlns=\"http://www.topografix.com/GPX/1/1\"><trk><trkseg>\n");
     let mut grades = Vec::new();

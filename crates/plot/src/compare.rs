@@ -1,8 +1,8 @@
 //! Comparison charts: a case study's cases side by side, and a sweep's
 //! outputs against a swept parameter.
 
-use tractive_io::cases::CaseRow;
 use tractive_io::suggest;
+use tractive_studies::cases::CaseRow;
 
 use crate::figure::{label_for_key, BarPanel, Body, Figure, Panel, Series, Style};
 

@@ -5,9 +5,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use tractive_io::cases::CaseRow;
 use tractive_io::output::{MOTOR_ENVELOPE_COLUMNS, MOTOR_MAP_COLUMNS};
 use tractive_io::table::NumericCsv;
+use tractive_studies::cases::CaseRow;
 
 use crate::compare::Table;
 use crate::run::{MotorMap, RunData};

@@ -12,7 +12,7 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString};
 use rayon::prelude::*;
 use tractive_core::engine::results::{COLUMNS, DERIVED, STORED};
 use tractive_io::scenario::{self, KnownCycle, ScenarioError as IoError};
-use tractive_io::sweep;
+use tractive_studies::sweep;
 
 pyo3::create_exception!(
     _tractive,
@@ -304,7 +304,7 @@ fn load_native(
     };
     for (key, json) in sets {
         let value = json_to_toml(key, json)?;
-        tractive_io::cases::set_path(&mut table, key, value).map_err(|m| IoError {
+        tractive_studies::cases::set_path(&mut table, key, value).map_err(|m| IoError {
             field: Some(key.clone()),
             ..plain_error(&file, m)
         })?;
@@ -421,10 +421,10 @@ impl NativeScenario {
     fn dyno(&self, py: Python<'_>, bench_inertia_kgm2: f64) -> PyResult<Py<PyAny>> {
         let s = &self.scenario;
         let p = py
-            .detach(|| tractive_io::dyno::profile(s, bench_inertia_kgm2))
+            .detach(|| tractive_studies::dyno::profile(s, bench_inertia_kgm2))
             .map_err(|m| scenario_error(py, &plain_error(&self.file, m)))?;
         let d = PyDict::new(py);
-        for (name, column) in tractive_io::dyno::COLUMNS.iter().zip([
+        for (name, column) in tractive_studies::dyno::COLUMNS.iter().zip([
             p.time_s,
             p.speed_reference_rpm,
             p.motor_torque_nm,
@@ -545,7 +545,7 @@ fn cases(
     kind: &str,
     source: Option<&str>,
 ) -> PyResult<(String, String, Py<PyAny>)> {
-    use tractive_io::cases;
+    use tractive_studies::cases;
     let study = match (kind, source) {
         ("bench", _) => cases::load_str("<example bench>", cases::BENCH_EXAMPLE, Path::new(".")),
         ("path", Some(path)) => cases::load_file(Path::new(path)),

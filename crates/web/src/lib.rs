@@ -855,14 +855,14 @@ async fn case_study(
     let loading = state.clone();
     let study = off_workers(move || {
         let study = if body.trim().is_empty() {
-            tractive_io::cases::load_str(
+            tractive_studies::cases::load_str(
                 "<example bench>",
-                tractive_io::cases::BENCH_EXAMPLE,
+                tractive_studies::cases::BENCH_EXAMPLE,
                 Path::new("."),
             )
         } else {
             let text = toml_text(&body)?;
-            tractive_io::cases::load_str_in(
+            tractive_studies::cases::load_str_in(
                 "<request>",
                 &text,
                 loading.access.base(Path::new(".")),
@@ -902,7 +902,7 @@ async fn case_study(
     let title = study.title().to_string();
     let reference = study.cases[study.reference].0.clone();
     match queued(&state, &headers, cost, move || {
-        tractive_io::cases::run(&study)
+        tractive_studies::cases::run(&study)
     })
     .await
     {
@@ -983,13 +983,13 @@ async fn dyno(
     };
     let j = q.bench_inertia_kgm2;
     match queued(&state, &headers, cost, move || {
-        tractive_io::dyno::profile(&sc, j)
+        tractive_studies::dyno::profile(&sc, j)
     })
     .await
     {
         Ok(Ok(p)) if q.csv => (
             [(header::CONTENT_TYPE, "text/csv")],
-            tractive_io::dyno::csv(&p),
+            tractive_studies::dyno::csv(&p),
         )
             .into_response(),
         Ok(Ok(p)) => Json(p).into_response(),

@@ -366,13 +366,13 @@ fn json_scenarios_round_trip_and_cases_and_dyno_equal_the_engines() {
     let (s, body) = http(addr, "POST", "/api/cases", "");
     assert_eq!(s, 200, "{body}");
     let rows = json(&body)["rows"].as_array().unwrap().clone();
-    let study = tractive_io::cases::load_str(
+    let study = tractive_studies::cases::load_str(
         "<example bench>",
-        tractive_io::cases::BENCH_EXAMPLE,
+        tractive_studies::cases::BENCH_EXAMPLE,
         Path::new("."),
     )
     .unwrap();
-    let direct = tractive_io::cases::run(&study).unwrap();
+    let direct = tractive_studies::cases::run(&study).unwrap();
     assert_eq!(rows.len(), direct.len());
     for (got, want) in rows.iter().zip(&direct) {
         assert_eq!(got["case"], want.case.as_str());
@@ -395,7 +395,7 @@ fn json_scenarios_round_trip_and_cases_and_dyno_equal_the_engines() {
         tractive_io::load_str("<request>", BENCH, Path::new("."), &Default::default()).unwrap();
     assert_eq!(
         csv,
-        tractive_io::dyno::csv(&tractive_io::dyno::profile(&sc, 0.05).unwrap())
+        tractive_studies::dyno::csv(&tractive_studies::dyno::profile(&sc, 0.05).unwrap())
     );
     let (s, e) = http(addr, "POST", "/api/dyno?bench_inertia_kgm2=-1", BENCH);
     assert!(s == 400 && e.contains("bench inertia"), "{e}");

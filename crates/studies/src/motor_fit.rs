@@ -6,10 +6,10 @@
 //! interpolated map would have to guess; the fit also gives the map over the
 //! envelope when a scenario wants one.
 
-use crate::cycles::{file_err, CycleFileError};
 use crate::lsq;
-use crate::table::NumericCsv;
 use tractive_core::util::units::RPM_PER_RAD_S;
+use tractive_io::cycles::{file_err, CycleFileError};
+use tractive_io::table::NumericCsv;
 
 /// Measured operating points.
 #[derive(Debug, Clone, PartialEq)]

@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
-use tractive_io::progress::Progress;
-use tractive_io::sweep::{self, Sampling, Spec};
+use tractive_studies::progress::Progress;
+use tractive_studies::sweep::{self, Sampling, Spec};
 
 fn base() -> toml::Table {
     toml::from_str(tractive_io::scenario::DEFAULT_SCENARIO).unwrap()
@@ -235,7 +235,7 @@ fn a_csv_cycle_is_read_once_for_the_whole_sweep() {
     let known = tractive_io::scenario::KnownCycle::of(&base, &dir);
     std::fs::remove_file(&csv).unwrap();
     let mut table = base.clone();
-    tractive_io::cases::set_path(&mut table, "vehicle.payload_kg", toml::Value::Float(50.0))
+    tractive_studies::cases::set_path(&mut table, "vehicle.payload_kg", toml::Value::Float(50.0))
         .unwrap();
     let from_known = tractive_io::scenario::load_table("<known>", table, &dir, &known)
         .unwrap()

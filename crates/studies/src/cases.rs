@@ -12,14 +12,15 @@
 //! set = { "vehicle.payload_kg" = 50.0 }   # keys changed by dotted path
 //! ```
 
+use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::Serialize;
 use tractive_core::Summary;
 
-use crate::files::FileAccess;
-use crate::locate::{self, Segment};
-use crate::scenario::{self, Overrides, Scenario, ScenarioError};
+use tractive_io::files::FileAccess;
+use tractive_io::locate::{self, Segment};
+use tractive_io::scenario::{self, Overrides, Scenario, ScenarioError};
 
 /// The bundled example: the five case studies of seed 004.
 pub const BENCH_EXAMPLE: &str = include_str!("../../../data/cases/bench_ece15.toml");
@@ -93,7 +94,7 @@ impl CaseStudy {
 /// Load a case-study file.
 pub fn load_file(path: &Path) -> Result<CaseStudy, ScenarioError> {
     let file = path.display().to_string();
-    let text = crate::files::read_text(path).map_err(|message| err(&file, message))?;
+    let text = tractive_io::files::read_text(path).map_err(|message| err(&file, message))?;
     load_str(&file, &text, path.parent().unwrap_or(Path::new(".")))
 }
 
@@ -119,7 +120,7 @@ pub fn load_str_in(
     })?;
     let known = ["name", "description", "reference", "base", "case"];
     if let Some(k) = doc.keys().find(|k| !known.contains(&k.as_str())) {
-        let hint = crate::suggest::hint(k, known.iter().copied(), 0.7, || {
+        let hint = tractive_io::suggest::hint(k, known.iter().copied(), 0.7, || {
             format!("expected one of {}", known.join(", "))
         });
         return Err(err_at(
@@ -340,4 +341,30 @@ pub fn run(study: &CaseStudy) -> Result<Vec<CaseRow>, String> {
             }
         })
         .collect())
+}
+
+/// Case-study rows as CSV.
+pub fn cases_csv(rows: &[CaseRow]) -> String {
+    let mut out = String::from(
+        "case,total_energy_j,recovered_energy_j,net_energy_j,max_power_w,friction_brake_energy_j,energy_wh_per_km,final_soc,net_energy_change_pct,max_speed_deficit_kmh\n",
+    );
+    // An empty cell where a figure does not apply.
+    let cell = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
+    for r in rows {
+        let _ = writeln!(
+            out,
+            "\"{}\",{},{},{},{},{},{},{},{},{}",
+            r.case.replace('"', "\"\""),
+            r.total_energy_j,
+            r.recovered_energy_j,
+            r.net_energy_j,
+            r.max_power_w,
+            r.friction_brake_energy_j,
+            cell(r.energy_wh_per_km),
+            r.final_soc,
+            r.net_energy_change_pct,
+            cell(r.max_speed_deficit_kmh)
+        );
+    }
+    out
 }

@@ -16,8 +16,8 @@ use serde::Serialize;
 use tractive_core::{Cycle, Summary};
 
 use crate::progress::Progress;
-use crate::scenario::{KnownCycle, Scenario, ScenarioError};
 use crate::sweep;
+use tractive_io::scenario::{KnownCycle, Scenario, ScenarioError};
 
 /// A parameter and its relative tolerance (0.02 = 2 %).
 #[derive(Debug, Clone, PartialEq)]
@@ -199,8 +199,12 @@ pub fn run(
             Some(x) => base_values.push(x),
             None => {
                 let keys = numeric_keys(&base_table, "");
-                let hint =
-                    crate::suggest::hint(&p.key, keys.iter().map(String::as_str), 0.9, String::new);
+                let hint = tractive_io::suggest::hint(
+                    &p.key,
+                    keys.iter().map(String::as_str),
+                    0.9,
+                    String::new,
+                );
                 let msg = format!(
                     "`{}` is not a number in this scenario (after its preset is applied). {hint}",
                     p.key
@@ -346,7 +350,7 @@ pub fn run(
 mod tests {
     use super::*;
     use crate::cases::set_path;
-    use crate::scenario::{self, load_str, Overrides};
+    use tractive_io::scenario::{self, load_str, Overrides};
 
     fn ece15() -> Scenario {
         load_str(

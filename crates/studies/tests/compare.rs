@@ -2,7 +2,7 @@
 //! the Leaf on the UDDS at 10 Hz with 1 % noise on every reading) reproduces
 //! it within that noise.
 
-use tractive_io::compare::{compare, parse_mapping, read_log, trace};
+use tractive_studies::compare::{compare, parse_mapping, read_log, trace};
 
 #[test]
 fn a_replay_of_a_generated_log_reproduces_it_within_its_noise() {

@@ -5,7 +5,8 @@ use std::path::Path;
 
 use tractive_core::components::road_load::RoadLoad;
 use tractive_core::util::units::{G, RPM_PER_RAD_S};
-use tractive_io::{dyno, load_str, Overrides};
+use tractive_io::{load_str, Overrides};
+use tractive_studies::dyno;
 
 fn bench() -> tractive_io::Scenario {
     let text = "cycle = \"ece15\"\nvehicle = { preset = \"bench_light_ev\" }\n\

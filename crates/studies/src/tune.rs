@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use tractive_core::engine::options::Mode;
 use tractive_core::engine::results::DynamicSummary;
 
-use crate::scenario::Scenario;
+use tractive_io::scenario::Scenario;
 
 /// The index to minimise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

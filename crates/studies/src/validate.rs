@@ -20,9 +20,9 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use crate::cases::set_path;
-use crate::scenario::{self, KnownCycle};
-use crate::table::NumericCsv;
 use tractive_core::util::units::{MPS_PER_MPH, N_PER_LBF};
+use tractive_io::scenario::{self, KnownCycle};
+use tractive_io::table::NumericCsv;
 
 /// The bundled example: EPA battery-side figures of a production BEV.
 pub const EXAMPLE: &str = include_str!("../../../data/validation/epa_dc_consumption_examples.csv");
@@ -157,7 +157,7 @@ pub fn read(
             continue;
         };
         any_energy_column = true;
-        if crate::cycles::bundled(&cycle).is_none() {
+        if tractive_io::cycles::bundled(&cycle).is_none() {
             return Err(format!(
                 "{file}: column '{header}': '{cycle}' is not a bundled cycle (`tractive cycles list`; `highway` and `city` stand for hwfet and udds)"
             ));

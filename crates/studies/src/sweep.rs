@@ -18,7 +18,7 @@ use tractive_core::Summary;
 
 use crate::cases::set_path;
 use crate::progress::Progress;
-use crate::scenario::{self, KnownCycle, Scenario, ScenarioError};
+use tractive_io::scenario::{self, KnownCycle, Scenario, ScenarioError};
 
 /// One swept key and what it takes.
 #[derive(Debug, Clone, PartialEq)]

@@ -19,7 +19,7 @@
 //! the median-of-5 input by more than 5 % of its range); its steady value is
 //! the mean over its last half.
 
-use crate::table::NumericCsv;
+use tractive_io::table::NumericCsv;
 
 /// A run of samples between two steps of the input: [start, end).
 #[derive(Debug, Clone, Copy, PartialEq)]

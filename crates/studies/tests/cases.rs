@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use tractive_io::cases;
+use tractive_studies::cases;
 
 #[test]
 fn the_seed_004_cases_run_and_compare_as_the_physics_says() {

@@ -52,7 +52,7 @@ fn main() {
     );
     let mut offset = 0.0;
     for (v0_kmh, seed) in [(130.0, 1u64), (100.0, 2)] {
-        let (t, s) = tractive_io::coastdown::synthesize(
+        let (t, s) = tractive_studies::coastdown::synthesize(
             [road.f0_n, road.f1_n_per_mps, road.f2_n_per_mps2],
             m_eff,
             (v0_kmh / 3.6, 10.0 / 3.6),
@@ -95,7 +95,7 @@ fn drive_log(v: &tractive_core::VehicleParams, env: &tractive_core::Environment)
     let col = |name: &str| ts.column(name).unwrap();
     let (t, speed) = (col("time_s"), col("speed_kmh"));
     let (current, voltage) = (col("battery_current_a"), col("battery_voltage_v"));
-    let mut gauss = tractive_io::coastdown::gaussian(3);
+    let mut gauss = tractive_studies::coastdown::gaussian(3);
     let mut out = String::from(
         "# Synthetic drive log: tractive's nissan_leaf_2013 preset on the UDDS at 20 C, logged at 10 Hz,\n\
          # each reading with Gaussian noise of 1 % of itself (seed 000's 3 % accuracy as three sigma). Not a measurement.\n\
@@ -120,8 +120,8 @@ fn drive_log(v: &tractive_core::VehicleParams, env: &tractive_core::Environment)
 }
 
 fn motor_points(m: &tractive_core::components::motor::MotorParams) -> String {
-    let mut gauss = tractive_io::coastdown::gaussian(4);
-    let mut uniform = tractive_io::coastdown::uniform(5);
+    let mut gauss = tractive_studies::coastdown::gaussian(4);
+    let mut uniform = tractive_studies::coastdown::uniform(5);
     let mut out = String::from(
         "# Synthetic dynamometer points of the nissan_leaf_2013 preset's machine (loss polynomial kc 0.05 W/N^2 m^2,\n\
          # ki 0.9 W s/rad, kw 3e-7 W s^3/rad^3, c 120 W), each reading with 1 % Gaussian noise. Not a measurement.\n\
@@ -178,7 +178,7 @@ pub fn dc_test_machine() -> tractive_core::components::machine::dc_machine::DcMa
 fn dc_motor_tests() -> (String, String, String) {
     use tractive_core::components::machine::dc_machine::{DcInputs, DcState};
     let truth = dc_test_machine();
-    let mut gauss = tractive_io::coastdown::gaussian(6);
+    let mut gauss = tractive_studies::coastdown::gaussian(6);
     let mut noisy = move |x: f64| x * (1.0 + 0.01 * gauss());
     let header = "# Synthetic bench test of a separately-excited DC machine (tractive's model), not a measurement.\n\
                   # Truth: armature R over current 0/50/100/200/400 A: 30/20/16/13/12 mOhm, L_a 60 uH, field 1.2 Ohm, 0.15 H,\n\

@@ -11,7 +11,7 @@
 
 use tractive_core::{Cycle, TimeSeries};
 
-use crate::table::NumericCsv;
+use tractive_io::table::NumericCsv;
 
 /// One `--map SIGNAL=COLUMN[*FACTOR]`: a tractive time-series column (its
 /// unit in its name) and the log column that measures it, scaled into that unit.
@@ -43,7 +43,7 @@ pub fn parse_mapping(arg: &str) -> Result<Mapping, String> {
     if TimeSeries::index_of(&signal).is_none() && !dynamic.contains(&signal.as_str()) {
         let mut names: Vec<&str> = tractive_core::engine::results::COLUMNS.to_vec();
         names.extend(dynamic);
-        let hint = crate::suggest::hint(&signal, names.iter().copied(), 0.8, || {
+        let hint = tractive_io::suggest::hint(&signal, names.iter().copied(), 0.8, || {
             format!("signals: {}", names.join(", "))
         });
         return Err(format!(

@@ -20,7 +20,7 @@ use serde::Serialize;
 use tractive_core::util::units::RPM_PER_RAD_S;
 use tractive_core::SimError;
 
-use crate::scenario::Scenario;
+use tractive_io::scenario::Scenario;
 
 /// Columns of the profile, in order.
 pub const COLUMNS: [&str; 6] = [
@@ -106,5 +106,5 @@ pub fn csv(p: &DynoProfile) -> String {
             p.load_power_w[k],
         ]
     });
-    crate::output::table_csv(&COLUMNS, rows)
+    tractive_io::output::table_csv(&COLUMNS, rows)
 }

@@ -2,7 +2,7 @@
 //! coefficients come back within their confidence intervals as often as a
 //! 95 % interval should.
 
-use tractive_io::coastdown::{fit, read_log, synthesize, CoastLog, CoastOptions};
+use tractive_studies::coastdown::{fit, read_log, synthesize, CoastLog, CoastOptions};
 
 // The nissan_leaf_2013 preset with its driver, at 20 C (data/logs/coastdown_leaf.csv's header).
 const A: f64 = 138.833;

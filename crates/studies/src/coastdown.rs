@@ -11,8 +11,8 @@
 //! because the windows do not overlap: their noise is independent). Several coasting runs may sit in one log,
 //! separated by a gap in time (a `run` column is not needed).
 
-use crate::cycles::{file_err, CycleFileError};
-use crate::table::NumericCsv;
+use tractive_io::cycles::{file_err, CycleFileError};
+use tractive_io::table::NumericCsv;
 
 /// A coast-down log: time, speed and optionally grade and headwind per sample.
 #[derive(Debug, Clone, PartialEq)]
