@@ -14,6 +14,7 @@ pub mod cycle;
 pub mod engine;
 pub mod limit;
 pub mod procedures;
+pub mod reference;
 pub mod util;
 
 pub use components::environment::Environment;

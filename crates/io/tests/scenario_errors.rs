@@ -284,6 +284,18 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
     assert!((m.peak_power_w / 80e3 - 1.0).abs() < 1e-9, "{m:?}");
     assert!((m.max_speed_rad_s * 30.0 / std::f64::consts::PI - 8000.0).abs() < 1.0);
     assert_eq!(m.inertia_kg_m2, 0.00039);
+    // The bundled DC machine is the core's reference machine, value for value.
+    let file = tractive_io::machine::read(
+        "dd_es10e33.toml",
+        include_str!("../../../data/machines/dd_es10e33.toml"),
+    )
+    .unwrap();
+    match file.machine {
+        tractive_core::components::machine::MachineParams::SeparatelyExcitedDc { dc, .. } => {
+            assert_eq!(dc, tractive_core::reference::es10e33())
+        }
+        other => panic!("{other:?}"),
+    }
     // Dynamic mode on a vehicle without a machine: a clear error, no panic.
     let s =
         load("cycle = \"ece15\"\nvehicle = \"tesla_model3_rwd\"\n[options]\nmode = \"dynamic\"\n")

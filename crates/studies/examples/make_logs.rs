@@ -151,26 +151,14 @@ fn motor_points(m: &tractive_core::components::motor::MotorParams) -> String {
 /// The machine the DC bench logs are simulated from: the bundled ES-10E-33
 /// with an armature resistance falling with current (the brush drop).
 pub fn dc_test_machine() -> tractive_core::components::machine::dc_machine::DcMachineParams {
-    use tractive_core::components::machine::dc_machine::{
-        ArmatureResistance, DcMachineParams, MachineConstant,
-    };
+    use tractive_core::components::machine::dc_machine::{ArmatureResistance, DcMachineParams};
     DcMachineParams {
         armature_resistance_ohm: ArmatureResistance::Table {
             current_a: vec![0.0, 50.0, 100.0, 200.0, 400.0],
             resistance_ohm: vec![0.030, 0.020, 0.016, 0.013, 0.012],
         },
-        armature_inductance_h: 60e-6,
-        field_resistance_ohm: 1.2,
-        field_inductance_h: 0.15,
-        machine_constant: MachineConstant::Polynomial {
-            c0: 0.0455,
-            c1: -0.00396,
-            c2: 1.16e-4,
-        },
-        inertia_kg_m2: 0.04,
         max_speed_rad_s: None,
-        viscous_nm_per_rad_s: 0.002,
-        coulomb_nm: 0.3,
+        ..tractive_core::reference::es10e33()
     }
 }
 

@@ -70,14 +70,7 @@ fn default_bandwidth() -> f64 {
 
 impl BldcParams {
     pub fn validate(&self) -> Checked {
-        if let Some(w) = self.max_speed_rad_s {
-            check::in_range(
-                "max_speed_rpm",
-                w * crate::util::units::RPM_PER_RAD_S,
-                100.0,
-                50_000.0,
-            )?;
-        }
+        super::check_top_speed(self.max_speed_rad_s)?;
         check::in_range(
             "phase_resistance_ohm",
             self.phase_resistance_ohm,

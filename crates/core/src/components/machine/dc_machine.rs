@@ -237,14 +237,7 @@ impl DcMachineParams {
     }
 
     pub fn validate(&self) -> Checked {
-        if let Some(w) = self.max_speed_rad_s {
-            check::in_range(
-                "max_speed_rpm",
-                w * crate::util::units::RPM_PER_RAD_S,
-                100.0,
-                50_000.0,
-            )?;
-        }
+        super::check_top_speed(self.max_speed_rad_s)?;
         match &self.armature_resistance_ohm {
             ArmatureResistance::Constant(r) => {
                 check::in_range("armature_resistance_ohm", *r, 1e-6, 100.0)?
@@ -573,24 +566,12 @@ mod tests {
         assert_eq!(other.at(100.0), 0.02);
     }
 
-    /// A machine of the Bradley car's size: seed 000's K_m(i_f); the
-    /// resistances, inductances and rotor values assumed typical of a 17 HP
-    /// brushed machine (the seeds give none).
+    /// The Bradley car's machine without dry friction (the closed forms
+    /// below are linear).
     fn es10e() -> DcMachineParams {
         DcMachineParams {
-            armature_resistance_ohm: ArmatureResistance::Constant(0.012),
-            armature_inductance_h: 60e-6,
-            field_resistance_ohm: 1.2,
-            field_inductance_h: 0.15,
-            machine_constant: MachineConstant::Polynomial {
-                c0: 0.0455,
-                c1: -0.00396,
-                c2: 1.16e-4,
-            },
-            inertia_kg_m2: 0.04,
-            max_speed_rad_s: None,
-            viscous_nm_per_rad_s: 0.002,
             coulomb_nm: 0.0,
+            ..crate::reference::es10e33()
         }
     }
 

@@ -209,12 +209,7 @@ impl MachineParams {
         grid: MapGrid,
     ) -> Result<MotorParams, ParamError> {
         grid.validate()?;
-        crate::util::check::in_range(
-            "max_speed_rpm",
-            max_speed_rad_s * crate::util::units::RPM_PER_RAD_S,
-            100.0,
-            50_000.0,
-        )?;
+        check_top_speed(Some(max_speed_rad_s))?;
         let map = self.efficiency_map(supply_v, max_speed_rad_s, grid.speeds, grid.torques);
         let rows = map.filled().ok_or_else(|| {
             ParamError::new(
@@ -287,6 +282,19 @@ impl MachineParams {
                 inverter.max_current_a
             ),
         }
+    }
+}
+
+/// A machine's `max_speed_rpm`, when given: 100 to 50 000 rpm.
+pub(crate) fn check_top_speed(max_speed_rad_s: Option<f64>) -> Checked {
+    match max_speed_rad_s {
+        Some(w) => crate::util::check::in_range(
+            "max_speed_rpm",
+            w * crate::util::units::RPM_PER_RAD_S,
+            100.0,
+            50_000.0,
+        ),
+        None => Ok(()),
     }
 }
 
