@@ -31,7 +31,6 @@ use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
-use thiserror::Error;
 use tractive_core::VehicleParams;
 use yaml_rust2::{Yaml, YamlLoader};
 
@@ -65,23 +64,7 @@ pub struct Imported {
 }
 
 /// A file that cannot be imported: where, which key, and why.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("{file}{}: {}{message}", location(*.line, *.column), field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default())]
-pub struct ImportError {
-    pub file: String,
-    pub line: Option<usize>,
-    pub column: Option<usize>,
-    /// Dotted key path, e.g. `pt_type.BEV.res.energy_capacity_joules`.
-    pub field: Option<String>,
-    pub message: String,
-}
-
-fn location(line: Option<usize>, column: Option<usize>) -> String {
-    match (line, column) {
-        (Some(l), Some(c)) => format!(":{l}:{c}"),
-        _ => String::new(),
-    }
-}
+pub type ImportError = crate::locate::LocatedError;
 
 /// Read a FASTSim 3 vehicle file from disk.
 pub fn import_file(path: &std::path::Path) -> Result<Imported, ImportError> {

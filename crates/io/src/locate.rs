@@ -112,3 +112,30 @@ mod tests {
         assert_eq!(n, 1);
     }
 }
+
+/// A problem in an input, located as precisely as the input allows: the
+/// file, the line and column where known, the dotted path of the key (e.g.
+/// `vehicle.motor.peak_power_kw`) and what is wrong and what is allowed.
+/// Scenarios, vehicle files and imports all report this one error.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct LocatedError {
+    pub file: String,
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    pub field: Option<String>,
+    pub message: String,
+}
+
+impl std::fmt::Display for LocatedError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let (Some(l), Some(c)) = (self.line, self.column) {
+            write!(f, ":{l}:{c}")?;
+        }
+        write!(f, ": ")?;
+        if let Some(field) = &self.field {
+            write!(f, "{field}: ")?;
+        }
+        write!(f, "{}", self.message)
+    }
+}

@@ -63,102 +63,134 @@ pub const MACHINES: &[(&str, &str)] = &[
     ),
 ];
 
+/// One kind of bundled preset: its files, how it is named in messages,
+/// and its tables parsed once per process.
+pub struct Catalogue {
+    /// What the presets are, for messages ("vehicle preset", ...).
+    pub kind: &'static str,
+    /// (name, TOML text), sorted by name.
+    pub entries: &'static [(&'static str, &'static str)],
+    /// Said after the names when a name is not bundled.
+    note: &'static str,
+    tables: std::sync::OnceLock<Vec<toml::Table>>,
+}
+
+/// The bundled vehicles, battery packs and machines.
+pub static VEHICLES: Catalogue = Catalogue::new(
+    "vehicle preset",
+    BUNDLED,
+    " (a vehicle file's name ends in .toml)",
+);
+pub static BATTERY_PACKS: Catalogue = Catalogue::new("battery preset", BATTERIES, "");
+pub static MACHINE_FILES: Catalogue = Catalogue::new("machine", MACHINES, "");
+
+impl Catalogue {
+    const fn new(
+        kind: &'static str,
+        entries: &'static [(&'static str, &'static str)],
+        note: &'static str,
+    ) -> Self {
+        Catalogue {
+            kind,
+            entries,
+            note,
+            tables: std::sync::OnceLock::new(),
+        }
+    }
+
+    pub fn names(&self) -> impl Iterator<Item = &'static str> {
+        self.entries.iter().map(|(n, _)| *n)
+    }
+
+    fn position(&self, name: &str) -> Option<usize> {
+        let key = name.trim().to_ascii_lowercase().replace('-', "_");
+        self.entries.iter().position(|(n, _)| *n == key)
+    }
+
+    /// The TOML text of a preset (case-insensitive name, `-` for `_`).
+    pub fn text(&self, name: &str) -> Option<&'static str> {
+        self.position(name).map(|i| self.entries[i].1)
+    }
+
+    /// The message for a name that is not bundled, with the nearest names.
+    pub fn unknown(&self, name: &str) -> String {
+        let hint = crate::suggest::hint(name, self.names(), 0.8, || {
+            format!("available: {}", self.names().collect::<Vec<_>>().join(", "))
+        });
+        format!("unknown {} `{name}`; {hint}{}", self.kind, self.note)
+    }
+
+    /// A preset as a TOML table (the bundled files are parsed once, on first use).
+    pub fn table(&self, name: &str) -> Option<toml::Table> {
+        let i = self.position(name)?;
+        let tables = self.tables.get_or_init(|| {
+            self.entries
+                .iter()
+                .map(|(n, t)| {
+                    toml::from_str(t).unwrap_or_else(|e| unreachable!("bundled preset {n}: {e}"))
+                })
+                .collect()
+        });
+        Some(tables[i].clone())
+    }
+}
+
 pub fn machine_names() -> impl Iterator<Item = &'static str> {
-    MACHINES.iter().map(|(n, _)| *n)
+    MACHINE_FILES.names()
 }
 
 /// The TOML text of a bundled machine (case-insensitive name).
 pub fn machine_text(name: &str) -> Option<&'static str> {
-    find(MACHINES, name)
+    MACHINE_FILES.text(name)
 }
 
 /// The message for a machine name that is not bundled.
 pub fn unknown_machine(name: &str) -> String {
-    let hint = crate::suggest::hint(name, machine_names(), 0.8, || {
-        format!(
-            "available: {}",
-            machine_names().collect::<Vec<_>>().join(", ")
-        )
-    });
-    format!("unknown machine `{name}`; {hint}")
+    MACHINE_FILES.unknown(name)
 }
 
 /// A bundled machine as a `[vehicle.machine]` table (its file less the
-/// map's `supply_v`; parsed once per process).
+/// map's `supply_v`).
 pub(crate) fn machine_table(name: &str) -> Option<toml::Table> {
-    static CACHE: std::sync::OnceLock<Vec<toml::Table>> = std::sync::OnceLock::new();
-    let mut t = cached(&CACHE, MACHINES, name)?;
+    let mut t = MACHINE_FILES.table(name)?;
     t.remove("supply_v");
     Some(t)
 }
 
-fn find(list: &'static [(&'static str, &'static str)], name: &str) -> Option<&'static str> {
-    let key = name.trim().to_ascii_lowercase().replace('-', "_");
-    list.iter().find(|(n, _)| *n == key).map(|(_, t)| *t)
-}
-
 pub fn battery_names() -> impl Iterator<Item = &'static str> {
-    BATTERIES.iter().map(|(n, _)| *n)
+    BATTERY_PACKS.names()
 }
 
 /// The TOML text of a battery preset (case-insensitive name).
 pub fn battery_text(name: &str) -> Option<&'static str> {
-    find(BATTERIES, name)
+    BATTERY_PACKS.text(name)
 }
 
 /// The message for a battery preset name that is not bundled.
 pub fn unknown_battery(name: &str) -> String {
-    let hint = crate::suggest::hint(name, battery_names(), 0.8, || {
-        format!(
-            "available: {}",
-            battery_names().collect::<Vec<_>>().join(", ")
-        )
-    });
-    format!("unknown battery preset `{name}`; {hint}")
+    BATTERY_PACKS.unknown(name)
 }
 
 pub fn names() -> impl Iterator<Item = &'static str> {
-    BUNDLED.iter().map(|(n, _)| *n)
+    VEHICLES.names()
 }
 
 /// The TOML text of a preset (case-insensitive name).
 pub fn text(name: &str) -> Option<&'static str> {
-    find(BUNDLED, name)
+    VEHICLES.text(name)
 }
 
 /// The message for a preset name that is not bundled, with the nearest names.
 pub fn unknown(name: &str) -> String {
-    let hint = crate::suggest::hint(name, names(), 0.8, || {
-        format!("available: {}", names().collect::<Vec<_>>().join(", "))
-    });
-    format!("unknown vehicle preset `{name}`; {hint} (a vehicle file's name ends in .toml)")
+    VEHICLES.unknown(name)
 }
 
-/// A bundled vehicle preset as a TOML table (parsed once per process).
+/// A bundled vehicle preset as a TOML table.
 pub(crate) fn vehicle_table(name: &str) -> Option<toml::Table> {
-    static CACHE: std::sync::OnceLock<Vec<toml::Table>> = std::sync::OnceLock::new();
-    cached(&CACHE, BUNDLED, name)
+    VEHICLES.table(name)
 }
 
-/// A bundled battery preset as a TOML table (parsed once per process).
+/// A bundled battery preset as a TOML table.
 pub fn battery_table(name: &str) -> Option<toml::Table> {
-    static CACHE: std::sync::OnceLock<Vec<toml::Table>> = std::sync::OnceLock::new();
-    cached(&CACHE, BATTERIES, name)
-}
-
-fn cached(
-    cache: &std::sync::OnceLock<Vec<toml::Table>>,
-    list: &[(&str, &str)],
-    name: &str,
-) -> Option<toml::Table> {
-    let key = name.trim().to_ascii_lowercase().replace('-', "_");
-    let i = list.iter().position(|(n, _)| *n == key)?;
-    let tables = cache.get_or_init(|| {
-        list.iter()
-            .map(|(n, t)| {
-                toml::from_str(t).unwrap_or_else(|e| unreachable!("bundled preset {n}: {e}"))
-            })
-            .collect()
-    });
-    Some(tables[i].clone())
+    BATTERY_PACKS.table(name)
 }

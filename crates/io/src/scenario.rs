@@ -20,7 +20,6 @@
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
-use thiserror::Error;
 use tractive_core::{Cycle, Environment, SimOptions, VehicleParams};
 
 use crate::cycles::{self, CycleFileError};
@@ -135,29 +134,7 @@ impl Loader {
 }
 
 /// A scenario problem, located as precisely as the input allows.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub struct ScenarioError {
-    pub file: String,
-    pub line: Option<usize>,
-    pub column: Option<usize>,
-    /// Dotted path of the offending key, e.g. `vehicle.motor.peak_power_kw`.
-    pub field: Option<String>,
-    pub message: String,
-}
-
-impl std::fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}", self.file)?;
-        if let (Some(l), Some(c)) = (self.line, self.column) {
-            write!(f, ":{l}:{c}")?;
-        }
-        write!(f, ": ")?;
-        if let Some(field) = &self.field {
-            write!(f, "{field}: ")?;
-        }
-        write!(f, "{}", self.message)
-    }
-}
+pub type ScenarioError = crate::locate::LocatedError;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
