@@ -182,6 +182,44 @@ fn distinct(values: &[f64]) -> Vec<f64> {
     v
 }
 
+/// One overlay per compared signal: simulated against measured over time.
+pub fn signals(
+    time: &[f64],
+    stats: &[tractive_studies::compare::SignalStats],
+) -> Vec<crate::figure::Figure> {
+    use crate::figure::{Body, Figure, Panel, Series, Style};
+    stats
+        .iter()
+        .map(|st| Figure {
+            name: format!("compare_{}", st.signal),
+            title: format!(
+                "{}: simulated against measured ({}), RMSE {:.3}",
+                st.signal, st.column, st.rmse
+            ),
+            body: Body::Panels {
+                x_label: "time (s)".into(),
+                panels: vec![Panel {
+                    y_label: crate::figure::label_for_key(&st.signal),
+                    series: vec![
+                        Series {
+                            label: "measured".into(),
+                            x: time.to_vec(),
+                            y: st.measured.clone(),
+                            style: Style::Dashed,
+                        },
+                        Series {
+                            label: "simulated".into(),
+                            x: time.to_vec(),
+                            y: st.simulated.clone(),
+                            style: Style::Line,
+                        },
+                    ],
+                }],
+            },
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

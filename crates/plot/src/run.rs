@@ -412,6 +412,48 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
     })
 }
 
+/// A machine's steady-state efficiency over its envelope.
+pub fn machine_map(
+    file: &str,
+    map: &tractive_core::components::machine::dc_machine::MachineMap,
+) -> crate::figure::Figure {
+    use crate::figure::{Body, Figure, MapPlot, Series, Style};
+    let rpm = tractive_core::util::units::RPM_PER_RAD_S;
+    let speeds: Vec<f64> = map.speed_rad_s.iter().map(|w| w * rpm).collect();
+    Figure {
+        name: "motor_map".into(),
+        title: format!("Steady-state efficiency: {file}"),
+        body: Body::Map(Box::new(MapPlot {
+            x_label: "motor speed (rpm)".into(),
+            y_label: "motor torque (N m)".into(),
+            x: speeds.clone(),
+            y: map.torque_nm.clone(),
+            z: map
+                .efficiency
+                .iter()
+                .map(|row| {
+                    row.iter()
+                        .map(|e| e.map_or(f64::NAN, |x| 100.0 * x))
+                        .collect()
+                })
+                .collect(),
+            z_label: "efficiency (%)".into(),
+            upper: speeds
+                .iter()
+                .copied()
+                .zip(map.envelope_torque_nm.iter().copied())
+                .collect(),
+            lower: speeds.iter().map(|&w| (w, 0.0)).collect(),
+            points: Series {
+                label: String::new(),
+                x: Vec::new(),
+                y: Vec::new(),
+                style: Style::Points,
+            },
+        })),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

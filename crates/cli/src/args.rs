@@ -1,0 +1,613 @@
+//! The command line: every subcommand and its arguments (clap).
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "tractive",
+    version,
+    about = "Electric-vehicle powertrain modelling and simulation"
+)]
+pub(crate) struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+    /// Replace earlier results at an --out path (a file, or a folder
+    /// tractive wrote); without it, existing results are kept and the
+    /// command stops. Inputs are never written over.
+    #[arg(long, global = true)]
+    pub force: bool,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Run a scenario (the bundled default when none is given) and print its summary.
+    Run(RunArgs),
+    /// Run a battery on its own on a current or power profile, as on a test bench.
+    ///
+    /// The battery is a battery preset (--battery), a vehicle preset's (--vehicle),
+    /// a scenario's vehicle's, or the default scenario's.
+    Battery(BatteryArgs),
+    /// Fit model parameters to measurements.
+    Fit {
+        #[command(subcommand)]
+        command: FitCommand,
+    },
+    /// The bundled battery packs.
+    Batteries {
+        #[command(subcommand)]
+        command: VehiclesCommand,
+    },
+    /// Range test: repeat the scenario's cycle (or a sequence) from a full
+    /// battery until the battery is empty or the vehicle misses the trace.
+    Range(RangeArgs),
+    /// Performance tests: 0-40/50/100 km/h, 400 m, top speed (flat and on a
+    /// grade) and gradeability, with the limiting component.
+    Perf(PerfArgs),
+    /// Sweep parameters over a grid or a sample, in parallel; one summary row per run.
+    Sweep(SweepArgs),
+    /// Monte-Carlo uncertainty: outputs' mean, spread and percentiles for
+    /// parameter tolerances and input noise, and each parameter's share of the variance.
+    Uncertainty(UncertaintyArgs),
+    /// Run a case study: named variants of one scenario, compared in a table.
+    Cases(CasesArgs),
+    /// Draw figures as PNG and SVG: of a run directory (`run --out DIR`), a
+    /// case study's cases.csv (or its directory), or a sweep's CSV.
+    Plot(PlotArgs),
+    /// A measured log replayed: the scenario's vehicle follows the log's speed,
+    /// and each mapped signal is compared with the simulation (RMSE, MAE,
+    /// maximum error, correlation, error of its integral).
+    Compare(CompareArgs),
+    /// Predicted against measured energy: simulate each vehicle of a table of
+    /// certified or measured figures (test weight, road-load coefficients,
+    /// energy per cycle) on one stated powertrain assumption, the same for all.
+    Validate(ValidateArgs),
+    /// Tune the dynamic mode's driver: the PI gains (kp, ki) that minimise
+    /// a performance index of the speed error on the scenario's cycle (seed
+    /// 003 eqs. 8-11 and Table 7). A log-spaced grid, then a pattern search
+    /// around the best; prints the best trials and an [options.driver]
+    /// section to paste.
+    Tune(TuneArgs),
+    /// The speed reference and load torque a servo dynamometer on the motor's
+    /// shaft must follow to emulate the road for this vehicle and cycle (seed
+    /// 004's bench), from a quasi-static run.
+    Dyno(DynoArgs),
+    /// A local web page and JSON API (127.0.0.1): set up a vehicle, run
+    /// cycles and case studies, watch live plots (docs/web.md).
+    Serve(ServeArgs),
+    /// Electric machines from their physics.
+    Motor {
+        #[command(subcommand)]
+        command: MotorCommand,
+    },
+    /// Bring a vehicle from another tool: `tractive import fastsim VEHICLE.yaml > car.toml`,
+    /// then `vehicle = "car.toml"` in a scenario or `run --vehicle car.toml`.
+    Import {
+        #[command(subcommand)]
+        command: ImportCommand,
+    },
+    /// The drive-cycle library.
+    Cycles {
+        #[command(subcommand)]
+        command: CyclesCommand,
+    },
+    /// The bundled vehicle presets.
+    Vehicles {
+        #[command(subcommand)]
+        command: VehiclesCommand,
+    },
+}
+
+#[derive(Subcommand)]
+pub(crate) enum FitCommand {
+    /// A separately-excited DC machine from bench tests (seed 001 slides
+    /// 26-27), each a CSV of constant-input steps: the locked-rotor test
+    /// (armature R over current, L_a; R_f and L_f with field columns), the
+    /// no-load test (K_m over field current, viscous and Coulomb friction)
+    /// and optionally a spin-down with the armature open (rotor inertia).
+    /// Prints a [vehicle.machine.dc] section.
+    DcMotor(FitDcMotorArgs),
+    /// A machine's losses from measured operating points (a CSV with
+    /// torque_nm, speed_rpm and elec_power_w per row): the loss polynomial
+    /// kc T^2 + ki w + kw w^3 + c with 95 % confidence intervals, and with
+    /// --as-map the efficiency map it gives over the envelope. Prints a
+    /// [vehicle.motor.losses] section.
+    Motor(FitMotorArgs),
+    /// Road-load coefficients A, B, C from a coast-down log (time_s and
+    /// speed_kmh / speed_mps / speed_mph, optional grade_pct and
+    /// headwind_mps; several runs separated by gaps), with 95 % confidence
+    /// intervals and the equivalent Crr and CdA. Prints a [vehicle.road_load]
+    /// section.
+    Coastdown(FitCoastdownArgs),
+    /// Fit a battery cell model to a pulse test (HPPC-like) log: a CSV with
+    /// time_s, current_a (positive discharging) and voltage_v, each row's current
+    /// flowing over the interval ending at its time. Prints a scenario section.
+    Battery(FitBatteryArgs),
+}
+
+#[derive(Subcommand)]
+pub(crate) enum MotorCommand {
+    /// The efficiency map a physical machine gives at steady state, as the
+    /// quasi-static engine reads it: a machine file (data/machines, e.g.
+    /// dd_es10e33.toml: a [vehicle.machine] table and the supply_v the map
+    /// is computed at; the controller's current limits bound it); the field
+    /// current at each point is the one that loses least. Prints a
+    /// [vehicle.motor] section (envelope and map) to paste.
+    Map(MotorMapArgs),
+}
+
+#[derive(Subcommand)]
+pub(crate) enum ImportCommand {
+    /// An NREL FASTSim 3 battery-electric vehicle file (YAML, as FASTSim's
+    /// `to_yaml` or its resources write it). Prints the tractive vehicle file;
+    /// what was not imported or only approximated is listed in its header and
+    /// on stderr.
+    Fastsim(ImportFastsimArgs),
+}
+
+#[derive(Subcommand)]
+pub(crate) enum CyclesCommand {
+    /// Name, duration and distance of every bundled cycle.
+    List,
+    /// Statistics of a bundled cycle or a cycle CSV file.
+    Show(CyclesShowArgs),
+    /// A GPS trace to a drive cycle: a GPX file or a CSV with time, latitude,
+    /// longitude (optional elevation and receiver speed), smoothed, stops held
+    /// at zero, grade from elevation, resampled. `--cycle TRACE.gpx` does the
+    /// same with the defaults.
+    Import(CyclesImportArgs),
+}
+
+#[derive(Subcommand)]
+pub(crate) enum VehiclesCommand {
+    /// Every bundled vehicle preset.
+    List,
+    /// A preset's full definition, as TOML you can copy into a scenario.
+    Show(VehiclesShowArgs),
+}
+
+#[derive(clap::Args)]
+pub(crate) struct RunArgs {
+    /// Scenario TOML file.
+    pub scenario: Option<PathBuf>,
+    /// Use this vehicle preset instead of the scenario's vehicle.
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    /// Use this bundled cycle or CSV file instead of the scenario's cycle.
+    #[arg(long)]
+    pub cycle: Option<String>,
+    /// Write DIR/timeseries.csv, DIR/summary.json and the motor's map
+    /// (DIR/motor_map.csv, DIR/motor_envelope.csv).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Also draw the run's figures into DIR/plots (see `tractive plot`).
+    #[arg(long, requires = "out")]
+    pub plot: bool,
+    /// Print the summary as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// quasi-static (the trace followed backwards) or dynamic (driver,
+    /// controller and [vehicle.machine] in time); default: the
+    /// scenario's `options.mode`.
+    #[arg(long, value_parser = ["quasi-static", "dynamic"])]
+    pub mode: Option<String>,
+    /// Drive a dynamic run by a pedal log instead of the driver: a CSV
+    /// with time_s, throttle (0..1) or throttle_pct, optionally brake or
+    /// brake_pct and the measured speed_kmh (which becomes the trace).
+    #[arg(long, value_name = "CSV")]
+    pub pedals: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct BatteryArgs {
+    /// Scenario TOML file whose vehicle battery to use.
+    pub scenario: Option<PathBuf>,
+    /// Use this vehicle preset's battery.
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    /// Use this battery preset (see `tractive batteries list`).
+    #[arg(long)]
+    pub battery: Option<String>,
+    /// cc:AMPS, cp:WATTS (or cp:5kW), pulses:AMPS,ON_S,OFF_S,COUNT, hppc, or a CSV
+    /// file with time_s and current_a, power_w or power_kw.
+    #[arg(long)]
+    pub profile: String,
+    /// Step, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub dt: f64,
+    /// Initial state of charge, 0..1 (default: the battery's).
+    #[arg(long)]
+    pub soc: Option<f64>,
+    /// Ambient temperature, C (default: the scenario's).
+    #[arg(long)]
+    pub ambient_c: Option<f64>,
+    /// Longest run for constant profiles, s.
+    #[arg(long, default_value_t = 86_400.0)]
+    pub max_s: f64,
+    /// Write DIR/battery.csv and DIR/battery_summary.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct RangeArgs {
+    /// Scenario TOML file (default: the bundled default scenario).
+    pub scenario: Option<PathBuf>,
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    /// Repeat this bundled cycle or CSV file instead of the scenario's cycle.
+    #[arg(long)]
+    pub cycle: Option<String>,
+    /// Repeat a named sequence instead: `j1634` (4 UDDS, 2 HWFET, 65 mph phase).
+    #[arg(long, value_parser = ["j1634"])]
+    pub sequence: Option<String>,
+    /// The test ends when the speed falls more than this below the trace, km/h.
+    #[arg(long, default_value_t = 3.2)]
+    pub trace_miss_kmh: f64,
+    /// Repeat the test at each of these ambient temperatures, C
+    /// (e.g. -10,0,10,20,30,40), in parallel, and print one row each.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "C,..."
+    )]
+    pub ambient_c: Vec<f64>,
+    /// With --ambient-c: also write the table as CSV to FILE.
+    #[arg(long, value_name = "FILE", requires = "ambient_c")]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct PerfArgs {
+    /// Scenario TOML file (default: the bundled default scenario).
+    pub scenario: Option<PathBuf>,
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    /// Grade for the top speed on a grade, %.
+    #[arg(long, default_value_t = 6.0)]
+    pub grade_pct: f64,
+    /// Speed for the gradeability at speed, km/h.
+    #[arg(long, default_value_t = 50.0)]
+    pub gradeability_speed_kmh: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct SweepArgs {
+    /// Scenario TOML file (default: the bundled default scenario).
+    pub scenario: Option<PathBuf>,
+    /// KEY=start:stop:step, KEY=a,b,c or KEY=lo..hi (with sampling); repeat for more keys.
+    #[arg(long = "set", value_name = "KEY=SPEC", required = true)]
+    pub sets: Vec<String>,
+    /// grid (every combination), random or lhs (Latin hypercube, with --samples).
+    #[arg(long, default_value = "grid", value_parser = ["grid", "random", "lhs"])]
+    pub method: String,
+    #[arg(long, default_value_t = 100)]
+    pub samples: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Write the rows here: Parquet if FILE ends in .parquet, else CSV; otherwise print CSV.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct UncertaintyArgs {
+    /// Scenario TOML file (default: the bundled default scenario).
+    pub scenario: Option<PathBuf>,
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    #[arg(long)]
+    pub cycle: Option<String>,
+    /// KEY=TOLERANCE, one standard deviation relative to the value (2% or 0.02); repeat.
+    #[arg(long = "param", value_name = "KEY=TOL")]
+    pub params: Vec<String>,
+    /// Noise on the input trace: speed=1% (each sample, one standard deviation).
+    #[arg(long, value_name = "speed=TOL")]
+    pub input_noise: Option<String>,
+    #[arg(long, default_value_t = 1000)]
+    pub samples: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Summary keys to report (default: energy, SOC, power, regen, trace miss).
+    #[arg(long = "output", value_name = "KEY")]
+    pub outputs: Vec<String>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct CasesArgs {
+    /// Case-study TOML file (see the user guide).
+    pub file: Option<PathBuf>,
+    /// A bundled case study instead: `bench` (the five seed-004 cases on ECE-15).
+    #[arg(long, value_parser = ["bench"])]
+    pub example: Option<String>,
+    /// Write DIR/cases.csv.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Also draw the comparison chart into DIR/plots.
+    #[arg(long, requires = "out")]
+    pub plot: bool,
+    /// Print the rows as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct PlotArgs {
+    /// A run directory, a cases.csv or its directory, a sweep CSV, or a timeseries.csv.
+    pub path: PathBuf,
+    /// Where to write the figures (default: PATH/plots, or plots/ beside a file).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    #[arg(long, default_value = "both", value_parser = ["png", "svg", "both"])]
+    pub format: String,
+    /// Sweeps: the column along x (default: the first swept parameter).
+    #[arg(long, value_name = "KEY")]
+    pub x: Option<String>,
+    /// Sweeps: an output to plot, one panel each; repeat (default: energy, SOC, power, regen).
+    #[arg(long = "y", value_name = "KEY")]
+    pub y: Vec<String>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct CompareArgs {
+    /// Scenario TOML file (default: the bundled default scenario); its cycle is replaced.
+    pub scenario: Option<PathBuf>,
+    /// Use this vehicle preset or vehicle file.
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    /// The log: a CSV with time_s and the mapped columns, up to 1 kHz.
+    #[arg(long, value_name = "LOG.csv")]
+    pub measured: PathBuf,
+    /// SIGNAL=COLUMN or SIGNAL=COLUMN*FACTOR: a time-series column (unit in
+    /// its name) and the log column measuring it; speed_kmh is required.
+    #[arg(long = "map", value_name = "SIGNAL=COLUMN", required = true)]
+    pub maps: Vec<String>,
+    /// Step of the replay, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub step: f64,
+    /// Drive the run with the log's throttle and brake (--map throttle=COL
+    /// --map brake=COL, 0..1) in dynamic mode, instead of following its speed.
+    #[arg(long)]
+    pub pedals: bool,
+    /// Write DIR/compare.csv (both sides per signal) and DIR/compare.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Also draw one overlay per signal into DIR/plots.
+    #[arg(long, requires = "out")]
+    pub plot: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct ValidateArgs {
+    /// The table (default: the bundled EPA example,
+    /// data/validation/epa_dc_consumption_examples.csv). Columns: see the user guide.
+    pub data: Option<PathBuf>,
+    /// The powertrain assumption: a vehicle file whose mass, road load and
+    /// pack size each row replaces (default: data/validation/generic_powertrain.toml).
+    #[arg(long, value_name = "FILE")]
+    pub powertrain: Option<PathBuf>,
+    /// Usable DC energy over AC recharge energy, for AC-based columns
+    /// (instead of each row's charging_efficiency_ube_over_recharge).
+    #[arg(long)]
+    pub charging_efficiency: Option<f64>,
+    /// Write the rows as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Print the rows as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct TuneArgs {
+    /// Scenario TOML file (default: the bundled default scenario).
+    pub scenario: Option<PathBuf>,
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    #[arg(long)]
+    pub cycle: Option<String>,
+    /// iae, ise, itae or itse.
+    #[arg(long, default_value = "iae")]
+    pub index: String,
+    /// Range of kp searched, LOW:HIGH (command per m/s).
+    #[arg(long, default_value = "0.02:5")]
+    pub kp: String,
+    /// Range of ki searched, LOW:HIGH (command per m).
+    #[arg(long, default_value = "0.002:2")]
+    pub ki: String,
+    /// Grid points per gain.
+    #[arg(long, default_value_t = 7)]
+    pub grid: usize,
+    /// Rounds of the pattern search.
+    #[arg(long, default_value_t = 6)]
+    pub refinements: usize,
+    /// Print the trials as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct DynoArgs {
+    /// Scenario TOML file (default: the bundled default scenario).
+    pub scenario: Option<PathBuf>,
+    /// Use this vehicle preset instead of the scenario's vehicle.
+    #[arg(long)]
+    pub vehicle: Option<String>,
+    /// Use this bundled cycle or CSV file instead of the scenario's cycle.
+    #[arg(long)]
+    pub cycle: Option<String>,
+    /// Inertia physically on the bench's shaft (rotors, coupling), kg m^2:
+    /// the motor accelerates it itself, so the dynamometer leaves it out.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "KG_M2",
+        allow_hyphen_values = true
+    )]
+    pub bench_inertia_kgm2: f64,
+    /// Write the profile to this CSV (otherwise a summary is printed).
+    #[arg(long, value_name = "CSV")]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct ServeArgs {
+    /// Port (0: any free port).
+    #[arg(long, default_value_t = 8470)]
+    pub port: u16,
+    /// A folder whose files scenarios sent to the server may name (its
+    /// cycles, vehicles, pedal logs); without one the server reads no
+    /// file and scenarios carry their data inline (docs/web.md).
+    #[arg(long, value_name = "DIR")]
+    pub data_dir: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct FitDcMotorArgs {
+    /// time_s, armature_voltage_v, armature_current_a [, field_voltage_v, field_current_a].
+    #[arg(long, value_name = "CSV")]
+    pub locked_rotor: PathBuf,
+    /// time_s, armature_voltage_v, armature_current_a, field_current_a, speed_rpm.
+    #[arg(long, value_name = "CSV")]
+    pub no_load: PathBuf,
+    /// time_s, speed_rpm.
+    #[arg(long, value_name = "CSV")]
+    pub spin_down: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct FitMotorArgs {
+    pub points: PathBuf,
+    /// Print an efficiency map over the envelope instead of the polynomial.
+    #[arg(long)]
+    pub as_map: bool,
+    /// The map's grid points per axis.
+    #[arg(long, default_value_t = 12)]
+    pub map_points: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct FitCoastdownArgs {
+    pub log: PathBuf,
+    /// Test mass, kg.
+    #[arg(long)]
+    pub mass_kg: f64,
+    /// Equivalent inertial mass over test mass (wheels, driveline, motor).
+    #[arg(long, default_value_t = 1.0)]
+    pub inertia_factor: f64,
+    /// Air density for the equivalent CdA, kg/m^3 (default: from --ambient-c at sea level).
+    #[arg(long)]
+    pub air_density: Option<f64>,
+    /// Ambient temperature for the air density, C.
+    #[arg(long, default_value_t = 20.0)]
+    pub ambient_c: f64,
+    /// Width of the windows, each giving one deceleration, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub window_s: f64,
+    /// Leave out samples below this speed, km/h.
+    #[arg(long, default_value_t = 15.0)]
+    pub min_speed_kmh: f64,
+    /// Print the fit as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct FitBatteryArgs {
+    pub log: PathBuf,
+    /// The model to fit.
+    #[arg(long, value_parser = ["thevenin2rc"], default_value = "thevenin2rc")]
+    pub model: String,
+    /// Capacity of what was tested (cell or pack), Ah.
+    #[arg(long)]
+    pub capacity_ah: f64,
+    /// SOC at the start of the log, 0..1.
+    #[arg(long, default_value_t = 1.0)]
+    pub initial_soc: f64,
+    /// Cells in series and in parallel in what was tested, to give cell values.
+    #[arg(long, default_value_t = 1)]
+    pub cells_in_series: u32,
+    #[arg(long, default_value_t = 1)]
+    pub cells_in_parallel: u32,
+    /// Shortest rest that gives an OCV point, s.
+    #[arg(long, default_value_t = 300.0)]
+    pub min_rest_s: f64,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct MotorMapArgs {
+    pub machine: PathBuf,
+    /// Write an efficiency map instead of a loss map (which, unlike an
+    /// efficiency map, holds the losses at zero torque).
+    #[arg(long)]
+    pub efficiency: bool,
+    /// Top of the speed axis, rpm.
+    #[arg(long, default_value_t = 3000.0)]
+    pub max_speed_rpm: f64,
+    /// Points along speed and torque.
+    #[arg(long, default_value_t = 12)]
+    pub speeds: usize,
+    #[arg(long, default_value_t = 10)]
+    pub torques: usize,
+    /// Write the section here instead of printing it.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Also draw the map with its envelope into DIR (motor_map.png and .svg).
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct ImportFastsimArgs {
+    pub file: PathBuf,
+    /// Write the vehicle file here instead of printing it.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct CyclesShowArgs {
+    pub name_or_file: String,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct CyclesImportArgs {
+    pub file: PathBuf,
+    /// Write the cycle here (time_s, speed_kmh, grade_pct) instead of printing it.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Step of the cycle, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub step: f64,
+    /// Horizontal noise of the receiver, m (1 sigma per axis).
+    #[arg(long, default_value_t = 3.0)]
+    pub position_noise_m: f64,
+    /// Vertical noise, m.
+    #[arg(long, default_value_t = 6.0)]
+    pub elevation_noise_m: f64,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct VehiclesShowArgs {
+    pub name: String,
+}

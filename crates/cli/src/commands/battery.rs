@@ -1,0 +1,129 @@
+//! `tractive battery`.
+
+use std::fmt::Write as _;
+
+use crate::*;
+
+pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> Result<(), String> {
+    let BatteryArgs {
+        scenario,
+        vehicle,
+        battery,
+        profile,
+        dt,
+        soc,
+        ambient_c,
+        max_s,
+        out: out_dir,
+        json,
+    } = args;
+    let overrides = Overrides {
+        vehicle,
+        cycle: None,
+        ..Default::default()
+    };
+    let sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let mut params = match &battery {
+        Some(name) => tractive_io::battery_profile::battery_preset(name)?,
+        None => sc.vehicle.battery.clone(),
+    };
+    if let Some(soc) = soc {
+        if !(0.0..=1.0).contains(&soc) {
+            return Err(format!("--soc {soc} is out of range; allowed 0 to 1"));
+        }
+        params.initial_soc = soc;
+    }
+    if !(dt > 0.0 && dt <= 3600.0) {
+        return Err(format!(
+            "--dt {dt} is out of range; allowed greater than 0 up to 3600 s"
+        ));
+    }
+    if !(max_s > 0.0 && max_s <= 1e8) {
+        return Err(format!(
+            "--max-s {max_s} is out of range; allowed greater than 0 up to 1e8 s"
+        ));
+    }
+    let ambient_k = match ambient_c {
+        Some(c) if (-60.0..=70.0).contains(&c) => c + tractive_core::util::units::ZERO_CELSIUS_K,
+        Some(c) => {
+            return Err(format!(
+                "--ambient-c {c} is out of range; allowed -60 to 70"
+            ))
+        }
+        None => sc.environment.ambient_temp_k,
+    };
+    params.validate().map_err(|e| format!("battery: {e}"))?;
+    let capacity_ah = params.capacity_c() / 3600.0;
+    let prof = tractive_io::battery_profile::parse_profile(
+        &profile,
+        capacity_ah,
+        max_s,
+        std::path::Path::new("."),
+    )?;
+    let run = tractive_core::procedures::battery_profile::run(&params, &prof, ambient_k, dt)
+        .map_err(|e| format!("--dt {dt}: {}", e.message))?;
+    let summary_json = json_text(&run.summary)?;
+    let mut written = Vec::new();
+    if let Some(dir) = &out_dir {
+        let csv = output::table_csv(
+            &tractive_core::procedures::battery_profile::COLUMNS,
+            run.rows.iter().copied(),
+        );
+        let profile_file = std::path::Path::new(&profile);
+        let inputs = policy(force, scenario.as_deref(), &sc)
+            .inputs
+            .into_iter()
+            .chain(profile_file.is_file().then(|| profile_file.to_path_buf()));
+        let mut set = output::OutputDir::create(dir, &output::Overwrite::new(force, inputs))?;
+        set.write("battery.csv", csv.as_bytes())?;
+        set.write("battery_summary.json", summary_json.as_bytes())?;
+        written = set.commit()?;
+    }
+    if json {
+        out.push_str(&summary_json);
+    } else {
+        let s = &run.summary;
+        say!(out, "battery run on {profile}");
+        say!(
+            out,
+            "  duration                {:.0} s ({})",
+            s.duration_s,
+            name_of(&s.stop_reason)
+        );
+        say!(
+            out,
+            "  charge out / in         {:.3} / {:.3} Ah",
+            s.charge_out_ah,
+            s.charge_in_ah
+        );
+        say!(
+            out,
+            "  energy out / in         {:.2} / {:.2} Wh",
+            s.energy_out_wh,
+            s.energy_in_wh
+        );
+        say!(out, "  heat                    {:.2} Wh", s.loss_wh);
+        say!(
+            out,
+            "  SOC                     {:.2} % -> {:.2} %",
+            100.0 * s.initial_soc,
+            100.0 * s.final_soc
+        );
+        say!(
+            out,
+            "  voltage min / max       {:.3} / {:.3} V",
+            s.min_voltage_v,
+            s.max_voltage_v
+        );
+        say!(
+            out,
+            "  max temperature         {:.1} C",
+            s.max_temperature_c
+        );
+        if !written.is_empty() {
+            say!(out, "");
+        }
+        say_written(out, &written);
+    }
+    Ok(())
+}

@@ -1,0 +1,122 @@
+//! `tractive compare`.
+
+use std::fmt::Write as _;
+
+use crate::*;
+
+pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> Result<(), String> {
+    let CompareArgs {
+        scenario,
+        vehicle,
+        measured,
+        maps,
+        step,
+        pedals,
+        out: out_dir,
+        plot,
+        json,
+    } = args;
+    use tractive_studies::compare;
+    if !(0.01..=60.0).contains(&step) {
+        return Err(format!("--step {step}: allowed 0.01 to 60 s"));
+    }
+    let maps: Vec<compare::Mapping> = maps
+        .iter()
+        .map(|m| compare::parse_mapping(m))
+        .collect::<Result<_, _>>()?;
+    let (file, text) = read_text(&measured)?;
+    let log = compare::read_log(&file, &text, &maps)?;
+    let overrides = Overrides {
+        vehicle,
+        cycle: None,
+        ..Default::default()
+    };
+    let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
+    sc.cycle = compare::trace(&log, step)?;
+    sc.options.record_timeseries = true;
+    if pedals {
+        sc.options.pedals = Some(compare::pedal_log(&log)?);
+        sc.options.mode = tractive_core::engine::options::Mode::Dynamic;
+    }
+    let result = sc.run().map_err(|e| e.to_string())?;
+    let ts = result
+        .timeseries
+        .as_ref()
+        .ok_or("the run recorded no time series")?;
+    let mut stats = compare::compare(&log, ts);
+    let mut written = Vec::new();
+    if pedals {
+        // The pedals drove the run: they match by construction.
+        stats.retain(|s| s.signal != "throttle" && s.signal != "brake");
+    }
+    if let Some(dir) = &out_dir {
+        let time = ts.column("time_s").unwrap_or_default();
+        let mut names = vec!["time_s".to_string()];
+        for st in &stats {
+            names.push(format!("{}_simulated", st.signal));
+            names.push(format!("{}_measured", st.signal));
+        }
+        let rows: Vec<Vec<f64>> = (0..time.len())
+            .map(|k| {
+                std::iter::once(time[k])
+                    .chain(
+                        stats
+                            .iter()
+                            .flat_map(|st| [st.simulated[k], st.measured[k]]),
+                    )
+                    .collect()
+            })
+            .collect();
+        let header: Vec<&str> = names.iter().map(String::as_str).collect();
+        let csv = output::table_csv(&header, rows.iter());
+        let inputs = policy(force, scenario.as_deref(), &sc)
+            .inputs
+            .into_iter()
+            .chain([measured.clone()]);
+        let mut set = output::OutputDir::create(dir, &output::Overwrite::new(force, inputs))?;
+        set.write("compare.csv", csv.as_bytes())?;
+        set.write("compare.json", json_text(&stats)?.as_bytes())?;
+        if plot {
+            let figures = tractive_plot::compare::signals(&time, &stats);
+            tractive_plot::write_into(&figures, &mut set, "plots/", tractive_plot::Formats::BOTH)?;
+        }
+        written = set.commit()?;
+    }
+    if json {
+        out.push_str(&json_text(&stats)?);
+        return Ok(());
+    }
+    say!(
+        out,
+        "{} replaying {file} ({} samples, {:.0} s)",
+        sc.vehicle.name,
+        log.time_s.len(),
+        log.time_s[log.time_s.len() - 1]
+    );
+    say!(
+        out,
+        "{:<24} {:<20} {:>10} {:>10} {:>10} {:>8} {:>10}",
+        "signal",
+        "log column",
+        "RMSE",
+        "MAE",
+        "max err",
+        "corr",
+        "integral"
+    );
+    for st in &stats {
+        say!(
+            out,
+            "{:<24} {:<20} {:>10.4} {:>10.4} {:>10.4} {:>8.4} {:>+9.2}%",
+            st.signal,
+            st.column,
+            st.rmse,
+            st.mae,
+            st.max_error,
+            st.correlation,
+            st.integral_error_pct
+        );
+    }
+    say_written(out, &written);
+    Ok(())
+}

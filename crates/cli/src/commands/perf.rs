@@ -1,0 +1,93 @@
+//! `tractive perf`.
+
+use std::fmt::Write as _;
+
+use crate::*;
+
+pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> Result<(), String> {
+    let PerfArgs {
+        scenario,
+        vehicle,
+        grade_pct,
+        gradeability_speed_kmh,
+        json,
+    } = args;
+    if !(-30.0..=30.0).contains(&grade_pct) {
+        return Err(format!(
+            "--grade-pct {grade_pct} is out of range; allowed -30 to 30"
+        ));
+    }
+    if !(gradeability_speed_kmh > 0.0 && gradeability_speed_kmh <= 300.0) {
+        return Err(format!("--gradeability-speed-kmh {gradeability_speed_kmh} is out of range; allowed greater than 0 up to 300"));
+    }
+    let overrides = Overrides {
+        vehicle,
+        cycle: None,
+        ..Default::default()
+    };
+    let sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let p = tractive_core::procedures::perf::performance(
+        &sc.vehicle,
+        &sc.environment,
+        grade_pct,
+        gradeability_speed_kmh,
+    )
+    .map_err(|e| e.to_string())?;
+    if json {
+        out.push_str(&json_text(&p)?);
+        return Ok(());
+    }
+    let t = |x: Option<f64>| x.map_or("not reached".to_string(), |s| format!("{s:.2} s"));
+    say!(out, "{} performance", sc.vehicle.name);
+    say!(
+        out,
+        "  0-40 / 0-50 / 0-100 km/h   {} / {} / {}",
+        t(p.t_0_40_kmh_s),
+        t(p.t_0_50_kmh_s),
+        t(p.t_0_100_kmh_s)
+    );
+    say!(
+        out,
+        "  400 m                      {} at {}",
+        t(p.t_400_m_s),
+        p.speed_at_400_m_kmh
+            .map_or("-".into(), |v| format!("{v:.1} km/h"))
+    );
+    say!(
+        out,
+        "  acceleration limited by    {}",
+        name_of(&p.acceleration_limit)
+    );
+    say!(
+        out,
+        "  top speed                  {:.1} km/h ({})",
+        p.top_speed_kmh,
+        name_of(&p.top_speed_limit)
+    );
+    say!(
+        out,
+        "  top speed on {:+.1} %        {:.1} km/h",
+        p.grade_pct,
+        p.top_speed_on_grade_kmh
+    );
+    // 50 % is the search's bound (tyre grip is not modelled yet).
+    let grade = |g: f64| {
+        if g >= 50.0 {
+            "50 % or more".to_string()
+        } else {
+            format!("{g:.2} %")
+        }
+    };
+    say!(
+        out,
+        "  steepest grade at {:.0} km/h  {}",
+        p.gradeability_speed_kmh,
+        grade(p.max_grade_at_speed_pct)
+    );
+    say!(
+        out,
+        "  steepest start             {}",
+        grade(p.max_grade_from_standstill_pct)
+    );
+    Ok(())
+}

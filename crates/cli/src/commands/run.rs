@@ -1,0 +1,56 @@
+//! `tractive run`.
+
+use std::fmt::Write as _;
+
+use crate::*;
+
+pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> Result<(), String> {
+    let RunArgs {
+        scenario,
+        vehicle,
+        cycle,
+        out: out_dir,
+        plot,
+        json,
+        mode,
+        pedals,
+    } = args;
+    let overrides = Overrides {
+        vehicle,
+        cycle,
+        pedals: pedals.map(|p| p.display().to_string()),
+    };
+    let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
+    match mode.as_deref() {
+        Some("dynamic") => sc.options.mode = tractive_core::engine::options::Mode::Dynamic,
+        Some(_) => sc.options.mode = tractive_core::engine::options::Mode::QuasiStatic,
+        None => {}
+    }
+    let result = sc.run().map_err(|e| e.to_string())?;
+    let mut written = Vec::new();
+    if let Some(dir) = &out_dir {
+        let mut set = output::OutputDir::create(dir, &policy(force, scenario.as_deref(), &sc))?;
+        output::write_run(
+            &mut set,
+            &result.summary,
+            result.timeseries.as_ref(),
+            &sc.vehicle.motor,
+        )?;
+        if plot {
+            // Drawn from the files just written: the same figures as `tractive plot DIR`.
+            let (figures, _) = tractive_plot::figures_for(set.path(), &Default::default())?;
+            tractive_plot::write_into(&figures, &mut set, "plots/", tractive_plot::Formats::BOTH)?;
+        }
+        written = set.commit()?;
+    }
+    if json {
+        out.push_str(&output::summary_json(&result.summary));
+    } else {
+        print_summary(out, &result.summary);
+        if !written.is_empty() {
+            say!(out, "");
+        }
+        say_written(out, &written);
+    }
+    Ok(())
+}

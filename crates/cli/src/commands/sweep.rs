@@ -1,0 +1,88 @@
+//! `tractive sweep`.
+
+use std::fmt::Write as _;
+
+use crate::*;
+
+pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> Result<(), String> {
+    let SweepArgs {
+        scenario,
+        sets,
+        method,
+        samples,
+        seed,
+        threads,
+        out: out_file,
+    } = args;
+    let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
+    // Check the base as a scenario first, for located errors.
+    let checked = tractive_io::load_str(&label, &text, &base_dir, &Overrides::default())
+        .map_err(|e| e.to_string())?;
+    let sweep_policy = policy(force, scenario.as_deref(), &checked);
+    let base: toml::Table = toml::from_str(&text).map_err(|e| format!("{label}: {e}"))?;
+    let specs = sets
+        .iter()
+        .map(|a| tractive_studies::sweep::parse_set(a))
+        .collect::<Result<Vec<_>, _>>()?;
+    let sampling = match method.as_str() {
+        "random" => tractive_studies::sweep::Sampling::Random,
+        "lhs" => tractive_studies::sweep::Sampling::LatinHypercube,
+        _ => tractive_studies::sweep::Sampling::Grid,
+    };
+    let runs = tractive_studies::sweep::plan(&specs, sampling, samples, seed)?;
+    tractive_studies::sweep::check_keys(&base, &base_dir, &runs)?;
+    if let Some(n) = threads {
+        if n == 0 || n > 1024 {
+            return Err(format!("--threads {n} is out of range; allowed 1 to 1024"));
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| e.to_string())?;
+    let t0 = std::time::Instant::now();
+    let (results, interrupted) = progress::watched("sweep", runs.len(), |p| {
+        pool.install(|| tractive_studies::sweep::run(&base, &base_dir, &runs, p))
+    });
+    let elapsed = t0.elapsed().as_secs_f64();
+    let finished = results.iter().flatten().count();
+    let failed = results.iter().flatten().filter(|r| r.is_err()).count();
+    match &out_file {
+        Some(path) => {
+            let bytes = if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("parquet"))
+            {
+                tractive_studies::sweep::parquet(&runs, &results)?
+            } else {
+                tractive_studies::sweep::csv(&runs, &results).into_bytes()
+            };
+            output::write_file(path, &bytes, &sweep_policy)?;
+            say!(
+                    out,
+                    "{finished} runs ({failed} failed) in {elapsed:.3} s on {} threads ({:.0} runs/s); wrote {}",
+                    pool.current_num_threads(),
+                    finished as f64 / elapsed.max(1e-9),
+                    path.display()
+                );
+        }
+        None => out.push_str(&tractive_studies::sweep::csv(&runs, &results)),
+    }
+    if let Some(Err(e)) = results.iter().flatten().find(|r| r.is_err()) {
+        if failed == finished && !interrupted {
+            return Err(format!("every run failed; the first: {e}"));
+        }
+        eprintln!("note: {failed} runs failed; the first: {e}");
+    }
+    if interrupted {
+        return Err(format!(
+            "interrupted: {finished} of {} runs finished; their rows are complete{}",
+            runs.len(),
+            out_file
+                .as_ref()
+                .map(|p| format!(" in {}", p.display()))
+                .unwrap_or_default()
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,117 @@
+//! `tractive uncertainty`.
+
+use std::fmt::Write as _;
+
+use crate::*;
+
+pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> Result<(), String> {
+    let UncertaintyArgs {
+        scenario,
+        vehicle,
+        cycle,
+        params,
+        input_noise,
+        samples,
+        seed,
+        outputs,
+        json,
+    } = args;
+    let overrides = Overrides {
+        vehicle,
+        cycle: cycle.clone(),
+        ..Default::default()
+    };
+    let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
+    let sc =
+        tractive_io::load_str(&label, &text, &base_dir, &overrides).map_err(|e| e.to_string())?;
+    // The cycle as the scenario names it (a file path stays relative to the scenario).
+    let (cycle_ref, base_dir) = match &cycle {
+        Some(c) => (c.clone(), PathBuf::from(".")),
+        None => {
+            let t: toml::Table = toml::from_str(&text).map_err(|e| e.to_string())?;
+            let named = t.get("cycle").and_then(|v| v.as_str());
+            (named.unwrap_or(&sc.cycle.name).to_string(), base_dir)
+        }
+    };
+    let tolerances = params
+        .iter()
+        .map(|p| tractive_studies::uncertainty::parse_tolerance(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let speed_noise = match &input_noise {
+        None => 0.0,
+        Some(spec) => {
+            let t = tractive_studies::uncertainty::parse_tolerance(spec)?;
+            if t.key != "speed" {
+                return Err(format!("--input-noise {spec}: only speed=TOL is supported"));
+            }
+            t.relative
+        }
+    };
+    if tolerances.is_empty() && speed_noise == 0.0 {
+        return Err("give at least one --param KEY=TOL or --input-noise speed=TOL".into());
+    }
+    let outs: Vec<String> = if outputs.is_empty() {
+        tractive_studies::uncertainty::OUTPUTS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    } else {
+        outputs
+    };
+    let settings = tractive_studies::uncertainty::Settings {
+        params: tolerances,
+        speed_noise,
+        samples,
+        seed,
+        outputs: outs,
+    };
+    let (stats, interrupted) = progress::watched("uncertainty", samples, |p| {
+        tractive_studies::uncertainty::run(&sc, &cycle_ref, &base_dir, &settings, p)
+    });
+    let stats = stats?;
+    let used = stats.first().map_or(0, |s| s.samples);
+    if interrupted {
+        eprintln!("interrupted: reporting on the {used} of {samples} samples that finished");
+    }
+    if json {
+        out.push_str(&json_text(&stats)?);
+        return Ok(());
+    }
+    say!(
+        out,
+        "{} on {}: {used} samples, seed {seed}",
+        sc.vehicle.name,
+        sc.cycle.name
+    );
+    say!(
+        out,
+        "{:<24} {:>12} {:>12} {:>10} {:>7} {:>12} {:>12}",
+        "output",
+        "base",
+        "mean",
+        "std",
+        "std_%",
+        "p5",
+        "p95"
+    );
+    for st in &stats {
+        say!(
+            out,
+            "{:<24} {:>12.5} {:>12.5} {:>10.5} {:>7.2} {:>12.5} {:>12.5}",
+            st.output,
+            st.base,
+            st.mean,
+            st.std,
+            st.relative_std_pct,
+            st.p5,
+            st.p95
+        );
+        let shares: Vec<String> = st
+            .variance_share
+            .iter()
+            .map(|(k, v)| format!("{k} {:.0} %", 100.0 * v))
+            .collect();
+        say!(out, "  share of variance: {}", shares.join(", "));
+    }
+    Ok(())
+}

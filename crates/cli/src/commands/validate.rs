@@ -1,0 +1,119 @@
+//! `tractive validate`.
+
+use std::fmt::Write as _;
+
+use crate::*;
+
+pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> Result<(), String> {
+    let ValidateArgs {
+        data,
+        powertrain,
+        charging_efficiency,
+        out: target,
+        json,
+    } = args;
+    use tractive_studies::validate;
+    let (data_file, data_text) =
+        file_or_bundled(data.as_deref(), "<bundled EPA example>", validate::EXAMPLE)?;
+    let (pt_file, pt_text) = file_or_bundled(
+        powertrain.as_deref(),
+        "<generic powertrain assumption>",
+        validate::GENERIC_POWERTRAIN,
+    )?;
+    let assumption = validate::Assumption::load(&pt_file, &pt_text)?;
+    let measurements = validate::read(&data_file, &data_text, charging_efficiency)?;
+    let rows = validate::run(&measurements, &assumption)?;
+    let mae = validate::mean_absolute_error_pct(&rows);
+    if let Some(path) = &target {
+        let mut csv = String::from("vehicle,cycle,measured_wh_per_km,predicted_wh_per_km,error_pct,max_speed_deficit_kmh\n");
+        for r in &rows {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{}",
+                r.vehicle,
+                r.cycle,
+                r.measured_wh_per_km,
+                r.predicted_wh_per_km,
+                r.error_pct,
+                r.max_speed_deficit_kmh
+            );
+        }
+        let inputs = data.iter().chain(&powertrain).cloned();
+        output::write_file(path, csv.as_bytes(), &output::Overwrite::new(force, inputs))?;
+    }
+    if json {
+        out.push_str(&json_text(&serde_json::json!({
+            "data": data_file,
+            "powertrain": pt_file,
+            "assumption": validate::describe(&assumption.vehicle),
+            "rows": rows,
+            "mean_absolute_error_pct": mae,
+        }))?);
+        return Ok(());
+    }
+    say!(out, "{data_file} on the powertrain assumption {pt_file}:");
+    say!(
+        out,
+        "  {} (the same for every row)",
+        validate::describe(&assumption.vehicle)
+    );
+    if measurements
+        .iter()
+        .any(|m| m.column.to_ascii_lowercase().starts_with("ac_"))
+    {
+        let eta = charging_efficiency.map_or(
+            "each row's charging_efficiency_ube_over_recharge".to_string(),
+            |e| e.to_string(),
+        );
+        say!(
+            out,
+            "  AC-based figures are made DC with the charging efficiency {eta}"
+        );
+    }
+    say!(
+        out,
+        "{:<28} {:<10} {:>12} {:>12} {:>8}",
+        "vehicle",
+        "cycle",
+        "measured",
+        "predicted",
+        "error"
+    );
+    say!(
+        out,
+        "{:<28} {:<10} {:>12} {:>12} {:>8}",
+        "",
+        "",
+        "Wh/km",
+        "Wh/km",
+        "%"
+    );
+    for r in &rows {
+        let behind = if r.max_speed_deficit_kmh > 0.5 {
+            format!(
+                "  (fell behind the trace by up to {:.1} km/h)",
+                r.max_speed_deficit_kmh
+            )
+        } else {
+            String::new()
+        };
+        say!(
+            out,
+            "{:<28} {:<10} {:>12.1} {:>12.1} {:>+8.1}{behind}",
+            r.vehicle,
+            r.cycle,
+            r.measured_wh_per_km,
+            r.predicted_wh_per_km,
+            r.error_pct
+        );
+    }
+    say!(
+        out,
+        "mean absolute error {mae:.1} % over {} measured figures",
+        rows.len()
+    );
+    if let Some(path) = &target {
+        say!(out, "wrote {}", path.display());
+    }
+    Ok(())
+}

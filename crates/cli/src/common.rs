@@ -1,0 +1,250 @@
+//! What several subcommands share: reading scenarios and files, the output
+//! policy, and the sections and figures the CLI writes.
+
+#[allow(unused_imports)]
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use tractive_io::{output, Overrides};
+
+use crate::report::{name_of, or_na};
+
+/// The scenario file, or the bundled default scenario, with the overrides applied.
+pub(crate) fn load_scenario(
+    path: Option<&std::path::Path>,
+    overrides: &Overrides,
+) -> Result<tractive_io::scenario::Scenario, String> {
+    let sc = match path {
+        Some(path) => tractive_io::load_file(path, overrides),
+        None => tractive_io::load_default(overrides),
+    }
+    .map_err(|e| e.to_string())?;
+    for w in &sc.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(sc)
+}
+
+/// A scenario file's label (for errors), text and directory (anchoring its
+/// relative paths); with no file, the bundled default scenario.
+pub(crate) fn scenario_text(
+    path: Option<&std::path::Path>,
+) -> Result<(String, String, PathBuf), String> {
+    match path {
+        Some(path) => {
+            let (name, text) = read_text(path)?;
+            Ok((
+                name,
+                text,
+                path.parent().map(PathBuf::from).unwrap_or_default(),
+            ))
+        }
+        None => Ok((
+            "<default scenario>".to_string(),
+            tractive_io::scenario::DEFAULT_SCENARIO.to_string(),
+            PathBuf::from("."),
+        )),
+    }
+}
+
+/// `tractive range --ambient-c ...`: the range test at each ambient
+/// temperature (run in parallel), as a table, JSON or CSV.
+pub(crate) fn range_by_ambient(
+    out: &mut String,
+    sc: &tractive_io::Scenario,
+    (parts, what, trace_miss_kmh): (&[&tractive_core::Cycle], &str, f64),
+    ambient_c: &[f64],
+    (out_file, policy): (Option<PathBuf>, output::Overwrite),
+    json: bool,
+) -> Result<(), String> {
+    use rayon::prelude::*;
+    for &c in ambient_c {
+        if !(-60.0..=70.0).contains(&c) {
+            return Err(format!(
+                "--ambient-c {c} is out of range; allowed -60 to 70"
+            ));
+        }
+    }
+    let rows: Vec<(f64, tractive_core::procedures::range::RangeResult)> = ambient_c
+        .par_iter()
+        .map(|&c| {
+            let env = tractive_core::Environment {
+                ambient_temp_k: c + tractive_core::util::units::ZERO_CELSIUS_K,
+                ..sc.environment.clone()
+            };
+            tractive_core::procedures::range::range_test(
+                &sc.vehicle,
+                &env,
+                parts,
+                trace_miss_kmh,
+                &sc.options,
+            )
+            .map(|r| (c, r))
+            .map_err(|e| format!("at {c} C: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let reference = rows
+        .iter()
+        .find(|(c, _)| *c == 20.0)
+        .map(|(_, r)| r.range_km);
+    let change = |km: f64| reference.map_or(f64::NAN, |r| 100.0 * (km / r - 1.0));
+    let hvac_share = |r: &tractive_core::procedures::range::RangeResult| {
+        if r.energy_used_kwh > 0.0 {
+            100.0 * r.hvac_energy_kwh / r.energy_used_kwh
+        } else {
+            0.0
+        }
+    };
+    if let Some(path) = &out_file {
+        let csv = output::table_csv(
+            &[
+                "ambient_c",
+                "range_km",
+                "consumption_wh_per_km",
+                "energy_used_kwh",
+                "hvac_energy_kwh",
+                "hvac_share_pct",
+                "range_change_vs_20c_pct",
+            ],
+            rows.iter().map(|(c, r)| {
+                [
+                    *c,
+                    r.range_km,
+                    r.consumption_wh_per_km.unwrap_or(f64::NAN),
+                    r.energy_used_kwh,
+                    r.hvac_energy_kwh,
+                    hvac_share(r),
+                    change(r.range_km),
+                ]
+            }),
+        );
+        output::write_file(path, csv.as_bytes(), &policy)?;
+    }
+    if json {
+        let list: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(c, r)| serde_json::json!({ "ambient_c": c, "range": r }))
+            .collect();
+        out.push_str(&json_text(&list)?);
+        return Ok(());
+    }
+    say!(
+        out,
+        "{} range on {what} by ambient temperature{}",
+        sc.vehicle.name,
+        if sc.vehicle.cabin.is_some() {
+            ", cabin held at its set-point"
+        } else {
+            " (no cabin model: no HVAC load)"
+        }
+    );
+    say!(
+        out,
+        "{:>10} {:>10} {:>8} {:>10} {:>10} {:>10}  ended",
+        "ambient_C",
+        "range_km",
+        "Wh/km",
+        "hvac_kWh",
+        "hvac_%",
+        "vs_20C_%"
+    );
+    for (c, r) in &rows {
+        say!(
+            out,
+            "{:>10.1} {:>10.1} {:>8} {:>10.2} {:>10.1} {:>10}  {}",
+            c,
+            r.range_km,
+            or_na(r.consumption_wh_per_km, |x| format!("{x:.1}")),
+            r.hvac_energy_kwh,
+            hvac_share(r),
+            reference.map_or("-".to_string(), |_| format!("{:+.1}", change(r.range_km))),
+            name_of(&r.end)
+        );
+    }
+    if let Some(path) = &out_file {
+        say!(out, "wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// A value as pretty JSON text with a closing newline, as every `--json` prints it.
+/// A machine's steady-state map as a `[vehicle.motor]` section: the
+/// envelope as peak torque, peak power and top speed, and the efficiency map
+/// with cells beyond the envelope holding the nearest value below them.
+pub(crate) fn machine_map_section(
+    file: &str,
+    machine: &tractive_io::machine::MachineFile,
+    map: &tractive_core::components::machine::dc_machine::MachineMap,
+    motor: &tractive_core::components::motor::MotorParams,
+) -> Result<String, String> {
+    let rpm = tractive_core::util::units::RPM_PER_RAD_S;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Steady-state map of {file} by `tractive motor map`: {}.",
+        machine.machine.limits_text(machine.supply_v)
+    );
+    let _ = writeln!(
+        s,
+        "# The envelope is approximated by its peak torque and peak power; cells above it hold the value below."
+    );
+    let _ = writeln!(
+        s,
+        "# Envelope (rpm: N m): {}",
+        map.speed_rad_s
+            .iter()
+            .zip(&map.envelope_torque_nm)
+            .map(|(w, t)| format!("{:.0}: {t:.1}", w * rpm))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let mut vehicle = toml::Table::new();
+    vehicle.insert(
+        "motor".into(),
+        toml::Value::try_from(motor).map_err(|e| e.to_string())?,
+    );
+    let mut root = toml::Table::new();
+    root.insert("vehicle".into(), toml::Value::Table(vehicle));
+    s.push_str(&toml::to_string_pretty(&root).map_err(|e| e.to_string())?);
+    Ok(s)
+}
+
+/// A file's name (for messages) and its text.
+pub(crate) fn read_text(path: &std::path::Path) -> Result<(String, String), String> {
+    let name = path.display().to_string();
+    std::fs::read_to_string(path)
+        .map(|text| (name.clone(), text))
+        .map_err(|e| format!("{name}: cannot read: {e}"))
+}
+
+/// A file's name and text, or a bundled text under `label` when no file is given.
+pub(crate) fn file_or_bundled(
+    path: Option<&std::path::Path>,
+    label: &str,
+    bundled: &str,
+) -> Result<(String, String), String> {
+    match path {
+        Some(p) => read_text(p),
+        None => Ok((label.to_string(), bundled.to_string())),
+    }
+}
+
+pub(crate) fn json_text(value: &impl serde::Serialize) -> Result<String, String> {
+    serde_json::to_string_pretty(value)
+        .map(|text| text + "\n")
+        .map_err(|e| e.to_string())
+}
+
+/// What a command that read `sc` (from `file`) may write over.
+pub(crate) fn policy(
+    force: bool,
+    file: Option<&std::path::Path>,
+    sc: &tractive_io::Scenario,
+) -> output::Overwrite {
+    output::Overwrite::new(
+        force,
+        file.map(PathBuf::from)
+            .into_iter()
+            .chain(sc.inputs.iter().cloned()),
+    )
+}
