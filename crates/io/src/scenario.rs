@@ -346,41 +346,8 @@ fn load_with(
     let mut inputs: Vec<PathBuf> = preset.iter().filter_map(|p| p.path.clone()).collect();
     let ctx = Ctx { preset, ..ctx };
 
-    let doc: ScenarioDoc =
-        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            let path = e.path().to_string();
-            let message = with_suggestion(&one_line(&e.inner().to_string()));
-            let path = if path == "." { String::new() } else { path };
-            // A component checked as it is read (a vehicle's machine, before
-            // its motor is derived from it) names the key within it.
-            let (path, message) = match message.split_once(": ") {
-                Some((key, rest))
-                    if !key.is_empty()
-                        && key
-                            .chars()
-                            .all(|c| c.is_ascii_alphanumeric() || "._[]".contains(c)) =>
-                {
-                    let joined = if path.is_empty() {
-                        key.to_string()
-                    } else {
-                        format!("{path}.{key}")
-                    };
-                    (joined, rest.to_string())
-                }
-                _ => (path, message),
-            };
-            let path = match unknown_name(&message) {
-                Some(name) if !path.ends_with(&name) => {
-                    if path.is_empty() {
-                        name
-                    } else {
-                        format!("{path}.{name}")
-                    }
-                }
-                _ => path,
-            };
-            ctx.at(&path, message)
-        })?;
+    let doc: ScenarioDoc = serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| serde_error(&ctx, "", e))?;
 
     doc.vehicle
         .validate()
@@ -579,6 +546,80 @@ pub fn toml_of_json(v: &serde_json::Value) -> Result<toml::Value, String> {
     })
 }
 
+/// A serde error located: its path (under `prefix`, e.g. "vehicle"), the
+/// key named in the message when it is deeper (a component checked as it
+/// is read; an unknown key), and the message with a suggestion.
+fn serde_error(
+    ctx: &Ctx,
+    prefix: &str,
+    e: serde_path_to_error::Error<toml::de::Error>,
+) -> ScenarioError {
+    let path = e.path().to_string();
+    let path = match (prefix, path.as_str()) {
+        ("", _) => path,
+        (p, ".") => p.to_string(),
+        (p, rest) => format!("{p}.{rest}"),
+    };
+    let message = with_suggestion(&one_line(&e.inner().to_string()));
+    let path = if path == "." { String::new() } else { path };
+    // A component checked as it is read (a vehicle's machine, before
+    // its motor is derived from it) names the key within it.
+    let (path, message) = match message.split_once(": ") {
+        Some((key, rest))
+            if !key.is_empty()
+                && key
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "._[]".contains(c)) =>
+        {
+            let joined = if path.is_empty() {
+                key.to_string()
+            } else {
+                format!("{path}.{key}")
+            };
+            (joined, rest.to_string())
+        }
+        _ => (path, message),
+    };
+    let path = match unknown_name(&message) {
+        Some(name) if !path.ends_with(&name) => {
+            if path.is_empty() {
+                name
+            } else {
+                format!("{path}.{name}")
+            }
+        }
+        _ => path,
+    };
+    ctx.at(&path, message)
+}
+
+/// A vehicle on its own, as a scenario's `vehicle` value gives it: a
+/// preset name, a vehicle file (`NAME.toml`, read as `access` allows), or a
+/// table (with `preset = "NAME"` and keys merged onto it); its battery and
+/// machine presets resolved, read and checked. `file` and `text` name and
+/// hold the source the value came from, for locating errors.
+pub fn load_vehicle(
+    file: &str,
+    text: &str,
+    value: toml::Value,
+    base_dir: &Path,
+    access: &FileAccess,
+) -> Result<VehicleParams, ScenarioError> {
+    let ctx = Ctx {
+        file,
+        text,
+        preset: None,
+        access,
+    };
+    let (vehicle, preset) = resolve_vehicle(&ctx, Some(value), base_dir)?;
+    let ctx = Ctx { preset, ..ctx };
+    let v: VehicleParams =
+        serde_path_to_error::deserialize(vehicle).map_err(|e| serde_error(&ctx, "vehicle", e))?;
+    v.validate()
+        .map_err(|e| ctx.at(&format!("vehicle.{}", e.field), e.message))?;
+    Ok(v)
+}
+
 /// A bundled vehicle preset by name, parsed and validated (never a file).
 pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
     if presets::text(name).is_none() {
@@ -590,11 +631,13 @@ pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
             message: presets::unknown(name),
         });
     }
-    let text = format!(
-        "cycle = \"udds\"\nvehicle = {}\n",
-        toml::Value::String(name.to_string())
-    );
-    load_str("<preset>", &text, Path::new("."), &Overrides::default()).map(|s| s.vehicle)
+    load_vehicle(
+        "<preset>",
+        "",
+        toml::Value::String(name.to_string()),
+        Path::new("."),
+        &FileAccess::None,
+    )
 }
 
 struct Ctx<'a> {

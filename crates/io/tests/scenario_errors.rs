@@ -316,3 +316,33 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
         "{e}"
     );
 }
+
+#[test]
+fn a_vehicle_loads_on_its_own_with_its_errors_located() {
+    use tractive_io::files::FileAccess;
+    let text = "[vehicle]\npreset = \"tesla_model3_rwd\"\nmass_kg = -5\n";
+    let doc: toml::Table = toml::from_str(text).unwrap();
+    let e = tractive_io::scenario::load_vehicle(
+        "v.toml",
+        text,
+        doc["vehicle"].clone(),
+        std::path::Path::new("."),
+        &FileAccess::None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.starts_with("v.toml:3:") && e.contains("vehicle.mass_kg"),
+        "{e}"
+    );
+    // A preset by name, with nothing read from disk.
+    let v = tractive_io::scenario::load_vehicle(
+        "<name>",
+        "",
+        toml::Value::String("bradley_muev".into()),
+        std::path::Path::new("."),
+        &FileAccess::None,
+    )
+    .unwrap();
+    assert!(v.motor_from_machine && v.machine.is_some());
+}
