@@ -284,6 +284,25 @@ fn dynamic_mode_errors_name_the_machine_and_what_it_needs() {
     assert!((m.peak_power_w / 80e3 - 1.0).abs() < 1e-9, "{m:?}");
     assert!((m.max_speed_rad_s * 30.0 / std::f64::consts::PI - 8000.0).abs() < 1.0);
     assert_eq!(m.inertia_kg_m2, 0.00039);
+    // Each machine its own derived motor (the derivations this process
+    // remembers are told apart by every parameter), the same as derived afresh.
+    let strong = tractive_io::preset("bradley_muev").unwrap();
+    let weak = load("cycle = \"ece15\"\n[vehicle]\npreset = \"bradley_muev\"\n[vehicle.machine.chopper]\nmax_field_a = 2\n")
+        .unwrap()
+        .vehicle;
+    assert!(weak.motor.peak_torque_nm < strong.motor.peak_torque_nm);
+    let b = &weak.battery;
+    let fresh = weak
+        .machine
+        .as_ref()
+        .unwrap()
+        .quasi_static_motor(
+            b.ocv_at(0.5 * (b.soc_min + b.soc_max)),
+            weak.machine.as_ref().unwrap().max_speed_rad_s().unwrap(),
+            tractive_core::components::machine::MapGrid::VEHICLE,
+        )
+        .unwrap();
+    assert_eq!(weak.motor, fresh);
     // The bundled DC machine is the core's reference machine, value for value.
     let file = tractive_io::machine::read(
         "dd_es10e33.toml",

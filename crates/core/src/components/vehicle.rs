@@ -164,7 +164,7 @@ fn derived_motor(machine: &MachineParams, battery: &BatteryParams) -> Result<Mot
     })?;
     let supply_v = battery.ocv_at(0.5 * (battery.soc_min + battery.soc_max));
     machine
-        .quasi_static_motor(supply_v, top, MapGrid::VEHICLE)
+        .quasi_static_motor_memo(supply_v, top, MapGrid::VEHICLE)
         .map_err(|e| e.to_string())
 }
 

@@ -266,6 +266,42 @@ impl MachineParams {
         Ok(motor)
     }
 
+    /// [`MachineParams::quasi_static_motor`], remembered for the last
+    /// machines, supplies and top speeds this process derived: a sweep or
+    /// a Monte-Carlo study reloads its vehicle for every run, and a map
+    /// costs about as many instructions as fifty quasi-static UDDS runs.
+    pub fn quasi_static_motor_memo(
+        &self,
+        supply_v: f64,
+        max_speed_rad_s: f64,
+        grid: MapGrid,
+    ) -> Result<MotorParams, ParamError> {
+        use std::sync::Mutex;
+        /// The most maps kept: a study varies a few machines at most.
+        const KEPT: usize = 32;
+        static DERIVED: Mutex<Vec<(String, MotorParams)>> = Mutex::new(Vec::new());
+        // Debug prints every f64 so that it reads back exactly: equal keys
+        // are equal machines.
+        let key = format!(
+            "{self:?} {} {} {grid:?}",
+            supply_v.to_bits(),
+            max_speed_rad_s.to_bits()
+        );
+        if let Ok(kept) = DERIVED.lock() {
+            if let Some((_, m)) = kept.iter().find(|(k, _)| *k == key) {
+                return Ok(m.clone());
+            }
+        }
+        let motor = self.quasi_static_motor(supply_v, max_speed_rad_s, grid)?;
+        if let Ok(mut kept) = DERIVED.lock() {
+            if kept.len() >= KEPT {
+                kept.remove(0);
+            }
+            kept.push((key, motor.clone()));
+        }
+        Ok(motor)
+    }
+
     /// What bounds the map, in words.
     pub fn limits_text(&self, supply_v: f64) -> String {
         match self {
