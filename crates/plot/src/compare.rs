@@ -43,6 +43,7 @@ pub fn cases_figure(title: &str, rows: &[CaseRow]) -> Figure {
 /// A table of numbers by column name (a sweep's rows, failed runs left out).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Table {
+    /// Column names, units in the names.
     pub headers: Vec<String>,
     /// One vector per header, all of the same length.
     pub columns: Vec<Vec<f64>>,

@@ -8,51 +8,75 @@
 pub struct Figure {
     /// File stem.
     pub name: String,
+    /// The heading drawn above the figure.
     pub title: String,
+    /// What the figure draws.
     pub body: Body,
 }
 
+/// The kinds of figure.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Body {
     /// Panels stacked top to bottom over one shared x axis.
-    Panels { x_label: String, panels: Vec<Panel> },
+    Panels {
+        /// The shared x axis' name with its unit.
+        x_label: String,
+        /// Top to bottom.
+        panels: Vec<Panel>,
+    },
     /// A machine's efficiency map with operating points over it.
     Map(Box<MapPlot>),
     /// Bar panels stacked top to bottom over the same categories.
     Bars {
+        /// The groups along the x axis, left to right.
         categories: Vec<String>,
+        /// Top to bottom.
         panels: Vec<BarPanel>,
     },
     /// Horizontal stacked bars: where a quantity went, segment by segment.
     Flow(FlowPlot),
 }
 
+/// One panel of series over the figure's x axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
     /// The y axis' name with its unit, e.g. `speed (km/h)`.
     pub y_label: String,
+    /// Drawn in order, each with its legend entry.
     pub series: Vec<Series>,
 }
 
+/// Points (x, y) drawn as one line, dashed line or scatter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
     /// Legend text; empty for a panel's only series.
     pub label: String,
+    /// The x values, one per point.
     pub x: Vec<f64>,
+    /// The y values, as many as `x`.
     pub y: Vec<f64>,
+    /// How the points are drawn.
     pub style: Style,
 }
 
+/// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Style {
+    /// A solid line through the points.
     Line,
+    /// A dashed line (a reference, e.g. a measurement or the trace).
     Dashed,
+    /// Unconnected markers (operating points).
     Points,
 }
 
+/// A value over a grid (a machine's efficiency over speed and torque),
+/// masked outside an envelope, with points drawn over it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapPlot {
+    /// The x axis' name with its unit.
     pub x_label: String,
+    /// The y axis' name with its unit.
     pub y_label: String,
     /// Cell centres along x (ascending).
     pub x: Vec<f64>,
@@ -60,24 +84,30 @@ pub struct MapPlot {
     pub y: Vec<f64>,
     /// Value per cell, `z[j][i]` at (x[i], y[j]); NaN where there is none.
     pub z: Vec<Vec<f64>>,
+    /// The colour scale's name with its unit.
     pub z_label: String,
     /// The envelope's upper (motoring) and lower (generating) edges as
     /// (x, y) points; the map is masked outside them.
     pub upper: Vec<(f64, f64)>,
+    /// The lower edge, as `upper`.
     pub lower: Vec<(f64, f64)>,
     /// Operating points.
     pub points: Series,
 }
 
+/// One panel of grouped bars.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BarPanel {
+    /// The y axis' name with its unit.
     pub y_label: String,
     /// One group of bars per category; one named value per bar.
     pub bars: Vec<(String, Vec<f64>)>,
 }
 
+/// Where quantities went: one stacked horizontal bar per row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlowPlot {
+    /// The value axis' name with its unit.
     pub value_label: String,
     /// One bar per row: its name and its segments (name, value). Positive
     /// segments stack to the right of zero, negative ones to the left.

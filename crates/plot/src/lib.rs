@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! # tractive-plot
 //!
 //! Figures of runs, case studies and sweeps as SVG and PNG: what to draw is
@@ -18,11 +19,14 @@ use tractive_io::output::{OutputDir, Overwrite};
 /// Which files to write per figure.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Formats {
+    /// Write `<name>.png`.
     pub png: bool,
+    /// Write `<name>.svg`.
     pub svg: bool,
 }
 
 impl Formats {
+    /// PNG and SVG.
     pub const BOTH: Formats = Formats {
         png: true,
         svg: true,

@@ -9,10 +9,15 @@ use crate::figure::{Body, Figure, FlowPlot, MapPlot, Panel, Series, Style};
 /// each name), the numeric summary, and the machine's map when known.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunData {
+    /// Time-series columns by name, units in the names.
     pub columns: BTreeMap<String, Vec<f64>>,
+    /// The summary's numbers by key.
     pub summary: BTreeMap<String, f64>,
+    /// The vehicle's and the cycle's names, for titles.
     pub vehicle: String,
+    /// See `vehicle`.
     pub cycle: String,
+    /// The motor's map, for the operating-points figure.
     pub motor_map: Option<MotorMap>,
     /// Auxiliary energy by load, kWh (`aux_energy_by_load_kwh`), when known.
     pub aux_by_load: BTreeMap<String, f64>,
@@ -21,7 +26,9 @@ pub struct RunData {
 /// A machine's efficiency over speed and torque, and its torque envelope.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MotorMap {
+    /// Speed breakpoints, rpm (ascending).
     pub speed_rpm: Vec<f64>,
+    /// Torque breakpoints, N m (ascending).
     pub torque_nm: Vec<f64>,
     /// `efficiency_pct[j][i]` at (speed_rpm[i], torque_nm[j]); NaN outside the envelope.
     pub efficiency_pct: Vec<Vec<f64>>,

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! `tractive serve`: a local HTTP server (bound to 127.0.0.1) serving the
 //! page (embedded in the binary, no internet needed) and a JSON API over the
 //! engine: the bundled vehicles, batteries and cycles, scenario validation
@@ -46,6 +47,7 @@ use queue::{Cost, Queue};
 /// What the server accepts.
 #[derive(Debug, Clone)]
 pub struct Limits {
+    /// The largest request body read, bytes; more get 413.
     pub max_body_bytes: usize,
     /// Jobs at once (runs, case studies, profiles; the rest wait in the queue).
     pub max_concurrent: usize,
@@ -100,6 +102,7 @@ impl Default for Limits {
 pub struct Config {
     /// Port on 127.0.0.1 (0: any free port).
     pub port: u16,
+    /// Bounds on bodies, jobs and connections.
     pub limits: Limits,
     /// A folder whose files scenarios may name (`tractive serve --data-dir`);
     /// without one the server reads no file.
@@ -109,6 +112,7 @@ pub struct Config {
 /// The server, once it listens.
 #[derive(Debug, Clone)]
 pub struct Ready {
+    /// The address it listens on (127.0.0.1 and the port).
     pub addr: SocketAddr,
     /// The token every API request carries (the page has it).
     pub token: String,

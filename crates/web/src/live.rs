@@ -51,13 +51,17 @@ fn col(name: &str) -> usize {
     TimeSeries::index_of(name).unwrap_or_else(|| unreachable!("{name} is a standard column"))
 }
 
+/// A run's time series as the page follows it live: every `stride`-th row
+/// of the columns the live view draws, the time reached and the cycle's span.
 #[derive(Debug)]
 pub struct Live {
     /// Rows kept so far.
     pub rows: Vec<LiveRow>,
     /// Simulated time reached and the cycle's span, s.
     pub t_s: f64,
+    /// The cycle's first time, s.
     pub start_s: f64,
+    /// The cycle's last time, s.
     pub end_s: f64,
     stride: usize,
     /// Time-series rows read so far, and the time of the last, s.
