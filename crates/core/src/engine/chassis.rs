@@ -60,11 +60,6 @@ impl<'a, const EXTRAS: bool> Chassis<'a, EXTRAS> {
         opts: &SimOptions,
         setup: Setup<'a>,
     ) -> (Self, StepLog, BatteryState) {
-        let setup = Setup {
-            thermal: setup.thermal.filter(|_| EXTRAS),
-            tyres: setup.tyres && EXTRAS,
-            ..setup
-        };
         let state = v.battery.initial_state(env.ambient_temp_k);
         let pack_heat = v.battery.thermal.as_ref().map(|p| (p, state.temperature_k));
         let heat = setup
