@@ -9,42 +9,36 @@ use tractive_io::{output, Overrides};
 
 use crate::report::{name_of, or_na};
 
+/// The scenario file, or the bundled default scenario, as a source.
+pub(crate) fn source(path: Option<&std::path::Path>) -> tractive_io::scenario::Source<'_> {
+    path.map_or(
+        tractive_io::scenario::Source::Default,
+        tractive_io::scenario::Source::File,
+    )
+}
+
 /// The scenario file, or the bundled default scenario, with the overrides applied.
 pub(crate) fn load_scenario(
     path: Option<&std::path::Path>,
     overrides: &Overrides,
 ) -> Result<tractive_io::scenario::Scenario, String> {
-    let sc = match path {
-        Some(path) => tractive_io::load_file(path, overrides),
-        None => tractive_io::load_default(overrides),
-    }
-    .map_err(|e| e.to_string())?;
+    let sc = tractive_io::scenario::Loader::reading_any(overrides)
+        .load(source(path), &[])
+        .map_err(|e| e.to_string())?;
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }
     Ok(sc)
 }
 
-/// A scenario file's label (for errors), text and directory (anchoring its
-/// relative paths); with no file, the bundled default scenario.
-pub(crate) fn scenario_text(
+/// A scenario file read (with its label for errors, and its folder
+/// anchoring its relative paths), or the bundled default scenario.
+pub(crate) fn scenario_document(
     path: Option<&std::path::Path>,
-) -> Result<(String, String, PathBuf), String> {
-    match path {
-        Some(path) => {
-            let (name, text) = read_text(path)?;
-            Ok((
-                name,
-                text,
-                path.parent().map(PathBuf::from).unwrap_or_default(),
-            ))
-        }
-        None => Ok((
-            "<default scenario>".to_string(),
-            tractive_io::scenario::DEFAULT_SCENARIO.to_string(),
-            PathBuf::from("."),
-        )),
-    }
+) -> Result<tractive_io::scenario::Document, String> {
+    tractive_io::scenario::Loader::reading_any(&Overrides::default())
+        .document(source(path))
+        .map_err(|e| e.to_string())
 }
 
 /// `tractive range --ambient-c ...`: the range test at each ambient

@@ -89,6 +89,14 @@ pub struct Loader {
 }
 
 impl Loader {
+    /// A loader that reads any file (the command line's), with `overrides`.
+    pub fn reading_any(overrides: &Overrides) -> Loader {
+        Loader {
+            overrides: overrides.clone(),
+            access: FileAccess::Any,
+        }
+    }
+
     /// A loader that reads only bundled names and inline data.
     pub fn no_files() -> Loader {
         Loader {
@@ -133,6 +141,272 @@ impl Loader {
     }
 }
 
+/// Where a scenario comes from: the one way the command line, the page and
+/// Python name it.
+#[derive(Debug, Clone)]
+pub enum Source<'a> {
+    /// The bundled default scenario.
+    Default,
+    /// A scenario file (read as the loader's access allows); its relative
+    /// paths are read from its folder.
+    File(&'a Path),
+    /// TOML text; `label` names it in errors, `base_dir` anchors its paths.
+    Toml {
+        /// The name errors give the text.
+        label: &'a str,
+        /// The scenario, in TOML.
+        text: &'a str,
+        /// The folder its relative paths are read from.
+        base_dir: &'a Path,
+    },
+    /// JSON text of the same shape (a page's or Python's scenario); a key
+    /// given twice is refused, as TOML refuses it.
+    Json {
+        /// The name errors give the text.
+        label: &'a str,
+        /// The scenario, in JSON.
+        text: &'a str,
+    },
+    /// A table already read (a sweep's run); errors name the field but no line.
+    Table {
+        /// The name errors give the table.
+        label: &'a str,
+        /// The scenario's keys.
+        table: toml::Table,
+        /// The folder its relative paths are read from.
+        base_dir: &'a Path,
+    },
+}
+
+/// A change by dotted key (`vehicle.payload_kg = 50`), applied to a
+/// scenario's table before it is read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Patch {
+    /// The dotted key; tables on the way are created, a preset name becomes
+    /// a table with that preset.
+    pub key: String,
+    /// The value it is given.
+    pub value: toml::Value,
+}
+
+impl Patch {
+    /// `key = value`.
+    pub fn new(key: &str, value: toml::Value) -> Patch {
+        Patch {
+            key: key.to_string(),
+            value,
+        }
+    }
+}
+
+/// A scenario's source read into a table, not yet checked: what studies
+/// patch run by run.
+#[derive(Debug, Clone)]
+pub struct Document {
+    /// The name errors give the scenario (a path, `<default scenario>`, ...).
+    pub label: String,
+    /// The TOML text errors are located in (JSON is written as TOML first);
+    /// empty for a table, whose errors carry no line.
+    pub text: String,
+    /// The folder relative paths are read from (the server's data folder
+    /// for text it was sent).
+    pub base_dir: PathBuf,
+    /// The scenario's keys.
+    pub table: toml::Table,
+}
+
+impl Loader {
+    /// The scenario `source` names, loaded and checked, with `patches`
+    /// applied first (in order).
+    pub fn load(&self, source: Source<'_>, patches: &[Patch]) -> Result<Scenario, ScenarioError> {
+        match self.read(source)? {
+            // Straight from the text: errors carry lines and columns, and
+            // the text is parsed once.
+            Read::Text(label, text, base_dir) if patches.is_empty() => {
+                self.text(&label, &text, &base_dir)
+            }
+            read => self.load_document(self.parse(read)?, patches, None),
+        }
+    }
+
+    /// The source read into a table (the file read as the loader's access
+    /// allows), not yet checked.
+    pub fn document(&self, source: Source<'_>) -> Result<Document, ScenarioError> {
+        self.parse(self.read(source)?)
+    }
+
+    /// The source's text (a file read as `access` allows), or its table.
+    fn read(&self, source: Source<'_>) -> Result<Read, ScenarioError> {
+        Ok(match source {
+            Source::Default => Read::Text(
+                "<default scenario>".to_string(),
+                DEFAULT_SCENARIO.to_string(),
+                self.access.base(Path::new(".")).to_path_buf(),
+            ),
+            Source::File(path) => {
+                let label = path.display().to_string();
+                let text = self.access.read(path, "scenario").map_err(|message| {
+                    let message = message
+                        .strip_prefix(&format!("{label}: "))
+                        .unwrap_or(&message)
+                        .to_string();
+                    plain_error(&label, message)
+                })?;
+                let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+                Read::Text(label, text, base)
+            }
+            Source::Toml {
+                label,
+                text,
+                base_dir,
+            } => Read::Text(
+                label.to_string(),
+                text.to_string(),
+                self.access.base(base_dir).to_path_buf(),
+            ),
+            Source::Json { label, text } => {
+                let value = toml_of_json_text(text).map_err(|m| plain_error(label, m))?;
+                let toml::Value::Table(table) = value else {
+                    return Err(plain_error(
+                        label,
+                        "a scenario must be a JSON object".into(),
+                    ));
+                };
+                let text = toml::to_string(&table)
+                    .map_err(|e| plain_error(label, format!("cannot write it as TOML: {e}")))?;
+                Read::Parsed(Document {
+                    label: label.to_string(),
+                    text,
+                    base_dir: self.access.base(Path::new(".")).to_path_buf(),
+                    table,
+                })
+            }
+            Source::Table {
+                label,
+                table,
+                base_dir,
+            } => Read::Parsed(Document {
+                label: label.to_string(),
+                text: String::new(),
+                base_dir: self.access.base(base_dir).to_path_buf(),
+                table,
+            }),
+        })
+    }
+
+    /// A source read, as a document (its text parsed, located on error).
+    fn parse(&self, read: Read) -> Result<Document, ScenarioError> {
+        let (label, text, base_dir) = match read {
+            Read::Parsed(doc) => return Ok(doc),
+            Read::Text(label, text, base_dir) => (label, text, base_dir),
+        };
+        let table: toml::Table = toml::from_str(&text).map_err(|e| {
+            let (line, column) = e.span().map(|s| line_col(&text, s.start)).unzip();
+            ScenarioError {
+                line,
+                column,
+                ..plain_error(&label, e.message().trim().to_string())
+            }
+        })?;
+        Ok(Document {
+            label,
+            text,
+            base_dir,
+            table,
+        })
+    }
+
+    /// A document loaded and checked, with `patches` applied first. Without
+    /// patches its errors are located in its text (line and column); with
+    /// them, by field. A cycle as in `known` is taken from there (else the
+    /// document's cycle is read here).
+    pub fn load_document(
+        &self,
+        doc: Document,
+        patches: &[Patch],
+        known: Option<&KnownCycle>,
+    ) -> Result<Scenario, ScenarioError> {
+        let doc = doc.patched(patches)?;
+        match known {
+            None if !doc.text.is_empty() => self.text(&doc.label, &doc.text, &doc.base_dir),
+            _ => self.table(
+                &doc.label,
+                doc.table,
+                &doc.base_dir,
+                known.unwrap_or(&KnownCycle::default()),
+            ),
+        }
+    }
+}
+
+impl Document {
+    /// The document with `patches` applied in order. Its text no longer
+    /// says what it holds, so it is dropped: errors are then located by
+    /// field, not line.
+    pub fn patched(mut self, patches: &[Patch]) -> Result<Document, ScenarioError> {
+        if patches.is_empty() {
+            return Ok(self);
+        }
+        for p in patches {
+            set_path(&mut self.table, &p.key, p.value.clone()).map_err(|message| {
+                ScenarioError {
+                    field: Some(p.key.clone()),
+                    ..plain_error(&self.label, message)
+                }
+            })?;
+        }
+        self.text.clear();
+        Ok(self)
+    }
+}
+
+/// A source as read: TOML text with its label and folder, or a document
+/// already parsed (JSON, a table).
+enum Read {
+    Text(String, String, PathBuf),
+    Parsed(Document),
+}
+
+/// An error in `file` with no location known.
+fn plain_error(file: &str, message: String) -> ScenarioError {
+    ScenarioError {
+        file: file.to_string(),
+        line: None,
+        column: None,
+        field: None,
+        message,
+    }
+}
+
+/// Set `a.b.c = value` in a table, creating tables on the way; a preset
+/// given as a string becomes a table with that preset, so keys can go
+/// under it.
+pub fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+    let mut parts = path.split('.').peekable();
+    let mut current = table;
+    while let Some(part) = parts.next() {
+        if part.is_empty() {
+            return Err(format!("`{path}` is not a dotted key path"));
+        }
+        if parts.peek().is_none() {
+            current.insert(part.to_string(), value);
+            return Ok(());
+        }
+        let entry = current
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::String(preset) = entry {
+            let mut t = toml::Table::new();
+            t.insert("preset".into(), toml::Value::String(preset.clone()));
+            *entry = toml::Value::Table(t);
+        }
+        current = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("`{path}`: `{part}` is not a table"))?;
+    }
+    Ok(())
+}
+
 /// A scenario problem, located as precisely as the input allows.
 pub type ScenarioError = crate::locate::LocatedError;
 
@@ -150,46 +424,28 @@ struct ScenarioDoc {
     options: SimOptions,
 }
 
-/// Load a scenario file from disk; cycle files are found relative to it.
+/// Load a scenario file from disk; cycle files are found relative to it
+/// (shorthand for [`Loader::load`] of a [`Source::File`]).
 pub fn load_file(path: &Path, overrides: &Overrides) -> Result<Scenario, ScenarioError> {
-    let file = path.display().to_string();
-    let text = crate::files::read_text(path).map_err(|message| ScenarioError {
-        file: file.clone(),
-        line: None,
-        column: None,
-        field: None,
-        message: message
-            .strip_prefix(&format!("{file}: "))
-            .unwrap_or(&message)
-            .to_string(),
-    })?;
-    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    load_str(&file, &text, &base, overrides)
+    Loader::reading_any(overrides).load(Source::File(path), &[])
 }
 
-/// The bundled default scenario.
+/// The bundled default scenario (shorthand for [`Loader::load`] of
+/// [`Source::Default`]).
 pub fn load_default(overrides: &Overrides) -> Result<Scenario, ScenarioError> {
-    load_str(
-        "<default scenario>",
-        DEFAULT_SCENARIO,
-        Path::new("."),
-        overrides,
-    )
+    Loader::reading_any(overrides).load(Source::Default, &[])
 }
 
 /// Load a scenario from text; `file` names it in errors, `base_dir` anchors
-/// its paths (read as the command line reads them: any file).
+/// its paths, read as the command line reads them: any file (shorthand for
+/// [`Loader::load`] of a [`Source::Toml`]).
 pub fn load_str(
     file: &str,
     text: &str,
     base_dir: &Path,
     overrides: &Overrides,
 ) -> Result<Scenario, ScenarioError> {
-    Loader {
-        overrides: overrides.clone(),
-        access: FileAccess::Any,
-    }
-    .text(file, text, base_dir)
+    Loader::reading_any(overrides).text(file, text, base_dir)
 }
 
 /// A cycle already read, for scenarios loaded many times from tables that

@@ -215,43 +215,19 @@ fn load_native(
     cycle: Option<&NativeCycle>,
     sets: &[(String, String)],
 ) -> Result<NativeScenario, IoError> {
-    let (file, text, base_dir) = match (kind, source) {
-        ("default", _) => (
-            "<default scenario>".to_string(),
-            scenario::DEFAULT_SCENARIO.to_string(),
-            PathBuf::from("."),
-        ),
-        // A vehicle on its own (checked or read out): any cycle will do.
-        ("vehicle", _) => (
-            "<vehicle>".to_string(),
-            "cycle = \"udds\"\nvehicle = \"tesla_model3_rwd\"\n".to_string(),
-            PathBuf::from("."),
-        ),
-        ("path", Some(p)) => {
-            let path = Path::new(p);
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| plain_error(p, format!("cannot read: {e}")))?;
-            (
-                p.to_string(),
-                text,
-                path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            )
-        }
-        ("toml", Some(t)) => (
-            "<toml string>".to_string(),
-            t.to_string(),
-            PathBuf::from("."),
-        ),
-        ("json", Some(j)) => {
-            let toml::Value::Table(t) = json_to_toml("<dict>", j)? else {
-                return Err(plain_error("<dict>", "a scenario dict must be a mapping"));
-            };
-            (
-                "<dict>".to_string(),
-                toml::to_string(&t).map_err(|e| plain_error("<dict>", e.to_string()))?,
-                PathBuf::from("."),
-            )
-        }
+    use scenario::{Patch, Source};
+    let source = match (kind, source) {
+        ("default", _) => Source::Default,
+        ("path", Some(p)) => Source::File(Path::new(p)),
+        ("toml", Some(text)) => Source::Toml {
+            label: "<toml string>",
+            text,
+            base_dir: Path::new("."),
+        },
+        ("json", Some(text)) => Source::Json {
+            label: "<dict>",
+            text,
+        },
         _ => {
             return Err(plain_error(
                 "<scenario>",
@@ -259,57 +235,32 @@ fn load_native(
             ))
         }
     };
-    let simple = sets.is_empty() && !vehicle_is_json && cycle.is_none() && kind != "json";
-    let overrides = scenario::Overrides {
-        vehicle: vehicle.map(str::to_string),
-        cycle: cycle_name.map(str::to_string),
-        ..Default::default()
-    };
-    let mut table: toml::Table =
-        toml::from_str(&text).map_err(|e| plain_error(&file, e.message().trim()))?;
-    if simple {
-        // Through the text, so errors carry lines and columns.
-        let sc = scenario::load_str(&file, &text, &base_dir, &overrides)?;
-        if let Some(v) = vehicle {
-            table.insert("vehicle".into(), toml::Value::String(v.to_string()));
-        }
-        if let Some(c) = cycle_name {
-            table.insert("cycle".into(), toml::Value::String(c.to_string()));
-        }
-        return Ok(NativeScenario {
-            scenario: sc,
-            file,
-            table,
-            base_dir,
-            known: KnownCycle::default(),
-        });
-    }
+    let loader = scenario::Loader::reading_any(&scenario::Overrides::default());
+    let mut patches = Vec::new();
     if let Some(v) = vehicle {
         let value = if vehicle_is_json {
             json_to_toml("<vehicle>", v)?
         } else {
             toml::Value::String(v.to_string())
         };
-        table.insert("vehicle".into(), value);
+        patches.push(Patch::new("vehicle", value));
     }
     if let Some(c) = cycle_name {
-        table.insert("cycle".into(), toml::Value::String(c.to_string()));
+        patches.push(Patch::new("cycle", toml::Value::String(c.to_string())));
     }
-    let known = match cycle {
-        Some(c) => {
-            table.insert("cycle".into(), toml::Value::String(OBJECT_CYCLE.into()));
-            KnownCycle::named(OBJECT_CYCLE, c.cycle.clone())
-        }
-        None => KnownCycle::of(&table, &base_dir),
-    };
+    if cycle.is_some() {
+        patches.push(Patch::new("cycle", toml::Value::String(OBJECT_CYCLE.into())));
+    }
     for (key, json) in sets {
-        let value = json_to_toml(key, json)?;
-        tractive_studies::cases::set_path(&mut table, key, value).map_err(|m| IoError {
-            field: Some(key.clone()),
-            ..plain_error(&file, m)
-        })?;
+        patches.push(Patch::new(key, json_to_toml(key, json)?));
     }
-    let sc = scenario::load_table(&file, table.clone(), &base_dir, &known)?;
+    let doc = loader.document(source)?.patched(&patches)?;
+    let known = match cycle {
+        Some(c) => KnownCycle::named(OBJECT_CYCLE, c.cycle.clone()),
+        None => KnownCycle::of(&doc.table, &doc.base_dir),
+    };
+    let (file, table, base_dir) = (doc.label.clone(), doc.table.clone(), doc.base_dir.clone());
+    let sc = loader.load_document(doc, &[], cycle.is_some().then_some(&known))?;
     Ok(NativeScenario {
         scenario: sc,
         file,
@@ -317,6 +268,23 @@ fn load_native(
         base_dir,
         known,
     })
+}
+
+/// A vehicle on its own: a preset name or vehicle file, or JSON of a
+/// vehicle table when `is_json`.
+fn load_vehicle(vehicle: &str, is_json: bool) -> Result<tractive_core::VehicleParams, IoError> {
+    let value = if is_json {
+        json_to_toml("<vehicle>", vehicle)?
+    } else {
+        toml::Value::String(vehicle.to_string())
+    };
+    scenario::load_vehicle(
+        "<vehicle>",
+        "",
+        value,
+        Path::new("."),
+        &tractive_io::files::FileAccess::Any,
+    )
 }
 
 /// A run's time series in NumPy: the engine's stored rows as a (steps x 24)
@@ -477,11 +445,11 @@ impl NativeScenario {
         runs: Vec<Vec<(String, String)>>,
         threads: usize,
     ) -> PyResult<Batch<'py>> {
-        let planned: Vec<Vec<(String, toml::Value)>> = runs
+        let planned: Vec<Vec<scenario::Patch>> = runs
             .iter()
             .map(|sets| {
                 sets.iter()
-                    .map(|(k, j)| json_to_toml(k, j).map(|v| (k.clone(), v)))
+                    .map(|(k, j)| json_to_toml(k, j).map(|v| scenario::Patch::new(k, v)))
                     .collect::<Result<_, _>>()
             })
             .collect::<Result<_, _>>()
@@ -579,15 +547,14 @@ fn vehicle_presets(py: Python<'_>) -> PyResult<Vec<(String, String)>> {
 /// A preset's (or vehicle file's) table as JSON, every key written out.
 #[pyfunction]
 fn vehicle_json(py: Python<'_>, name: &str) -> PyResult<String> {
-    let v = load_native("vehicle", None, Some(name), false, None, None, &[])
-        .map_err(|e| scenario_error(py, &e))?;
-    v.vehicle_json()
+    let v = load_vehicle(name, false).map_err(|e| scenario_error(py, &e))?;
+    serde_json::to_string(&v).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
 /// Check a vehicle table (JSON); the error names the offending key.
 #[pyfunction]
 fn check_vehicle(py: Python<'_>, json: &str) -> PyResult<()> {
-    load_native("vehicle", None, Some(json), true, None, None, &[])
+    load_vehicle(json, true)
         .map(|_| ())
         .map_err(|e| scenario_error(py, &e))
 }

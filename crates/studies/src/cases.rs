@@ -20,7 +20,7 @@ use tractive_core::Summary;
 
 use tractive_io::files::FileAccess;
 use tractive_io::locate::{self, Segment};
-use tractive_io::scenario::{self, Overrides, Scenario, ScenarioError};
+use tractive_io::scenario::{self, set_path, Overrides, Scenario, ScenarioError};
 
 /// The bundled example: the five case studies of seed 004.
 pub const BENCH_EXAMPLE: &str = include_str!("../../../data/cases/bench_ece15.toml");
@@ -275,34 +275,6 @@ fn locate_case_error(
         column,
         ..e
     }
-}
-
-/// Set `a.b.c = value` in a table, creating tables on the way.
-pub fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
-    let mut parts = path.split('.').peekable();
-    let mut current = table;
-    while let Some(part) = parts.next() {
-        if part.is_empty() {
-            return Err(format!("`{path}` is not a dotted key path"));
-        }
-        if parts.peek().is_none() {
-            current.insert(part.to_string(), value);
-            return Ok(());
-        }
-        let entry = current
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        // A preset given as a string becomes a table with that preset, so keys can go under it.
-        if let toml::Value::String(preset) = entry {
-            let mut t = toml::Table::new();
-            t.insert("preset".into(), toml::Value::String(preset.clone()));
-            *entry = toml::Value::Table(t);
-        }
-        current = entry
-            .as_table_mut()
-            .ok_or_else(|| format!("`{path}`: `{part}` is not a table"))?;
-    }
-    Ok(())
 }
 
 /// Run every case and compare with the reference.

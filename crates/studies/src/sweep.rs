@@ -16,9 +16,8 @@ use std::path::Path;
 use rayon::prelude::*;
 use tractive_core::Summary;
 
-use crate::cases::set_path;
 use crate::progress::Progress;
-use tractive_io::scenario::{self, KnownCycle, Scenario, ScenarioError};
+use tractive_io::scenario::{Document, KnownCycle, Loader, Patch, Scenario, ScenarioError};
 
 /// One swept key and what it takes.
 #[derive(Debug, Clone, PartialEq)]
@@ -117,13 +116,13 @@ pub fn plan(
     sampling: Sampling,
     samples: usize,
     seed: u64,
-) -> Result<Vec<Vec<(String, toml::Value)>>, String> {
+) -> Result<Vec<Vec<Patch>>, String> {
     match sampling {
         Sampling::Grid => {
             if let Some((k, _)) = specs.iter().find(|(_, s)| matches!(s, Spec::Between(..))) {
                 return Err(format!("`{k}`: a lo..hi range needs --samples with random or lhs sampling; a grid takes start:stop:step or a list"));
             }
-            let mut runs: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+            let mut runs: Vec<Vec<Patch>> = vec![Vec::new()];
             for (k, s) in specs {
                 let Spec::Values(vals) = s else { continue };
                 if runs.len().saturating_mul(vals.len()) > 10_000_000 {
@@ -133,7 +132,7 @@ pub fn plan(
                     .iter()
                     .flat_map(|r| {
                         vals.iter()
-                            .map(move |v| [r.clone(), vec![(k.clone(), v.clone())]].concat())
+                            .map(move |v| [r.clone(), vec![Patch::new(k, v.clone())]].concat())
                     })
                     .collect();
             }
@@ -178,7 +177,7 @@ pub fn plan(
                                     [((col[i] * vals.len() as f64) as usize).min(vals.len() - 1)]
                                 .clone(),
                             };
-                            (k.clone(), v)
+                            Patch::new(k, v)
                         })
                         .collect()
                 })
@@ -193,7 +192,7 @@ pub fn plan(
 pub fn run(
     base: &toml::Table,
     base_dir: &Path,
-    runs: &[Vec<(String, toml::Value)>],
+    runs: &[Vec<Patch>],
     progress: &Progress,
 ) -> Vec<Option<Result<Summary, ScenarioError>>> {
     let known = KnownCycle::of(base, base_dir);
@@ -215,17 +214,13 @@ pub fn run(
 /// Each swept key tried alone on `base` with its first value: a key the
 /// scenario has no place for (a misspelt one) is refused before any run,
 /// with the scenario's own message and its suggestion.
-pub fn check_keys(
-    base: &toml::Table,
-    base_dir: &Path,
-    runs: &[Vec<(String, toml::Value)>],
-) -> Result<(), String> {
+pub fn check_keys(base: &toml::Table, base_dir: &Path, runs: &[Vec<Patch>]) -> Result<(), String> {
     let Some(first) = runs.first() else {
         return Ok(());
     };
     let known = KnownCycle::of(base, base_dir);
     for set in first {
-        let key = &set.0;
+        let key = &set.key;
         if let Err(e) = variant("--set", base, base_dir, std::slice::from_ref(set), &known) {
             let at_key = e.field.as_deref().is_some_and(|f| {
                 f == key || key.starts_with(&format!("{f}.")) || f.starts_with(&format!("{key}."))
@@ -247,20 +242,16 @@ pub fn variant(
     label: &str,
     base: &toml::Table,
     base_dir: &Path,
-    sets: &[(String, toml::Value)],
+    sets: &[Patch],
     known: &KnownCycle,
 ) -> Result<Scenario, ScenarioError> {
-    let mut table = base.clone();
-    for (k, v) in sets {
-        set_path(&mut table, k, v.clone()).map_err(|m| ScenarioError {
-            file: label.to_string(),
-            line: None,
-            column: None,
-            field: Some(k.clone()),
-            message: m,
-        })?;
-    }
-    let mut sc = scenario::load_table(label, table, base_dir, known)?;
+    let doc = Document {
+        label: label.to_string(),
+        text: String::new(),
+        base_dir: base_dir.to_path_buf(),
+        table: base.clone(),
+    };
+    let mut sc = Loader::default().load_document(doc, sets, Some(known))?;
     sc.options.record_timeseries = false;
     Ok(sc)
 }
@@ -290,12 +281,12 @@ pub fn summary_fields(s: &Summary) -> Vec<(String, f64)> {
 /// (an invalid run keeps its row, with its error in the last column).
 /// The swept keys and the summary fields of a sweep's table.
 fn columns<'a>(
-    runs: &'a [Vec<(String, toml::Value)>],
+    runs: &'a [Vec<Patch>],
     results: &[Option<Result<Summary, ScenarioError>>],
 ) -> (Vec<&'a str>, Vec<String>) {
     let keys = runs
         .first()
-        .map(|r| r.iter().map(|(k, _)| k.as_str()).collect())
+        .map(|r| r.iter().map(|p| p.key.as_str()).collect())
         .unwrap_or_default();
     let fields = results
         .iter()
@@ -322,7 +313,7 @@ fn value_text(v: &toml::Value) -> String {
 /// (DOUBLE when all its values are numbers, else UTF-8 text), each summary
 /// field (DOUBLE, null for a failed run), `error` (UTF-8, null when none).
 pub fn parquet(
-    runs: &[Vec<(String, toml::Value)>],
+    runs: &[Vec<Patch>],
     results: &[Option<Result<Summary, ScenarioError>>],
 ) -> Result<Vec<u8>, String> {
     use parquet::basic::{LogicalType, Repetition, Type as Physical};
@@ -342,7 +333,7 @@ pub fn parquet(
     let numeric_key: Vec<bool> = (0..keys.len())
         .map(|j| {
             done.iter()
-                .all(|(_, sets, _)| as_number(&sets[j].1).is_some())
+                .all(|(_, sets, _)| as_number(&sets[j].value).is_some())
         })
         .collect();
     let column = |name: &str, physical, repetition, text: bool| {
@@ -413,13 +404,13 @@ pub fn parquet(
             if *numeric {
                 let v: Vec<f64> = done
                     .iter()
-                    .map(|(_, s, _)| as_number(&s[j].1).unwrap_or(f64::NAN))
+                    .map(|(_, s, _)| as_number(&s[j].value).unwrap_or(f64::NAN))
                     .collect();
                 col.typed::<DoubleType>().write_batch(&v, None, None)?;
             } else {
                 let v: Vec<ByteArray> = done
                     .iter()
-                    .map(|(_, s, _)| ByteArray::from(value_text(&s[j].1).as_str()))
+                    .map(|(_, s, _)| ByteArray::from(value_text(&s[j].value).as_str()))
                     .collect();
                 col.typed::<ByteArrayType>().write_batch(&v, None, None)?;
             }
@@ -464,10 +455,7 @@ fn next<'a>(
 }
 
 /// The sweep's CSV: one row per finished run (runs never started are left out).
-pub fn csv(
-    runs: &[Vec<(String, toml::Value)>],
-    results: &[Option<Result<Summary, ScenarioError>>],
-) -> String {
+pub fn csv(runs: &[Vec<Patch>], results: &[Option<Result<Summary, ScenarioError>>]) -> String {
     use std::fmt::Write as _;
     let (keys, fields) = columns(runs, results);
     let mut out = String::from("run");
@@ -481,8 +469,8 @@ pub fn csv(
     for (i, (sets, r)) in runs.iter().zip(results).enumerate() {
         let Some(r) = r else { continue };
         let _ = write!(out, "{}", i + 1);
-        for (_, v) in sets {
-            let _ = write!(out, ",{}", value_text(v));
+        for p in sets {
+            let _ = write!(out, ",{}", value_text(&p.value));
         }
         match r {
             Ok(s) => {

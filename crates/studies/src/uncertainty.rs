@@ -17,7 +17,7 @@ use tractive_core::{Cycle, Summary};
 
 use crate::progress::Progress;
 use crate::sweep;
-use tractive_io::scenario::{KnownCycle, Scenario, ScenarioError};
+use tractive_io::scenario::{KnownCycle, Patch, Scenario, ScenarioError};
 
 /// A parameter and its relative tolerance (0.02 = 2 %).
 #[derive(Debug, Clone, PartialEq)]
@@ -238,15 +238,12 @@ pub fn run(
                 return None;
             }
             let label = format!("uncertainty sample {}", i + 1);
-            let sets: Vec<(String, toml::Value)> = params
+            let sets: Vec<Patch> = params
                 .iter()
                 .zip(&base_values)
                 .zip(z)
                 .map(|((p, base), zi)| {
-                    (
-                        p.key.clone(),
-                        toml::Value::Float(base * (1.0 + p.relative * zi)),
-                    )
+                    Patch::new(&p.key, toml::Value::Float(base * (1.0 + p.relative * zi)))
                 })
                 .collect();
             let result =
@@ -349,7 +346,7 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cases::set_path;
+    use tractive_io::scenario::set_path;
     use tractive_io::scenario::{self, load_str, Overrides};
 
     fn ece15() -> Scenario {

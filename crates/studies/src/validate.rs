@@ -19,8 +19,8 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::cases::set_path;
 use tractive_core::util::units::{MPS_PER_MPH, N_PER_LBF};
+use tractive_io::scenario::set_path;
 use tractive_io::scenario::{self, KnownCycle};
 use tractive_io::table::NumericCsv;
 

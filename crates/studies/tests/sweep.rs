@@ -22,8 +22,8 @@ fn specs_parse_and_grids_take_every_combination() {
     ];
     let runs = sweep::plan(&lists, Sampling::Grid, 0, 0).unwrap();
     assert_eq!(runs.len(), 6);
-    assert_eq!(runs[5][0].1.as_float(), Some(3.0));
-    assert_eq!(runs[5][1].1.as_bool(), Some(false));
+    assert_eq!(runs[5][0].value.as_float(), Some(3.0));
+    assert_eq!(runs[5][1].value.as_bool(), Some(false));
     for bad in [
         "vehicle.mass_kg",
         "a..b=1",
@@ -55,7 +55,7 @@ fn latin_hypercube_puts_one_sample_in_each_stratum() {
     for (k, (lo, hi)) in [(0, (0.0, 1.0)), (1, (10.0, 20.0))] {
         let mut strata: Vec<usize> = runs
             .iter()
-            .map(|r| ((r[k].1.as_float().unwrap() - lo) / (hi - lo) * 50.0) as usize)
+            .map(|r| ((r[k].value.as_float().unwrap() - lo) / (hi - lo) * 50.0) as usize)
             .collect();
         strata.sort();
         assert_eq!(strata, (0..50).collect::<Vec<_>>());
@@ -92,7 +92,7 @@ fn rows_equal_single_runs_and_do_not_depend_on_threads() {
     for (sets, r) in runs.iter().zip(&one) {
         let text = format!(
             "cycle = \"udds\"\n[vehicle]\npreset = \"tesla_model3_rwd\"\npayload_kg = {}\n[environment]\nambient_temp_c = 20.0\nheadwind_mps = {}\n[options]\ntrace_tolerance_kmh = 0.1\nrecord_timeseries = false\n",
-            sets[0].1, sets[1].1
+            sets[0].value, sets[1].value
         );
         let direct = tractive_io::load_str("s.toml", &text, Path::new("."), &Default::default())
             .unwrap()
@@ -176,11 +176,11 @@ fn parquet_holds_the_same_table_as_the_csv() {
         assert_eq!(col("run"), Field::Long(i as i64 + 1));
         assert_eq!(
             col("vehicle.mass_kg"),
-            Field::Double(sets[0].1.as_float().unwrap())
+            Field::Double(sets[0].value.as_float().unwrap())
         );
         assert_eq!(
             col("cycle"),
-            Field::Str(sets[1].1.as_str().unwrap().to_string())
+            Field::Str(sets[1].value.as_str().unwrap().to_string())
         );
         match result.as_ref().unwrap() {
             Ok(s) => {
@@ -235,7 +235,7 @@ fn a_csv_cycle_is_read_once_for_the_whole_sweep() {
     let known = tractive_io::scenario::KnownCycle::of(&base, &dir);
     std::fs::remove_file(&csv).unwrap();
     let mut table = base.clone();
-    tractive_studies::cases::set_path(&mut table, "vehicle.payload_kg", toml::Value::Float(50.0))
+    tractive_io::scenario::set_path(&mut table, "vehicle.payload_kg", toml::Value::Float(50.0))
         .unwrap();
     let from_known = tractive_io::scenario::load_table("<known>", table, &dir, &known)
         .unwrap()

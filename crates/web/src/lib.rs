@@ -437,14 +437,25 @@ async fn cycles() -> Response {
     Json(list).into_response()
 }
 
-/// A request body as scenario TOML text: TOML as sent, or JSON of the same
-/// shape written as TOML (a key given twice is refused, as in TOML).
-fn toml_text(body: &str) -> Result<String, Response> {
-    if !body.trim_start().starts_with('{') {
-        return Ok(body.to_string());
-    }
-    let t = tractive_io::scenario::toml_of_json_text(body).map_err(bad_request)?;
-    toml::to_string(&t).map_err(|e| bad_request(format!("cannot write the scenario as TOML: {e}")))
+/// A request body read as a scenario document: TOML as sent, or JSON of the
+/// same shape (a key given twice is refused, as in TOML), its files read as
+/// the server allows.
+fn request_document(
+    loader: &tractive_io::scenario::Loader,
+    body: &str,
+) -> Result<tractive_io::scenario::Document, Response> {
+    use tractive_io::scenario::Source;
+    let label = "<request>";
+    let source = if body.trim_start().starts_with('{') {
+        Source::Json { label, text: body }
+    } else {
+        Source::Toml {
+            label,
+            text: body,
+            base_dir: Path::new("."),
+        }
+    };
+    loader.document(source).map_err(|e| scenario_error(&e))
 }
 
 /// The longest a body's scenario may take to load (parsing, an inline GPS
@@ -489,13 +500,14 @@ async fn load(state: &Arc<AppState>, body: String) -> Result<Loaded, Response> {
     let (body_len, reads_files) = (body.len(), state.access.reads_files());
     let state = state.clone();
     let work = move || {
-        let text = toml_text(&body)?;
         let loader = tractive_io::scenario::Loader {
             access: state.access.clone(),
             ..Default::default()
         };
+        let doc = request_document(&loader, &body)?;
+        let text = doc.text.clone();
         let sc = loader
-            .text("<request>", &text, state.access.base(Path::new(".")))
+            .load_document(doc, &[], None)
             .map_err(|e| scenario_error(&e))?;
         let cost = check_size(&state.limits, &sc)?;
         Ok(Loaded { sc, text, cost })
@@ -865,11 +877,15 @@ async fn case_study(
                 Path::new("."),
             )
         } else {
-            let text = toml_text(&body)?;
+            let loader = tractive_io::scenario::Loader {
+                access: loading.access.clone(),
+                ..Default::default()
+            };
+            let doc = request_document(&loader, &body)?;
             tractive_studies::cases::load_str_in(
-                "<request>",
-                &text,
-                loading.access.base(Path::new(".")),
+                &doc.label,
+                &doc.text,
+                &doc.base_dir,
                 &loading.access,
             )
         };

@@ -14,12 +14,17 @@ pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> Result<(),
         threads,
         out: out_file,
     } = args;
-    let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
+    let doc = scenario_document(scenario.as_deref())?;
     // Check the base as a scenario first, for located errors.
-    let checked = tractive_io::load_str(&label, &text, &base_dir, &Overrides::default())
+    let checked = tractive_io::scenario::Loader::reading_any(&Overrides::default())
+        .load_document(doc.clone(), &[], None)
         .map_err(|e| e.to_string())?;
     let sweep_policy = policy(force, scenario.as_deref(), &checked);
-    let base: toml::Table = toml::from_str(&text).map_err(|e| format!("{label}: {e}"))?;
+    let tractive_io::scenario::Document {
+        base_dir,
+        table: base,
+        ..
+    } = doc;
     let specs = sets
         .iter()
         .map(|a| tractive_studies::sweep::parse_set(a))

@@ -21,16 +21,19 @@ pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> Res
         cycle: cycle.clone(),
         ..Default::default()
     };
-    let (label, text, base_dir) = scenario_text(scenario.as_deref())?;
-    let sc =
-        tractive_io::load_str(&label, &text, &base_dir, &overrides).map_err(|e| e.to_string())?;
+    let doc = scenario_document(scenario.as_deref())?;
+    let sc = tractive_io::scenario::Loader::reading_any(&overrides)
+        .load_document(doc.clone(), &[], None)
+        .map_err(|e| e.to_string())?;
     // The cycle as the scenario names it (a file path stays relative to the scenario).
     let (cycle_ref, base_dir) = match &cycle {
         Some(c) => (c.clone(), PathBuf::from(".")),
         None => {
-            let t: toml::Table = toml::from_str(&text).map_err(|e| e.to_string())?;
-            let named = t.get("cycle").and_then(|v| v.as_str());
-            (named.unwrap_or(&sc.cycle.name).to_string(), base_dir)
+            let named = doc.table.get("cycle").and_then(|v| v.as_str());
+            (
+                named.unwrap_or(&sc.cycle.name).to_string(),
+                doc.base_dir.clone(),
+            )
         }
     };
     let tolerances = params
