@@ -16,12 +16,15 @@ pub enum GradeProfile {
     /// Piecewise-constant grade: `grade[i]` holds from `distance_m[i]` up to
     /// `distance_m[i + 1]` (the last value holds beyond). Distances strictly increase.
     ByDistance {
+        /// Where each segment starts, m of distance driven.
         distance_m: Vec<f64>,
+        /// Each segment's grade (rise over run).
         grade: Vec<f64>,
     },
 }
 
 impl GradeProfile {
+    /// Whether the grade is zero everywhere.
     pub fn is_flat(&self) -> bool {
         match self {
             GradeProfile::Constant(g) => *g == 0.0,
@@ -92,6 +95,7 @@ pub fn axis_samples(what: &str, span: f64, step: f64) -> Result<usize, String> {
 /// engine does not check it again on every run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cycle {
+    /// The cycle's name (a bundled name, or the file it came from).
     pub name: String,
     time_s: Vec<f64>,
     speed_mps: Vec<f64>,
@@ -101,30 +105,73 @@ pub struct Cycle {
 /// What is wrong with a trace, by sample index (0-based).
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CycleError {
+    /// Fewer samples than two (how many there were).
     #[error("a cycle needs at least 2 samples, got {0}")]
     TooShort(usize),
+    /// Time and speed columns of different lengths.
     #[error("time and speed have different lengths ({time} and {speed})")]
-    LengthMismatch { time: usize, speed: usize },
+    LengthMismatch {
+        /// Samples of time.
+        time: usize,
+        /// Samples of speed.
+        speed: usize,
+    },
+    /// A time that does not increase on the one before.
     #[error("sample {index}: time {time_s} s is not greater than the previous time {previous_s} s; time must increase strictly")]
     TimeNotIncreasing {
+        /// The sample, 0-based.
         index: usize,
+        /// Its time, s.
         time_s: f64,
+        /// The time before it, s.
         previous_s: f64,
     },
+    /// A time that is not a finite number.
     #[error("sample {index}: time {time_s} is not a finite number")]
-    TimeNotFinite { index: usize, time_s: f64 },
+    TimeNotFinite {
+        /// The sample, 0-based.
+        index: usize,
+        /// Its time, s.
+        time_s: f64,
+    },
+    /// A speed that is negative or not a finite number.
     #[error(
         "sample {index}: speed {speed} is not allowed; speed must be a finite number, 0 or greater"
     )]
-    BadSpeed { index: usize, speed: f64 },
+    BadSpeed {
+        /// The sample, 0-based.
+        index: usize,
+        /// Its speed, m/s.
+        speed: f64,
+    },
+    /// A grade that is not finite or beyond +-100 %.
     #[error("sample {index}: grade {grade} is not allowed; grade must be finite and between -100 % and 100 %")]
-    BadGrade { index: usize, grade: f64 },
+    BadGrade {
+        /// The sample, 0-based.
+        index: usize,
+        /// Its grade (rise over run).
+        grade: f64,
+    },
+    /// More samples than a cycle may have (how many there were).
     #[error("{0} samples; a cycle may have at most {MAX_SAMPLES}")]
     TooLong(usize),
+    /// A speed faster than a trace may ask for.
     #[error("sample {index}: speed {speed_kmh} km/h is faster than the {} km/h a trace may ask for", MAX_SPEED_MPS * 3.6)]
-    TooFast { index: usize, speed_kmh: f64 },
+    TooFast {
+        /// The sample, 0-based.
+        index: usize,
+        /// Its speed, km/h.
+        speed_kmh: f64,
+    },
+    /// A step between samples longer than a trace may have.
     #[error("sample {index}: a step of {step_s} s since the previous sample; steps may be at most {MAX_STEP_S} s (a stray time stamp?)")]
-    StepTooLong { index: usize, step_s: f64 },
+    StepTooLong {
+        /// The sample, 0-based.
+        index: usize,
+        /// The step since the sample before, s.
+        step_s: f64,
+    },
+    /// A trace longer in time than a run may be (its span, s).
     #[error("the trace spans {0} s; at most {MAX_DURATION_S} s is allowed")]
     TooLongInTime(f64),
 }
@@ -296,14 +343,17 @@ impl Cycle {
         &self.speed_mps
     }
 
+    /// The road's grade, by distance driven.
     pub fn grade(&self) -> &GradeProfile {
         &self.grade
     }
 
+    /// The number of samples.
     pub fn len(&self) -> usize {
         self.time_s.len()
     }
 
+    /// Whether there is no sample (never so for a constructed cycle).
     pub fn is_empty(&self) -> bool {
         self.time_s.is_empty()
     }
@@ -361,10 +411,12 @@ impl Cycle {
         Ok(())
     }
 
+    /// The time from the first sample to the last, s.
     pub fn duration_s(&self) -> f64 {
         self.time_s[self.time_s.len() - 1] - self.time_s[0]
     }
 
+    /// The trace's distance (trapezoidal integral of its speed), m.
     pub fn distance_m(&self) -> f64 {
         cumulative_distance(&self.time_s, &self.speed_mps)
             .last()
@@ -372,6 +424,7 @@ impl Cycle {
             .unwrap_or(0.0)
     }
 
+    /// The trace's statistics.
     pub fn stats(&self) -> CycleStats {
         CycleStats::of(self)
     }
@@ -407,18 +460,25 @@ fn compress_profile(distance: &[f64], grade: &[f64]) -> GradeProfile {
 /// between samples; "moving" means either end of an interval has speed > 0.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CycleStats {
+    /// Time from the first sample to the last, s.
     pub duration_s: f64,
+    /// The trace's distance, km.
     pub distance_km: f64,
+    /// The highest speed, km/h.
     pub max_speed_kmh: f64,
     /// Distance over the whole duration.
     pub mean_speed_kmh: f64,
     /// Distance over the time spent moving.
     pub mean_moving_speed_kmh: f64,
+    /// Time spent at rest, s.
     pub idle_time_s: f64,
+    /// Time at rest as a share of the duration, %.
     pub idle_share_pct: f64,
     /// Times the trace comes to rest after moving (the final stop included).
     pub stops: usize,
+    /// The largest acceleration between samples.
     pub max_acceleration_mps2: f64,
+    /// The largest deceleration between samples (a positive number).
     pub max_deceleration_mps2: f64,
     /// Root mean square of the acceleration over the whole duration.
     pub rms_acceleration_mps2: f64,
@@ -426,10 +486,12 @@ pub struct CycleStats {
     pub positive_kinetic_energy_mps2: f64,
     /// Characteristic acceleration over aerodynamic speed squared (O'Keefe et al., 2007), 1/km.
     pub kinetic_intensity_per_km: f64,
+    /// The sum of every climb along the grade profile, m.
     pub elevation_gain_m: f64,
 }
 
 impl CycleStats {
+    /// The statistics of `c`.
     pub fn of(c: &Cycle) -> Self {
         let n = c.time_s.len();
         let mut dist = 0.0;

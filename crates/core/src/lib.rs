@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! # tractive-core
 //!
 //! Electric-vehicle powertrain models and the simulation engine. No file or

@@ -8,11 +8,16 @@ use serde::Serialize;
 #[serde(rename_all = "snake_case")]
 #[repr(u8)]
 pub enum Limit {
+    /// The powertrain gave what was asked.
     #[default]
     None = 0,
+    /// The motor's torque envelope.
     MotorTorque = 1,
+    /// The motor's power envelope.
     MotorPower = 2,
+    /// The motor's top speed.
     MotorSpeed = 3,
+    /// The battery's discharge limits (power, current, voltage or SOC window).
     BatteryDischarge = 4,
     /// Regeneration capped by the motor's generating envelope.
     RegenMotor = 5,

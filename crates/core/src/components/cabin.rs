@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::util::check::{self, Checked};
 use crate::util::units::{serde_celsius, serde_celsius_opt, ZERO_CELSIUS_K};
 
+/// The cabin as one thermal mass held at a set-point by the HVAC (`[vehicle.cabin]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CabinParams {
@@ -27,6 +28,7 @@ pub struct CabinParams {
     /// `environment.solar_irradiance_w_m2`).
     #[serde(default)]
     pub glazing_area_m2: f64,
+    /// Share of sunlight the glazing lets in, 0 to 1. Default 0.6.
     #[serde(default = "default_transmittance")]
     pub solar_transmittance: f64,
     /// Set-point (file: C).
@@ -44,7 +46,9 @@ pub struct CabinParams {
         skip_serializing_if = "Option::is_none"
     )]
     pub initial_temp_k: Option<f64>,
+    /// The heater.
     pub heating: Hvac,
+    /// The air conditioning.
     pub cooling: Hvac,
 }
 
@@ -54,7 +58,9 @@ pub struct CabinParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Hvac {
+    /// Largest electrical power, W.
     pub max_power_w: f64,
+    /// Heat moved per unit of electricity (1 for a resistance heater).
     pub cop: f64,
     /// COP over ambient temperature instead of `cop`: linear between the
     /// points, held beyond them.
@@ -62,10 +68,13 @@ pub struct Hvac {
     pub cop_by_ambient: Option<CopCurve>,
 }
 
+/// A COP over ambient temperature.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CopCurve {
+    /// Ambient temperatures, degC, increasing.
     pub ambient_c: Vec<f64>,
+    /// The COP at each.
     pub cop: Vec<f64>,
 }
 
@@ -103,6 +112,7 @@ fn default_set_point() -> f64 {
 /// The cabin's state: its temperature, K.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CabinState {
+    /// Cabin air temperature, K.
     pub temp_k: f64,
 }
 
@@ -113,11 +123,14 @@ pub struct CabinStep {
     pub hvac_heat_w: f64,
     /// Electrical power of heating and of cooling.
     pub heating_w: f64,
+    /// Electrical power of cooling.
     pub cooling_w: f64,
+    /// Solar heat through the glazing.
     pub solar_w: f64,
 }
 
 impl CabinParams {
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::positive("heat_capacity_j_per_k", self.heat_capacity_j_per_k)?;
         check::in_range("ua_w_per_k", self.ua_w_per_k, 0.0, 10_000.0)?;
@@ -133,6 +146,7 @@ impl CabinParams {
         Ok(())
     }
 
+    /// The state at the start: `initial_temp_k`, else the ambient `t_amb_k`.
     pub fn initial_state(&self, t_amb_k: f64) -> CabinState {
         CabinState {
             temp_k: self.initial_temp_k.unwrap_or(t_amb_k),

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::util::check::{self, Checked};
 
+/// The gearing between the motor and the wheels (`[vehicle.driveline]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Driveline {
@@ -56,6 +57,7 @@ impl DrivelineFactors {
 }
 
 impl Driveline {
+    /// The gear ratio and efficiency as the engines' per-step factors.
     pub fn factors(&self) -> DrivelineFactors {
         let (n, eta) = (self.gear_ratio, self.efficiency);
         DrivelineFactors {
@@ -77,6 +79,7 @@ impl Driveline {
         self.factors().wheel_torque_from(motor_torque)
     }
 
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::in_range("gear_ratio", self.gear_ratio, 0.1, 50.0)?;
         check::efficiency("efficiency", self.efficiency)?;

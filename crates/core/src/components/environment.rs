@@ -8,6 +8,7 @@ use crate::util::units::{serde_celsius, R_DRY_AIR, ZERO_CELSIUS_K};
 /// Standard sea-level pressure, Pa.
 pub const SEA_LEVEL_PA: f64 = 101_325.0;
 
+/// The conditions of a run: air, wind, road grade, light (`[environment]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Environment {
@@ -75,6 +76,7 @@ impl Environment {
             .unwrap_or_else(|| self.pressure() / (R_DRY_AIR * self.ambient_temp_k))
     }
 
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::in_range(
             "ambient_temp_c",
@@ -102,6 +104,7 @@ impl Environment {
         Ok(())
     }
 
+    /// The environment, once checked.
     pub fn validated(self) -> Result<Self, ParamError> {
         self.validate()?;
         Ok(self)

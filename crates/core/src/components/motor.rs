@@ -8,6 +8,8 @@ use crate::util::check::{self, Checked, ParamError};
 use crate::util::interp::{bilinear, strictly_increasing};
 use crate::util::units::{serde_kw, serde_kw_opt, serde_rpm, serde_rpm_vec};
 
+/// The quasi-static traction motor: its torque and power envelope, its
+/// inverter and its losses (`[vehicle.motor]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MotorParams {
@@ -35,6 +37,7 @@ pub struct MotorParams {
     pub inertia_kg_m2: f64,
     /// DC-to-AC efficiency of the inverter or chopper, both directions.
     pub inverter_efficiency: f64,
+    /// How its losses are described.
     pub losses: MotorLosses,
 }
 
@@ -45,8 +48,10 @@ pub enum MotorLosses {
     /// Efficiency over speed x torque, bilinear, edge values held outside the grid.
     /// With a torque axis of non-negative values the map serves generating as well (by |T|).
     EfficiencyMap {
+        /// The speed axis (file: rpm), increasing.
         #[serde(rename = "speed_rpm", with = "serde_rpm_vec")]
         speed_rad_s: Vec<f64>,
+        /// The torque axis, N m, increasing.
         torque_nm: Vec<f64>,
         /// One row per torque breakpoint, one column per speed breakpoint.
         efficiency: Vec<Vec<f64>>,
@@ -57,8 +62,10 @@ pub enum MotorLosses {
     /// form from a physical machine. A torque axis of non-negative values
     /// serves generating as well (by |T|); a signed one covers both.
     LossMap {
+        /// The speed axis (file: rpm), increasing.
         #[serde(rename = "speed_rpm", with = "serde_rpm_vec")]
         speed_rad_s: Vec<f64>,
+        /// The torque axis, N m, increasing.
         torque_nm: Vec<f64>,
         /// One row per torque breakpoint, one column per speed breakpoint, W.
         loss_w: Vec<Vec<f64>>,
@@ -66,13 +73,20 @@ pub enum MotorLosses {
     /// P_loss = kc T^2 + ki |w| + kw |w|^3 + c (seed 002 eq. 13), with c only
     /// while the machine turns or carries torque.
     Polynomial {
+        /// Copper-loss coefficient kc, W/(N m)^2.
         kc_w_per_nm2: f64,
+        /// Iron-loss coefficient ki, W/(rad/s).
         ki_w_per_rad_s: f64,
+        /// Windage coefficient kw, W/(rad/s)^3.
         kw_w_per_rad3_s3: f64,
+        /// Constant loss c (inverter and controller), W.
         c_w: f64,
     },
     /// One efficiency everywhere.
-    ConstantEfficiency { efficiency: f64 },
+    ConstantEfficiency {
+        /// Shaft power over electrical power motoring, and the reverse generating.
+        efficiency: f64,
+    },
     /// Efficiency as a function of the shaft power's share of a reference
     /// power, |T w| / P_ref, held beyond the points, the same curve motoring
     /// and generating: NREL FASTSim's electric machine (`eff_interp_achieved`
@@ -81,7 +95,9 @@ pub enum MotorLosses {
         /// The reference power (file: kW); FASTSim's `pwr_out_max`.
         #[serde(rename = "reference_power_kw", with = "crate::util::units::serde_kw")]
         reference_power_w: f64,
+        /// Shares of the reference power, increasing.
         power_fraction: Vec<f64>,
+        /// The efficiency at each share.
         efficiency: Vec<f64>,
         /// Between the points: linear (default) or a step.
         #[serde(default, skip_serializing_if = "Interpolation::is_linear")]
@@ -190,6 +206,7 @@ impl MotorLosses {
         }
     }
 
+    /// The loss model's values in their allowed ranges.
     pub fn validate(&self) -> Checked {
         match self {
             MotorLosses::EfficiencyMap {
@@ -425,6 +442,7 @@ impl MotorParams {
         }
     }
 
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::positive("peak_torque_nm", self.peak_torque_nm)?;
         check::positive("peak_power_kw", self.peak_power_w / 1e3)?;
@@ -452,6 +470,7 @@ const ENVELOPE_POINTS: usize = 200;
 /// [`MotorParams::efficiency_grid`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EfficiencyGrid {
+    /// The speed axis, rad/s.
     pub speed_rad_s: Vec<f64>,
     /// Ascending, from the generating peak (negative) to the motoring peak.
     pub torque_nm: Vec<f64>,
@@ -462,6 +481,7 @@ pub struct EfficiencyGrid {
     pub envelope_speed_rad_s: Vec<f64>,
     /// The envelope at those speeds, N m (both positive).
     pub max_motoring_torque_nm: Vec<f64>,
+    /// The envelope at those speeds while generating, N m.
     pub max_generating_torque_nm: Vec<f64>,
 }
 

@@ -5,9 +5,11 @@ use serde::{Deserialize, Serialize};
 use crate::util::check::{self, Checked, ParamError};
 use crate::util::units::serde_kmh;
 
+/// How braking is shared between regeneration and the friction brakes (`[vehicle.regen]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RegenParams {
+    /// Whether the motor brakes at all. Default true.
     #[serde(default = "yes")]
     pub enabled: bool,
     /// No regeneration while SOC is at or above this (seed 004 uses 0.9). Default 0.95.
@@ -87,6 +89,7 @@ impl RegenParams {
         self.fraction * fade
     }
 
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::in_range("max_soc", self.max_soc, 0.0, 1.0)?;
         check::in_range("fraction", self.fraction, 0.0, 1.0)?;

@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 use crate::util::check::{self, Checked};
 use crate::util::units::{MPS_PER_MPH, N_PER_LBF};
 
+/// The forces resisting motion on the flat: physical coefficients or
+/// coast-down coefficients.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RoadLoad {
@@ -15,13 +17,17 @@ pub enum RoadLoad {
         crr: f64,
         /// Aerodynamic drag coefficient, dimensionless.
         cd: f64,
+        /// Frontal area, m^2.
         frontal_area_m2: f64,
     },
     /// Coast-down coefficients in SI: F = A + B v + C v^2 on the flat (v in m/s, F in N).
     /// A is scaled by cos(angle) on a grade; the C term uses the airspeed.
     Coastdown {
+        /// Constant term A, N.
         a_n: f64,
+        /// Linear term B, N/(m/s).
         b_n_per_mps: f64,
+        /// Quadratic term C, N/(m/s)^2.
         c_n_per_mps2: f64,
         /// The air density of the coast-down test, kg/m^3: when given, the
         /// aerodynamic term scales with the run's density over it (colder air,
@@ -31,8 +37,11 @@ pub enum RoadLoad {
     },
     /// EPA target coefficients as published: F (lbf) = A + B v + C v^2 with v in mph.
     CoastdownImperial {
+        /// Constant term A, lbf.
         a_lbf: f64,
+        /// Linear term B, lbf/mph.
         b_lbf_per_mph: f64,
+        /// Quadratic term C, lbf/mph^2.
         c_lbf_per_mph2: f64,
         /// As for `coastdown`.
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -53,6 +62,8 @@ pub struct RoadLoadCoefficients {
 }
 
 impl RoadLoad {
+    /// The coefficients in SI for a vehicle of `mass_kg` in air of
+    /// `air_density` kg/m^3.
     pub fn coefficients(&self, mass_kg: f64, air_density: f64) -> RoadLoadCoefficients {
         match *self {
             RoadLoad::Physical {
@@ -88,6 +99,7 @@ impl RoadLoad {
         }
     }
 
+    /// Every coefficient in its allowed range.
     pub fn validate(&self) -> Checked {
         match *self {
             RoadLoad::Physical {

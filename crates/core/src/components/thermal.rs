@@ -31,8 +31,11 @@ const AIR_CP: f64 = 1005.0;
 /// to ambient (W/K).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leaf {
+    /// Heat capacity, J/K.
     pub capacity: f64,
+    /// Conductance to the hub, W/K.
     pub to_hub: f64,
+    /// Conductance to ambient, W/K.
     pub to_ambient: f64,
 }
 
@@ -55,6 +58,8 @@ pub struct Star<const L: usize> {
 }
 
 impl<const L: usize> Star<L> {
+    /// The network's constants for steps of `dt` seconds: the hub's heat
+    /// capacity (J/K) and the leaves.
     pub fn new(hub_capacity: f64, leaves: [Leaf; L], dt: f64) -> Self {
         let inv_dt = 1.0 / dt;
         let mut star = Star {
@@ -117,6 +122,7 @@ pub struct ComponentThermal {
     /// Radiating surface, m^2 (eq. 18), with its emissivity.
     #[serde(default)]
     pub radiating_area_m2: f64,
+    /// Emissivity of the radiating surface, 0 to 1.
     #[serde(default = "default_emissivity")]
     pub emissivity: f64,
     /// Highest allowed temperature (file: C): time above it is reported, and
@@ -193,6 +199,7 @@ pub struct CoolantLoop {
     /// Coolant properties (default: 50 % ethylene glycol near 40 C).
     #[serde(default = "default_coolant_density")]
     pub density_kg_m3: f64,
+    /// Coolant specific heat, J/(kg K).
     #[serde(default = "default_coolant_cp")]
     pub specific_heat_j_per_kg_k: f64,
     /// The pump's electrical power while running, W (it runs for the whole trip).
@@ -200,6 +207,7 @@ pub struct CoolantLoop {
     /// The limit the loop must hold (file: C); seed 002 keeps it below 60 C.
     #[serde(rename = "max_temp_c", with = "serde_celsius")]
     pub max_temp_k: f64,
+    /// The radiator, its fan and thermostat.
     pub radiator: Radiator,
 }
 
@@ -210,6 +218,7 @@ fn default_coolant_cp() -> f64 {
     3300.0
 }
 
+/// The coolant loop's radiator (seed 002's heat exchanger), fan and thermostat.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Radiator {
@@ -222,10 +231,12 @@ pub struct Radiator {
     pub ram_air_share: f64,
     /// Air speed through the core with the fan on, m/s, and the fan's power, W.
     pub fan_air_speed_mps: f64,
+    /// The fan's electrical power while on, W.
     pub fan_power_w: f64,
     /// The fan switches on above `fan_on_c` and off below `fan_off_c` (file: C).
     #[serde(rename = "fan_on_c", with = "serde_celsius")]
     pub fan_on_k: f64,
+    /// The fan's switch-off temperature (below `fan_on_k`).
     #[serde(rename = "fan_off_c", with = "serde_celsius")]
     pub fan_off_k: f64,
     /// The thermostat starts opening the radiator path at `thermostat_open_c`
@@ -314,8 +325,11 @@ impl CoolantLoop {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ThermalParams {
+    /// The motor's node.
     pub motor: ComponentThermal,
+    /// The inverter's node.
     pub inverter: ComponentThermal,
+    /// The coolant loop, the network's hub.
     pub coolant: CoolantLoop,
     /// Every node's temperature at the start (file: C). Default: ambient.
     #[serde(
@@ -346,6 +360,7 @@ fn default_losses_reference() -> f64 {
 }
 
 impl ThermalParams {
+    /// Every node's constants in their allowed range.
     pub fn validate(&self) -> Checked {
         self.motor.validate().map_err(|e| e.within("motor"))?;
         self.inverter.validate().map_err(|e| e.within("inverter"))?;
@@ -541,17 +556,22 @@ impl ThermalParams {
 
 /// Node order in [`ThermalState::temp_k`]: the hub of the star first.
 pub const COOLANT: usize = 0;
+/// The motor's node.
 pub const MOTOR: usize = 1;
+/// The inverter's node.
 pub const INVERTER: usize = 2;
 /// The pack, a leaf when `battery_to_coolant_w_per_k` couples it to the loop;
 /// otherwise an inert node (no conductance, no heat) the run ignores.
 pub const BATTERY: usize = 3;
+/// The number of nodes.
 pub const NODES: usize = 4;
 
+/// The thermal network's state: node temperatures and the fan.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThermalState {
     /// Coolant, motor, inverter, K.
     pub temp_k: [f64; NODES],
+    /// Whether the radiator fan is running (it switches with hysteresis).
     pub fan_on: bool,
     /// The pack as a leaf (inert unless coupled).
     battery: Leaf,
@@ -614,7 +634,9 @@ impl DerateLine {
 pub struct Air {
     /// The vehicle's mean speed through it (ram air), m/s.
     pub speed_mps: f64,
+    /// Its temperature, K.
     pub temp_k: f64,
+    /// Its density, kg/m^3.
     pub density: f64,
 }
 
@@ -625,7 +647,9 @@ pub struct ThermalStep {
     pub radiator_w: f64,
     /// All heat to the ambient air (radiator, convection, radiation).
     pub to_ambient_w: f64,
+    /// The coolant pump's electrical power, W.
     pub pump_w: f64,
+    /// The radiator fan's electrical power, W.
     pub fan_w: f64,
 }
 

@@ -23,10 +23,14 @@ use crate::util::units::G;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Surface {
+    /// Dry asphalt or concrete.
     #[default]
     DryTarmac,
+    /// Wet asphalt or concrete.
     WetTarmac,
+    /// Packed snow.
     Snow,
+    /// Ice.
     Ice,
 }
 
@@ -46,7 +50,9 @@ impl Surface {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Axle {
+    /// The front axle.
     Front,
+    /// The rear axle.
     Rear,
 }
 
@@ -70,12 +76,14 @@ pub struct TyreParams {
     /// Curvature factor E.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub e: Option<f64>,
+    /// The axle the motor drives.
     pub driven_axle: Axle,
     /// Height of the centre of gravity above the road, m.
     pub cg_height_m: f64,
     /// Distances of the front and the rear axle from the centre of gravity,
     /// along the road, m.
     pub front_axle_to_cg_m: f64,
+    /// The rear axle's distance from the centre of gravity, m.
     pub rear_axle_to_cg_m: f64,
 }
 
@@ -102,6 +110,7 @@ impl TyreParams {
         }
     }
 
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         let [b, c, d, e] = self.coefficients();
         check::in_range("b", b, 0.1, 100.0)?;
@@ -161,9 +170,13 @@ impl TyreParams {
 /// Longitudinal Magic Formula: F_x / F_z over the slip ratio.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MagicFormula {
+    /// Stiffness factor B.
     pub b: f64,
+    /// Shape factor C.
     pub c: f64,
+    /// Peak factor D (peak force over normal load).
     pub d: f64,
+    /// Curvature factor E.
     pub e: f64,
 }
 
@@ -202,6 +215,7 @@ impl MagicFormula {
 /// The tyres and axle loads of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tyres {
+    /// The Magic Formula of the driven tyres.
     pub formula: MagicFormula,
     /// Slip ratio at the peak force.
     pub peak_slip: f64,

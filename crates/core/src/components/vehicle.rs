@@ -33,12 +33,17 @@ pub struct VehicleParams {
     pub payload_kg: f64,
     /// Dynamic rolling radius of the driven wheels, m.
     pub wheel_radius_m: f64,
+    /// Inertia of wheels, axles and motor, as an equivalent mass.
     pub rotating_inertia: RotatingInertia,
+    /// Rolling resistance and aerodynamic drag.
     pub road_load: RoadLoad,
+    /// Gearing and its losses between the motor and the wheels.
     pub driveline: Driveline,
     /// The quasi-static engine's motor: given, or derived from `machine`.
     pub motor: MotorParams,
+    /// The traction battery.
     pub battery: BatteryParams,
+    /// How braking is shared between the motor and the friction brakes.
     pub regen: RegenParams,
     /// Named constant electrical loads on the traction bus.
     pub aux_loads: Vec<AuxLoad>,
@@ -173,7 +178,10 @@ fn derived_motor(machine: &MachineParams, battery: &BatteryParams) -> Result<Mot
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RotatingInertia {
     /// Effective mass = factor x (mass + payload); 1.04 in seed 003 eq. 5.
-    MassFactor { factor: f64 },
+    MassFactor {
+        /// Effective mass over the vehicle's mass, 1 or more.
+        factor: f64,
+    },
     /// Effective mass = mass + payload + (J_motor N^2 + J_wheels) / r^2 (seed 001
     /// slide 52), with J_motor from `motor.inertia_kg_m2`.
     Components {
@@ -188,6 +196,7 @@ pub enum RotatingInertia {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AuxLoad {
+    /// The load's name (in the summary's per-load energies).
     pub name: String,
     /// Power while on, W (0 when a schedule gives it).
     #[serde(default)]
@@ -206,6 +215,7 @@ pub struct AuxLoad {
         skip_serializing_if = "Option::is_none"
     )]
     pub below_ambient_k: Option<f64>,
+    /// On only with the ambient above this temperature (file: C).
     #[serde(
         rename = "above_ambient_c",
         with = "crate::util::units::serde_celsius_opt",
@@ -219,7 +229,9 @@ pub struct AuxLoad {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AuxSchedule {
+    /// When each power starts, s, increasing.
     pub time_s: Vec<f64>,
+    /// The power from then on, W.
     pub power_w: Vec<f64>,
 }
 
@@ -292,6 +304,7 @@ impl VehicleParams {
         }
     }
 
+    /// The total power of the auxiliary loads without a schedule, all on, W.
     pub fn aux_power_w(&self) -> f64 {
         self.aux_loads
             .iter()

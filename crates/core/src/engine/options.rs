@@ -72,6 +72,7 @@ impl Default for SimOptions {
 }
 
 impl SimOptions {
+    /// Every option in its allowed range.
     pub fn validate(&self) -> crate::util::check::Checked {
         crate::util::check::in_range(
             "trace_tolerance_kmh",
@@ -93,13 +94,18 @@ impl SimOptions {
     }
 }
 
+/// Why a run could not be done.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SimError {
+    /// A parameter outside its allowed range.
     #[error("invalid parameter {0}")]
     Param(#[from] ParamError),
     /// The run's watcher asked it to stop (e.g. the user cancelled it).
     #[error("stopped at {at_s} s")]
-    Stopped { at_s: f64 },
+    Stopped {
+        /// The time reached, s.
+        at_s: f64,
+    },
 }
 
 /// Whoever watches a run as it goes: called after each cycle step with the
@@ -124,8 +130,11 @@ pub enum Mode {
 /// for 30 s"); linear between samples, held after the last.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PedalLog {
+    /// Sample times, s, increasing.
     pub time_s: Vec<f64>,
+    /// Throttle at each, 0 to 1.
     pub throttle: Vec<f64>,
+    /// Brake at each, 0 to 1.
     pub brake: Vec<f64>,
     /// Whether the log came with the measured speed, the run's trace
     /// (without it there is no trace, and no tracking figures).
@@ -133,6 +142,7 @@ pub struct PedalLog {
 }
 
 impl PedalLog {
+    /// Times increasing, pedals within 0 to 1, the columns of one length.
     pub fn validate(&self) -> Checked {
         if !crate::util::interp::strictly_increasing(&self.time_s, 2) {
             return Err(ParamError::new(
@@ -166,6 +176,8 @@ impl PedalLog {
     }
 }
 
+/// The dynamic mode's driver: a PI controller on the speed error with
+/// feed-forward, as in seed 003.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DriverParams {
@@ -227,6 +239,7 @@ impl Default for DriverParams {
 }
 
 impl DriverParams {
+    /// Every gain in its allowed range.
     pub fn validate(&self) -> Checked {
         check::in_range("kp", self.kp, 0.0, 100.0)?;
         check::in_range("ki", self.ki, 0.0, 100.0)?;

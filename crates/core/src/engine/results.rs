@@ -46,6 +46,7 @@ pub const COLUMNS: [&str; 33] = [
     "speed_deficit_kmh",
 ];
 
+/// How many columns a time series has, stored and derived.
 pub const NCOLS: usize = COLUMNS.len();
 
 /// A full row, in the order of [`COLUMNS`].
@@ -221,14 +222,17 @@ impl TimeSeries {
         &self.extra[k * w..(k + 1) * w]
     }
 
+    /// The number of rows (recorded steps, the initial row included).
     pub fn len(&self) -> usize {
         self.rows.len()
     }
 
+    /// Whether no row was recorded.
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
     }
 
+    /// The column names, in order.
     pub fn names(&self) -> &'static [&'static str] {
         &COLUMNS
     }
@@ -341,9 +345,13 @@ impl TimeSeries {
 /// Totals of one run. Energies in kWh, positive numbers unless named "change".
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Summary {
+    /// The vehicle's name.
     pub vehicle: String,
+    /// The cycle's name.
     pub cycle: String,
+    /// Time driven, s.
     pub duration_s: f64,
+    /// Distance driven, km.
     pub distance_km: f64,
     /// The trace's own distance (none for a pedal replay without a measured
     /// speed: no trace to follow).
@@ -352,18 +360,27 @@ pub struct Summary {
     pub battery_energy_out_kwh: f64,
     /// Energy into the battery terminals while charging (regeneration).
     pub battery_energy_in_kwh: f64,
+    /// Energy out less energy in at the battery terminals.
     pub battery_net_energy_kwh: f64,
     /// Net battery energy per km driven (none when the run goes nowhere).
     pub energy_wh_per_km: Option<f64>,
+    /// Net battery energy per 100 km driven (none when the run goes nowhere).
     pub energy_kwh_per_100km: Option<f64>,
+    /// State of charge at the start, 0 to 1.
     pub initial_soc: f64,
+    /// State of charge at the end, 0 to 1.
     pub final_soc: f64,
+    /// Charge out of the pack while discharging, A h.
     pub charge_out_ah: f64,
+    /// Charge into the pack while charging, A h.
     pub charge_in_ah: f64,
+    /// Charge through the pack either way, A h (out plus in).
     pub ah_throughput: f64,
+    /// Energy through the terminals either way (out plus in).
     pub kwh_throughput: f64,
     /// Energy the motor path returned to the DC bus while braking.
     pub regen_energy_kwh: f64,
+    /// Kinetic energy the friction brakes turned to heat.
     pub friction_brake_energy_kwh: f64,
     /// What the auxiliary loads drew from the bus (their demand less what
     /// an empty pack could not give).
@@ -373,27 +390,40 @@ pub struct Summary {
     /// What the loads asked for while the pack was empty (at `soc_min`) and
     /// did not get: they stop rather than take the SOC below its window.
     pub aux_unmet_energy_kwh: f64,
+    /// Energy the wheels delivered to the road while driving.
     pub wheel_traction_energy_kwh: f64,
+    /// Energy the wheels took back while braking (before the friction brakes).
     pub wheel_regen_energy_kwh: f64,
     /// Mechanical energy at the motor's shaft, driving (out of the motor)
     /// and braking (into it).
     pub motor_shaft_energy_out_kwh: f64,
+    /// Mechanical energy into the motor's shaft while braking.
     pub motor_shaft_energy_in_kwh: f64,
     /// Net shaft energy over net battery energy: seed 003's battery-to-motor
     /// energy efficiency E_m / E_b (null when the battery's net energy is
     /// not positive).
     pub battery_to_shaft_efficiency: Option<f64>,
+    /// Energy spent against rolling resistance.
     pub rolling_resistance_energy_kwh: f64,
+    /// Energy spent against aerodynamic drag.
     pub aero_drag_energy_kwh: f64,
+    /// Kinetic energy at the end less at the start.
     pub kinetic_energy_change_kwh: f64,
+    /// Potential energy at the end less at the start (climbing is positive).
     pub potential_energy_change_kwh: f64,
+    /// Copper, iron and mechanical losses of the motor.
     pub motor_loss_kwh: f64,
+    /// Switching and conduction losses of the inverter.
     pub inverter_loss_kwh: f64,
+    /// Losses of the gearing and final drive.
     pub driveline_loss_kwh: f64,
+    /// Losses in the cells' resistance (and their RC branches).
     pub battery_loss_kwh: f64,
     /// Change of the energy held in the cells' RC branches or polarisation (not a loss).
     pub battery_stored_energy_change_kwh: f64,
+    /// The pack's temperature at the end, degC.
     pub battery_final_temp_c: f64,
+    /// The pack's highest temperature, degC.
     pub battery_max_temp_c: f64,
     /// Pack mass, given or from the chemistry's specific energy.
     pub battery_mass_kg: Option<f64>,
@@ -401,15 +431,25 @@ pub struct Summary {
     pub energy_balance_residual_kwh: f64,
     /// How the vehicle kept to the trace (none without a trace).
     pub max_speed_deficit_kmh: Option<f64>,
+    /// Time spent more than the trace tolerance below the trace.
     pub time_below_trace_s: Option<f64>,
+    /// The trace's distance less the distance driven.
     pub distance_lost_km: Option<f64>,
+    /// The largest power out of the battery terminals.
     pub max_battery_power_kw: f64,
+    /// The largest power into the battery terminals.
     pub max_regen_power_kw: f64,
+    /// The largest discharge current, A.
     pub max_battery_current_a: f64,
+    /// The lowest terminal voltage, V.
     pub min_battery_voltage_v: f64,
+    /// The largest mechanical power at the motor's shaft.
     pub max_motor_power_kw: f64,
+    /// Time the motor's torque or power envelope held the driver's demand back.
     pub time_motor_limited_s: f64,
+    /// Time the battery's power or current limit held the demand back.
     pub time_battery_limited_s: f64,
+    /// Time regeneration was limited (motor, battery or the regen strategy).
     pub time_regen_limited_s: f64,
     /// Steps where even the auxiliary loads asked for more than the pack can transfer.
     pub battery_saturated_steps: usize,
@@ -433,6 +473,7 @@ pub struct TyreSummary {
     pub time_traction_limited_s: f64,
     /// The largest slip ratio driving and the most negative braking.
     pub max_slip_ratio: f64,
+    /// The most negative slip ratio, braking.
     pub min_slip_ratio: f64,
 }
 
@@ -441,8 +482,11 @@ pub struct TyreSummary {
 /// 003 eqs. 8-11), and the machine's extremes.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct DynamicSummary {
+    /// Which machine model ran (`dc`, `pmsm`, `bldc`, ...).
     pub machine: String,
+    /// The inner (electrical) step, s.
     pub inner_step_s: f64,
+    /// How many inner steps the run took.
     pub inner_steps: u64,
     /// Integral of |e| dt, m (this and the other indices: none for a pedal
     /// replay without a measured speed, which has no trace to follow).
@@ -467,22 +511,32 @@ pub struct DynamicSummary {
 /// The thermal model's totals and extremes (energies in kWh).
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct ThermalSummary {
+    /// The motor's highest temperature, degC.
     pub motor_max_temp_c: f64,
+    /// The inverter's highest temperature, degC.
     pub inverter_max_temp_c: f64,
+    /// The coolant's highest temperature, degC.
     pub coolant_max_temp_c: f64,
+    /// The motor's temperature at the end, degC.
     pub motor_final_temp_c: f64,
+    /// The inverter's temperature at the end, degC.
     pub inverter_final_temp_c: f64,
+    /// The coolant's temperature at the end, degC.
     pub coolant_final_temp_c: f64,
     /// Time each node spent above its `max_temp_c`.
     pub time_motor_above_limit_s: f64,
+    /// Time the inverter spent above its `max_temp_c`.
     pub time_inverter_above_limit_s: f64,
+    /// Time the coolant spent above its `max_temp_c`.
     pub time_coolant_above_limit_s: f64,
     /// Time the torque envelope was derated for temperature.
     pub time_derated_s: f64,
     /// Motor and inverter losses (and the cells' when the pack is coupled to
     /// the loop), all of which become heat in the network.
     pub heat_generated_kwh: f64,
+    /// Heat held in the nodes' thermal masses at the end less at the start.
     pub heat_stored_kwh: f64,
+    /// Heat the network gave to the ambient air.
     pub heat_to_ambient_kwh: f64,
     /// Of the heat to ambient, what the radiator rejected.
     pub radiator_heat_kwh: f64,
@@ -493,7 +547,9 @@ pub struct ThermalSummary {
 /// A finished run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimResult {
+    /// The run's totals.
     pub summary: Summary,
+    /// The time series, when the options ask for one.
     pub timeseries: Option<TimeSeries>,
 }
 

@@ -20,38 +20,56 @@ use crate::util::interp::lerp_table;
 /// A pulse-test log at cell level.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PulseLog {
+    /// Sample times, s, increasing.
     pub time_s: Vec<f64>,
+    /// Cell current, A (positive discharging).
     pub current_a: Vec<f64>,
+    /// Cell terminal voltage, V.
     pub voltage_v: Vec<f64>,
 }
 
+/// How a pulse-test log is read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitOptions {
+    /// The cell's capacity, A h.
     pub capacity_ah: f64,
+    /// State of charge at the log's start, 0 to 1.
     pub initial_soc: f64,
     /// A rest must last this long for its end to give an OCV point, s.
     pub min_rest_s: f64,
 }
 
+/// A Thevenin cell fitted to a pulse-test log, and how well it fits.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TheveninFit {
+    /// The fitted cell.
     pub cell: TheveninCell,
+    /// Root mean square of the voltage error over the log, V.
     pub rms_error_v: f64,
+    /// The largest voltage error, V.
     pub max_error_v: f64,
+    /// Samples fitted.
     pub samples: usize,
+    /// Model evaluations the least-squares search took.
     pub evaluations: usize,
 }
 
+/// Why a pulse-test log could not be fitted.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum FitError {
+    /// Fewer samples than a fit needs.
     #[error("the log needs at least 20 samples, got {0}")]
     TooShort(usize),
+    /// A time that does not increase (the row).
     #[error("row {0}: time does not increase")]
     TimeNotIncreasing(usize),
+    /// Too few rests to build an OCV curve (found, minimum length s).
     #[error("found {0} rest periods of at least {1} s; need at least 2 to build an OCV curve")]
     TooFewRests(usize, f64),
+    /// No current step to estimate R0 from.
     #[error("found no current steps to estimate R0 from")]
     NoPulses,
+    /// The search ended on parameters that are not finite.
     #[error("the fit did not converge to finite parameters")]
     Diverged,
 }

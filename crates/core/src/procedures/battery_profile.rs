@@ -21,13 +21,18 @@ pub enum Demand {
 /// `time_s[i + 1]`, the last value until `end_s`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
+    /// What the profile's values are: current or power.
     pub demand: Demand,
+    /// When each value starts, s (increasing from 0).
     pub time_s: Vec<f64>,
+    /// The values: A, or W (positive discharging).
     pub value: Vec<f64>,
+    /// When the profile ends, s.
     pub end_s: f64,
 }
 
 impl Profile {
+    /// One value from 0 until `end_s`.
     pub fn constant(demand: Demand, value: f64, end_s: f64) -> Self {
         Profile {
             demand,
@@ -108,6 +113,7 @@ impl Profile {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
+    /// The profile ran to its end.
     EndOfProfile,
     /// The terminal voltage would leave the cell voltage window.
     VoltageLimit,
@@ -130,26 +136,41 @@ pub const COLUMNS: [&str; 10] = [
     "v_rc2_v",
 ];
 
+/// The totals of a stand-alone battery run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BatteryRunSummary {
+    /// Time run, s.
     pub duration_s: f64,
+    /// Why the run ended.
     pub stop_reason: StopReason,
+    /// Charge out while discharging, A h.
     pub charge_out_ah: f64,
+    /// Charge in while charging, A h.
     pub charge_in_ah: f64,
+    /// Energy out of the terminals while discharging, Wh.
     pub energy_out_wh: f64,
+    /// Energy into the terminals while charging, Wh.
     pub energy_in_wh: f64,
+    /// Energy lost in the cells, Wh.
     pub loss_wh: f64,
+    /// State of charge at the start, 0 to 1.
     pub initial_soc: f64,
+    /// State of charge at the end, 0 to 1.
     pub final_soc: f64,
+    /// The lowest terminal voltage, V.
     pub min_voltage_v: f64,
+    /// The highest terminal voltage, V.
     pub max_voltage_v: f64,
+    /// The highest cell temperature, degC.
     pub max_temperature_c: f64,
 }
 
+/// A stand-alone battery run: its rows and totals.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BatteryRun {
     /// Rows in the order of [`COLUMNS`]; row k is the state at the end of step k (row 0: the start).
     pub rows: Vec<[f64; 10]>,
+    /// The run's totals.
     pub summary: BatteryRunSummary,
 }
 

@@ -17,27 +17,36 @@ const FLAT_OUT_KMH: f64 = crate::cycle::MAX_SPEED_MPS * 3.6;
 /// Step of the acceleration runs, s: fine enough to time 0-50 km/h to 0.01 s.
 const DT: f64 = 0.01;
 
+/// What the performance tests found: acceleration, top speed, gradeability.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PerfResult {
     /// Time from rest to each speed, s (None when not reached within the run).
     pub t_0_40_kmh_s: Option<f64>,
+    /// Time from rest to 50 km/h, s.
     pub t_0_50_kmh_s: Option<f64>,
+    /// Time from rest to 100 km/h, s.
     pub t_0_100_kmh_s: Option<f64>,
     /// Time and speed at 400 m from rest.
     pub t_400_m_s: Option<f64>,
+    /// Speed at 400 m from rest, km/h.
     pub speed_at_400_m_kmh: Option<f64>,
     /// What limited the acceleration most of the time from rest to 100 km/h (or to 95 % of top speed).
     pub acceleration_limit: Limit,
+    /// The top speed on the flat, km/h.
     pub top_speed_kmh: f64,
+    /// What held the top speed.
     pub top_speed_limit: Limit,
     /// Top speed on the given grade.
     pub grade_pct: f64,
+    /// The top speed on `grade_pct`, km/h.
     pub top_speed_on_grade_kmh: f64,
     /// Steepest grade the vehicle can hold at `gradeability_speed_kmh`, and from
     /// standstill, % (50 % at most: the search's bound; the tyres' grip
     /// limits it when the vehicle has `tyres`).
     pub gradeability_speed_kmh: f64,
+    /// The steepest grade held at `gradeability_speed_kmh`, %.
     pub max_grade_at_speed_pct: f64,
+    /// The steepest grade the vehicle starts on from standstill, %.
     pub max_grade_from_standstill_pct: f64,
 }
 

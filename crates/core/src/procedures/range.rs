@@ -18,10 +18,14 @@ pub enum RangeEnd {
     TraceMiss,
 }
 
+/// What a range test found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RangeResult {
+    /// Distance driven to the end, km.
     pub range_km: f64,
+    /// Why the test ended.
     pub end: RangeEnd,
+    /// Time driven to the end, s.
     pub duration_s: f64,
     /// Net battery energy from full to the end, kWh.
     pub energy_used_kwh: f64,
@@ -29,8 +33,11 @@ pub struct RangeResult {
     pub consumption_wh_per_km: Option<f64>,
     /// 1-based repetition of the sequence, and the cycle within it, where the test ended.
     pub repetition: usize,
+    /// The cycle in which the test ended.
     pub cycle: String,
+    /// State of charge at the start, 0 to 1.
     pub initial_soc: f64,
+    /// State of charge at the end, 0 to 1.
     pub final_soc: f64,
     /// Cabin heating and cooling energy up to the end, kWh (0 without a cabin model).
     pub hvac_energy_kwh: f64,

@@ -8,11 +8,14 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("{field}: {message}")]
 pub struct ParamError {
+    /// The dotted path of the offending key.
     pub field: String,
+    /// What is wrong and what is allowed.
     pub message: String,
 }
 
 impl ParamError {
+    /// An error at `field`.
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
         Self {
             field: field.into(),
@@ -33,6 +36,7 @@ impl ParamError {
     }
 }
 
+/// The result of a check: nothing, or the first value out of range.
 pub type Checked = Result<(), ParamError>;
 
 fn fmt_value(v: f64) -> String {

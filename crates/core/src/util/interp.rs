@@ -88,6 +88,7 @@ impl Table {
         }
     }
 
+    /// The value at `x`, searching from `cursor` (kept for the next, nearby call).
     #[inline]
     pub fn at(&self, x: f64, cursor: &mut usize) -> f64 {
         let segs = &self.segments;
@@ -151,6 +152,7 @@ impl UniformTable {
         (i, u - i as f64)
     }
 
+    /// The value at `x` (linear, held beyond the ends).
     #[inline]
     pub fn at(&self, x: f64) -> f64 {
         let (i, w) = Self::locate(self.x0, self.inv_dx, self.ys.len(), x);
@@ -178,6 +180,7 @@ impl UniformGrid {
         }
     }
 
+    /// The value at (`x`, `y`) (bilinear, held beyond the edges).
     #[inline]
     pub fn at(&self, x: f64, y: f64) -> f64 {
         let (ix, wx) = UniformTable::locate(self.x.0, self.x.1, self.x.2, x);

@@ -6,22 +6,29 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Chemistry {
+    /// Lead-acid.
     LeadAcid,
+    /// Nickel-metal hydride.
     Nimh,
+    /// Lithium-ion.
     LiIon,
+    /// Lithium titanate.
     Lto,
 }
 
 /// Typical properties of a chemistry (mid-range of the table's spans).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ChemistryProperties {
+    /// Nominal cell voltage, V.
     pub cell_voltage_v: f64,
+    /// Specific energy, Wh/kg.
     pub specific_energy_wh_per_kg: f64,
     /// Specific power, W/kg (none published for LTO in the table).
     pub specific_power_w_per_kg: Option<f64>,
 }
 
 impl Chemistry {
+    /// The chemistry's typical properties.
     pub fn properties(self) -> ChemistryProperties {
         let (v, e, p) = match self {
             Chemistry::LeadAcid => (2.0, 35.0, Some(375.0)),

@@ -33,10 +33,14 @@ use crate::util::units::{
     serde_ah, serde_celsius, serde_celsius_opt, serde_kw_opt, ZERO_CELSIUS_K,
 };
 
+/// The traction battery: cells in series and parallel, their model and the
+/// pack's limits (`[vehicle.battery]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BatteryParams {
+    /// Cells in series (the pack's voltage is this many cells').
     pub cells_in_series: u32,
+    /// Strings in parallel. Default 1.
     #[serde(default = "one")]
     pub cells_in_parallel: u32,
     /// Rated capacity of one cell (file: Ah; struct: C).
@@ -44,17 +48,20 @@ pub struct BatteryParams {
     pub cell_capacity_c: f64,
     /// Cell terminal voltage limits, V: the BMS reduces current to stay within them.
     pub cell_min_voltage_v: f64,
+    /// The cell's highest terminal voltage, V.
     pub cell_max_voltage_v: f64,
     /// State of charge at the start of a run, 0..1.
     pub initial_soc: f64,
     /// Usable window: no traction power at or below `soc_min`, no charging at or above `soc_max`.
     #[serde(default)]
     pub soc_min: f64,
+    /// The window's top, 0 to 1. Default 1.
     #[serde(default = "one_f")]
     pub soc_max: f64,
     /// Pack current limits, A (absent = no limit beyond the voltage limits).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_discharge_current_a: Option<f64>,
+    /// Pack charge current limit, A.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_charge_current_a: Option<f64>,
     /// Pack power limits at the terminals (file: kW).
@@ -65,6 +72,7 @@ pub struct BatteryParams {
         skip_serializing_if = "Option::is_none"
     )]
     pub max_discharge_power_w: Option<f64>,
+    /// Pack charge power limit at the terminals (file: kW).
     #[serde(
         rename = "max_charge_power_kw",
         with = "serde_kw_opt",
@@ -87,6 +95,7 @@ pub struct BatteryParams {
     /// Pack mass, kg (reported; the vehicle's `mass_kg` already includes it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass_kg: Option<f64>,
+    /// The cell's model and its parameters.
     pub cell: CellModel,
 }
 
@@ -116,7 +125,9 @@ pub enum CellModel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Derating {
+    /// The SOC axis (columns), 0 to 1, increasing.
     pub soc: Vec<f64>,
+    /// The temperature axis (rows), degC, increasing.
     pub temperature_c: Vec<f64>,
     /// Factors 0..1 on the discharge current and power limits.
     pub discharge: Vec<Vec<f64>>,
@@ -140,6 +151,7 @@ pub struct Peukert {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PackThermal {
+    /// The pack's heat capacity, J/K.
     pub heat_capacity_j_per_k: f64,
     /// Conductance to ambient air, W/K (convection over the pack surface).
     pub conductance_w_per_k: f64,
@@ -173,6 +185,7 @@ fn default_reference_temp() -> f64 {
 /// What changes during a run: plain numbers, the physical state only.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BatteryState {
+    /// State of charge, 0 to 1.
     pub soc: f64,
     /// Cell temperature, K.
     pub temperature_k: f64,
@@ -188,6 +201,8 @@ impl BatteryParams {
         self.cell_capacity_c * self.cells_in_parallel as f64
     }
 
+    /// The state at the start of a run: `initial_soc`, the cells at their
+    /// thermal model's start temperature (else `ambient_k`), branches at rest.
     pub fn initial_state(&self, ambient_k: f64) -> BatteryState {
         BatteryState {
             soc: self.initial_soc,
@@ -244,6 +259,7 @@ impl BatteryParams {
         })
     }
 
+    /// Every value in its allowed range, the cell model's included.
     pub fn validate(&self) -> Checked {
         if self.cells_in_series == 0 || self.cells_in_series > 10_000 {
             return Err(ParamError::new(
@@ -424,6 +440,8 @@ impl CellModel {
         }
     }
 
+    /// The model's values in their allowed ranges for a cell of `capacity_c`
+    /// coulombs.
     pub fn validate(&self, capacity_c: f64) -> Checked {
         match self {
             CellModel::Rint(c) => c.validate(),

@@ -86,8 +86,11 @@ pub struct CellLines {
     pub ocv_v: f64,
     /// Ohmic (R0) pack resistance (discharge, charge), ohm.
     pub r0_ohm: (f64, f64),
+    /// The terminal voltage over current while discharging.
     pub discharge: Line,
+    /// The terminal voltage over current while charging.
     pub charge: Line,
+    /// How the model's first-order states update over the step.
     pub step: BranchStep,
 }
 
@@ -97,15 +100,20 @@ pub struct CellLines {
 /// Thevenin its two RC branches, Shepherd its current filter (decay only).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BranchStep {
+    /// Each state's decay over the step, exp(-dt / tau).
     pub decay: [f64; 2],
+    /// Each state's gain on the cell current over the step.
     pub gain: [f64; 2],
+    /// Half the capacitance of all cells, per state, F (zero for a filter).
     pub half_c: [f64; 2],
 }
 
 /// The most the pack can deliver or accept now, at its terminals, W (both >= 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PowerLimits {
+    /// Most power out of the terminals, W.
     pub discharge_w: f64,
+    /// Most power into the terminals, W.
     pub charge_w: f64,
 }
 
@@ -113,7 +121,9 @@ pub struct PowerLimits {
 /// V = e - r I (pack level).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Line {
+    /// The line's voltage at zero current, V.
     pub e_v: f64,
+    /// The line's resistance, ohm.
     pub r_ohm: f64,
     /// 1 / r_ohm, kept so the per-step solve multiplies instead of dividing.
     pub inv_r: f64,
@@ -172,10 +182,13 @@ impl Line {
 /// The pack for one step: everything the power solve and the state update need.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PackNow {
+    /// State of charge, 0 to 1.
     pub soc: f64,
     /// Pack open-circuit voltage (for Shepherd: the voltage at zero current and no polarisation), V.
     pub ocv_v: f64,
+    /// The terminal voltage over current while discharging.
     pub discharge: Line,
+    /// The terminal voltage over current while charging.
     pub charge: Line,
     /// Ohmic (R0) resistance of the pack for each direction, ohm.
     r0_discharge: f64,
@@ -209,6 +222,7 @@ pub struct BatteryOperating {
     pub current_a: f64,
     /// Step-average terminal voltage, V.
     pub terminal_v: f64,
+    /// Open-circuit voltage, V.
     pub ocv_v: f64,
     /// Heat released in the cells, W (>= 0).
     pub loss_w: f64,
@@ -261,8 +275,11 @@ pub struct Pack<M> {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyPack {
+    /// A pack of internal-resistance cells.
     Rint(Pack<super::rint::Rint>),
+    /// A pack of Thevenin (two RC branch) cells.
     Thevenin(Pack<super::thevenin::Thevenin>),
+    /// A pack of Shepherd / Tremblay cells.
     Shepherd(Pack<super::shepherd::Shepherd>),
 }
 
@@ -278,6 +295,7 @@ macro_rules! each_model {
 }
 
 impl AnyPack {
+    /// The pack's parameters.
     pub fn params(&self) -> &BatteryParams {
         each_model!(self, p => p.params())
     }
@@ -364,6 +382,7 @@ impl<M: CellStep> Pack<M> {
         }
     }
 
+    /// The pack's parameters.
     pub fn params(&self) -> &BatteryParams {
         &self.params
     }

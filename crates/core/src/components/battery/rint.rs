@@ -8,11 +8,15 @@ use super::pack::{CellLines, CellStep, Line, OcvTable, StepScale};
 use super::{BatteryState, OcvCurve};
 use crate::util::check::{self, Checked};
 
+/// An internal-resistance cell: an open-circuit voltage behind a resistance.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RintCell {
+    /// Resistance while discharging, ohm.
     pub r_discharge_ohm: f64,
+    /// Resistance while charging, ohm.
     pub r_charge_ohm: f64,
+    /// Open-circuit voltage over SOC.
     pub ocv: OcvCurve,
     /// One-way efficiency between the cells' chemical energy and the OCV
     /// side of the resistance, applied each way: discharging draws I / eta of

@@ -31,11 +31,13 @@ pub struct ShepherdCell {
     /// End of the exponential zone: voltage (V) and charge extracted (Ah).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exponential_voltage_v: Option<f64>,
+    /// Charge extracted at the end of the exponential zone, A h.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exponential_capacity_ah: Option<f64>,
     /// End of the nominal zone: voltage (V) and charge extracted (Ah).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nominal_voltage_v: Option<f64>,
+    /// Charge extracted at the end of the nominal zone, A h.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nominal_capacity_ah: Option<f64>,
     /// Current of the data-sheet discharge curve, A.
@@ -53,35 +55,54 @@ fn default_filter_time() -> f64 {
     30.0
 }
 
+/// A typical discharge-curve shape by chemistry, scaled to the cell (the
+/// shapes are listed in the user guide).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ShepherdPreset {
+    /// Lead-acid.
     LeadAcid,
+    /// Lithium-ion, nickel-manganese-cobalt cathode.
     LiIonNmc,
+    /// Lithium iron phosphate.
     Lfp,
+    /// Nickel-metal hydride.
     Nimh,
 }
 
 /// Data-sheet points in full.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShepherdDatasheet {
+    /// Voltage when fully charged, V.
     pub full_voltage_v: f64,
+    /// Voltage at the end of the exponential zone, V.
     pub exponential_voltage_v: f64,
+    /// Charge extracted at the end of the exponential zone, A h.
     pub exponential_capacity_ah: f64,
+    /// Voltage at the end of the nominal zone, V.
     pub nominal_voltage_v: f64,
+    /// Charge extracted at the end of the nominal zone, A h.
     pub nominal_capacity_ah: f64,
+    /// Current of the discharge curve, A.
     pub nominal_current_a: f64,
+    /// Internal resistance, ohm.
     pub r_ohm: f64,
+    /// Rated capacity, A h.
     pub capacity_ah: f64,
 }
 
 /// The fitted constants (Ah-based, as in the model's equations).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShepherdConstants {
+    /// Constant voltage E0, V.
     pub e0: f64,
+    /// Polarisation constant K, V/A h (or polarisation resistance, ohm).
     pub k: f64,
+    /// Amplitude of the exponential zone A, V.
     pub a: f64,
+    /// Inverse time constant of the exponential zone B, 1/(A h).
     pub b: f64,
+    /// Maximum capacity Q, A h.
     pub q_ah: f64,
     /// Internal resistance, ohm.
     pub r_ohm: f64,
@@ -197,6 +218,8 @@ impl ShepherdCell {
             .map_or(f64::NAN, |c| c.open_circuit(c.extracted_ah(soc, 1.0)))
     }
 
+    /// The sheet's points and filter in their allowed ranges for a cell of
+    /// `capacity_c` coulombs.
     pub fn validate(&self, capacity_c: f64) -> Checked {
         check::in_range("filter_time_s", self.filter_time_s, 0.01, 3600.0)?;
         let d = self.datasheet(capacity_c)?;
@@ -269,6 +292,8 @@ impl ShepherdDatasheet {
         c.e0 - r_ohm * i - pol * (it + i) + c.a * (-c.b * it).exp()
     }
 
+    /// The model's constants fitted to the sheet's three points (none when
+    /// the points admit no fit).
     pub fn constants(&self) -> Option<ShepherdConstants> {
         let q = self.capacity_ah;
         let b = 3.0 / self.exponential_capacity_ah;

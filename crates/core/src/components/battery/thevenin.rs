@@ -18,15 +18,22 @@ use crate::util::units::ZERO_CELSIUS_K;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TheveninCell {
+    /// Series resistance R0, ohm.
     pub r0_ohm: f64,
     /// R0 while charging, when it differs. Default: `r0_ohm`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r0_charge_ohm: Option<f64>,
+    /// Short branch's resistance R1, ohm.
     pub r1_ohm: f64,
+    /// Short branch's capacitance C1, F.
     pub c1_f: f64,
+    /// Long branch's resistance R2, ohm.
     pub r2_ohm: f64,
+    /// Long branch's capacitance C2, F.
     pub c2_f: f64,
+    /// Open-circuit voltage over SOC.
     pub ocv: OcvCurve,
+    /// Tables over SOC and temperature replacing the constants they give.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tables: Option<TheveninTables>,
 }
@@ -35,16 +42,23 @@ pub struct TheveninCell {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TheveninTables {
+    /// The SOC axis (columns), 0 to 1, increasing.
     pub soc: Vec<f64>,
+    /// The temperature axis (rows), degC, increasing.
     pub temperature_c: Vec<f64>,
+    /// R0 per (temperature, SOC), ohm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r0_ohm: Option<Vec<Vec<f64>>>,
+    /// R1 per (temperature, SOC), ohm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r1_ohm: Option<Vec<Vec<f64>>>,
+    /// C1 per (temperature, SOC), F.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub c1_f: Option<Vec<Vec<f64>>>,
+    /// R2 per (temperature, SOC), ohm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r2_ohm: Option<Vec<Vec<f64>>>,
+    /// C2 per (temperature, SOC), F.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub c2_f: Option<Vec<Vec<f64>>>,
 }
@@ -52,13 +66,17 @@ pub struct TheveninTables {
 /// The Thevenin cell's values at one SOC and temperature.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TheveninBranches {
+    /// R0 while discharging, ohm.
     pub r0_discharge: f64,
+    /// R0 while charging, ohm.
     pub r0_charge: f64,
     /// (R, C) of the two branches.
     pub rc: [(f64, f64); 2],
 }
 
 impl TheveninCell {
+    /// The cell's values at `soc` and `temperature_k` (tables bilinear, held
+    /// at their edges).
     pub fn branches(&self, soc: f64, temperature_k: f64) -> TheveninBranches {
         let Some(t) = &self.tables else {
             return TheveninBranches {

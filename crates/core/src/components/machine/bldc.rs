@@ -17,6 +17,8 @@ use crate::util::check::{self, Checked};
 
 use super::{budget_torque, Budget, Calibration, Control, Drive, Refs};
 
+/// A brushless DC machine with trapezoidal back-EMF, driven six-step (seed
+/// 004's bench machine).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BldcParams {
@@ -26,7 +28,9 @@ pub struct BldcParams {
     pub phase_inductance_h: f64,
     /// Back-EMF amplitude per phase per rad/s of the rotor, V s.
     pub back_emf_v_s_per_rad: f64,
+    /// Pole pairs (electrical speed over mechanical).
     pub pole_pairs: u32,
+    /// Rotor inertia, kg m^2.
     pub inertia_kg_m2: f64,
     /// The machine's top speed (file: rpm): the quasi-static motor derived
     /// from it is mapped up to here, and neither mode drives it faster.
@@ -37,17 +41,21 @@ pub struct BldcParams {
         skip_serializing_if = "Option::is_none"
     )]
     pub max_speed_rad_s: Option<f64>,
+    /// Viscous friction, N m per rad/s.
     #[serde(default)]
     pub viscous_nm_per_rad_s: f64,
+    /// Coulomb (dry) friction while turning, N m.
     #[serde(default)]
     pub coulomb_nm: f64,
     /// Iron losses k_h w + k_e w^2 (W, w in rad/s).
     #[serde(default)]
     pub hysteresis_w_per_rad_s: f64,
+    /// Eddy-current loss coefficient k_e, W/(rad/s)^2.
     #[serde(default)]
     pub eddy_w_per_rad_s2: f64,
 }
 
+/// The BLDC machine's six-step inverter and its current control.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SixStepParams {
@@ -69,6 +77,7 @@ fn default_bandwidth() -> f64 {
 }
 
 impl BldcParams {
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         super::check_top_speed(self.max_speed_rad_s)?;
         check::in_range(
@@ -164,6 +173,7 @@ impl BldcParams {
 }
 
 impl SixStepParams {
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::in_range("max_current_a", self.max_current_a, 0.1, 10_000.0)?;
         check::efficiency("efficiency", self.efficiency)?;

@@ -18,10 +18,13 @@ use super::{Budget, Calibration, Control, Drive, Refs};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CurrentRating {
+    /// The current, A.
     pub current_a: f64,
+    /// How long it may flow, s.
     pub duration_s: f64,
 }
 
+/// The DC machine's chopper controller: current limits and ratings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChopperParams {
@@ -61,6 +64,7 @@ fn default_field_bandwidth() -> f64 {
 }
 
 impl ChopperParams {
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::in_range("max_armature_a", self.max_armature_a, 1.0, 5000.0)?;
         check::in_range("max_field_a", self.max_field_a, 0.01, 500.0)?;

@@ -23,15 +23,25 @@ use crate::util::interp::lerp_table;
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum MachineConstant {
     /// `K_m = c0 + c1 i_f + c2 i_f^2` (seed 000 eq. 5: c2 1.16e-4, c1 -0.00396, c0 0.0455).
-    Polynomial { c0: f64, c1: f64, c2: f64 },
+    Polynomial {
+        /// Constant term, N m/A^2.
+        c0: f64,
+        /// Linear term, N m/A^3.
+        c1: f64,
+        /// Quadratic term, N m/A^4.
+        c2: f64,
+    },
     /// Linear between points, held beyond them.
     Table {
+        /// Field currents, A, increasing.
         field_current_a: Vec<f64>,
+        /// The machine constant at each, N m/A^2.
         km: Vec<f64>,
     },
 }
 
 impl MachineConstant {
+    /// The machine constant at field current `i_f` (A, either sign).
     pub fn at(&self, i_f: f64) -> f64 {
         let i = i_f.abs();
         match self {
@@ -67,9 +77,13 @@ impl MachineConstant {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum ArmatureResistance {
+    /// One resistance at every current, ohm.
     Constant(f64),
+    /// Resistance over armature current.
     Table {
+        /// Armature currents, A, increasing.
         current_a: Vec<f64>,
+        /// The resistance at each, ohm.
         resistance_ohm: Vec<f64>,
     },
 }
@@ -98,6 +112,7 @@ impl ArmatureResistance {
         }
     }
 
+    /// The resistance at armature current `i_a` (A, either sign).
     pub fn at(&self, i_a: f64) -> f64 {
         match self {
             ArmatureResistance::Constant(r) => *r,
@@ -109,14 +124,20 @@ impl ArmatureResistance {
     }
 }
 
+/// A separately excited DC machine's circuit constants (seed 000's
+/// equivalent circuit: armature and field circuits coupled by K_m(i_f)).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DcMachineParams {
     /// Armature circuit resistance, ohm (a number, or a table over current).
     pub armature_resistance_ohm: ArmatureResistance,
+    /// Armature inductance, H.
     pub armature_inductance_h: f64,
+    /// Field winding resistance, ohm.
     pub field_resistance_ohm: f64,
+    /// Field winding inductance, H.
     pub field_inductance_h: f64,
+    /// The machine constant K_m over field current.
     pub machine_constant: MachineConstant,
     /// Rotor inertia, kg m^2.
     pub inertia_kg_m2: f64,
@@ -140,8 +161,11 @@ pub struct DcMachineParams {
 /// Armature current, field current (A) and shaft speed (rad/s).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DcState {
+    /// Armature current, A.
     pub i_a: f64,
+    /// Field current, A.
     pub i_f: f64,
+    /// Shaft speed, rad/s.
     pub w: f64,
 }
 
@@ -149,8 +173,11 @@ pub struct DcState {
 /// and the load torque on the shaft (N m).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DcInputs {
+    /// Armature voltage, V.
     pub v_a: f64,
+    /// Field voltage, V.
     pub v_f: f64,
+    /// Load torque on the shaft, N m.
     pub load_nm: f64,
 }
 
@@ -236,6 +263,7 @@ impl DcMachineParams {
             + 0.5 * self.inertia_kg_m2 * s.w * s.w
     }
 
+    /// Every constant in its allowed range.
     pub fn validate(&self) -> Checked {
         super::check_top_speed(self.max_speed_rad_s)?;
         match &self.armature_resistance_ohm {
@@ -300,7 +328,9 @@ impl DcMachineParams {
 pub struct DcLimits {
     /// The chopper's supply (the battery), V: armature and field voltages stay within it.
     pub supply_v: f64,
+    /// The controller's armature current limit, A.
     pub max_armature_a: f64,
+    /// The field supply's current limit, A.
     pub max_field_a: f64,
 }
 
@@ -308,12 +338,17 @@ pub struct DcLimits {
 /// torque and speed asked, and what it takes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DcOperatingPoint {
+    /// Armature current, A.
     pub i_a: f64,
+    /// Field current, A.
     pub i_f: f64,
+    /// Armature voltage, V.
     pub v_a: f64,
+    /// Field voltage, V.
     pub v_f: f64,
     /// Electrical power drawn (negative generating), W.
     pub elec_w: f64,
+    /// Copper losses of both circuits and friction, W.
     pub loss_w: f64,
 }
 
@@ -363,7 +398,9 @@ impl DcMachineParams {
 pub struct MachineMap {
     /// Largest torque the limits allow at each of `speed_rad_s`, N m.
     pub envelope_torque_nm: Vec<f64>,
+    /// The speed axis, rad/s.
     pub speed_rad_s: Vec<f64>,
+    /// The torque axis, N m.
     pub torque_nm: Vec<f64>,
     /// Motoring efficiency per (torque, speed); None outside the envelope.
     pub efficiency: Vec<Vec<Option<f64>>>,
@@ -487,7 +524,9 @@ pub fn steady_map(
 /// quasi-static engine's loss map reads.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LossGrid {
+    /// The speed axis, rad/s, from standstill.
     pub speed_rad_s: Vec<f64>,
+    /// The signed torque axis, N m (generating below zero).
     pub torque_nm: Vec<f64>,
     /// `loss_w[torque][speed]`, W.
     pub loss_w: Vec<Vec<f64>>,

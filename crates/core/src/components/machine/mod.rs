@@ -30,22 +30,29 @@ pub use pmsm::{InverterParams, PmsmParams};
 pub enum MachineParams {
     /// Separately-excited DC machine behind a two-quadrant chopper.
     SeparatelyExcitedDc {
+        /// The machine.
         dc: DcMachineParams,
+        /// Its chopper.
         chopper: ChopperParams,
     },
     /// Permanent-magnet synchronous machine (dq) behind a field-oriented inverter.
     Pmsm {
+        /// The machine.
         pmsm: PmsmParams,
+        /// Its inverter.
         inverter: InverterParams,
     },
     /// Brushless DC machine (trapezoidal back EMF) behind a six-step inverter.
     Bldc {
+        /// The machine.
         bldc: BldcParams,
+        /// Its inverter.
         inverter: SixStepParams,
     },
 }
 
 impl MachineParams {
+    /// The machine's and its controller's values in their allowed ranges.
     pub fn validate(&self) -> Checked {
         match self {
             MachineParams::SeparatelyExcitedDc { dc, chopper } => {
@@ -339,7 +346,9 @@ pub(crate) fn check_top_speed(max_speed_rad_s: Option<f64>) -> Checked {
 pub struct MapGrid {
     /// Points along speed and along torque.
     pub speeds: usize,
+    /// Points along torque.
     pub torques: usize,
+    /// Which form of quasi-static loss model the map takes.
     pub losses: MapKind,
 }
 

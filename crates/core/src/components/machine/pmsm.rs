@@ -19,15 +19,22 @@ use super::{budget_torque, Budget, Calibration, Control, Drive, Refs};
 /// 1 / sqrt 3: the phase-voltage amplitude space-vector modulation reaches per volt of DC bus.
 pub(crate) const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
 
+/// A permanent-magnet synchronous machine in the rotor's dq frame (seed
+/// 003's model): its circuit, magnets and mechanics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PmsmParams {
+    /// Stator phase resistance, ohm.
     pub stator_resistance_ohm: f64,
+    /// d-axis inductance, H.
     pub d_inductance_h: f64,
+    /// q-axis inductance, H.
     pub q_inductance_h: f64,
     /// Permanent-magnet flux linkage, V s (peak, per phase).
     pub magnet_flux_wb: f64,
+    /// Pole pairs (electrical speed over mechanical).
     pub pole_pairs: u32,
+    /// Rotor inertia, kg m^2.
     pub inertia_kg_m2: f64,
     /// The machine's top speed (file: rpm): the quasi-static motor derived
     /// from it is mapped up to here, and neither mode drives it faster.
@@ -38,17 +45,21 @@ pub struct PmsmParams {
         skip_serializing_if = "Option::is_none"
     )]
     pub max_speed_rad_s: Option<f64>,
+    /// Viscous friction, N m per rad/s.
     #[serde(default)]
     pub viscous_nm_per_rad_s: f64,
+    /// Coulomb (dry) friction while turning, N m.
     #[serde(default)]
     pub coulomb_nm: f64,
     /// Iron losses k_h w + k_e w^2 (W, w in rad/s): hysteresis and eddy currents.
     #[serde(default)]
     pub hysteresis_w_per_rad_s: f64,
+    /// Eddy-current loss coefficient k_e, W/(rad/s)^2.
     #[serde(default)]
     pub eddy_w_per_rad_s2: f64,
 }
 
+/// The PMSM's inverter and its current control.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InverterParams {
@@ -79,6 +90,7 @@ fn default_bandwidth() -> f64 {
 }
 
 impl PmsmParams {
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         super::check_top_speed(self.max_speed_rad_s)?;
         check::in_range(
@@ -229,6 +241,7 @@ impl PmsmParams {
 }
 
 impl InverterParams {
+    /// Every value in its allowed range.
     pub fn validate(&self) -> Checked {
         check::in_range("max_current_a", self.max_current_a, 1.0, 10_000.0)?;
         check::efficiency("efficiency", self.efficiency)?;
