@@ -68,16 +68,28 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ),
 ];
 
+/// Why a cycle file or inline cycle could not be read.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CycleFileError {
+    /// A problem with the whole file (it cannot be read, a column is missing).
     #[error("{file}: {message}")]
-    File { file: String, message: String },
+    File {
+        /// The file (or the inline cycle's key).
+        file: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// A problem in one cell of the table.
     /// `line` counts from 1 at the header, so the data row is `line - 1`.
     #[error("{file}, line {line} (data row {}), column '{column}': {message}", line.saturating_sub(1))]
     Cell {
+        /// The file (or the inline cycle's key).
         file: String,
+        /// The line, 1 at the header.
         line: u64,
+        /// The column's name.
         column: String,
+        /// What is wrong and what is allowed.
         message: String,
     },
 }
@@ -110,6 +122,7 @@ pub fn bundled(name: &str) -> Option<Cycle> {
     )
 }
 
+/// The names of the bundled cycles, in their listed order.
 pub fn bundled_names() -> impl Iterator<Item = &'static str> {
     BUNDLED.iter().map(|(n, _)| *n)
 }
@@ -225,6 +238,7 @@ pub fn sequence(name: &str) -> Option<Vec<Cycle>> {
     }
 }
 
+/// A cycle's statistics.
 pub fn stats(c: &Cycle) -> CycleStats {
     c.stats()
 }

@@ -28,8 +28,11 @@ const EARTH_RADIUS_M: f64 = 6_371_008.8;
 pub struct Fix {
     /// Seconds since the first fix.
     pub time_s: f64,
+    /// Latitude, degrees north.
     pub lat_deg: f64,
+    /// Longitude, degrees east.
     pub lon_deg: f64,
+    /// Elevation above the ellipsoid or sea level as the receiver gives it, m.
     pub elevation_m: Option<f64>,
     /// The receiver's speed over ground, m/s.
     pub speed_mps: Option<f64>,
@@ -66,17 +69,21 @@ impl Default for GpsOptions {
 /// What the cleaning found.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct GpsReport {
+    /// Fixes read.
     pub fixes: usize,
     /// Along the smoothed positions, km.
     pub gps_distance_km: f64,
     /// Whether the speed is the receiver's own.
     pub receiver_speed: bool,
+    /// Whether the trace carried elevations (the grade comes from them).
     pub elevation: bool,
+    /// Elevations dropped as outliers (a jump no road climbs).
     pub elevation_outliers: usize,
     /// Fixes left out: apart from the track by a jump in time longer than
     /// [`MAX_GAP_S`] (a receiver's week rollover stamps a fix years away),
     /// and what was done, in words.
     pub dropped_fixes: usize,
+    /// What the cleaning changed that the user should know.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
 }

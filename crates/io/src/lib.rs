@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! # tractive-io
 //!
 //! Everything between files and the engine: bundled drive cycles and vehicle

@@ -6,7 +6,9 @@ use toml::de::{DeTable, DeValue};
 /// One step of a config path.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Segment {
+    /// A table key.
     Key(String),
+    /// An array index, 0-based.
     Index(usize),
 }
 
@@ -119,10 +121,15 @@ mod tests {
 /// Scenarios, vehicle files and imports all report this one error.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub struct LocatedError {
+    /// The file (or label such as `<request>`) the input came from.
     pub file: String,
+    /// The line, 1-based, where known.
     pub line: Option<usize>,
+    /// The column, 1-based, where known.
     pub column: Option<usize>,
+    /// The dotted path of the key, where known.
     pub field: Option<String>,
+    /// What is wrong and what is allowed.
     pub message: String,
 }
 

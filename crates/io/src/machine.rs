@@ -8,7 +8,9 @@ use tractive_core::components::machine::MachineParams;
 /// A machine file's contents, checked.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MachineFile {
+    /// The machine and its controller.
     pub machine: MachineParams,
+    /// The supply voltage its quasi-static map is computed at, V.
     pub supply_v: f64,
 }
 

@@ -24,6 +24,7 @@ pub struct Overwrite {
 }
 
 impl Overwrite {
+    /// The policy: `force` to replace an existing output, `inputs` never written over.
     pub fn new(force: bool, inputs: impl IntoIterator<Item = PathBuf>) -> Self {
         Overwrite {
             force,
@@ -347,6 +348,7 @@ pub fn table_csv<R: AsRef<[f64]>>(
     out
 }
 
+/// A summary as pretty JSON, ending in a newline.
 pub fn summary_json(summary: &Summary) -> String {
     serde_json::to_string_pretty(summary)
         .unwrap_or_else(|e| unreachable!("summary serialises: {e}"))
@@ -390,7 +392,9 @@ pub fn motor_map_csv(grid: &EfficiencyGrid) -> String {
     table_csv(MOTOR_MAP_COLUMNS, rows.into_iter())
 }
 
+/// Columns of `motor_map.csv`.
 pub const MOTOR_MAP_COLUMNS: &[&str] = &["speed_rpm", "torque_nm", "efficiency_pct"];
+/// Columns of `motor_envelope.csv`.
 pub const MOTOR_ENVELOPE_COLUMNS: &[&str] = &[
     "speed_rpm",
     "max_motoring_torque_nm",

@@ -16,10 +16,13 @@ use crate::table::NumericCsv;
 /// A pedal log and the trace it carries.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PedalFile {
+    /// Throttle and brake over time.
     pub log: PedalLog,
+    /// The trace the log carries (its measured speed, or standstill without one).
     pub cycle: Cycle,
 }
 
+/// A pedal log from a CSV file (any path).
 pub fn read(path: &Path) -> Result<PedalFile, String> {
     read_in(path, &FileAccess::Any)
 }

@@ -81,7 +81,9 @@ pub static VEHICLES: Catalogue = Catalogue::new(
     BUNDLED,
     " (a vehicle file's name ends in .toml)",
 );
+/// The bundled battery packs (`battery = { preset = "NAME" }`).
 pub static BATTERY_PACKS: Catalogue = Catalogue::new("battery preset", BATTERIES, "");
+/// The bundled machines (`machine = "NAME"`).
 pub static MACHINE_FILES: Catalogue = Catalogue::new("machine", MACHINES, "");
 
 impl Catalogue {
@@ -98,6 +100,7 @@ impl Catalogue {
         }
     }
 
+    /// The entries' names, in their listed order.
     pub fn names(&self) -> impl Iterator<Item = &'static str> {
         self.entries.iter().map(|(n, _)| *n)
     }
@@ -135,6 +138,7 @@ impl Catalogue {
     }
 }
 
+/// The bundled machines' names.
 pub fn machine_names() -> impl Iterator<Item = &'static str> {
     MACHINE_FILES.names()
 }
@@ -157,6 +161,7 @@ pub(crate) fn machine_table(name: &str) -> Option<toml::Table> {
     Some(t)
 }
 
+/// The bundled battery packs' names.
 pub fn battery_names() -> impl Iterator<Item = &'static str> {
     BATTERY_PACKS.names()
 }
@@ -171,6 +176,7 @@ pub fn unknown_battery(name: &str) -> String {
     BATTERY_PACKS.unknown(name)
 }
 
+/// The bundled vehicle presets' names.
 pub fn names() -> impl Iterator<Item = &'static str> {
     VEHICLES.names()
 }

@@ -33,11 +33,17 @@ pub const DEFAULT_SCENARIO: &str = include_str!("../../../data/scenarios/default
 /// A loaded, validated scenario, ready to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
+    /// The scenario's name (may be empty).
     pub name: String,
+    /// What it is for, in words (may be empty).
     pub description: String,
+    /// The vehicle, checked.
     pub vehicle: VehicleParams,
+    /// The drive cycle.
     pub cycle: Cycle,
+    /// The conditions of the run.
     pub environment: Environment,
+    /// How the run is done (mode, step, tolerance, what is recorded).
     pub options: SimOptions,
     /// What the loading changed or left out and the user should know (a
     /// GPS trace's dropped fixes); the CLI prints them to stderr.
@@ -49,6 +55,7 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// Run the scenario.
     pub fn run(&self) -> Result<tractive_core::SimResult, tractive_core::SimError> {
         tractive_core::simulate(&self.vehicle, &self.environment, &self.cycle, &self.options)
     }
@@ -84,7 +91,9 @@ pub struct Overrides {
 /// read, and which files the load may read (the CLI any, the server none).
 #[derive(Debug, Clone, Default)]
 pub struct Loader {
+    /// What the command line changes after the file is read.
     pub overrides: Overrides,
+    /// Which files the load may read.
     pub access: FileAccess,
 }
 

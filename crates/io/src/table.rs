@@ -13,13 +13,16 @@ pub(crate) fn reader(text: &str) -> csv::Reader<&[u8]> {
 
 /// A CSV of numbers under a header row.
 pub struct NumericCsv {
+    /// The file's name, for errors.
     pub file: String,
+    /// The header row's column names.
     pub headers: Vec<String>,
     /// (line number, cells) per data row.
     rows: Vec<(u64, csv::StringRecord)>,
 }
 
 impl NumericCsv {
+    /// A CSV file from disk, parsed (any path).
     pub fn read(path: &Path) -> Result<Self, String> {
         let text = crate::files::read_text(path)?;
         Self::parse(&path.display().to_string(), &text)

@@ -28,26 +28,38 @@ pub const BENCH_EXAMPLE: &str = include_str!("../../../data/cases/bench_ece15.to
 /// A loaded case study: each case's scenario, ready to run.
 #[derive(Debug, Clone)]
 pub struct CaseStudy {
+    /// The study's title (its file's `name`).
     pub name: String,
+    /// What it compares, in words.
     pub description: String,
+    /// Index of the reference case (the others are compared with it).
     pub reference: usize,
+    /// Each case's name and scenario.
     pub cases: Vec<(String, Scenario)>,
 }
 
 /// One row of the comparison, in the units of seed 004 Table 5 (J, W).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CaseRow {
+    /// The case's name.
     pub case: String,
+    /// Energy out of the battery, J.
     pub total_energy_j: f64,
+    /// Energy regenerated into the battery, J.
     pub recovered_energy_j: f64,
+    /// Energy out less energy in, J.
     pub net_energy_j: f64,
+    /// The largest battery power, W.
     pub max_power_w: f64,
+    /// Energy the friction brakes dissipated, J.
     pub friction_brake_energy_j: f64,
     /// None when the case goes nowhere.
     pub energy_wh_per_km: Option<f64>,
+    /// State of charge at the end, 0 to 1.
     pub final_soc: f64,
     /// Net energy relative to the reference case, %.
     pub net_energy_change_pct: f64,
+    /// How far the vehicle fell below the trace at worst, km/h.
     pub max_speed_deficit_kmh: Option<f64>,
 }
 

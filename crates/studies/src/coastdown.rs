@@ -17,10 +17,13 @@ use tractive_io::table::NumericCsv;
 /// A coast-down log: time, speed and optionally grade and headwind per sample.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CoastLog {
+    /// Sample times, s (a new run starts where time goes back).
     pub time_s: Vec<f64>,
+    /// Speed, m/s.
     pub speed_mps: Vec<f64>,
     /// Rise over run.
     pub grade: Vec<f64>,
+    /// Headwind, m/s (negative: tailwind).
     pub headwind_mps: Vec<f64>,
 }
 
@@ -91,14 +94,20 @@ pub struct CoastOptions {
 /// A fitted coefficient with its 95 % confidence half-width.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Estimate {
+    /// The fitted value.
     pub value: f64,
+    /// The half-width of its 95 % confidence interval.
     pub ci95: f64,
 }
 
+/// A coast-down fit: the road-load coefficients and how well they explain the log.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct CoastFit {
+    /// Constant term A, N.
     pub a_n: Estimate,
+    /// Linear term B, N/(m/s).
     pub b_n_per_mps: Estimate,
+    /// Quadratic term C, N/(m/s)^2.
     pub c_n_per_mps2: Estimate,
     /// A / (m g).
     pub crr: Estimate,
@@ -106,9 +115,13 @@ pub struct CoastFit {
     pub cda_m2: Estimate,
     /// Residual RMS of the road-load force, N.
     pub residual_rms_n: f64,
+    /// Share of the force's variance the fit explains.
     pub r_squared: f64,
+    /// Samples fitted.
     pub samples: usize,
+    /// Coast-down runs in the log.
     pub runs: usize,
+    /// The speeds fitted over, km/h (lowest, highest).
     pub speed_range_kmh: (f64, f64),
 }
 

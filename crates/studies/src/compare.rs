@@ -17,8 +17,11 @@ use tractive_io::table::NumericCsv;
 /// unit in its name) and the log column that measures it, scaled into that unit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mapping {
+    /// The tractive column (its unit in its name).
     pub signal: String,
+    /// The log's column that measures it.
     pub column: String,
+    /// The factor scaling the log's values into the column's unit.
     pub factor: f64,
 }
 
@@ -59,7 +62,9 @@ pub fn parse_mapping(arg: &str) -> Result<Mapping, String> {
 
 /// A measured log: its time and the mapped columns, scaled.
 pub struct MeasuredLog {
+    /// The log's file name.
     pub file: String,
+    /// Sample times, s.
     pub time_s: Vec<f64>,
     /// (mapping, values) per mapped signal, speed first.
     pub signals: Vec<(Mapping, Vec<f64>)>,
@@ -224,10 +229,15 @@ pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::engine::options::Pe
 /// Error statistics of one signal, simulated against measured.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SignalStats {
+    /// The tractive column.
     pub signal: String,
+    /// The log's column.
     pub column: String,
+    /// Root mean square error, in the column's unit.
     pub rmse: f64,
+    /// Mean absolute error.
     pub mae: f64,
+    /// The largest absolute error.
     pub max_error: f64,
     /// Pearson correlation.
     pub correlation: f64,
@@ -237,6 +247,7 @@ pub struct SignalStats {
     /// Simulated and measured step means, row by row.
     #[serde(skip)]
     pub simulated: Vec<f64>,
+    /// The measured step means, row by row.
     #[serde(skip)]
     pub measured: Vec<f64>,
 }

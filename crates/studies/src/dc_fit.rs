@@ -98,8 +98,11 @@ fn time_constant(t: &[f64], y: &[f64], p: &Plateau, before: f64) -> Option<f64> 
 pub struct LockedRotor {
     /// (current, resistance) per plateau, sorted by current.
     pub resistance: Vec<(f64, f64)>,
+    /// Armature inductance from the current's rise, H.
     pub armature_inductance_h: Option<f64>,
+    /// Field winding resistance, ohm.
     pub field_resistance_ohm: Option<f64>,
+    /// Field winding inductance, H.
     pub field_inductance_h: Option<f64>,
 }
 
@@ -143,6 +146,8 @@ fn circuit(t: &[f64], v: &[f64], i: &[f64]) -> (Vec<(f64, f64)>, Option<f64>) {
     (points, mean(&inductances))
 }
 
+/// The armature and field circuits from a locked-rotor log
+/// (`time_s`, and voltages and currents).
 pub fn locked_rotor(log: &NumericCsv) -> Result<LockedRotor, String> {
     let t = log.time_column(log.require(&["time_s"])?)?;
     let v = log.column(log.require(&["armature_voltage_v"])?)?;
@@ -193,12 +198,16 @@ fn speed_rad_s(log: &NumericCsv) -> Result<Vec<f64>, String> {
 pub struct NoLoad {
     /// (field current, K_m) per field level, sorted.
     pub machine_constant: Vec<(f64, f64)>,
+    /// Viscous friction, N m per rad/s.
     pub viscous_nm_per_rad_s: f64,
+    /// Coulomb (dry) friction, N m.
     pub coulomb_nm: f64,
     /// R^2 of the friction line.
     pub friction_r2: f64,
 }
 
+/// The machine constant and friction from a no-load log, with the
+/// locked-rotor test's resistances.
 pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, String> {
     log.time_column(log.require(&["time_s"])?)?;
     let v = log.column(log.require(&["armature_voltage_v"])?)?;

@@ -36,8 +36,11 @@ pub const COLUMNS: [&str; 6] = [
 /// or at the first speed, no torque).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DynoProfile {
+    /// The bench's inertia that stands in for the vehicle's mass, kg m^2.
     pub bench_inertia_kg_m2: f64,
+    /// Sample times, s.
     pub time_s: Vec<f64>,
+    /// The speed the dynamometer holds, rpm.
     pub speed_reference_rpm: Vec<f64>,
     /// The torque the traction motor gives the shaft, N m.
     pub motor_torque_nm: Vec<f64>,

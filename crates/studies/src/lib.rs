@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! # tractive-studies
 //!
 //! What is built from many runs of the engine, or fitted to data, over the

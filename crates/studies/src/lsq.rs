@@ -2,14 +2,27 @@
 //! regressors, many rows, and confidence intervals that stay honest when
 //! the noise grows with the signal.
 
+/// A fitted coefficient with its 95 % confidence half-width.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Estimate {
+    /// The fitted value.
+    pub value: f64,
+    /// The half-width of its 95 % confidence interval.
+    pub ci95: f64,
+}
+
 /// A least-squares fit of `y` on the columns of `x`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fit<const N: usize> {
+    /// The fitted coefficients.
     pub beta: [f64; N],
     /// (X'X)^-1.
     pub xtx_inv: [[f64; N]; N],
+    /// Sum of squared residuals.
     pub residual_ss: f64,
+    /// Total sum of squares about the mean of `y`.
     pub total_ss: f64,
+    /// Rows fitted.
     pub rows: usize,
     /// White's heteroscedasticity-consistent variances (HC1) of the coefficients.
     pub robust_var: [f64; N],
@@ -24,6 +37,7 @@ impl<const N: usize> Fit<N> {
         t95 * self.robust_var[i].max(0.0).sqrt()
     }
 
+    /// Share of the variance of `y` the fit explains.
     pub fn r_squared(&self) -> f64 {
         if self.total_ss > 0.0 {
             1.0 - self.residual_ss / self.total_ss
@@ -32,6 +46,7 @@ impl<const N: usize> Fit<N> {
         }
     }
 
+    /// Root mean square of the residuals.
     pub fn residual_rms(&self) -> f64 {
         (self.residual_ss / self.rows as f64).sqrt()
     }

@@ -14,8 +14,11 @@ use tractive_io::table::NumericCsv;
 /// Measured operating points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Points {
+    /// Shaft torque, N m (negative generating).
     pub torque_nm: Vec<f64>,
+    /// Shaft speed, rad/s.
     pub speed_rad_s: Vec<f64>,
+    /// Electrical power in, W (negative generating).
     pub elec_power_w: Vec<f64>,
 }
 
@@ -39,22 +42,25 @@ pub fn read_points(file: &str, text: &str) -> Result<Points, CycleFileError> {
     })
 }
 
-/// A coefficient and its 95 % confidence half-width.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Coefficient {
-    pub value: f64,
-    pub ci95: f64,
-}
+pub use crate::lsq::Estimate;
 
+/// The fitted loss polynomial P = kc T^2 + ki |w| + kw |w|^3 + c (seed 002
+/// eq. 13) and how well it explains the points.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LossFit {
-    pub kc_w_per_nm2: Coefficient,
-    pub ki_w_per_rad_s: Coefficient,
-    pub kw_w_per_rad3_s3: Coefficient,
-    pub c_w: Coefficient,
+    /// Copper-loss coefficient kc, W/(N m)^2.
+    pub kc_w_per_nm2: Estimate,
+    /// Iron-loss coefficient ki, W/(rad/s).
+    pub ki_w_per_rad_s: Estimate,
+    /// Windage coefficient kw, W/(rad/s)^3.
+    pub kw_w_per_rad3_s3: Estimate,
+    /// Constant loss c, W.
+    pub c_w: Estimate,
     /// Of the loss, W.
     pub residual_rms_w: f64,
+    /// Share of the loss's variance the fit explains.
     pub r_squared: f64,
+    /// Operating points fitted.
     pub points: usize,
 }
 
@@ -92,7 +98,7 @@ pub fn fit(file: &str, p: &Points) -> Result<LossFit, CycleFileError> {
             ),
         )
     })?;
-    let coef = |i: usize| Coefficient {
+    let coef = |i: usize| Estimate {
         value: f.beta[i],
         ci95: f.ci95(i),
     };

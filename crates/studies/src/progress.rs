@@ -20,14 +20,17 @@ impl Progress {
         }
     }
 
+    /// Whether the work was asked to stop.
     pub fn stopped(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }
 
+    /// Count one finished item.
     pub fn finish_one(&self) {
         self.done.fetch_add(1, Ordering::Relaxed);
     }
 
+    /// Items finished so far.
     pub fn done(&self) -> usize {
         self.done.load(Ordering::Relaxed)
     }

@@ -22,14 +22,20 @@ use tractive_io::scenario::{Document, KnownCycle, Loader, Patch, Scenario, Scena
 /// One swept key and what it takes.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Spec {
+    /// These values, one run each (a grid), or sampled among them.
     Values(Vec<toml::Value>),
+    /// A range lo..hi, sampled (random or Latin hypercube).
     Between(f64, f64),
 }
 
+/// How runs are drawn from the specs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sampling {
+    /// Every combination of the listed values.
     Grid,
+    /// Independent uniform samples.
     Random,
+    /// Latin hypercube samples: one in each of n strata per key.
     LatinHypercube,
 }
 

@@ -14,13 +14,18 @@ use tractive_io::scenario::Scenario;
 /// The index to minimise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Index {
+    /// Integral of the absolute speed error (seed 003 eq. 8).
     Iae,
+    /// Integral of the squared error.
     Ise,
+    /// Integral of time times the absolute error.
     Itae,
+    /// Integral of time times the squared error.
     Itse,
 }
 
 impl Index {
+    /// The index named `s` (`iae`, `ise`, `itae`, `itse`).
     pub fn parse(s: &str) -> Result<Index, String> {
         match s.to_ascii_lowercase().as_str() {
             "iae" => Ok(Index::Iae),
@@ -45,17 +50,24 @@ impl Index {
 /// One evaluated pair of gains.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trial {
+    /// The proportional gain.
     pub kp: f64,
+    /// The integral gain.
     pub ki: f64,
+    /// The run's tracking indices.
     pub indices: DynamicSummary,
+    /// The value of the index minimised.
     pub value: f64,
 }
 
 /// The search's ranges and effort.
 #[derive(Debug, Clone)]
 pub struct TuneOptions {
+    /// The index minimised.
     pub index: Index,
+    /// The range of kp searched (lowest, highest).
     pub kp_range: (f64, f64),
+    /// The range of ki searched (lowest, highest).
     pub ki_range: (f64, f64),
     /// Grid points per gain.
     pub grid: usize,
@@ -75,6 +87,7 @@ impl Default for TuneOptions {
     }
 }
 
+/// What the tuning found.
 #[derive(Debug, Clone)]
 pub struct TuneResult {
     /// Every trial, best first.

@@ -22,7 +22,9 @@ use tractive_io::scenario::{KnownCycle, Patch, Scenario, ScenarioError};
 /// A parameter and its relative tolerance (0.02 = 2 %).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tolerance {
+    /// The dotted scenario key.
     pub key: String,
+    /// One-sigma tolerance relative to its value (0.02 = 2 %).
     pub relative: f64,
 }
 
@@ -45,18 +47,26 @@ pub fn parse_tolerance(arg: &str) -> Result<Tolerance, String> {
     })
 }
 
+/// One output's spread over the Monte Carlo samples.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OutputStats {
+    /// The summary key.
     pub output: String,
     /// Samples that finished (fewer than asked if the run was interrupted).
     pub samples: usize,
+    /// Its value in the base scenario.
     pub base: f64,
+    /// Mean over the samples.
     pub mean: f64,
+    /// Standard deviation over the samples.
     pub std: f64,
     /// Standard deviation over |base|, % (the "Y % output accuracy").
     pub relative_std_pct: f64,
+    /// 5th percentile.
     pub p5: f64,
+    /// Median.
     pub p50: f64,
+    /// 95th percentile.
     pub p95: f64,
     /// (parameter or "input noise", share of variance 0..1).
     pub variance_share: Vec<(String, f64)>,
@@ -163,10 +173,13 @@ fn squared_correlation(xs: &[f64], ys: &[f64]) -> f64 {
 /// What a Monte Carlo draws and what it reports.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
+    /// The parameters drawn and their tolerances.
     pub params: Vec<Tolerance>,
     /// Relative one-sigma noise on each speed sample (0: none).
     pub speed_noise: f64,
+    /// How many samples to draw.
     pub samples: usize,
+    /// The random seed (the same seed draws the same samples).
     pub seed: u64,
     /// Summary keys to report.
     pub outputs: Vec<String>,

@@ -36,6 +36,7 @@ const M_PER_MI: f64 = 1609.344;
 /// One measured energy figure to reproduce.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Measurement {
+    /// The vehicle preset it was measured on.
     pub vehicle: String,
     /// The bundled cycle it was measured on.
     pub cycle: String,
@@ -76,9 +77,13 @@ impl Measurement {
 /// A measurement beside its simulation.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ValidationRow {
+    /// The vehicle.
     pub vehicle: String,
+    /// The cycle.
     pub cycle: String,
+    /// The measured consumption, Wh/km.
     pub measured_wh_per_km: f64,
+    /// The simulated consumption, Wh/km.
     pub predicted_wh_per_km: f64,
     /// (predicted - measured) / measured, %.
     pub error_pct: f64,
@@ -231,8 +236,10 @@ fn energy_column(header: &str) -> Option<(&'static str, String, f64)> {
 /// vehicle loaded and validated as it is before any row changes it.
 #[derive(Debug, Clone)]
 pub struct Assumption {
+    /// The file's name.
     pub file: String,
     table: toml::Table,
+    /// The assumption's vehicle, checked.
     pub vehicle: tractive_core::VehicleParams,
 }
 
