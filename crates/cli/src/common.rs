@@ -21,10 +21,8 @@ pub(crate) fn source(path: Option<&std::path::Path>) -> tractive_io::scenario::S
 pub(crate) fn load_scenario(
     path: Option<&std::path::Path>,
     overrides: &Overrides,
-) -> Result<tractive_io::scenario::Scenario, String> {
-    let sc = tractive_io::scenario::Loader::reading_any(overrides)
-        .load(source(path), &[])
-        .map_err(|e| e.to_string())?;
+) -> anyhow::Result<tractive_io::scenario::Scenario> {
+    let sc = tractive_io::scenario::Loader::reading_any(overrides).load(source(path), &[])?;
     for w in &sc.warnings {
         eprintln!("warning: {w}");
     }
@@ -35,10 +33,8 @@ pub(crate) fn load_scenario(
 /// anchoring its relative paths), or the bundled default scenario.
 pub(crate) fn scenario_document(
     path: Option<&std::path::Path>,
-) -> Result<tractive_io::scenario::Document, String> {
-    tractive_io::scenario::Loader::reading_any(&Overrides::default())
-        .document(source(path))
-        .map_err(|e| e.to_string())
+) -> anyhow::Result<tractive_io::scenario::Document> {
+    Ok(tractive_io::scenario::Loader::reading_any(&Overrides::default()).document(source(path))?)
 }
 
 /// `tractive range --ambient-c ...`: the range test at each ambient
@@ -50,11 +46,11 @@ pub(crate) fn range_by_ambient(
     ambient_c: &[f64],
     (out_file, policy): (Option<PathBuf>, output::Overwrite),
     json: bool,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     use rayon::prelude::*;
     for &c in ambient_c {
         if !(-60.0..=70.0).contains(&c) {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "--ambient-c {c} is out of range; allowed -60 to 70"
             ));
         }
@@ -74,7 +70,7 @@ pub(crate) fn range_by_ambient(
                 &sc.options,
             )
             .map(|r| (c, r))
-            .map_err(|e| format!("at {c} C: {e}"))
+            .map_err(|e| anyhow::anyhow!("at {c} C: {e}"))
         })
         .collect::<Result<_, _>>()?;
     let reference = rows
@@ -170,7 +166,7 @@ pub(crate) fn machine_map_section(
     machine: &tractive_io::machine::MachineFile,
     map: &tractive_core::components::machine::dc_machine::MachineMap,
     motor: &tractive_core::components::motor::MotorParams,
-) -> Result<String, String> {
+) -> anyhow::Result<String> {
     let rpm = tractive_core::util::units::RPM_PER_RAD_S;
     let mut s = String::new();
     let _ = writeln!(
@@ -193,22 +189,17 @@ pub(crate) fn machine_map_section(
             .join(", ")
     );
     let mut vehicle = toml::Table::new();
-    vehicle.insert(
-        "motor".into(),
-        toml::Value::try_from(motor).map_err(|e| e.to_string())?,
-    );
+    vehicle.insert("motor".into(), toml::Value::try_from(motor)?);
     let mut root = toml::Table::new();
     root.insert("vehicle".into(), toml::Value::Table(vehicle));
-    s.push_str(&toml::to_string_pretty(&root).map_err(|e| e.to_string())?);
+    s.push_str(&toml::to_string_pretty(&root)?);
     Ok(s)
 }
 
 /// A file's name (for messages) and its text.
-pub(crate) fn read_text(path: &std::path::Path) -> Result<(String, String), String> {
-    let name = path.display().to_string();
-    std::fs::read_to_string(path)
-        .map(|text| (name.clone(), text))
-        .map_err(|e| format!("{name}: cannot read: {e}"))
+pub(crate) fn read_text(path: &std::path::Path) -> anyhow::Result<(String, String)> {
+    let text = tractive_io::files::read_text(path)?;
+    Ok((path.display().to_string(), text))
 }
 
 /// A file's name and text, or a bundled text under `label` when no file is given.
@@ -216,17 +207,15 @@ pub(crate) fn file_or_bundled(
     path: Option<&std::path::Path>,
     label: &str,
     bundled: &str,
-) -> Result<(String, String), String> {
+) -> anyhow::Result<(String, String)> {
     match path {
         Some(p) => read_text(p),
         None => Ok((label.to_string(), bundled.to_string())),
     }
 }
 
-pub(crate) fn json_text(value: &impl serde::Serialize) -> Result<String, String> {
-    serde_json::to_string_pretty(value)
-        .map(|text| text + "\n")
-        .map_err(|e| e.to_string())
+pub(crate) fn json_text(value: &impl serde::Serialize) -> anyhow::Result<String> {
+    Ok(serde_json::to_string_pretty(value)? + "\n")
 }
 
 /// What a command that read `sc` (from `file`) may write over.

@@ -36,13 +36,14 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {
-            eprintln!("error: {message}");
+            // The chain of causes, outermost first (anyhow's alternate form).
+            eprintln!("error: {message:#}");
             ExitCode::FAILURE
         }
     }
 }
 
-fn run(cli: Cli, out: &mut String) -> Result<(), String> {
+fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
     let force = cli.force;
     match cli.command {
         Command::Run(args) => commands::run::exec(args, force, out),

@@ -7,16 +7,19 @@ use tractive_core::components::battery::{BatteryParams, CellModel, TheveninCell}
 use tractive_core::procedures::battery_fit::PulseLog;
 use tractive_core::procedures::battery_profile::{Demand, Profile};
 
+use crate::files::FileError;
 use crate::presets;
 use crate::table::NumericCsv;
 
 /// A bundled battery preset, parsed and validated.
-pub fn battery_preset(name: &str) -> Result<BatteryParams, String> {
-    let text = presets::battery_text(name).ok_or_else(|| presets::unknown_battery(name))?;
+pub fn battery_preset(name: &str) -> Result<BatteryParams, FileError> {
+    let label = format!("battery preset {name}");
+    let text = presets::battery_text(name)
+        .ok_or_else(|| FileError::file(&label, presets::unknown_battery(name)))?;
     let b: BatteryParams =
-        toml::from_str(text).map_err(|e| format!("battery preset {name}: {e}"))?;
+        toml::from_str(text).map_err(|e| FileError::file(&label, e.to_string()))?;
     b.validate()
-        .map_err(|e| format!("battery preset {name}: {e}"))?;
+        .map_err(|e| FileError::file(&label, e.to_string()))?;
     Ok(b)
 }
 
@@ -39,9 +42,10 @@ pub fn parse_profile(
     capacity_ah: f64,
     max_s: f64,
     base: &Path,
-) -> Result<Profile, String> {
-    let bad = |what: &str| format!("profile `{spec}`: {what}");
-    let number = |s: &str, unit: &str| -> Result<f64, String> {
+) -> Result<Profile, FileError> {
+    let label = format!("profile `{spec}`");
+    let bad = |what: &str| FileError::file(&label, what);
+    let number = |s: &str, unit: &str| -> Result<f64, FileError> {
         let t = s.trim();
         let t = t.strip_suffix(unit).unwrap_or(t).trim();
         let v: f64 = t
@@ -115,12 +119,12 @@ pub fn parse_profile(
 
 /// A profile CSV: `time_s` and `current_a` (positive discharging), `power_w` or `power_kw`.
 /// Each row's value holds until the next row's time; the last row ends the profile.
-pub fn read_profile_csv(path: &Path) -> Result<Profile, String> {
+pub fn read_profile_csv(path: &Path) -> Result<Profile, FileError> {
     profile_of(&NumericCsv::read(path)?)
 }
 
 /// [`read_profile_csv`] of a table already read.
-pub fn profile_of(csv: &NumericCsv) -> Result<Profile, String> {
+pub fn profile_of(csv: &NumericCsv) -> Result<Profile, FileError> {
     let time_col = csv.require(&["time_s", "time", "t"])?;
     let (value_col, demand, scale, max) = if let Some(c) = csv.find(&["current_a", "current"]) {
         (c, Demand::Current, 1.0, MAX_CURRENT_A)
@@ -129,10 +133,7 @@ pub fn profile_of(csv: &NumericCsv) -> Result<Profile, String> {
     } else if let Some(c) = csv.find(&["power_kw"]) {
         (c, Demand::Power, 1e3, MAX_POWER_W / 1e3)
     } else {
-        return Err(format!(
-            "{}: no current_a, power_w or power_kw column",
-            csv.file
-        ));
+        return Err(csv.whole("no current_a, power_w or power_kw column"));
     };
     let mut time_s = csv.time_column(time_col)?;
     let mut value: Vec<f64> = csv
@@ -141,10 +142,7 @@ pub fn profile_of(csv: &NumericCsv) -> Result<Profile, String> {
         .map(|v| v * scale)
         .collect();
     if time_s.len() < 2 {
-        return Err(format!(
-            "{}: a profile needs at least 2 data rows",
-            csv.file
-        ));
+        return Err(csv.whole("a profile needs at least 2 data rows"));
     }
     let end_s = time_s.pop().unwrap_or(0.0);
     value.pop();
@@ -162,7 +160,7 @@ pub fn read_pulse_log(
     path: &Path,
     cells_in_series: u32,
     cells_in_parallel: u32,
-) -> Result<PulseLog, String> {
+) -> Result<PulseLog, FileError> {
     pulse_log_of(&NumericCsv::read(path)?, cells_in_series, cells_in_parallel)
 }
 
@@ -171,7 +169,7 @@ pub fn pulse_log_of(
     csv: &NumericCsv,
     cells_in_series: u32,
     cells_in_parallel: u32,
-) -> Result<PulseLog, String> {
+) -> Result<PulseLog, FileError> {
     let (tc, ic, vc) = (
         csv.require(&["time_s"])?,
         csv.require(&["current_a"])?,

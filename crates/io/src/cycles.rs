@@ -10,9 +10,8 @@
 
 use std::path::Path;
 
-use crate::files::FileAccess;
+use crate::files::{FileAccess, FileError};
 
-use thiserror::Error;
 use tractive_core::cycle::{MAX_SAMPLES, MAX_SPEED_MPS, MAX_STEP_S};
 use tractive_core::util::units::{kmh_to_mps, MPS_PER_MPH};
 use tractive_core::{Cycle, CycleStats};
@@ -68,40 +67,6 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ),
 ];
 
-/// Why a cycle file or inline cycle could not be read.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum CycleFileError {
-    /// A problem with the whole file (it cannot be read, a column is missing).
-    #[error("{file}: {message}")]
-    File {
-        /// The file (or the inline cycle's key).
-        file: String,
-        /// What is wrong and what is allowed.
-        message: String,
-    },
-    /// A problem in one cell of the table.
-    /// `line` counts from 1 at the header, so the data row is `line - 1`.
-    #[error("{file}, line {line} (data row {}), column '{column}': {message}", line.saturating_sub(1))]
-    Cell {
-        /// The file (or the inline cycle's key).
-        file: String,
-        /// The line, 1 at the header.
-        line: u64,
-        /// The column's name.
-        column: String,
-        /// What is wrong and what is allowed.
-        message: String,
-    },
-}
-
-/// A problem with a whole file (not one cell): the file and what is wrong.
-pub fn file_err(file: &str, message: impl Into<String>) -> CycleFileError {
-    CycleFileError::File {
-        file: file.to_string(),
-        message: message.into(),
-    }
-}
-
 /// A bundled cycle by name (case-insensitive; `-` and `_` are interchangeable).
 pub fn bundled(name: &str) -> Option<Cycle> {
     // Each bundled cycle is parsed once per process, on first use.
@@ -128,7 +93,7 @@ pub fn bundled_names() -> impl Iterator<Item = &'static str> {
 }
 
 /// A bundled cycle name, or else a CSV file (relative paths against `base_dir`).
-pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, CycleFileError> {
+pub fn resolve(name_or_file: &str, base_dir: &Path) -> Result<Cycle, FileError> {
     resolve_in(name_or_file, base_dir, &FileAccess::Any)
 }
 
@@ -137,7 +102,7 @@ pub fn resolve_in(
     name_or_file: &str,
     base_dir: &Path,
     access: &FileAccess,
-) -> Result<Cycle, CycleFileError> {
+) -> Result<Cycle, FileError> {
     resolve_noted(name_or_file, base_dir, access).map(|(c, _)| c)
 }
 
@@ -147,7 +112,7 @@ pub fn resolve_noted(
     name_or_file: &str,
     base_dir: &Path,
     access: &FileAccess,
-) -> Result<(Cycle, Vec<String>), CycleFileError> {
+) -> Result<(Cycle, Vec<String>), FileError> {
     if let Some(c) = bundled(name_or_file) {
         return Ok((c, Vec::new()));
     }
@@ -157,7 +122,7 @@ pub fn resolve_noted(
         })
     };
     if !access.reads_files() {
-        return Err(CycleFileError::File {
+        return Err(FileError::File {
             file: name_or_file.to_string(),
             message: format!(
                 "not a bundled cycle ({}); the server reads no files: send the cycle inline, \
@@ -169,17 +134,12 @@ pub fn resolve_noted(
     let path = access.base(base_dir).join(name_or_file);
     let display = path.display().to_string();
     if *access == FileAccess::Any && !path.exists() {
-        return Err(CycleFileError::File {
+        return Err(FileError::File {
             file: name_or_file.to_string(),
             message: format!("not a bundled cycle and no such file; {}", hint()),
         });
     }
-    let text = access
-        .read(&path, "cycle")
-        .map_err(|message| CycleFileError::File {
-            file: name_or_file.to_string(),
-            message,
-        })?;
+    let text = access.read(&path, "cycle")?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -200,7 +160,7 @@ pub fn from_text(
     file: &str,
     text: &str,
     gpx: bool,
-) -> Result<(Cycle, Vec<String>), CycleFileError> {
+) -> Result<(Cycle, Vec<String>), FileError> {
     if gpx || crate::gps::is_gps_csv(text) {
         let o = crate::gps::GpsOptions::default();
         return crate::gps::cycle_from_text(file, name, text, &o)
@@ -244,7 +204,7 @@ pub fn stats(c: &Cycle) -> CycleStats {
 }
 
 /// Parse cycle CSV text; `name` names the cycle and the file in errors.
-pub fn parse_csv(name: &str, text: &str) -> Result<Cycle, CycleFileError> {
+pub fn parse_csv(name: &str, text: &str) -> Result<Cycle, FileError> {
     parse_csv_named(name, name, text)
 }
 
@@ -325,8 +285,8 @@ fn role_of(header: &str) -> Result<Option<Role>, String> {
     Ok(Some(role))
 }
 
-fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFileError> {
-    let file_err = |message: String| CycleFileError::File {
+fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, FileError> {
+    let file_err = |message: String| FileError::File {
         file: file.to_string(),
         message,
     };
@@ -337,7 +297,7 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
         .clone();
     let (mut time_col, mut speed_col, mut grade_col, mut elev_col) = (None, None, None, None);
     for (i, h) in headers.iter().enumerate() {
-        let cell = |message: String| CycleFileError::Cell {
+        let cell = |message: String| FileError::Cell {
             file: file.to_string(),
             line: 1,
             column: h.to_string(),
@@ -384,7 +344,7 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
     for rec in rdr.records() {
         let rec = rec.map_err(|e| {
             let line = e.position().map(|p| p.line()).unwrap_or(0);
-            CycleFileError::Cell {
+            FileError::Cell {
                 file: file.to_string(),
                 line,
                 column: "*".into(),
@@ -392,9 +352,9 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
             }
         })?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let get = |col: usize| -> Result<f64, CycleFileError> {
+        let get = |col: usize| -> Result<f64, FileError> {
             let raw = rec.get(col).unwrap_or("");
-            let cell = |message: String| CycleFileError::Cell {
+            let cell = |message: String| FileError::Cell {
                 file: file.to_string(),
                 line,
                 column: headers[col].to_string(),
@@ -409,7 +369,7 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
             Ok(v)
         };
         if time.len() >= MAX_SAMPLES {
-            return Err(CycleFileError::Cell {
+            return Err(FileError::Cell {
                 file: file.to_string(),
                 line,
                 column: "*".into(),
@@ -420,7 +380,7 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
         }
         let t = get(time_col)?;
         if let Some(&prev) = time.last() {
-            let at_time = |message: String| CycleFileError::Cell {
+            let at_time = |message: String| FileError::Cell {
                 file: file.to_string(),
                 line,
                 column: headers[time_col].to_string(),
@@ -434,7 +394,7 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
             }
         }
         let v = get(speed_col)?;
-        let at_speed = |message: String| CycleFileError::Cell {
+        let at_speed = |message: String| FileError::Cell {
             file: file.to_string(),
             line,
             column: headers[speed_col].to_string(),
@@ -461,7 +421,7 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, CycleFil
         if let Some(c) = grade_col.or(elev_col) {
             let x = get(c)?;
             if grade_col.is_some() && x.abs() > 100.0 {
-                return Err(CycleFileError::Cell {
+                return Err(FileError::Cell {
                     file: file.to_string(),
                     line,
                     column: headers[c].to_string(),

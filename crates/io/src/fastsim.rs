@@ -69,16 +69,7 @@ pub type ImportError = crate::locate::LocatedError;
 /// Read a FASTSim 3 vehicle file from disk.
 pub fn import_file(path: &std::path::Path) -> Result<Imported, ImportError> {
     let file = path.display().to_string();
-    let text = crate::files::read_text(path).map_err(|message| ImportError {
-        file: file.clone(),
-        line: None,
-        column: None,
-        field: None,
-        message: message
-            .strip_prefix(&format!("{file}: "))
-            .unwrap_or(&message)
-            .to_string(),
-    })?;
+    let text = crate::files::read_text(path)?;
     import_str(&file, &text)
 }
 

@@ -13,6 +13,108 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+use thiserror::Error;
+
+/// Why an input file (or inline data) could not be read: a problem with the
+/// whole file, or with one cell of a table.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FileError {
+    /// A problem with the whole file (it cannot be read, a column is missing).
+    #[error("{file}: {message}")]
+    File {
+        /// The file (or the inline cycle's key).
+        file: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// A problem at a line and column of a text file (1-based; the column
+    /// in bytes).
+    #[error("{file}:{line}:{column}: {message}")]
+    At {
+        /// The file.
+        file: String,
+        /// The line.
+        line: usize,
+        /// The column, in bytes.
+        column: usize,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// A problem in one cell of the table.
+    /// `line` counts from 1 at the header, so the data row is `line - 1`.
+    #[error("{file}, {}", cell_text(*line, column, message))]
+    Cell {
+        /// The file (or the inline cycle's key).
+        file: String,
+        /// The line, 1 at the header.
+        line: u64,
+        /// The column's name.
+        column: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+/// A table cell's place and what is wrong there.
+fn cell_text(line: u64, column: &str, message: &str) -> String {
+    format!(
+        "line {line} (data row {}), column '{column}': {message}",
+        line.saturating_sub(1)
+    )
+}
+
+impl FileError {
+    /// A problem with the whole of `file`.
+    pub fn file(file: &str, message: impl Into<String>) -> FileError {
+        FileError::File {
+            file: file.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// A problem in the cell of `file` at `line` (1 at the header) and `column` (its name).
+    pub fn cell(file: &str, line: u64, column: &str, message: impl Into<String>) -> FileError {
+        FileError::Cell {
+            file: file.to_string(),
+            line,
+            column: column.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// The file (or label) the error is in.
+    pub fn file_name(&self) -> &str {
+        match self {
+            FileError::File { file, .. }
+            | FileError::At { file, .. }
+            | FileError::Cell { file, .. } => file,
+        }
+    }
+
+    /// What is wrong, with the place within the file where it is a table's
+    /// cell (the file itself left out).
+    pub fn message_in_file(&self) -> String {
+        match self {
+            FileError::Cell {
+                line,
+                column,
+                message,
+                ..
+            } => cell_text(*line, column, message),
+            FileError::File { message, .. } | FileError::At { message, .. } => message.clone(),
+        }
+    }
+
+    /// What is wrong, without the location.
+    pub fn message(&self) -> &str {
+        match self {
+            FileError::File { message, .. }
+            | FileError::At { message, .. }
+            | FileError::Cell { message, .. } => message,
+        }
+    }
+}
+
 /// The largest input file read, bytes (512 MiB: a 1 kHz log of ten
 /// columns over several hours). Larger files are refused before they are
 /// held in memory, so a device such as `/dev/zero` cannot exhaust it.
@@ -32,12 +134,13 @@ pub enum FileAccess {
 
 impl FileAccess {
     /// Files inside `dir` only; `dir` must exist.
-    pub fn within(dir: &Path) -> Result<FileAccess, String> {
+    pub fn within(dir: &Path) -> Result<FileAccess, FileError> {
+        let name = dir.display().to_string();
         let canonical = dir
             .canonicalize()
-            .map_err(|e| format!("{}: cannot open the data folder: {e}", dir.display()))?;
+            .map_err(|e| FileError::file(&name, format!("cannot open the data folder: {e}")))?;
         if !canonical.is_dir() {
-            return Err(format!("{}: not a folder", dir.display()));
+            return Err(FileError::file(&name, "not a folder"));
         }
         Ok(FileAccess::Within(canonical))
     }
@@ -58,23 +161,24 @@ impl FileAccess {
 
     /// The text of the file at `path` (`what` names it in the refusal:
     /// "cycle", "vehicle file", ...). Errors never quote the file.
-    pub fn read(&self, path: &Path, what: &str) -> Result<String, String> {
+    pub fn read(&self, path: &Path, what: &str) -> Result<String, FileError> {
+        let name = path.display().to_string();
         let path = match self {
             FileAccess::Any => path.to_path_buf(),
-            FileAccess::None => return Err(refusal(what)),
+            FileAccess::None => return Err(FileError::file(&name, refusal(what))),
             FileAccess::Within(dir) => {
                 let real = dir.join(path).canonicalize().map_err(|e| {
-                    format!("{}: cannot read it in the data folder: {e}", path.display())
+                    FileError::file(&name, format!("cannot read it in the data folder: {e}"))
                 })?;
                 if !real.starts_with(dir) {
-                    return Err(format!(
-                        "{}: outside the server's data folder; {what}s are read from it only",
-                        path.display()
+                    return Err(FileError::file(
+                        &name,
+                        format!("outside the server's data folder; {what}s are read from it only"),
                     ));
                 }
                 // A FIFO or a device would block or never end: regular files only.
                 if !real.is_file() {
-                    return Err(format!("{}: not a regular file", path.display()));
+                    return Err(FileError::file(&name, "not a regular file"));
                 }
                 real
             }
@@ -93,29 +197,38 @@ fn refusal(what: &str) -> String {
 
 /// The text of the file at `path`, at most [`MAX_FILE_BYTES`], as UTF-8;
 /// errors start with the path.
-pub fn read_text(path: &Path) -> Result<String, String> {
-    let name = path.display();
-    let file = std::fs::File::open(path).map_err(|e| format!("{name}: cannot read: {e}"))?;
+pub fn read_text(path: &Path) -> Result<String, FileError> {
+    let name = path.display().to_string();
+    let cannot = |e: std::io::Error| FileError::file(&name, format!("cannot read: {e}"));
+    let file = std::fs::File::open(path).map_err(cannot)?;
     let mut bytes = Vec::new();
     file.take(MAX_FILE_BYTES + 1)
         .read_to_end(&mut bytes)
-        .map_err(|e| format!("{name}: cannot read: {e}"))?;
+        .map_err(cannot)?;
     if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(format!(
-            "{name}: larger than the {} MiB an input file may be",
-            MAX_FILE_BYTES >> 20
+        return Err(FileError::file(
+            &name,
+            format!(
+                "larger than the {} MiB an input file may be",
+                MAX_FILE_BYTES >> 20
+            ),
         ));
     }
-    utf8(&name.to_string(), bytes)
+    utf8(&name, bytes)
 }
 
 /// `bytes` as text, or where the first byte that is not UTF-8 stands.
-pub fn utf8(file: &str, bytes: Vec<u8>) -> Result<String, String> {
+pub fn utf8(file: &str, bytes: Vec<u8>) -> Result<String, FileError> {
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();
         let (line, column) = line_col_of_byte(bytes, at);
-        format!("{file}:{line}:{column}: byte {at} is not UTF-8 text (give the file as UTF-8)")
+        FileError::At {
+            file: file.to_string(),
+            line,
+            column,
+            message: format!("byte {at} is not UTF-8 text (give the file as UTF-8)"),
+        }
     })
 }
 
@@ -138,7 +251,7 @@ mod tests {
     fn invalid_utf8_names_its_line_column_and_byte() {
         let e = utf8("f.csv", b"time_s,speed_kmh\n0,\xff\n".to_vec()).unwrap_err();
         assert_eq!(
-            e,
+            e.to_string(),
             "f.csv:2:3: byte 19 is not UTF-8 text (give the file as UTF-8)"
         );
     }
@@ -148,8 +261,8 @@ mod tests {
         let e = FileAccess::None
             .read(Path::new("/etc/passwd"), "cycle")
             .unwrap_err();
-        assert!(e.starts_with("the server reads no files"), "{e}");
-        assert!(!e.contains("root"), "{e}");
+        assert!(e.message().starts_with("the server reads no files"), "{e}");
+        assert!(!e.to_string().contains("root"), "{e}");
     }
 
     #[test]
@@ -163,14 +276,21 @@ mod tests {
         assert!(access.read(Path::new("a.csv"), "cycle").is_ok());
         let e = access
             .read(Path::new("../secret.csv"), "cycle")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("outside the server's data folder"), "{e}");
-        let e = access.read(&dir.join("secret.csv"), "cycle").unwrap_err();
+        let e = access
+            .read(&dir.join("secret.csv"), "cycle")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("outside"), "{e}");
         #[cfg(unix)]
         {
             std::os::unix::fs::symlink(dir.join("secret.csv"), inner.join("link.csv")).unwrap();
-            let e = access.read(Path::new("link.csv"), "cycle").unwrap_err();
+            let e = access
+                .read(Path::new("link.csv"), "cycle")
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("outside"), "{e}");
             assert!(access.read(Path::new("."), "cycle").is_err());
         }

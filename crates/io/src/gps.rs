@@ -19,7 +19,7 @@ use quick_xml::events::Event;
 use quick_xml::Reader;
 use tractive_core::Cycle;
 
-use crate::cycles::{file_err, CycleFileError};
+use crate::files::FileError;
 
 const EARTH_RADIUS_M: f64 = 6_371_008.8;
 
@@ -117,7 +117,7 @@ struct Pending {
 }
 
 /// Fixes of a GPX file's track points (`trkpt`, or `rtept` with times).
-pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
+pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, FileError> {
     let mut reader = Reader::from_str(text);
     let mut fixes = Vec::new();
     let mut point: Option<Pending> = None;
@@ -132,7 +132,7 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
     loop {
         let at = reader.buffer_position();
         let event = reader.read_event().map_err(|e| {
-            file_err(
+            FileError::file(
                 &place(reader.error_position()),
                 format!("not valid XML (byte {at}): {e}"),
             )
@@ -144,7 +144,7 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
                 let n = fixes.len() + 1;
                 point_at = at;
                 if fixes.len() >= tractive_core::cycle::MAX_SAMPLES {
-                    return Err(file_err(
+                    return Err(FileError::file(
                         &place(at),
                         format!(
                             "more than {} track points; a trace may have at most that many",
@@ -163,7 +163,7 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
                     }
                 }
                 let (Some(lat), Some(lon)) = (lat, lon) else {
-                    return Err(file_err(
+                    return Err(FileError::file(
                         &place(at),
                         format!("track point {n}: lat and lon must be numbers"),
                     ));
@@ -193,7 +193,7 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
                             .ok()
                             .filter(|x| x.is_finite())
                             .ok_or_else(|| {
-                                file_err(
+                                FileError::file(
                                     &place(at),
                                     format!("track point {n}: {f} '{s}' is not a number"),
                                 )
@@ -218,13 +218,13 @@ pub fn parse_gpx(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
                     {
                         let n = fixes.len() + 1;
                         let Some(time) = time else {
-                            return Err(file_err(
+                            return Err(FileError::file(
                                 &place(point_at),
                                 format!("track point {n} has no <time>: a cycle needs times"),
                             ));
                         };
                         let t = parse_time(&time).ok_or_else(|| {
-                            file_err(&place(point_at), format!("track point {n}: time '{time}' is not ISO 8601 (2024-05-01T08:00:00Z)"))
+                            FileError::file(&place(point_at), format!("track point {n}: time '{time}' is not ISO 8601 (2024-05-01T08:00:00Z)"))
                         })?;
                         let t0 = *t0.get_or_insert(t);
                         fixes.push(Fix {
@@ -289,20 +289,20 @@ pub fn parse_time(s: &str) -> Option<f64> {
 /// Fixes of a CSV log: `time_s` (or an ISO `time`), `lat`/`latitude`,
 /// `lon`/`longitude`, optional `elevation_m`/`ele`/`alt_m`, optional
 /// `speed_mps`/`speed_kmh`.
-pub fn parse_gps_csv(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError> {
-    let t = crate::table::NumericCsv::parse(file, text).map_err(|m| file_err(file, m))?;
-    let need = |names: &[&str]| t.require(names).map_err(|m| file_err(file, m));
-    let lat = t.column(need(&LAT)?).map_err(|m| file_err(file, m))?;
-    let lon = t.column(need(&LON)?).map_err(|m| file_err(file, m))?;
+pub fn parse_gps_csv(file: &str, text: &str) -> Result<Vec<Fix>, FileError> {
+    let t = crate::table::NumericCsv::parse(file, text)?;
+    let need = |names: &[&str]| t.require(names);
+    let lat = t.column(need(&LAT)?)?;
+    let lon = t.column(need(&LON)?)?;
     let time = match t.find(&["time_s"]) {
-        Some(c) => t.column(c).map_err(|m| file_err(file, m))?,
+        Some(c) => t.column(c)?,
         None => {
             let c = need(&["time", "timestamp"])?;
             let raw = t.text_column(c);
             let mut out = Vec::with_capacity(raw.len());
             for (i, s) in raw.iter().enumerate() {
                 out.push(parse_time(s).ok_or_else(|| {
-                    file_err(
+                    FileError::file(
                         file,
                         format!(
                             "data row {}: time '{s}' is neither seconds (time_s) nor ISO 8601",
@@ -315,14 +315,13 @@ pub fn parse_gps_csv(file: &str, text: &str) -> Result<Vec<Fix>, CycleFileError>
             out.iter().map(|x| x - t0).collect()
         }
     };
-    let optional = |names: &[&str], scale: f64| -> Result<Option<Vec<f64>>, CycleFileError> {
+    let optional = |names: &[&str], scale: f64| -> Result<Option<Vec<f64>>, FileError> {
         t.find(names)
             .map(|c| {
                 t.column_with_gaps(c)
                     .map(|v| v.into_iter().map(|x| x * scale).collect())
             })
             .transpose()
-            .map_err(|m| file_err(file, m))
     };
     let ele = optional(&["elevation_m", "ele", "alt_m", "altitude_m"], 1.0)?;
     let speed = match optional(&["speed_mps"], 1.0)? {
@@ -469,9 +468,9 @@ pub fn to_cycle(
     name: &str,
     fixes: &[Fix],
     o: &GpsOptions,
-) -> Result<(Cycle, GpsReport), CycleFileError> {
+) -> Result<(Cycle, GpsReport), FileError> {
     if fixes.len() < 2 {
-        return Err(file_err(
+        return Err(FileError::file(
             file,
             format!("{} GPS fix(es); a cycle needs at least 2", fixes.len()),
         ));
@@ -480,14 +479,14 @@ pub fn to_cycle(
     let dropped_fixes = fixes.len() - kept.len();
     let fixes = &kept[..];
     if fixes.len() < 2 {
-        return Err(file_err(
+        return Err(FileError::file(
             file,
             format!("no two fixes within {MAX_GAP_S} s of each other; a cycle needs at least 2"),
         ));
     }
     for (i, f) in fixes.iter().enumerate() {
         if !(f.lat_deg.abs() <= 90.0 && f.lon_deg.abs() <= 180.0) {
-            return Err(file_err(
+            return Err(FileError::file(
                 file,
                 format!(
                     "fix {}: latitude {} / longitude {} out of range",
@@ -498,7 +497,7 @@ pub fn to_cycle(
             ));
         }
         if i > 0 && f.time_s <= fixes[i - 1].time_s {
-            return Err(file_err(
+            return Err(FileError::file(
                 file,
                 format!(
                     "fix {}: time {} s is not after the previous fix's {} s; times must increase",
@@ -592,7 +591,7 @@ pub fn to_cycle(
     // Resample at the step.
     let duration = fixes[n - 1].time_s;
     let steps = tractive_core::cycle::axis_samples("the resampled track", duration, o.step_s)
-        .map_err(|m| file_err(file, m))?
+        .map_err(|m| FileError::file(file, m))?
         - 1;
     let mut time = Vec::with_capacity(steps + 1);
     let mut v = Vec::with_capacity(steps + 1);
@@ -607,7 +606,7 @@ pub fn to_cycle(
         time.push(t);
         v.push(speed[j] + w * (speed[j + 1] - speed[j]));
     }
-    let mut cycle = Cycle::new(name, time, v).map_err(|e| file_err(file, e.to_string()))?;
+    let mut cycle = Cycle::new(name, time, v).map_err(|e| FileError::file(file, e.to_string()))?;
 
     // Elevation against distance travelled, outliers dropped.
     let has_elevation = fixes.iter().filter(|f| f.elevation_m.is_some()).count() >= 2;
@@ -657,7 +656,7 @@ pub fn to_cycle(
             .collect();
         cycle = cycle
             .with_grade_per_sample(&per_sample)
-            .map_err(|e| file_err(file, e.to_string()))?;
+            .map_err(|e| FileError::file(file, e.to_string()))?;
     }
     let report = GpsReport {
         fixes: n,
@@ -770,7 +769,7 @@ pub fn cycle_from_text(
     name: &str,
     text: &str,
     o: &GpsOptions,
-) -> Result<(Cycle, GpsReport), CycleFileError> {
+) -> Result<(Cycle, GpsReport), FileError> {
     let fixes = if file.to_ascii_lowercase().ends_with(".gpx") || text.trim_start().starts_with('<')
     {
         parse_gpx(file, text)?

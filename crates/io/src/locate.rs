@@ -133,6 +133,25 @@ pub struct LocatedError {
     pub message: String,
 }
 
+impl From<crate::files::FileError> for LocatedError {
+    /// A file's error as a located one: the line and column where the file
+    /// gives them; a table cell's place (line and column name) in the message.
+    fn from(e: crate::files::FileError) -> LocatedError {
+        use crate::files::FileError;
+        let (line, column) = match &e {
+            FileError::At { line, column, .. } => (Some(*line), Some(*column)),
+            FileError::File { .. } | FileError::Cell { .. } => (None, None),
+        };
+        LocatedError {
+            file: e.file_name().to_string(),
+            line,
+            column,
+            field: None,
+            message: e.message_in_file(),
+        }
+    }
+}
+
 impl std::fmt::Display for LocatedError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}", self.file)?;

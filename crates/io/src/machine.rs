@@ -5,6 +5,8 @@
 
 use tractive_core::components::machine::MachineParams;
 
+use crate::locate::LocatedError;
+
 /// A machine file's contents, checked.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MachineFile {
@@ -15,31 +17,40 @@ pub struct MachineFile {
 }
 
 /// Read a machine file; errors name the file, the line and column or the key.
-pub fn read(file: &str, text: &str) -> Result<MachineFile, String> {
+pub fn read(file: &str, text: &str) -> Result<MachineFile, LocatedError> {
     let mut table: toml::Table = toml::from_str(text).map_err(|e| {
-        let at = e
+        let (line, column) = e
             .span()
-            .map(|s| {
-                let (l, c) = crate::locate::line_col(text, s.start);
-                format!(":{l}:{c}")
-            })
-            .unwrap_or_default();
-        format!("{file}{at}: {}", e.message().trim())
+            .map(|s| crate::locate::line_col(text, s.start))
+            .unzip();
+        LocatedError {
+            file: file.to_string(),
+            line,
+            column,
+            field: None,
+            message: e.message().trim().to_string(),
+        }
     })?;
     let supply_v = match table.remove("supply_v") {
         None => {
-            return Err(format!(
-                "{file}: supply_v: missing; the supply voltage the map is computed at, V"
+            return Err(at(
+                file,
+                "",
+                "supply_v",
+                "missing; the supply voltage the map is computed at, V",
             ))
         }
         Some(v) => v
             .as_float()
             .or_else(|| v.as_integer().map(|i| i as f64))
-            .ok_or_else(|| format!("{file}: supply_v: expected a number of volts"))?,
+            .ok_or_else(|| at(file, text, "supply_v", "expected a number of volts"))?,
     };
     if !(supply_v > 0.0 && supply_v <= 2000.0) {
-        return Err(format!(
-            "{file}: supply_v: {supply_v} is out of range; allowed above 0 up to 2000"
+        return Err(at(
+            file,
+            text,
+            "supply_v",
+            &format!("{supply_v} is out of range; allowed above 0 up to 2000"),
         ));
     }
     let machine: MachineParams = serde_path_to_error::deserialize(toml::Value::Table(table))
@@ -60,14 +71,17 @@ pub fn read(file: &str, text: &str) -> Result<MachineFile, String> {
     Ok(MachineFile { machine, supply_v })
 }
 
-/// `file:line:column: path: message`, at the key `path` names (or the
-/// nearest enclosing key written in the file).
-fn at(file: &str, text: &str, path: &str, message: &str) -> String {
-    let place = crate::locate::locate(text, &crate::locate::parse_path(path))
-        .map(|(_, span)| {
-            let (l, c) = crate::locate::line_col(text, span.start);
-            format!(":{l}:{c}")
-        })
-        .unwrap_or_default();
-    format!("{file}{place}: {path}: {message}")
+/// An error at the key `path` names (or the nearest enclosing key written
+/// in the file).
+fn at(file: &str, text: &str, path: &str, message: &str) -> LocatedError {
+    let (line, column) = crate::locate::locate(text, &crate::locate::parse_path(path))
+        .map(|(_, span)| crate::locate::line_col(text, span.start))
+        .unzip();
+    LocatedError {
+        file: file.to_string(),
+        line,
+        column,
+        field: Some(path.to_string()),
+        message: message.to_string(),
+    }
 }

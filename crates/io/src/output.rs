@@ -4,6 +4,7 @@
 //! files never mix with an older run's. Neither overwrites an input, and
 //! neither replaces earlier results unless asked to ([`Overwrite`]).
 
+use crate::files::FileError;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -51,17 +52,20 @@ impl Overwrite {
     }
 
     /// Whether `path` may be written as a single file; errors say why not.
-    pub fn check_file(&self, path: &Path) -> Result<(), String> {
-        let shown = path.display();
+    pub fn check_file(&self, path: &Path) -> Result<(), FileError> {
+        let shown = path.display().to_string();
         if let Some(input) = self.is_input(path) {
-            return Err(format!(
-                "{shown}: is an input of this command ({}); write the output elsewhere",
-                input.display()
+            return Err(FileError::file(
+                &shown,
+                format!(
+                    "is an input of this command ({}); write the output elsewhere",
+                    input.display()
+                ),
             ));
         }
         match std::fs::metadata(path) {
-            Ok(m) if m.is_dir() => Err(format!("{shown}: is a folder; give a file name")),
-            Ok(_) if !self.force => Err(format!("{shown}: exists; --force replaces it")),
+            Ok(m) if m.is_dir() => Err(FileError::file(&shown, "is a folder; give a file name")),
+            Ok(_) if !self.force => Err(FileError::file(&shown, "exists; --force replaces it")),
             _ => Ok(()),
         }
     }
@@ -69,9 +73,10 @@ impl Overwrite {
 
 /// Write `bytes` to the file `path` (temporary file + rename, creating
 /// missing parent folders) if `policy` allows.
-pub fn write_file(path: &Path, bytes: &[u8], policy: &Overwrite) -> Result<(), String> {
+pub fn write_file(path: &Path, bytes: &[u8], policy: &Overwrite) -> Result<(), FileError> {
     policy.check_file(path)?;
-    write_atomic(path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    write_atomic(path, bytes)
+        .map_err(|e| FileError::file(&path.display().to_string(), format!("cannot write: {e}")))
 }
 
 /// Write `bytes` to `path` atomically (temporary file + rename), creating
@@ -126,32 +131,37 @@ pub struct OutputDir {
 impl OutputDir {
     /// A set to be written at `target`, if `policy` allows: a new or empty
     /// folder, or (with `--force`) one tractive wrote that holds no input.
-    pub fn create(target: &Path, policy: &Overwrite) -> Result<OutputDir, String> {
-        let shown = target.display();
+    pub fn create(target: &Path, policy: &Overwrite) -> Result<OutputDir, FileError> {
+        let shown = target.display().to_string();
         match std::fs::metadata(target) {
             Ok(m) if !m.is_dir() => {
-                return Err(format!("{shown}: exists and is not a folder"));
+                return Err(FileError::file(&shown, "exists and is not a folder"));
             }
             Ok(_) => {
                 let entries: Vec<_> = std::fs::read_dir(target)
-                    .map_err(|e| format!("{shown}: cannot read: {e}"))?
+                    .map_err(|e| FileError::file(&shown, format!("cannot read: {e}")))?
                     .filter_map(Result::ok)
                     .collect();
                 if !entries.is_empty() {
                     if !target.join(MANIFEST).is_file() {
-                        return Err(format!(
-                            "{shown}: holds files tractive did not write; give a new or empty folder"
+                        return Err(FileError::file(
+                            &shown,
+                            "holds files tractive did not write; give a new or empty folder",
                         ));
                     }
                     if !policy.force {
-                        return Err(format!(
-                            "{shown}: holds earlier results; --force replaces them"
+                        return Err(FileError::file(
+                            &shown,
+                            "holds earlier results; --force replaces them",
                         ));
                     }
                     if let Some(input) = policy.input_inside(target) {
-                        return Err(format!(
-                            "{shown}: holds an input of this command ({}); write the results elsewhere",
-                            input.display()
+                        return Err(FileError::file(
+                            &shown,
+                            format!(
+                                "holds an input of this command ({}); write the results elsewhere",
+                                input.display()
+                            ),
                         ));
                     }
                 }
@@ -159,16 +169,21 @@ impl OutputDir {
             Err(_) => {}
         }
         let (parent, name) = split(target);
-        std::fs::create_dir_all(&parent)
-            .map_err(|e| format!("{}: cannot create: {e}", parent.display()))?;
+        std::fs::create_dir_all(&parent).map_err(|e| {
+            FileError::file(&parent.display().to_string(), format!("cannot create: {e}"))
+        })?;
         remove_stale(&parent, &format!(".{name}.tractive-"), "");
         let staging = parent.join(format!(
             ".{name}.tractive-{}-{}",
             std::process::id(),
             STAGING.fetch_add(1, Ordering::Relaxed)
         ));
-        std::fs::create_dir(&staging)
-            .map_err(|e| format!("{}: cannot create: {e}", staging.display()))?;
+        std::fs::create_dir(&staging).map_err(|e| {
+            FileError::file(
+                &staging.display().to_string(),
+                format!("cannot create: {e}"),
+            )
+        })?;
         Ok(OutputDir {
             target: target.to_path_buf(),
             staging,
@@ -188,7 +203,7 @@ impl OutputDir {
     }
 
     /// Write the file `name` (a path relative to the folder) of the set.
-    pub fn write(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
+    pub fn write(&mut self, name: &str, bytes: &[u8]) -> Result<(), FileError> {
         let path = self.staging.join(name);
         let written = (|| {
             if let Some(dir) = path.parent() {
@@ -198,7 +213,12 @@ impl OutputDir {
             f.write_all(bytes)?;
             f.sync_all()
         })();
-        written.map_err(|e| format!("{}: cannot write {name}: {e}", self.target.display()))?;
+        written.map_err(|e| {
+            FileError::file(
+                &self.target.display().to_string(),
+                format!("cannot write {name}: {e}"),
+            )
+        })?;
         self.files.push(name.to_string());
         Ok(())
     }
@@ -209,7 +229,7 @@ impl OutputDir {
     }
 
     /// Put the set in place; the paths of its files there.
-    pub fn commit(mut self) -> Result<Vec<PathBuf>, String> {
+    pub fn commit(mut self) -> Result<Vec<PathBuf>, FileError> {
         let manifest = serde_json::json!({
             "tractive": env!("CARGO_PKG_VERSION"),
             "files": self.files,
@@ -225,14 +245,21 @@ impl OutputDir {
         ));
         let had_old = self.target.exists();
         if had_old {
-            std::fs::rename(&self.target, &old)
-                .map_err(|e| format!("{shown}: cannot move the earlier results aside: {e}"))?;
+            std::fs::rename(&self.target, &old).map_err(|e| {
+                FileError::file(
+                    &shown,
+                    format!("cannot move the earlier results aside: {e}"),
+                )
+            })?;
         }
         if let Err(e) = std::fs::rename(&self.staging, &self.target) {
             if had_old {
                 let _ = std::fs::rename(&old, &self.target);
             }
-            return Err(format!("{shown}: cannot put the results in place: {e}"));
+            return Err(FileError::file(
+                &shown,
+                format!("cannot put the results in place: {e}"),
+            ));
         }
         self.committed = true;
         if had_old {
@@ -363,7 +390,7 @@ pub fn write_run(
     summary: &Summary,
     ts: Option<&TimeSeries>,
     motor: &MotorParams,
-) -> Result<(), String> {
+) -> Result<(), FileError> {
     if let Some(ts) = ts {
         out.write("timeseries.csv", timeseries_csv(ts).as_bytes())?;
     }

@@ -10,7 +10,7 @@ use std::path::Path;
 use tractive_core::engine::options::PedalLog;
 use tractive_core::Cycle;
 
-use crate::files::FileAccess;
+use crate::files::{FileAccess, FileError};
 use crate::table::NumericCsv;
 
 /// A pedal log and the trace it carries.
@@ -23,12 +23,12 @@ pub struct PedalFile {
 }
 
 /// A pedal log from a CSV file (any path).
-pub fn read(path: &Path) -> Result<PedalFile, String> {
+pub fn read(path: &Path) -> Result<PedalFile, FileError> {
     read_in(path, &FileAccess::Any)
 }
 
 /// [`read`], reading the file only as `access` allows.
-pub fn read_in(path: &Path, access: &FileAccess) -> Result<PedalFile, String> {
+pub fn read_in(path: &Path, access: &FileAccess) -> Result<PedalFile, FileError> {
     let text = access.read(path, "pedal log")?;
     let name = path
         .file_stem()
@@ -37,24 +37,23 @@ pub fn read_in(path: &Path, access: &FileAccess) -> Result<PedalFile, String> {
 }
 
 /// A pedal log from its CSV text; `file` names it in errors, `name` names the trace.
-pub fn parse_text(file: &str, name: &str, text: &str) -> Result<PedalFile, String> {
+pub fn parse_text(file: &str, name: &str, text: &str) -> Result<PedalFile, FileError> {
     parse(&NumericCsv::parse(file, text)?, name)
 }
 
-fn parse(t: &NumericCsv, name: &str) -> Result<PedalFile, String> {
+fn parse(t: &NumericCsv, name: &str) -> Result<PedalFile, FileError> {
     let time_s = t.time_column(t.require(&["time_s"])?)?;
     // A pedal as a fraction, or in percent; `required` pedals must be there.
-    let pedal = |name: &str, required: bool| -> Result<Vec<f64>, String> {
+    let pedal = |name: &str, required: bool| -> Result<Vec<f64>, FileError> {
         let pct = format!("{name}_pct");
         let (c, scale) = match (t.find(&[name]), t.find(&[&pct])) {
             (Some(c), _) => (c, 1.0),
             (None, Some(c)) => (c, 0.01),
             (None, None) if required => {
-                return Err(format!(
-                    "{}: no {name} column (0..1) or {pct} column (0..100) (found: {})",
-                    t.file,
+                return Err(t.whole(format!(
+                    "no {name} column (0..1) or {pct} column (0..100) (found: {})",
                     t.headers.join(", ")
-                ))
+                )))
             }
             (None, None) => return Ok(vec![0.0; time_s.len()]),
         };
@@ -75,7 +74,7 @@ fn parse(t: &NumericCsv, name: &str) -> Result<PedalFile, String> {
             .collect(),
         None => vec![0.0; time_s.len()],
     };
-    let cycle = Cycle::new(name, time_s, speed_mps).map_err(|e| format!("{}: {e}", t.file))?;
+    let cycle = Cycle::new(name, time_s, speed_mps).map_err(|e| t.whole(e.to_string()))?;
     Ok(PedalFile { log, cycle })
 }
 
@@ -84,7 +83,7 @@ mod tests {
     use super::*;
 
     fn parsed(text: &str) -> Result<PedalFile, String> {
-        parse_text("p.csv", "p", text)
+        parse_text("p.csv", "p", text).map_err(|e| e.to_string())
     }
 
     #[test]

@@ -22,8 +22,8 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use tractive_core::{Cycle, Environment, SimOptions, VehicleParams};
 
-use crate::cycles::{self, CycleFileError};
-use crate::files::FileAccess;
+use crate::cycles;
+use crate::files::{FileAccess, FileError};
 use crate::locate::{self, line_col, parse_path};
 use crate::presets;
 
@@ -254,13 +254,7 @@ impl Loader {
             ),
             Source::File(path) => {
                 let label = path.display().to_string();
-                let text = self.access.read(path, "scenario").map_err(|message| {
-                    let message = message
-                        .strip_prefix(&format!("{label}: "))
-                        .unwrap_or(&message)
-                        .to_string();
-                    plain_error(&label, message)
-                })?;
+                let text = self.access.read(path, "scenario")?;
                 let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
                 Read::Text(label, text, base)
             }
@@ -511,7 +505,7 @@ fn cycle_of_value(
     value: &toml::Value,
     base_dir: &Path,
     access: &FileAccess,
-) -> Result<(Cycle, Vec<String>), (String, CycleFileError)> {
+) -> Result<(Cycle, Vec<String>), (String, FileError)> {
     let t = match value {
         toml::Value::String(name) => {
             return cycles::resolve_noted(name, base_dir, access).map_err(|e| ("cycle".into(), e))
@@ -522,20 +516,20 @@ fn cycle_of_value(
                 "expected a bundled cycle's name, a file name or an inline table {{ name, csv }}, found {}",
                 other.type_str()
             );
-            return Err(("cycle".into(), cycles::file_err("cycle", message)));
+            return Err(("cycle".into(), FileError::file("cycle", message)));
         }
     };
     let allowed = ["name", "csv", "gpx"];
     if let Some(k) = t.keys().find(|k| !allowed.contains(&k.as_str())) {
         let message = format!("unknown key `{k}`; an inline cycle has name, and csv or gpx");
-        return Err((format!("cycle.{k}"), cycles::file_err("cycle", message)));
+        return Err((format!("cycle.{k}"), FileError::file("cycle", message)));
     }
     let text_at = |key: &str| match t.get(key) {
         None => Ok(None),
         Some(toml::Value::String(s)) => Ok(Some(s.as_str())),
         Some(other) => Err((
             format!("cycle.{key}"),
-            cycles::file_err(
+            FileError::file(
                 "cycle",
                 format!("expected text, found {}", other.type_str()),
             ),
@@ -549,7 +543,7 @@ fn cycle_of_value(
             .map_err(|e| ("cycle.gpx".into(), e)),
         _ => Err((
             "cycle".into(),
-            cycles::file_err(
+            FileError::file(
                 "cycle",
                 "an inline cycle gives its data as one of csv = \"...\" or gpx = \"...\"",
             ),
@@ -629,12 +623,12 @@ fn load_with(
             PedalSource::Inline(p) => p,
             PedalSource::File(path) => {
                 inputs.push(path.clone());
-                crate::pedals::read_in(&path, ctx.access).map_err(|message| ScenarioError {
+                crate::pedals::read_in(&path, ctx.access).map_err(|e| ScenarioError {
                     file: file.to_string(),
                     line: None,
                     column: None,
                     field: Some("options.pedals".into()),
-                    message,
+                    message: e.to_string(),
                 })?
             }
         };
@@ -666,9 +660,7 @@ fn load_with(
         Some(c) => (c, Vec::new()),
         None => {
             cycle_of_value(&cycle_value, &cycle_base, ctx.access).map_err(|(key, e)| match e {
-                CycleFileError::File { .. } if overrides.cycle.is_none() => {
-                    ctx.at(&key, e.to_string())
-                }
+                FileError::File { .. } if overrides.cycle.is_none() => ctx.at(&key, e.to_string()),
                 _ => ScenarioError {
                     file: file.to_string(),
                     line: None,
@@ -712,7 +704,7 @@ fn pedals_inline(ctx: &Ctx, t: toml::Table) -> Result<crate::pedals::PedalFile, 
         ));
     };
     crate::pedals::parse_text("options.pedals.csv (inline)", "pedals", csv)
-        .map_err(|message| ctx.at("options.pedals.csv", message))
+        .map_err(|e| ctx.at("options.pedals.csv", e.to_string()))
 }
 
 /// JSON text (a web page's scenario) as the TOML value a scenario file would
@@ -1021,7 +1013,7 @@ fn vehicle_file(
     let text = ctx
         .access
         .read(&path, "vehicle file")
-        .map_err(|message| ctx.at("vehicle", message))?;
+        .map_err(|e| ctx.at("vehicle", e.to_string()))?;
     let table: toml::Table = toml::from_str(&text).map_err(|e| {
         let (line, column) = e.span().map(|s| line_col(&text, s.start)).unzip();
         ScenarioError {

@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+use crate::files::FileError;
+
 /// The CSV dialect of every tractive input: trimmed cells, `#` comments.
 pub(crate) fn reader(text: &str) -> csv::Reader<&[u8]> {
     csv::ReaderBuilder::new()
@@ -23,35 +25,37 @@ pub struct NumericCsv {
 
 impl NumericCsv {
     /// A CSV file from disk, parsed (any path).
-    pub fn read(path: &Path) -> Result<Self, String> {
+    pub fn read(path: &Path) -> Result<Self, FileError> {
         let text = crate::files::read_text(path)?;
         Self::parse(&path.display().to_string(), &text)
     }
 
     /// The table in `text`; `file` names it in errors.
-    pub fn parse(file: &str, text: &str) -> Result<Self, String> {
-        let file = file.to_string();
+    pub fn parse(file: &str, text: &str) -> Result<Self, FileError> {
         let mut rdr = reader(text);
         let headers: Vec<String> = rdr
             .headers()
-            .map_err(|e| format!("{file}: cannot read the header row: {e}"))?
+            .map_err(|e| FileError::file(file, format!("cannot read the header row: {e}")))?
             .iter()
             .map(str::to_string)
             .collect();
         let mut rows = Vec::new();
         for rec in rdr.records() {
-            let rec = rec.map_err(|e| format!("{file}: {e}"))?;
+            let rec = rec.map_err(|e| FileError::file(file, e.to_string()))?;
             let line = rec.position().map_or(0, |p| p.line());
             if rows.len() >= tractive_core::cycle::MAX_SAMPLES {
-                return Err(format!(
-                    "{file}, line {line}: more than {} data rows; a table may have at most that many",
-                    tractive_core::cycle::MAX_SAMPLES
+                return Err(FileError::file(
+                    file,
+                    format!(
+                        "line {line}: more than {} data rows; a table may have at most that many",
+                        tractive_core::cycle::MAX_SAMPLES
+                    ),
                 ));
             }
             rows.push((line, rec));
         }
         Ok(NumericCsv {
-            file,
+            file: file.to_string(),
             headers,
             rows,
         })
@@ -70,28 +74,31 @@ impl NumericCsv {
     }
 
     /// Like [`NumericCsv::find`], or an error listing the columns found.
-    pub fn require(&self, names: &[&str]) -> Result<usize, String> {
+    pub fn require(&self, names: &[&str]) -> Result<usize, FileError> {
         self.find(names).ok_or_else(|| {
-            format!(
-                "{}: no {} column (found: {})",
-                self.file,
-                names[0],
-                self.headers.join(", ")
+            FileError::file(
+                &self.file,
+                format!(
+                    "no {} column (found: {})",
+                    names[0],
+                    self.headers.join(", ")
+                ),
             )
         })
     }
 
-    fn at(&self, line: u64, column: usize, message: &str) -> String {
-        format!(
-            "{}, line {line} (data row {}), column '{}': {message}",
-            self.file,
-            line.saturating_sub(1),
-            self.headers[column]
-        )
+    /// An error in the cell at `line` of column `column`.
+    pub fn at(&self, line: u64, column: usize, message: &str) -> FileError {
+        FileError::cell(&self.file, line, &self.headers[column], message)
+    }
+
+    /// An error about the whole table.
+    pub fn whole(&self, message: impl Into<String>) -> FileError {
+        FileError::file(&self.file, message)
     }
 
     /// Column `c` as finite numbers.
-    pub fn column(&self, c: usize) -> Result<Vec<f64>, String> {
+    pub fn column(&self, c: usize) -> Result<Vec<f64>, FileError> {
         self.rows
             .iter()
             .map(|(line, cells)| {
@@ -105,7 +112,7 @@ impl NumericCsv {
     }
 
     /// Column `c` as finite numbers in [lo, hi].
-    pub fn column_in(&self, c: usize, lo: f64, hi: f64) -> Result<Vec<f64>, String> {
+    pub fn column_in(&self, c: usize, lo: f64, hi: f64) -> Result<Vec<f64>, FileError> {
         let v = self.column(c)?;
         if let Some(k) = v.iter().position(|x| !(lo..=hi).contains(x)) {
             let msg = format!("{} is out of range; allowed {lo} to {hi}", v[k]);
@@ -116,7 +123,7 @@ impl NumericCsv {
 
     /// Column `c` as numbers, with empty cells and `NaN` read as NaN (gaps in
     /// results, such as a map outside its envelope or a failed run's outputs).
-    pub fn column_with_gaps(&self, c: usize) -> Result<Vec<f64>, String> {
+    pub fn column_with_gaps(&self, c: usize) -> Result<Vec<f64>, FileError> {
         self.rows
             .iter()
             .map(|(line, cells)| {
@@ -142,7 +149,7 @@ impl NumericCsv {
 
     /// Column `c` as times in seconds, strictly increasing, no step longer
     /// than [`MAX_STEP_S`](tractive_core::cycle::MAX_STEP_S).
-    pub fn time_column(&self, c: usize) -> Result<Vec<f64>, String> {
+    pub fn time_column(&self, c: usize) -> Result<Vec<f64>, FileError> {
         use tractive_core::cycle::MAX_STEP_S;
         let t = self.column(c)?;
         for k in 1..t.len() {

@@ -88,7 +88,11 @@ pub const DEFAULT_SWEEP_OUTPUTS: [&str; 4] = [
 /// Each output in its own panel against `x` (default: the first swept
 /// parameter). With a second parameter of at most eight values, one series per
 /// value; lines when each series has one point per x (a grid), points otherwise.
-pub fn sweep_figure(table: &Table, x: Option<&str>, outputs: &[String]) -> Result<Figure, String> {
+pub fn sweep_figure(
+    table: &Table,
+    x: Option<&str>,
+    outputs: &[String],
+) -> Result<Figure, crate::PlotError> {
     let params = table.parameters();
     let x_name = match x {
         Some(name) => name,
@@ -272,12 +276,16 @@ mod tests {
 
     #[test]
     fn unknown_columns_are_named_with_a_hint() {
-        let e = sweep_figure(&grid(), Some("vehicle.mass"), &[]).unwrap_err();
+        let e = sweep_figure(&grid(), Some("vehicle.mass"), &[])
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("no x column `vehicle.mass`") && e.contains("vehicle.mass_kg"),
             "{e}"
         );
-        let e = sweep_figure(&grid(), None, &["energy_wh_km".into()]).unwrap_err();
+        let e = sweep_figure(&grid(), None, &["energy_wh_km".into()])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("energy_wh_per_km"), "{e}");
     }
 

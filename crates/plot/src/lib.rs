@@ -6,6 +6,7 @@
 //! back from files when needed ([`load`]), and drawn by [`render`].
 
 pub mod compare;
+pub mod error;
 pub mod figure;
 pub mod load;
 pub mod render;
@@ -13,7 +14,9 @@ pub mod run;
 
 use std::path::{Path, PathBuf};
 
+pub use error::PlotError;
 pub use figure::Figure;
+use tractive_io::files::FileError;
 use tractive_io::output::{OutputDir, Overwrite};
 
 /// Which files to write per figure.
@@ -33,7 +36,7 @@ impl Formats {
     };
 
     /// `png`, `svg` or `both`.
-    pub fn parse(s: &str) -> Result<Formats, String> {
+    pub fn parse(s: &str) -> Result<Formats, PlotError> {
         match s {
             "png" => Ok(Formats {
                 png: true,
@@ -44,9 +47,9 @@ impl Formats {
                 svg: true,
             }),
             "both" => Ok(Formats::BOTH),
-            other => Err(format!(
+            other => Err(PlotError::Request(format!(
                 "unknown plot format `{other}`; allowed: png, svg, both"
-            )),
+            ))),
         }
     }
 }
@@ -59,10 +62,10 @@ pub fn write(
     dir: &Path,
     formats: Formats,
     policy: &Overwrite,
-) -> Result<Vec<PathBuf>, String> {
+) -> Result<Vec<PathBuf>, PlotError> {
     let mut out = OutputDir::create(dir, policy)?;
     write_into(figures, &mut out, "", formats)?;
-    out.commit()
+    Ok(out.commit()?)
 }
 
 /// Write each figure into the set `out` as `<prefix><name>.png` and/or `.svg`.
@@ -71,14 +74,14 @@ pub fn write_into(
     out: &mut OutputDir,
     prefix: &str,
     formats: Formats,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     for fig in figures {
         if formats.svg {
-            let text = render::svg(fig).map_err(|e| format!("figure {}: {e}", fig.name))?;
+            let text = render::svg(fig)?;
             out.write(&format!("{prefix}{}.svg", fig.name), text.as_bytes())?;
         }
         if formats.png {
-            let bytes = render::png(fig).map_err(|e| format!("figure {}: {e}", fig.name))?;
+            let bytes = render::png(fig)?;
             out.write(&format!("{prefix}{}.png", fig.name), &bytes)?;
         }
     }
@@ -98,7 +101,10 @@ pub struct PlotRequest {
 /// directory or file with a case study's `cases.csv`, a sweep's CSV, or a
 /// `timeseries.csv`. Also returns the default output directory (`plots`
 /// beside or inside PATH).
-pub fn figures_for(path: &Path, request: &PlotRequest) -> Result<(Vec<Figure>, PathBuf), String> {
+pub fn figures_for(
+    path: &Path,
+    request: &PlotRequest,
+) -> Result<(Vec<Figure>, PathBuf), PlotError> {
     if path.is_dir() {
         let cases = path.join("cases.csv");
         let figures = if cases.exists() && !path.join("summary.json").exists() {
@@ -112,7 +118,9 @@ pub fn figures_for(path: &Path, request: &PlotRequest) -> Result<(Vec<Figure>, P
         return Ok((figures, path.join("plots")));
     }
     if !path.exists() {
-        return Err(format!("{}: no such file or directory", path.display()));
+        return Err(
+            FileError::file(&path.display().to_string(), "no such file or directory").into(),
+        );
     }
     let beside = path
         .parent()
@@ -120,10 +128,11 @@ pub fn figures_for(path: &Path, request: &PlotRequest) -> Result<(Vec<Figure>, P
         .unwrap_or(Path::new("."))
         .join("plots");
     if path.extension().is_some_and(|e| e == "parquet") {
-        return Err(format!(
-            "{}: plot reads CSV; write the sweep with --out FILE.csv to plot it",
-            path.display()
-        ));
+        return Err(FileError::file(
+            &path.display().to_string(),
+            "plot reads CSV; write the sweep with --out FILE.csv to plot it",
+        )
+        .into());
     }
     let header = first_line(path)?;
     let first = header
@@ -137,7 +146,7 @@ pub fn figures_for(path: &Path, request: &PlotRequest) -> Result<(Vec<Figure>, P
         "run" => {
             vec![
                 compare::sweep_figure(&load::sweep_csv(path)?, request.x.as_deref(), &request.y)
-                    .map_err(|e| format!("{}: {e}", path.display()))?,
+                    .map_err(|e| FileError::file(&path.display().to_string(), e.to_string()))?,
             ]
         }
         "time_s" => {
@@ -145,24 +154,29 @@ pub fn figures_for(path: &Path, request: &PlotRequest) -> Result<(Vec<Figure>, P
             run::figures(&load::run_from(dir, path)?)
         }
         other => {
-            return Err(format!(
-                "{}: cannot tell what this file holds from its first column `{other}`; \
-                 plot reads a run directory, cases.csv (first column `case`), a sweep CSV \
-                 (first column `run`) or a time series (first column `time_s`)",
-                path.display()
-            ))
+            return Err(FileError::file(
+                &path.display().to_string(),
+                format!(
+                    "cannot tell what this file holds from its first column `{other}`; \
+                     plot reads a run directory, cases.csv (first column `case`), a sweep CSV \
+                     (first column `run`) or a time series (first column `time_s`)"
+                ),
+            )
+            .into())
         }
     };
     Ok((figures, beside))
 }
 
-fn first_line(path: &Path) -> Result<String, String> {
+fn first_line(path: &Path) -> Result<String, PlotError> {
     use std::io::BufRead;
-    let f =
-        std::fs::File::open(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let cannot = |e: std::io::Error| {
+        FileError::file(&path.display().to_string(), format!("cannot read: {e}"))
+    };
+    let f = std::fs::File::open(path).map_err(cannot)?;
     let mut line = String::new();
     std::io::BufReader::new(f)
         .read_line(&mut line)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        .map_err(cannot)?;
     Ok(line)
 }

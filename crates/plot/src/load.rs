@@ -5,6 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use tractive_io::files::FileError;
 use tractive_io::output::{MOTOR_ENVELOPE_COLUMNS, MOTOR_MAP_COLUMNS};
 use tractive_io::table::NumericCsv;
 use tractive_studies::cases::CaseRow;
@@ -14,28 +15,29 @@ use crate::run::{MotorMap, RunData};
 
 /// A run directory; the time series is optional (a summary alone still gives
 /// the energy-flow figure), the motor map too.
-pub fn run_dir(dir: &Path) -> Result<RunData, String> {
+pub fn run_dir(dir: &Path) -> Result<RunData, FileError> {
     run_from(dir, &dir.join("timeseries.csv"))
 }
 
 /// A run from the time series at `ts` (when it exists) and the summary and
 /// motor map in `dir`.
-pub fn run_from(dir: &Path, ts: &Path) -> Result<RunData, String> {
+pub fn run_from(dir: &Path, ts: &Path) -> Result<RunData, FileError> {
     let mut run = RunData::default();
     if ts.exists() {
         run.columns = columns(&NumericCsv::read(ts)?)?;
     }
     let summary = dir.join("summary.json");
     if summary.exists() {
-        let text = std::fs::read_to_string(&summary)
-            .map_err(|e| format!("{}: cannot read: {e}", summary.display()))?;
-        summary_into(&mut run, &text).map_err(|e| format!("{}: {e}", summary.display()))?;
+        let text = tractive_io::files::read_text(&summary)?;
+        summary_into(&mut run, &summary.display().to_string(), &text)?;
     }
     if run.columns.is_empty() && run.summary.is_empty() {
-        return Err(format!(
-            "{}: no timeseries.csv or summary.json here; write them with `tractive run --out {}`",
-            dir.display(),
-            dir.display()
+        return Err(FileError::file(
+            &dir.display().to_string(),
+            format!(
+                "no timeseries.csv or summary.json here; write them with `tractive run --out {}`",
+                dir.display()
+            ),
         ));
     }
     let map = dir.join("motor_map.csv");
@@ -47,7 +49,7 @@ pub fn run_from(dir: &Path, ts: &Path) -> Result<RunData, String> {
 }
 
 /// Every column of a numeric CSV by name.
-fn columns(csv: &NumericCsv) -> Result<BTreeMap<String, Vec<f64>>, String> {
+fn columns(csv: &NumericCsv) -> Result<BTreeMap<String, Vec<f64>>, FileError> {
     csv.headers
         .iter()
         .enumerate()
@@ -55,13 +57,14 @@ fn columns(csv: &NumericCsv) -> Result<BTreeMap<String, Vec<f64>>, String> {
         .collect()
 }
 
-/// The numeric fields of a summary's JSON, and its vehicle and cycle names.
-pub fn summary_into(run: &mut RunData, json: &str) -> Result<(), String> {
-    let value: serde_json::Value =
-        serde_json::from_str(json).map_err(|e| format!("not valid JSON: {e}"))?;
+/// The numeric fields of a summary's JSON, and its vehicle and cycle names;
+/// `file` names the JSON in errors.
+pub fn summary_into(run: &mut RunData, file: &str, json: &str) -> Result<(), FileError> {
+    let value: serde_json::Value = serde_json::from_str(json)
+        .map_err(|e| FileError::file(file, format!("not valid JSON: {e}")))?;
     let object = value
         .as_object()
-        .ok_or("expected a JSON object of summary fields")?;
+        .ok_or_else(|| FileError::file(file, "expected a JSON object of summary fields"))?;
     for (k, v) in object {
         if let Some(x) = v.as_f64() {
             run.summary.insert(k.clone(), x);
@@ -88,10 +91,10 @@ pub fn summary_into(run: &mut RunData, json: &str) -> Result<(), String> {
     Ok(())
 }
 
-fn motor_map(map: &Path, envelope: &Path) -> Result<MotorMap, String> {
+fn motor_map(map: &Path, envelope: &Path) -> Result<MotorMap, FileError> {
     let csv = NumericCsv::read(map)?;
     let col =
-        |name: &str| -> Result<Vec<f64>, String> { csv.column_with_gaps(csv.require(&[name])?) };
+        |name: &str| -> Result<Vec<f64>, FileError> { csv.column_with_gaps(csv.require(&[name])?) };
     let (w, t, eta) = (
         col(MOTOR_MAP_COLUMNS[0])?,
         col(MOTOR_MAP_COLUMNS[1])?,
@@ -106,13 +109,12 @@ fn motor_map(map: &Path, envelope: &Path) -> Result<MotorMap, String> {
     let (speed_rpm, torque_nm) = (axis(&w), axis(&t));
     if speed_rpm.len() < 2 || torque_nm.len() < 2 || speed_rpm.len() * torque_nm.len() != eta.len()
     {
-        return Err(format!(
-            "{}: expected one row per point of a speed x torque grid ({} speeds x {} torques, {} rows)",
-            map.display(),
+        return Err(csv.whole(format!(
+            "expected one row per point of a speed x torque grid ({} speeds x {} torques, {} rows)",
             speed_rpm.len(),
             torque_nm.len(),
             eta.len()
-        ));
+        )));
     }
     let mut efficiency_pct = vec![vec![f64::NAN; speed_rpm.len()]; torque_nm.len()];
     for k in 0..eta.len() {
@@ -121,7 +123,7 @@ fn motor_map(map: &Path, envelope: &Path) -> Result<MotorMap, String> {
         efficiency_pct[j][i] = eta[k];
     }
     let csv = NumericCsv::read(envelope)?;
-    let col = |name: &str| -> Result<Vec<f64>, String> { csv.column(csv.require(&[name])?) };
+    let col = |name: &str| -> Result<Vec<f64>, FileError> { csv.column(csv.require(&[name])?) };
     let (ew, em, eg) = (
         col(MOTOR_ENVELOPE_COLUMNS[0])?,
         col(MOTOR_ENVELOPE_COLUMNS[1])?,
@@ -136,12 +138,12 @@ fn motor_map(map: &Path, envelope: &Path) -> Result<MotorMap, String> {
 }
 
 /// A case study's rows from its `cases.csv`.
-pub fn cases_csv(path: &Path) -> Result<Vec<CaseRow>, String> {
+pub fn cases_csv(path: &Path) -> Result<Vec<CaseRow>, FileError> {
     let csv = NumericCsv::read(path)?;
     let names = csv.text_column(csv.require(&["case"])?);
-    let col = |name: &str| -> Result<Vec<f64>, String> { csv.column(csv.require(&[name])?) };
+    let col = |name: &str| -> Result<Vec<f64>, FileError> { csv.column(csv.require(&[name])?) };
     // A figure that does not apply is an empty cell.
-    let optional = |name: &str| -> Result<Vec<Option<f64>>, String> {
+    let optional = |name: &str| -> Result<Vec<Option<f64>>, FileError> {
         let v = csv.column_with_gaps(csv.require(&[name])?)?;
         Ok(v.into_iter().map(|x| (!x.is_nan()).then_some(x)).collect())
     };
@@ -171,7 +173,7 @@ pub fn cases_csv(path: &Path) -> Result<Vec<CaseRow>, String> {
 }
 
 /// A sweep's CSV: numeric columns, rows whose `error` cell is set left out.
-pub fn sweep_csv(path: &Path) -> Result<Table, String> {
+pub fn sweep_csv(path: &Path) -> Result<Table, FileError> {
     let csv = NumericCsv::read(path)?;
     let failed: Vec<bool> = match csv.find(&["error"]) {
         Some(c) => csv.text_column(c).iter().map(|e| !e.is_empty()).collect(),

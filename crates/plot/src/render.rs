@@ -2,6 +2,7 @@
 //! RGB buffer encoded as PNG. Text in PNGs uses the embedded DejaVu Sans, so a
 //! machine without fonts draws the same image.
 
+use crate::error::PlotError;
 use std::sync::OnceLock;
 
 use plotters::chart::SeriesAnno;
@@ -50,24 +51,34 @@ pub fn size(fig: &Figure) -> (u32, u32) {
 }
 
 /// The figure as an SVG document.
-pub fn svg(fig: &Figure) -> Result<String, String> {
+pub fn svg(fig: &Figure) -> Result<String, PlotError> {
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, size(fig)).into_drawing_area();
-        draw(fig, &root)?;
-        root.present().map_err(|e| e.to_string())?;
+        draw(fig, &root)
+            .and_then(|()| root.present().map_err(err))
+            .map_err(|m| drawing(fig, m))?;
     }
     Ok(text)
 }
 
+/// A drawing or encoding failure of `fig`.
+fn drawing(fig: &Figure, message: impl std::fmt::Display) -> PlotError {
+    PlotError::Draw {
+        figure: fig.name.clone(),
+        message: message.to_string(),
+    }
+}
+
 /// The figure as a PNG file's bytes.
-pub fn png(fig: &Figure) -> Result<Vec<u8>, String> {
+pub fn png(fig: &Figure) -> Result<Vec<u8>, PlotError> {
     let (w, h) = size(fig);
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        draw(fig, &root)?;
-        root.present().map_err(|e| e.to_string())?;
+        draw(fig, &root)
+            .and_then(|()| root.present().map_err(err))
+            .map_err(|m| drawing(fig, m))?;
     }
     let mut bytes = Vec::new();
     let mut encoder = png::Encoder::new(&mut bytes, w, h);
@@ -76,9 +87,9 @@ pub fn png(fig: &Figure) -> Result<Vec<u8>, String> {
     // Measured on the five run figures: Default and Best give the same size
     // (512 kB in all) but Best takes 2.3 times as long; Fast, 2.4 times the size.
     encoder.set_compression(png::Compression::Default);
-    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-    writer.write_image_data(&rgb).map_err(|e| e.to_string())?;
-    writer.finish().map_err(|e| e.to_string())?;
+    let mut writer = encoder.write_header().map_err(|e| drawing(fig, e))?;
+    writer.write_image_data(&rgb).map_err(|e| drawing(fig, e))?;
+    writer.finish().map_err(|e| drawing(fig, e))?;
     Ok(bytes)
 }
 

@@ -33,6 +33,18 @@ fn scenario_error(py: Python<'_>, e: &IoError) -> PyErr {
     err
 }
 
+/// A study's error as Python's, located where the study knows where (a
+/// scenario's key, a file's line); `file` names the rest.
+fn study_error(py: Python<'_>, file: &str, e: tractive_studies::StudyError) -> PyErr {
+    use tractive_studies::StudyError;
+    let located = match e {
+        StudyError::Scenario(located) => located,
+        StudyError::File(f) => f.into(),
+        other => plain_error(file, other.to_string()),
+    };
+    scenario_error(py, &located)
+}
+
 /// A message-only error (no location known).
 fn plain_error(file: &str, message: impl Into<String>) -> IoError {
     IoError {
@@ -249,7 +261,10 @@ fn load_native(
         patches.push(Patch::new("cycle", toml::Value::String(c.to_string())));
     }
     if cycle.is_some() {
-        patches.push(Patch::new("cycle", toml::Value::String(OBJECT_CYCLE.into())));
+        patches.push(Patch::new(
+            "cycle",
+            toml::Value::String(OBJECT_CYCLE.into()),
+        ));
     }
     for (key, json) in sets {
         patches.push(Patch::new(key, json_to_toml(key, json)?));
@@ -390,7 +405,7 @@ impl NativeScenario {
         let s = &self.scenario;
         let p = py
             .detach(|| tractive_studies::dyno::profile(s, bench_inertia_kgm2))
-            .map_err(|m| scenario_error(py, &plain_error(&self.file, m)))?;
+            .map_err(|e| study_error(py, &self.file, e))?;
         let d = PyDict::new(py);
         for (name, column) in tractive_studies::dyno::COLUMNS.iter().zip([
             p.time_s,
@@ -527,7 +542,7 @@ fn cases(
     .map_err(|e| scenario_error(py, &e))?;
     let rows = py
         .detach(|| cases::run(&study))
-        .map_err(|m| scenario_error(py, &plain_error(&study.name, m)))?;
+        .map_err(|e| study_error(py, &study.name, e))?;
     let rows = serde_json::to_value(&rows).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let reference = study.cases[study.reference].0.clone();
     Ok((study.title().to_string(), reference, to_py(py, &rows)?))

@@ -12,6 +12,7 @@
 //! set = { "vehicle.payload_kg" = 50.0 }   # keys changed by dotted path
 //! ```
 
+use crate::error::StudyError;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -106,7 +107,7 @@ impl CaseStudy {
 /// Load a case-study file.
 pub fn load_file(path: &Path) -> Result<CaseStudy, ScenarioError> {
     let file = path.display().to_string();
-    let text = tractive_io::files::read_text(path).map_err(|message| err(&file, message))?;
+    let text = tractive_io::files::read_text(path)?;
     load_str(&file, &text, path.parent().unwrap_or(Path::new(".")))
 }
 
@@ -290,14 +291,14 @@ fn locate_case_error(
 }
 
 /// Run every case and compare with the reference.
-pub fn run(study: &CaseStudy) -> Result<Vec<CaseRow>, String> {
+pub fn run(study: &CaseStudy) -> Result<Vec<CaseRow>, StudyError> {
     let summaries: Vec<Summary> = study
         .cases
         .iter()
         .map(|(name, sc)| {
             sc.run()
                 .map(|r| r.summary)
-                .map_err(|e| format!("case '{name}': {e}"))
+                .map_err(|e| StudyError::run(format!("case '{name}'"), e))
         })
         .collect::<Result<_, _>>()?;
     let reference_net = summaries[study.reference].battery_net_energy_kwh;

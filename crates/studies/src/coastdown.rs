@@ -11,7 +11,7 @@
 //! because the windows do not overlap: their noise is independent). Several coasting runs may sit in one log,
 //! separated by a gap in time (a `run` column is not needed).
 
-use tractive_io::cycles::{file_err, CycleFileError};
+use tractive_io::files::FileError;
 use tractive_io::table::NumericCsv;
 
 /// A coast-down log: time, speed and optionally grade and headwind per sample.
@@ -29,12 +29,9 @@ pub struct CoastLog {
 
 /// Read `time_s`, a speed column with its unit (`speed_kmh`, `speed_mps`,
 /// `speed_mph`), optional `grade_pct` and `headwind_mps`.
-pub fn read_log(file: &str, text: &str) -> Result<CoastLog, CycleFileError> {
-    let t = NumericCsv::parse(file, text).map_err(|m| file_err(file, m))?;
-    let e = |m: String| file_err(file, m);
-    let time = t
-        .time_column(t.require(&["time_s"]).map_err(e)?)
-        .map_err(e)?;
+pub fn read_log(file: &str, text: &str) -> Result<CoastLog, FileError> {
+    let t = NumericCsv::parse(file, text)?;
+    let time = t.time_column(t.require(&["time_s"])?)?;
     let (c, scale) = if let Some(c) = t.find(&["speed_mps"]) {
         (c, 1.0)
     } else if let Some(c) = t.find(&["speed_kmh"]) {
@@ -42,7 +39,7 @@ pub fn read_log(file: &str, text: &str) -> Result<CoastLog, CycleFileError> {
     } else if let Some(c) = t.find(&["speed_mph"]) {
         (c, tractive_core::util::units::MPS_PER_MPH)
     } else {
-        return Err(file_err(
+        return Err(FileError::file(
             file,
             format!(
                 "no speed column (speed_mps, speed_kmh or speed_mph); found: {}",
@@ -50,20 +47,10 @@ pub fn read_log(file: &str, text: &str) -> Result<CoastLog, CycleFileError> {
             ),
         ));
     };
-    let speed: Vec<f64> = t
-        .column(c)
-        .map_err(e)?
-        .into_iter()
-        .map(|v| v * scale)
-        .collect();
-    let optional = |names: &[&str], scale: f64| -> Result<Vec<f64>, CycleFileError> {
+    let speed: Vec<f64> = t.column(c)?.into_iter().map(|v| v * scale).collect();
+    let optional = |names: &[&str], scale: f64| -> Result<Vec<f64>, FileError> {
         match t.find(names) {
-            Some(c) => Ok(t
-                .column(c)
-                .map_err(e)?
-                .into_iter()
-                .map(|x| x * scale)
-                .collect()),
+            Some(c) => Ok(t.column(c)?.into_iter().map(|x| x * scale).collect()),
             None => Ok(vec![0.0; time.len()]),
         }
     };
@@ -126,10 +113,10 @@ pub struct CoastFit {
 }
 
 /// Fit A, B, C to a coast-down log.
-pub fn fit(file: &str, log: &CoastLog, o: &CoastOptions) -> Result<CoastFit, CycleFileError> {
+pub fn fit(file: &str, log: &CoastLog, o: &CoastOptions) -> Result<CoastFit, FileError> {
     use tractive_core::util::units::G;
     if !(o.mass_kg > 0.0 && o.inertia_factor >= 1.0 && o.air_density > 0.0 && o.window_s > 0.0) {
-        return Err(file_err(
+        return Err(FileError::file(
             file,
             "mass, inertia factor (>= 1), air density and window must be positive",
         ));
@@ -180,13 +167,13 @@ pub fn fit(file: &str, log: &CoastLog, o: &CoastOptions) -> Result<CoastFit, Cyc
         }
     }
     if y.len() < 6 {
-        return Err(file_err(file, format!(
+        return Err(FileError::file(file, format!(
             "{} usable windows (coasting above {:.1} km/h, {:.1} s from each run's ends); a fit needs at least 6 windows",
             y.len(), o.min_speed_mps * 3.6, o.window_s / 2.0
         )));
     }
     let f = crate::lsq::fit(&x, &y).ok_or_else(|| {
-        file_err(
+        FileError::file(
             file,
             "the speeds do not spread enough to tell A, B and C apart; coast from a higher speed",
         )

@@ -9,7 +9,9 @@
 //! powers, currents, voltages and forces as means over each step, speeds,
 //! distance, SOC and temperatures as means over a step centred on its end.
 
+use crate::error::StudyError;
 use tractive_core::{Cycle, TimeSeries};
+use tractive_io::files::FileError;
 
 use tractive_io::table::NumericCsv;
 
@@ -26,7 +28,7 @@ pub struct Mapping {
 }
 
 /// Parse `SIGNAL=COLUMN` or `SIGNAL=COLUMN*FACTOR`.
-pub fn parse_mapping(arg: &str) -> Result<Mapping, String> {
+pub fn parse_mapping(arg: &str) -> Result<Mapping, StudyError> {
     let (signal, rhs) = arg.split_once('=').ok_or_else(|| {
         format!("--map {arg}: expected SIGNAL=COLUMN, e.g. battery_current_a=I_batt")
     })?;
@@ -37,7 +39,9 @@ pub fn parse_mapping(arg: &str) -> Result<Mapping, String> {
                 .parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite() && *x != 0.0)
-                .ok_or_else(|| format!("--map {arg}: '{f}' is not a non-zero number"))?,
+                .ok_or_else(|| {
+                    StudyError::setting(format!("--map {arg}: '{f}' is not a non-zero number"))
+                })?,
         ),
         None => (rhs, 1.0),
     };
@@ -49,9 +53,9 @@ pub fn parse_mapping(arg: &str) -> Result<Mapping, String> {
         let hint = tractive_io::suggest::hint(&signal, names.iter().copied(), 0.8, || {
             format!("signals: {}", names.join(", "))
         });
-        return Err(format!(
+        return Err(StudyError::setting(format!(
             "--map {arg}: `{signal}` is not a time-series column; {hint}"
-        ));
+        )));
     }
     Ok(Mapping {
         signal,
@@ -72,24 +76,25 @@ pub struct MeasuredLog {
 
 /// Read the log's `time_s` and mapped columns. One mapping must give the
 /// speed (`speed_kmh`): the trace to follow.
-pub fn read_log(file: &str, text: &str, maps: &[Mapping]) -> Result<MeasuredLog, String> {
+pub fn read_log(file: &str, text: &str, maps: &[Mapping]) -> Result<MeasuredLog, StudyError> {
     let t = NumericCsv::parse(file, text)?;
     let time = t.time_column(t.require(&["time_s"])?)?;
     if time.len() < 2 {
-        return Err(format!(
-            "{file}: {} rows; a log needs at least 2",
-            time.len()
-        ));
+        return Err(StudyError::from(FileError::file(
+            file,
+            format!("{} rows; a log needs at least 2", time.len()),
+        )));
     }
     let span = time[time.len() - 1] - time[0];
     let rate = (time.len() - 1) as f64 / span;
     if rate > 1000.0 * 1.001 {
-        return Err(format!(
-            "{file}: sampled at {rate:.0} Hz; up to 1 kHz is read (decimate it first)"
-        ));
+        return Err(StudyError::from(FileError::file(
+            file,
+            format!("sampled at {rate:.0} Hz; up to 1 kHz is read (decimate it first)"),
+        )));
     }
     if !maps.iter().any(|m| m.signal == "speed_kmh") {
-        return Err("map the measured speed: --map speed_kmh=COLUMN (with *0.036 for cm/s, *3.6 for m/s, ...)".into());
+        return Err(StudyError::setting("map the measured speed: --map speed_kmh=COLUMN (with *0.036 for cm/s, *3.6 for m/s, ...)"));
     }
     let mut signals = Vec::new();
     let mut ordered: Vec<&Mapping> = maps.iter().filter(|m| m.signal == "speed_kmh").collect();
@@ -191,21 +196,24 @@ const AT_STEP_END: [&str; 6] = [
 ];
 
 /// The measured speed as a cycle at `step_s`: a mean over a step centred on each sample.
-pub fn trace(log: &MeasuredLog, step_s: f64) -> Result<Cycle, String> {
+pub fn trace(log: &MeasuredLog, step_s: f64) -> Result<Cycle, StudyError> {
     let end = log.time_s[log.time_s.len() - 1];
     let n = tractive_core::cycle::axis_samples("the replayed log", end, step_s)
-        .map_err(|m| format!("{}: {m}", log.file))?
+        .map_err(|m| FileError::file(&log.file, m))?
         - 1;
     let edges: Vec<f64> = (0..=n).map(|k| k as f64 * step_s).collect();
     let speed = &log.signals[0].1;
     let means = centred_means(&log.time_s, speed, &edges, step_s);
     let mps: Vec<f64> = means.iter().map(|v| (v / 3.6).max(0.0)).collect();
-    Cycle::new("measured", edges, mps).map_err(|e| format!("{}: the measured speed: {e}", log.file))
+    Cycle::new("measured", edges, mps)
+        .map_err(|e| FileError::file(&log.file, format!("the measured speed: {e}")).into())
 }
 
 /// The log's throttle and brake (mapped as `throttle` and `brake`, 0..1)
 /// as a pedal log for the dynamic mode; a missing brake is zero.
-pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::engine::options::PedalLog, String> {
+pub fn pedal_log(
+    log: &MeasuredLog,
+) -> Result<tractive_core::engine::options::PedalLog, StudyError> {
     let find = |name: &str| log.signals.iter().find(|(m, _)| m.signal == name);
     let Some((_, throttle)) = find("throttle") else {
         return Err(
@@ -222,7 +230,7 @@ pub fn pedal_log(log: &MeasuredLog) -> Result<tractive_core::engine::options::Pe
         has_trace: true,
     };
     p.validate()
-        .map_err(|e| format!("{}: {}: {}", log.file, e.field, e.message))?;
+        .map_err(|e| FileError::file(&log.file, format!("{}: {}", e.field, e.message)))?;
     Ok(p)
 }
 
@@ -330,7 +338,7 @@ mod tests {
     fn mappings_parse_and_unknown_signals_are_named() {
         let m = parse_mapping("battery_current_a=I_batt*0.1").unwrap();
         assert_eq!((m.column.as_str(), m.factor), ("I_batt", 0.1));
-        let e = parse_mapping("battery_curent_a=I").unwrap_err();
+        let e = parse_mapping("battery_curent_a=I").unwrap_err().to_string();
         assert!(e.contains("did you mean") || e.contains("signals"), "{e}");
         assert!(parse_mapping("speed_kmh").is_err());
     }

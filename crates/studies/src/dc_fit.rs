@@ -19,6 +19,7 @@
 //! the median-of-5 input by more than 5 % of its range); its steady value is
 //! the mean over its last half.
 
+use crate::error::StudyError;
 use tractive_io::table::NumericCsv;
 
 /// A run of samples between two steps of the input: [start, end).
@@ -148,17 +149,14 @@ fn circuit(t: &[f64], v: &[f64], i: &[f64]) -> (Vec<(f64, f64)>, Option<f64>) {
 
 /// The armature and field circuits from a locked-rotor log
 /// (`time_s`, and voltages and currents).
-pub fn locked_rotor(log: &NumericCsv) -> Result<LockedRotor, String> {
+pub fn locked_rotor(log: &NumericCsv) -> Result<LockedRotor, StudyError> {
     let t = log.time_column(log.require(&["time_s"])?)?;
     let v = log.column(log.require(&["armature_voltage_v"])?)?;
     let i = log.column(log.require(&["armature_current_a"])?)?;
     let (resistance, armature_inductance_h) = circuit(&t, &v, &i);
     if resistance.len() < 2 {
-        return Err(format!(
-            "{}: found {} voltage plateau(s) with current; the locked-rotor test needs steps at two or more voltages",
-            log.file,
-            resistance.len()
-        ));
+        return Err(StudyError::from(log.whole(format!("found {} voltage plateau(s) with current; the locked-rotor test needs steps at two or more voltages", resistance.len()
+        ))));
     }
     let (mut field_resistance_ohm, mut field_inductance_h) = (None, None);
     if let (Some(cv), Some(ci)) = (
@@ -185,7 +183,7 @@ fn resistance_at(table: &[(f64, f64)], i: f64) -> f64 {
 }
 
 /// The log's `speed_rpm` in rad/s.
-fn speed_rad_s(log: &NumericCsv) -> Result<Vec<f64>, String> {
+fn speed_rad_s(log: &NumericCsv) -> Result<Vec<f64>, StudyError> {
     Ok(log
         .column(log.require(&["speed_rpm"])?)?
         .iter()
@@ -208,7 +206,7 @@ pub struct NoLoad {
 
 /// The machine constant and friction from a no-load log, with the
 /// locked-rotor test's resistances.
-pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, String> {
+pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, StudyError> {
     log.time_column(log.require(&["time_s"])?)?;
     let v = log.column(log.require(&["armature_voltage_v"])?)?;
     let i = log.column(log.require(&["armature_current_a"])?)?;
@@ -244,11 +242,8 @@ pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, String> {
         torques.push(km * fs * is);
     }
     if friction_rows.len() < 3 {
-        return Err(format!(
-            "{}: found {} steady no-load point(s); the no-load test needs three or more (several voltages or field currents)",
-            log.file,
-            friction_rows.len()
-        ));
+        return Err(StudyError::from(log.whole(format!("found {} steady no-load point(s); the no-load test needs three or more (several voltages or field currents)", friction_rows.len()
+        ))));
     }
     // K_m by field level: points within 2 % of a field current merge.
     km_points.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -264,10 +259,7 @@ pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, String> {
         }
     }
     let fit = crate::lsq::fit(&friction_rows, &torques).ok_or_else(|| {
-        format!(
-            "{}: the no-load points do not determine the friction (all at one speed?)",
-            log.file
-        )
+        log.whole("the no-load points do not determine the friction (all at one speed?)")
     })?;
     Ok(NoLoad {
         machine_constant: levels
@@ -281,16 +273,15 @@ pub fn no_load(log: &NumericCsv, r: &LockedRotor) -> Result<NoLoad, String> {
 }
 
 /// The rotor's inertia from a spin-down with the armature open, kg m^2.
-pub fn spin_down(log: &NumericCsv, friction: &NoLoad) -> Result<f64, String> {
+pub fn spin_down(log: &NumericCsv, friction: &NoLoad) -> Result<f64, StudyError> {
     let t = log.time_column(log.require(&["time_s"])?)?;
     let w = speed_rad_s(log)?;
     // While turning only: the Coulomb term stops with the rotor.
     let n = w.iter().position(|&x| x <= 0.02 * w[0]).unwrap_or(w.len());
     if n < 10 {
-        return Err(format!(
-            "{}: the spin-down needs the rotor turning for at least 10 samples",
-            log.file
-        ));
+        return Err(StudyError::from(log.whole(
+            "the spin-down needs the rotor turning for at least 10 samples",
+        )));
     }
     let drag = |x: f64| friction.viscous_nm_per_rad_s * x + friction.coulomb_nm;
     // The speeds at both ends as means of 5 samples (the noise averages
@@ -303,9 +294,8 @@ pub fn spin_down(log: &NumericCsv, friction: &NoLoad) -> Result<f64, String> {
     }
     let j = impulse / (head - tail);
     if !(j.is_finite() && j > 0.0) {
-        return Err(format!(
-            "{}: the speed does not fall; is the armature open?",
-            log.file
+        return Err(StudyError::from(
+            log.whole("the speed does not fall; is the armature open?"),
         ));
     }
     Ok(j)

@@ -16,6 +16,7 @@
 //! and its mean angular acceleration; the speed reference is the speed at
 //! sample k.
 
+use crate::error::StudyError;
 use serde::Serialize;
 use tractive_core::util::units::RPM_PER_RAD_S;
 use tractive_core::SimError;
@@ -58,17 +59,19 @@ pub struct DynoProfile {
 pub const MAX_BENCH_INERTIA_KG_M2: f64 = 100.0;
 
 /// The profile for `scenario` with `bench_inertia_kg_m2` on the shaft.
-pub fn profile(scenario: &Scenario, bench_inertia_kg_m2: f64) -> Result<DynoProfile, String> {
+pub fn profile(scenario: &Scenario, bench_inertia_kg_m2: f64) -> Result<DynoProfile, StudyError> {
     if !(0.0..=MAX_BENCH_INERTIA_KG_M2).contains(&bench_inertia_kg_m2) {
-        return Err(format!(
+        return Err(StudyError::setting(format!(
             "bench inertia: {bench_inertia_kg_m2} kg m^2 is out of range; allowed 0 to {MAX_BENCH_INERTIA_KG_M2}"
-        ));
+        )));
     }
     let mut sc = scenario.clone();
     sc.options.mode = tractive_core::engine::options::Mode::QuasiStatic;
     sc.options.record_timeseries = true;
     sc.options.pedals = None;
-    let result = sc.run().map_err(|e: SimError| e.to_string())?;
+    let result = sc
+        .run()
+        .map_err(|e: SimError| StudyError::run("the quasi-static run", e))?;
     let ts = result.timeseries.ok_or("the run recorded no time series")?;
     let col = |name: &str| ts.column(name).expect("a standard column");
     let (time, rpm, torque) = (

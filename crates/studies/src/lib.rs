@@ -13,6 +13,7 @@ pub mod coastdown;
 pub mod compare;
 pub mod dc_fit;
 pub mod dyno;
+pub mod error;
 pub mod lsq;
 pub mod motor_fit;
 pub mod progress;
@@ -20,3 +21,5 @@ pub mod sweep;
 pub mod tune;
 pub mod uncertainty;
 pub mod validate;
+
+pub use error::StudyError;

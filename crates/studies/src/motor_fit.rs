@@ -8,7 +8,7 @@
 
 use crate::lsq;
 use tractive_core::util::units::RPM_PER_RAD_S;
-use tractive_io::cycles::{file_err, CycleFileError};
+use tractive_io::files::FileError;
 use tractive_io::table::NumericCsv;
 
 /// Measured operating points.
@@ -25,12 +25,11 @@ pub struct Points {
 /// Read `torque_nm`, `speed_rpm` and `elec_power_w` (or `motor_elec_power_w`)
 /// columns, one operating point per row (generating points have negative
 /// torque and electrical power).
-pub fn read_points(file: &str, text: &str) -> Result<Points, CycleFileError> {
-    let t = NumericCsv::parse(file, text).map_err(|m| file_err(file, m))?;
-    let e = |m: String| file_err(file, m);
-    let col = |names: &[&str]| -> Result<Vec<f64>, CycleFileError> {
-        let c = t.require(names).map_err(e)?;
-        t.column(c).map_err(e)
+pub fn read_points(file: &str, text: &str) -> Result<Points, FileError> {
+    let t = NumericCsv::parse(file, text)?;
+    let col = |names: &[&str]| -> Result<Vec<f64>, FileError> {
+        let c = t.require(names)?;
+        t.column(c)
     };
     Ok(Points {
         torque_nm: col(&["torque_nm", "motor_torque_nm"])?,
@@ -77,7 +76,7 @@ impl LossFit {
 
 /// Fit the loss polynomial to the points (those at rest left out: a machine
 /// standing still without torque draws no power).
-pub fn fit(file: &str, p: &Points) -> Result<LossFit, CycleFileError> {
+pub fn fit(file: &str, p: &Points) -> Result<LossFit, FileError> {
     let mut x = Vec::new();
     let mut y = Vec::new();
     for k in 0..p.torque_nm.len() {
@@ -90,7 +89,7 @@ pub fn fit(file: &str, p: &Points) -> Result<LossFit, CycleFileError> {
         y.push(p.elec_power_w[k] - t * w);
     }
     let f = lsq::fit(&x, &y).ok_or_else(|| {
-        file_err(
+        FileError::file(
             file,
             format!(
                 "{} operating points do not spread over torque and speed enough to tell copper, iron, windage and fixed losses apart",

@@ -11,6 +11,7 @@
 //! hypercube), from a seeded generator. Rows come back in run order whatever
 //! the number of threads, so a sweep is deterministic for a given seed.
 
+use crate::error::StudyError;
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -40,28 +41,34 @@ pub enum Sampling {
 }
 
 /// Parse `KEY=SPEC`.
-pub fn parse_set(arg: &str) -> Result<(String, Spec), String> {
-    let (key, spec) = arg
-        .split_once('=')
-        .ok_or_else(|| format!("`{arg}`: expected KEY=SPEC, e.g. vehicle.mass_kg=1500:2000:100"))?;
+pub fn parse_set(arg: &str) -> Result<(String, Spec), StudyError> {
+    let (key, spec) = arg.split_once('=').ok_or_else(|| {
+        StudyError::setting(format!(
+            "`{arg}`: expected KEY=SPEC, e.g. vehicle.mass_kg=1500:2000:100"
+        ))
+    })?;
     let key = key.trim().to_string();
     if key.is_empty() || key.split('.').any(str::is_empty) {
-        return Err(format!("`{arg}`: `{key}` is not a dotted key"));
+        return Err(StudyError::setting(format!(
+            "`{arg}`: `{key}` is not a dotted key"
+        )));
     }
-    let num = |s: &str| -> Result<f64, String> {
+    let num = |s: &str| -> Result<f64, StudyError> {
         s.trim()
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("`{arg}`: '{}' is not a finite number", s.trim()))
+            .ok_or_else(|| {
+                StudyError::setting(format!("`{arg}`: '{}' is not a finite number", s.trim()))
+            })
     };
     let spec = spec.trim();
     if let Some((lo, hi)) = spec.split_once("..") {
         let (lo, hi) = (num(lo)?, num(hi)?);
         if hi <= lo {
-            return Err(format!(
+            return Err(StudyError::setting(format!(
                 "`{arg}`: the range's upper end must be above its lower end"
-            ));
+            )));
         }
         return Ok((key, Spec::Between(lo, hi)));
     }
@@ -69,13 +76,15 @@ pub fn parse_set(arg: &str) -> Result<(String, Spec), String> {
     if parts.len() == 3 {
         let (a, b, step) = (num(parts[0])?, num(parts[1])?, num(parts[2])?);
         if step <= 0.0 || b < a {
-            return Err(format!(
+            return Err(StudyError::setting(format!(
                 "`{arg}`: start:stop:step needs stop >= start and step > 0"
-            ));
+            )));
         }
         let n = ((b - a) / step + 1e-9).floor() as usize + 1;
         if n > 1_000_000 {
-            return Err(format!("`{arg}`: {n} values; at most 1000000"));
+            return Err(StudyError::setting(format!(
+                "`{arg}`: {n} values; at most 1000000"
+            )));
         }
         return Ok((
             key,
@@ -122,17 +131,17 @@ pub fn plan(
     sampling: Sampling,
     samples: usize,
     seed: u64,
-) -> Result<Vec<Vec<Patch>>, String> {
+) -> Result<Vec<Vec<Patch>>, StudyError> {
     match sampling {
         Sampling::Grid => {
             if let Some((k, _)) = specs.iter().find(|(_, s)| matches!(s, Spec::Between(..))) {
-                return Err(format!("`{k}`: a lo..hi range needs --samples with random or lhs sampling; a grid takes start:stop:step or a list"));
+                return Err(StudyError::setting(format!("`{k}`: a lo..hi range needs --samples with random or lhs sampling; a grid takes start:stop:step or a list")));
             }
             let mut runs: Vec<Vec<Patch>> = vec![Vec::new()];
             for (k, s) in specs {
                 let Spec::Values(vals) = s else { continue };
                 if runs.len().saturating_mul(vals.len()) > 10_000_000 {
-                    return Err("the grid has more than 10000000 runs".into());
+                    return Err(StudyError::setting("the grid has more than 10000000 runs"));
                 }
                 runs = runs
                     .iter()
@@ -146,7 +155,7 @@ pub fn plan(
         }
         Sampling::Random | Sampling::LatinHypercube => {
             if samples == 0 || samples > 10_000_000 {
-                return Err("--samples must be from 1 to 10000000".into());
+                return Err(StudyError::setting("--samples must be from 1 to 10000000"));
             }
             let mut rng = Rng::new(seed);
             // Per key: the n sample positions in [0, 1).
@@ -220,7 +229,11 @@ pub fn run(
 /// Each swept key tried alone on `base` with its first value: a key the
 /// scenario has no place for (a misspelt one) is refused before any run,
 /// with the scenario's own message and its suggestion.
-pub fn check_keys(base: &toml::Table, base_dir: &Path, runs: &[Vec<Patch>]) -> Result<(), String> {
+pub fn check_keys(
+    base: &toml::Table,
+    base_dir: &Path,
+    runs: &[Vec<Patch>],
+) -> Result<(), StudyError> {
     let Some(first) = runs.first() else {
         return Ok(());
     };
@@ -235,7 +248,7 @@ pub fn check_keys(base: &toml::Table, base_dir: &Path, runs: &[Vec<Patch>]) -> R
                 || e.message.starts_with("unknown variant")
                 || e.message.contains("is not a table");
             if at_key && misplaced {
-                return Err(format!("--set {key}: {}", e.message));
+                return Err(StudyError::setting(format!("--set {key}: {}", e.message)));
             }
         }
     }
@@ -321,7 +334,7 @@ fn value_text(v: &toml::Value) -> String {
 pub fn parquet(
     runs: &[Vec<Patch>],
     results: &[Option<Result<Summary, ScenarioError>>],
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, StudyError> {
     use parquet::basic::{LogicalType, Repetition, Type as Physical};
     use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
     use parquet::file::properties::WriterProperties;
@@ -375,12 +388,12 @@ pub fn parquet(
     let schema: Vec<_> = schema
         .into_iter()
         .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| StudyError::Encode(format!("Parquet: {e}")))?;
     let schema = Arc::new(
         Type::group_type_builder("sweep")
             .with_fields(schema)
             .build()
-            .map_err(|e| e.to_string())?,
+            .map_err(|e| StudyError::Encode(format!("Parquet: {e}")))?,
     );
 
     let per_run: Vec<std::collections::HashMap<String, f64>> = done
@@ -448,7 +461,7 @@ pub fn parquet(
         group.close()?;
         writer.into_inner()
     };
-    write().map_err(|e| format!("cannot encode Parquet: {e}"))
+    write().map_err(|e| StudyError::Encode(format!("Parquet: {e}")))
 }
 
 /// The row group's next column; the schema has exactly the columns written, in order.

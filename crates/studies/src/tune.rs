@@ -5,6 +5,7 @@
 //! run in parallel, deterministic (the result does not depend on the
 //! thread count).
 
+use crate::error::StudyError;
 use rayon::prelude::*;
 use tractive_core::engine::options::Mode;
 use tractive_core::engine::results::DynamicSummary;
@@ -26,13 +27,15 @@ pub enum Index {
 
 impl Index {
     /// The index named `s` (`iae`, `ise`, `itae`, `itse`).
-    pub fn parse(s: &str) -> Result<Index, String> {
+    pub fn parse(s: &str) -> Result<Index, StudyError> {
         match s.to_ascii_lowercase().as_str() {
             "iae" => Ok(Index::Iae),
             "ise" => Ok(Index::Ise),
             "itae" => Ok(Index::Itae),
             "itse" => Ok(Index::Itse),
-            other => Err(format!("--index {other}: allowed iae, ise, itae, itse")),
+            other => Err(StudyError::setting(format!(
+                "--index {other}: allowed iae, ise, itae, itse"
+            ))),
         }
     }
 
@@ -103,13 +106,15 @@ fn same(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
 }
 
-fn evaluate(base: &Scenario, kp: f64, ki: f64, index: Index) -> Result<Trial, String> {
+fn evaluate(base: &Scenario, kp: f64, ki: f64, index: Index) -> Result<Trial, StudyError> {
     let mut sc = base.clone();
     sc.options.mode = Mode::Dynamic;
     sc.options.record_timeseries = false;
     sc.options.driver.kp = kp;
     sc.options.driver.ki = ki;
-    let r = sc.run().map_err(|e| e.to_string())?;
+    let r = sc
+        .run()
+        .map_err(|e| StudyError::run(format!("kp {kp}, ki {ki}"), e))?;
     let indices = r
         .summary
         .dynamic
@@ -129,7 +134,7 @@ fn evaluate_all(
     base: &Scenario,
     points: &[(f64, f64)],
     index: Index,
-) -> Result<Vec<Trial>, String> {
+) -> Result<Vec<Trial>, StudyError> {
     points
         .par_iter()
         .map(|&(kp, ki)| evaluate(base, kp, ki, index))
@@ -137,14 +142,18 @@ fn evaluate_all(
 }
 
 /// Search the gains; errors are the scenario's (checked on its own gains first).
-pub fn tune(base: &Scenario, o: &TuneOptions) -> Result<TuneResult, String> {
+pub fn tune(base: &Scenario, o: &TuneOptions) -> Result<TuneResult, StudyError> {
     for (name, (lo, hi)) in [("--kp", o.kp_range), ("--ki", o.ki_range)] {
         if !(lo > 0.0 && hi > lo && hi <= 100.0) {
-            return Err(format!("{name} {lo}:{hi}: give 0 < low < high <= 100"));
+            return Err(StudyError::setting(format!(
+                "{name} {lo}:{hi}: give 0 < low < high <= 100"
+            )));
         }
     }
     if !(2..=30).contains(&o.grid) || o.refinements > 20 {
-        return Err("--grid: allowed 2 to 30; --refinements: up to 20".into());
+        return Err(StudyError::setting(
+            "--grid: allowed 2 to 30; --refinements: up to 20",
+        ));
     }
     let baseline = evaluate(
         base,

@@ -9,6 +9,7 @@
 //! the output (exact for an output linear in independent parameters; their sum
 //! below 1 shows interactions, non-linearity or the input noise).
 
+use crate::error::StudyError;
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -29,10 +30,12 @@ pub struct Tolerance {
 }
 
 /// Parse `KEY=2%` or `KEY=0.02`.
-pub fn parse_tolerance(arg: &str) -> Result<Tolerance, String> {
-    let (key, tol) = arg
-        .split_once('=')
-        .ok_or_else(|| format!("`{arg}`: expected KEY=TOLERANCE, e.g. vehicle.mass_kg=2%"))?;
+pub fn parse_tolerance(arg: &str) -> Result<Tolerance, StudyError> {
+    let (key, tol) = arg.split_once('=').ok_or_else(|| {
+        StudyError::setting(format!(
+            "`{arg}`: expected KEY=TOLERANCE, e.g. vehicle.mass_kg=2%"
+        ))
+    })?;
     let t = tol.trim();
     let value = match t.strip_suffix('%') {
         Some(p) => p.trim().parse::<f64>().map(|x| x / 100.0),
@@ -40,7 +43,11 @@ pub fn parse_tolerance(arg: &str) -> Result<Tolerance, String> {
     }
     .ok()
     .filter(|v| v.is_finite() && *v >= 0.0 && *v <= 1.0)
-    .ok_or_else(|| format!("`{arg}`: '{t}' is not a tolerance from 0 % to 100 %"))?;
+    .ok_or_else(|| {
+        StudyError::setting(format!(
+            "`{arg}`: '{t}' is not a tolerance from 0 % to 100 %"
+        ))
+    })?;
     Ok(Tolerance {
         key: key.trim().to_string(),
         relative: value,
@@ -98,7 +105,7 @@ impl Normal {
 }
 
 /// The scenario as a full table (preset resolved), so dotted keys find their values.
-fn resolved_table(sc: &Scenario, cycle_ref: &str) -> Result<toml::Table, String> {
+fn resolved_table(sc: &Scenario, cycle_ref: &str) -> Result<toml::Table, StudyError> {
     let mut t = toml::Table::new();
     t.insert("cycle".into(), toml::Value::String(cycle_ref.to_string()));
     t.insert(
@@ -193,7 +200,7 @@ pub fn run(
     base_dir: &Path,
     settings: &Settings,
     progress: &Progress,
-) -> Result<Vec<OutputStats>, String> {
+) -> Result<Vec<OutputStats>, StudyError> {
     let Settings {
         params,
         speed_noise,
@@ -203,7 +210,7 @@ pub fn run(
     } = settings;
     let (speed_noise, samples, seed) = (*speed_noise, *samples, *seed);
     if !(2..=1_000_000).contains(&samples) {
-        return Err("--samples must be from 2 to 1000000".into());
+        return Err(StudyError::setting("--samples must be from 2 to 1000000"));
     }
     let base_table = resolved_table(sc, cycle_ref)?;
     let mut base_values = Vec::with_capacity(params.len());
@@ -222,11 +229,14 @@ pub fn run(
                     "`{}` is not a number in this scenario (after its preset is applied). {hint}",
                     p.key
                 );
-                return Err(msg.trim_end().to_string());
+                return Err(msg.trim_end().into());
             }
         }
     }
-    let base_summary = sc.run().map_err(|e| e.to_string())?.summary;
+    let base_summary = sc
+        .run()
+        .map_err(|e| StudyError::run("the base scenario", e))?
+        .summary;
     // All draws first, from one generator: the same numbers whatever the threads.
     let mut rng = Normal(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
     let n_speed = sc.cycle.len();
@@ -286,10 +296,10 @@ pub fn run(
         .filter_map(|(d, r)| Some((d, r?)))
         .unzip();
     if draws.len() < 2 {
-        return Err(format!(
+        return Err(StudyError::setting(format!(
             "stopped after {} samples; at least 2 are needed",
             draws.len()
-        ));
+        )));
     }
     let summaries: Vec<Summary> = results
         .into_iter()
@@ -308,7 +318,9 @@ pub fn run(
                 .iter()
                 .map(|s| value(s, out))
                 .collect::<Option<_>>()
-                .ok_or_else(|| format!("`{out}` is not a numeric summary key"))?;
+                .ok_or_else(|| {
+                    StudyError::setting(format!("`{out}` is not a numeric summary key"))
+                })?;
             let n = ys.len() as f64;
             let mean = ys.iter().sum::<f64>() / n;
             let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (n - 1.0);
@@ -393,7 +405,7 @@ mod tests {
         }
     }
 
-    fn run_ece15(settings: &Settings, progress: &Progress) -> Result<Vec<OutputStats>, String> {
+    fn run_ece15(settings: &Settings, progress: &Progress) -> Result<Vec<OutputStats>, StudyError> {
         run(&ece15(), "ece15", Path::new("."), settings, progress)
     }
 
@@ -417,7 +429,7 @@ mod tests {
             "vehicle.mass_kg=150%",
             "vehicle.mass_kg=-1%",
         ] {
-            let e = parse_tolerance(bad).unwrap_err();
+            let e = parse_tolerance(bad).unwrap_err().to_string();
             assert!(e.contains(bad.split('=').next().unwrap()), "{e}");
         }
     }
@@ -518,19 +530,22 @@ mod tests {
             &on("vehicle.mass_kgg", 0.01, 0.0, 10, 1, &["energy_wh_per_km"]),
             &none,
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("did you mean `vehicle.mass_kg`"), "{e}");
         let e = run_ece15(
             &on("vehicle.mass_kg", 0.01, 0.0, 1, 1, &["energy_wh_per_km"]),
             &none,
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("--samples"), "{e}");
         let e = run_ece15(
             &on("vehicle.mass_kg", 0.01, 0.0, 4, 1, &["no_such_output"]),
             &none,
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("no_such_output"), "{e}");
     }
 
@@ -538,7 +553,9 @@ mod tests {
     fn a_stopped_run_refuses_to_report_on_too_few_samples() {
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
         let settings = on("vehicle.mass_kg", 0.01, 0.0, 10, 1, &["energy_wh_per_km"]);
-        let e = run_ece15(&settings, &Progress::new(stop)).unwrap_err();
+        let e = run_ece15(&settings, &Progress::new(stop))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("stopped after 0 samples"), "{e}");
     }
 }

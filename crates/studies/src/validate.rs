@@ -15,7 +15,9 @@
 //!   `--charging-efficiency`). CYCLE is a bundled cycle; `highway` is the
 //!   HWFET and `city` the UDDS. An empty cell is no measurement.
 
+use crate::error::StudyError;
 use std::path::Path;
+use tractive_io::files::FileError;
 
 use rayon::prelude::*;
 
@@ -96,7 +98,7 @@ pub fn read(
     file: &str,
     text: &str,
     charging_efficiency: Option<f64>,
-) -> Result<Vec<Measurement>, String> {
+) -> Result<Vec<Measurement>, StudyError> {
     let t = NumericCsv::parse(file, text)?;
     let names = t.text_column(t.require(&["vehicle"])?);
     let (weight, weight_header): (Vec<f64>, _) =
@@ -107,10 +109,13 @@ pub fn read(
             ),
             (None, Some(c)) => (t.column(c)?, t.headers[c].clone()),
             (None, None) => {
-                return Err(format!(
-                    "{file}: no test weight column (etw_lb or test_weight_kg); found: {}",
-                    t.headers.join(", ")
-                ))
+                return Err(StudyError::from(FileError::file(
+                    file,
+                    format!(
+                        "no test weight column (etw_lb or test_weight_kg); found: {}",
+                        t.headers.join(", ")
+                    ),
+                )))
             }
         };
     let road_header = ["target_a_lbf", "a_n"]
@@ -139,10 +144,9 @@ pub fn read(
         let a = t.column(a)?;
         (0..a.len()).map(|i| [a[i], b[i], c[i]]).collect()
     } else {
-        return Err(format!(
-            "{file}: no road-load columns (target_A_lbf, target_B_lbf_per_mph, target_C_lbf_per_mph2, or a_n, b_n_per_mps, c_n_per_mps2); found: {}",
+        return Err(StudyError::from(FileError::file(file, format!("no road-load columns (target_A_lbf, target_B_lbf_per_mph, target_C_lbf_per_mph2, or a_n, b_n_per_mps, c_n_per_mps2); found: {}",
             t.headers.join(", ")
-        ));
+        ))));
     };
     let energy = match t.find(&["usable_battery_energy_dc_wh"]) {
         Some(c) => t.column_with_gaps(c)?,
@@ -163,9 +167,8 @@ pub fn read(
         };
         any_energy_column = true;
         if tractive_io::cycles::bundled(&cycle).is_none() {
-            return Err(format!(
-                "{file}: column '{header}': '{cycle}' is not a bundled cycle (`tractive cycles list`; `highway` and `city` stand for hwfet and udds)"
-            ));
+            return Err(StudyError::from(FileError::file(file, format!("column '{header}': '{cycle}' is not a bundled cycle (`tractive cycles list`; `highway` and `city` stand for hwfet and udds)"
+            ))));
         }
         let values = t.column_with_gaps(c)?;
         for (i, value) in values.into_iter().enumerate() {
@@ -175,10 +178,10 @@ pub fn read(
             let dc = if basis == "ac" {
                 let eta = charging_efficiency.unwrap_or(charging[i]);
                 if !(eta > 0.0 && eta <= 1.0) {
-                    return Err(format!(
+                    return Err(StudyError::setting(format!(
                         "{file}, data row {}: column '{header}' is AC-based and needs a charging efficiency in (0, 1]: give charging_efficiency_ube_over_recharge in the row or --charging-efficiency",
                         i + 1
-                    ));
+                    )));
                 }
                 value * eta
             } else {
@@ -203,10 +206,13 @@ pub fn read(
         }
     }
     if !any_energy_column {
-        return Err(format!(
-            "{file}: no energy column (dc_CYCLE_Wh_per_mi, dc_CYCLE_Wh_per_km or ac_...); found: {}",
-            t.headers.join(", ")
-        ));
+        return Err(StudyError::from(FileError::file(
+            file,
+            format!(
+                "no energy column (dc_CYCLE_Wh_per_mi, dc_CYCLE_Wh_per_km or ac_...); found: {}",
+                t.headers.join(", ")
+            ),
+        )));
     }
     Ok(out)
 }
@@ -245,7 +251,7 @@ pub struct Assumption {
 
 impl Assumption {
     /// Read and check the assumption (a vehicle table in TOML).
-    pub fn load(file: &str, text: &str) -> Result<Self, String> {
+    pub fn load(file: &str, text: &str) -> Result<Self, StudyError> {
         let table: toml::Table =
             toml::from_str(text).map_err(|e| format!("{file}: {}", e.message()))?;
         let vehicle = scenario::load_table(
@@ -268,7 +274,7 @@ impl Assumption {
 pub fn run(
     measurements: &[Measurement],
     assumption: &Assumption,
-) -> Result<Vec<ValidationRow>, String> {
+) -> Result<Vec<ValidationRow>, StudyError> {
     measurements
         .par_iter()
         .map(|m| {
@@ -278,9 +284,9 @@ pub fn run(
                 .map_err(|e| m.located(e))?;
             let s = sc.run().map_err(|e| format!("{label}: {e}"))?.summary;
             // A bundled cycle goes somewhere, and the run follows its trace.
-            let predicted = s
-                .energy_wh_per_km
-                .ok_or_else(|| format!("{label}: the run covered no distance"))?;
+            let predicted = s.energy_wh_per_km.ok_or_else(|| {
+                StudyError::setting(format!("{label}: the run covered no distance"))
+            })?;
             Ok(ValidationRow {
                 vehicle: m.vehicle.clone(),
                 cycle: m.cycle.clone(),
@@ -327,7 +333,7 @@ pub fn describe(v: &tractive_core::VehicleParams) -> String {
 
 /// The scenario of one measurement: the assumption with the row's mass, road
 /// load and pack size.
-fn scenario_for(base: &toml::Table, m: Option<&Measurement>) -> Result<toml::Table, String> {
+fn scenario_for(base: &toml::Table, m: Option<&Measurement>) -> Result<toml::Table, StudyError> {
     let mut vehicle = base.clone();
     let mut table = toml::Table::new();
     table.insert(
@@ -357,7 +363,7 @@ fn scenario_for(base: &toml::Table, m: Option<&Measurement>) -> Result<toml::Tab
 
 /// Give the pack `wh` of energy at its mean OCV by its cells' capacity, their
 /// resistance scaled inversely (a bigger cell of the same chemistry).
-fn scale_pack(vehicle: &mut toml::Table, wh: f64) -> Result<(), String> {
+fn scale_pack(vehicle: &mut toml::Table, wh: f64) -> Result<(), StudyError> {
     let num = |v: Option<&toml::Value>| {
         v.and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
     };
@@ -379,7 +385,9 @@ fn scale_pack(vehicle: &mut toml::Table, wh: f64) -> Result<(), String> {
         .map(|a| a.iter().filter_map(|v| num(Some(v))).collect())
         .unwrap_or_default();
     if ocv.is_empty() {
-        return Err("battery.cell.ocv.voltage_v missing: a pack is sized by its OCV".into());
+        return Err(StudyError::setting(
+            "battery.cell.ocv.voltage_v missing: a pack is sized by its OCV",
+        ));
     }
     let mean_v = ocv.iter().sum::<f64>() / ocv.len() as f64;
     let new_ah = wh / (series * parallel * mean_v);
@@ -435,7 +443,7 @@ mod tests {
     #[test]
     fn ac_figures_need_a_charging_efficiency() {
         let text = "vehicle,test_weight_kg,a_n,b_n_per_mps,c_n_per_mps2,ac_udds_Wh_per_km\ncar,1500,100,1,0.4,200\n";
-        let err = read("t.csv", text, None).unwrap_err();
+        let err = read("t.csv", text, None).unwrap_err().to_string();
         assert!(err.contains("charging efficiency"), "{err}");
         let m = read("t.csv", text, Some(0.9)).unwrap();
         assert!((m[0].measured_wh_per_km - 180.0).abs() < 1e-12);
@@ -446,9 +454,10 @@ mod tests {
         let text = "vehicle,test_weight_kg,a_n,b_n_per_mps,c_n_per_mps2,dc_moon_Wh_per_km\ncar,1500,100,1,0.4,200\n";
         assert!(read("t.csv", text, None)
             .unwrap_err()
+            .to_string()
             .contains("'moon' is not a bundled cycle"));
         let text = "vehicle,test_weight_kg,a_n,b_n_per_mps,c_n_per_mps2,dc_udds_Wh_per_km\ncar,heavy,100,1,0.4,200\n";
-        let err = read("t.csv", text, None).unwrap_err();
+        let err = read("t.csv", text, None).unwrap_err().to_string();
         assert!(
             err.contains("t.csv") && err.contains("test_weight_kg") && err.contains("heavy"),
             "{err}"
@@ -461,7 +470,7 @@ mod tests {
                     car,1500,100,1,0.4,200\nbig,1e9,100,1,0.4,200\n";
         let m = read("t.csv", text, None).unwrap();
         let a = Assumption::load("pt.toml", GENERIC_POWERTRAIN).unwrap();
-        let err = run(&m, &a).unwrap_err();
+        let err = run(&m, &a).unwrap_err().to_string();
         assert!(
             err.starts_with(
                 "t.csv, line 3 (data row 2), column 'test_weight_kg': vehicle.mass_kg:"

@@ -72,20 +72,23 @@ fn logs_without_speed_or_with_bad_time_are_refused() {
     let maps = vec![parse_mapping("battery_current_a=I").unwrap()];
     let e = read_log("l.csv", "time_s,I\n0,1\n1,2\n", &maps)
         .err()
-        .unwrap();
+        .unwrap()
+        .to_string();
     assert!(e.contains("speed_kmh"), "{e}");
     let maps = vec![parse_mapping("speed_kmh=v").unwrap()];
     let e = read_log("l.csv", "time_s,v\n0,1\n0,2\n", &maps)
         .err()
-        .unwrap();
+        .unwrap()
+        .to_string();
     assert!(e.contains("l.csv") && e.contains("time"), "{e}");
     let e = read_log("l.csv", "time_s,u\n0,1\n1,2\n", &maps)
         .err()
-        .unwrap();
+        .unwrap()
+        .to_string();
     assert!(e.contains("no v column"), "{e}");
     let fast: String = std::iter::once("time_s,v\n".to_string())
         .chain((0..100).map(|k| format!("{},1\n", k as f64 * 1e-4)))
         .collect();
-    let e = read_log("l.csv", &fast, &maps).err().unwrap();
+    let e = read_log("l.csv", &fast, &maps).err().unwrap().to_string();
     assert!(e.contains("1 kHz"), "{e}");
 }

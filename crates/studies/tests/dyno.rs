@@ -88,7 +88,7 @@ fn the_bench_inertia_is_left_to_the_motor_and_nets_to_zero_over_the_cycle() {
 
 #[test]
 fn a_negative_bench_inertia_is_refused() {
-    let err = dyno::profile(&bench(), -1.0).unwrap_err();
+    let err = dyno::profile(&bench(), -1.0).unwrap_err().to_string();
     assert!(
         err.contains("bench inertia") && err.contains("allowed 0 to 100"),
         "{err}"

@@ -189,7 +189,7 @@ impl<S: Send + Sync> FromRequest<S> for Text {
         };
         tractive_io::files::utf8("the body", bytes.to_vec())
             .map(Text)
-            .map_err(|m| error(StatusCode::BAD_REQUEST, m))
+            .map_err(|e| error(StatusCode::BAD_REQUEST, e.to_string()))
     }
 }
 

@@ -300,19 +300,39 @@ pub fn router(state: Arc<AppState>) -> Router {
         .with_state(state)
 }
 
+/// Why the server could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// The data folder (`--data-dir`) cannot be opened.
+    #[error(transparent)]
+    DataDir(#[from] tractive_io::files::FileError),
+    /// The port cannot be listened on.
+    #[error("cannot listen on 127.0.0.1:{port}: {error}")]
+    Listen {
+        /// The port asked for.
+        port: u16,
+        /// What the operating system said.
+        error: std::io::Error,
+    },
+    /// No random numbers for the session's token.
+    #[error("{0}")]
+    Token(String),
+}
+
 /// Serve on 127.0.0.1 until the process ends; `ready` gets the address
 /// bound and the token.
-pub async fn serve(config: Config, ready: impl FnOnce(&Ready)) -> Result<(), String> {
+pub async fn serve(config: Config, ready: impl FnOnce(&Ready)) -> Result<(), ServeError> {
     let port = config.port;
     let access = match &config.data_dir {
         Some(dir) => FileAccess::within(dir)?,
         None => FileAccess::None,
     };
+    let listen = |error| ServeError::Listen { port, error };
     let listener = tokio::net::TcpListener::bind(("127.0.0.1", port))
         .await
-        .map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}"))?;
-    let addr = listener.local_addr().map_err(|e| e.to_string())?;
-    let token = guard::new_token()?;
+        .map_err(listen)?;
+    let addr = listener.local_addr().map_err(listen)?;
+    let token = guard::new_token().map_err(ServeError::Token)?;
     let limits = config.limits.clone();
     let app = router(AppState::new(limits.clone(), addr, token.clone(), access));
     ready(&Ready { addr, token });
@@ -325,7 +345,7 @@ async fn accept(
     listener: tokio::net::TcpListener,
     app: Router,
     limits: &Limits,
-) -> Result<(), String> {
+) -> Result<(), ServeError> {
     use hyper_util::rt::{TokioIo, TokioTimer};
     let open = Arc::new(tokio::sync::Semaphore::new(limits.max_connections.max(1)));
     let idle = limits.idle_timeout;
@@ -929,7 +949,7 @@ async fn case_study(
         Ok(Ok(rows)) => {
             Json(json!({ "title": title, "reference": reference, "rows": rows })).into_response()
         }
-        Ok(Err(e)) => bad_request(e),
+        Ok(Err(e)) => bad_request(e.to_string()),
         Err(r) => r,
     }
 }
@@ -1013,7 +1033,7 @@ async fn dyno(
         )
             .into_response(),
         Ok(Ok(p)) => Json(p).into_response(),
-        Ok(Err(e)) => bad_request(e),
+        Ok(Err(e)) => bad_request(e.to_string()),
         Err(r) => r,
     }
 }

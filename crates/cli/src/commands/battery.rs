@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let BatteryArgs {
         scenario,
         vehicle,
@@ -29,30 +29,34 @@ pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> Result<(
     };
     if let Some(soc) = soc {
         if !(0.0..=1.0).contains(&soc) {
-            return Err(format!("--soc {soc} is out of range; allowed 0 to 1"));
+            return Err(anyhow::anyhow!(
+                "--soc {soc} is out of range; allowed 0 to 1"
+            ));
         }
         params.initial_soc = soc;
     }
     if !(dt > 0.0 && dt <= 3600.0) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--dt {dt} is out of range; allowed greater than 0 up to 3600 s"
         ));
     }
     if !(max_s > 0.0 && max_s <= 1e8) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--max-s {max_s} is out of range; allowed greater than 0 up to 1e8 s"
         ));
     }
     let ambient_k = match ambient_c {
         Some(c) if (-60.0..=70.0).contains(&c) => c + tractive_core::util::units::ZERO_CELSIUS_K,
         Some(c) => {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "--ambient-c {c} is out of range; allowed -60 to 70"
             ))
         }
         None => sc.environment.ambient_temp_k,
     };
-    params.validate().map_err(|e| format!("battery: {e}"))?;
+    params
+        .validate()
+        .map_err(|e| anyhow::anyhow!("battery: {e}"))?;
     let capacity_ah = params.capacity_c() / 3600.0;
     let prof = tractive_io::battery_profile::parse_profile(
         &profile,
@@ -61,7 +65,7 @@ pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> Result<(
         std::path::Path::new("."),
     )?;
     let run = tractive_core::procedures::battery_profile::run(&params, &prof, ambient_k, dt)
-        .map_err(|e| format!("--dt {dt}: {}", e.message))?;
+        .map_err(|e| anyhow::anyhow!("--dt {dt}: {}", e.message))?;
     let summary_json = json_text(&run.summary)?;
     let mut written = Vec::new();
     if let Some(dir) = &out_dir {

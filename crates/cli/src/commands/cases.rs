@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let CasesArgs {
         file,
         example,
@@ -19,10 +19,17 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> Result<(),
             tractive_studies::cases::BENCH_EXAMPLE,
             std::path::Path::new("."),
         ),
-        (Some(_), Some(_)) => return Err("give a case-study file or --example, not both".into()),
-        (None, None) => return Err("give a case-study file, or --example bench".into()),
-    }
-    .map_err(|e| e.to_string())?;
+        (Some(_), Some(_)) => {
+            return Err(anyhow::anyhow!(
+                "give a case-study file or --example, not both"
+            ))
+        }
+        (None, None) => {
+            return Err(anyhow::anyhow!(
+                "give a case-study file, or --example bench"
+            ))
+        }
+    }?;
     let rows = tractive_studies::cases::run(&study)?;
     if let Some(dir) = &out_dir {
         let inputs = file.iter().cloned().chain(

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let CompareArgs {
         scenario,
         vehicle,
@@ -18,7 +18,7 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> Result<(
     } = args;
     use tractive_studies::compare;
     if !(0.01..=60.0).contains(&step) {
-        return Err(format!("--step {step}: allowed 0.01 to 60 s"));
+        return Err(anyhow::anyhow!("--step {step}: allowed 0.01 to 60 s"));
     }
     let maps: Vec<compare::Mapping> = maps
         .iter()
@@ -38,11 +38,11 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> Result<(
         sc.options.pedals = Some(compare::pedal_log(&log)?);
         sc.options.mode = tractive_core::engine::options::Mode::Dynamic;
     }
-    let result = sc.run().map_err(|e| e.to_string())?;
+    let result = sc.run()?;
     let ts = result
         .timeseries
         .as_ref()
-        .ok_or("the run recorded no time series")?;
+        .ok_or_else(|| anyhow::anyhow!("the run recorded no time series"))?;
     let mut stats = compare::compare(&log, ts);
     let mut written = Vec::new();
     if pedals {

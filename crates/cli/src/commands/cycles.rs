@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn list(_force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn list(_force: bool, out: &mut String) -> anyhow::Result<()> {
     say!(
         out,
         "{:<22} {:>10} {:>13} {:>13}",
@@ -14,7 +14,7 @@ pub(crate) fn list(_force: bool, out: &mut String) -> Result<(), String> {
         "max_speed_kmh"
     );
     for name in cycles::bundled_names() {
-        let c = cycles::bundled(name).ok_or("bundled cycle missing")?;
+        let c = cycles::bundled(name).ok_or_else(|| anyhow::anyhow!("bundled cycle missing"))?;
         let s = c.stats();
         say!(
             out,
@@ -28,9 +28,9 @@ pub(crate) fn list(_force: bool, out: &mut String) -> Result<(), String> {
     Ok(())
 }
 
-pub(crate) fn show(args: CyclesShowArgs, _force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn show(args: CyclesShowArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let CyclesShowArgs { name_or_file, json } = args;
-    let c = cycles::resolve(&name_or_file, std::path::Path::new(".")).map_err(|e| e.to_string())?;
+    let c = cycles::resolve(&name_or_file, std::path::Path::new("."))?;
     if json {
         out.push_str(&json_text(&c.stats())?);
     } else {
@@ -39,7 +39,7 @@ pub(crate) fn show(args: CyclesShowArgs, _force: bool, out: &mut String) -> Resu
     Ok(())
 }
 
-pub(crate) fn import(args: CyclesImportArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn import(args: CyclesImportArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let CyclesImportArgs {
         file,
         out: target,
@@ -61,15 +61,14 @@ pub(crate) fn import(args: CyclesImportArgs, force: bool, out: &mut String) -> R
         ("--elevation-noise-m", elevation_noise_m, 0.01, 200.0),
     ] {
         if !(lo..=hi).contains(&v) {
-            return Err(format!("{name} {v}: allowed {lo} to {hi}"));
+            return Err(anyhow::anyhow!("{name} {v}: allowed {lo} to {hi}"));
         }
     }
     let stem = file
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let (cycle, report) =
-        gps::cycle_from_text(&display, &stem, &text, &options).map_err(|e| e.to_string())?;
+    let (cycle, report) = gps::cycle_from_text(&display, &stem, &text, &options)?;
     let d = tractive_core::cycle::cumulative_distance(cycle.time_s(), cycle.speed_mps());
     let mut cursor = 0;
     let rows: Vec<[f64; 3]> = (0..cycle.len())

@@ -2,7 +2,7 @@
 
 use crate::*;
 
-pub(crate) fn exec(args: DynoArgs, force: bool, _out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: DynoArgs, force: bool, _out: &mut String) -> anyhow::Result<()> {
     let DynoArgs {
         scenario,
         vehicle,

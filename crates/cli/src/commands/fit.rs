@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn dc_motor(args: FitDcMotorArgs, _force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn dc_motor(args: FitDcMotorArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let FitDcMotorArgs {
         locked_rotor,
         no_load,
@@ -87,7 +87,7 @@ pub(crate) fn dc_motor(args: FitDcMotorArgs, _force: bool, out: &mut String) -> 
     Ok(())
 }
 
-pub(crate) fn motor(args: FitMotorArgs, _force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn motor(args: FitMotorArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let FitMotorArgs {
         points,
         as_map,
@@ -96,8 +96,8 @@ pub(crate) fn motor(args: FitMotorArgs, _force: bool, out: &mut String) -> Resul
     } = args;
     use tractive_studies::motor_fit;
     let (display, text) = read_text(&points)?;
-    let p = motor_fit::read_points(&display, &text).map_err(|e| e.to_string())?;
-    let f = motor_fit::fit(&display, &p).map_err(|e| e.to_string())?;
+    let p = motor_fit::read_points(&display, &text)?;
+    let f = motor_fit::fit(&display, &p)?;
     if json {
         out.push_str(&json_text(&f)?);
         return Ok(());
@@ -106,7 +106,9 @@ pub(crate) fn motor(args: FitMotorArgs, _force: bool, out: &mut String) -> Resul
     say!(out, "[vehicle.motor.losses]");
     if as_map {
         if !(3..=50).contains(&map_points) {
-            return Err(format!("--map-points {map_points}: allowed 3 to 50"));
+            return Err(anyhow::anyhow!(
+                "--map-points {map_points}: allowed 3 to 50"
+            ));
         }
         let max_t = p.torque_nm.iter().fold(0.0f64, |m, t| m.max(t.abs()));
         let max_rpm = p.speed_rad_s.iter().fold(0.0f64, |m, w| m.max(w.abs()))
@@ -161,7 +163,7 @@ pub(crate) fn coastdown(
     args: FitCoastdownArgs,
     _force: bool,
     out: &mut String,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let FitCoastdownArgs {
         log,
         mass_kg,
@@ -174,7 +176,7 @@ pub(crate) fn coastdown(
     } = args;
     use tractive_studies::coastdown;
     let (display, text) = read_text(&log)?;
-    let data = coastdown::read_log(&display, &text).map_err(|e| e.to_string())?;
+    let data = coastdown::read_log(&display, &text)?;
     let env = tractive_core::Environment {
         ambient_temp_k: ambient_c + tractive_core::util::units::ZERO_CELSIUS_K,
         ..Default::default()
@@ -187,7 +189,7 @@ pub(crate) fn coastdown(
         window_s,
         min_speed_mps: min_speed_kmh / 3.6,
     };
-    let f = coastdown::fit(&display, &data, &options).map_err(|e| e.to_string())?;
+    let f = coastdown::fit(&display, &data, &options)?;
     if json {
         out.push_str(&json_text(&f)?);
         return Ok(());
@@ -241,7 +243,7 @@ pub(crate) fn coastdown(
     Ok(())
 }
 
-pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let FitBatteryArgs {
         log,
         model: _,
@@ -252,17 +254,19 @@ pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> R
         min_rest_s,
     } = args;
     if !(capacity_ah > 0.0 && capacity_ah.is_finite()) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--capacity-ah {capacity_ah} is not allowed; must be greater than 0"
         ));
     }
     if !(0.0..=1.0).contains(&initial_soc) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--initial-soc {initial_soc} is out of range; allowed 0 to 1"
         ));
     }
     if cells_in_series == 0 || cells_in_parallel == 0 {
-        return Err("--cells-in-series and --cells-in-parallel must be at least 1".into());
+        return Err(anyhow::anyhow!(
+            "--cells-in-series and --cells-in-parallel must be at least 1"
+        ));
     }
     let pulses =
         tractive_io::battery_profile::read_pulse_log(&log, cells_in_series, cells_in_parallel)?;
@@ -272,7 +276,7 @@ pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> R
         min_rest_s,
     };
     let fit = tractive_core::procedures::battery_fit::fit_thevenin(&pulses, &opts)
-        .map_err(|e| format!("{}: {e}", log.display()))?;
+        .map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
     say!(
         out,
         "# Thevenin 2-RC cell fitted to {} ({} samples, {} model evaluations)",
@@ -292,8 +296,6 @@ pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> R
         fit.cell.r1_ohm * fit.cell.c1_f,
         fit.cell.r2_ohm * fit.cell.c2_f
     );
-    out.push_str(
-        &tractive_io::battery_profile::cell_section(&fit.cell).map_err(|e| e.to_string())?,
-    );
+    out.push_str(&tractive_io::battery_profile::cell_section(&fit.cell)?);
     Ok(())
 }

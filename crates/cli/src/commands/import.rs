@@ -8,9 +8,9 @@ pub(crate) fn fastsim(
     args: ImportFastsimArgs,
     force: bool,
     out: &mut String,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let ImportFastsimArgs { file, out: target } = args;
-    let imported = tractive_io::fastsim::import_file(&file).map_err(|e| e.to_string())?;
+    let imported = tractive_io::fastsim::import_file(&file)?;
     for item in &imported.approximated {
         eprintln!("approximated: {item}");
     }

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn map(args: MotorMapArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn map(args: MotorMapArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let MotorMapArgs {
         machine,
         efficiency,
@@ -25,9 +25,9 @@ pub(crate) fn map(args: MotorMapArgs, force: bool, out: &mut String) -> Result<(
             tractive_core::components::machine::MapKind::LossMap
         },
     };
-    grid.validate().map_err(|e| format!("--{e}"))?;
+    grid.validate().map_err(|e| anyhow::anyhow!("--{e}"))?;
     tractive_core::util::check::in_range("max-speed-rpm", max_speed_rpm, 100.0, 50_000.0)
-        .map_err(|e| format!("--{e}"))?;
+        .map_err(|e| anyhow::anyhow!("--{e}"))?;
     let rpm = tractive_core::util::units::RPM_PER_RAD_S;
     let max_w = max_speed_rpm / rpm;
     let map = file
@@ -36,7 +36,7 @@ pub(crate) fn map(args: MotorMapArgs, force: bool, out: &mut String) -> Result<(
     let motor = file
         .machine
         .quasi_static_motor(file.supply_v, max_w, grid)
-        .map_err(|e| format!("{display}: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("{display}: {e}"))?;
     let section = machine_map_section(&display, &file, &map, &motor)?;
     let read = output::Overwrite::new(force, [machine.clone()]);
     if let Some(dir) = &plot {

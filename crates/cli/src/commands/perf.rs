@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let PerfArgs {
         scenario,
         vehicle,
@@ -13,12 +13,12 @@ pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> Result<(),
         json,
     } = args;
     if !(-30.0..=30.0).contains(&grade_pct) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--grade-pct {grade_pct} is out of range; allowed -30 to 30"
         ));
     }
     if !(gradeability_speed_kmh > 0.0 && gradeability_speed_kmh <= 300.0) {
-        return Err(format!("--gradeability-speed-kmh {gradeability_speed_kmh} is out of range; allowed greater than 0 up to 300"));
+        return Err(anyhow::anyhow!("--gradeability-speed-kmh {gradeability_speed_kmh} is out of range; allowed greater than 0 up to 300"));
     }
     let overrides = Overrides {
         vehicle,
@@ -31,8 +31,7 @@ pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> Result<(),
         &sc.environment,
         grade_pct,
         gradeability_speed_kmh,
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     if json {
         out.push_str(&json_text(&p)?);
         return Ok(());

@@ -2,7 +2,7 @@
 
 use crate::*;
 
-pub(crate) fn exec(args: PlotArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: PlotArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let PlotArgs {
         path,
         out: out_dir,

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let RangeArgs {
         scenario,
         vehicle,
@@ -16,7 +16,7 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> Result<(),
         json,
     } = args;
     if !(trace_miss_kmh > 0.0 && trace_miss_kmh <= 100.0) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--trace-miss-kmh {trace_miss_kmh} is out of range; allowed greater than 0 up to 100"
         ));
     }
@@ -27,7 +27,9 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> Result<(),
     };
     let sc = load_scenario(scenario.as_deref(), &overrides)?;
     let cycles = match &sequence {
-        Some(name) => cycles::sequence(name).ok_or_else(|| format!("unknown sequence `{name}`"))?,
+        Some(name) => {
+            cycles::sequence(name).ok_or_else(|| anyhow::anyhow!("unknown sequence `{name}`"))?
+        }
         None => vec![sc.cycle.clone()],
     };
     let parts: Vec<&tractive_core::Cycle> = cycles.iter().collect();
@@ -43,8 +45,7 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> Result<(),
         &parts,
         trace_miss_kmh,
         &sc.options,
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     if json {
         out.push_str(&json_text(&r)?);
         return Ok(());
@@ -91,8 +92,7 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> Result<(),
             &parts,
             trace_miss_kmh,
             &sc.options,
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         say!(
             out,
             "  without aux loads, HVAC {:.1} km ({:+.1} %)",

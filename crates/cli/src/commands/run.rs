@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let RunArgs {
         scenario,
         vehicle,
@@ -26,7 +26,7 @@ pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> Result<(), S
         Some(_) => sc.options.mode = tractive_core::engine::options::Mode::QuasiStatic,
         None => {}
     }
-    let result = sc.run().map_err(|e| e.to_string())?;
+    let result = sc.run()?;
     let mut written = Vec::new();
     if let Some(dir) = &out_dir {
         let mut set = output::OutputDir::create(dir, &policy(force, scenario.as_deref(), &sc))?;

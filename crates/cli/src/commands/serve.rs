@@ -2,12 +2,12 @@
 
 use crate::*;
 
-pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> anyhow::Result<()> {
     let ServeArgs { port, data_dir } = args;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
-        .map_err(|e| format!("cannot start the server's runtime: {e}"))?;
+        .map_err(|e| anyhow::anyhow!("cannot start the server's runtime: {e}"))?;
     let files = match &data_dir {
         Some(d) => format!("files from {} only", d.display()),
         None => "no files (scenarios carry their data inline)".into(),
@@ -17,7 +17,7 @@ pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> Result<(
         data_dir,
         ..Default::default()
     };
-    runtime.block_on(tractive_web::serve(config, |ready| {
+    Ok(runtime.block_on(tractive_web::serve(config, |ready| {
         eprintln!(
             "tractive serving on {} (the page; Ctrl-C stops it; see docs/web.md)\n  \
                  reads {files}\n  API token for scripts: {} (header {})",
@@ -25,5 +25,5 @@ pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> Result<(
             ready.token,
             tractive_web::TOKEN_HEADER
         );
-    }))
+    }))?)
 }

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let SweepArgs {
         scenario,
         sets,
@@ -16,9 +16,11 @@ pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> Result<(),
     } = args;
     let doc = scenario_document(scenario.as_deref())?;
     // Check the base as a scenario first, for located errors.
-    let checked = tractive_io::scenario::Loader::reading_any(&Overrides::default())
-        .load_document(doc.clone(), &[], None)
-        .map_err(|e| e.to_string())?;
+    let checked = tractive_io::scenario::Loader::reading_any(&Overrides::default()).load_document(
+        doc.clone(),
+        &[],
+        None,
+    )?;
     let sweep_policy = policy(force, scenario.as_deref(), &checked);
     let tractive_io::scenario::Document {
         base_dir,
@@ -38,13 +40,14 @@ pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> Result<(),
     tractive_studies::sweep::check_keys(&base, &base_dir, &runs)?;
     if let Some(n) = threads {
         if n == 0 || n > 1024 {
-            return Err(format!("--threads {n} is out of range; allowed 1 to 1024"));
+            return Err(anyhow::anyhow!(
+                "--threads {n} is out of range; allowed 1 to 1024"
+            ));
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
-        .build()
-        .map_err(|e| e.to_string())?;
+        .build()?;
     let t0 = std::time::Instant::now();
     let (results, interrupted) = progress::watched("sweep", runs.len(), |p| {
         pool.install(|| tractive_studies::sweep::run(&base, &base_dir, &runs, p))
@@ -75,12 +78,12 @@ pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> Result<(),
     }
     if let Some(Err(e)) = results.iter().flatten().find(|r| r.is_err()) {
         if failed == finished && !interrupted {
-            return Err(format!("every run failed; the first: {e}"));
+            return Err(anyhow::anyhow!("every run failed; the first: {e}"));
         }
         eprintln!("note: {failed} runs failed; the first: {e}");
     }
     if interrupted {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "interrupted: {finished} of {} runs finished; their rows are complete{}",
             runs.len(),
             out_file

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let TuneArgs {
         scenario,
         vehicle,
@@ -22,11 +22,11 @@ pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> Result<(),
         ..Default::default()
     };
     let sc = load_scenario(scenario.as_deref(), &overrides)?;
-    let range = |flag: &str, text: &str| -> Result<(f64, f64), String> {
+    let range = |flag: &str, text: &str| -> anyhow::Result<(f64, f64)> {
         let parsed = text
             .split_once(':')
             .and_then(|(a, b)| Some((a.trim().parse().ok()?, b.trim().parse().ok()?)));
-        parsed.ok_or_else(|| format!("--{flag} {text}: give LOW:HIGH, e.g. 0.02:5"))
+        parsed.ok_or_else(|| anyhow::anyhow!("--{flag} {text}: give LOW:HIGH, e.g. 0.02:5"))
     };
     let options = tractive_studies::tune::TuneOptions {
         index: tractive_studies::tune::Index::parse(&index)?,

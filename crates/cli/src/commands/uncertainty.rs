@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let UncertaintyArgs {
         scenario,
         vehicle,
@@ -22,9 +22,11 @@ pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> Res
         ..Default::default()
     };
     let doc = scenario_document(scenario.as_deref())?;
-    let sc = tractive_io::scenario::Loader::reading_any(&overrides)
-        .load_document(doc.clone(), &[], None)
-        .map_err(|e| e.to_string())?;
+    let sc = tractive_io::scenario::Loader::reading_any(&overrides).load_document(
+        doc.clone(),
+        &[],
+        None,
+    )?;
     // The cycle as the scenario names it (a file path stays relative to the scenario).
     let (cycle_ref, base_dir) = match &cycle {
         Some(c) => (c.clone(), PathBuf::from(".")),
@@ -45,13 +47,17 @@ pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> Res
         Some(spec) => {
             let t = tractive_studies::uncertainty::parse_tolerance(spec)?;
             if t.key != "speed" {
-                return Err(format!("--input-noise {spec}: only speed=TOL is supported"));
+                return Err(anyhow::anyhow!(
+                    "--input-noise {spec}: only speed=TOL is supported"
+                ));
             }
             t.relative
         }
     };
     if tolerances.is_empty() && speed_noise == 0.0 {
-        return Err("give at least one --param KEY=TOL or --input-noise speed=TOL".into());
+        return Err(anyhow::anyhow!(
+            "give at least one --param KEY=TOL or --input-noise speed=TOL"
+        ));
     }
     let outs: Vec<String> = if outputs.is_empty() {
         tractive_studies::uncertainty::OUTPUTS

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let ValidateArgs {
         data,
         powertrain,

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use crate::*;
 
-pub(crate) fn batteries_list(_force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn batteries_list(_force: bool, out: &mut String) -> anyhow::Result<()> {
     say!(
         out,
         "{:<24} {:>8} {:>10} {:>9}  model",
@@ -33,16 +33,19 @@ pub(crate) fn batteries_show(
     args: VehiclesShowArgs,
     _force: bool,
     out: &mut String,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let VehiclesShowArgs { name } = args;
-    out.push_str(presets::battery_text(&name).ok_or_else(|| presets::unknown_battery(&name))?);
+    out.push_str(
+        presets::battery_text(&name)
+            .ok_or_else(|| anyhow::anyhow!(presets::unknown_battery(&name)))?,
+    );
     Ok(())
 }
 
-pub(crate) fn vehicles_list(_force: bool, out: &mut String) -> Result<(), String> {
+pub(crate) fn vehicles_list(_force: bool, out: &mut String) -> anyhow::Result<()> {
     say!(out, "{:<20} description", "name");
     for name in presets::names() {
-        let v = tractive_io::preset(name).map_err(|e| e.to_string())?;
+        let v = tractive_io::preset(name)?;
         say!(out, "{:<20} {}", name, v.description);
     }
     Ok(())
@@ -52,9 +55,9 @@ pub(crate) fn vehicles_show(
     args: VehiclesShowArgs,
     _force: bool,
     out: &mut String,
-) -> Result<(), String> {
+) -> anyhow::Result<()> {
     let VehiclesShowArgs { name } = args;
-    let text = presets::text(&name).ok_or_else(|| presets::unknown(&name))?;
+    let text = presets::text(&name).ok_or_else(|| anyhow::anyhow!(presets::unknown(&name)))?;
     out.push_str(text);
     Ok(())
 }
