@@ -543,10 +543,10 @@ pub(crate) struct FitBatteryArgs {
     #[arg(long, default_value_t = 1.0)]
     pub initial_soc: f64,
     /// Cells in series and in parallel in what was tested, to give cell values.
-    #[arg(long, default_value_t = 1)]
-    pub cells_in_series: u32,
-    #[arg(long, default_value_t = 1)]
-    pub cells_in_parallel: u32,
+    #[arg(long, default_value = "1")]
+    pub cells_in_series: std::num::NonZeroU32,
+    #[arg(long, default_value = "1")]
+    pub cells_in_parallel: std::num::NonZeroU32,
     /// Shortest rest that gives an OCV point, s.
     #[arg(long, default_value_t = 300.0)]
     pub min_rest_s: f64,

@@ -37,6 +37,11 @@ pub(crate) fn scenario_document(
     Ok(tractive_io::scenario::Loader::reading_any(&Overrides::default()).document(source(path))?)
 }
 
+/// A setting's error as its command-line option's: `grade_pct` is `--grade-pct`.
+pub(crate) fn flag(e: tractive_core::util::check::ParamError) -> anyhow::Error {
+    anyhow::anyhow!("--{} {}", e.field.replace('_', "-"), e.message)
+}
+
 /// `tractive range --ambient-c ...`: the range test at each ambient
 /// temperature (run in parallel), as a table, JSON or CSV.
 pub(crate) fn range_by_ambient(
@@ -47,44 +52,12 @@ pub(crate) fn range_by_ambient(
     (out_file, policy): (Option<PathBuf>, output::Overwrite),
     json: bool,
 ) -> anyhow::Result<()> {
-    use rayon::prelude::*;
+    use tractive_studies::range;
     for &c in ambient_c {
-        if !(-60.0..=70.0).contains(&c) {
-            return Err(anyhow::anyhow!(
-                "--ambient-c {c} is out of range; allowed -60 to 70"
-            ));
-        }
+        range::check_ambient(c).map_err(flag)?;
     }
-    let rows: Vec<(f64, tractive_core::procedures::range::RangeResult)> = ambient_c
-        .par_iter()
-        .map(|&c| {
-            let env = tractive_core::Environment {
-                ambient_temp_k: c + tractive_core::util::units::ZERO_CELSIUS_K,
-                ..sc.environment.clone()
-            };
-            tractive_core::procedures::range::range_test(
-                &sc.vehicle,
-                &env,
-                parts,
-                trace_miss_kmh,
-                &sc.options,
-            )
-            .map(|r| (c, r))
-            .map_err(|e| anyhow::anyhow!("at {c} C: {e}"))
-        })
-        .collect::<Result<_, _>>()?;
-    let reference = rows
-        .iter()
-        .find(|(c, _)| *c == 20.0)
-        .map(|(_, r)| r.range_km);
-    let change = |km: f64| reference.map_or(f64::NAN, |r| 100.0 * (km / r - 1.0));
-    let hvac_share = |r: &tractive_core::procedures::range::RangeResult| {
-        if r.energy_used_kwh > 0.0 {
-            100.0 * r.hvac_energy_kwh / r.energy_used_kwh
-        } else {
-            0.0
-        }
-    };
+    let rows = range::by_ambient(sc, parts, trace_miss_kmh, ambient_c)?;
+    let change = |r: &range::AmbientRange| r.range_change_pct.unwrap_or(f64::NAN);
     if let Some(path) = &out_file {
         let csv = output::table_csv(
             &[
@@ -96,15 +69,16 @@ pub(crate) fn range_by_ambient(
                 "hvac_share_pct",
                 "range_change_vs_20c_pct",
             ],
-            rows.iter().map(|(c, r)| {
+            rows.iter().map(|a| {
+                let r = &a.range;
                 [
-                    *c,
+                    a.ambient_c,
                     r.range_km,
                     r.consumption_wh_per_km.unwrap_or(f64::NAN),
                     r.energy_used_kwh,
                     r.hvac_energy_kwh,
-                    hvac_share(r),
-                    change(r.range_km),
+                    a.hvac_share_pct,
+                    change(a),
                 ]
             }),
         );
@@ -113,7 +87,7 @@ pub(crate) fn range_by_ambient(
     if json {
         let list: Vec<serde_json::Value> = rows
             .iter()
-            .map(|(c, r)| serde_json::json!({ "ambient_c": c, "range": r }))
+            .map(|a| serde_json::json!({ "ambient_c": a.ambient_c, "range": a.range }))
             .collect();
         out.push_str(&json_text(&list)?);
         return Ok(());
@@ -138,16 +112,18 @@ pub(crate) fn range_by_ambient(
         "hvac_%",
         "vs_20C_%"
     );
-    for (c, r) in &rows {
+    for a in &rows {
+        let r = &a.range;
         say!(
             out,
             "{:>10.1} {:>10.1} {:>8} {:>10.2} {:>10.1} {:>10}  {}",
-            c,
+            a.ambient_c,
             r.range_km,
             or_na(r.consumption_wh_per_km, |x| format!("{x:.1}")),
             r.hvac_energy_kwh,
-            hvac_share(r),
-            reference.map_or("-".to_string(), |_| format!("{:+.1}", change(r.range_km))),
+            a.hvac_share_pct,
+            a.range_change_pct
+                .map_or("-".to_string(), |x| format!("{x:+.1}")),
             name_of(&r.end)
         );
     }

@@ -228,7 +228,11 @@ pub fn log(data: &[u8]) {
         }
         5 => {
             if let Ok(t) = NumericCsv::parse("<fuzz>", &body) {
-                if let Ok(log) = tractive_io::battery_profile::pulse_log_of(&t, 1, 1) {
+                if let Ok(log) = tractive_io::battery_profile::pulse_log_of(
+                    &t,
+                    std::num::NonZeroU32::MIN,
+                    std::num::NonZeroU32::MIN,
+                ) {
                     let opts = tractive_core::procedures::battery_fit::FitOptions {
                         capacity_ah: 30.0,
                         initial_soc: 1.0,

@@ -1,6 +1,7 @@
 //! Inputs of stand-alone battery runs (`tractive battery`): profile specs and
 //! profile CSV files, and battery presets on their own.
 
+use std::num::NonZeroU32;
 use std::path::Path;
 
 use tractive_core::components::battery::{BatteryParams, CellModel, TheveninCell};
@@ -36,7 +37,8 @@ pub const MAX_POWER_W: f64 = 1e7;
 /// - `hppc` a hybrid pulse test over the pack's capacity (10 % steps, 10 minutes' rest);
 /// - a CSV file with `time_s` and one of `current_a`, `power_w`, `power_kw`.
 ///
-/// Constant profiles run until the pack reaches a limit (or `max_s`).
+/// Constant profiles run until the pack reaches a limit (or `max_s`, above
+/// 0 up to 1e8 s).
 pub fn parse_profile(
     spec: &str,
     capacity_ah: f64,
@@ -45,6 +47,8 @@ pub fn parse_profile(
 ) -> Result<Profile, FileError> {
     let label = format!("profile `{spec}`");
     let bad = |what: &str| FileError::file(&label, what);
+    tractive_core::util::check::above_up_to("max_s", max_s, 0.0, 1e8)
+        .map_err(|e| bad(&e.to_string()))?;
     let number = |s: &str, unit: &str| -> Result<f64, FileError> {
         let t = s.trim();
         let t = t.strip_suffix(unit).unwrap_or(t).trim();
@@ -158,8 +162,8 @@ pub fn profile_of(csv: &NumericCsv) -> Result<Profile, FileError> {
 /// voltage divided by the cells in series, current by the cells in parallel.
 pub fn read_pulse_log(
     path: &Path,
-    cells_in_series: u32,
-    cells_in_parallel: u32,
+    cells_in_series: NonZeroU32,
+    cells_in_parallel: NonZeroU32,
 ) -> Result<PulseLog, FileError> {
     pulse_log_of(&NumericCsv::read(path)?, cells_in_series, cells_in_parallel)
 }
@@ -167,8 +171,8 @@ pub fn read_pulse_log(
 /// [`read_pulse_log`] of a table already read.
 pub fn pulse_log_of(
     csv: &NumericCsv,
-    cells_in_series: u32,
-    cells_in_parallel: u32,
+    cells_in_series: NonZeroU32,
+    cells_in_parallel: NonZeroU32,
 ) -> Result<PulseLog, FileError> {
     let (tc, ic, vc) = (
         csv.require(&["time_s"])?,
@@ -180,12 +184,12 @@ pub fn pulse_log_of(
         current_a: csv
             .column(ic)?
             .iter()
-            .map(|i| i / cells_in_parallel as f64)
+            .map(|i| i / cells_in_parallel.get() as f64)
             .collect(),
         voltage_v: csv
             .column(vc)?
             .iter()
-            .map(|v| v / cells_in_series as f64)
+            .map(|v| v / cells_in_series.get() as f64)
             .collect(),
     })
 }

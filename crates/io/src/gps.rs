@@ -54,6 +54,20 @@ pub struct GpsOptions {
     pub max_grade: f64,
 }
 
+impl GpsOptions {
+    /// The options in their allowed ranges: the step 0.01 to 60 s, the
+    /// position noise 0.01 to 100 m, the elevation noise 0.01 to 200 m,
+    /// the stop speed 0 to 5 m/s, the largest grade 0 to 1.
+    pub fn validate(&self) -> tractive_core::util::check::Checked {
+        use tractive_core::util::check::in_range;
+        in_range("step_s", self.step_s, 0.01, 60.0)?;
+        in_range("position_noise_m", self.position_noise_m, 0.01, 100.0)?;
+        in_range("elevation_noise_m", self.elevation_noise_m, 0.01, 200.0)?;
+        in_range("stop_speed_mps", self.stop_speed_mps, 0.0, 5.0)?;
+        in_range("max_grade", self.max_grade, 0.0, 1.0)
+    }
+}
+
 impl Default for GpsOptions {
     fn default() -> Self {
         GpsOptions {
@@ -469,6 +483,8 @@ pub fn to_cycle(
     fixes: &[Fix],
     o: &GpsOptions,
 ) -> Result<(Cycle, GpsReport), FileError> {
+    o.validate()
+        .map_err(|e| FileError::file(file, format!("GPS options: {e}")))?;
     if fixes.len() < 2 {
         return Err(FileError::file(
             file,

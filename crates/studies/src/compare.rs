@@ -195,8 +195,14 @@ const AT_STEP_END: [&str; 6] = [
     "speed_deficit_kmh",
 ];
 
+/// The replay's step in its allowed range: 0.01 to 60 s.
+pub fn check_step(step_s: f64) -> tractive_core::util::check::Checked {
+    tractive_core::util::check::in_range("step", step_s, 0.01, 60.0)
+}
+
 /// The measured speed as a cycle at `step_s`: a mean over a step centred on each sample.
 pub fn trace(log: &MeasuredLog, step_s: f64) -> Result<Cycle, StudyError> {
+    check_step(step_s)?;
     let end = log.time_s[log.time_s.len() - 1];
     let n = tractive_core::cycle::axis_samples("the replayed log", end, step_s)
         .map_err(|m| FileError::file(&log.file, m))?

@@ -15,6 +15,9 @@ pub enum StudyError {
     /// by file, line and key.
     #[error(transparent)]
     Scenario(#[from] LocatedError),
+    /// A setting of the study outside its allowed range, by name.
+    #[error(transparent)]
+    Param(#[from] tractive_core::util::check::ParamError),
     /// A run of the study failed.
     #[error("{what}: {error}")]
     Run {

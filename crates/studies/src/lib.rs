@@ -17,6 +17,7 @@ pub mod error;
 pub mod lsq;
 pub mod motor_fit;
 pub mod progress;
+pub mod range;
 pub mod sweep;
 pub mod tune;
 pub mod uncertainty;

@@ -112,6 +112,18 @@ pub fn fit(file: &str, p: &Points) -> Result<LossFit, FileError> {
     })
 }
 
+/// Points per axis of [`efficiency_map`]: 3 to 50.
+pub fn check_map_points(n: usize) -> tractive_core::util::check::Checked {
+    if (3..=50).contains(&n) {
+        Ok(())
+    } else {
+        Err(tractive_core::util::check::ParamError::new(
+            "map_points",
+            format!("{n}: allowed 3 to 50"),
+        ))
+    }
+}
+
 /// The fit as an efficiency map over the envelope (motoring): speeds
 /// (rpm) and torques (N m) from a twentieth of the maximum to the maximum,
 /// efficiency per (torque, speed), for `[motor.losses] kind = "efficiency_map"`.
@@ -120,7 +132,8 @@ pub fn efficiency_map(
     max_torque_nm: f64,
     max_speed_rpm: f64,
     n: usize,
-) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
+) -> Result<(Vec<f64>, Vec<f64>, Vec<Vec<f64>>), tractive_core::util::check::ParamError> {
+    check_map_points(n)?;
     let axis = |max: f64| -> Vec<f64> {
         (0..n)
             .map(|i| max * (0.05 + 0.95 * i as f64 / (n - 1) as f64))
@@ -140,7 +153,7 @@ pub fn efficiency_map(
                 .collect()
         })
         .collect();
-    (speeds, torques, eff)
+    Ok((speeds, torques, eff))
 }
 
 #[cfg(test)]
@@ -168,7 +181,7 @@ mod tests {
         assert!((f.ki_w_per_rad_s.value - 0.9).abs() < 1e-7);
         assert!((f.kw_w_per_rad3_s3.value - 3e-7).abs() < 1e-13);
         assert!((f.c_w.value - 120.0).abs() < 1e-5);
-        let (s, t, e) = efficiency_map(&f, 254.0, 10_390.0, 8);
+        let (s, t, e) = efficiency_map(&f, 254.0, 10_390.0, 8).unwrap();
         assert_eq!((s.len(), t.len(), e.len(), e[0].len()), (8, 8, 8, 8));
         assert!(e.iter().flatten().all(|x| (0.01..=0.999).contains(x)));
     }

@@ -27,33 +27,14 @@ pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> anyhow::
         Some(name) => tractive_io::battery_profile::battery_preset(name)?,
         None => sc.vehicle.battery.clone(),
     };
+    // The pack's own check (initial_soc 0 to 1) guards --soc.
     if let Some(soc) = soc {
-        if !(0.0..=1.0).contains(&soc) {
-            return Err(anyhow::anyhow!(
-                "--soc {soc} is out of range; allowed 0 to 1"
-            ));
-        }
         params.initial_soc = soc;
     }
-    if !(dt > 0.0 && dt <= 3600.0) {
-        return Err(anyhow::anyhow!(
-            "--dt {dt} is out of range; allowed greater than 0 up to 3600 s"
-        ));
-    }
-    if !(max_s > 0.0 && max_s <= 1e8) {
-        return Err(anyhow::anyhow!(
-            "--max-s {max_s} is out of range; allowed greater than 0 up to 1e8 s"
-        ));
-    }
-    let ambient_k = match ambient_c {
-        Some(c) if (-60.0..=70.0).contains(&c) => c + tractive_core::util::units::ZERO_CELSIUS_K,
-        Some(c) => {
-            return Err(anyhow::anyhow!(
-                "--ambient-c {c} is out of range; allowed -60 to 70"
-            ))
-        }
-        None => sc.environment.ambient_temp_k,
-    };
+    let ambient_k = ambient_c.map_or(sc.environment.ambient_temp_k, |c| {
+        c + tractive_core::util::units::ZERO_CELSIUS_K
+    });
+    tractive_core::procedures::battery_profile::check_run(dt, ambient_k).map_err(flag)?;
     params
         .validate()
         .map_err(|e| anyhow::anyhow!("battery: {e}"))?;

@@ -17,9 +17,7 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::
         json,
     } = args;
     use tractive_studies::compare;
-    if !(0.01..=60.0).contains(&step) {
-        return Err(anyhow::anyhow!("--step {step}: allowed 0.01 to 60 s"));
-    }
+    compare::check_step(step).map_err(flag)?;
     let maps: Vec<compare::Mapping> = maps
         .iter()
         .map(|m| compare::parse_mapping(m))

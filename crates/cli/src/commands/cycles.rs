@@ -55,15 +55,13 @@ pub(crate) fn import(args: CyclesImportArgs, force: bool, out: &mut String) -> a
         elevation_noise_m,
         ..Default::default()
     };
-    for (name, v, lo, hi) in [
-        ("--step", step, 0.01, 60.0),
-        ("--position-noise-m", position_noise_m, 0.01, 100.0),
-        ("--elevation-noise-m", elevation_noise_m, 0.01, 200.0),
-    ] {
-        if !(lo..=hi).contains(&v) {
-            return Err(anyhow::anyhow!("{name} {v}: allowed {lo} to {hi}"));
+    options.validate().map_err(|mut e| {
+        // The option is --step.
+        if e.field == "step_s" {
+            e.field = "step".into();
         }
-    }
+        flag(e)
+    })?;
     let stem = file
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

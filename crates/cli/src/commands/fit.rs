@@ -105,15 +105,11 @@ pub(crate) fn motor(args: FitMotorArgs, _force: bool, out: &mut String) -> anyho
     say!(out, "# loss fit of {display}: {} operating points, residual {:.1} W RMS (R^2 {:.4}); +- is the 95 % interval.", f.points, f.residual_rms_w, f.r_squared);
     say!(out, "[vehicle.motor.losses]");
     if as_map {
-        if !(3..=50).contains(&map_points) {
-            return Err(anyhow::anyhow!(
-                "--map-points {map_points}: allowed 3 to 50"
-            ));
-        }
         let max_t = p.torque_nm.iter().fold(0.0f64, |m, t| m.max(t.abs()));
         let max_rpm = p.speed_rad_s.iter().fold(0.0f64, |m, w| m.max(w.abs()))
             * tractive_core::util::units::RPM_PER_RAD_S;
-        let (speeds, torques, eff) = motor_fit::efficiency_map(&f, max_t, max_rpm, map_points);
+        let (speeds, torques, eff) =
+            motor_fit::efficiency_map(&f, max_t, max_rpm, map_points).map_err(flag)?;
         let list = |v: &[f64], digits: usize| {
             v.iter()
                 .map(|x| format!("{x:.digits$}"))
@@ -253,25 +249,16 @@ pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> a
         cells_in_parallel,
         min_rest_s,
     } = args;
-    if !(capacity_ah > 0.0 && capacity_ah.is_finite()) {
-        return Err(anyhow::anyhow!(
-            "--capacity-ah {capacity_ah} is not allowed; must be greater than 0"
-        ));
-    }
-    if !(0.0..=1.0).contains(&initial_soc) {
-        return Err(anyhow::anyhow!(
-            "--initial-soc {initial_soc} is out of range; allowed 0 to 1"
-        ));
-    }
-    if cells_in_series == 0 || cells_in_parallel == 0 {
-        return Err(anyhow::anyhow!(
-            "--cells-in-series and --cells-in-parallel must be at least 1"
-        ));
-    }
+    let opts = tractive_core::procedures::battery_fit::FitOptions {
+        capacity_ah,
+        initial_soc,
+        min_rest_s,
+    };
+    opts.validate().map_err(flag)?;
     let pulses =
         tractive_io::battery_profile::read_pulse_log(&log, cells_in_series, cells_in_parallel)?;
     let opts = tractive_core::procedures::battery_fit::FitOptions {
-        capacity_ah: capacity_ah / cells_in_parallel as f64,
+        capacity_ah: capacity_ah / cells_in_parallel.get() as f64,
         initial_soc,
         min_rest_s,
     };

@@ -12,14 +12,8 @@ pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> anyhow::Re
         gradeability_speed_kmh,
         json,
     } = args;
-    if !(-30.0..=30.0).contains(&grade_pct) {
-        return Err(anyhow::anyhow!(
-            "--grade-pct {grade_pct} is out of range; allowed -30 to 30"
-        ));
-    }
-    if !(gradeability_speed_kmh > 0.0 && gradeability_speed_kmh <= 300.0) {
-        return Err(anyhow::anyhow!("--gradeability-speed-kmh {gradeability_speed_kmh} is out of range; allowed greater than 0 up to 300"));
-    }
+    tractive_core::procedures::perf::check_settings(grade_pct, gradeability_speed_kmh)
+        .map_err(flag)?;
     let overrides = Overrides {
         vehicle,
         cycle: None,

@@ -15,11 +15,7 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Re
         out: out_file,
         json,
     } = args;
-    if !(trace_miss_kmh > 0.0 && trace_miss_kmh <= 100.0) {
-        return Err(anyhow::anyhow!(
-            "--trace-miss-kmh {trace_miss_kmh} is out of range; allowed greater than 0 up to 100"
-        ));
-    }
+    tractive_core::procedures::range::check_trace_miss(trace_miss_kmh).map_err(flag)?;
     let overrides = Overrides {
         vehicle,
         cycle,

@@ -39,6 +39,17 @@ pub struct FitOptions {
     pub min_rest_s: f64,
 }
 
+impl FitOptions {
+    /// The options in their allowed ranges: a capacity above 0 (up to 1e6
+    /// A h), a starting SOC 0 to 1, a rest of 1 s to a day.
+    pub fn validate(&self) -> crate::util::check::Checked {
+        use crate::util::check;
+        check::above_up_to("capacity_ah", self.capacity_ah, 0.0, 1e6)?;
+        check::in_range("initial_soc", self.initial_soc, 0.0, 1.0)?;
+        check::in_range("min_rest_s", self.min_rest_s, 1.0, 86_400.0)
+    }
+}
+
 /// A Thevenin cell fitted to a pulse-test log, and how well it fits.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TheveninFit {
@@ -69,6 +80,9 @@ pub enum FitError {
     /// No current step to estimate R0 from.
     #[error("found no current steps to estimate R0 from")]
     NoPulses,
+    /// An option outside its allowed range.
+    #[error("{0}")]
+    Param(#[from] crate::util::check::ParamError),
     /// The search ended on parameters that are not finite.
     #[error("the fit did not converge to finite parameters")]
     Diverged,
@@ -224,6 +238,7 @@ fn levenberg_marquardt(
 
 /// Fit a Thevenin 2-RC cell to a pulse-test log.
 pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, FitError> {
+    opts.validate()?;
     let n = log.time_s.len();
     if n < 20 {
         return Err(FitError::TooShort(n));

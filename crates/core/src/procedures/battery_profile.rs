@@ -174,6 +174,14 @@ pub struct BatteryRun {
     pub summary: BatteryRunSummary,
 }
 
+/// A stand-alone run's settings in their allowed ranges: the step `dt_s`
+/// above 0 up to 3600 s, the ambient (K) -60 to 70 degC.
+pub fn check_run(dt_s: f64, ambient_k: f64) -> crate::util::check::Checked {
+    use crate::util::check;
+    check::above_up_to("dt", dt_s, 0.0, 3600.0)?;
+    check::in_range("ambient_c", ambient_k - ZERO_CELSIUS_K, -60.0, 70.0)
+}
+
 /// Run a pack (validated params) on a profile at a fixed step `dt_s`, at an
 /// ambient temperature (K). Profile breakpoints should fall on whole steps
 /// for exact piecewise-constant current (each step takes the value in force
@@ -186,6 +194,7 @@ pub fn run(
     ambient_k: f64,
     dt_s: f64,
 ) -> Result<BatteryRun, crate::util::check::ParamError> {
+    check_run(dt_s, ambient_k)?;
     let span = profile.end_s - profile.time_s[0];
     crate::cycle::axis_samples("the profile", span, dt_s)
         .map_err(|m| crate::util::check::ParamError::new("dt", m))?;

@@ -175,6 +175,13 @@ fn steepest(ok: impl Fn(f64) -> Result<bool, SimError>) -> Result<f64, SimError>
     Ok(lo)
 }
 
+/// The tests' settings in their allowed ranges: `grade_pct` -30 to 30,
+/// `gradeability_speed_kmh` above 0 up to 300.
+pub fn check_settings(grade_pct: f64, gradeability_speed_kmh: f64) -> crate::util::check::Checked {
+    crate::util::check::in_range("grade_pct", grade_pct, -30.0, 30.0)?;
+    crate::util::check::above_up_to("gradeability_speed_kmh", gradeability_speed_kmh, 0.0, 300.0)
+}
+
 /// Run the performance tests. `grade_pct`: for the top speed on a grade;
 /// `gradeability_speed_kmh`: the speed for the gradeability at speed.
 pub fn performance(
@@ -183,6 +190,7 @@ pub fn performance(
     grade_pct: f64,
     gradeability_speed_kmh: f64,
 ) -> Result<PerfResult, SimError> {
+    check_settings(grade_pct, gradeability_speed_kmh)?;
     let flat = Environment {
         grade_pct: Some(0.0),
         ..env.clone()

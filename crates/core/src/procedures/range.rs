@@ -43,6 +43,11 @@ pub struct RangeResult {
     pub hvac_energy_kwh: f64,
 }
 
+/// `trace_miss_kmh` in its allowed range: above 0, up to 100.
+pub fn check_trace_miss(trace_miss_kmh: f64) -> crate::util::check::Checked {
+    crate::util::check::above_up_to("trace_miss_kmh", trace_miss_kmh, 0.0, 100.0)
+}
+
 /// Run `sequence` again and again from SOC = `soc_max` (the options' time
 /// series is always recorded here). `trace_miss_kmh`: the test ends when the
 /// speed deficit exceeds it (the EPA's trace tolerance is 2 mph = 3.2 km/h).
@@ -53,6 +58,7 @@ pub fn range_test(
     trace_miss_kmh: f64,
     opts: &SimOptions,
 ) -> Result<RangeResult, SimError> {
+    check_trace_miss(trace_miss_kmh)?;
     let mut v = vehicle.clone();
     v.battery.initial_soc = v.battery.soc_max;
     let opts = SimOptions {

@@ -59,6 +59,21 @@ pub fn in_range(field: &str, v: f64, lo: f64, hi: f64) -> Checked {
     }
 }
 
+/// `lo < v <= hi`, finite.
+pub fn above_up_to(field: &str, v: f64, lo: f64, hi: f64) -> Checked {
+    if v.is_finite() && v > lo && v <= hi {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            field,
+            format!(
+                "{} is out of range; allowed greater than {lo} up to {hi}",
+                fmt_value(v)
+            ),
+        ))
+    }
+}
+
 /// `v > 0`, finite.
 pub fn positive(field: &str, v: f64) -> Checked {
     if v.is_finite() && v > 0.0 {
