@@ -124,6 +124,17 @@ pub fn check_map_points(n: usize) -> tractive_core::util::check::Checked {
     }
 }
 
+/// An efficiency map as `[motor.losses] kind = "efficiency_map"` takes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EfficiencyTable {
+    /// The speed axis, rpm.
+    pub speed_rpm: Vec<f64>,
+    /// The torque axis, N m.
+    pub torque_nm: Vec<f64>,
+    /// Efficiency per (torque, speed).
+    pub efficiency: Vec<Vec<f64>>,
+}
+
 /// The fit as an efficiency map over the envelope (motoring): speeds
 /// (rpm) and torques (N m) from a twentieth of the maximum to the maximum,
 /// efficiency per (torque, speed), for `[motor.losses] kind = "efficiency_map"`.
@@ -132,7 +143,7 @@ pub fn efficiency_map(
     max_torque_nm: f64,
     max_speed_rpm: f64,
     n: usize,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<Vec<f64>>), tractive_core::util::check::ParamError> {
+) -> Result<EfficiencyTable, tractive_core::util::check::ParamError> {
     check_map_points(n)?;
     let axis = |max: f64| -> Vec<f64> {
         (0..n)
@@ -153,7 +164,11 @@ pub fn efficiency_map(
                 .collect()
         })
         .collect();
-    Ok((speeds, torques, eff))
+    Ok(EfficiencyTable {
+        speed_rpm: speeds,
+        torque_nm: torques,
+        efficiency: eff,
+    })
 }
 
 #[cfg(test)]
@@ -181,7 +196,11 @@ mod tests {
         assert!((f.ki_w_per_rad_s.value - 0.9).abs() < 1e-7);
         assert!((f.kw_w_per_rad3_s3.value - 3e-7).abs() < 1e-13);
         assert!((f.c_w.value - 120.0).abs() < 1e-5);
-        let (s, t, e) = efficiency_map(&f, 254.0, 10_390.0, 8).unwrap();
+        let EfficiencyTable {
+            speed_rpm: s,
+            torque_nm: t,
+            efficiency: e,
+        } = efficiency_map(&f, 254.0, 10_390.0, 8).unwrap();
         assert_eq!((s.len(), t.len(), e.len(), e[0].len()), (8, 8, 8, 8));
         assert!(e.iter().flatten().all(|x| (0.01..=0.999).contains(x)));
     }

@@ -108,8 +108,11 @@ pub(crate) fn motor(args: FitMotorArgs, _force: bool, out: &mut String) -> anyho
         let max_t = p.torque_nm.iter().fold(0.0f64, |m, t| m.max(t.abs()));
         let max_rpm = p.speed_rad_s.iter().fold(0.0f64, |m, w| m.max(w.abs()))
             * tractive_core::util::units::RPM_PER_RAD_S;
-        let (speeds, torques, eff) =
-            motor_fit::efficiency_map(&f, max_t, max_rpm, map_points).map_err(flag)?;
+        let motor_fit::EfficiencyTable {
+            speed_rpm: speeds,
+            torque_nm: torques,
+            efficiency: eff,
+        } = motor_fit::efficiency_map(&f, max_t, max_rpm, map_points).map_err(flag)?;
         let list = |v: &[f64], digits: usize| {
             v.iter()
                 .map(|x| format!("{x:.digits$}"))
