@@ -381,12 +381,17 @@ fn plain_error(file: &str, message: String) -> ScenarioError {
     }
 }
 
+/// The keys whose value may be a preset's name (`vehicle = "NAME"`), which
+/// a patch under them turns into `{ preset = "NAME" }`.
+const PRESET_KEYS: [&str; 3] = ["vehicle", "vehicle.battery", "vehicle.machine"];
+
 /// Set `a.b.c = value` in a table, creating tables on the way; a preset
-/// given as a string becomes a table with that preset, so keys can go
-/// under it.
+/// given as a string (at [`PRESET_KEYS`]) becomes a table with that preset,
+/// so keys can go under it.
 pub fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
     let mut parts = path.split('.').peekable();
     let mut current = table;
+    let mut at = String::new();
     while let Some(part) = parts.next() {
         if part.is_empty() {
             return Err(format!("`{path}` is not a dotted key path"));
@@ -395,10 +400,14 @@ pub fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Resu
             current.insert(part.to_string(), value);
             return Ok(());
         }
+        if !at.is_empty() {
+            at.push('.');
+        }
+        at.push_str(part);
         let entry = current
             .entry(part.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        if let toml::Value::String(preset) = entry {
+        if let (toml::Value::String(preset), true) = (&*entry, PRESET_KEYS.contains(&at.as_str())) {
             let mut t = toml::Table::new();
             t.insert("preset".into(), toml::Value::String(preset.clone()));
             *entry = toml::Value::Table(t);

@@ -128,3 +128,25 @@ fn bad_logs_say_what_is_wrong() {
     let e = fit("c.csv", &log, &options()).unwrap_err().to_string();
     assert!(e.contains("usable windows"), "{e}");
 }
+
+#[test]
+fn a_bad_cell_names_the_file_once_with_its_line_and_column() {
+    let e = tractive_studies::coastdown::read_log("l.csv", "time_s,speed_kmh\n0,50\n1,x\n")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "l.csv, line 3 (data row 2), column 'speed_kmh': 'x' is not a finite number"
+    );
+    let e = tractive_studies::motor_fit::read_points(
+        "p.csv",
+        "torque_nm,speed_rpm,elec_power_w\n1,x,3\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.starts_with("p.csv, line 2 (data row 1), column 'speed_rpm'"),
+        "{e}"
+    );
+    assert_eq!(e.matches("p.csv").count(), 1, "{e}");
+}
