@@ -161,13 +161,10 @@ pub fn import_str(file: &str, text: &str) -> Result<Imported, ImportError> {
         message: format!("not valid YAML: {}", e.info()),
     })?;
     let Some(root) = docs.first() else {
-        return Err(ImportError {
-            file: file.to_string(),
-            line: None,
-            column: None,
-            field: None,
-            message: "empty file; expected a FASTSim 3 vehicle".into(),
-        });
+        return Err(ImportError::plain(
+            file,
+            "empty file; expected a FASTSim 3 vehicle",
+        ));
     };
     let r = Reader {
         file,

@@ -133,6 +133,27 @@ pub struct LocatedError {
     pub message: String,
 }
 
+impl LocatedError {
+    /// An error in `file` with no place known within it.
+    pub fn plain(file: &str, message: impl Into<String>) -> LocatedError {
+        LocatedError {
+            file: file.to_string(),
+            line: None,
+            column: None,
+            field: None,
+            message: message.into(),
+        }
+    }
+
+    /// An error at the dotted key `field` of `file`, with no line known.
+    pub fn at_field(file: &str, field: &str, message: impl Into<String>) -> LocatedError {
+        LocatedError {
+            field: Some(field.to_string()),
+            ..LocatedError::plain(file, message)
+        }
+    }
+}
+
 impl From<crate::files::FileError> for LocatedError {
     /// A file's error as a located one: the line and column where the file
     /// gives them; a table cell's place (line and column name) in the message.

@@ -351,12 +351,8 @@ impl Document {
             return Ok(self);
         }
         for p in patches {
-            set_path(&mut self.table, &p.key, p.value.clone()).map_err(|message| {
-                ScenarioError {
-                    field: Some(p.key.clone()),
-                    ..plain_error(&self.label, message)
-                }
-            })?;
+            set_path(&mut self.table, &p.key, p.value.clone())
+                .map_err(|message| ScenarioError::at_field(&self.label, &p.key, message))?;
         }
         self.text.clear();
         Ok(self)
@@ -372,13 +368,7 @@ enum Read {
 
 /// An error in `file` with no location known.
 fn plain_error(file: &str, message: String) -> ScenarioError {
-    ScenarioError {
-        file: file.to_string(),
-        line: None,
-        column: None,
-        field: None,
-        message,
-    }
+    ScenarioError::plain(file, message)
 }
 
 /// The keys whose value may be a preset's name (`vehicle = "NAME"`), which
@@ -632,13 +622,8 @@ fn load_with(
             PedalSource::Inline(p) => p,
             PedalSource::File(path) => {
                 inputs.push(path.clone());
-                crate::pedals::read_in(&path, ctx.access).map_err(|e| ScenarioError {
-                    file: file.to_string(),
-                    line: None,
-                    column: None,
-                    field: Some("options.pedals".into()),
-                    message: e.to_string(),
-                })?
+                crate::pedals::read_in(&path, ctx.access)
+                    .map_err(|e| ScenarioError::at_field(file, "options.pedals", e.to_string()))?
             }
         };
         options.pedals = Some(pedals.log);
@@ -670,13 +655,7 @@ fn load_with(
         None => {
             cycle_of_value(&cycle_value, &cycle_base, ctx.access).map_err(|(key, e)| match e {
                 FileError::File { .. } if overrides.cycle.is_none() => ctx.at(&key, e.to_string()),
-                _ => ScenarioError {
-                    file: file.to_string(),
-                    line: None,
-                    column: None,
-                    field: Some(key),
-                    message: e.to_string(),
-                },
+                _ => ScenarioError::at_field(file, &key, e.to_string()),
             })?
         }
     };
@@ -889,13 +868,11 @@ pub fn load_vehicle(
 /// A bundled vehicle preset by name, parsed and validated (never a file).
 pub fn preset(name: &str) -> Result<VehicleParams, ScenarioError> {
     if presets::text(name).is_none() {
-        return Err(ScenarioError {
-            file: "<preset>".into(),
-            line: None,
-            column: None,
-            field: Some("vehicle".into()),
-            message: presets::unknown(name),
-        });
+        return Err(ScenarioError::at_field(
+            "<preset>",
+            "vehicle",
+            presets::unknown(name),
+        ));
     }
     load_vehicle(
         "<preset>",

@@ -47,13 +47,7 @@ fn study_error(py: Python<'_>, file: &str, e: tractive_studies::StudyError) -> P
 
 /// A message-only error (no location known).
 fn plain_error(file: &str, message: impl Into<String>) -> IoError {
-    IoError {
-        file: file.to_string(),
-        line: None,
-        column: None,
-        field: None,
-        message: message.into(),
-    }
+    IoError::plain(file, message)
 }
 
 /// JSON (from Python's `json.dumps`) as a TOML value.

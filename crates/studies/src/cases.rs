@@ -65,13 +65,7 @@ pub struct CaseRow {
 }
 
 fn err(file: &str, message: String) -> ScenarioError {
-    ScenarioError {
-        file: file.to_string(),
-        line: None,
-        column: None,
-        field: None,
-        message,
-    }
+    ScenarioError::plain(file, message)
 }
 
 /// An error at `path` (segments) of the case-study text, or at the nearest

@@ -277,13 +277,9 @@ pub fn variant(
 
 /// Run a scenario for its summary; a failure is an error labelled with `label`.
 pub fn summary_of(label: &str, sc: &Scenario) -> Result<Summary, ScenarioError> {
-    sc.run().map(|r| r.summary).map_err(|e| ScenarioError {
-        file: label.to_string(),
-        line: None,
-        column: None,
-        field: None,
-        message: e.to_string(),
-    })
+    sc.run()
+        .map(|r| r.summary)
+        .map_err(|e| ScenarioError::plain(label, e.to_string()))
 }
 
 /// The numeric summary fields, in the summary's order.

@@ -272,16 +272,8 @@ pub fn run(
             let result =
                 sweep::variant(&label, &base_table, base_dir, &sets, &known).and_then(|mut s| {
                     if !noise.is_empty() {
-                        s.cycle =
-                            noisy_cycle(&sc.cycle, speed_noise, noise).map_err(|message| {
-                                ScenarioError {
-                                    file: label.clone(),
-                                    line: None,
-                                    column: None,
-                                    field: Some("cycle".into()),
-                                    message,
-                                }
-                            })?;
+                        s.cycle = noisy_cycle(&sc.cycle, speed_noise, noise)
+                            .map_err(|message| ScenarioError::at_field(&label, "cycle", message))?;
                     }
                     sweep::summary_of(&label, &s)
                 });
