@@ -167,13 +167,21 @@ pub(crate) enum VehiclesCommand {
     Show(VehiclesShowArgs),
 }
 
+/// The scenario a command runs, and a vehicle to run instead of its own.
 #[derive(clap::Args)]
-pub(crate) struct RunArgs {
-    /// Scenario TOML file.
+pub(crate) struct ScenarioArgs {
+    /// Scenario TOML file (default: the bundled default scenario).
     pub scenario: Option<PathBuf>,
-    /// Use this vehicle preset instead of the scenario's vehicle.
+    /// Use this vehicle preset or vehicle file instead of the scenario's vehicle.
     #[arg(long)]
     pub vehicle: Option<String>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct RunArgs {
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     /// Use this bundled cycle or CSV file instead of the scenario's cycle.
     #[arg(long)]
     pub cycle: Option<String>,
@@ -201,11 +209,9 @@ pub(crate) struct RunArgs {
 
 #[derive(clap::Args)]
 pub(crate) struct BatteryArgs {
-    /// Scenario TOML file whose vehicle battery to use.
-    pub scenario: Option<PathBuf>,
-    /// Use this vehicle preset's battery.
-    #[arg(long)]
-    pub vehicle: Option<String>,
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     /// Use this battery preset (see `tractive batteries list`).
     #[arg(long)]
     pub battery: Option<String>,
@@ -235,10 +241,9 @@ pub(crate) struct BatteryArgs {
 
 #[derive(clap::Args)]
 pub(crate) struct RangeArgs {
-    /// Scenario TOML file (default: the bundled default scenario).
-    pub scenario: Option<PathBuf>,
-    #[arg(long)]
-    pub vehicle: Option<String>,
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     /// Repeat this bundled cycle or CSV file instead of the scenario's cycle.
     #[arg(long)]
     pub cycle: Option<String>,
@@ -266,10 +271,9 @@ pub(crate) struct RangeArgs {
 
 #[derive(clap::Args)]
 pub(crate) struct PerfArgs {
-    /// Scenario TOML file (default: the bundled default scenario).
-    pub scenario: Option<PathBuf>,
-    #[arg(long)]
-    pub vehicle: Option<String>,
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     /// Grade for the top speed on a grade, %.
     #[arg(long, default_value_t = 6.0)]
     pub grade_pct: f64,
@@ -304,10 +308,9 @@ pub(crate) struct SweepArgs {
 
 #[derive(clap::Args)]
 pub(crate) struct UncertaintyArgs {
-    /// Scenario TOML file (default: the bundled default scenario).
-    pub scenario: Option<PathBuf>,
-    #[arg(long)]
-    pub vehicle: Option<String>,
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     #[arg(long)]
     pub cycle: Option<String>,
     /// KEY=TOLERANCE, one standard deviation relative to the value (2% or 0.02); repeat.
@@ -364,11 +367,9 @@ pub(crate) struct PlotArgs {
 
 #[derive(clap::Args)]
 pub(crate) struct CompareArgs {
-    /// Scenario TOML file (default: the bundled default scenario); its cycle is replaced.
-    pub scenario: Option<PathBuf>,
-    /// Use this vehicle preset or vehicle file.
-    #[arg(long)]
-    pub vehicle: Option<String>,
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     /// The log: a CSV with time_s and the mapped columns, up to 1 kHz.
     #[arg(long, value_name = "LOG.csv")]
     pub measured: PathBuf,
@@ -416,10 +417,9 @@ pub(crate) struct ValidateArgs {
 
 #[derive(clap::Args)]
 pub(crate) struct TuneArgs {
-    /// Scenario TOML file (default: the bundled default scenario).
-    pub scenario: Option<PathBuf>,
-    #[arg(long)]
-    pub vehicle: Option<String>,
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     #[arg(long)]
     pub cycle: Option<String>,
     /// iae, ise, itae or itse.
@@ -444,11 +444,9 @@ pub(crate) struct TuneArgs {
 
 #[derive(clap::Args)]
 pub(crate) struct DynoArgs {
-    /// Scenario TOML file (default: the bundled default scenario).
-    pub scenario: Option<PathBuf>,
-    /// Use this vehicle preset instead of the scenario's vehicle.
-    #[arg(long)]
-    pub vehicle: Option<String>,
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
     /// Use this bundled cycle or CSV file instead of the scenario's cycle.
     #[arg(long)]
     pub cycle: Option<String>,

@@ -4,7 +4,6 @@
 //! report.rs. The domain code is in the library crates.
 
 use std::io::Write as _;
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Print into the command's output buffer.
@@ -21,11 +20,8 @@ mod progress;
 mod report;
 
 use args::*;
-use common::*;
-use report::*;
 
 use clap::Parser;
-use tractive_io::{cycles, output, presets, Overrides};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();

@@ -2,12 +2,15 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{BatteryArgs, ScenarioArgs};
+use crate::common::{flag, json_text, load_scenario, policy};
+use crate::report::{name_of, say_written};
+use tractive_io::output;
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let BatteryArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         battery,
         profile,
         dt,

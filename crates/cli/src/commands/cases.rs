@@ -2,7 +2,10 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::CasesArgs;
+use crate::common::json_text;
+use crate::report::{or_na, say_written};
+use tractive_io::output;
 
 pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let CasesArgs {

@@ -2,12 +2,15 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{CompareArgs, ScenarioArgs};
+use crate::common::{flag, json_text, load_scenario, policy, read_text};
+use crate::report::say_written;
+use tractive_io::output;
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let CompareArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         measured,
         maps,
         step,

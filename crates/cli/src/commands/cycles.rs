@@ -2,7 +2,11 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{CyclesImportArgs, CyclesShowArgs};
+use crate::common::{flag, json_text, read_text};
+use crate::report::print_cycle_stats;
+use tractive_io::cycles;
+use tractive_io::output;
 
 pub(crate) fn list(_force: bool, out: &mut String) -> anyhow::Result<()> {
     say!(

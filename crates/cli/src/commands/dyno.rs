@@ -1,11 +1,13 @@
 //! `tractive dyno`.
 
-use crate::*;
+use crate::args::{DynoArgs, ScenarioArgs};
+use crate::common::{load_scenario, policy};
+use tractive_io::output;
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: DynoArgs, force: bool, _out: &mut String) -> anyhow::Result<()> {
     let DynoArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         cycle,
         bench_inertia_kgm2,
         out,

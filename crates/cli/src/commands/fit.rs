@@ -2,7 +2,8 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{FitBatteryArgs, FitCoastdownArgs, FitDcMotorArgs, FitMotorArgs};
+use crate::common::{flag, json_text, read_text};
 
 pub(crate) fn dc_motor(args: FitDcMotorArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let FitDcMotorArgs {

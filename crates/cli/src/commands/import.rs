@@ -2,7 +2,8 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::ImportFastsimArgs;
+use tractive_io::output;
 
 pub(crate) fn fastsim(
     args: ImportFastsimArgs,

@@ -2,7 +2,9 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::MotorMapArgs;
+use crate::common::{machine_map_section, read_text};
+use tractive_io::output;
 
 pub(crate) fn map(args: MotorMapArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let MotorMapArgs {

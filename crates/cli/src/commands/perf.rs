@@ -2,12 +2,14 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{PerfArgs, ScenarioArgs};
+use crate::common::{flag, json_text, load_scenario};
+use crate::report::name_of;
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let PerfArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         grade_pct,
         gradeability_speed_kmh,
         json,

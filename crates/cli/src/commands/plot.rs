@@ -1,6 +1,9 @@
 //! `tractive plot`.
 
-use crate::*;
+use crate::args::PlotArgs;
+use crate::report::say_written;
+use std::path::PathBuf;
+use tractive_io::output;
 
 pub(crate) fn exec(args: PlotArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let PlotArgs {

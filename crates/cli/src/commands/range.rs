@@ -2,12 +2,15 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{RangeArgs, ScenarioArgs};
+use crate::common::{flag, json_text, load_scenario, policy, range_by_ambient};
+use crate::report::{name_of, or_na};
+use tractive_io::cycles;
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let RangeArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         cycle,
         sequence,
         trace_miss_kmh,

@@ -2,12 +2,15 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{RunArgs, ScenarioArgs};
+use crate::common::{load_scenario, policy};
+use crate::report::{print_summary, say_written};
+use tractive_io::output;
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let RunArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         cycle,
         out: out_dir,
         plot,

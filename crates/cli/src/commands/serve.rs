@@ -1,6 +1,6 @@
 //! `tractive serve`.
 
-use crate::*;
+use crate::args::ServeArgs;
 
 pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> anyhow::Result<()> {
     let ServeArgs { port, data_dir } = args;

@@ -1,8 +1,12 @@
 //! `tractive sweep`.
 
+use crate::progress;
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::SweepArgs;
+use crate::common::{policy, scenario_document};
+use tractive_io::output;
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let SweepArgs {

@@ -2,12 +2,13 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{ScenarioArgs, TuneArgs};
+use crate::common::{json_text, load_scenario};
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let TuneArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         cycle,
         index,
         kp,

@@ -1,13 +1,17 @@
 //! `tractive uncertainty`.
 
+use std::path::PathBuf;
+
+use crate::progress;
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::{ScenarioArgs, UncertaintyArgs};
+use crate::common::{json_text, scenario_document};
+use tractive_io::Overrides;
 
 pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let UncertaintyArgs {
-        scenario,
-        vehicle,
+        source: ScenarioArgs { scenario, vehicle },
         cycle,
         params,
         input_noise,

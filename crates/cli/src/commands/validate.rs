@@ -2,7 +2,9 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::ValidateArgs;
+use crate::common::{file_or_bundled, json_text};
+use tractive_io::output;
 
 pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let ValidateArgs {

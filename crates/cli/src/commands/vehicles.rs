@@ -2,7 +2,8 @@
 
 use std::fmt::Write as _;
 
-use crate::*;
+use crate::args::VehiclesShowArgs;
+use tractive_io::presets;
 
 pub(crate) fn batteries_list(_force: bool, out: &mut String) -> anyhow::Result<()> {
     say!(
