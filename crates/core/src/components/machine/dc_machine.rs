@@ -493,15 +493,10 @@ pub fn steady_map(
     speeds: usize,
     torques: usize,
 ) -> MachineMap {
-    let speed_rad_s: Vec<f64> = (1..=speeds)
-        .map(|k| max_speed_rad_s * k as f64 / speeds as f64)
-        .collect();
+    let speed_rad_s = map_speeds(max_speed_rad_s, speeds);
     let envelope_torque_nm: Vec<f64> = speed_rad_s.iter().map(|&w| max_torque(w)).collect();
     let peak = envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
-    // Denser at low torque, where a vehicle spends most of its time.
-    let torque_nm: Vec<f64> = (1..=torques)
-        .map(|k| peak * (k as f64 / torques as f64).powi(2))
-        .collect();
+    let torque_nm = map_torques(peak, torques);
     let efficiency = torque_nm
         .iter()
         .map(|&t| {
@@ -517,6 +512,22 @@ pub fn steady_map(
         torque_nm,
         efficiency,
     }
+}
+
+/// The speed axis of [`steady_map`]: `speeds` speeds evenly up to
+/// `max_speed_rad_s`, standstill left out.
+pub fn map_speeds(max_speed_rad_s: f64, speeds: usize) -> Vec<f64> {
+    (1..=speeds)
+        .map(|k| max_speed_rad_s * k as f64 / speeds as f64)
+        .collect()
+}
+
+/// The torque axis of [`steady_map`] up to `peak`: denser at low torque,
+/// where a vehicle spends most of its time.
+pub fn map_torques(peak: f64, torques: usize) -> Vec<f64> {
+    (1..=torques)
+        .map(|k| peak * (k as f64 / torques as f64).powi(2))
+        .collect()
 }
 
 /// A machine's steady-state losses over a signed torque axis (generating

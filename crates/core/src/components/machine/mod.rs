@@ -215,45 +215,63 @@ impl MachineParams {
         max_speed_rad_s: f64,
         grid: MapGrid,
     ) -> Result<MotorParams, ParamError> {
+        use crate::components::machine::dc_machine::{map_speeds, map_torques};
         grid.validate()?;
         check_top_speed(Some(max_speed_rad_s))?;
-        let map = self.efficiency_map(supply_v, max_speed_rad_s, grid.speeds, grid.torques);
-        let rows = map.filled().ok_or_else(|| {
+        let no_torque = || {
             ParamError::new(
                 "machine",
                 format!(
                     "at {supply_v:.1} V the limits allow no torque at the lowest speed of the map; check the supply and the controller's current limits"
                 ),
             )
-        })?;
-        let peak_torque_nm = map.envelope_torque_nm.iter().fold(0.0f64, |a, &b| a.max(b));
-        let peak_power_w = map
-            .envelope_torque_nm
-            .iter()
-            .zip(&map.speed_rad_s)
-            .fold(0.0f64, |a, (t, w)| a.max(t * w));
-        let top = map
-            .speed_rad_s
-            .iter()
-            .zip(&map.envelope_torque_nm)
-            .filter(|(_, t)| **t > 0.0)
-            .map(|(w, _)| *w)
-            .fold(0.0f64, f64::max);
-        let losses = match grid.losses {
+        };
+        // The envelope over the efficiency map's speeds gives the motor's
+        // peaks either way; only an efficiency map needs its whole grid (a
+        // loss map solves its own grid of steady states).
+        let (speed_rad_s, envelope, losses) = match grid.losses {
             MapKind::LossMap => {
+                let speeds = map_speeds(max_speed_rad_s, grid.speeds);
+                let envelope: Vec<f64> = speeds
+                    .iter()
+                    .map(|&w| self.steady_envelope(supply_v, w, 1.0))
+                    .collect();
+                let peak = envelope.iter().fold(0.0f64, |a, &b| a.max(b));
+                // The efficiency map's first cell: its lowest torque at its lowest speed.
+                let lowest = map_torques(peak, grid.torques)[0];
+                if self.steady_power(supply_v, lowest, speeds[0]).is_none() {
+                    return Err(no_torque());
+                }
                 let g = self.loss_grid(supply_v, max_speed_rad_s, grid.speeds, grid.torques);
-                MotorLosses::LossMap {
+                let losses = MotorLosses::LossMap {
                     speed_rad_s: g.speed_rad_s,
                     torque_nm: g.torque_nm,
                     loss_w: g.loss_w,
-                }
+                };
+                (speeds, envelope, losses)
             }
-            MapKind::EfficiencyMap => MotorLosses::EfficiencyMap {
-                speed_rad_s: map.speed_rad_s.clone(),
-                torque_nm: map.torque_nm.clone(),
-                efficiency: rows,
-            },
+            MapKind::EfficiencyMap => {
+                let map = self.efficiency_map(supply_v, max_speed_rad_s, grid.speeds, grid.torques);
+                let rows = map.filled().ok_or_else(no_torque)?;
+                let losses = MotorLosses::EfficiencyMap {
+                    speed_rad_s: map.speed_rad_s.clone(),
+                    torque_nm: map.torque_nm,
+                    efficiency: rows,
+                };
+                (map.speed_rad_s, map.envelope_torque_nm, losses)
+            }
         };
+        let peak_torque_nm = envelope.iter().fold(0.0f64, |a, &b| a.max(b));
+        let peak_power_w = envelope
+            .iter()
+            .zip(&speed_rad_s)
+            .fold(0.0f64, |a, (t, w)| a.max(t * w));
+        let top = speed_rad_s
+            .iter()
+            .zip(&envelope)
+            .filter(|(_, t)| **t > 0.0)
+            .map(|(w, _)| *w)
+            .fold(0.0f64, f64::max);
         let motor = MotorParams {
             peak_torque_nm,
             peak_power_w,
