@@ -537,9 +537,10 @@ pub(crate) struct FitBatteryArgs {
     /// Capacity of what was tested (cell or pack), Ah.
     #[arg(long)]
     pub capacity_ah: f64,
-    /// SOC at the start of the log, 0..1.
-    #[arg(long, default_value_t = 1.0)]
-    pub initial_soc: f64,
+    /// SOC at the start of the log, 0..1 (default: the log's fullest
+    /// point, the end of its full charge, is SOC 1).
+    #[arg(long)]
+    pub initial_soc: Option<f64>,
     /// Cells in series and in parallel in what was tested, to give cell values.
     #[arg(long, default_value = "1")]
     pub cells_in_series: std::num::NonZeroU32,

@@ -1760,3 +1760,41 @@ fn tyres_run_in_both_modes_and_name_their_errors() {
     assert!(num(&v, "tyre_slip_loss_kwh") > 0.0 && num(&v, "iae_m") > 0.0);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// ORNL's low-current HPPC test of a 2013 Nissan Leaf cell at 10 C (a real
+/// Bitrode export, read as the cycler wrote it): the 2-RC fit over the
+/// whole test, its SOC anchored at the end of the full charge, and the
+/// section it prints loads as a cell. 16.2 mV RMS is what the fit reaches
+/// today (one parameter set for all SOC); the bound holds that level.
+#[test]
+fn a_real_cell_test_fits_and_its_printed_section_loads() {
+    let log = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/cells/ornl_leaf_2013/NissanLeaf-cell-Low-Current-HPPC-10C.csv"
+    );
+    let o = tractive(&["fit", "battery", log, "--capacity-ah", "33.1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let rms_mv: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("# voltage error per cell: RMS "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no RMS line in\n{text}"));
+    assert!(rms_mv < 16.5, "{rms_mv} mV RMS");
+    let body: String = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let fitted: toml::Table = toml::from_str(&body).unwrap();
+    let cell: tractive_core::components::battery::CellModel = fitted["vehicle"]["battery"]["cell"]
+        .clone()
+        .try_into()
+        .unwrap();
+    cell.validate(33.1 * 3600.0).unwrap();
+    let tractive_core::components::battery::CellModel::Thevenin2Rc(c) = &cell else {
+        panic!("a 2-RC cell");
+    };
+    assert_eq!(c.ocv.soc.last(), Some(&1.0), "SOC 1 at the full charge");
+}

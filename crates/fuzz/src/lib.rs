@@ -235,7 +235,7 @@ pub fn log(data: &[u8]) {
                 ) {
                     let opts = tractive_core::procedures::battery_fit::FitOptions {
                         capacity_ah: 30.0,
-                        initial_soc: 1.0,
+                        initial_soc: Some(1.0),
                         min_rest_s: 300.0,
                     };
                     let _ = tractive_core::procedures::battery_fit::fit_thevenin(&log, &opts);

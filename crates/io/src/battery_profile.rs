@@ -160,12 +160,101 @@ pub fn profile_of(csv: &NumericCsv) -> Result<Profile, FileError> {
 
 /// A pulse-test log (`time_s`, `current_a`, `voltage_v`) scaled to one cell:
 /// voltage divided by the cells in series, current by the cells in parallel.
+///
+/// The log is a CSV with those columns, or a Bitrode cycler export as
+/// cyclers write it (see [`is_bitrode`]).
 pub fn read_pulse_log(
     path: &Path,
     cells_in_series: NonZeroU32,
     cells_in_parallel: NonZeroU32,
 ) -> Result<PulseLog, FileError> {
-    pulse_log_of(&NumericCsv::read(path)?, cells_in_series, cells_in_parallel)
+    let file = path.display().to_string();
+    let text = crate::files::read_text(path)?;
+    if is_bitrode(&text) {
+        return bitrode_log(&file, &text, cells_in_series, cells_in_parallel);
+    }
+    pulse_log_of(
+        &NumericCsv::parse(&file, &text)?,
+        cells_in_series,
+        cells_in_parallel,
+    )
+}
+
+/// Whether `text` is a Bitrode cycler export: no header line, each row's
+/// first field the `Exclude` flag (`No` or `Yes`) and 15 or more fields:
+/// Exclude, Time(s), Cycle, three Loop counters, Step, StepTime(s),
+/// Current(A) (negative discharging), Voltage(V), Power(W), Capacity(Ah),
+/// Energy(Wh), Mode and Data (as the ORNL Nissan Leaf cell tests give it).
+pub fn is_bitrode(text: &str) -> bool {
+    let Some(first) = text.lines().find(|l| !l.trim().is_empty()) else {
+        return false;
+    };
+    let fields: Vec<&str> = first.split(',').map(str::trim).collect();
+    fields.len() >= 15 && matches!(fields[0], "No" | "Yes") && fields[1].parse::<f64>().is_ok()
+}
+
+/// The Bitrode columns a pulse log takes: (index, name).
+const BITRODE_TIME: (usize, &str) = (1, "Time(s)");
+const BITRODE_CURRENT: (usize, &str) = (8, "Current(A)");
+const BITRODE_VOLTAGE: (usize, &str) = (9, "Voltage(V)");
+
+/// A pulse log from a Bitrode export (see [`is_bitrode`]), its current
+/// turned positive discharging, scaled to one cell as [`pulse_log_of`] does.
+fn bitrode_log(
+    file: &str,
+    text: &str,
+    cells_in_series: NonZeroU32,
+    cells_in_parallel: NonZeroU32,
+) -> Result<PulseLog, FileError> {
+    use tractive_core::cycle::{MAX_SAMPLES, MAX_STEP_S};
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let (mut time_s, mut current_a, mut voltage_v) = (Vec::new(), Vec::new(), Vec::new());
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| FileError::file(file, e.to_string()))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if time_s.len() >= MAX_SAMPLES {
+            return Err(FileError::file(
+                file,
+                format!(
+                    "line {line}: more than {MAX_SAMPLES} rows; a log may have at most that many"
+                ),
+            ));
+        }
+        // No header: the line is the data row, so the place is said in full.
+        let at = |name: &str, message: String| {
+            FileError::file(file, format!("line {line}, column {name}: {message}"))
+        };
+        let number = |(c, name): (usize, &str)| -> Result<f64, FileError> {
+            let raw = rec.get(c).unwrap_or("");
+            raw.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| at(name, format!("'{raw}' is not a finite number")))
+        };
+        let t = number(BITRODE_TIME)?;
+        if let Some(&prev) = time_s.last() {
+            if t <= prev || t - prev > MAX_STEP_S {
+                return Err(at(
+                    BITRODE_TIME.1,
+                    format!(
+                        "time {t} s after {prev} s; times must increase, by at most {MAX_STEP_S} s"
+                    ),
+                ));
+            }
+        }
+        time_s.push(t);
+        current_a.push(-number(BITRODE_CURRENT)? / cells_in_parallel.get() as f64);
+        voltage_v.push(number(BITRODE_VOLTAGE)? / cells_in_series.get() as f64);
+    }
+    Ok(PulseLog {
+        time_s,
+        current_a,
+        voltage_v,
+    })
 }
 
 /// [`read_pulse_log`] of a table already read.
@@ -204,4 +293,45 @@ pub fn cell_section(cell: &TheveninCell) -> Result<String, toml::ser::Error> {
     let mut root = toml::Table::new();
     root.insert("vehicle".into(), toml::Value::Table(vehicle));
     toml::to_string(&root)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ONE: NonZeroU32 = NonZeroU32::MIN;
+
+    #[test]
+    fn a_bitrode_export_is_read_with_its_current_turned_positive_discharging() {
+        let text = "No,1.0,1,1,1,1,1,1.0,0.00,3.096,0.0,0.00,0.00,REST, ,\n\
+                    No,2.0,1,1,1,1,2,1.0,-10.00,3.082,-30.8,0.00,0.00,DCHG,S,\n";
+        assert!(is_bitrode(text));
+        assert!(!is_bitrode("time_s,current_a,voltage_v\n0,1,3.7\n"));
+        let log = bitrode_log("b.csv", text, ONE, NonZeroU32::new(2).unwrap()).unwrap();
+        assert_eq!(log.time_s, [1.0, 2.0]);
+        assert_eq!(log.current_a, [0.0, 5.0]);
+        assert_eq!(log.voltage_v, [3.096, 3.082]);
+    }
+
+    #[test]
+    fn a_bad_bitrode_row_is_named_by_line_and_column() {
+        let text = "No,1.0,1,1,1,1,1,1.0,0.00,3.096,0.0,0.00,0.00,REST, ,\n\
+                    No,2.0,1,1,1,1,2,1.0,-10.00,x,-30.8,0.00,0.00,DCHG,S,\n\
+                    No,1.5,1,1,1,1,2,1.0,-10.00,3.0,-30.8,0.00,0.00,DCHG,S,\n";
+        let e = bitrode_log("b.csv", text, ONE, ONE)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "b.csv: line 2, column Voltage(V): 'x' is not a finite number"
+        );
+        let text = text.replace(",x,", ",3.0,");
+        let e = bitrode_log("b.csv", &text, ONE, ONE)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("b.csv: line 3, column Time(s): time 1.5 s after 2 s"),
+            "{e}"
+        );
+    }
 }

@@ -33,8 +33,9 @@ pub struct PulseLog {
 pub struct FitOptions {
     /// The cell's capacity, A h.
     pub capacity_ah: f64,
-    /// State of charge at the log's start, 0 to 1.
-    pub initial_soc: f64,
+    /// State of charge at the log's start, 0 to 1; none: the log's fullest
+    /// point (the end of its full charge) is SOC 1, which fixes the start.
+    pub initial_soc: Option<f64>,
     /// A rest must last this long for its end to give an OCV point, s.
     pub min_rest_s: f64,
 }
@@ -45,7 +46,9 @@ impl FitOptions {
     pub fn validate(&self) -> crate::util::check::Checked {
         use crate::util::check;
         check::above_up_to("capacity_ah", self.capacity_ah, 0.0, 1e6)?;
-        check::in_range("initial_soc", self.initial_soc, 0.0, 1.0)?;
+        if let Some(s) = self.initial_soc {
+            check::in_range("initial_soc", s, 0.0, 1.0)?;
+        }
         check::in_range("min_rest_s", self.min_rest_s, 1.0, 86_400.0)
     }
 }
@@ -248,10 +251,19 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
     }
     let q = opts.capacity_ah * 3600.0;
     let mut soc = Vec::with_capacity(n);
-    soc.push(opts.initial_soc);
+    soc.push(0.0);
     for k in 1..n {
         let prev = soc[k - 1];
         soc.push(prev - log.current_a[k] * (log.time_s[k] - log.time_s[k - 1]) / q);
+    }
+    // The charge counted from the start, shifted so the start is the given
+    // SOC, or so the fullest point is SOC 1.
+    let shift = match opts.initial_soc {
+        Some(s) => s,
+        None => 1.0 - soc.iter().fold(f64::NEG_INFINITY, |m, &s| m.max(s)),
+    };
+    for s in &mut soc {
+        *s += shift;
     }
     // Rests: runs of near-zero current.
     let i_max = log.current_a.iter().fold(0.0f64, |m, i| m.max(i.abs()));
@@ -294,9 +306,25 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
     r0s.sort_by(f64::total_cmp);
     let r0 = r0s[r0s.len() / 2];
 
+    // The samples at the log's lowest and highest SOC: where no rest is,
+    // the OCV table is carried out to them. (The end of a last discharge to
+    // cut-off inside the rests' range is not added: on the ORNL Leaf cell's
+    // 10 C test it took the RMS error from 16.2 to 18.0 mV, the polarisation
+    // at cut-off being more than the branches hold.)
+    let extreme = |better: fn(f64, f64) -> bool| {
+        (0..n).fold(
+            0,
+            |best, k| if better(soc[k], soc[best]) { k } else { best },
+        )
+    };
+    let (lowest, highest) = (extreme(|a, b| a < b), extreme(|a, b| a > b));
+    let mut ends = vec![lowest, highest];
+    ends.dedup();
     // An OCV point per rest: the mean of (voltage + RC voltage still present)
-    // over its last tenth, which averages the measurement noise.
-    let ocv_from = |corr: &[f64]| -> OcvCurve {
+    // over its last tenth, which averages the measurement noise; and at the
+    // SOC extremes beyond the rests, the terminal voltage with the model's
+    // drops (R0 and the RC branches) added back.
+    let ocv_from = |corr: &[f64], r0: f64| -> OcvCurve {
         let mut pts: Vec<(f64, f64)> = rests
             .iter()
             .map(|&(first, last)| {
@@ -308,6 +336,14 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
                 (soc[last], m)
             })
             .collect();
+        let covered = |k: usize| pts.iter().any(|(s, _)| (s - soc[k]).abs() < 1e-3);
+        let ends: Vec<(f64, f64)> = ends
+            .iter()
+            .copied()
+            .filter(|&k| !covered(k))
+            .map(|k| (soc[k], log.voltage_v[k] + log.current_a[k] * r0 + corr[k]))
+            .collect();
+        pts.extend(ends);
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         // Merge rests at the same SOC (within 1e-6).
         let mut merged: Vec<(f64, f64, usize)> = Vec::new();
@@ -325,7 +361,7 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
             voltage_v: merged.iter().map(|m| m.1 / m.2 as f64).collect(),
         }
     };
-    let mut ocv = ocv_from(&vec![0.0; n]);
+    let mut ocv = ocv_from(&vec![0.0; n], r0);
     if ocv.soc.len() < 2 {
         return Err(FitError::TooFewRests(ocv.soc.len(), opts.min_rest_s));
     }
@@ -339,7 +375,7 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
         let (fitted, used) = levenberg_marquardt(log, &soc, &ocv, p);
         evaluations += used;
         p = fitted;
-        let next = ocv_from(&rc_voltages(log, &p));
+        let next = ocv_from(&rc_voltages(log, &p), p[0]);
         let moved = next
             .voltage_v
             .iter()
@@ -451,7 +487,7 @@ mod tests {
             &log,
             &FitOptions {
                 capacity_ah: 30.0,
-                initial_soc: 1.0,
+                initial_soc: Some(1.0),
                 min_rest_s: 300.0,
             },
         )
@@ -487,5 +523,17 @@ mod tests {
             let t = lerp_table(&truth.ocv.soc, &truth.ocv.voltage_v, *s);
             assert!((v - t).abs() < 1e-3, "OCV at {s}: {v} vs {t}");
         }
+        // Without a starting SOC the log's fullest point, its start here, is
+        // SOC 1: the same fit.
+        let anchored = fit_thevenin(
+            &log,
+            &FitOptions {
+                capacity_ah: 30.0,
+                initial_soc: None,
+                min_rest_s: 300.0,
+            },
+        )
+        .unwrap();
+        assert_eq!(anchored.cell, fit.cell);
     }
 }
