@@ -549,6 +549,12 @@ pub(crate) struct FitBatteryArgs {
     /// Shortest rest that gives an OCV point, s.
     #[arg(long, default_value_t = 300.0)]
     pub min_rest_s: f64,
+    /// Also fit R0, R1, C1, R2 and C2 at each OCV point: tables over SOC.
+    #[arg(long)]
+    pub by_soc: bool,
+    /// The test's temperature, C (the tables' temperature row).
+    #[arg(long, default_value_t = 25.0)]
+    pub temperature_c: f64,
 }
 
 #[derive(clap::Args)]

@@ -1764,24 +1764,40 @@ fn tyres_run_in_both_modes_and_name_their_errors() {
 /// ORNL's low-current HPPC test of a 2013 Nissan Leaf cell at 10 C (a real
 /// Bitrode export, read as the cycler wrote it): the 2-RC fit over the
 /// whole test, its SOC anchored at the end of the full charge, and the
-/// section it prints loads as a cell. 16.2 mV RMS is what the fit reaches
-/// today (one parameter set for all SOC); the bound holds that level.
+/// section it prints loads as a cell. One set for all SOC reaches 16.2 mV
+/// RMS (held below 16.5); with tables over SOC 8.2 mV, under the 15 mV a
+/// good equivalent-circuit fit of such a test reaches.
 #[test]
 fn a_real_cell_test_fits_and_its_printed_section_loads() {
     let log = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/cells/ornl_leaf_2013/NissanLeaf-cell-Low-Current-HPPC-10C.csv"
     );
+    let rms_of = |text: &str| -> f64 {
+        text.lines()
+            .find_map(|l| l.strip_prefix("# voltage error per cell: RMS "))
+            .and_then(|l| l.split(' ').next())
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("no RMS line in\n{text}"))
+    };
     let o = tractive(&["fit", "battery", log, "--capacity-ah", "33.1"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let text = stdout(&o);
-    let rms_mv: f64 = text
-        .lines()
-        .find_map(|l| l.strip_prefix("# voltage error per cell: RMS "))
-        .and_then(|l| l.split(' ').next())
-        .and_then(|x| x.parse().ok())
-        .unwrap_or_else(|| panic!("no RMS line in\n{text}"));
+    let rms_mv = rms_of(&stdout(&o));
     assert!(rms_mv < 16.5, "{rms_mv} mV RMS");
+    let o = tractive(&[
+        "fit",
+        "battery",
+        log,
+        "--capacity-ah",
+        "33.1",
+        "--by-soc",
+        "--temperature-c",
+        "10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let rms_mv = rms_of(&text);
+    assert!(rms_mv < 15.0, "{rms_mv} mV RMS with tables over SOC");
     let body: String = text
         .lines()
         .filter(|l| !l.starts_with('#'))
@@ -1797,4 +1813,7 @@ fn a_real_cell_test_fits_and_its_printed_section_loads() {
         panic!("a 2-RC cell");
     };
     assert_eq!(c.ocv.soc.last(), Some(&1.0), "SOC 1 at the full charge");
+    let tables = c.tables.as_ref().expect("tables over SOC");
+    assert_eq!(tables.soc, c.ocv.soc);
+    assert_eq!(tables.temperature_c, [10.0]);
 }

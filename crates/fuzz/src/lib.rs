@@ -237,6 +237,8 @@ pub fn log(data: &[u8]) {
                         capacity_ah: 30.0,
                         initial_soc: Some(1.0),
                         min_rest_s: 300.0,
+                        by_soc: false,
+                        temperature_c: 25.0,
                     };
                     let _ = tractive_core::procedures::battery_fit::fit_thevenin(&log, &opts);
                 }

@@ -252,19 +252,22 @@ pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> a
         cells_in_series,
         cells_in_parallel,
         min_rest_s,
+        by_soc,
+        temperature_c,
     } = args;
     let opts = tractive_core::procedures::battery_fit::FitOptions {
         capacity_ah,
         initial_soc,
         min_rest_s,
+        by_soc,
+        temperature_c,
     };
     opts.validate().map_err(flag)?;
     let pulses =
         tractive_io::battery_profile::read_pulse_log(&log, cells_in_series, cells_in_parallel)?;
     let opts = tractive_core::procedures::battery_fit::FitOptions {
         capacity_ah: capacity_ah / cells_in_parallel.get() as f64,
-        initial_soc,
-        min_rest_s,
+        ..opts
     };
     let fit = tractive_core::procedures::battery_fit::fit_thevenin(&pulses, &opts)
         .map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;

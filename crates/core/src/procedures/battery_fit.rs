@@ -14,7 +14,7 @@
 
 use thiserror::Error;
 
-use crate::components::battery::{OcvCurve, TheveninCell};
+use crate::components::battery::{OcvCurve, TheveninCell, TheveninTables};
 use crate::util::interp::lerp_table;
 
 /// A pulse-test log at cell level.
@@ -38,6 +38,11 @@ pub struct FitOptions {
     pub initial_soc: Option<f64>,
     /// A rest must last this long for its end to give an OCV point, s.
     pub min_rest_s: f64,
+    /// Fit R0, R1, C1, R2 and C2 at each OCV point (tables over SOC) after
+    /// the one set for all SOC.
+    pub by_soc: bool,
+    /// The test's temperature, degC: the tables' one temperature row.
+    pub temperature_c: f64,
 }
 
 impl FitOptions {
@@ -49,7 +54,8 @@ impl FitOptions {
         if let Some(s) = self.initial_soc {
             check::in_range("initial_soc", s, 0.0, 1.0)?;
         }
-        check::in_range("min_rest_s", self.min_rest_s, 1.0, 86_400.0)
+        check::in_range("min_rest_s", self.min_rest_s, 1.0, 86_400.0)?;
+        check::in_range("temperature_c", self.temperature_c, -60.0, 70.0)
     }
 }
 
@@ -129,17 +135,18 @@ fn rc_voltages(log: &PulseLog, p: &[f64; 5]) -> Vec<f64> {
     out
 }
 
-/// Solve the 5x5 system `a x = b` by Gaussian elimination with partial pivoting.
-fn solve5(mut a: [[f64; 5]; 5], mut b: [f64; 5]) -> Option<[f64; 5]> {
-    for c in 0..5 {
-        let piv = (c..5).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+/// Solve `a x = b` by Gaussian elimination with partial pivoting.
+fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let m = b.len();
+    for c in 0..m {
+        let piv = (c..m).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
         if a[piv][c].abs() < 1e-300 {
             return None;
         }
         a.swap(c, piv);
         b.swap(c, piv);
-        let pivot_row = a[c];
-        for r in c + 1..5 {
+        let pivot_row = a[c].clone();
+        for r in c + 1..m {
             let f = a[r][c] / pivot_row[c];
             for (x, p) in a[r][c..].iter_mut().zip(&pivot_row[c..]) {
                 *x -= f * p;
@@ -147,76 +154,81 @@ fn solve5(mut a: [[f64; 5]; 5], mut b: [f64; 5]) -> Option<[f64; 5]> {
             b[r] -= f * b[c];
         }
     }
-    let mut x = [0.0; 5];
-    for r in (0..5).rev() {
-        let s: f64 = (r + 1..5).map(|k| a[r][k] * x[k]).sum();
+    let mut x = vec![0.0; m];
+    for r in (0..m).rev() {
+        let s: f64 = (r + 1..m).map(|k| a[r][k] * x[k]).sum();
         x[r] = (b[r] - s) / a[r][r];
     }
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
-/// Levenberg-Marquardt on log-parameters; returns the best parameters and evaluations used.
+/// Levenberg-Marquardt on the logarithms of positive parameters:
+/// `residuals` maps parameters (as themselves) to the model's errors, one
+/// per sample; it stops when a step lowers the squared error by less than
+/// `tolerance` of it. Each parameter is kept within its `bounds` (low,
+/// high; none: any positive value). The best parameters and the
+/// evaluations used.
 fn levenberg_marquardt(
-    log: &PulseLog,
-    soc: &[f64],
-    ocv: &OcvCurve,
-    start: [f64; 5],
-) -> ([f64; 5], usize) {
-    let n = log.time_s.len();
-    let mut x: [f64; 5] = start.map(f64::ln);
-    let mut model = Vec::with_capacity(n);
+    mut residuals: impl FnMut(&[f64]) -> Vec<f64>,
+    start: &[f64],
+    tolerance: f64,
+    bounds: Option<&[(f64, f64)]>,
+) -> (Vec<f64>, usize) {
+    let log_bounds: Vec<(f64, f64)> = match bounds {
+        Some(b) => b.iter().map(|(lo, hi)| (lo.ln(), hi.ln())).collect(),
+        None => vec![(f64::NEG_INFINITY, f64::INFINITY); start.len()],
+    };
+    let np = start.len();
+    let mut x: Vec<f64> = start.iter().map(|v| v.ln()).collect();
     let mut evals = 0;
-    let residuals = |x: &[f64; 5], model: &mut Vec<f64>, evals: &mut usize| -> Vec<f64> {
+    let mut eval = |x: &[f64], evals: &mut usize| {
         *evals += 1;
-        simulate(log, soc, ocv, &x.map(f64::exp), model);
-        model
-            .iter()
-            .zip(&log.voltage_v)
-            .map(|(m, v)| m - v)
-            .collect()
+        residuals(&x.iter().map(|v| v.exp()).collect::<Vec<f64>>())
     };
     let cost = |r: &[f64]| r.iter().map(|e| e * e).sum::<f64>();
-    let mut r = residuals(&x, &mut model, &mut evals);
+    let mut r = eval(&x, &mut evals);
+    let n = r.len();
     let mut c = cost(&r);
     let mut lambda = 1e-3;
     for _ in 0..200 {
-        // Forward-difference Jacobian in log space.
+        // Forward-difference Jacobian in log space, a column per parameter.
         let h = 1e-6;
-        let mut jac = vec![[0.0; 5]; n];
-        for p in 0..5 {
-            let mut xp = x;
-            xp[p] += h;
-            let rp = residuals(&xp, &mut model, &mut evals);
-            for k in 0..n {
-                jac[k][p] = (rp[k] - r[k]) / h;
-            }
-        }
-        let mut jtj = [[0.0; 5]; 5];
-        let mut jtr = [0.0; 5];
+        let jac: Vec<Vec<f64>> = (0..np)
+            .map(|p| {
+                let mut xp = x.clone();
+                xp[p] += h;
+                let rp = eval(&xp, &mut evals);
+                (0..n).map(|k| (rp[k] - r[k]) / h).collect()
+            })
+            .collect();
+        let mut jtj = vec![vec![0.0; np]; np];
+        let mut jtr = vec![0.0; np];
         for k in 0..n {
-            for a in 0..5 {
-                jtr[a] += jac[k][a] * r[k];
-                for b in 0..5 {
-                    jtj[a][b] += jac[k][a] * jac[k][b];
+            for a in 0..np {
+                jtr[a] += jac[a][k] * r[k];
+                for b in 0..np {
+                    jtj[a][b] += jac[a][k] * jac[b][k];
                 }
             }
         }
         let mut improved = false;
         for _ in 0..20 {
-            let mut a = jtj;
-            for d in 0..5 {
+            let mut a = jtj.clone();
+            for d in 0..np {
                 a[d][d] += lambda * jtj[d][d].max(1e-12);
             }
-            let Some(step) = solve5(a, jtr.map(|v| -v)) else {
+            let Some(step) = solve(a, jtr.iter().map(|v| -v).collect()) else {
                 lambda *= 10.0;
                 continue;
             };
-            let mut xn = x;
-            for p in 0..5 {
-                // Keep each step within a factor e^2 of the current value.
-                xn[p] += step[p].clamp(-2.0, 2.0);
-            }
-            let rn = residuals(&xn, &mut model, &mut evals);
+            // Keep each step within a factor e^2 of the current value.
+            let xn: Vec<f64> = x
+                .iter()
+                .zip(&step)
+                .zip(&log_bounds)
+                .map(|((x, s), (lo, hi))| (x + s.clamp(-2.0, 2.0)).clamp(*lo, *hi))
+                .collect();
+            let rn = eval(&xn, &mut evals);
             let cn = cost(&rn);
             if cn.is_finite() && cn < c {
                 let rel = (c - cn) / c.max(1e-300);
@@ -225,8 +237,8 @@ fn levenberg_marquardt(
                 c = cn;
                 lambda = (lambda / 3.0).max(1e-12);
                 improved = true;
-                if rel < 1e-12 {
-                    return (x.map(f64::exp), evals);
+                if rel < tolerance {
+                    return (x.iter().map(|v| v.exp()).collect(), evals);
                 }
                 break;
             }
@@ -236,7 +248,72 @@ fn levenberg_marquardt(
             break;
         }
     }
-    (x.map(f64::exp), evals)
+    (x.iter().map(|v| v.exp()).collect(), evals)
+}
+
+/// The errors of the constant-parameter model `p` = [R0, R1, tau1, R2, tau2].
+fn errors_of(
+    log: &PulseLog,
+    soc: &[f64],
+    ocv: &OcvCurve,
+    p: &[f64],
+    model: &mut Vec<f64>,
+) -> Vec<f64> {
+    let p: [f64; 5] = [p[0], p[1], p[2], p[3], p[4]];
+    simulate(log, soc, ocv, &p, model);
+    model
+        .iter()
+        .zip(&log.voltage_v)
+        .map(|(m, v)| m - v)
+        .collect()
+}
+
+/// Where the tables' search stops: a step that lowers the squared error by
+/// less than this share of it. On the ORNL Leaf cell's 10 C test (55
+/// parameters) 1e-4 gives 7.302 mV RMS after 1,440 model runs (1.8 s,
+/// release), 1e-6 and tighter 7.256 mV after 11,775 (20 s).
+const TABLE_TOLERANCE: f64 = 1e-4;
+
+/// How far a knot's value may stray from the one set's: a factor of 10
+/// either way (a cell's resistances change by a few times over its SOC
+/// range, not by orders of magnitude).
+const TABLE_SPREAD: f64 = 10.0;
+
+/// The model with R0, R1, C1, R2, C2 linear in SOC between `knots`
+/// (`p` holds the five per knot, knot after knot), as the engine reads a
+/// Thevenin cell's tables.
+#[allow(clippy::needless_range_loop)] // k indexes four parallel arrays and k - 1
+fn simulate_tables(
+    log: &PulseLog,
+    soc: &[f64],
+    ocv: &OcvCurve,
+    knots: &[f64],
+    p: &[f64],
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    let mut v = [0.0f64; 2];
+    let mut cursor = 0;
+    for k in 0..log.time_s.len() {
+        let s = soc[k];
+        while cursor + 2 < knots.len() && s > knots[cursor + 1] {
+            cursor += 1;
+        }
+        while cursor > 0 && s < knots[cursor] {
+            cursor -= 1;
+        }
+        let (lo, hi) = (knots[cursor], knots[cursor + 1]);
+        let w = ((s - lo) / (hi - lo)).clamp(0.0, 1.0);
+        let at = |j: usize| p[5 * cursor + j] + w * (p[5 * (cursor + 1) + j] - p[5 * cursor + j]);
+        let (r0, r1, c1, r2, c2) = (at(0), at(1), at(2), at(3), at(4));
+        let i = log.current_a[k];
+        if k > 0 {
+            let dt = log.time_s[k] - log.time_s[k - 1];
+            v[0] = r1 * i + (v[0] - r1 * i) * (-dt / (r1 * c1)).exp();
+            v[1] = r2 * i + (v[1] - r2 * i) * (-dt / (r2 * c2)).exp();
+        }
+        out.push(lerp_table(&ocv.soc, &ocv.voltage_v, s) - r0 * i - v[0] - v[1]);
+    }
 }
 
 /// Fit a Thevenin 2-RC cell to a pulse-test log.
@@ -372,9 +449,15 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
     // points for the RC voltage the fit says is left at each rest's end; stop
     // when the points move by less than 1 uV.
     for _ in 0..30 {
-        let (fitted, used) = levenberg_marquardt(log, &soc, &ocv, p);
+        let mut model = Vec::with_capacity(n);
+        let (fitted, used) = levenberg_marquardt(
+            |q| errors_of(log, &soc, &ocv, q, &mut model),
+            &p,
+            1e-12,
+            None,
+        );
         evaluations += used;
-        p = fitted;
+        p = [fitted[0], fitted[1], fitted[2], fitted[3], fitted[4]];
         let next = ocv_from(&rc_voltages(log, &p), p[0]);
         let moved = next
             .voltage_v
@@ -386,7 +469,14 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
             break;
         }
     }
-    let (mut fitted, used) = levenberg_marquardt(log, &soc, &ocv, p);
+    let mut model = Vec::with_capacity(n);
+    let (fitted, used) = levenberg_marquardt(
+        |q| errors_of(log, &soc, &ocv, q, &mut model),
+        &p,
+        1e-12,
+        None,
+    );
+    let mut fitted = [fitted[0], fitted[1], fitted[2], fitted[3], fitted[4]];
     evaluations += used;
     if !fitted.iter().all(|v| v.is_finite() && *v > 0.0) {
         return Err(FitError::Diverged);
@@ -397,24 +487,71 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
         fitted.swap(2, 4);
     }
     let mut model = Vec::new();
-    simulate(log, &soc, &ocv, &fitted, &mut model);
-    let errors: Vec<f64> = model
-        .iter()
-        .zip(&log.voltage_v)
-        .map(|(m, v)| m - v)
-        .collect();
+    let errors = errors_of(log, &soc, &ocv, &fitted, &mut model);
+    // The five values per OCV point (linear in SOC between them, as the
+    // engine reads a cell's tables), from the constants as the start.
+    let knots = ocv.soc.clone();
+    let constants = [
+        fitted[0],
+        fitted[1],
+        fitted[2] / fitted[1],
+        fitted[3],
+        fitted[4] / fitted[3],
+    ];
+    let (tables, errors) = if opts.by_soc && knots.len() >= 3 {
+        let start: Vec<f64> = knots.iter().flat_map(|_| constants).collect();
+        // Each value within a factor TABLE_SPREAD of the one set: where
+        // the data hardly tell a knot's values apart, they stay physical.
+        let bounds: Vec<(f64, f64)> = start
+            .iter()
+            .map(|v| (v / TABLE_SPREAD, v * TABLE_SPREAD))
+            .collect();
+        let (p, used) = levenberg_marquardt(
+            |q| {
+                simulate_tables(log, &soc, &ocv, &knots, q, &mut model);
+                model
+                    .iter()
+                    .zip(&log.voltage_v)
+                    .map(|(m, v)| m - v)
+                    .collect()
+            },
+            &start,
+            TABLE_TOLERANCE,
+            Some(&bounds),
+        );
+        evaluations += used;
+        simulate_tables(log, &soc, &ocv, &knots, &p, &mut model);
+        let errors: Vec<f64> = model
+            .iter()
+            .zip(&log.voltage_v)
+            .map(|(m, v)| m - v)
+            .collect();
+        let column = |j: usize| vec![p.iter().skip(j).step_by(5).copied().collect::<Vec<f64>>()];
+        let tables = TheveninTables {
+            soc: knots.clone(),
+            temperature_c: vec![opts.temperature_c],
+            r0_ohm: Some(column(0)),
+            r1_ohm: Some(column(1)),
+            c1_f: Some(column(2)),
+            r2_ohm: Some(column(3)),
+            c2_f: Some(column(4)),
+        };
+        (Some(tables), errors)
+    } else {
+        (None, errors)
+    };
     let rms = (errors.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
     let max = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
     Ok(TheveninFit {
         cell: TheveninCell {
-            r0_ohm: fitted[0],
+            r0_ohm: constants[0],
             r0_charge_ohm: None,
-            r1_ohm: fitted[1],
-            c1_f: fitted[2] / fitted[1],
-            r2_ohm: fitted[3],
-            c2_f: fitted[4] / fitted[3],
+            r1_ohm: constants[1],
+            c1_f: constants[2],
+            r2_ohm: constants[3],
+            c2_f: constants[4],
             ocv,
-            tables: None,
+            tables,
         },
         rms_error_v: rms,
         max_error_v: max,
@@ -489,6 +626,8 @@ mod tests {
                 capacity_ah: 30.0,
                 initial_soc: Some(1.0),
                 min_rest_s: 300.0,
+                by_soc: false,
+                temperature_c: 25.0,
             },
         )
         .unwrap();
@@ -531,6 +670,8 @@ mod tests {
                 capacity_ah: 30.0,
                 initial_soc: None,
                 min_rest_s: 300.0,
+                by_soc: false,
+                temperature_c: 25.0,
             },
         )
         .unwrap();

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::pack::{BatteryOperating, BranchStep, CellLines, CellStep, Line, OcvTable, StepScale};
 use super::{BatteryState, OcvCurve};
 use crate::util::check::{self, Checked};
-use crate::util::interp::bilinear;
+use crate::util::interp::{bilinear, lerp_table};
 use crate::util::units::ZERO_CELSIUS_K;
 
 /// Series resistance R0 and two RC branches: a short time constant (R1, C1)
@@ -38,7 +38,8 @@ pub struct TheveninCell {
     pub tables: Option<TheveninTables>,
 }
 
-/// Thevenin parameters over SOC (columns) and temperature (rows).
+/// Thevenin parameters over SOC (columns) and temperature (rows; one row:
+/// the same at every temperature, as a test at one ambient gives them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TheveninTables {
@@ -87,6 +88,8 @@ impl TheveninCell {
         };
         let temp_c = temperature_k - ZERO_CELSIUS_K;
         let at = |table: &Option<Vec<Vec<f64>>>, constant: f64| match table {
+            // One temperature (a test at one ambient): over SOC alone.
+            Some(values) if t.temperature_c.len() == 1 => lerp_table(&t.soc, &values[0], soc),
             Some(values) => bilinear(&t.soc, &t.temperature_c, values, soc, temp_c),
             None => constant,
         };
@@ -126,7 +129,7 @@ impl TheveninCell {
 impl TheveninTables {
     pub(crate) fn validate(&self) -> Checked {
         check::breakpoints("soc", &self.soc, 2)?;
-        check::breakpoints("temperature_c", &self.temperature_c, 2)?;
+        check::breakpoints("temperature_c", &self.temperature_c, 1)?;
         for (name, table, lo, hi) in [
             ("r0_ohm", &self.r0_ohm, 1e-7, 10.0),
             ("r1_ohm", &self.r1_ohm, 1e-7, 10.0),
