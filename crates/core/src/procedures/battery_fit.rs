@@ -448,16 +448,17 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
     // Alternate: fit the dynamics on the current OCV points, then correct the
     // points for the RC voltage the fit says is left at each rest's end; stop
     // when the points move by less than 1 uV.
-    for _ in 0..30 {
+    // One set of R0, R1, tau1, R2, tau2 on the OCV points given.
+    let fit_constants = |ocv: &OcvCurve, p: &[f64; 5]| {
         let mut model = Vec::with_capacity(n);
-        let (fitted, used) = levenberg_marquardt(
-            |q| errors_of(log, &soc, &ocv, q, &mut model),
-            &p,
-            1e-12,
-            None,
-        );
+        let (q, used) =
+            levenberg_marquardt(|q| errors_of(log, &soc, ocv, q, &mut model), p, 1e-12, None);
+        ([q[0], q[1], q[2], q[3], q[4]], used)
+    };
+    for _ in 0..30 {
+        let (fitted, used) = fit_constants(&ocv, &p);
         evaluations += used;
-        p = [fitted[0], fitted[1], fitted[2], fitted[3], fitted[4]];
+        p = fitted;
         let next = ocv_from(&rc_voltages(log, &p), p[0]);
         let moved = next
             .voltage_v
@@ -469,14 +470,7 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
             break;
         }
     }
-    let mut model = Vec::with_capacity(n);
-    let (fitted, used) = levenberg_marquardt(
-        |q| errors_of(log, &soc, &ocv, q, &mut model),
-        &p,
-        1e-12,
-        None,
-    );
-    let mut fitted = [fitted[0], fitted[1], fitted[2], fitted[3], fitted[4]];
+    let (mut fitted, used) = fit_constants(&ocv, &p);
     evaluations += used;
     if !fitted.iter().all(|v| v.is_finite() && *v > 0.0) {
         return Err(FitError::Diverged);
