@@ -235,6 +235,8 @@ pub fn run(
         params.cell_min_voltage_v * ns,
         params.cell_max_voltage_v * ns,
     );
+    // The largest charge current a full pack takes as a trickle: C/100.
+    let trickle_a = params.capacity_c() / 3600.0 / 100.0;
     let mut cursor = 0;
     let steps = ((profile.end_s - profile.time_s[0]) / dt_s)
         .round()
@@ -256,10 +258,20 @@ pub fn run(
             }
         };
         let i = op.current_a;
-        let soc_bound =
-            (i > 0.0 && now.soc <= params.soc_min) || (i < 0.0 && now.soc >= params.soc_max);
+        // A trickle of charge into a full pack (a logger's offset of a few
+        // mA in a replayed bench log) does not end the run: the pack stays
+        // full and the trickle becomes heat, as a full cell's side
+        // reactions make it.
+        let trickle = i < 0.0 && now.soc >= params.soc_max && -i <= trickle_a;
+        let soc_bound = (i > 0.0 && now.soc <= params.soc_min)
+            || (i < 0.0 && now.soc >= params.soc_max && !trickle);
         let mut next = s;
         pack.update(&mut next, &now, &mut op, dt_s);
+        if trickle {
+            // What the charge would have stored is heat instead.
+            next.soc = params.soc_max;
+            op.loss_w -= op.ocv_v * i;
+        }
         let v_end = pack.instant_voltage(&next, i);
         if soc_bound || op.saturated || (i > 0.0 && v_end < v_lo) || (i < 0.0 && v_end > v_hi) {
             sum.stop_reason = if soc_bound {

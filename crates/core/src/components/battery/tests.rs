@@ -163,6 +163,33 @@ fn constant_current_discharge_time_of_an_ideal_cell() {
     assert!((run.summary.charge_out_ah - 60.0).abs() < 1e-9);
 }
 
+/// A replayed bench log at full charge: a logger's 10 mA of charge (C/6000)
+/// does not end the run, the pack stays full, and the trickle's energy is
+/// heat; a charge above C/100 at full still ends it.
+#[test]
+fn a_trickle_into_a_full_pack_does_not_end_a_replay() {
+    let b = ideal_pack();
+    let log = Profile {
+        demand: Demand::Current,
+        time_s: vec![0.0, 600.0],
+        value: vec![-0.01, 30.0],
+        end_s: 1200.0,
+    };
+    let run = profile::run(&b, &log, AMBIENT, 1.0).unwrap();
+    assert_eq!(run.summary.stop_reason, StopReason::EndOfProfile);
+    assert!((run.summary.final_soc - (1.0 - 30.0 * 600.0 / (60.0 * 3600.0))).abs() < 1e-12);
+    assert!((run.summary.charge_in_ah - 0.01 * 600.0 / 3600.0).abs() < 1e-12);
+    // Flat 3.7 V cells: the trickle's stored energy, 3.7 V x 10 mA x 600 s, is heat.
+    let ns = b.cells_in_series as f64;
+    assert!(run.summary.loss_wh >= 3.7 * ns * 0.01 * 600.0 / 3600.0 * (1.0 - 1e-9));
+    let charge = Profile {
+        value: vec![-1.0, 30.0],
+        ..log
+    };
+    let run = profile::run(&b, &charge, AMBIENT, 1.0).unwrap();
+    assert_eq!(run.summary.stop_reason, StopReason::SocLimit);
+}
+
 #[test]
 fn a_one_way_efficiency_costs_charge_both_ways_like_fastsims_battery() {
     // Ideal cells but for eta = 0.95 each way. Discharging 30 A for an hour
