@@ -542,6 +542,61 @@ fn cases(
     Ok((study.title().to_string(), reference, to_py(py, &rows)?))
 }
 
+/// Fit a Thevenin 2-RC cell to a pulse-test log (as `tractive fit battery`):
+/// (the `[vehicle.battery.cell]` section as TOML, the cell as JSON, RMS and
+/// largest voltage error per cell in V, samples, model evaluations).
+#[pyfunction]
+#[pyo3(signature = (path, capacity_ah, initial_soc=None, cells_in_series=1, cells_in_parallel=1, min_rest_s=300.0, by_soc=false, temperature_c=25.0))]
+#[allow(clippy::too_many_arguments)]
+fn fit_battery(
+    py: Python<'_>,
+    path: &str,
+    capacity_ah: f64,
+    initial_soc: Option<f64>,
+    cells_in_series: u32,
+    cells_in_parallel: u32,
+    min_rest_s: f64,
+    by_soc: bool,
+    temperature_c: f64,
+) -> PyResult<(String, String, f64, f64, usize, usize)> {
+    use std::num::NonZeroU32;
+    use tractive_core::procedures::battery_fit::{fit_thevenin, FitOptions};
+    let count = |n: u32, name: &str| {
+        NonZeroU32::new(n)
+            .ok_or_else(|| scenario_error(py, &IoError::at_field(path, name, "must be at least 1")))
+    };
+    let (ns, np) = (
+        count(cells_in_series, "cells_in_series")?,
+        count(cells_in_parallel, "cells_in_parallel")?,
+    );
+    let opts = FitOptions {
+        capacity_ah: capacity_ah / np.get() as f64,
+        initial_soc,
+        min_rest_s,
+        by_soc,
+        temperature_c,
+    };
+    let log = tractive_io::battery_profile::read_pulse_log(Path::new(path), ns, np)
+        .map_err(|e| scenario_error(py, &e.into()))?;
+    let fit = py
+        .detach(|| fit_thevenin(&log, &opts))
+        .map_err(|e| scenario_error(py, &plain_error(path, e.to_string())))?;
+    let section = tractive_io::battery_profile::cell_section(&fit.cell)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let cell = serde_json::to_string(&tractive_core::components::battery::CellModel::Thevenin2Rc(
+        fit.cell.clone(),
+    ))
+    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok((
+        section,
+        cell,
+        fit.rms_error_v,
+        fit.max_error_v,
+        fit.samples,
+        fit.evaluations,
+    ))
+}
+
 #[pyfunction]
 fn vehicle_presets(py: Python<'_>) -> PyResult<Vec<(String, String)>> {
     tractive_io::presets::names()
@@ -591,6 +646,7 @@ fn _tractive(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cycle_from_csv, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_presets, m)?)?;
     m.add_function(wrap_pyfunction!(cases, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_battery, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_json, m)?)?;
     m.add_function(wrap_pyfunction!(check_vehicle, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_toml, m)?)?;

@@ -279,3 +279,18 @@ def test_dyno_equals_the_cli_profile(tmp_path):
         assert np.array_equal(p[name], data[:, i]), name
     with pytest.raises(tractive.ScenarioError, match="bench inertia"):
         tractive.dyno(bench_inertia_kgm2=-1.0)
+
+
+def test_fit_battery_on_the_real_leaf_cell_test():
+    log = ROOT / "data" / "cells" / "ornl_leaf_2013" / "NissanLeaf-cell-Low-Current-HPPC-10C.csv"
+    fit = tractive.fit_battery(log, 33.1)
+    assert fit["samples"] == 13360
+    assert fit["rms_error_v"] < 0.0165
+    assert fit["cell"]["model"] == "thevenin_2rc"
+    assert fit["cell"]["ocv"]["soc"][-1] == 1.0
+    assert fit["section"].startswith("[vehicle.battery.cell]")
+    out = subprocess.run([str(CLI), "fit", "battery", str(log), "--capacity-ah", "33.1"],
+                         capture_output=True, check=True, text=True).stdout
+    assert fit["section"] in out, "the section the CLI prints"
+    with pytest.raises(tractive.ScenarioError, match="cells_in_series"):
+        tractive.fit_battery(log, 33.1, cells_in_series=0)

@@ -43,6 +43,7 @@ __all__ = [
     "sweep",
     "cases",
     "dyno",
+    "fit_battery",
     "vehicles",
     "vehicle",
     "cycles",
@@ -464,6 +465,31 @@ def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None)
     df.attrs["title"] = title
     df.attrs["reference"] = reference
     return df
+
+
+def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: float, *,
+                initial_soc: Optional[float] = None, cells_in_series: int = 1,
+                cells_in_parallel: int = 1, min_rest_s: float = 300.0,
+                by_soc: bool = False, temperature_c: float = 25.0) -> Dict[str, Any]:
+    """A Thevenin 2-RC cell fitted to a pulse-test log (as ``tractive fit
+    battery``): a CSV with ``time_s``, ``current_a`` (positive discharging)
+    and ``voltage_v``, or a Bitrode cycler export. Without ``initial_soc``
+    the log's fullest point is SOC 1; ``by_soc`` also fits the branches at
+    each OCV point (tables over SOC, at ``temperature_c``). Returns
+    ``section`` (the ``[vehicle.battery.cell]`` TOML, ready to paste),
+    ``cell`` (the same as a dict), ``rms_error_v``, ``max_error_v``,
+    ``samples`` and ``evaluations``."""
+    section, cell, rms, worst, samples, evaluations = _tractive.fit_battery(
+        os.fspath(log), float(capacity_ah), initial_soc, int(cells_in_series),
+        int(cells_in_parallel), float(min_rest_s), bool(by_soc), float(temperature_c))
+    return {
+        "section": section,
+        "cell": json.loads(cell),
+        "rms_error_v": rms,
+        "max_error_v": worst,
+        "samples": samples,
+        "evaluations": evaluations,
+    }
 
 
 def sweep(base: ScenarioLike, grid: Mapping[str, Iterable[Any]], *, threads: int = 0):
