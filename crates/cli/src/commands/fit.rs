@@ -290,6 +290,16 @@ pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> a
         fit.cell.r1_ohm * fit.cell.c1_f,
         fit.cell.r2_ohm * fit.cell.c2_f
     );
+    say!(
+        out,
+        "# SOC at the log's first sample: {:.4}{}",
+        fit.initial_soc,
+        if initial_soc.is_some() {
+            " (given)"
+        } else {
+            " (SOC 1 at the log's fullest point)"
+        }
+    );
     out.push_str(&tractive_io::battery_profile::cell_section(&fit.cell)?);
     Ok(())
 }

@@ -72,6 +72,9 @@ pub struct TheveninFit {
     pub samples: usize,
     /// Model evaluations the least-squares search took.
     pub evaluations: usize,
+    /// The SOC at the log's first sample the fit counted from (given, or
+    /// from the log's fullest point taken as SOC 1).
+    pub initial_soc: f64,
 }
 
 /// Why a pulse-test log could not be fitted.
@@ -551,6 +554,7 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
         max_error_v: max,
         samples: n,
         evaluations,
+        initial_soc: soc[0],
     })
 }
 

@@ -1,0 +1,87 @@
+//! The fitted cell replayed: ORNL's 10 C HPPC test of a 2013 Nissan Leaf
+//! cell (data/cells/ornl_leaf_2013, a Bitrode export) fitted with tables
+//! over SOC, then the same current driven through the engine's own pack (a
+//! Thevenin cell with those tables, `battery_profile::run`): its terminal
+//! voltage follows the measured one as closely as the fit said.
+
+use std::num::NonZeroU32;
+use std::path::Path;
+
+use tractive_core::components::battery::{BatteryParams, CellModel};
+use tractive_core::procedures::battery_fit::{fit_thevenin, FitOptions};
+use tractive_core::procedures::battery_profile::{self, Demand, Profile, StopReason};
+use tractive_core::util::units::ZERO_CELSIUS_K;
+
+#[test]
+fn the_fitted_leaf_cell_replays_its_test_in_the_engine() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/cells/ornl_leaf_2013/NissanLeaf-cell-Low-Current-HPPC-10C.csv");
+    let one = NonZeroU32::MIN;
+    let log = tractive_io::battery_profile::read_pulse_log(&path, one, one).unwrap();
+    let capacity_ah = 33.1;
+    let fit = fit_thevenin(
+        &log,
+        &FitOptions {
+            capacity_ah,
+            initial_soc: None,
+            min_rest_s: 300.0,
+            by_soc: true,
+            temperature_c: 10.0,
+        },
+    )
+    .unwrap();
+    // One cell, its window wide enough that only the log decides.
+    let params = BatteryParams {
+        cells_in_series: 1,
+        cells_in_parallel: 1,
+        cell_capacity_c: capacity_ah * 3600.0,
+        cell_min_voltage_v: 2.5,
+        cell_max_voltage_v: 4.5,
+        // A hair below the fit's: the log's full charge ends at SOC 1
+        // exactly, and a step's rounding must not stop it there.
+        initial_soc: fit.initial_soc - 1e-6,
+        soc_min: 0.0,
+        soc_max: 1.0,
+        max_discharge_current_a: None,
+        max_charge_current_a: None,
+        max_discharge_power_w: None,
+        max_charge_power_w: None,
+        derating: None,
+        peukert: None,
+        thermal: None,
+        chemistry: None,
+        mass_kg: None,
+        cell: CellModel::Thevenin2Rc(fit.cell.clone()),
+    };
+    params.validate().unwrap();
+    // Each logged current flowed over the interval ending at its sample
+    // (as the fit reads it): it holds from the sample before.
+    let n = log.time_s.len();
+    let profile = Profile {
+        demand: Demand::Current,
+        time_s: log.time_s[..n - 1].to_vec(),
+        value: log.current_a[1..].to_vec(),
+        end_s: log.time_s[n - 1],
+    };
+    // The log's samples fall on tenths of a second.
+    let dt = 0.1;
+    let run = battery_profile::run(&params, &profile, 10.0 + ZERO_CELSIUS_K, dt).unwrap();
+    assert_eq!(run.summary.stop_reason, StopReason::EndOfProfile);
+    let t0 = log.time_s[0];
+    let sq: f64 = (1..n)
+        .map(|k| {
+            let row = ((log.time_s[k] - t0) / dt).round() as usize;
+            let e = run.rows[row][2] - log.voltage_v[k];
+            e * e
+        })
+        .sum();
+    let rms = (sq / (n - 1) as f64).sqrt();
+    // The engine steps its branches at the step's start SOC where the fit
+    // reads them at the sample's: the two agree to a fraction of a mV.
+    assert!(
+        (rms - fit.rms_error_v).abs() < 1e-3,
+        "replayed {rms} V RMS, fitted {} V",
+        fit.rms_error_v
+    );
+    assert!(rms < 0.015, "{rms} V RMS");
+}
