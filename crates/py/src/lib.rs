@@ -542,9 +542,18 @@ fn cases(
     Ok((study.title().to_string(), reference, to_py(py, &rows)?))
 }
 
-/// Fit a Thevenin 2-RC cell to a pulse-test log (as `tractive fit battery`):
-/// (the `[vehicle.battery.cell]` section as TOML, the cell as JSON, RMS and
-/// largest voltage error per cell in V, samples, model evaluations).
+/// What [`fit_battery`] gives Python: the section as TOML, the cell as JSON,
+/// (RMS, largest) voltage error per cell in V, (samples, model
+/// evaluations), and (band's lowest SOC, RMS in V, samples) per tenth of SOC.
+type FitOutcome = (
+    String,
+    String,
+    (f64, f64),
+    (usize, usize),
+    Vec<(f64, f64, usize)>,
+);
+
+/// Fit a Thevenin 2-RC cell to a pulse-test log (as `tractive fit battery`).
 #[pyfunction]
 #[pyo3(signature = (path, capacity_ah, initial_soc=None, cells_in_series=1, cells_in_parallel=1, min_rest_s=300.0, by_soc=false, temperature_c=25.0))]
 #[allow(clippy::too_many_arguments)]
@@ -558,7 +567,7 @@ fn fit_battery(
     min_rest_s: f64,
     by_soc: bool,
     temperature_c: f64,
-) -> PyResult<(String, String, f64, f64, usize, usize)> {
+) -> PyResult<FitOutcome> {
     use std::num::NonZeroU32;
     use tractive_core::procedures::battery_fit::{fit_thevenin, FitOptions};
     let count = |n: u32, name: &str| {
@@ -590,10 +599,9 @@ fn fit_battery(
     Ok((
         section,
         cell,
-        fit.rms_error_v,
-        fit.max_error_v,
-        fit.samples,
-        fit.evaluations,
+        (fit.rms_error_v, fit.max_error_v),
+        (fit.samples, fit.evaluations),
+        fit.by_soc_band,
     ))
 }
 

@@ -289,6 +289,10 @@ def test_fit_battery_on_the_real_leaf_cell_test():
     assert fit["cell"]["model"] == "thevenin_2rc"
     assert fit["cell"]["ocv"]["soc"][-1] == 1.0
     assert fit["section"].startswith("[vehicle.battery.cell]")
+    bands = fit["by_soc_band"]
+    assert sum(b["samples"] for b in bands) == fit["samples"]
+    assert abs(sum(b["rms_error_v"] ** 2 * b["samples"] for b in bands) / fit["samples"]
+               - fit["rms_error_v"] ** 2) < 1e-12
     out = subprocess.run([str(CLI), "fit", "battery", str(log), "--capacity-ah", "33.1"],
                          capture_output=True, check=True, text=True).stdout
     assert fit["section"] in out, "the section the CLI prints"

@@ -300,6 +300,19 @@ pub(crate) fn battery(args: FitBatteryArgs, _force: bool, out: &mut String) -> a
             " (SOC 1 at the log's fullest point)"
         }
     );
+    let bands: Vec<String> = fit
+        .by_soc_band
+        .iter()
+        .map(|(lo, rms, n)| {
+            format!(
+                "{:.0}-{:.0} % {:.1} mV ({n})",
+                lo * 100.0,
+                lo * 100.0 + 10.0,
+                rms * 1e3
+            )
+        })
+        .collect();
+    say!(out, "# RMS error by SOC (samples): {}", bands.join(", "));
     out.push_str(&tractive_io::battery_profile::cell_section(&fit.cell)?);
     Ok(())
 }

@@ -75,6 +75,9 @@ pub struct TheveninFit {
     /// The SOC at the log's first sample the fit counted from (given, or
     /// from the log's fullest point taken as SOC 1).
     pub initial_soc: f64,
+    /// The error by tenth of SOC, lowest first: (band's lowest SOC, RMS
+    /// error in V, samples), bands without samples left out.
+    pub by_soc_band: Vec<(f64, f64, usize)>,
 }
 
 /// Why a pulse-test log could not be fitted.
@@ -539,6 +542,18 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
     };
     let rms = (errors.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
     let max = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    let mut bands = [(0.0f64, 0usize); 10];
+    for (e, s) in errors.iter().zip(&soc) {
+        let b = &mut bands[((s * 10.0).floor().max(0.0) as usize).min(9)];
+        b.0 += e * e;
+        b.1 += 1;
+    }
+    let by_soc_band = bands
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, count))| *count > 0)
+        .map(|(i, (sq, count))| (i as f64 / 10.0, (sq / *count as f64).sqrt(), *count))
+        .collect();
     Ok(TheveninFit {
         cell: TheveninCell {
             r0_ohm: constants[0],
@@ -555,6 +570,7 @@ pub fn fit_thevenin(log: &PulseLog, opts: &FitOptions) -> Result<TheveninFit, Fi
         samples: n,
         evaluations,
         initial_soc: soc[0],
+        by_soc_band,
     })
 }
 
@@ -660,6 +676,11 @@ mod tests {
             let t = lerp_table(&truth.ocv.soc, &truth.ocv.voltage_v, *s);
             assert!((v - t).abs() < 1e-3, "OCV at {s}: {v} vs {t}");
         }
+        // The bands split the samples and the squared error between them.
+        let bands = &fit.by_soc_band;
+        assert_eq!(bands.iter().map(|b| b.2).sum::<usize>(), fit.samples);
+        let sq: f64 = bands.iter().map(|b| b.1 * b.1 * b.2 as f64).sum();
+        assert!((sq / fit.samples as f64 - fit.rms_error_v.powi(2)).abs() < 1e-15);
         // Without a starting SOC the log's fullest point, its start here, is
         // SOC 1: the same fit.
         let anchored = fit_thevenin(

@@ -478,8 +478,9 @@ def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: float, *,
     each OCV point (tables over SOC, at ``temperature_c``). Returns
     ``section`` (the ``[vehicle.battery.cell]`` TOML, ready to paste),
     ``cell`` (the same as a dict), ``rms_error_v``, ``max_error_v``,
-    ``samples`` and ``evaluations``."""
-    section, cell, rms, worst, samples, evaluations = _tractive.fit_battery(
+    ``samples``, ``evaluations`` and ``by_soc_band`` (the RMS error per
+    tenth of SOC)."""
+    section, cell, (rms, worst), (samples, evaluations), bands = _tractive.fit_battery(
         os.fspath(log), float(capacity_ah), initial_soc, int(cells_in_series),
         int(cells_in_parallel), float(min_rest_s), bool(by_soc), float(temperature_c))
     return {
@@ -489,6 +490,7 @@ def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: float, *,
         "max_error_v": worst,
         "samples": samples,
         "evaluations": evaluations,
+        "by_soc_band": [{"soc_from": lo, "rms_error_v": e, "samples": k} for lo, e, k in bands],
     }
 
 
