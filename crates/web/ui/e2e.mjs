@@ -5,10 +5,12 @@
 // its message at its field, the scenario goes out and back as TOML, the case
 // studies and the dynamometer view give their tables and plots, a dynamic run
 // streams in parts and can be cancelled. Screenshots of the main views go to
-// docs/screenshots/.
+// a temporary folder, or to docs/screenshots/ with TRACTIVE_SCREENSHOTS=docs
+// (a test run leaves the tracked files as they were).
 import { spawn } from 'node:child_process';
-import { readFileSync, mkdirSync } from 'node:fs';
-import { dirname, resolve } from 'node:path';
+import { readFileSync, mkdirSync, mkdtempSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { dirname, resolve, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import assert from 'node:assert/strict';
 import { chromium } from 'playwright-core';
@@ -16,7 +18,9 @@ import { chromium } from 'playwright-core';
 const here = dirname(fileURLToPath(import.meta.url));
 const root = resolve(here, '../../..');
 const bin = process.env.TRACTIVE_BIN || resolve(root, 'target/release/tractive');
-const shots = resolve(root, 'docs/screenshots');
+const shots = process.env.TRACTIVE_SCREENSHOTS === 'docs'
+  ? resolve(root, 'docs/screenshots')
+  : mkdtempSync(join(tmpdir(), 'tractive-screenshots-'));
 mkdirSync(shots, { recursive: true });
 
 // The vendored uPlot is the one the lock file names.

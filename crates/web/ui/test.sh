@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The page's end-to-end tests in a real browser: installs Debian's Chromium
 # (and Node.js/npm) when missing, playwright-core from the lock file, builds
-# the release binary and runs e2e.mjs (screenshots go to docs/screenshots/).
+# the release binary and runs e2e.mjs (screenshots go to a temporary folder;
+# TRACTIVE_SCREENSHOTS=docs bash crates/web/ui/test.sh refreshes docs/screenshots/).
 set -euo pipefail
 cd "$(dirname "$0")"
 root=$(cd ../../.. && pwd)
