@@ -17,6 +17,23 @@ pub(crate) fn source(path: Option<&std::path::Path>) -> tractive_io::scenario::S
     )
 }
 
+impl crate::args::ScenarioArgs {
+    /// What these options change in the scenario: its vehicle, and `cycle`
+    /// (a command's own option) its cycle.
+    pub(crate) fn overrides(&self, cycle: Option<String>) -> Overrides {
+        Overrides {
+            vehicle: self.vehicle.clone(),
+            cycle,
+            ..Default::default()
+        }
+    }
+
+    /// The scenario these options name, loaded with their vehicle and `cycle`.
+    pub(crate) fn load(&self, cycle: Option<String>) -> anyhow::Result<tractive_io::Scenario> {
+        load_scenario(self.scenario.as_deref(), &self.overrides(cycle))
+    }
+}
+
 /// The scenario file, or the bundled default scenario, with the overrides applied.
 pub(crate) fn load_scenario(
     path: Option<&std::path::Path>,

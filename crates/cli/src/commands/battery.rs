@@ -2,15 +2,14 @@
 
 use std::fmt::Write as _;
 
-use crate::args::{BatteryArgs, ScenarioArgs};
-use crate::common::{flag, json_text, load_scenario, policy};
+use crate::args::BatteryArgs;
+use crate::common::{flag, json_text, policy};
 use crate::report::{name_of, say_written};
 use tractive_io::output;
-use tractive_io::Overrides;
 
 pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let BatteryArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         battery,
         profile,
         dt,
@@ -20,12 +19,7 @@ pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> anyhow::
         out: out_dir,
         json,
     } = args;
-    let overrides = Overrides {
-        vehicle,
-        cycle: None,
-        ..Default::default()
-    };
-    let sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let sc = source.load(None)?;
     let mut params = match &battery {
         Some(name) => tractive_io::battery_profile::battery_preset(name)?,
         None => sc.vehicle.battery.clone(),
@@ -58,7 +52,7 @@ pub(crate) fn exec(args: BatteryArgs, force: bool, out: &mut String) -> anyhow::
             run.rows.iter().copied(),
         );
         let profile_file = std::path::Path::new(&profile);
-        let inputs = policy(force, scenario.as_deref(), &sc)
+        let inputs = policy(force, source.scenario.as_deref(), &sc)
             .inputs
             .into_iter()
             .chain(profile_file.is_file().then(|| profile_file.to_path_buf()));

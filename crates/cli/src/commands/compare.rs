@@ -2,15 +2,14 @@
 
 use std::fmt::Write as _;
 
-use crate::args::{CompareArgs, ScenarioArgs};
-use crate::common::{flag, json_text, load_scenario, policy, read_text};
+use crate::args::CompareArgs;
+use crate::common::{flag, json_text, policy, read_text};
 use crate::report::say_written;
 use tractive_io::output;
-use tractive_io::Overrides;
 
 pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let CompareArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         measured,
         maps,
         step,
@@ -27,12 +26,7 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::
         .collect::<Result<_, _>>()?;
     let (file, text) = read_text(&measured)?;
     let log = compare::read_log(&file, &text, &maps)?;
-    let overrides = Overrides {
-        vehicle,
-        cycle: None,
-        ..Default::default()
-    };
-    let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let mut sc = source.load(None)?;
     sc.cycle = compare::trace(&log, step)?;
     sc.options.record_timeseries = true;
     if pedals {
@@ -70,7 +64,7 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::
             .collect();
         let header: Vec<&str> = names.iter().map(String::as_str).collect();
         let csv = output::table_csv(&header, rows.iter());
-        let inputs = policy(force, scenario.as_deref(), &sc)
+        let inputs = policy(force, source.scenario.as_deref(), &sc)
             .inputs
             .into_iter()
             .chain([measured.clone()]);

@@ -1,23 +1,17 @@
 //! `tractive dyno`.
 
-use crate::args::{DynoArgs, ScenarioArgs};
-use crate::common::{load_scenario, policy};
+use crate::args::DynoArgs;
+use crate::common::policy;
 use tractive_io::output;
-use tractive_io::Overrides;
 
 pub(crate) fn exec(args: DynoArgs, force: bool, _out: &mut String) -> anyhow::Result<()> {
     let DynoArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         cycle,
         bench_inertia_kgm2,
         out,
     } = args;
-    let overrides = Overrides {
-        vehicle,
-        cycle,
-        pedals: None,
-    };
-    let sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let sc = source.load(cycle)?;
     let p = tractive_studies::dyno::profile(&sc, bench_inertia_kgm2)?;
     let peak = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     println!(
@@ -33,7 +27,7 @@ pub(crate) fn exec(args: DynoArgs, force: bool, _out: &mut String) -> anyhow::Re
         output::write_file(
             &path,
             tractive_studies::dyno::csv(&p).as_bytes(),
-            &policy(force, scenario.as_deref(), &sc),
+            &policy(force, source.scenario.as_deref(), &sc),
         )?;
         println!("  wrote {} ({} rows)", path.display(), p.time_s.len());
     }

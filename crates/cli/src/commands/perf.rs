@@ -2,26 +2,20 @@
 
 use std::fmt::Write as _;
 
-use crate::args::{PerfArgs, ScenarioArgs};
-use crate::common::{flag, json_text, load_scenario};
+use crate::args::PerfArgs;
+use crate::common::{flag, json_text};
 use crate::report::name_of;
-use tractive_io::Overrides;
 
 pub(crate) fn exec(args: PerfArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let PerfArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         grade_pct,
         gradeability_speed_kmh,
         json,
     } = args;
     tractive_core::procedures::perf::check_settings(grade_pct, gradeability_speed_kmh)
         .map_err(flag)?;
-    let overrides = Overrides {
-        vehicle,
-        cycle: None,
-        ..Default::default()
-    };
-    let sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let sc = source.load(None)?;
     let p = tractive_core::procedures::perf::performance(
         &sc.vehicle,
         &sc.environment,

@@ -2,15 +2,14 @@
 
 use std::fmt::Write as _;
 
-use crate::args::{RangeArgs, ScenarioArgs};
-use crate::common::{flag, json_text, load_scenario, policy, range_by_ambient};
+use crate::args::RangeArgs;
+use crate::common::{flag, json_text, policy, range_by_ambient};
 use crate::report::{name_of, or_na};
 use tractive_io::cycles;
-use tractive_io::Overrides;
 
 pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let RangeArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         cycle,
         sequence,
         trace_miss_kmh,
@@ -19,12 +18,7 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Re
         json,
     } = args;
     tractive_core::procedures::range::check_trace_miss(trace_miss_kmh).map_err(flag)?;
-    let overrides = Overrides {
-        vehicle,
-        cycle,
-        ..Default::default()
-    };
-    let sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let sc = source.load(cycle)?;
     let cycles = match &sequence {
         Some(name) => {
             cycles::sequence(name).ok_or_else(|| anyhow::anyhow!("unknown sequence `{name}`"))?
@@ -35,7 +29,7 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Re
     if !ambient_c.is_empty() {
         let what = sequence.unwrap_or_else(|| sc.cycle.name.clone());
         let test = (parts.as_slice(), what.as_str(), trace_miss_kmh);
-        let policy = policy(force, scenario.as_deref(), &sc);
+        let policy = policy(force, source.scenario.as_deref(), &sc);
         return range_by_ambient(out, &sc, test, &ambient_c, (out_file, policy), json);
     }
     let r = tractive_core::procedures::range::range_test(

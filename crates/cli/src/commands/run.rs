@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use crate::args::{RunArgs, ScenarioArgs};
+use crate::args::RunArgs;
 use crate::common::{load_scenario, policy};
 use crate::report::{print_summary, say_written};
 use tractive_io::output;
@@ -10,7 +10,7 @@ use tractive_io::Overrides;
 
 pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let RunArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         cycle,
         out: out_dir,
         plot,
@@ -19,11 +19,10 @@ pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Resu
         pedals,
     } = args;
     let overrides = Overrides {
-        vehicle,
-        cycle,
         pedals: pedals.map(|p| p.display().to_string()),
+        ..source.overrides(cycle)
     };
-    let mut sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let mut sc = load_scenario(source.scenario.as_deref(), &overrides)?;
     match mode.as_deref() {
         Some("dynamic") => sc.options.mode = tractive_core::engine::options::Mode::Dynamic,
         Some(_) => sc.options.mode = tractive_core::engine::options::Mode::QuasiStatic,
@@ -32,7 +31,8 @@ pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Resu
     let result = sc.run()?;
     let mut written = Vec::new();
     if let Some(dir) = &out_dir {
-        let mut set = output::OutputDir::create(dir, &policy(force, scenario.as_deref(), &sc))?;
+        let mut set =
+            output::OutputDir::create(dir, &policy(force, source.scenario.as_deref(), &sc))?;
         output::write_run(
             &mut set,
             &result.summary,

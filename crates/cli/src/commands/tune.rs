@@ -2,13 +2,12 @@
 
 use std::fmt::Write as _;
 
-use crate::args::{ScenarioArgs, TuneArgs};
-use crate::common::{json_text, load_scenario};
-use tractive_io::Overrides;
+use crate::args::TuneArgs;
+use crate::common::json_text;
 
 pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let TuneArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         cycle,
         index,
         kp,
@@ -17,12 +16,7 @@ pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> anyhow::Re
         refinements,
         json,
     } = args;
-    let overrides = Overrides {
-        vehicle,
-        cycle,
-        ..Default::default()
-    };
-    let sc = load_scenario(scenario.as_deref(), &overrides)?;
+    let sc = source.load(cycle)?;
     let range = |flag: &str, text: &str| -> anyhow::Result<(f64, f64)> {
         let parsed = text
             .split_once(':')

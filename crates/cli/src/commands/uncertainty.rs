@@ -5,13 +5,12 @@ use std::path::PathBuf;
 use crate::progress;
 use std::fmt::Write as _;
 
-use crate::args::{ScenarioArgs, UncertaintyArgs};
+use crate::args::UncertaintyArgs;
 use crate::common::{json_text, scenario_document};
-use tractive_io::Overrides;
 
 pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> anyhow::Result<()> {
     let UncertaintyArgs {
-        source: ScenarioArgs { scenario, vehicle },
+        source,
         cycle,
         params,
         input_noise,
@@ -20,12 +19,8 @@ pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> any
         outputs,
         json,
     } = args;
-    let overrides = Overrides {
-        vehicle,
-        cycle: cycle.clone(),
-        ..Default::default()
-    };
-    let doc = scenario_document(scenario.as_deref())?;
+    let overrides = source.overrides(cycle.clone());
+    let doc = scenario_document(source.scenario.as_deref())?;
     let sc = tractive_io::scenario::Loader::reading_any(&overrides).load_document(
         doc.clone(),
         &[],
