@@ -38,7 +38,7 @@ pub fn es10e33() -> DcMachineParams {
 /// hand calculations, not taken from a real car; [`reference_car_answers`]
 /// gives the values the checks compute from.
 pub fn reference_car() -> crate::VehicleParams {
-    use crate::components::battery::{BatteryParams, CellModel, OcvCurve, RintCell};
+    use crate::components::battery::{CellModel, OcvCurve, RintCell};
     use crate::components::driveline::Driveline;
     use crate::components::motor::{MotorLosses, MotorParams};
     use crate::components::road_load::RoadLoad;
@@ -76,25 +76,8 @@ pub fn reference_car() -> crate::VehicleParams {
                 c_w: a.c_w,
             },
         },
-        battery: BatteryParams {
-            cells_in_series: a.cells_in_series,
-            cells_in_parallel: a.cells_in_parallel,
-            cell_capacity_c: a.cell_capacity_ah * 3600.0,
-            cell_min_voltage_v: 3.0,
-            cell_max_voltage_v: 4.2,
-            initial_soc: a.initial_soc,
-            soc_min: 0.0,
-            soc_max: 1.0,
-            max_discharge_current_a: None,
-            max_charge_current_a: None,
-            max_discharge_power_w: None,
-            max_charge_power_w: None,
-            derating: None,
-            peukert: None,
-            thermal: None,
-            chemistry: None,
-            mass_kg: None,
-            cell: CellModel::Rint(RintCell {
+        battery: unlimited_pack(
+            CellModel::Rint(RintCell {
                 r_discharge_ohm: a.cell_r_ohm,
                 r_charge_ohm: a.cell_r_ohm,
                 ocv: OcvCurve {
@@ -103,7 +86,11 @@ pub fn reference_car() -> crate::VehicleParams {
                 },
                 efficiency: 1.0,
             }),
-        },
+            (a.cells_in_series, a.cells_in_parallel),
+            a.cell_capacity_ah,
+            (3.0, 4.2),
+            a.initial_soc,
+        ),
         regen: Default::default(),
         aux_loads: Vec::new(),
         thermal: None,
@@ -111,6 +98,39 @@ pub fn reference_car() -> crate::VehicleParams {
         tyres: None,
         machine: None,
         motor_from_machine: false,
+    }
+}
+
+/// A pack of `cell`s ((series, parallel) of them, `cell_capacity_ah` each)
+/// whose only limits are the cell's `(min, max)` terminal voltages and the
+/// whole SOC range: no current, power or derating limits, no Peukert law,
+/// no thermal model. For checks where only the cell model may act.
+pub fn unlimited_pack(
+    cell: crate::components::battery::CellModel,
+    (cells_in_series, cells_in_parallel): (u32, u32),
+    cell_capacity_ah: f64,
+    (cell_min_voltage_v, cell_max_voltage_v): (f64, f64),
+    initial_soc: f64,
+) -> crate::components::battery::BatteryParams {
+    crate::components::battery::BatteryParams {
+        cells_in_series,
+        cells_in_parallel,
+        cell_capacity_c: cell_capacity_ah * 3600.0,
+        cell_min_voltage_v,
+        cell_max_voltage_v,
+        initial_soc,
+        soc_min: 0.0,
+        soc_max: 1.0,
+        max_discharge_current_a: None,
+        max_charge_current_a: None,
+        max_discharge_power_w: None,
+        max_charge_power_w: None,
+        derating: None,
+        peukert: None,
+        thermal: None,
+        chemistry: None,
+        mass_kg: None,
+        cell,
     }
 }
 

@@ -7,7 +7,7 @@
 use std::num::NonZeroU32;
 use std::path::Path;
 
-use tractive_core::components::battery::{BatteryParams, CellModel};
+use tractive_core::components::battery::CellModel;
 use tractive_core::procedures::battery_fit::{fit_thevenin, FitOptions};
 use tractive_core::procedures::battery_profile::{self, Demand, Profile, StopReason};
 use tractive_core::util::units::ZERO_CELSIUS_K;
@@ -30,29 +30,16 @@ fn the_fitted_leaf_cell_replays_its_test_in_the_engine() {
         },
     )
     .unwrap();
-    // One cell, its window wide enough that only the log decides.
-    let params = BatteryParams {
-        cells_in_series: 1,
-        cells_in_parallel: 1,
-        cell_capacity_c: capacity_ah * 3600.0,
-        cell_min_voltage_v: 2.5,
-        cell_max_voltage_v: 4.5,
-        // A hair below the fit's: the log's full charge ends at SOC 1
-        // exactly, and a step's rounding must not stop it there.
-        initial_soc: fit.initial_soc - 1e-6,
-        soc_min: 0.0,
-        soc_max: 1.0,
-        max_discharge_current_a: None,
-        max_charge_current_a: None,
-        max_discharge_power_w: None,
-        max_charge_power_w: None,
-        derating: None,
-        peukert: None,
-        thermal: None,
-        chemistry: None,
-        mass_kg: None,
-        cell: CellModel::Thevenin2Rc(fit.cell.clone()),
-    };
+    // One cell, its window wide enough that only the log decides. Its
+    // start a hair below the fit's: the log's full charge ends at SOC 1
+    // exactly, and a step's rounding must not stop it there.
+    let params = tractive_core::reference::unlimited_pack(
+        CellModel::Thevenin2Rc(fit.cell.clone()),
+        (1, 1),
+        capacity_ah,
+        (2.5, 4.5),
+        fit.initial_soc - 1e-6,
+    );
     params.validate().unwrap();
     // Each logged current flowed over the interval ending at its sample
     // (as the fit reads it): it holds from the sample before.
