@@ -117,17 +117,24 @@ impl Loader {
     /// A scenario from TOML text; `file` names it in errors, `base_dir`
     /// anchors its relative paths.
     pub fn text(&self, file: &str, text: &str, base_dir: &Path) -> Result<Scenario, ScenarioError> {
-        let ctx = Ctx {
-            file,
+        let source = Source::Toml {
+            label: file,
             text,
+            base_dir,
+        };
+        self.load(source, &[])
+    }
+
+    /// A parsed document whose text still holds its table, its errors
+    /// located in that text.
+    fn located(&self, doc: Document) -> Result<Scenario, ScenarioError> {
+        let ctx = Ctx {
+            file: &doc.label,
+            text: &doc.text,
             preset: None,
             access: &self.access,
         };
-        let table: toml::Table = toml::from_str(text).map_err(|e| {
-            let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
-            ctx.err(line, column, None, e.message().trim().to_string())
-        })?;
-        load_with(ctx, table, base_dir, &self.overrides, None)
+        load_with(ctx, doc.table, &doc.base_dir, &self.overrides, None)
     }
 
     /// A scenario given as a TOML table (a sweep's run); errors name the
@@ -228,14 +235,7 @@ impl Loader {
     /// The scenario `source` names, loaded and checked, with `patches`
     /// applied first (in order).
     pub fn load(&self, source: Source<'_>, patches: &[Patch]) -> Result<Scenario, ScenarioError> {
-        match self.read(source)? {
-            // Straight from the text: errors carry lines and columns, and
-            // the text is parsed once.
-            Read::Text(label, text, base_dir) if patches.is_empty() => {
-                self.text(&label, &text, &base_dir)
-            }
-            read => self.load_document(self.parse(read)?, patches, None),
-        }
+        self.load_document(self.document(source)?, patches, None)
     }
 
     /// The source read into a table (the file read as the loader's access
@@ -268,15 +268,16 @@ impl Loader {
                 self.access.base(base_dir).to_path_buf(),
             ),
             Source::Json { label, text } => {
-                let value = toml_of_json_text(text).map_err(|m| plain_error(label, m))?;
+                let value = toml_of_json_text(text).map_err(|m| ScenarioError::plain(label, m))?;
                 let toml::Value::Table(table) = value else {
-                    return Err(plain_error(
+                    return Err(ScenarioError::plain(
                         label,
-                        "a scenario must be a JSON object".into(),
+                        "a scenario must be a JSON object",
                     ));
                 };
-                let text = toml::to_string(&table)
-                    .map_err(|e| plain_error(label, format!("cannot write it as TOML: {e}")))?;
+                let text = toml::to_string(&table).map_err(|e| {
+                    ScenarioError::plain(label, format!("cannot write it as TOML: {e}"))
+                })?;
                 Read::Parsed(Document {
                     label: label.to_string(),
                     text,
@@ -308,7 +309,7 @@ impl Loader {
             ScenarioError {
                 line,
                 column,
-                ..plain_error(&label, e.message().trim().to_string())
+                ..ScenarioError::plain(&label, e.message().trim().to_string())
             }
         })?;
         Ok(Document {
@@ -331,7 +332,7 @@ impl Loader {
     ) -> Result<Scenario, ScenarioError> {
         let doc = doc.patched(patches)?;
         match known {
-            None if !doc.text.is_empty() => self.text(&doc.label, &doc.text, &doc.base_dir),
+            None if !doc.text.is_empty() => self.located(doc),
             _ => self.table(
                 &doc.label,
                 doc.table,
@@ -364,11 +365,6 @@ impl Document {
 enum Read {
     Text(String, String, PathBuf),
     Parsed(Document),
-}
-
-/// An error in `file` with no location known.
-fn plain_error(file: &str, message: String) -> ScenarioError {
-    ScenarioError::plain(file, message)
 }
 
 /// The keys whose value may be a preset's name (`vehicle = "NAME"`), which
