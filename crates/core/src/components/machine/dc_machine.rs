@@ -560,11 +560,30 @@ pub fn steady_loss_grid(
     speeds: usize,
     torques: usize,
 ) -> LossGrid {
-    let speed_rad_s: Vec<f64> = (0..=speeds)
+    let axis = loss_grid_speeds(max_speed_rad_s, speeds);
+    let peak = |f: &dyn Fn(f64) -> f64| axis.iter().map(|&w| f(w)).fold(0.0f64, f64::max);
+    let peaks = (peak(&motoring), peak(&generating));
+    loss_grid_with_peaks(peaks, power, max_speed_rad_s, speeds, torques)
+}
+
+/// The speed axis of [`steady_loss_grid`]: `speeds` + 1 speeds evenly from
+/// standstill to `max_speed_rad_s`.
+pub fn loss_grid_speeds(max_speed_rad_s: f64, speeds: usize) -> Vec<f64> {
+    (0..=speeds)
         .map(|k| max_speed_rad_s * k as f64 / speeds as f64)
-        .collect();
-    let peak = |f: &dyn Fn(f64) -> f64| speed_rad_s.iter().map(|&w| f(w)).fold(0.0f64, f64::max);
-    let (t_mot, t_gen) = (peak(&motoring), peak(&generating));
+        .collect()
+}
+
+/// [`steady_loss_grid`] from the envelopes' peaks over its speed axis
+/// (motoring, generating), for a caller that has them already.
+pub fn loss_grid_with_peaks(
+    (t_mot, t_gen): (f64, f64),
+    power: impl Fn(f64, f64) -> Option<f64>,
+    max_speed_rad_s: f64,
+    speeds: usize,
+    torques: usize,
+) -> LossGrid {
+    let speed_rad_s = loss_grid_speeds(max_speed_rad_s, speeds);
     let share = |k: usize| (k as f64 / torques as f64).powi(2);
     let torque_nm: Vec<f64> = (1..=torques)
         .rev()

@@ -215,7 +215,9 @@ impl MachineParams {
         max_speed_rad_s: f64,
         grid: MapGrid,
     ) -> Result<MotorParams, ParamError> {
-        use crate::components::machine::dc_machine::{map_speeds, map_torques};
+        use crate::components::machine::dc_machine::{
+            loss_grid_speeds, loss_grid_with_peaks, map_speeds, map_torques,
+        };
         grid.validate()?;
         check_top_speed(Some(max_speed_rad_s))?;
         let no_torque = || {
@@ -242,7 +244,23 @@ impl MachineParams {
                 if self.steady_power(supply_v, lowest, speeds[0]).is_none() {
                     return Err(no_torque());
                 }
-                let g = self.loss_grid(supply_v, max_speed_rad_s, grid.speeds, grid.torques);
+                // The loss grid's peaks over its speeds, standstill and the
+                // envelope's speeds: the motoring envelope is not solved again.
+                let motoring = [self.steady_envelope(supply_v, 0.0, 1.0)]
+                    .into_iter()
+                    .chain(envelope.iter().copied())
+                    .fold(0.0f64, f64::max);
+                let generating = loss_grid_speeds(max_speed_rad_s, grid.speeds)
+                    .iter()
+                    .map(|&w| self.steady_envelope(supply_v, w, -1.0))
+                    .fold(0.0f64, f64::max);
+                let g = loss_grid_with_peaks(
+                    (motoring, generating),
+                    |t, w| self.steady_power(supply_v, t, w),
+                    max_speed_rad_s,
+                    grid.speeds,
+                    grid.torques,
+                );
                 let losses = MotorLosses::LossMap {
                     speed_rad_s: g.speed_rad_s,
                     torque_nm: g.torque_nm,
