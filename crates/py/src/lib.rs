@@ -14,8 +14,9 @@ use tractive_core::engine::results::{COLUMNS, DERIVED, STORED};
 use tractive_io::scenario::{self, KnownCycle, ScenarioError as IoError};
 use tractive_studies::sweep;
 
+// Named `tractive.ScenarioError`, where users import it from.
 pyo3::create_exception!(
-    _tractive,
+    tractive,
     ScenarioError,
     PyValueError,
     "A scenario, vehicle or cycle that cannot be used: `message`, and where: `file`, `line`, `column`, `field` (None when unknown)."
@@ -48,6 +49,12 @@ fn study_error(py: Python<'_>, file: &str, e: tractive_studies::StudyError) -> P
 /// A message-only error (no location known).
 fn plain_error(file: &str, message: impl Into<String>) -> IoError {
     IoError::plain(file, message)
+}
+
+/// A value tractive made that could not be encoded for Python, as a
+/// ScenarioError like every other (it names what was being encoded).
+fn encode_error(py: Python<'_>, what: &str, e: impl std::fmt::Display) -> PyErr {
+    scenario_error(py, &plain_error(what, e.to_string()))
 }
 
 /// JSON (from Python's `json.dumps`) as a TOML value.
@@ -112,7 +119,7 @@ impl NativeCycle {
     /// Statistics (as `tractive cycles show --json`).
     fn stats(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         let v = serde_json::to_value(self.cycle.stats())
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            .map_err(|e| encode_error(py, "cycle statistics", e))?;
         to_py(py, &v)
     }
 }
@@ -362,7 +369,7 @@ impl NativeTimeSeries {
 }
 
 fn summary_py(py: Python<'_>, s: &tractive_core::Summary) -> PyResult<Py<PyAny>> {
-    let v = serde_json::to_value(s).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let v = serde_json::to_value(s).map_err(|e| encode_error(py, "summary", e))?;
     to_py(py, &v)
 }
 
@@ -415,9 +422,8 @@ impl NativeScenario {
     }
 
     /// The scenario's vehicle as JSON (every key, defaults filled in).
-    fn vehicle_json(&self) -> PyResult<String> {
-        serde_json::to_string(&self.scenario.vehicle)
-            .map_err(|e| PyValueError::new_err(e.to_string()))
+    fn vehicle_json(&self, py: Python<'_>) -> PyResult<String> {
+        serde_json::to_string(&self.scenario.vehicle).map_err(|e| encode_error(py, "vehicle", e))
     }
 
     #[getter]
@@ -463,6 +469,10 @@ impl NativeScenario {
             })
             .collect::<Result<_, _>>()
             .map_err(|e| scenario_error(py, &e))?;
+        // A key the scenario has no place for raises before any run, as in
+        // `tractive sweep`, instead of one error row per run.
+        sweep::check_keys(&self.table, &self.base_dir, &planned, "key")
+            .map_err(|e| study_error(py, "sweep", e))?;
         let work = || -> Vec<Result<tractive_core::Summary, IoError>> {
             planned
                 .par_iter()
@@ -528,16 +538,17 @@ fn cases(
         ("path", Some(path)) => cases::load_file(Path::new(path)),
         ("toml", Some(text)) => cases::load_str("<string>", text, Path::new(".")),
         _ => {
-            return Err(PyValueError::new_err(format!(
-                "cases: kind `{kind}` needs a source"
-            )))
+            return Err(scenario_error(
+                py,
+                &plain_error("cases", format!("kind `{kind}` needs a source")),
+            ))
         }
     }
     .map_err(|e| scenario_error(py, &e))?;
     let rows = py
         .detach(|| cases::run(&study))
         .map_err(|e| study_error(py, &study.name, e))?;
-    let rows = serde_json::to_value(&rows).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let rows = serde_json::to_value(&rows).map_err(|e| encode_error(py, &study.name, e))?;
     let reference = study.cases[study.reference].0.clone();
     Ok((study.title().to_string(), reference, to_py(py, &rows)?))
 }
@@ -591,11 +602,11 @@ fn fit_battery(
         .detach(|| fit_thevenin(&log, &opts))
         .map_err(|e| scenario_error(py, &plain_error(path, e.to_string())))?;
     let section = tractive_io::battery_profile::cell_section(&fit.cell)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(|e| encode_error(py, path, e))?;
     let cell = serde_json::to_string(&tractive_core::components::battery::CellModel::Thevenin2Rc(
         fit.cell.clone(),
     ))
-    .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    .map_err(|e| encode_error(py, path, e))?;
     Ok((
         section,
         cell,
@@ -620,7 +631,7 @@ fn vehicle_presets(py: Python<'_>) -> PyResult<Vec<(String, String)>> {
 #[pyfunction]
 fn vehicle_json(py: Python<'_>, name: &str) -> PyResult<String> {
     let v = load_vehicle(name, false).map_err(|e| scenario_error(py, &e))?;
-    serde_json::to_string(&v).map_err(|e| PyValueError::new_err(e.to_string()))
+    serde_json::to_string(&v).map_err(|e| encode_error(py, name, e))
 }
 
 /// Check a vehicle table (JSON); the error names the offending key.
@@ -635,7 +646,7 @@ fn check_vehicle(py: Python<'_>, json: &str) -> PyResult<()> {
 #[pyfunction]
 fn vehicle_toml(py: Python<'_>, json: &str) -> PyResult<String> {
     let value = json_to_toml("<vehicle>", json).map_err(|e| scenario_error(py, &e))?;
-    toml::to_string(&value).map_err(|e| PyValueError::new_err(e.to_string()))
+    toml::to_string(&value).map_err(|e| encode_error(py, "<vehicle>", e))
 }
 
 #[pymodule]

@@ -298,3 +298,86 @@ def test_fit_battery_on_the_real_leaf_cell_test():
     assert fit["section"] in out, "the section the CLI prints"
     with pytest.raises(tractive.ScenarioError, match="cells_in_series"):
         tractive.fit_battery(log, 33.1, cells_in_series=0)
+
+
+# ------------------------------------------------------------ NumPy, pickling, errors
+
+
+def test_numpy_scalars_and_arrays_are_taken_wherever_numbers_are():
+    plain = tractive.run(timeseries=False, vehicle__payload_kg=100).summary
+    for value in (np.int64(100), np.int32(100), np.float32(100.0), np.float64(100.0)):
+        assert tractive.run(timeseries=False, vehicle__payload_kg=value).summary == plain
+    df = tractive.sweep(None, {"vehicle.payload_kg": np.arange(0, 300, 100)})
+    assert df.loc[1, "energy_wh_per_km"] == plain["energy_wh_per_km"]
+    leaf = tractive.vehicle("nissan_leaf_2013")
+    leaf.payload_kg = np.int64(75)
+    assert leaf.payload_kg == 75 and type(leaf.payload_kg) is int
+    c = tractive.Cycle.from_arrays(np.arange(0, 30, dtype=np.int64), np.linspace(0, 30, 30, dtype=np.float32))
+    assert c.stats["duration_s"] == 29
+    # An integer key swept with whole numbers (as `tractive sweep --set ...=1,2`).
+    two = tractive.sweep(None, {"vehicle.battery.cells_in_parallel": np.array([1, 2])})
+    assert "error" not in two and two.loc[1, "final_soc"] > two.loc[0, "final_soc"]
+
+
+def test_results_pickle_with_their_time_series():
+    r = tractive.run(cycle="ece15")
+    again = pickle.loads(pickle.dumps(r))
+    assert again.summary == r.summary
+    assert list(again.timeseries) == list(r.timeseries)
+    for name in r.timeseries:
+        assert np.array_equal(again.timeseries[name], r.timeseries[name], equal_nan=True), name
+    assert again.to_pandas().equals(r.to_pandas())
+    summary_only = pickle.loads(pickle.dumps(tractive.run(timeseries=False)))
+    assert summary_only.timeseries is None
+
+
+def test_result_arrays_are_read_only():
+    r = tractive.run(cycle="ece15")
+    for name in ("speed_kmh", "motor_speed_rpm"):  # a stored and a derived column
+        with pytest.raises(ValueError, match="read-only"):
+            r.timeseries[name][0] = 5.0
+    with pytest.raises(ValueError, match="read-only"):
+        tractive.cycle("ece15").speed_kmh[0] = 1.0
+    again = pickle.loads(pickle.dumps(r))
+    with pytest.raises(ValueError, match="read-only"):
+        again.timeseries["speed_kmh"][0] = 5.0
+
+
+def test_plot_with_no_arguments_draws_speed_power_and_soc(monkeypatch):
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    fig = tractive.run(cycle="ece15").plot()
+    assert [a.get_ylabel() for a in fig.axes] == ["speed_kmh", "battery_power_w", "soc_pct"]
+
+
+def test_an_unknown_sweep_key_raises_before_any_run():
+    with pytest.raises(tractive.ScenarioError, match="did you mean `mass_kg`") as e:
+        tractive.sweep(None, {"vehicle.mas_kg": [1000, 2000]})
+    assert "key vehicle.mas_kg" in str(e.value)
+    with pytest.raises(tractive.ScenarioError, match="mas_kg"):
+        tractive.run_many([{"vehicle.mas_kg": 1000}])
+
+
+def test_every_error_is_a_scenario_error_and_the_builtin_python_expects():
+    cases = [
+        (lambda: tractive.run(3), TypeError, tractive.ScenarioTypeError),
+        (lambda: tractive.run(overrides={"vehicle.mass_kg": object()}), TypeError, tractive.ScenarioTypeError),
+        (lambda: tractive.run(overrides={"vehicle.mass_kg": float("nan")}), ValueError, tractive.ScenarioError),
+        (lambda: tractive.run(mode="forward"), ValueError, tractive.ScenarioError),
+        (lambda: tractive.run(cycle="ece15").timeseries["nope"], KeyError, tractive.UnknownKeyError),
+        (lambda: tractive.vehicle("nissan_leaf_2013").nope, AttributeError, tractive.UnknownKeyError),
+        (lambda: tractive.run(timeseries=False).to_pandas(), ValueError, tractive.NoTimeSeriesError),
+        (lambda: tractive.Cycle.from_arrays([[0, 1]], [[0, 1]]), ValueError, tractive.ScenarioError),
+        (lambda: tractive.Cycle.from_arrays(["a"], [0]), TypeError, tractive.ScenarioTypeError),
+        (lambda: tractive.run_many([tractive.load(cycle="ece15")], base="x = 1"), ValueError, tractive.ScenarioError),
+    ]
+    for call, builtin, kind in cases:
+        with pytest.raises(kind) as e:
+            call()
+        assert isinstance(e.value, builtin) and isinstance(e.value, tractive.ScenarioError)
+        assert e.value.message and hasattr(e.value, "field") and hasattr(e.value, "line")
+    leaf = tractive.vehicle("nissan_leaf_2013")
+    assert not hasattr(leaf, "nope") and getattr(leaf, "nope", 5) == 5
+    assert tractive.ScenarioError.__module__ == "tractive"

@@ -86,20 +86,26 @@ pub fn parse_set(arg: &str) -> Result<(String, Spec), StudyError> {
                 "`{arg}`: {n} values; at most 1000000"
             )));
         }
-        return Ok((
-            key,
-            Spec::Values(
-                (0..n)
-                    .map(|i| toml::Value::Float(a + step * i as f64))
-                    .collect(),
-            ),
-        ));
+        // All three whole numbers: whole values, so that integer keys
+        // (cells_in_series) take them; float keys take integers too.
+        let whole = parts.iter().all(|p| p.trim().parse::<i64>().is_ok());
+        let value = |i: usize| {
+            let x = a + step * i as f64;
+            if whole {
+                toml::Value::Integer(x as i64)
+            } else {
+                toml::Value::Float(x)
+            }
+        };
+        return Ok((key, Spec::Values((0..n).map(value).collect())));
     }
     let values = spec
         .split(',')
         .map(|v| {
             let v = v.trim();
-            if let Ok(x) = v.parse::<f64>() {
+            if let Ok(i) = v.parse::<i64>() {
+                toml::Value::Integer(i)
+            } else if let Ok(x) = v.parse::<f64>() {
                 toml::Value::Float(x)
             } else if let Ok(b) = v.parse::<bool>() {
                 toml::Value::Boolean(b)
@@ -228,11 +234,13 @@ pub fn run(
 
 /// Each swept key tried alone on `base` with its first value: a key the
 /// scenario has no place for (a misspelt one) is refused before any run,
-/// with the scenario's own message and its suggestion.
+/// with the scenario's own message and its suggestion. `given_as` says how
+/// the user gave the keys (`--set` on the command line), to start the message.
 pub fn check_keys(
     base: &toml::Table,
     base_dir: &Path,
     runs: &[Vec<Patch>],
+    given_as: &str,
 ) -> Result<(), StudyError> {
     let Some(first) = runs.first() else {
         return Ok(());
@@ -248,7 +256,10 @@ pub fn check_keys(
                 || e.message.starts_with("unknown variant")
                 || e.message.contains("is not a table");
             if at_key && misplaced {
-                return Err(StudyError::setting(format!("--set {key}: {}", e.message)));
+                return Err(StudyError::setting(format!(
+                    "{given_as} {key}: {}",
+                    e.message
+                )));
             }
         }
     }

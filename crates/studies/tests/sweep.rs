@@ -15,14 +15,18 @@ fn specs_parse_and_grids_take_every_combination() {
     assert_eq!(k, "vehicle.mass_kg");
     let Spec::Values(v) = &s else { panic!() };
     assert_eq!(v.len(), 11);
-    assert_eq!(v[10].as_float(), Some(250.0));
+    // Whole numbers stay whole, so integer keys take them.
+    assert_eq!(v[10].as_integer(), Some(250));
+    let (_, s) = sweep::parse_set("vehicle.mass_kg=150:250.5:0.5").unwrap();
+    let Spec::Values(v) = &s else { panic!() };
+    assert_eq!(v[1].as_float(), Some(150.5));
     let lists = [
         sweep::parse_set("a.b=1,2,3").unwrap(),
         sweep::parse_set("c.d=true,false").unwrap(),
     ];
     let runs = sweep::plan(&lists, Sampling::Grid, 0, 0).unwrap();
     assert_eq!(runs.len(), 6);
-    assert_eq!(runs[5][0].value.as_float(), Some(3.0));
+    assert_eq!(runs[5][0].value.as_integer(), Some(3));
     assert_eq!(runs[5][1].value.as_bool(), Some(false));
     for bad in [
         "vehicle.mass_kg",
@@ -104,6 +108,29 @@ fn rows_equal_single_runs_and_do_not_depend_on_threads() {
 }
 
 #[test]
+fn integer_keys_take_whole_numbers_from_lists_and_ranges() {
+    for spec in [
+        "vehicle.battery.cells_in_parallel=1,2",
+        "vehicle.battery.cells_in_parallel=1:2:1",
+    ] {
+        let runs = sweep::plan(&[sweep::parse_set(spec).unwrap()], Sampling::Grid, 0, 0).unwrap();
+        let results = sweep::run(&base(), Path::new("."), &runs, &Progress::default());
+        let summaries: Vec<_> = results
+            .iter()
+            .map(|r| r.as_ref().unwrap().as_ref().expect(spec))
+            .collect();
+        // Two strings in parallel: the same energy per km within the added
+        // mass's effect, twice the capacity, so about half the SOC swing.
+        let swing = |s: &tractive_core::Summary| s.initial_soc - s.final_soc;
+        let ratio = swing(summaries[1]) / swing(summaries[0]);
+        assert!(
+            (ratio - 0.5).abs() < 0.05,
+            "{spec}: SOC swing ratio {ratio}"
+        );
+    }
+}
+
+#[test]
 fn an_invalid_run_keeps_its_row_with_the_error() {
     let runs = sweep::plan(
         &[sweep::parse_set("vehicle.mass_kg=-5,1800").unwrap()],
@@ -176,7 +203,7 @@ fn parquet_holds_the_same_table_as_the_csv() {
         assert_eq!(col("run"), Field::Long(i as i64 + 1));
         assert_eq!(
             col("vehicle.mass_kg"),
-            Field::Double(sets[0].value.as_float().unwrap())
+            Field::Double(sets[0].value.as_integer().unwrap() as f64)
         );
         assert_eq!(
             col("cycle"),

@@ -41,7 +41,7 @@ pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> anyhow::Re
         _ => tractive_studies::sweep::Sampling::Grid,
     };
     let runs = tractive_studies::sweep::plan(&specs, sampling, samples, seed)?;
-    tractive_studies::sweep::check_keys(&base, &base_dir, &runs)?;
+    tractive_studies::sweep::check_keys(&base, &base_dir, &runs, "--set")?;
     if let Some(n) = threads {
         if n == 0 || n > 1024 {
             return Err(anyhow::anyhow!(

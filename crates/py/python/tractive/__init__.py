@@ -17,8 +17,15 @@ The engine is tractive's Rust core; this package gives it a Python shape::
 
 Scenarios are given as a file path, a TOML string, a dict, or nothing (the
 bundled default); overrides as ``overrides={"vehicle.mass_kg": 1500}`` or as
-keywords with ``__`` for the dots (``vehicle__mass_kg=1500``). Errors raise
-:class:`ScenarioError` with the CLI's message, file, line, column and field.
+keywords with ``__`` for the dots (``vehicle__mass_kg=1500``). NumPy
+arrays and scalars are accepted wherever numbers are. Every problem raises
+:class:`ScenarioError` with the CLI's message, file, line, column and field;
+its subclasses also derive from the built-in exception Python code expects:
+:class:`ScenarioTypeError` (a ``TypeError``: a value of a type tractive
+cannot take), :class:`UnknownKeyError` (an ``AttributeError`` / ``KeyError``:
+no such vehicle key or time-series column) and :class:`NoTimeSeriesError`
+(a run without a time series). Results pickle, and their arrays are
+read-only views.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ from collections.abc import Mapping
 from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _tractive
 from ._tractive import ScenarioError
@@ -54,7 +62,63 @@ __all__ = [
     "Result",
     "TimeSeries",
     "ScenarioError",
+    "ScenarioTypeError",
+    "UnknownKeyError",
+    "NoTimeSeriesError",
 ]
+
+
+class ScenarioTypeError(ScenarioError, TypeError):
+    """A value of a type tractive cannot take (a scenario that is neither a
+    path, a TOML text, a dict nor a Scenario; an object JSON cannot hold)."""
+
+
+class UnknownKeyError(ScenarioError, AttributeError, KeyError):
+    """No such key: a vehicle attribute or a time-series column."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.message)
+
+
+class NoTimeSeriesError(ScenarioError):
+    """The run did not record a time series (``timeseries=False``)."""
+
+
+def _error(cls: type, message: str, field: Optional[str] = None) -> ScenarioError:
+    """One of the subclasses, with the attributes every ScenarioError has."""
+    e = cls(message)
+    e.message, e.file, e.line, e.column, e.field = message, "<python>", None, None, field
+    return e
+
+
+def _plain(x: Any) -> Any:
+    """What ``json.dumps`` cannot encode itself: NumPy scalars and arrays,
+    vehicle sections."""
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, _Section):
+        return x.to_dict()
+    raise TypeError(f"{type(x).__name__}")
+
+
+def _dumps(value: Any, what: str) -> str:
+    """A user's value as JSON for the engine; ``what`` names it in the error."""
+    try:
+        return json.dumps(value, default=_plain, allow_nan=False)
+    except TypeError as e:
+        raise _error(ScenarioTypeError, f"{what}: a value of type {e} is not allowed; "
+                     "allowed: numbers (NumPy's too), strings, booleans, lists and dicts of them",
+                     what) from None
+    except ValueError:
+        raise _error(ScenarioError, f"{what}: NaN and infinity are not allowed; give a finite number",
+                     what) from None
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
 
 ScenarioLike = Union[None, str, "os.PathLike[str]", Mapping[str, Any], "Scenario"]
 
@@ -75,12 +139,22 @@ class Cycle:
         self._source = source  # how to rebuild it (pickling, Dask)
 
     @classmethod
-    def from_arrays(cls, time_s: Sequence[float], speed_kmh: Sequence[float],
-                    grade_pct: Optional[Sequence[float]] = None, name: str = "arrays") -> "Cycle":
-        """A cycle from arrays; times strictly increasing, speeds >= 0."""
-        t = [float(x) for x in np.asarray(time_s, dtype=float)]
-        v = [float(x) for x in np.asarray(speed_kmh, dtype=float)]
-        g = None if grade_pct is None else [float(x) for x in np.asarray(grade_pct, dtype=float)]
+    def from_arrays(cls, time_s: ArrayLike, speed_kmh: ArrayLike,
+                    grade_pct: Optional[ArrayLike] = None, name: str = "arrays") -> "Cycle":
+        """A cycle from arrays (lists, NumPy arrays of any number type); times
+        strictly increasing, speeds >= 0."""
+        def floats(x: ArrayLike, what: str) -> List[float]:
+            try:
+                a = np.asarray(x, dtype=float)
+            except (TypeError, ValueError):
+                raise _error(ScenarioTypeError, f"{name}: {what}: not an array of numbers", what) from None
+            if a.ndim != 1:
+                raise _error(ScenarioError, f"{name}: {what}: a one-dimensional array is needed, "
+                             f"not {a.ndim}-dimensional", what)
+            return a.tolist()
+        t = floats(time_s, "time_s")
+        v = floats(speed_kmh, "speed_kmh")
+        g = None if grade_pct is None else floats(grade_pct, "grade_pct")
         return cls(_tractive.cycle_from_arrays(name, t, v, g), ("arrays", name, t, v, g))
 
     @classmethod
@@ -95,11 +169,11 @@ class Cycle:
 
     @property
     def time_s(self) -> np.ndarray:
-        return self._native.time_s()
+        return _read_only(self._native.time_s())
 
     @property
     def speed_kmh(self) -> np.ndarray:
-        return self._native.speed_kmh()
+        return _read_only(self._native.speed_kmh())
 
     @property
     def stats(self) -> Dict[str, float]:
@@ -154,8 +228,11 @@ class _Section:
     def __getattr__(self, key: str) -> Any:
         t = self._table()
         if key not in t:
-            raise AttributeError(f"{'.'.join(self._path) or 'vehicle'} has no key {key!r}; "
-                                 f"keys: {', '.join(t)}")
+            if key.startswith("__"):  # copy, pickle and friends probe for these
+                raise AttributeError(key)
+            where = ".".join(self._path) or "vehicle"
+            raise _error(UnknownKeyError, f"{where} has no key {key!r}; keys: {', '.join(t)}",
+                         ".".join(("vehicle",) + self._path + (key,)))
         value = t[key]
         return _Section(self._owner, self._path + (key,)) if isinstance(value, dict) else value
 
@@ -190,7 +267,8 @@ class Vehicle(_Section):
         t = trial
         for k in path[:-1]:
             t = t[k]
-        t[path[-1]] = value.to_dict() if isinstance(value, _Section) else value
+        key = ".".join(("vehicle",) + path)
+        t[path[-1]] = json.loads(_dumps(value, key))
         _tractive.check_vehicle(json.dumps(_without_nulls(trial)))
         object.__setattr__(self, "_data", trial)
 
@@ -244,30 +322,48 @@ class TimeSeries(Mapping):
 
     def __init__(self, native: "_tractive.NativeTimeSeries"):
         self._native = native
-        self._stored = native.stored()
+        self._stored = _read_only(native.stored())
         self._extras = None  # (names, array, name -> index), read on first use
+        self._columns: Optional[Dict[str, np.ndarray]] = None  # when unpickled
+
+    @classmethod
+    def _of_columns(cls, columns: Dict[str, np.ndarray]) -> "TimeSeries":
+        """A time series held as plain arrays (what a pickle carries)."""
+        ts = cls.__new__(cls)
+        ts._native, ts._extras = None, None
+        ts._columns = {k: _read_only(np.asarray(v)) for k, v in columns.items()}
+        ts._stored = next(iter(ts._columns.values()), np.empty(0))
+        return ts
 
     def _extra(self):
         if self._extras is None:
             names, array = self._native.extra()
-            self._extras = (names, array, {n: j for j, n in enumerate(names)})
+            self._extras = (names, _read_only(array), {n: j for j, n in enumerate(names)})
         return self._extras
 
     def __getitem__(self, name: str) -> np.ndarray:
-        if name in _STORED:
+        if self._columns is not None:
+            if name in self._columns:
+                return self._columns[name]
+        elif name in _STORED:
             return self._stored[:, _STORED[name]]
-        if name in _DERIVED:
-            return self._native.derived()[_DERIVED[name]]
-        _, array, at = self._extra()
-        if name in at:
+        elif name in _DERIVED:
+            return _read_only(self._native.derived())[_DERIVED[name]]
+        elif name in self._extra()[2]:
+            _, array, at = self._extra()
             return array[:, at[name]]
-        raise KeyError(f"no column {name!r}; columns: {', '.join(self)}")
+        raise _error(UnknownKeyError, f"no column {name!r}; columns: {', '.join(self)}", name)
 
     def __iter__(self):
-        return iter(self._native.names())
+        return iter(self._columns if self._columns is not None else self._native.names())
 
     def __len__(self) -> int:
+        if self._columns is not None:
+            return len(self._columns)
         return len(_STORED) + len(_DERIVED) + len(self._extra()[0])
+
+    def __reduce__(self):
+        return (TimeSeries._of_columns, ({name: np.array(self[name]) for name in self},))
 
     def __repr__(self) -> str:
         return f"<TimeSeries: {len(self._stored)} steps x {len(self)} columns>"
@@ -280,7 +376,12 @@ class Result:
 
     def __init__(self, summary: dict, native_timeseries):
         self.summary = summary
-        self.timeseries = None if native_timeseries is None else TimeSeries(native_timeseries)
+        self.timeseries: Optional[TimeSeries] = (
+            native_timeseries if native_timeseries is None or isinstance(native_timeseries, TimeSeries)
+            else TimeSeries(native_timeseries))
+
+    def __reduce__(self):
+        return (Result, (self.summary, self.timeseries))
 
     def to_pandas(self):
         """The time series as a pandas DataFrame (needs pandas)."""
@@ -294,8 +395,9 @@ class Result:
 
         return pl.DataFrame(dict(self._require()))
 
-    def plot(self, signals: Sequence[str] = ("speed_kmh", "battery_power_w", "soc"), ax=None):
-        """A quick matplotlib figure of some signals against time (needs matplotlib)."""
+    def plot(self, signals: Sequence[str] = ("speed_kmh", "battery_power_w", "soc_pct"), ax=None):
+        """A quick matplotlib figure of some signals against time (needs
+        matplotlib): by default speed, battery power and state of charge."""
         import matplotlib.pyplot as plt
 
         ts = self._require()
@@ -310,9 +412,9 @@ class Result:
         axes[-1].set_xlabel("time_s")
         return fig if fig is not None else axes
 
-    def _require(self) -> dict:
+    def _require(self) -> "TimeSeries":
         if self.timeseries is None:
-            raise ValueError("this run did not record a time series (timeseries=False)")
+            raise _error(NoTimeSeriesError, "this run did not record a time series (timeseries=False)")
         return self.timeseries
 
     def __repr__(self) -> str:
@@ -363,7 +465,7 @@ def _sets(overrides: Optional[Mapping[str, Any]], keywords: Mapping[str, Any]) -
     pairs = dict(overrides or {})
     for k, v in keywords.items():
         pairs[k.replace("__", ".")] = v
-    return [(k, json.dumps(v.to_dict() if isinstance(v, _Section) else v)) for k, v in pairs.items()]
+    return [(k, _dumps(v, k)) for k, v in pairs.items()]
 
 
 def load(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = None,
@@ -371,8 +473,8 @@ def load(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = 
          overrides: Optional[Mapping[str, Any]] = None, **keywords: Any) -> Scenario:
     """Load and validate a scenario without running it (see :func:`run`)."""
     if mode not in (None, "quasi-static", "dynamic"):
-        raise ValueError(f"mode {mode!r}: allowed 'quasi-static' or 'dynamic' "
-                         "(None: the scenario's options.mode)")
+        raise _error(ScenarioError, f"mode {mode!r}: allowed 'quasi-static' or 'dynamic' "
+                     "(None: the scenario's options.mode)", "options.mode")
     if mode is not None:
         keywords = dict(keywords, options__mode=mode)
     if isinstance(scenario, Scenario):
@@ -383,11 +485,14 @@ def load(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = 
         if scenario is None:
             kind, source = "default", None
         elif isinstance(scenario, Mapping):
-            kind, source = "json", json.dumps(scenario)
-        else:
+            kind, source = "json", _dumps(scenario, "scenario")
+        elif isinstance(scenario, (str, os.PathLike)):
             text = os.fspath(scenario)
             looks_like_toml = "\n" in text or "=" in text
             kind, source = ("toml", text) if looks_like_toml and not os.path.exists(text) else ("path", text)
+        else:
+            raise _error(ScenarioTypeError, f"scenario: a {type(scenario).__name__} is not a scenario; "
+                         "allowed: a file path, a TOML text, a dict, a Scenario or None", "scenario")
         spec = dict(kind=kind, source=source, vehicle=None, vehicle_is_json=False,
                     cycle_name=None, cycle=None, sets=_sets(overrides, keywords))
     if isinstance(vehicle, Vehicle):
@@ -432,7 +537,7 @@ def _frame(keys: List[str], runs: List[List[Any]], fields: List[str], data: np.n
 
 
 def _run_plan(base: Scenario, keys: List[str], runs: List[List[Any]], threads: int = 0):
-    encoded = [[(k, json.dumps(v)) for k, v in zip(keys, r)] for r in runs]
+    encoded = [[(k, _dumps(v, k)) for k, v in zip(keys, r)] for r in runs]
     return base._native.run_sets(encoded, threads)
 
 
@@ -455,7 +560,7 @@ def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None)
     if study is None:
         title, reference, rows = _tractive.cases("bench")
     elif isinstance(study, Mapping):
-        toml_text = _tractive.vehicle_toml(json.dumps(_without_nulls(dict(study))))
+        toml_text = _tractive.vehicle_toml(_dumps(_without_nulls(dict(study)), "study"))
         title, reference, rows = _tractive.cases("toml", toml_text)
     else:
         text = os.fspath(study)
@@ -516,7 +621,7 @@ def run_many(scenarios: Sequence[Union[Scenario, Mapping[str, Any]]], *, base: S
     for s in scenarios:
         if isinstance(s, Scenario):
             if s._spec["kind"] != sc._spec["kind"] or s._spec["source"] != sc._spec["source"]:
-                raise ValueError("run_many: give dicts of overrides on one base scenario")
+                raise _error(ScenarioError, "run_many: give dicts of overrides on one base scenario")
             dicts.append({k: json.loads(v) for k, v in s._spec["sets"]})
         else:
             dicts.append(dict(s))
@@ -537,7 +642,7 @@ def run_many(scenarios: Sequence[Union[Scenario, Mapping[str, Any]]], *, base: S
 def _base_value(sc: Scenario, key: str) -> Any:
     parts = key.split(".")
     if parts[0] != "vehicle":
-        raise ValueError(f"run_many: {key!r} is set in some items and not others; set it in all")
+        raise _error(ScenarioError, f"run_many: {key!r} is set in some items and not others; set it in all", key)
     t = json.loads(sc._native.vehicle_json())
     for p in parts[1:]:
         t = t[p]
