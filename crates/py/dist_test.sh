@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# The Python package as a user gets it: the source distribution and the wheel
-# built here, each installed into a fresh venv with no package index
-# (pip --no-index, cargo offline), then every example run from each.
+# The Python package as a user gets it: the source distribution and a
+# manylinux2014 wheel (glibc 2.17: RHEL 7/8, Ubuntu 18.04 and later; linked
+# with zig, from PyPI's ziglang), each installed into a fresh venv with no
+# package index (pip --no-index, cargo offline), then every example run.
 # Needs what crates/py/test.sh sets up (.venv-py with maturin). The
 # dependencies (numpy, pandas, matplotlib, maturin for the sdist) are
 # gathered into a local wheelhouse first, from pip's cache when it has them.
@@ -17,7 +18,9 @@ version=$(cargo metadata --no-deps --format-version 1 --locked \
     | "$venv/bin/python" -c 'import json,sys; print(next(p["version"] for p in json.load(sys.stdin)["packages"] if p["name"] == "tractive-py"))')
 
 "$venv/bin/maturin" sdist --out "$work/dist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
-"$venv/bin/maturin" build --release --locked --quiet --out "$work/dist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
+"$venv/bin/pip" install --quiet ziglang
+PATH="$venv/bin:$PATH" "$venv/bin/maturin" build --release --locked --quiet --zig \
+    --compatibility manylinux2014 --out "$work/dist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
 sdist=$(ls "$work"/dist/tractive-*.tar.gz)
 wheel=$(ls "$work"/dist/tractive-*.whl)
 in_wheel=$("$venv/bin/python" -m zipfile -l "$wheel")
@@ -26,6 +29,7 @@ for f in LICENSE-MIT LICENSE-APACHE NOTICE; do
     grep -q "dist-info/licenses/$f " <<<"$in_wheel" || { echo "the wheel lacks $f"; exit 1; }
     grep -qx "tractive-$version/$f" <<<"$in_sdist" || { echo "the sdist lacks $f"; exit 1; }
 done
+case "$wheel" in *manylinux2014_x86_64*) ;; *) echo "not a manylinux2014 wheel: $wheel"; exit 1 ;; esac
 echo "sdist and wheel built: $(basename "$sdist"), $(basename "$wheel"), licences in both"
 "$venv/bin/pip" download --quiet --dest "$work/wheels" "maturin>=1.9,<2" numpy pandas matplotlib
 
