@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(
     name = "tractive",
-    version,
+    version = env!("TRACTIVE_LONG_VERSION"),
     about = "Electric-vehicle powertrain modelling and simulation"
 )]
 pub(crate) struct Cli {
@@ -96,6 +96,20 @@ pub(crate) enum Command {
     Vehicles {
         #[command(subcommand)]
         command: VehiclesCommand,
+    },
+    /// Shell completions for tractive's commands and options, on standard
+    /// output: `tractive completions bash > ~/.local/share/bash-completion/completions/tractive`
+    /// (zsh: a file `_tractive` on $fpath; fish: ~/.config/fish/completions/tractive.fish).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// The manual page (roff) of tractive or of one of its commands, on
+    /// standard output: `tractive man > tractive.1`, `tractive man run > tractive-run.1`,
+    /// then `man ./tractive.1`.
+    Man {
+        /// The command (and subcommand) to document, e.g. `fit battery`; none: tractive itself.
+        command: Vec<String>,
     },
 }
 

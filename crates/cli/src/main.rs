@@ -94,5 +94,7 @@ fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
         Command::Vehicles {
             command: VehiclesCommand::Show(args),
         } => commands::vehicles::vehicles_show(args, force, out),
+        Command::Completions { shell } => commands::manual::completions(shell, out),
+        Command::Man { command } => commands::manual::man(&command, out),
     }
 }

@@ -1817,3 +1817,72 @@ fn a_real_cell_test_fits_and_its_printed_section_loads() {
     assert_eq!(tables.soc, c.ocv.soc);
     assert_eq!(tables.temperature_c, [10.0]);
 }
+
+#[test]
+fn version_names_the_commit_it_was_built_from() {
+    let o = tractive(&["--version"]);
+    let out = stdout(&o);
+    assert!(
+        out.starts_with(&format!("tractive {}", env!("CARGO_PKG_VERSION"))),
+        "{out}"
+    );
+    let head = Command::new("git")
+        .args(["rev-parse", "--short=10", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output();
+    // Built from a git checkout (not a source package): the commit is named.
+    if let Some(head) = head.ok().filter(|h| h.status.success()) {
+        let commit = String::from_utf8_lossy(&head.stdout).trim().to_string();
+        assert!(
+            out.contains(&format!("(commit {commit}, ")),
+            "{out}, HEAD {commit}"
+        );
+    }
+}
+
+#[test]
+fn completions_cover_every_command_and_are_valid_shell() {
+    for shell in ["bash", "zsh", "fish", "elvish", "powershell"] {
+        let o = tractive(&["completions", shell]);
+        assert!(o.status.success(), "{shell}: {}", stderr(&o));
+        let script = stdout(&o);
+        for word in ["sweep", "fit", "capacity-ah", "completions"] {
+            assert!(script.contains(word), "{shell} completions lack {word}");
+        }
+    }
+    let bash = stdout(&tractive(&["completions", "bash"]));
+    let dir = temp_dir("completions");
+    std::fs::write(dir.join("tractive.bash"), &bash).unwrap();
+    let check = Command::new("bash")
+        .args(["-n", dir.join("tractive.bash").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(check.status.success(), "{}", stderr(&check));
+    let bad = tractive(&["completions", "tcsh"]);
+    assert!(!bad.status.success() && stderr(&bad).contains("possible values"));
+}
+
+#[test]
+fn man_pages_of_tractive_and_of_each_command() {
+    let page = stdout(&tractive(&["man"]));
+    assert!(
+        page.contains(".TH tractive 1") && page.contains(".SH SYNOPSIS"),
+        "{page}"
+    );
+    assert!(page.contains(env!("CARGO_PKG_VERSION")));
+    let fit = stdout(&tractive(&["man", "fit", "battery"]));
+    assert!(
+        fit.contains(".TH tractive\\-fit\\-battery 1")
+            || fit.contains(".TH tractive-fit-battery 1"),
+        "{fit}"
+    );
+    assert!(fit.contains("capacity\\-ah"), "{fit}");
+    assert!(fit.contains("tractive fit battery"), "{fit}");
+    let bad = tractive(&["man", "fit", "nope"]);
+    assert!(!bad.status.success());
+    assert!(
+        stderr(&bad).contains("`tractive fit` has no command `nope`; its commands: dc-motor, motor, coastdown, battery"),
+        "{}",
+        stderr(&bad)
+    );
+}

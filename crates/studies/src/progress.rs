@@ -1,5 +1,6 @@
-//! Progress and cancellation shared between a long batch (sweep, uncertainty)
-//! and whoever watches it (the CLI's progress line and Ctrl-C handler).
+//! Progress and cancellation shared between long work (a sweep, an
+//! uncertainty study, a tuning search, one long run) and whoever watches it
+//! (the CLI's progress line and Ctrl-C handler).
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -28,6 +29,12 @@ impl Progress {
     /// Count one finished item.
     pub fn finish_one(&self) {
         self.done.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Set how far the work has come, in its own units (a run's whole
+    /// seconds of cycle time); never moves backwards.
+    pub fn reached(&self, done: usize) {
+        self.done.fetch_max(done, Ordering::Relaxed);
     }
 
     /// Items finished so far.

@@ -6,6 +6,7 @@
 //! thread count).
 
 use crate::error::StudyError;
+use crate::progress::Progress;
 use rayon::prelude::*;
 use tractive_core::engine::options::Mode;
 use tractive_core::engine::results::DynamicSummary;
@@ -130,19 +131,43 @@ fn evaluate(base: &Scenario, kp: f64, ki: f64, index: Index) -> Result<Trial, St
     })
 }
 
+/// The trials at `points`, in parallel; once `progress` is stopped, points
+/// not yet started are left out.
 fn evaluate_all(
     base: &Scenario,
     points: &[(f64, f64)],
     index: Index,
+    progress: &Progress,
 ) -> Result<Vec<Trial>, StudyError> {
-    points
+    let trials: Vec<Option<Trial>> = points
         .par_iter()
-        .map(|&(kp, ki)| evaluate(base, kp, ki, index))
-        .collect()
+        .map(|&(kp, ki)| {
+            if progress.stopped() {
+                return Ok(None);
+            }
+            let trial = evaluate(base, kp, ki, index)?;
+            progress.finish_one();
+            Ok(Some(trial))
+        })
+        .collect::<Result<_, StudyError>>()?;
+    Ok(trials.into_iter().flatten().collect())
 }
 
-/// Search the gains; errors are the scenario's (checked on its own gains first).
-pub fn tune(base: &Scenario, o: &TuneOptions) -> Result<TuneResult, StudyError> {
+/// The most trials [`tune`] runs with these options (the scenario's own
+/// gains, the grid, eight neighbours per refinement): the total for a
+/// progress line (fewer run when a neighbour was already tried).
+pub fn most_trials(o: &TuneOptions) -> usize {
+    1 + o.grid * o.grid + 8 * o.refinements
+}
+
+/// Search the gains; errors are the scenario's (checked on its own gains
+/// first). Each trial counts one on `progress`; once it is stopped no more
+/// trials start and the best of those run is returned.
+pub fn tune(
+    base: &Scenario,
+    o: &TuneOptions,
+    progress: &Progress,
+) -> Result<TuneResult, StudyError> {
     for (name, (lo, hi)) in [("--kp", o.kp_range), ("--ki", o.ki_range)] {
         if !(lo > 0.0 && hi > lo && hi <= 100.0) {
             return Err(StudyError::setting(format!(
@@ -161,6 +186,7 @@ pub fn tune(base: &Scenario, o: &TuneOptions) -> Result<TuneResult, StudyError> 
         base.options.driver.ki,
         o.index,
     )?;
+    progress.finish_one();
     // The ends exactly (the pattern search clamps onto them).
     let log_space = |(lo, hi): (f64, f64), k: usize| match k {
         0 => lo,
@@ -171,14 +197,10 @@ pub fn tune(base: &Scenario, o: &TuneOptions) -> Result<TuneResult, StudyError> 
         .flat_map(|a| (0..o.grid).map(move |b| (a, b)))
         .map(|(a, b)| (log_space(o.kp_range, a), log_space(o.ki_range, b)))
         .collect();
-    let mut trials = evaluate_all(base, &grid, o.index)?;
-    let best_of = |t: &[Trial]| {
-        t.iter()
-            .min_by(|a, b| a.value.total_cmp(&b.value))
-            .cloned()
-            .unwrap_or_else(|| unreachable!("the grid has points"))
-    };
-    let mut best = best_of(&trials);
+    let mut trials = evaluate_all(base, &grid, o.index, progress)?;
+    let best_of = |t: &[Trial]| t.iter().min_by(|a, b| a.value.total_cmp(&b.value)).cloned();
+    // Stopped before any grid point: the scenario's own gains are the best known.
+    let mut best = best_of(&trials).unwrap_or_else(|| baseline.clone());
     // Pattern search: the eight neighbours at a factor `step` in each gain,
     // the step shrinking by its square root each round.
     let mut step = (o.kp_range.1 / o.kp_range.0).powf(1.0 / (o.grid - 1) as f64);
@@ -206,14 +228,12 @@ pub fn tune(base: &Scenario, o: &TuneOptions) -> Result<TuneResult, StudyError> 
                 }
                 v
             });
-        let round = evaluate_all(base, &fresh, o.index)?;
-        if round.is_empty() {
-            continue;
-        }
+        let round = evaluate_all(base, &fresh, o.index, progress)?;
         trials.extend(round.iter().cloned());
-        let candidate = best_of(&round);
-        if candidate.value < best.value {
-            best = candidate;
+        if let Some(candidate) = best_of(&round) {
+            if candidate.value < best.value {
+                best = candidate;
+            }
         }
     }
     trials.sort_by(|a, b| a.value.total_cmp(&b.value));

@@ -8,6 +8,7 @@ pub(crate) mod cycles;
 pub(crate) mod dyno;
 pub(crate) mod fit;
 pub(crate) mod import;
+pub(crate) mod manual;
 pub(crate) mod motor;
 pub(crate) mod perf;
 pub(crate) mod plot;

@@ -28,7 +28,16 @@ pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Resu
         Some(_) => sc.options.mode = tractive_core::engine::options::Mode::QuasiStatic,
         None => {}
     }
-    let result = sc.run()?;
+    // A long run (the dynamic mode, a long log) shows its progress in cycle
+    // seconds; Ctrl-C stops it where it is.
+    let total_s = sc.cycle.duration_s().ceil() as usize;
+    let (result, _) = crate::progress::watched("run", total_s, |p| {
+        sc.run_watched(&mut |t_s, _| {
+            p.reached(t_s as usize);
+            !p.stopped()
+        })
+    });
+    let result = result?;
     let mut written = Vec::new();
     if let Some(dir) = &out_dir {
         let mut set =

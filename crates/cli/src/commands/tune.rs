@@ -30,7 +30,11 @@ pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> anyhow::Re
         grid,
         refinements,
     };
-    let result = tractive_studies::tune::tune(&sc, &options)?;
+    let total = tractive_studies::tune::most_trials(&options);
+    let (result, interrupted) = crate::progress::watched("tune", total, |p| {
+        tractive_studies::tune::tune(&sc, &options, p)
+    });
+    let result = result?;
     let row = |t: &tractive_studies::tune::Trial| {
         serde_json::json!({
             "kp": t.kp, "ki": t.ki, "iae_m": t.indices.iae_m,
@@ -42,6 +46,7 @@ pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> anyhow::Re
     if json {
         let v = serde_json::json!({
             "index": index.to_ascii_lowercase(),
+            "interrupted": interrupted,
             "best_at_edge": {"kp": result.at_edge.0, "ki": result.at_edge.1},
             "baseline": row(&result.baseline),
             "trials": result.trials.iter().map(row).collect::<Vec<_>>(),
@@ -90,7 +95,15 @@ pub(crate) fn exec(args: TuneArgs, _force: bool, out: &mut String) -> anyhow::Re
         "{}",
         line(&result.baseline, "   (the scenario's gains)")
     );
-    let best = &result.trials[0];
+    // Interrupted before any trial: the scenario's own gains are the best known.
+    let best = result.trials.first().unwrap_or(&result.baseline);
+    if interrupted {
+        say!(
+            out,
+            "interrupted (Ctrl-C) after {} trials: the best of those",
+            result.trials.len() + 1
+        );
+    }
     for (at_edge, flag) in [(result.at_edge.0, "--kp"), (result.at_edge.1, "--ki")] {
         if at_edge {
             say!(
