@@ -102,11 +102,7 @@ pub(crate) fn range_by_ambient(
         output::write_file(path, csv.as_bytes(), &policy)?;
     }
     if json {
-        let list: Vec<serde_json::Value> = rows
-            .iter()
-            .map(|a| serde_json::json!({ "ambient_c": a.ambient_c, "range": a.range }))
-            .collect();
-        out.push_str(&json_text(&list)?);
+        out.push_str(&json_text(&rows)?);
         return Ok(());
     }
     say!(

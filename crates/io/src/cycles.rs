@@ -176,6 +176,9 @@ fn prefixed(file: &str, warnings: Vec<String>) -> Vec<String> {
         .collect()
 }
 
+/// The names [`sequence`] knows.
+pub const SEQUENCES: &[&str] = &["j1634"];
+
 /// Named cycle sequences for range tests: `j1634` is an SAE J1634-style
 /// multi-cycle test, UDDS, HWFET, UDDS, UDDS, HWFET, UDDS and a 65 mph
 /// constant-speed phase (one hour at speed, from and back to rest).

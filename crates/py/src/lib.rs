@@ -11,8 +11,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString};
 use rayon::prelude::*;
 use tractive_core::engine::results::{COLUMNS, DERIVED, STORED};
+use tractive_core::SimError;
 use tractive_io::scenario::{self, KnownCycle, ScenarioError as IoError};
 use tractive_studies::sweep;
+
+mod studies;
 
 // Named `tractive.ScenarioError`, where users import it from.
 pyo3::create_exception!(
@@ -41,9 +44,30 @@ fn study_error(py: Python<'_>, file: &str, e: tractive_studies::StudyError) -> P
     let located = match e {
         StudyError::Scenario(located) => located,
         StudyError::File(f) => f.into(),
+        StudyError::Param(p) => IoError::at_field(file, &p.field, p.message),
+        StudyError::Run {
+            error: SimError::Param(p),
+            ..
+        } => IoError::at_field(file, &p.field, p.message),
         other => plain_error(file, other.to_string()),
     };
     scenario_error(py, &located)
+}
+
+/// A run's error, at its parameter when it names one.
+fn sim_error(py: Python<'_>, file: &str, e: SimError) -> PyErr {
+    let located = match e {
+        SimError::Param(p) => IoError::at_field(file, &p.field, p.message),
+        other => plain_error(file, other.to_string()),
+    };
+    scenario_error(py, &located)
+}
+
+/// Anything tractive serialises (a summary, a study's result) as Python
+/// objects, the same keys and values as the CLI's `--json`.
+fn py_of(py: Python<'_>, what: &str, value: &impl serde::Serialize) -> PyResult<Py<PyAny>> {
+    let v = serde_json::to_value(value).map_err(|e| encode_error(py, what, e))?;
+    to_py(py, &v)
 }
 
 /// A message-only error (no location known).
@@ -369,8 +393,7 @@ impl NativeTimeSeries {
 }
 
 fn summary_py(py: Python<'_>, s: &tractive_core::Summary) -> PyResult<Py<PyAny>> {
-    let v = serde_json::to_value(s).map_err(|e| encode_error(py, "summary", e))?;
-    to_py(py, &v)
+    py_of(py, "summary", s)
 }
 
 /// A batch's (summary field names, runs x fields array, one error or None per run).
@@ -522,6 +545,71 @@ impl NativeScenario {
     }
 }
 
+/// One swept key from Python: its values (JSON) or its range (lo, hi).
+type PySpec = (String, Option<Vec<String>>, Option<(f64, f64)>);
+
+/// A sampled plan, as `tractive sweep --method random|lhs`: each spec is a
+/// key with its values (JSON) to sample among, or with a range (lo, hi) to
+/// sample in; each run's values as JSON, in the specs' order.
+#[pyfunction]
+fn sample_plan(
+    py: Python<'_>,
+    specs: Vec<PySpec>,
+    method: &str,
+    samples: usize,
+    seed: u64,
+) -> PyResult<Vec<Vec<String>>> {
+    let fail = |e| study_error(py, "sweep", e);
+    let sampling = match method {
+        "random" => sweep::Sampling::Random,
+        "lhs" => sweep::Sampling::LatinHypercube,
+        other => {
+            return Err(scenario_error(
+                py,
+                &IoError::at_field(
+                    "sweep",
+                    "method",
+                    format!("`{other}`: allowed \"grid\", \"random\" or \"lhs\""),
+                ),
+            ))
+        }
+    };
+    let mut planned = Vec::with_capacity(specs.len());
+    for (key, values, between) in specs {
+        let spec = match (values, between) {
+            (Some(values), None) => sweep::Spec::Values(
+                values
+                    .iter()
+                    .map(|j| json_to_toml(&key, j))
+                    .collect::<Result<_, _>>()
+                    .map_err(|e| scenario_error(py, &e))?,
+            ),
+            (None, Some((lo, hi))) if lo.is_finite() && hi.is_finite() && hi > lo => {
+                sweep::Spec::Between(lo, hi)
+            }
+            _ => {
+                return Err(scenario_error(
+                    py,
+                    &IoError::at_field(
+                        "sweep",
+                        &key,
+                        "give a list of values or a range (lo, hi) with finite lo < hi",
+                    ),
+                ))
+            }
+        };
+        planned.push((key, spec));
+    }
+    let runs = sweep::plan(&planned, sampling, samples, seed).map_err(fail)?;
+    runs.iter()
+        .map(|run| {
+            run.iter()
+                .map(|p| serde_json::to_string(&p.value).map_err(|e| encode_error(py, &p.key, e)))
+                .collect()
+        })
+        .collect()
+}
+
 /// (name, description) of every bundled vehicle preset.
 /// A case study run side by side: (title, reference, rows as dicts).
 /// `kind`: "bench" (seed 004's bundled study), "path" or "toml".
@@ -669,5 +757,7 @@ fn _tractive(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vehicle_json, m)?)?;
     m.add_function(wrap_pyfunction!(check_vehicle, m)?)?;
     m.add_function(wrap_pyfunction!(vehicle_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(sample_plan, m)?)?;
+    studies::register(m)?;
     Ok(())
 }

@@ -23,3 +23,12 @@ def test_notebook_runs_and_writes_its_figures(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "sweep.png").stat().st_size > 10_000
     out = capsys.readouterr().out
     assert "measured 93.0" in out and "hwfet" in out
+
+
+def test_studies_example_runs_every_study(capsys, monkeypatch):
+    monkeypatch.chdir(EXAMPLES.parents[2])  # its paths are relative to the repository
+    runpy.run_path(str(EXAMPLES / "studies.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    for word in ("0-100 km/h", "J1634 range", "LHS", "variance shares", "validate:",
+                 "coast-down:", "motor losses:", "FASTSim Zoe", "GPS climb"):
+        assert word in out, word

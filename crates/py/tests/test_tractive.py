@@ -16,10 +16,20 @@ CLI = Path(os.environ.get("TRACTIVE_BIN", ROOT / "target" / "release" / "tractiv
 
 
 def cli_json(*args):
+    return cli_command_json("run", *args)
+
+
+def cli_command_json(*args):
+    """What ``tractive ARGS... --json`` prints, parsed."""
     if not CLI.exists():
         pytest.fail(f"{CLI} is missing: build the CLI first (cargo build --release)")
-    p = subprocess.run([str(CLI), "run", *args, "--json"], check=True, capture_output=True, text=True)
+    p = subprocess.run([str(CLI), *args, "--json"], check=True, capture_output=True, text=True,
+                       cwd=ROOT)
     return json.loads(p.stdout)
+
+
+def data(path):
+    return str(ROOT / "data" / path)
 
 
 # ------------------------------------------------------------ the same answers as the CLI
@@ -381,3 +391,116 @@ def test_every_error_is_a_scenario_error_and_the_builtin_python_expects():
     leaf = tractive.vehicle("nissan_leaf_2013")
     assert not hasattr(leaf, "nope") and getattr(leaf, "nope", 5) == 5
     assert tractive.ScenarioError.__module__ == "tractive"
+
+
+
+# ------------------------------------------------------------ the studies, as the CLI's --json
+
+
+def test_perf_equals_the_cli():
+    assert tractive.perf() == cli_command_json("perf")
+    leaf = tractive.perf(vehicle="nissan_leaf_2013", grade_pct=10, gradeability_speed_kmh=30)
+    assert leaf == cli_command_json("perf", "--vehicle", "nissan_leaf_2013", "--grade-pct", "10",
+                                    "--gradeability-speed-kmh", "30")
+    with pytest.raises(tractive.ScenarioError) as e:
+        tractive.perf(grade_pct=500)
+    assert e.value.field == "grade_pct"
+
+
+def test_range_tests_equal_the_cli():
+    assert tractive.range_test() == cli_command_json("range")
+    assert tractive.range_test(vehicle="nissan_leaf_2013", sequence="j1634") == cli_command_json(
+        "range", "--vehicle", "nissan_leaf_2013", "--sequence", "j1634")
+    cabin = data("scenarios/tesla_cabin.toml")
+    by_ambient = tractive.range_test(cabin, ambient_c=np.array([-10, 20]))
+    assert by_ambient == cli_command_json("range", cabin, "--ambient-c", "-10,20")
+    assert by_ambient[0]["range"]["range_km"] < by_ambient[1]["range"]["range_km"]
+    with pytest.raises(tractive.ScenarioError, match="allowed: j1634"):
+        tractive.range_test(sequence="j1635")
+
+
+def test_uncertainty_equals_the_cli():
+    py = tractive.uncertainty(params={"vehicle.mass_kg": "2%", "vehicle.road_load.c_lbf_per_mph2": 0.03},
+                              input_noise="1%", samples=40, seed=7)
+    cli = cli_command_json("uncertainty", "--param", "vehicle.mass_kg=2%", "--param",
+                           "vehicle.road_load.c_lbf_per_mph2=0.03", "--input-noise", "speed=1%",
+                           "--samples", "40", "--seed", "7")
+    assert py == cli
+    with pytest.raises(tractive.ScenarioError, match="at least one"):
+        tractive.uncertainty(samples=10)
+
+
+def test_validate_equals_the_cli():
+    assert tractive.validate() == cli_command_json("validate")
+
+
+def test_compare_equals_the_cli():
+    maps = {"speed_kmh": "vehicle_speed_kmh", "battery_current_a": "pack_current_a",
+            "battery_voltage_v": "pack_voltage_v"}
+    log = data("logs/drive_leaf_udds.csv")
+    py = tractive.compare(log, maps, vehicle="nissan_leaf_2013")
+    args = [a for k, v in maps.items() for a in ("--map", f"{k}={v}")]
+    assert py["signals"] == cli_command_json("compare", "--vehicle", "nissan_leaf_2013", "--measured", log, *args)
+    assert len(py["timeseries"]["time_s"]) > 1000
+    with pytest.raises(tractive.ScenarioError, match="no_such_column"):
+        tractive.compare(log, {"speed_kmh": "no_such_column"}, vehicle="nissan_leaf_2013")
+
+
+def test_fits_equal_the_cli():
+    log = data("logs/coastdown_leaf.csv")
+    assert tractive.fit_coastdown(log, 1573, inertia_factor=1.0319) == cli_command_json(
+        "fit", "coastdown", log, "--mass-kg", "1573", "--inertia-factor", "1.0319")
+    points = data("logs/motor_points_leaf.csv")
+    assert tractive.fit_motor(points) == cli_command_json("fit", "motor", points)
+    with pytest.raises(tractive.ScenarioError) as e:
+        tractive.fit_motor(data("logs/coastdown_leaf.csv"))
+    assert e.value.file.endswith("coastdown_leaf.csv")
+
+
+def test_fastsim_import_equals_the_cli_and_runs():
+    path = data("fastsim/2022_Renault_Zoe_ZE50_R135.yaml")
+    imported = tractive.import_fastsim(path)
+    cli = subprocess.run([str(CLI), "import", "fastsim", path], check=True, capture_output=True, text=True)
+    assert imported["toml"] == cli.stdout
+    assert imported["not_imported"] and all(isinstance(x, str) for x in imported["approximated"])
+    r = tractive.run(vehicle=imported["vehicle"], cycle="udds")
+    assert 80 < r.summary["energy_wh_per_km"] < 200
+
+
+def test_gps_cycles_equal_the_cli(tmp_path):
+    # A straight 2 km drive north at 36 km/h climbing 20 m, one fix a second.
+    rows = ["time_s,latitude,longitude,elevation_m"]
+    for k in range(201):
+        rows.append(f"{k},{50 + k * 10 / 111_195:.8f},8.0,{100 + 0.1 * k:.2f}")
+    trace = tmp_path / "drive.csv"
+    trace.write_text("\n".join(rows) + "\n")
+    c = tractive.Cycle.from_gps(trace)
+    out = tmp_path / "cli.csv"
+    subprocess.run([str(CLI), "cycles", "import", str(trace), "--out", str(out)], check=True,
+                   capture_output=True)
+    cli = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert np.allclose(c.time_s, cli[:, 0]) and np.allclose(c.speed_kmh, cli[:, 1], rtol=0, atol=1e-9)
+    assert c.report is not None and c.stats["distance_km"] > 1.5
+    again = pickle.loads(pickle.dumps(c))
+    assert np.array_equal(again.speed_kmh, c.speed_kmh)
+    with pytest.raises(tractive.ScenarioError) as e:
+        tractive.Cycle.from_gps(trace, step_s=-1)
+    assert e.value.field == "step_s"
+
+
+def test_sampled_sweeps_equal_the_cli():
+    grid = {"vehicle.payload_kg": (0, 300), "environment.ambient_temp_c": [-10, 20]}
+    for method in ("random", "lhs"):
+        df = tractive.sweep(None, grid, method=method, samples=12, seed=5)
+        p = subprocess.run([str(CLI), "sweep", "--set", "vehicle.payload_kg=0..300", "--set",
+                            "environment.ambient_temp_c=-10,20", "--method", method,
+                            "--samples", "12", "--seed", "5"], check=True, capture_output=True, text=True)
+        import pandas as pd
+        import io
+
+        cli = pd.read_csv(io.StringIO(p.stdout))
+        assert len(df) == len(cli) == 12
+        assert np.array_equal(df["vehicle.payload_kg"].to_numpy(), cli["vehicle.payload_kg"].to_numpy())
+        assert np.array_equal(df["energy_wh_per_km"].to_numpy(), cli["energy_wh_per_km"].to_numpy())
+    with pytest.raises(tractive.ScenarioError):
+        tractive.sweep(None, {"vehicle.payload_kg": (300, 0)}, method="lhs")

@@ -349,3 +349,43 @@ mod tests {
         assert!(parse_mapping("speed_kmh").is_err());
     }
 }
+
+/// A log replayed on a scenario's vehicle: the run and each mapped signal's
+/// statistics.
+#[derive(Debug, Clone)]
+pub struct Replay {
+    /// The run (always with its time series).
+    pub result: tractive_core::SimResult,
+    /// Each mapped signal, simulated against measured (not the pedals when
+    /// they drove the run: they match by construction).
+    pub stats: Vec<SignalStats>,
+}
+
+/// Replay `log` on `sc`'s vehicle at `step_s`: the vehicle follows the
+/// log's speed, or with `pedals` its throttle and brake drive the dynamic
+/// mode; then [`compare`].
+pub fn replay(
+    sc: &tractive_io::Scenario,
+    log: &MeasuredLog,
+    step_s: f64,
+    pedals: bool,
+) -> Result<Replay, StudyError> {
+    let mut sc = sc.clone();
+    sc.cycle = trace(log, step_s)?;
+    sc.options.record_timeseries = true;
+    if pedals {
+        sc.options.pedals = Some(pedal_log(log)?);
+        sc.options.mode = tractive_core::engine::options::Mode::Dynamic;
+    }
+    let result = sc
+        .run()
+        .map_err(|e| StudyError::run(format!("{} replaying {}", sc.vehicle.name, log.file), e))?;
+    let Some(ts) = result.timeseries.as_ref() else {
+        return Err("the run recorded no time series".into());
+    };
+    let mut stats = compare(log, ts);
+    if pedals {
+        stats.retain(|s| s.signal != "throttle" && s.signal != "brake");
+    }
+    Ok(Replay { result, stats })
+}

@@ -192,6 +192,49 @@ pub struct Settings {
     pub outputs: Vec<String>,
 }
 
+impl Settings {
+    /// Settings from the command line's words: `params` as `KEY=TOL`,
+    /// `input_noise` as `speed=TOL`, no `outputs` meaning [`OUTPUTS`].
+    /// At least one tolerance or the input noise must be given.
+    pub fn from_specs(
+        params: &[String],
+        input_noise: Option<&str>,
+        samples: usize,
+        seed: u64,
+        outputs: Vec<String>,
+    ) -> Result<Settings, StudyError> {
+        let params = params
+            .iter()
+            .map(|p| parse_tolerance(p))
+            .collect::<Result<Vec<_>, _>>()?;
+        let speed_noise = match input_noise {
+            None => 0.0,
+            Some(spec) => {
+                let t = parse_tolerance(spec)?;
+                if t.key != "speed" {
+                    return Err(format!("--input-noise {spec}: only speed=TOL is supported").into());
+                }
+                t.relative
+            }
+        };
+        if params.is_empty() && speed_noise == 0.0 {
+            return Err("give at least one --param KEY=TOL or --input-noise speed=TOL".into());
+        }
+        let outputs = if outputs.is_empty() {
+            OUTPUTS.iter().map(|s| s.to_string()).collect()
+        } else {
+            outputs
+        };
+        Ok(Settings {
+            params,
+            speed_noise,
+            samples,
+            seed,
+            outputs,
+        })
+    }
+}
+
 /// Run the Monte Carlo on `sc` (whose cycle the scenario names `cycle_ref`,
 /// relative to `base_dir`): the draws from the seed, in parallel, deterministic.
 pub fn run(

@@ -26,24 +26,13 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::
         .collect::<Result<_, _>>()?;
     let (file, text) = read_text(&measured)?;
     let log = compare::read_log(&file, &text, &maps)?;
-    let mut sc = source.load(None)?;
-    sc.cycle = compare::trace(&log, step)?;
-    sc.options.record_timeseries = true;
-    if pedals {
-        sc.options.pedals = Some(compare::pedal_log(&log)?);
-        sc.options.mode = tractive_core::engine::options::Mode::Dynamic;
-    }
-    let result = sc.run()?;
+    let sc = source.load(None)?;
+    let compare::Replay { result, stats } = compare::replay(&sc, &log, step, pedals)?;
     let ts = result
         .timeseries
         .as_ref()
         .ok_or_else(|| anyhow::anyhow!("the run recorded no time series"))?;
-    let mut stats = compare::compare(&log, ts);
     let mut written = Vec::new();
-    if pedals {
-        // The pedals drove the run: they match by construction.
-        stats.retain(|s| s.signal != "throttle" && s.signal != "brake");
-    }
     if let Some(dir) = &out_dir {
         let time = ts.column("time_s").unwrap_or_default();
         let mut names = vec!["time_s".to_string()];

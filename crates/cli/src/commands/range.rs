@@ -20,9 +20,12 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Re
     tractive_core::procedures::range::check_trace_miss(trace_miss_kmh).map_err(flag)?;
     let sc = source.load(cycle)?;
     let cycles = match &sequence {
-        Some(name) => {
-            cycles::sequence(name).ok_or_else(|| anyhow::anyhow!("unknown sequence `{name}`"))?
-        }
+        Some(name) => cycles::sequence(name).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--sequence: unknown sequence `{name}`; allowed: {}",
+                cycles::SEQUENCES.join(", ")
+            )
+        })?,
         None => vec![sc.cycle.clone()],
     };
     let parts: Vec<&tractive_core::Cycle> = cycles.iter().collect();

@@ -37,42 +37,13 @@ pub(crate) fn exec(args: UncertaintyArgs, _force: bool, out: &mut String) -> any
             )
         }
     };
-    let tolerances = params
-        .iter()
-        .map(|p| tractive_studies::uncertainty::parse_tolerance(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    let speed_noise = match &input_noise {
-        None => 0.0,
-        Some(spec) => {
-            let t = tractive_studies::uncertainty::parse_tolerance(spec)?;
-            if t.key != "speed" {
-                return Err(anyhow::anyhow!(
-                    "--input-noise {spec}: only speed=TOL is supported"
-                ));
-            }
-            t.relative
-        }
-    };
-    if tolerances.is_empty() && speed_noise == 0.0 {
-        return Err(anyhow::anyhow!(
-            "give at least one --param KEY=TOL or --input-noise speed=TOL"
-        ));
-    }
-    let outs: Vec<String> = if outputs.is_empty() {
-        tractive_studies::uncertainty::OUTPUTS
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
-    } else {
-        outputs
-    };
-    let settings = tractive_studies::uncertainty::Settings {
-        params: tolerances,
-        speed_noise,
+    let settings = tractive_studies::uncertainty::Settings::from_specs(
+        &params,
+        input_noise.as_deref(),
         samples,
         seed,
-        outputs: outs,
-    };
+        outputs,
+    )?;
     let (stats, interrupted) = progress::watched("uncertainty", samples, |p| {
         tractive_studies::uncertainty::run(&sc, &cycle_ref, &base_dir, &settings, p)
     });

@@ -52,6 +52,14 @@ __all__ = [
     "cases",
     "dyno",
     "fit_battery",
+    "fit_coastdown",
+    "fit_motor",
+    "perf",
+    "range_test",
+    "uncertainty",
+    "validate",
+    "compare",
+    "import_fastsim",
     "vehicles",
     "vehicle",
     "cycles",
@@ -134,9 +142,11 @@ class Cycle:
     distance, speeds, stops, accelerations, kinetic intensity, ...).
     """
 
-    def __init__(self, native: "_tractive.NativeCycle", source: tuple):
+    def __init__(self, native: "_tractive.NativeCycle", source: tuple,
+                 report: Optional[Dict[str, Any]] = None):
         self._native = native
         self._source = source  # how to rebuild it (pickling, Dask)
+        self.report = report  # what a GPS import found (None for other cycles)
 
     @classmethod
     def from_arrays(cls, time_s: ArrayLike, speed_kmh: ArrayLike,
@@ -162,6 +172,17 @@ class Cycle:
         """A cycle CSV file (time_s and speed_kmh / speed_mps / speed_mph, optional grade)."""
         p = os.fspath(path)
         return cls(_tractive.cycle_from_csv(p), ("csv", p))
+
+    @classmethod
+    def from_gps(cls, path: Union[str, "os.PathLike[str]"], *, step_s: Optional[float] = None,
+                 position_noise_m: Optional[float] = None,
+                 elevation_noise_m: Optional[float] = None) -> "Cycle":
+        """A GPS trace (GPX, or CSV with latitude and longitude) as a cycle with
+        its grade, cleaned as ``tractive cycles import`` does; options not given
+        take the CLI's defaults. ``report`` says what the cleaning found."""
+        p = os.fspath(path)
+        native, report = _tractive.gps_cycle(p, step_s, position_noise_m, elevation_noise_m)
+        return cls(native, ("gps", p, step_s, position_noise_m, elevation_noise_m), report)
 
     @property
     def name(self) -> str:
@@ -193,6 +214,9 @@ def _rebuild_cycle(source: tuple) -> Cycle:
         return cycle(source[1])
     if kind == "csv":
         return Cycle.from_csv(source[1])
+    if kind == "gps":
+        _, path, step, pos, elev = source
+        return Cycle.from_gps(path, step_s=step, position_noise_m=pos, elevation_noise_m=elev)
     _, name, t, v, g = source
     return Cycle.from_arrays(t, v, g, name=name)
 
@@ -442,6 +466,48 @@ class Scenario:
         ``load_power_w``, leaving out the inertia physically on the bench."""
         return self._native.dyno(float(bench_inertia_kgm2))
 
+    def perf(self, grade_pct: float = 6.0, gradeability_speed_kmh: float = 50.0) -> Dict[str, Any]:
+        """Performance tests (as ``tractive perf --json``): 0-40/50/100 km/h,
+        400 m, top speed flat and on ``grade_pct``, gradeability at
+        ``gradeability_speed_kmh`` and from standstill, with the limiting
+        component of each."""
+        return _tractive.perf(self._native, float(grade_pct), float(gradeability_speed_kmh))
+
+    def range_test(self, sequence: Optional[str] = None, trace_miss_kmh: float = 3.2,
+                   ambient_c: Optional[ArrayLike] = None) -> Any:
+        """A range test (as ``tractive range --json``): the scenario's cycle (or
+        ``sequence="j1634"``) repeated from a full battery until it is empty or
+        the vehicle misses the trace by ``trace_miss_kmh``. With ``ambient_c``
+        (temperatures, C) one test per temperature, a list of dicts."""
+        temps = None if ambient_c is None else [float(t) for t in np.atleast_1d(np.asarray(ambient_c, dtype=float))]
+        return _tractive.range_test(self._native, sequence, float(trace_miss_kmh), temps)
+
+    def uncertainty(self, params: Optional[Mapping[str, Union[str, float]]] = None, *,
+                    input_noise: Union[None, str, float] = None, samples: int = 1000, seed: int = 1,
+                    outputs: Optional[Sequence[str]] = None) -> List[Dict[str, Any]]:
+        """Monte-Carlo uncertainty (as ``tractive uncertainty --json``): each
+        key of ``params`` drawn with its relative one-sigma tolerance
+        (``"2%"`` or ``0.02``), the speed trace with ``input_noise``; each
+        output's base, mean, spread, percentiles and each parameter's share of
+        its variance. Deterministic for a seed."""
+        specs = [f"{k}={v}" for k, v in (params or {}).items()]
+        noise = None if input_noise is None else f"speed={input_noise}"
+        return _tractive.uncertainty(self._native, specs, noise, int(samples), int(seed),
+                                     list(outputs or []))
+
+    def compare(self, measured: Union[str, "os.PathLike[str]"], maps: Mapping[str, str], *,
+                step_s: float = 1.0, pedals: bool = False) -> Dict[str, Any]:
+        """A measured log replayed (as ``tractive compare --json``): the vehicle
+        follows the log's speed (or, with ``pedals``, its throttle and brake
+        drive the dynamic mode). ``maps``: tractive column -> the log's column,
+        with an optional ``*FACTOR`` (``{"speed_kmh": "vehicle_speed_kmh",
+        "battery_current_a": "pack_current_a"}``; ``speed_kmh`` is required).
+        Returns ``signals`` (each mapped signal's RMSE, MAE, maximum error,
+        correlation and integral error) and ``timeseries`` (the replay)."""
+        specs = [f"{k}={v}" for k, v in maps.items()]
+        stats, ts = _tractive.compare(self._native, os.fspath(measured), specs, float(step_s), bool(pedals))
+        return {"signals": stats, "timeseries": TimeSeries(ts)}
+
     @property
     def vehicle(self) -> Vehicle:
         return Vehicle(json.loads(self._native.vehicle_json()))
@@ -549,6 +615,78 @@ def dyno(scenario: ScenarioLike = None, *, bench_inertia_kgm2: float = 0.0,
     return load(scenario, vehicle=vehicle, cycle=cycle, **keywords).dyno(bench_inertia_kgm2)
 
 
+def perf(scenario: ScenarioLike = None, *, grade_pct: float = 6.0,
+         gradeability_speed_kmh: float = 50.0, vehicle: Union[None, str, Vehicle] = None,
+         **keywords: Any) -> Dict[str, Any]:
+    """Performance tests of a scenario's vehicle (see :meth:`Scenario.perf`);
+    the scenario as for :func:`run`."""
+    return load(scenario, vehicle=vehicle, **keywords).perf(grade_pct, gradeability_speed_kmh)
+
+
+def range_test(scenario: ScenarioLike = None, *, sequence: Optional[str] = None,
+               trace_miss_kmh: float = 3.2, ambient_c: Optional[ArrayLike] = None,
+               vehicle: Union[None, str, Vehicle] = None, cycle: Union[None, str, Cycle] = None,
+               **keywords: Any) -> Any:
+    """A range test (see :meth:`Scenario.range_test`); the scenario as for :func:`run`."""
+    return load(scenario, vehicle=vehicle, cycle=cycle, **keywords).range_test(
+        sequence, trace_miss_kmh, ambient_c)
+
+
+def uncertainty(scenario: ScenarioLike = None, params: Optional[Mapping[str, Union[str, float]]] = None, *,
+                input_noise: Union[None, str, float] = None, samples: int = 1000, seed: int = 1,
+                outputs: Optional[Sequence[str]] = None, vehicle: Union[None, str, Vehicle] = None,
+                cycle: Union[None, str, Cycle] = None, **keywords: Any) -> List[Dict[str, Any]]:
+    """Monte-Carlo uncertainty (see :meth:`Scenario.uncertainty`); the scenario as for :func:`run`."""
+    return load(scenario, vehicle=vehicle, cycle=cycle, **keywords).uncertainty(
+        params, input_noise=input_noise, samples=samples, seed=seed, outputs=outputs)
+
+
+def compare(measured: Union[str, "os.PathLike[str]"], maps: Mapping[str, str],
+            scenario: ScenarioLike = None, *, step_s: float = 1.0, pedals: bool = False,
+            vehicle: Union[None, str, Vehicle] = None, **keywords: Any) -> Dict[str, Any]:
+    """A measured log replayed on a scenario's vehicle (see :meth:`Scenario.compare`)."""
+    return load(scenario, vehicle=vehicle, **keywords).compare(measured, maps, step_s=step_s, pedals=pedals)
+
+
+def validate(data: Union[None, str, "os.PathLike[str]"] = None,
+             powertrain: Union[None, str, "os.PathLike[str]"] = None, *,
+             charging_efficiency: Optional[float] = None) -> Dict[str, Any]:
+    """Predicted against certified energy (as ``tractive validate --json``):
+    each vehicle of ``data`` (default: the bundled EPA example) simulated on
+    one powertrain assumption (default: the bundled generic one); ``rows``
+    and ``mean_absolute_error_pct``."""
+    return _tractive.validate(None if data is None else os.fspath(data),
+                              None if powertrain is None else os.fspath(powertrain),
+                              None if charging_efficiency is None else float(charging_efficiency))
+
+
+def fit_coastdown(log: Union[str, "os.PathLike[str]"], mass_kg: float, *, inertia_factor: float = 1.0,
+                  air_density: Optional[float] = None, ambient_c: float = 20.0, window_s: float = 5.0,
+                  min_speed_kmh: float = 15.0) -> Dict[str, Any]:
+    """Road load fitted to a coast-down log (as ``tractive fit coastdown
+    --json``): A, B, C with their 95 % intervals, the equivalent CdA and
+    rolling coefficient."""
+    return _tractive.fit_coastdown(os.fspath(log), float(mass_kg), float(inertia_factor),
+                                   None if air_density is None else float(air_density),
+                                   float(ambient_c), float(window_s), float(min_speed_kmh))
+
+
+def fit_motor(points: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
+    """A machine's loss polynomial fitted to operating points (as ``tractive
+    fit motor --json``): each coefficient with its 95 % interval, residual, R^2."""
+    return _tractive.fit_motor(os.fspath(points))
+
+
+def import_fastsim(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
+    """A FASTSim 3 vehicle file as a tractive vehicle (as ``tractive import
+    fastsim``): ``vehicle`` (an editable :class:`Vehicle`), ``toml`` (the
+    vehicle file, with where each value came from), ``not_imported`` and
+    ``approximated`` (what was left out or only approximated, and why)."""
+    toml_text, vehicle_json, not_imported, approximated = _tractive.import_fastsim(os.fspath(path))
+    return {"vehicle": Vehicle(json.loads(vehicle_json)), "toml": toml_text,
+            "not_imported": not_imported, "approximated": approximated}
+
+
 def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None):
     """A case study run side by side (as ``tractive cases``): a pandas
     DataFrame, one row per case (energies in J as seed 004's Table 5), with
@@ -599,14 +737,29 @@ def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: float, *,
     }
 
 
-def sweep(base: ScenarioLike, grid: Mapping[str, Iterable[Any]], *, threads: int = 0):
-    """Every combination of the values in ``grid`` (dotted keys, the last
-    varying fastest, as ``tractive sweep``), run in parallel in Rust; a
-    pandas DataFrame, one row per run: the swept values, then every numeric
-    summary field (an ``error`` column when some run failed)."""
+def sweep(base: ScenarioLike, grid: Mapping[str, Any], *, method: str = "grid",
+          samples: int = 100, seed: int = 1, threads: int = 0):
+    """Run variants in parallel in Rust, as ``tractive sweep``: with
+    ``method="grid"`` every combination of the values in ``grid`` (dotted
+    keys, the last varying fastest); with ``"random"`` or ``"lhs"`` (Latin
+    hypercube) ``samples`` draws seeded by ``seed``, each key's value a
+    ``(lo, hi)`` range to sample in or a list to sample among. A pandas
+    DataFrame, one row per run: the set values, then every numeric summary
+    field (an ``error`` column when some run failed)."""
     sc = base if isinstance(base, Scenario) else load(base)
     keys = list(grid)
-    runs = [list(r) for r in itertools.product(*(list(grid[k]) for k in keys))]
+    if method == "grid":
+        runs = [list(r) for r in itertools.product(*(list(grid[k]) for k in keys))]
+    else:
+        specs = []
+        for k in keys:
+            v = grid[k]
+            if isinstance(v, tuple) and len(v) == 2 and all(isinstance(x, (int, float, np.number)) for x in v):
+                specs.append((k, None, (float(v[0]), float(v[1]))))
+            else:
+                specs.append((k, [_dumps(x, k) for x in v], None))
+        runs = [[json.loads(x) for x in r]
+                for r in _tractive.sample_plan(specs, method, int(samples), int(seed))]
     fields, data, errors = _run_plan(sc, keys, runs, threads)
     return _frame(keys, runs, fields, data, errors)
 

@@ -1,0 +1,318 @@
+//! The studies from Python: performance and range tests, Monte Carlo
+//! uncertainty, validation against certified data, a measured log
+//! replayed, the road-load and motor-loss fits, FASTSim and GPS imports.
+//! Each returns what the CLI's `--json` prints for the same command, as
+//! Python objects; the package's Python half gives them their signatures.
+
+use std::path::Path;
+
+use pyo3::prelude::*;
+use tractive_io::scenario::ScenarioError as IoError;
+use tractive_studies::progress::Progress;
+
+use super::{
+    plain_error, py_of, scenario_error, sim_error, study_error, NativeCycle, NativeScenario,
+    NativeTimeSeries,
+};
+
+/// A file's text, through the same size-bounded reader as the CLI.
+fn read(py: Python<'_>, path: &str) -> PyResult<String> {
+    tractive_io::files::read_text(Path::new(path)).map_err(|e| scenario_error(py, &e.into()))
+}
+
+/// `tractive perf --json`.
+#[pyfunction]
+#[pyo3(signature = (scenario, grade_pct, gradeability_speed_kmh))]
+fn perf(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    grade_pct: f64,
+    gradeability_speed_kmh: f64,
+) -> PyResult<Py<PyAny>> {
+    let sc = &scenario.scenario;
+    let p = py
+        .detach(|| {
+            tractive_core::procedures::perf::performance(
+                &sc.vehicle,
+                &sc.environment,
+                grade_pct,
+                gradeability_speed_kmh,
+            )
+        })
+        .map_err(|e| sim_error(py, &scenario.file, e))?;
+    py_of(py, "performance", &p)
+}
+
+/// `tractive range --json`: one range test, or with `ambient_c` one per
+/// ambient temperature.
+#[pyfunction]
+#[pyo3(signature = (scenario, sequence, trace_miss_kmh, ambient_c))]
+fn range_test(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    sequence: Option<&str>,
+    trace_miss_kmh: f64,
+    ambient_c: Option<Vec<f64>>,
+) -> PyResult<Py<PyAny>> {
+    let sc = &scenario.scenario;
+    let cycles = match sequence {
+        Some(name) => tractive_io::cycles::sequence(name).ok_or_else(|| {
+            let known = tractive_io::cycles::SEQUENCES.join(", ");
+            scenario_error(
+                py,
+                &IoError::at_field(
+                    &scenario.file,
+                    "sequence",
+                    format!("unknown sequence `{name}`; allowed: {known}"),
+                ),
+            )
+        })?,
+        None => vec![sc.cycle.clone()],
+    };
+    let parts: Vec<&tractive_core::Cycle> = cycles.iter().collect();
+    match ambient_c {
+        Some(ambient) => {
+            let rows = py
+                .detach(|| {
+                    tractive_studies::range::by_ambient(sc, &parts, trace_miss_kmh, &ambient)
+                })
+                .map_err(|e| study_error(py, &scenario.file, e))?;
+            py_of(py, "range", &rows)
+        }
+        None => {
+            let r = py
+                .detach(|| {
+                    tractive_core::procedures::range::range_test(
+                        &sc.vehicle,
+                        &sc.environment,
+                        &parts,
+                        trace_miss_kmh,
+                        &sc.options,
+                    )
+                })
+                .map_err(|e| sim_error(py, &scenario.file, e))?;
+            py_of(py, "range", &r)
+        }
+    }
+}
+
+/// `tractive uncertainty --json`: tolerances as `KEY=TOL`, the input noise
+/// as `speed=TOL`.
+#[pyfunction]
+#[pyo3(signature = (scenario, params, input_noise, samples, seed, outputs))]
+fn uncertainty(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    params: Vec<String>,
+    input_noise: Option<String>,
+    samples: usize,
+    seed: u64,
+    outputs: Vec<String>,
+) -> PyResult<Py<PyAny>> {
+    use tractive_studies::uncertainty::{run, Settings};
+    let fail = |e| study_error(py, &scenario.file, e);
+    let settings = Settings::from_specs(&params, input_noise.as_deref(), samples, seed, outputs)
+        .map_err(fail)?;
+    let sc = &scenario.scenario;
+    // The cycle as the scenario names it (a cycle object by its own name).
+    let cycle_ref = scenario
+        .table
+        .get("cycle")
+        .and_then(|c| c.as_str())
+        .unwrap_or(&sc.cycle.name)
+        .to_string();
+    let stats = py
+        .detach(|| {
+            run(
+                sc,
+                &cycle_ref,
+                &scenario.base_dir,
+                &settings,
+                &Progress::default(),
+            )
+        })
+        .map_err(fail)?;
+    py_of(py, "uncertainty", &stats)
+}
+
+/// `tractive validate --json`: the table and the powertrain assumption as
+/// files, or the bundled ones.
+#[pyfunction]
+#[pyo3(signature = (data, powertrain, charging_efficiency))]
+fn validate(
+    py: Python<'_>,
+    data: Option<&str>,
+    powertrain: Option<&str>,
+    charging_efficiency: Option<f64>,
+) -> PyResult<Py<PyAny>> {
+    use tractive_studies::validate;
+    let text_of = |path: Option<&str>, label: &str, bundled: &str| -> PyResult<(String, String)> {
+        match path {
+            Some(p) => Ok((p.to_string(), read(py, p)?)),
+            None => Ok((label.to_string(), bundled.to_string())),
+        }
+    };
+    let (data_file, data_text) = text_of(data, "<bundled EPA example>", validate::EXAMPLE)?;
+    let (pt_file, pt_text) = text_of(
+        powertrain,
+        "<generic powertrain assumption>",
+        validate::GENERIC_POWERTRAIN,
+    )?;
+    let assumption =
+        validate::Assumption::load(&pt_file, &pt_text).map_err(|e| study_error(py, &pt_file, e))?;
+    let measurements = validate::read(&data_file, &data_text, charging_efficiency)
+        .map_err(|e| study_error(py, &data_file, e))?;
+    let rows = py
+        .detach(|| validate::run(&measurements, &assumption))
+        .map_err(|e| study_error(py, &data_file, e))?;
+    let report = serde_json::json!({
+        "data": data_file,
+        "powertrain": pt_file,
+        "assumption": validate::describe(&assumption.vehicle),
+        "mean_absolute_error_pct": validate::mean_absolute_error_pct(&rows),
+        "rows": rows,
+    });
+    py_of(py, "validation", &report)
+}
+
+/// `tractive compare --json`, and the run's time series.
+#[pyfunction]
+#[pyo3(signature = (scenario, measured, maps, step_s, pedals))]
+fn compare(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    measured: &str,
+    maps: Vec<String>,
+    step_s: f64,
+    pedals: bool,
+) -> PyResult<(Py<PyAny>, NativeTimeSeries)> {
+    use tractive_studies::compare;
+    let fail = |e| study_error(py, measured, e);
+    let maps: Vec<compare::Mapping> = maps
+        .iter()
+        .map(|m| compare::parse_mapping(m))
+        .collect::<Result<_, _>>()
+        .map_err(fail)?;
+    let text = read(py, measured)?;
+    let log = compare::read_log(measured, &text, &maps).map_err(fail)?;
+    let replay = py
+        .detach(|| compare::replay(&scenario.scenario, &log, step_s, pedals))
+        .map_err(fail)?;
+    let stats = py_of(py, "comparison", &replay.stats)?;
+    let Some(ts) = replay.result.timeseries else {
+        return Err(scenario_error(
+            py,
+            &plain_error(measured, "the run recorded no time series"),
+        ));
+    };
+    Ok((stats, NativeTimeSeries::new(py, ts)?))
+}
+
+/// `tractive fit coastdown --json`.
+#[pyfunction]
+#[pyo3(signature = (path, mass_kg, inertia_factor, air_density, ambient_c, window_s, min_speed_kmh))]
+#[allow(clippy::too_many_arguments)]
+fn fit_coastdown(
+    py: Python<'_>,
+    path: &str,
+    mass_kg: f64,
+    inertia_factor: f64,
+    air_density: Option<f64>,
+    ambient_c: f64,
+    window_s: f64,
+    min_speed_kmh: f64,
+) -> PyResult<Py<PyAny>> {
+    use tractive_studies::coastdown;
+    let fail = |e: tractive_io::files::FileError| scenario_error(py, &e.into());
+    let text = read(py, path)?;
+    let log = coastdown::read_log(path, &text).map_err(fail)?;
+    let env = tractive_core::Environment {
+        ambient_temp_k: ambient_c + tractive_core::util::units::ZERO_CELSIUS_K,
+        ..Default::default()
+    };
+    let options = coastdown::CoastOptions {
+        mass_kg,
+        inertia_factor,
+        air_density: air_density.unwrap_or_else(|| env.air_density()),
+        window_s,
+        min_speed_mps: min_speed_kmh / 3.6,
+    };
+    let fit = coastdown::fit(path, &log, &options).map_err(fail)?;
+    py_of(py, "coast-down fit", &fit)
+}
+
+/// `tractive fit motor --json`.
+#[pyfunction]
+fn fit_motor(py: Python<'_>, path: &str) -> PyResult<Py<PyAny>> {
+    use tractive_studies::motor_fit;
+    let fail = |e: tractive_io::files::FileError| scenario_error(py, &e.into());
+    let text = read(py, path)?;
+    let points = motor_fit::read_points(path, &text).map_err(fail)?;
+    let fit = motor_fit::fit(path, &points).map_err(fail)?;
+    py_of(py, "motor loss fit", &fit)
+}
+
+/// `tractive import fastsim`: (vehicle TOML, vehicle JSON, keys not
+/// imported, what was approximated).
+#[pyfunction]
+fn import_fastsim(
+    py: Python<'_>,
+    path: &str,
+) -> PyResult<(String, String, Vec<String>, Vec<String>)> {
+    let imported =
+        tractive_io::fastsim::import_file(Path::new(path)).map_err(|e| scenario_error(py, &e))?;
+    let json =
+        serde_json::to_string(&imported.vehicle).map_err(|e| super::encode_error(py, path, e))?;
+    Ok((
+        imported.toml,
+        json,
+        imported.not_imported,
+        imported.approximated,
+    ))
+}
+
+/// `tractive cycles import`: a GPS trace (GPX, or CSV with latitude and
+/// longitude) as a cycle, and the import's report; an option not given
+/// takes the CLI's default.
+#[pyfunction]
+#[pyo3(signature = (path, step_s, position_noise_m, elevation_noise_m))]
+fn gps_cycle(
+    py: Python<'_>,
+    path: &str,
+    step_s: Option<f64>,
+    position_noise_m: Option<f64>,
+    elevation_noise_m: Option<f64>,
+) -> PyResult<(NativeCycle, Py<PyAny>)> {
+    use tractive_io::gps;
+    let d = gps::GpsOptions::default();
+    let options = gps::GpsOptions {
+        step_s: step_s.unwrap_or(d.step_s),
+        position_noise_m: position_noise_m.unwrap_or(d.position_noise_m),
+        elevation_noise_m: elevation_noise_m.unwrap_or(d.elevation_noise_m),
+        ..d
+    };
+    options
+        .validate()
+        .map_err(|e| scenario_error(py, &IoError::at_field(path, &e.field, e.message)))?;
+    let text = read(py, path)?;
+    let name = Path::new(path)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let (cycle, report) = gps::cycle_from_text(path, &name, &text, &options)
+        .map_err(|e| scenario_error(py, &e.into()))?;
+    Ok((NativeCycle { cycle }, py_of(py, "GPS report", &report)?))
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(perf, m)?)?;
+    m.add_function(wrap_pyfunction!(range_test, m)?)?;
+    m.add_function(wrap_pyfunction!(uncertainty, m)?)?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_coastdown, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_motor, m)?)?;
+    m.add_function(wrap_pyfunction!(import_fastsim, m)?)?;
+    m.add_function(wrap_pyfunction!(gps_cycle, m)?)?;
+    Ok(())
+}
