@@ -347,7 +347,90 @@ pub fn timeseries_csv(ts: &TimeSeries) -> String {
     table_csv(&names, rows)
 }
 
-/// Rows of numbers under a header as CSV text.
+/// One cell of a CSV table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cell<'a> {
+    /// A number, written as [`CsvText`] writes numbers.
+    Num(f64),
+    /// Text, quoted where CSV needs it.
+    Text(&'a str),
+    /// Nothing (a figure that does not apply).
+    Empty,
+}
+
+/// CSV text written by the csv crate (quoting text where it must), every
+/// number as the shortest text that reads back to the same value (ryu),
+/// whole numbers without ".0", non-finite ones as NaN; one home for every
+/// table tractive writes.
+pub struct CsvText {
+    writer: csv::Writer<Vec<u8>>,
+    floats: ryu::Buffer,
+    scratch: String,
+}
+
+impl CsvText {
+    /// A table with this header.
+    pub fn new<H: AsRef<str>>(header: impl IntoIterator<Item = H>, capacity: usize) -> CsvText {
+        let mut writer = csv::WriterBuilder::new()
+            .flexible(false)
+            .from_writer(Vec::with_capacity(capacity));
+        let header: Vec<String> = header.into_iter().map(|h| h.as_ref().to_string()).collect();
+        // Writing into memory cannot fail; a header is a record like any other.
+        let _ = writer.write_record(&header);
+        CsvText {
+            writer,
+            floats: ryu::Buffer::new(),
+            scratch: String::new(),
+        }
+    }
+
+    /// One row.
+    pub fn row<'a>(&mut self, cells: impl IntoIterator<Item = Cell<'a>>) {
+        for cell in cells {
+            let _ = match cell {
+                Cell::Num(v) => {
+                    self.scratch.clear();
+                    push_number(&mut self.scratch, v, &mut self.floats);
+                    self.writer.write_field(&self.scratch)
+                }
+                Cell::Text(t) => self.writer.write_field(t),
+                Cell::Empty => self.writer.write_field(""),
+            };
+        }
+        let _ = self.writer.write_record(None::<&[u8]>);
+    }
+
+    /// One row of numbers.
+    pub fn numbers(&mut self, row: &[f64]) {
+        self.row(row.iter().map(|&v| Cell::Num(v)));
+    }
+
+    /// The text.
+    pub fn finish(self) -> String {
+        let bytes = self
+            .writer
+            .into_inner()
+            .unwrap_or_else(|e| unreachable!("a CSV in memory flushes: {e}"));
+        String::from_utf8(bytes).unwrap_or_else(|e| unreachable!("CSV of UTF-8 cells: {e}"))
+    }
+}
+
+/// A number as a CSV cell, appended to `out`: integers below 1e15 without
+/// ".0", others the shortest round-trip text, NaN for what is not finite.
+fn push_number(out: &mut String, v: f64, floats: &mut ryu::Buffer) {
+    if v == v.trunc() && v.abs() < 1e15 {
+        let _ = write!(out, "{}", v as i64);
+    } else if v.is_finite() {
+        out.push_str(floats.format_finite(v));
+    } else {
+        out.push_str("NaN");
+    }
+}
+
+/// Rows of numbers under a header as CSV text. Numbers never need quoting,
+/// so the cells are joined directly (the csv crate's writer costs 13 M more
+/// instructions on a 1801-row WLTC `run --out`, 37.8 M against 50.8 M by
+/// callgrind, for the same bytes); the numbers are [`CsvText`]'s.
 pub fn table_csv<R: AsRef<[f64]>>(
     names: &[&str],
     rows: impl ExactSizeIterator<Item = R>,
@@ -361,14 +444,7 @@ pub fn table_csv<R: AsRef<[f64]>>(
             if c > 0 {
                 out.push(',');
             }
-            // Shortest text that reads back to the same number (ryu); integers without ".0".
-            if v == v.trunc() && v.abs() < 1e15 {
-                let _ = write!(out, "{}", v as i64);
-            } else if v.is_finite() {
-                out.push_str(floats.format_finite(v));
-            } else {
-                out.push_str("NaN");
-            }
+            push_number(&mut out, v, &mut floats);
         }
         out.push('\n');
     }
@@ -438,4 +514,31 @@ pub fn motor_envelope_csv(grid: &EfficiencyGrid) -> String {
         ]
     });
     table_csv(MOTOR_ENVELOPE_COLUMNS, rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Cell, CsvText};
+
+    #[test]
+    fn csv_text_quotes_what_csv_needs_and_writes_numbers_shortest() {
+        let mut t = CsvText::new(["name", "x", "y"], 0);
+        t.row([
+            Cell::Text("a, \"b\"\nc"),
+            Cell::Num(-1.034802860683865e-15),
+            Cell::Empty,
+        ]);
+        t.numbers(&[1369.0, 0.1 + 0.2, f64::NAN]);
+        let text = t.finish();
+        assert_eq!(
+            text,
+            "name,x,y\n\"a, \"\"b\"\"\nc\",-1.034802860683865e-15,\n1369,0.30000000000000004,NaN\n"
+        );
+        // What it wrote reads back, cell for cell, with the csv crate.
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+        assert_eq!(&rows[0][0], "a, \"b\"\nc");
+        assert_eq!(rows[0][1].parse::<f64>().unwrap(), -1.034802860683865e-15);
+        assert_eq!(rows[1][1].parse::<f64>().unwrap(), 0.1 + 0.2);
+    }
 }

@@ -13,7 +13,6 @@
 //! ```
 
 use crate::error::StudyError;
-use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::Serialize;
@@ -324,26 +323,35 @@ pub fn run(study: &CaseStudy) -> Result<Vec<CaseRow>, StudyError> {
 
 /// Case-study rows as CSV.
 pub fn cases_csv(rows: &[CaseRow]) -> String {
-    let mut out = String::from(
-        "case,total_energy_j,recovered_energy_j,net_energy_j,max_power_w,friction_brake_energy_j,energy_wh_per_km,final_soc,net_energy_change_pct,max_speed_deficit_kmh\n",
-    );
+    use tractive_io::output::{Cell, CsvText};
+    let header = [
+        "case",
+        "total_energy_j",
+        "recovered_energy_j",
+        "net_energy_j",
+        "max_power_w",
+        "friction_brake_energy_j",
+        "energy_wh_per_km",
+        "final_soc",
+        "net_energy_change_pct",
+        "max_speed_deficit_kmh",
+    ];
+    let mut out = CsvText::new(header, rows.len() * 160);
     // An empty cell where a figure does not apply.
-    let cell = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
+    let cell = |x: Option<f64>| x.map_or(Cell::Empty, Cell::Num);
     for r in rows {
-        let _ = writeln!(
-            out,
-            "\"{}\",{},{},{},{},{},{},{},{},{}",
-            r.case.replace('"', "\"\""),
-            r.total_energy_j,
-            r.recovered_energy_j,
-            r.net_energy_j,
-            r.max_power_w,
-            r.friction_brake_energy_j,
+        out.row([
+            Cell::Text(&r.case),
+            Cell::Num(r.total_energy_j),
+            Cell::Num(r.recovered_energy_j),
+            Cell::Num(r.net_energy_j),
+            Cell::Num(r.max_power_w),
+            Cell::Num(r.friction_brake_energy_j),
             cell(r.energy_wh_per_km),
-            r.final_soc,
-            r.net_energy_change_pct,
-            cell(r.max_speed_deficit_kmh)
-        );
+            Cell::Num(r.final_soc),
+            Cell::Num(r.net_energy_change_pct),
+            cell(r.max_speed_deficit_kmh),
+        ]);
     }
-    out
+    out.finish()
 }

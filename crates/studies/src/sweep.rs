@@ -335,6 +335,7 @@ fn value_text(v: &toml::Value) -> String {
     }
 }
 
+#[cfg(feature = "parquet")]
 /// The same table as [`csv`], as a Parquet file: `run` (INT64), each swept key
 /// (DOUBLE when all its values are numbers, else UTF-8 text), each summary
 /// field (DOUBLE, null for a failed run), `error` (UTF-8, null when none).
@@ -472,6 +473,7 @@ pub fn parquet(
 }
 
 /// The row group's next column; the schema has exactly the columns written, in order.
+#[cfg(feature = "parquet")]
 fn next<'a>(
     group: &'a mut parquet::file::writer::SerializedRowGroupWriter<'_, Vec<u8>>,
 ) -> parquet::errors::Result<parquet::file::writer::SerializedColumnWriter<'a>> {
@@ -482,44 +484,38 @@ fn next<'a>(
 
 /// The sweep's CSV: one row per finished run (runs never started are left out).
 pub fn csv(runs: &[Vec<Patch>], results: &[Option<Result<Summary, ScenarioError>>]) -> String {
-    use std::fmt::Write as _;
+    use tractive_io::output::{Cell, CsvText};
     let (keys, fields) = columns(runs, results);
-    let mut out = String::from("run");
-    for k in &keys {
-        let _ = write!(out, ",{k}");
-    }
-    for f in &fields {
-        let _ = write!(out, ",{f}");
-    }
-    out.push_str(",error\n");
+    let header = std::iter::once("run")
+        .chain(keys.iter().copied())
+        .chain(fields.iter().map(String::as_str))
+        .chain(std::iter::once("error"));
+    let mut out = CsvText::new(header, runs.len() * (fields.len() + 2) * 12);
     for (i, (sets, r)) in runs.iter().zip(results).enumerate() {
         let Some(r) = r else { continue };
-        let _ = write!(out, "{}", i + 1);
-        for p in sets {
-            let _ = write!(out, ",{}", value_text(&p.value));
-        }
+        let swept: Vec<String> = sets.iter().map(|p| value_text(&p.value)).collect();
+        let mut cells: Vec<Cell> = vec![Cell::Num((i + 1) as f64)];
+        cells.extend(swept.iter().map(|v| Cell::Text(v)));
+        let error;
         match r {
             Ok(s) => {
                 // By name: a field absent from this run's summary stays empty.
                 let values: std::collections::HashMap<String, f64> =
                     summary_fields(s).into_iter().collect();
-                for f in &fields {
-                    match values.get(f) {
-                        Some(x) => {
-                            let _ = write!(out, ",{x}");
-                        }
-                        None => out.push(','),
-                    }
-                }
-                out.push_str(",\n");
+                cells.extend(
+                    fields
+                        .iter()
+                        .map(|f| values.get(f).map_or(Cell::Empty, |&x| Cell::Num(x))),
+                );
+                cells.push(Cell::Empty);
             }
             Err(e) => {
-                for _ in &fields {
-                    out.push(',');
-                }
-                let _ = writeln!(out, ",\"{}\"", e.to_string().replace('"', "'"));
+                error = e.to_string();
+                cells.extend(fields.iter().map(|_| Cell::Empty));
+                cells.push(Cell::Text(&error));
             }
         }
+        out.row(cells);
     }
-    out
+    out.finish()
 }

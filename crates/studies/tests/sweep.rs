@@ -169,6 +169,7 @@ fn a_stopped_sweep_starts_no_more_runs_and_writes_only_finished_rows() {
     assert_eq!(sweep::csv(&runs, &results).lines().count(), 1);
 }
 
+#[cfg(feature = "parquet")]
 #[test]
 fn parquet_holds_the_same_table_as_the_csv() {
     use parquet::file::reader::{FileReader, SerializedFileReader};

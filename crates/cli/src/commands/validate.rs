@@ -27,19 +27,27 @@ pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> anyhow:
     let rows = validate::run(&measurements, &assumption)?;
     let mae = validate::mean_absolute_error_pct(&rows);
     if let Some(path) = &target {
-        let mut csv = String::from("vehicle,cycle,measured_wh_per_km,predicted_wh_per_km,error_pct,max_speed_deficit_kmh\n");
+        use tractive_io::output::{Cell, CsvText};
+        let header = [
+            "vehicle",
+            "cycle",
+            "measured_wh_per_km",
+            "predicted_wh_per_km",
+            "error_pct",
+            "max_speed_deficit_kmh",
+        ];
+        let mut table = CsvText::new(header, rows.len() * 80);
         for r in &rows {
-            let _ = writeln!(
-                csv,
-                "{},{},{},{},{},{}",
-                r.vehicle,
-                r.cycle,
-                r.measured_wh_per_km,
-                r.predicted_wh_per_km,
-                r.error_pct,
-                r.max_speed_deficit_kmh
-            );
+            table.row([
+                Cell::Text(&r.vehicle),
+                Cell::Text(&r.cycle),
+                Cell::Num(r.measured_wh_per_km),
+                Cell::Num(r.predicted_wh_per_km),
+                Cell::Num(r.error_pct),
+                Cell::Num(r.max_speed_deficit_kmh),
+            ]);
         }
+        let csv = table.finish();
         let inputs = data.iter().chain(&powertrain).cloned();
         output::write_file(path, csv.as_bytes(), &output::Overwrite::new(force, inputs))?;
     }
