@@ -68,6 +68,38 @@ pub fn write(
     Ok(out.commit()?)
 }
 
+/// A run written as one set of files in `dir` (what `tractive run --out DIR`
+/// writes: summary.json, timeseries.csv, the motor's map) and, with
+/// `plot`, its figures in `DIR/plots`, drawn from the files just written
+/// (the same figures as `tractive plot DIR`); returns the paths written.
+pub fn write_run(
+    dir: &Path,
+    policy: &Overwrite,
+    result: &tractive_core::SimResult,
+    motor: &tractive_core::components::motor::MotorParams,
+    plot: bool,
+) -> Result<Vec<PathBuf>, PlotError> {
+    let mut set = OutputDir::create(dir, policy)?;
+    tractive_io::output::write_run(&mut set, &result.summary, result.timeseries.as_ref(), motor)?;
+    if plot {
+        let (figures, _) = figures_for(set.path(), &PlotRequest::default())?;
+        write_into(&figures, &mut set, "plots/", Formats::BOTH)?;
+    }
+    Ok(set.commit()?)
+}
+
+/// The files the figures of `path` are drawn from (the file, or every file
+/// of the folder): what writing them must never replace.
+pub fn sources_of(path: &Path) -> Vec<PathBuf> {
+    if path.is_dir() {
+        std::fs::read_dir(path)
+            .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+            .unwrap_or_default()
+    } else {
+        vec![path.to_path_buf()]
+    }
+}
+
 /// Write each figure into the set `out` as `<prefix><name>.png` and/or `.svg`.
 pub fn write_into(
     figures: &[Figure],

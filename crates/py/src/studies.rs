@@ -304,7 +304,80 @@ fn gps_cycle(
     Ok((NativeCycle { cycle }, py_of(py, "GPS report", &report)?))
 }
 
+/// An output error (a folder that holds other files, an input in the way)
+/// or a drawing error, as a ScenarioError naming the path.
+fn output_error(py: Python<'_>, path: &str, e: impl std::fmt::Display) -> PyErr {
+    scenario_error(py, &plain_error(path, e.to_string()))
+}
+
+/// `tractive run --out DIR [--plot]`: the run written as one set of files
+/// (summary.json, timeseries.csv, the motor map; with `plot` the figures
+/// in DIR/plots); the summary, the time series and the paths written.
+#[pyfunction]
+#[pyo3(signature = (scenario, dir, plot, force))]
+fn run_to(
+    py: Python<'_>,
+    scenario: &NativeScenario,
+    dir: &str,
+    plot: bool,
+    force: bool,
+) -> PyResult<(Py<PyAny>, Option<NativeTimeSeries>, Vec<String>)> {
+    use tractive_io::output;
+    let sc = &scenario.scenario;
+    let result = py
+        .detach(|| sc.run())
+        .map_err(|e| sim_error(py, &scenario.file, e))?;
+    let inputs = sc.inputs.iter().cloned().chain(
+        Some(Path::new(&scenario.file))
+            .filter(|p| p.is_file())
+            .map(Path::to_path_buf),
+    );
+    let policy = output::Overwrite::new(force, inputs);
+    let written = py
+        .detach(|| {
+            tractive_plot::write_run(Path::new(dir), &policy, &result, &sc.vehicle.motor, plot)
+        })
+        .map_err(|e| output_error(py, dir, e))?;
+    let summary = super::summary_py(py, &result.summary)?;
+    let ts = match result.timeseries {
+        Some(ts) => Some(NativeTimeSeries::new(py, ts)?),
+        None => None,
+    };
+    let written = written.iter().map(|p| p.display().to_string()).collect();
+    Ok((summary, ts, written))
+}
+
+/// `tractive plot PATH [--out DIR] [--format png,svg]`: the figures of a run
+/// folder, a case study's cases.csv or a sweep's CSV; the paths written.
+#[pyfunction]
+#[pyo3(signature = (path, out, formats, x, y, force))]
+fn plot(
+    py: Python<'_>,
+    path: &str,
+    out: Option<&str>,
+    formats: &str,
+    x: Option<String>,
+    y: Vec<String>,
+    force: bool,
+) -> PyResult<Vec<String>> {
+    let formats = tractive_plot::Formats::parse(formats).map_err(|e| output_error(py, path, e))?;
+    let source = Path::new(path);
+    let request = tractive_plot::PlotRequest { x, y };
+    let (figures, default_dir) = py
+        .detach(|| tractive_plot::figures_for(source, &request))
+        .map_err(|e| output_error(py, path, e))?;
+    let dir = out.map_or(default_dir, std::path::PathBuf::from);
+    let inputs = tractive_plot::sources_of(source);
+    let policy = tractive_io::output::Overwrite::new(force, inputs);
+    let written = py
+        .detach(|| tractive_plot::write(&figures, &dir, formats, &policy))
+        .map_err(|e| output_error(py, &dir.display().to_string(), e))?;
+    Ok(written.iter().map(|p| p.display().to_string()).collect())
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_to, m)?)?;
+    m.add_function(wrap_pyfunction!(plot, m)?)?;
     m.add_function(wrap_pyfunction!(perf, m)?)?;
     m.add_function(wrap_pyfunction!(range_test, m)?)?;
     m.add_function(wrap_pyfunction!(uncertainty, m)?)?;

@@ -504,3 +504,39 @@ def test_sampled_sweeps_equal_the_cli():
         assert np.array_equal(df["energy_wh_per_km"].to_numpy(), cli["energy_wh_per_km"].to_numpy())
     with pytest.raises(tractive.ScenarioError):
         tractive.sweep(None, {"vehicle.payload_kg": (300, 0)}, method="lhs")
+
+
+def test_runs_write_the_clis_files_and_figures(tmp_path):
+    r = tractive.run(cycle="ece15", out=tmp_path / "run", plot=True)
+    cli = tmp_path / "cli"
+    subprocess.run([str(CLI), "run", "--cycle", "ece15", "--out", str(cli), "--plot"], check=True,
+                   capture_output=True)
+    for name in ("summary.json", "timeseries.csv", "motor_map.csv", "motor_envelope.csv"):
+        assert (tmp_path / "run" / name).read_bytes() == (cli / name).read_bytes(), name
+    assert sorted(p.name for p in (tmp_path / "run" / "plots").iterdir()) == sorted(
+        p.name for p in (cli / "plots").iterdir())
+    assert any(f.endswith("summary.json") for f in r.files)
+    # Earlier results stay unless forced, as in the CLI.
+    with pytest.raises(tractive.ScenarioError, match="force"):
+        tractive.run(cycle="ece15", out=tmp_path / "run")
+    tractive.run(cycle="hwfet", out=tmp_path / "run", force=True)
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["cycle"] == "hwfet"
+
+
+def test_plot_draws_the_clis_figures_of_runs_cases_and_sweeps(tmp_path):
+    tractive.run(cycle="ece15", out=tmp_path / "run")
+    written = tractive.plot(tmp_path / "run", tmp_path / "figs", format="svg")
+    assert written and all(w.endswith(".svg") for w in written)
+    cli = tmp_path / "cli-figs"
+    subprocess.run([str(CLI), "plot", str(tmp_path / "run"), "--out", str(cli), "--format", "svg"],
+                   check=True, capture_output=True)
+    # The marker file (.tractive-output.json) is the set's, not a figure.
+    assert sorted(os.path.basename(w) for w in written) == sorted(
+        p.name for p in cli.iterdir() if not p.name.startswith("."))
+    sweep_csv = tmp_path / "sweep.csv"
+    p = subprocess.run([str(CLI), "sweep", "--set", "vehicle.payload_kg=0,100,200"], check=True,
+                       capture_output=True, text=True)
+    sweep_csv.write_text(p.stdout)
+    assert tractive.plot(sweep_csv, tmp_path / "sweep-figs", format="png")
+    with pytest.raises(tractive.ScenarioError, match="allowed: png, svg, both"):
+        tractive.plot(tmp_path / "run", format="pdf")

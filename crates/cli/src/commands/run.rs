@@ -38,23 +38,16 @@ pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Resu
         })
     });
     let result = result?;
-    let mut written = Vec::new();
-    if let Some(dir) = &out_dir {
-        let mut set =
-            output::OutputDir::create(dir, &policy(force, source.scenario.as_deref(), &sc))?;
-        output::write_run(
-            &mut set,
-            &result.summary,
-            result.timeseries.as_ref(),
+    let written = match &out_dir {
+        Some(dir) => tractive_plot::write_run(
+            dir,
+            &policy(force, source.scenario.as_deref(), &sc),
+            &result,
             &sc.vehicle.motor,
-        )?;
-        if plot {
-            // Drawn from the files just written: the same figures as `tractive plot DIR`.
-            let (figures, _) = tractive_plot::figures_for(set.path(), &Default::default())?;
-            tractive_plot::write_into(&figures, &mut set, "plots/", tractive_plot::Formats::BOTH)?;
-        }
-        written = set.commit()?;
-    }
+            plot,
+        )?,
+        None => Vec::new(),
+    };
     if json {
         out.push_str(&output::summary_json(&result.summary));
     } else {

@@ -60,6 +60,7 @@ __all__ = [
     "validate",
     "compare",
     "import_fastsim",
+    "plot",
     "vehicles",
     "vehicle",
     "cycles",
@@ -400,6 +401,7 @@ class Result:
 
     def __init__(self, summary: dict, native_timeseries):
         self.summary = summary
+        self.files: List[str] = []  # what run(out=...) wrote
         self.timeseries: Optional[TimeSeries] = (
             native_timeseries if native_timeseries is None or isinstance(native_timeseries, TimeSeries)
             else TimeSeries(native_timeseries))
@@ -455,9 +457,20 @@ class Scenario:
         self._spec = spec
         self._native = _load_native(**spec)
 
-    def run(self, timeseries: bool = True) -> Result:
-        summary, ts = self._native.run(timeseries)
-        return Result(summary, ts)
+    def run(self, timeseries: bool = True, *, out: Union[None, str, "os.PathLike[str]"] = None,
+            plot: bool = False, force: bool = False) -> Result:
+        """Run it. With ``out``, also write the run as ``tractive run --out``
+        does (summary.json, timeseries.csv, the motor map; with ``plot`` its
+        figures in ``out/plots``), as one set: an existing folder of other
+        files, or of earlier results without ``force``, raises. ``files``
+        of the result lists what was written."""
+        if out is None:
+            summary, ts = self._native.run(timeseries)
+            return Result(summary, ts)
+        summary, ts, written = _tractive.run_to(self._native, os.fspath(out), bool(plot), bool(force))
+        r = Result(summary, ts)
+        r.files = written
+        return r
 
     def dyno(self, bench_inertia_kgm2: float = 0.0) -> Dict[str, np.ndarray]:
         """What a servo dynamometer on the motor's shaft must follow to emulate
@@ -574,8 +587,9 @@ def load(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = 
 
 def run(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = None,
         cycle: Union[None, str, Cycle] = None, mode: Optional[str] = None,
-        timeseries: bool = True, overrides: Optional[Mapping[str, Any]] = None,
-        **keywords: Any) -> Result:
+        timeseries: bool = True, out: Union[None, str, "os.PathLike[str]"] = None,
+        plot: bool = False, force: bool = False,
+        overrides: Optional[Mapping[str, Any]] = None, **keywords: Any) -> Result:
     """Run a scenario and return its :class:`Result`.
 
     ``scenario``: a scenario file path, a TOML string, a dict in the scenario
@@ -585,9 +599,11 @@ def run(scenario: ScenarioLike = None, *, vehicle: Union[None, str, Vehicle] = N
     ``mode``: ``"quasi-static"`` or ``"dynamic"`` (driver, controller and
     the vehicle's ``[machine]`` in time); None keeps the scenario's.
     ``overrides`` / keywords: dotted scenario keys and their values.
+    ``out``, ``plot``, ``force``: write the run's files (and figures) as
+    ``tractive run --out DIR [--plot] [--force]`` (see :meth:`Scenario.run`).
     """
     sc = load(scenario, vehicle=vehicle, cycle=cycle, mode=mode, overrides=overrides, **keywords)
-    return sc.run(timeseries=timeseries)
+    return sc.run(timeseries=timeseries, out=out, plot=plot, force=force)
 
 
 def _frame(keys: List[str], runs: List[List[Any]], fields: List[str], data: np.ndarray,
@@ -685,6 +701,18 @@ def import_fastsim(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
     toml_text, vehicle_json, not_imported, approximated = _tractive.import_fastsim(os.fspath(path))
     return {"vehicle": Vehicle(json.loads(vehicle_json)), "toml": toml_text,
             "not_imported": not_imported, "approximated": approximated}
+
+
+def plot(path: Union[str, "os.PathLike[str]"], out: Union[None, str, "os.PathLike[str]"] = None, *,
+         format: str = "both", x: Optional[str] = None, y: Optional[Sequence[str]] = None,
+         force: bool = False) -> List[str]:
+    """tractive's own figures (as ``tractive plot``) of a run folder (from
+    ``run(out=...)``), a case study's cases.csv or a sweep's CSV, written as
+    PNG and/or SVG (``format``: "png", "svg" or "both") into ``out``
+    (default: ``plots`` beside or inside ``path``); for a sweep, ``x`` is
+    the column along the x axis and ``y`` the outputs. The paths written."""
+    return _tractive.plot(os.fspath(path), None if out is None else os.fspath(out), format,
+                          x, list(y or []), bool(force))
 
 
 def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None):
