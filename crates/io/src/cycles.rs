@@ -87,6 +87,38 @@ pub fn bundled(name: &str) -> Option<Cycle> {
     )
 }
 
+/// A bundled cycle's name as its regulation or source calls it (`udds` ->
+/// "EPA UDDS"), for titles and menus (data/cycles/SOURCES.md); None for
+/// any other name.
+pub fn display_name(name: &str) -> Option<&'static str> {
+    let key = name.trim().to_ascii_lowercase().replace('-', "_");
+    Some(match key.as_str() {
+        "artemis_motorway130" => "Artemis motorway (130 km/h)",
+        "artemis_motorway150" => "Artemis motorway (150 km/h)",
+        "artemis_rural" => "Artemis rural road",
+        "artemis_urban" => "Artemis urban",
+        "cltc_p" => "China CLTC-P",
+        "ece15" => "UN ECE-15 (urban)",
+        "eudc" => "EUDC (extra-urban)",
+        "ftp75" => "EPA FTP-75",
+        "hd_udds" => "EPA heavy-duty UDDS",
+        "hwfet" => "EPA HWFET (highway)",
+        "jc08" => "Japan JC08",
+        "jp10_15" => "Japan 10-15 mode",
+        "la92" => "CARB LA92",
+        "nedc" => "NEDC",
+        "nycc" => "EPA New York City Cycle",
+        "sc03" => "EPA SC03",
+        "udds" => "EPA UDDS (city)",
+        "us06" => "EPA US06",
+        "wltc_class1" => "WLTC class 1",
+        "wltc_class2" => "WLTC class 2",
+        "wltc_class3a" => "WLTC class 3a",
+        "wltc_class3b" => "WLTC class 3b",
+        _ => return None,
+    })
+}
+
 /// The names of the bundled cycles, in their listed order.
 pub fn bundled_names() -> impl Iterator<Item = &'static str> {
     BUNDLED.iter().map(|(n, _)| *n)

@@ -181,6 +181,16 @@ pub fn names() -> impl Iterator<Item = &'static str> {
     VEHICLES.names()
 }
 
+/// A bundled vehicle preset's name for titles and menus: its description up
+/// to the first colon (`tesla_model3_rwd` -> "Tesla Model 3 RWD 2024");
+/// None for any other name.
+pub fn display_name(name: &str) -> Option<String> {
+    let table = VEHICLES.table(name)?;
+    let description = table.get("description")?.as_str()?;
+    let short = description.split(':').next().unwrap_or(description).trim();
+    (!short.is_empty()).then(|| short.to_string())
+}
+
 /// The TOML text of a preset (case-insensitive name).
 pub fn text(name: &str) -> Option<&'static str> {
     VEHICLES.text(name)

@@ -226,15 +226,32 @@ fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), 
         .map_err(err)
 }
 
-fn draw_series<DB: DrawingBackend>(
-    chart: &mut Chart<'_, DB>,
+fn draw_series<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
     s: &Series,
     c: RGBColor,
 ) -> Result<(), String> {
     let c = if s.style == Style::Dashed { BLACK } else { c };
-    fn legend<DB: DrawingBackend>(drawn: &mut SeriesAnno<'_, DB>, label: &str, c: RGBColor) {
-        if !label.is_empty() {
-            drawn.label(label).legend(move |(x, y)| {
+    // The legend's swatch drawn as the series is: a dashed series gets two
+    // dashes (6 px, a 4 px gap, as its line), not a solid stroke.
+    fn legend<'a, DB: DrawingBackend + 'a>(
+        drawn: &mut SeriesAnno<'a, DB>,
+        label: &str,
+        c: RGBColor,
+        dashed: bool,
+    ) {
+        if label.is_empty() {
+            return;
+        }
+        let anno = drawn.label(label);
+        if dashed {
+            anno.legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (6, 0)], c.stroke_width(2))
+                    + PathElement::new(vec![(10, 0), (16, 0)], c.stroke_width(2))
+            });
+        } else {
+            anno.legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
             });
         }
@@ -264,7 +281,7 @@ fn draw_series<DB: DrawingBackend>(
                         .map_err(err)?
                 };
                 if first {
-                    legend(drawn, &s.label, c);
+                    legend(drawn, &s.label, c, s.style == Style::Dashed);
                     first = false;
                 }
             }
@@ -278,7 +295,7 @@ fn draw_series<DB: DrawingBackend>(
                         .map(|(&x, &y)| Circle::new((x, y), 3, c.mix(0.8).filled())),
                 )
                 .map_err(err)?;
-            legend(drawn, &s.label, c);
+            legend(drawn, &s.label, c, false);
         }
     }
     Ok(())

@@ -46,11 +46,17 @@ impl RunData {
             .map(|c| c.iter().map(|v| v * factor).collect())
     }
 
+    /// "vehicle on cycle" for titles, by their display names where they are
+    /// bundled ones ("Tesla Model 3 RWD 2024 on EPA UDDS (city)").
     fn subtitle(&self) -> String {
-        match (self.vehicle.is_empty(), self.cycle.is_empty()) {
-            (false, false) => format!("{} on {}", self.vehicle, self.cycle),
-            (false, true) => self.vehicle.clone(),
-            _ => self.cycle.clone(),
+        let vehicle =
+            tractive_io::presets::display_name(&self.vehicle).unwrap_or_else(|| self.vehicle.clone());
+        let cycle = tractive_io::cycles::display_name(&self.cycle)
+            .map_or_else(|| self.cycle.clone(), str::to_string);
+        match (vehicle.is_empty(), cycle.is_empty()) {
+            (false, false) => format!("{vehicle} on {cycle}"),
+            (false, true) => vehicle,
+            _ => cycle,
         }
     }
 }
@@ -523,7 +529,12 @@ mod tests {
         assert_eq!(labels, ["achieved", "target"]);
         // No acceleration column in the sample: that panel is dropped, not drawn empty.
         assert_eq!(p.len(), 1);
-        assert!(speed.title.contains("car on udds"));
+        // A bundled cycle goes by its display name; an unknown vehicle by its own.
+        assert!(speed.title.contains("car on EPA UDDS (city)"), "{}", speed.title);
+        let mut tesla = sample();
+        tesla.vehicle = "tesla_model3_rwd".into();
+        let titled = figures(&tesla);
+        assert!(titled[0].title.contains("Tesla Model 3 RWD 2024 on EPA UDDS (city)"));
     }
 
     #[test]
