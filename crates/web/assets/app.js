@@ -296,8 +296,10 @@ function runPlots(columns) {
   el.innerHTML = '';
   const torqueLabel = $('mode').value === 'dynamic' ? 'torque reference' : 'torque required (M_te / ratio)';
   page.plots = [
-    { cols: [1, 2], u: makePlot(el, 'Speed', [line('target, km/h', COLORS.target, 'kmh', [6, 4]), line('achieved, km/h', COLORS.main, 'kmh')], [{ scale: 'kmh', label: 'km/h' }]) },
-    { cols: [4, 3], u: makePlot(el, 'Motor torque', [line(`${torqueLabel}, N m`, COLORS.target, 'nm', [6, 4]), line('motor, N m', COLORS.torque, 'nm')], [{ scale: 'nm', label: 'N m' }]) },
+    // The reference dashed on top of what was achieved (drawn later), so it
+    // shows where the two agree.
+    { cols: [2, 1], u: makePlot(el, 'Speed', [line('achieved, km/h', COLORS.main, 'kmh'), line('target, km/h', COLORS.target, 'kmh', [6, 4])], [{ scale: 'kmh', label: 'km/h' }]) },
+    { cols: [3, 4], u: makePlot(el, 'Motor torque', [line('motor, N m', COLORS.torque, 'nm'), line(`${torqueLabel}, N m`, COLORS.target, 'nm', [6, 4])], [{ scale: 'nm', label: 'N m' }]) },
     { cols: [5, 6], u: makePlot(el, 'Battery', [line('power, kW', COLORS.power, 'kw'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'kw', label: 'kW' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }]) },
     { cols: [7, 8, 9], u: makePlot(el, 'Battery energy (cumulative)', [line('drawn, Wh', COLORS.drawn, 'wh'), line('recovered, Wh', COLORS.recovered, 'wh'), line('net, Wh', COLORS.net, 'wh', [3, 3])], [{ scale: 'wh', label: 'Wh' }]) },
   ];
