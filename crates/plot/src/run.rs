@@ -49,8 +49,8 @@ impl RunData {
     /// "vehicle on cycle" for titles, by their display names where they are
     /// bundled ones ("Tesla Model 3 RWD 2024 on EPA UDDS (city)").
     fn subtitle(&self) -> String {
-        let vehicle =
-            tractive_io::presets::display_name(&self.vehicle).unwrap_or_else(|| self.vehicle.clone());
+        let vehicle = tractive_io::presets::display_name(&self.vehicle)
+            .unwrap_or_else(|| self.vehicle.clone());
         let cycle = tractive_io::cycles::display_name(&self.cycle)
             .map_or_else(|| self.cycle.clone(), str::to_string);
         match (vehicle.is_empty(), cycle.is_empty()) {
@@ -530,11 +530,17 @@ mod tests {
         // No acceleration column in the sample: that panel is dropped, not drawn empty.
         assert_eq!(p.len(), 1);
         // A bundled cycle goes by its display name; an unknown vehicle by its own.
-        assert!(speed.title.contains("car on EPA UDDS (city)"), "{}", speed.title);
+        assert!(
+            speed.title.contains("car on EPA UDDS (city)"),
+            "{}",
+            speed.title
+        );
         let mut tesla = sample();
         tesla.vehicle = "tesla_model3_rwd".into();
         let titled = figures(&tesla);
-        assert!(titled[0].title.contains("Tesla Model 3 RWD 2024 on EPA UDDS (city)"));
+        assert!(titled[0]
+            .title
+            .contains("Tesla Model 3 RWD 2024 on EPA UDDS (city)"));
     }
 
     #[test]

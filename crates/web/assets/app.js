@@ -140,6 +140,7 @@ function fill(v) {
   syncTyres();
   $('aux_w').value = '';
   $('preset-description').textContent = v.description || '';
+  markStale();
 }
 
 // The body's geometry the tyre model needs (docs/user-guide.md, [vehicle.tyres]).
@@ -261,12 +262,25 @@ function plotWidth(el) {
   return Math.max(320, el.clientWidth - 8);
 }
 
-function makePlot(el, title, series, axes) {
+// `span`: the time axis' fixed extent [start, end] (a run's cycle, so the
+// axis stays put while the run streams in); without it, the data's.
+function makePlot(el, title, series, axes, span) {
+  const x = { time: false };
+  // uPlot asks for the range with the data's extent when it scales itself
+  // (new data, a double-click): then the fixed extent; a zoom (a drag) asks
+  // with its own, which it keeps.
+  if (span) {
+    x.range = (u, min, max) => {
+      const t = u.data[0];
+      const auto = min == null || (t.length > 0 && min === t[0] && max === t[t.length - 1]);
+      return auto ? span : [min, max];
+    };
+  }
   const opts = {
     title,
     width: plotWidth(el),
     height: 220,
-    scales: { x: { time: false } },
+    scales: { x },
     series: [{ label: 't, s' }].concat(series),
     axes: [{ label: 'time, s' }].concat(axes),
     cursor: { drag: { x: true, y: false } },
@@ -291,23 +305,23 @@ const TEMPERATURES = {
 
 // The run's plots for the columns its stream has (temperatures when the
 // vehicle has a thermal network or a cabin).
-function runPlots(columns) {
+function runPlots(columns, span) {
   const el = $('plots');
   el.innerHTML = '';
   const torqueLabel = $('mode').value === 'dynamic' ? 'torque reference' : 'torque required (M_te / ratio)';
   page.plots = [
     // The reference dashed on top of what was achieved (drawn later), so it
     // shows where the two agree.
-    { cols: [2, 1], u: makePlot(el, 'Speed', [line('achieved, km/h', COLORS.main, 'kmh'), line('target, km/h', COLORS.target, 'kmh', [6, 4])], [{ scale: 'kmh', label: 'km/h' }]) },
-    { cols: [3, 4], u: makePlot(el, 'Motor torque', [line('motor, N m', COLORS.torque, 'nm'), line(`${torqueLabel}, N m`, COLORS.target, 'nm', [6, 4])], [{ scale: 'nm', label: 'N m' }]) },
-    { cols: [5, 6], u: makePlot(el, 'Battery', [line('power, kW', COLORS.power, 'kw'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'kw', label: 'kW' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }]) },
-    { cols: [7, 8, 9], u: makePlot(el, 'Battery energy (cumulative)', [line('drawn, Wh', COLORS.drawn, 'wh'), line('recovered, Wh', COLORS.recovered, 'wh'), line('net, Wh', COLORS.net, 'wh', [3, 3])], [{ scale: 'wh', label: 'Wh' }]) },
+    { cols: [2, 1], u: makePlot(el, 'Speed', [line('achieved, km/h', COLORS.main, 'kmh'), line('target, km/h', COLORS.target, 'kmh', [6, 4])], [{ scale: 'kmh', label: 'km/h' }], span) },
+    { cols: [3, 4], u: makePlot(el, 'Motor torque', [line('motor, N m', COLORS.torque, 'nm'), line(`${torqueLabel}, N m`, COLORS.target, 'nm', [6, 4])], [{ scale: 'nm', label: 'N m' }], span) },
+    { cols: [5, 6], u: makePlot(el, 'Battery', [line('power, kW', COLORS.power, 'kw'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'kw', label: 'kW' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }], span) },
+    { cols: [7, 8, 9], u: makePlot(el, 'Battery energy (cumulative)', [line('drawn, Wh', COLORS.drawn, 'wh'), line('recovered, Wh', COLORS.recovered, 'wh'), line('net, Wh', COLORS.net, 'wh', [3, 3])], [{ scale: 'wh', label: 'Wh' }], span) },
   ];
   const temps = columns.map((c, i) => [c, i]).filter(([c]) => TEMPERATURES[c]);
   if (temps.length) {
     page.plots.push({
       cols: temps.map(([, i]) => i),
-      u: makePlot(el, 'Temperatures', temps.map(([c]) => line(TEMPERATURES[c][0], TEMPERATURES[c][1], 'c')), [{ scale: 'c', label: '°C' }]),
+      u: makePlot(el, 'Temperatures', temps.map(([c]) => line(TEMPERATURES[c][0], TEMPERATURES[c][1], 'c')), [{ scale: 'c', label: '°C' }], span),
     });
   }
 }
@@ -357,17 +371,43 @@ function setRunState(text) {
   $('run-state').textContent = text;
 }
 
+// What a run's results belong to: the vehicle and cycle by name, and the
+// scenario exactly as sent, so that the panel can say when it no longer
+// matches them.
+function labelResults(id, sent) {
+  const preset = page.vehicles.find((v) => v.name === $('preset').value);
+  const cycle = page.cycles[sent.cycle];
+  const vehicle = preset ? preset.display_name : (sent.vehicle && sent.vehicle.name) || 'the vehicle';
+  page.run.sent = JSON.stringify(sent);
+  $('results-of').textContent = `Results of run ${id}: ${vehicle} (${sent.vehicle.mass_kg} kg) on ${cycle ? cycle.display_name : sent.cycle}`;
+  markStale();
+}
+
+// Results whose scenario differs from the panel's are marked stale at once.
+function markStale() {
+  const results = $('results');
+  if (!page.run || !page.run.sent) {
+    results.classList.remove('stale');
+    return;
+  }
+  const stale = JSON.stringify(scenario()) !== page.run.sent;
+  results.classList.toggle('stale', stale);
+  $('stale-note').classList.toggle('hidden', !stale);
+}
+
 async function start() {
   if (page.run && page.run.source) page.run.source.close();
   setRunState('starting');
   if (!(await validate())) return setRunState('fix the parameters first');
-  const r = await post('/api/runs', scenario());
+  const sent = scenario();
+  const r = await post('/api/runs', sent);
   if (!r.ok) {
     showError(r.body.error);
     return setRunState(r.status === 503 ? r.body.error.message : 'not started');
   }
   const id = r.body.id;
   page.run = { id, data: null, source: null, chunks: 0 };
+  labelResults(id, sent);
   $('cards').innerHTML = '';
   $('progress').value = 0;
   for (const a of [$('dl-csv'), $('dl-json')]) a.classList.add('hidden');
@@ -381,7 +421,8 @@ async function start() {
     const m = JSON.parse(ev.data);
     if (!page.run.data) {
       page.run.data = m.columns.map(() => []);
-      runPlots(m.columns);
+      // The time axis spans the whole cycle from the first rows on.
+      runPlots(m.columns, [m.start_s, m.end_s]);
     }
     page.run.chunks += 1;
     for (const row of m.rows) row.forEach((x, c) => page.run.data[c].push(x));
@@ -542,9 +583,10 @@ function showView(name) {
 async function init() {
   const [vehicles, cycles, batteries] = await Promise.all([api('/api/vehicles'), api('/api/cycles'), api('/api/batteries')]);
   page.vehicles = vehicles.body;
-  $('preset').innerHTML = page.vehicles.map((v) => `<option value="${v.name}">${v.name}</option>`).join('');
+  // Readable names in the menus; the ids stay the values a scenario uses.
+  $('preset').innerHTML = page.vehicles.map((v) => `<option value="${v.name}" title="${v.description}">${v.display_name}</option>`).join('');
   for (const c of cycles.body) page.cycles[c.name] = c;
-  $('cycle').innerHTML = cycles.body.map((c) => `<option value="${c.name}">${c.name}</option>`).join('');
+  $('cycle').innerHTML = cycles.body.map((c) => `<option value="${c.name}">${c.display_name}</option>`).join('');
   $('battery').innerHTML = '<option value="">the vehicle\'s own</option>' +
     batteries.body.map((b) => `<option value="${b}">${b}</option>`).join('');
   // Seed 004's bench on its cycle, as the touch panel starts.
@@ -558,6 +600,7 @@ async function init() {
   $('preset').addEventListener('change', (e) => choosePreset(e.target.value));
   $('battery').addEventListener('change', (e) => chooseBattery(e.target.value));
   $('cycle').addEventListener('change', () => { showCycle(); validateSoon(); });
+  for (const ev of ['input', 'change']) $('params').addEventListener(ev, markStale);
   $('surface').addEventListener('change', syncTyres);
   $('params').addEventListener('input', (e) => {
     if (!['preset', 'battery', 'upload-toml'].includes(e.target.id)) validateSoon();

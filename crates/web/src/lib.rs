@@ -415,9 +415,11 @@ async fn status(State(state): State<Arc<AppState>>) -> Response {
 async fn vehicles() -> Response {
     let list: Vec<Value> = tractive_io::presets::names()
         .filter_map(|n| {
-            tractive_io::preset(n)
-                .ok()
-                .map(|v| json!({ "name": n, "description": v.description }))
+            tractive_io::preset(n).ok().map(|v| {
+                let display =
+                    tractive_io::presets::display_name(n).unwrap_or_else(|| n.to_string());
+                json!({ "name": n, "display_name": display, "description": v.description })
+            })
         })
         .collect();
     Json(list).into_response()
@@ -451,7 +453,8 @@ async fn cycles() -> Response {
         .filter_map(|n| {
             let c = tractive_io::cycles::bundled(n)?;
             let s = tractive_io::cycles::stats(&c);
-            Some(json!({ "name": n, "stats": s }))
+            let display = tractive_io::cycles::display_name(n).unwrap_or(n);
+            Some(json!({ "name": n, "display_name": display, "stats": s }))
         })
         .collect();
     Json(list).into_response()
@@ -792,6 +795,8 @@ async fn run_events(State(state): State<Arc<AppState>>, RunId(id): RunId) -> Res
                         "columns": l.columns(),
                         "rows": rows,
                         "t_s": l.t_s,
+                        "start_s": l.start_s,
+                        "end_s": l.end_s,
                         "fraction": l.fraction(),
                     });
                     (l.rows.len(), data.to_string())

@@ -4,7 +4,9 @@
 // changed and a run streams its plots and summary, a validation error shows
 // its message at its field, the scenario goes out and back as TOML, the case
 // studies and the dynamometer view give their tables and plots, a dynamic run
-// streams in parts and can be cancelled. Screenshots of the main views go to
+// streams in parts (its time axis fixed at the cycle's length) and can be
+// cancelled, results name their run and turn stale when the panel changes,
+// the menus show readable names, and the page fits a phone's width. Screenshots of the main views go to
 // a temporary folder, or to docs/screenshots/ with TRACTIVE_SCREENSHOTS=docs
 // (a test run leaves the tracked files as they were).
 import { spawn } from 'node:child_process';
@@ -272,11 +274,60 @@ try {
     await page.screenshot({ path: resolve(shots, 'dynamic.png'), fullPage: true });
     await page.selectOption('#cycle', 'ftp75');
     await page.click('#start');
-    await page.waitForFunction(() => document.getElementById('progress').value > 0.05, null, { timeout: 60000 });
+    // This run's rows (not the last run's full progress bar).
+    await page.waitForFunction(() => page.run && page.run.data && page.run.sent.includes('"ftp75"')
+      && document.getElementById('progress').value > 0.05, null, { timeout: 60000 });
+    // Part way through, the time axis already spans the whole FTP-75 (1874 s).
+    const axis = await page.evaluate(() => [page.plots[0].u.scales.x.min, page.plots[0].u.scales.x.max]);
+    assert.deepEqual(axis, [0, 1874]);
     await page.click('#cancel');
     await page.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('cancelled'), null, { timeout: 10000 });
     const progress = await page.evaluate(() => document.getElementById('progress').value);
     assert.ok(progress < 1, `progress ${progress}`);
+  });
+
+  await check('results name their run and are marked stale the moment the panel differs', async () => {
+    await page.click('#tab-run');
+    await page.selectOption('#mode', 'quasi-static');
+    await backToBench();
+    await page.selectOption('#cycle', 'ece15');
+    await runToDone();
+    const label = await page.textContent('#results-of');
+    assert.match(label, /^Results of run \d+: Seed-004 teaching bench light EV \(250 kg\) on UN ECE-15 \(urban\)$/);
+    assert.equal(await page.evaluate(() => document.getElementById('results').classList.contains('stale')), false);
+    await page.fill('#mass_kg', '260');
+    assert.equal(await page.evaluate(() => document.getElementById('results').classList.contains('stale')), true);
+    assert.ok(await page.isVisible('#stale-note'));
+    // Back to what was run: no longer stale.
+    await page.fill('#mass_kg', '250');
+    assert.equal(await page.evaluate(() => document.getElementById('results').classList.contains('stale')), false);
+    await page.selectOption('#cycle', 'udds');
+    assert.ok(await page.isVisible('#stale-note'));
+    await page.selectOption('#cycle', 'ece15');
+  });
+
+  await check('menus show readable names and keep the ids', async () => {
+    const preset = await page.evaluate(() => { const o = document.getElementById('preset').selectedOptions[0]; return [o.value, o.textContent]; });
+    assert.deepEqual(preset, ['bench_light_ev', 'Seed-004 teaching bench light EV']);
+    const cycle = await page.evaluate(() => { const o = document.getElementById('cycle').selectedOptions[0]; return [o.value, o.textContent]; });
+    assert.deepEqual(cycle, ['ece15', 'UN ECE-15 (urban)']);
+  });
+
+  await check('at phone width the page fits the screen without sideways scrolling', async () => {
+    const phone = await browser.newContext({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 2 });
+    const small = await phone.newPage();
+    await small.goto(base + '/');
+    await small.waitForSelector('body[data-ready=yes]');
+    await small.click('#start');
+    await small.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
+    for (const view of ['run', 'cases', 'dyno']) {
+      await small.click(`#tab-${view}`);
+      const [scroll, client] = await small.evaluate(() => [document.documentElement.scrollWidth, document.documentElement.clientWidth]);
+      assert.ok(scroll <= client, `${view}: the page is ${scroll} px wide on a ${client} px screen`);
+    }
+    await small.click('#tab-run');
+    await small.screenshot({ path: resolve(shots, 'phone.png'), fullPage: true });
+    await phone.close();
   });
 
   assert.deepEqual(problems, []);
