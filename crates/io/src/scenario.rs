@@ -801,7 +801,7 @@ fn serde_error(
         (p, ".") => p.to_string(),
         (p, rest) => format!("{p}.{rest}"),
     };
-    let message = with_suggestion(&one_line(&e.inner().to_string()));
+    let message = plain_types(&with_suggestion(&one_line(&e.inner().to_string())));
     let path = if path == "." { String::new() } else { path };
     // A component checked as it is read (a vehicle's machine, before
     // its motor is derived from it) names the key within it.
@@ -1170,6 +1170,45 @@ pub(crate) fn serde_message(message: &str) -> String {
 
 /// A serde message without the "in `path`" lines toml appends (the path is
 /// reported separately).
+/// serde's wrong-type message in words a user of a scenario file reads:
+/// `invalid type: string "heavy", expected f64` becomes `expected a
+/// number, got the text "heavy"`; Rust's type names become what they hold.
+/// Other messages are returned as they are.
+fn plain_types(message: &str) -> String {
+    let Some(rest) = message.strip_prefix("invalid type: ") else {
+        return message.to_string();
+    };
+    let Some((got, expected)) = rest.rsplit_once(", expected ") else {
+        return message.to_string();
+    };
+    let expected = match expected {
+        "f64" | "f32" => "a number",
+        "u8" | "u16" | "u32" | "u64" | "usize" => "a whole number (0 or more)",
+        "i8" | "i16" | "i32" | "i64" | "isize" => "a whole number",
+        "a nonzero u32" | "a nonzero u64" | "a nonzero usize" => "a whole number (1 or more)",
+        "a string" => "text in quotes",
+        "a boolean" => "true or false",
+        other => other,
+    };
+    let unquoted = |s: &str| s.trim_matches('`').to_string();
+    let got = if let Some(text) = got.strip_prefix("string ") {
+        format!("the text {text}")
+    } else if let Some(x) = got.strip_prefix("floating point ") {
+        format!("the number {}", unquoted(x))
+    } else if let Some(x) = got.strip_prefix("integer ") {
+        format!("the whole number {}", unquoted(x))
+    } else if let Some(x) = got.strip_prefix("boolean ") {
+        unquoted(x)
+    } else {
+        match got {
+            "map" => "a table".to_string(),
+            "sequence" => "a list".to_string(),
+            other => other.to_string(),
+        }
+    };
+    format!("expected {expected}, got {got}")
+}
+
 fn one_line(message: &str) -> String {
     message
         .lines()

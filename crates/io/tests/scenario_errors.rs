@@ -71,7 +71,13 @@ fn wrong_type_is_located() {
             .unwrap_err();
     assert_eq!((e.line, e.column), (Some(4), Some(1)));
     assert_eq!(e.field.as_deref(), Some("vehicle.mass_kg"));
-    assert!(e.message.contains("invalid type"), "{e}");
+    // In words, not serde's Rust type names.
+    assert_eq!(e.message, "expected a number, got the text \"heavy\"", "{e}");
+    let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery]\ncells_in_series = 2.5\n")
+        .unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("vehicle.battery.cells_in_series"));
+    assert!(e.message.starts_with("expected a whole number"), "{e}");
+    assert!(e.message.ends_with("got the number 2.5"), "{e}");
 }
 
 #[test]

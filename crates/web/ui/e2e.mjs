@@ -209,6 +209,9 @@ try {
     await page.fill('#mass_kg', '250');
     await page.waitForFunction(() => document.querySelector('.field-error') &&
       document.querySelector('.field-error').textContent.startsWith('vehicle.battery.cell_capacity_ah'));
+    // In words, not serde's type names.
+    const words = await page.textContent('.field-error');
+    assert.ok(words.includes('expected a number, got the text "lots"') && !words.includes('f64'), words);
     await page.fill('#cell_capacity_ah', '60');
     await page.waitForFunction(() => !document.querySelector('.field-error'));
   });
