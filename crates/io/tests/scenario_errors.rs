@@ -72,7 +72,10 @@ fn wrong_type_is_located() {
     assert_eq!((e.line, e.column), (Some(4), Some(1)));
     assert_eq!(e.field.as_deref(), Some("vehicle.mass_kg"));
     // In words, not serde's Rust type names.
-    assert_eq!(e.message, "expected a number, got the text \"heavy\"", "{e}");
+    assert_eq!(
+        e.message, "expected a number, got the text \"heavy\"",
+        "{e}"
+    );
     let e = load("cycle = \"udds\"\n[vehicle]\npreset = \"nissan_leaf_2013\"\n[vehicle.battery]\ncells_in_series = 2.5\n")
         .unwrap_err();
     assert_eq!(e.field.as_deref(), Some("vehicle.battery.cells_in_series"));

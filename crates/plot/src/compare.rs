@@ -5,6 +5,7 @@ use tractive_io::suggest;
 use tractive_studies::cases::CaseRow;
 
 use crate::figure::{label_for_key, BarPanel, Body, Figure, Panel, Series, Style};
+use crate::render::tick;
 
 /// Grouped bars per case: the energies of seed 004 Table 5 (drawn, recovered,
 /// net), the peak battery power, and the net energy relative to the reference.
@@ -116,43 +117,93 @@ pub fn sweep_figure(
         return Err("the sweep table has none of the default outputs; name some with --y".into());
     }
     let others: Vec<&str> = params.iter().copied().filter(|p| *p != x_name).collect();
-    let group = others.iter().copied().find(|p| {
-        let n = distinct(table.column(p).unwrap_or(&[])).len();
-        (2..=8).contains(&n)
-    });
-    let groups: Vec<Option<f64>> = match group {
-        Some(g) => distinct(table.column(g).unwrap_or(&[]))
-            .into_iter()
-            .map(Some)
-            .collect(),
-        None => vec![None],
+    // A second parameter as colour: one series per value when it takes at
+    // most eight (a grid), else per fifth of its runs (a random or Latin
+    // hypercube sample), each labelled with its range.
+    let group = others
+        .iter()
+        .copied()
+        .find(|p| {
+            let n = distinct(table.column(p).unwrap_or(&[])).len();
+            (2..=8).contains(&n)
+        })
+        .or_else(|| {
+            others
+                .iter()
+                .copied()
+                .find(|p| distinct(table.column(p).unwrap_or(&[])).len() > 8)
+        });
+    let bands: Vec<(f64, f64)> = match group {
+        Some(g) => {
+            let values = distinct(table.column(g).unwrap_or(&[]));
+            if values.len() <= 8 {
+                values.iter().map(|&v| (v, v)).collect()
+            } else {
+                let all: Vec<f64> = {
+                    let mut v: Vec<f64> = table
+                        .column(g)
+                        .unwrap_or(&[])
+                        .iter()
+                        .copied()
+                        .filter(|v| v.is_finite())
+                        .collect();
+                    v.sort_by(f64::total_cmp);
+                    v
+                };
+                // Equal-count fifths: edges at the 0, 20, ..., 80 % runs and the last.
+                let edge = |q: usize| all[(all.len() * q / 5).min(all.len() - 1)];
+                (0..5).map(|q| (edge(q), edge(q + 1))).collect()
+            }
+        }
+        None => Vec::new(),
     };
-    // Lines only when nothing but x (and the group) varies.
-    let style = if others.iter().all(|p| Some(*p) == group) {
+    let in_band = |k: usize, b: usize| match group {
+        Some(g) => table.column(g).is_some_and(|c| {
+            let (lo, hi) = bands[b];
+            // A grid's value, or a fifth: each run in one band, the upper
+            // edge belonging to the last band only.
+            if lo == hi {
+                c[k] == lo
+            } else {
+                c[k] >= lo && (c[k] < hi || (b + 1 == bands.len() && c[k] <= hi))
+            }
+        }),
+        None => true,
+    };
+    let label = |b: usize| match group {
+        Some(g) if bands[b].0 == bands[b].1 => format!("{g} = {}", bands[b].0),
+        Some(g) => format!(
+            "{g} {} to {}",
+            tick(&four_digits(bands[b].0)),
+            tick(&four_digits(bands[b].1))
+        ),
+        None => String::new(),
+    };
+    // Lines only when nothing but x and a grid's group varies.
+    let gridded = bands.iter().all(|(lo, hi)| lo == hi);
+    let style = if others.iter().all(|p| Some(*p) == group) && gridded {
         Style::Line
     } else {
         Style::Points
     };
+    let series_count = bands.len().max(1);
     let mut panels = Vec::new();
     for output in &outputs {
         let ys = table
             .column(output)
             .ok_or_else(|| table.unknown("output", output))?;
-        let series = groups
-            .iter()
-            .map(|value| {
+        let series = (0..series_count)
+            .map(|b| {
                 let mut pts: Vec<(f64, f64)> = (0..xs.len())
-                    .filter(|&k| match (group, value) {
-                        (Some(g), Some(v)) => table.column(g).is_some_and(|c| c[k] == *v),
-                        _ => true,
-                    })
+                    .filter(|&k| bands.is_empty() || in_band(k, b))
                     .map(|k| (xs[k], ys[k]))
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 Series {
-                    label: match (group, value) {
-                        (Some(g), Some(v)) => format!("{g} = {v}"),
-                        _ => String::new(),
+                    label: if bands.is_empty() {
+                        String::new()
+                    } else {
+                        label(b)
                     },
                     x: pts.iter().map(|p| p.0).collect(),
                     y: pts.iter().map(|p| p.1).collect(),
@@ -177,6 +228,15 @@ pub fn sweep_figure(
             panels,
         },
     })
+}
+
+/// `v` rounded to four significant digits (a legend's range, not a table's).
+fn four_digits(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let scale = 10f64.powi(3 - v.abs().log10().floor() as i32);
+    (v * scale).round() / scale
 }
 
 /// The distinct finite values of a column, ascending.
@@ -272,6 +332,44 @@ mod tests {
         assert_eq!(s[0].x, [100.0, 150.0, 200.0]);
         assert_eq!(s[0].y, [40.0, 45.0, 50.0]);
         assert_eq!(s[0].style, Style::Line);
+    }
+
+    #[test]
+    fn a_sample_colours_its_points_by_fifths_of_the_second_parameter() {
+        // 40 Latin-hypercube-like runs: both parameters take 40 values.
+        let n = 40;
+        let mass: Vec<f64> = (0..n).map(|k| 100.0 + (k * 7 % n) as f64).collect();
+        let cd: Vec<f64> = (0..n).map(|k| 0.25 + 0.005 * k as f64).collect();
+        let energy: Vec<f64> = mass
+            .iter()
+            .zip(&cd)
+            .map(|(m, c)| m / 10.0 + 100.0 * c)
+            .collect();
+        let table = Table {
+            headers: vec![
+                "vehicle.mass_kg".into(),
+                "vehicle.road_load.cd".into(),
+                "energy_wh_per_km".into(),
+            ],
+            columns: vec![mass, cd, energy],
+            failed_rows: 0,
+        };
+        let f = sweep_figure(&table, None, &[]).unwrap();
+        let Body::Panels { panels, .. } = &f.body else {
+            panic!()
+        };
+        let s = &panels[0].series;
+        assert_eq!(s.len(), 5);
+        assert!(s.iter().all(|x| x.style == Style::Points));
+        // Every run in exactly one band, eight to a band.
+        assert_eq!(s.iter().map(|x| x.x.len()).sum::<usize>(), n);
+        assert!(
+            s.iter().all(|x| x.x.len() == 8),
+            "{:?}",
+            s.iter().map(|x| x.x.len()).collect::<Vec<_>>()
+        );
+        assert_eq!(s[0].label, "vehicle.road_load.cd 0.25 to 0.29");
+        assert_eq!(s[4].label, "vehicle.road_load.cd 0.41 to 0.445");
     }
 
     #[test]
