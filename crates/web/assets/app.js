@@ -105,20 +105,29 @@ function scenario() {
   if (aux !== undefined && aux !== 0) {
     v.aux_loads = (v.aux_loads || []).concat([{ name: 'extra (page)', power_w: aux }]);
   }
-  const environment = {};
-  const rho = typed('air_density_kg_m3');
-  if (rho !== undefined) environment.air_density_kg_m3 = rho;
-  const grade = typed('grade_pct');
-  if (grade !== undefined) environment.grade_pct = grade;
+  // An uploaded scenario's keys the panel has no field for are kept as the
+  // file gave them (ambient, headwind, every option, an inline cycle), so
+  // Start runs what `tractive run FILE` runs; the panel's fields win.
+  const up = page.uploaded || {};
+  const environment = structuredClone(up.environment || {});
+  for (const key of ['air_density_kg_m3', 'grade_pct']) {
+    const x = typed(key);
+    if (x === undefined) delete environment[key]; else environment[key] = x;
+  }
+  const inline = $('cycle').value === UPLOADED_CYCLE;
+  const cycle = inline ? up.cycle : $('cycle').value;
   return {
-    name: 'page',
-    description: `${v.name} on ${$('cycle').value}, from the page`,
-    cycle: $('cycle').value,
+    name: up.name || 'page',
+    description: up.description || `${v.name} on ${$('cycle').value}, from the page`,
+    cycle,
     vehicle: v,
     environment,
-    options: { mode: $('mode').value },
+    options: Object.assign(structuredClone(up.options || {}), { mode: $('mode').value }),
   };
 }
+
+// The cycle menu's entry for a cycle an uploaded scenario carries inline.
+const UPLOADED_CYCLE = '(uploaded)';
 
 function fill(v) {
   page.base = v;
@@ -238,19 +247,28 @@ async function uploadToml(file) {
   const r = await post('/api/scenario', text);
   if (!r.ok) return showError(r.body.error);
   const s = r.body;
+  page.uploaded = s;
   fill(s.vehicle);
   if (page.vehicles.some((v) => v.name === s.vehicle.name)) $('preset').value = s.vehicle.name;
-  if (page.cycles[s.cycle]) {
-    $('cycle').value = s.cycle;
+  const menu = $('cycle');
+  for (const o of [...menu.options]) if (o.value === UPLOADED_CYCLE) o.remove();
+  if (typeof s.cycle === 'string') {
+    menu.value = s.cycle;
     showCycle();
   } else {
-    showError({ message: `the page runs the bundled cycles; this scenario's cycle is ${s.cycle}` });
-    return;
+    menu.add(new Option(`${s.cycle.name || 'inline'} (from ${file.name})`, UPLOADED_CYCLE));
+    menu.value = UPLOADED_CYCLE;
+    $('cycle-stats').textContent = 'the cycle the uploaded file carries inline';
   }
   $('mode').value = (s.options && s.options.mode) || 'quasi-static';
   const env = s.environment || {};
   $('air_density_kg_m3').value = env.air_density_kg_m3 ?? '';
   $('grade_pct').value = env.grade_pct ?? '';
+  // Say which of the file's keys the panel does not show but keeps.
+  const kept = Object.keys(env).filter((k) => !['air_density_kg_m3', 'grade_pct'].includes(k)).map((k) => `environment.${k}`)
+    .concat(Object.keys(s.options || {}).filter((k) => k !== 'mode').map((k) => `options.${k}`))
+    .concat(typeof s.cycle === 'string' ? [] : ['the inline cycle']);
+  $('kept-note').textContent = kept.length ? `Kept from ${file.name}: ${kept.join(', ')}.` : '';
   validateSoon();
 }
 
@@ -376,10 +394,12 @@ function setRunState(text) {
 // matches them.
 function labelResults(id, sent) {
   const preset = page.vehicles.find((v) => v.name === $('preset').value);
-  const cycle = page.cycles[sent.cycle];
+  const cycle = typeof sent.cycle === 'string' ? page.cycles[sent.cycle] : undefined;
   const vehicle = preset ? preset.display_name : (sent.vehicle && sent.vehicle.name) || 'the vehicle';
   page.run.sent = JSON.stringify(sent);
-  $('results-of').textContent = `Results of run ${id}: ${vehicle} (${sent.vehicle.mass_kg} kg) on ${cycle ? cycle.display_name : sent.cycle}`;
+  const cycleName = cycle ? cycle.display_name
+    : (typeof sent.cycle === 'string' ? sent.cycle : `${sent.cycle.name || 'inline'} (uploaded)`);
+  $('results-of').textContent = `Results of run ${id}: ${vehicle} (${sent.vehicle.mass_kg} kg) on ${cycleName}`;
   markStale();
 }
 

@@ -581,10 +581,16 @@ async fn scenario_json(State(state): State<Arc<AppState>>, Text(body): Text) -> 
             .cloned()
             .unwrap_or(toml::Value::Table(Default::default()))
     };
+    // A cycle carried inline goes back as it came (the page keeps it);
+    // a named one by its name.
+    let cycle = match table.get("cycle") {
+        Some(inline @ toml::Value::Table(_)) => json!(inline),
+        _ => json!(sc.cycle.name),
+    };
     Json(json!({
         "name": sc.name,
         "description": sc.description,
-        "cycle": sc.cycle.name,
+        "cycle": cycle,
         "vehicle": sc.vehicle,
         "environment": section("environment"),
         "options": section("options"),

@@ -9,8 +9,8 @@
 // the menus show readable names, and the page fits a phone's width. Screenshots of the main views go to
 // a temporary folder, or to docs/screenshots/ with TRACTIVE_SCREENSHOTS=docs
 // (a test run leaves the tracked files as they were).
-import { spawn } from 'node:child_process';
-import { readFileSync, mkdirSync, mkdtempSync } from 'node:fs';
+import { spawn, execFileSync } from 'node:child_process';
+import { readFileSync, writeFileSync, mkdirSync, mkdtempSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { dirname, resolve, join } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -306,6 +306,35 @@ try {
     assert.equal(await page.evaluate(() => document.getElementById('results').classList.contains('stale')), false);
     await page.selectOption('#cycle', 'udds');
     assert.ok(await page.isVisible('#stale-note'));
+    await page.selectOption('#cycle', 'ece15');
+  });
+
+  await check('every bundled scenario uploaded runs exactly as `tractive run FILE`', async () => {
+    await page.click('#tab-run');
+    const dir = mkdtempSync(join(tmpdir(), 'tractive-upload-'));
+    // The two scenarios that name a CSV beside them, with it carried inline
+    // (the server reads no file a page names; the upload carries the text).
+    const inline = (name, csv) => {
+      const text = readFileSync(resolve(root, 'data/scenarios', name), 'utf8')
+        .replace(`cycle = "${csv}"`, `cycle = { name = "${csv}", csv = """\n${readFileSync(resolve(root, 'data/scenarios', csv), 'utf8')}""" }`);
+      assert.ok(text.includes('csv = """'), `${name}: its cycle line was not found`);
+      const path = join(dir, name);
+      writeFileSync(path, text);
+      return path;
+    };
+    const files = ['bench_ece15.toml', 'default.toml', 'ecrafter_tyres.toml', 'seed002_hot_day.toml', 'tesla_cabin.toml']
+      .map((f) => resolve(root, 'data/scenarios', f))
+      .concat([inline('hilly_commute.toml', 'hilly_commute.csv'), inline('seed003_ramp.toml', 'seed003_ramp.csv')]);
+    for (const file of files) {
+      await page.setInputFiles('#upload-toml', file);
+      await page.waitForFunction(() => !document.querySelector('.field-error') && document.getElementById('form-error').textContent === '');
+      const summary = await runToDone(120000);
+      const cli = JSON.parse(execFileSync(bin, ['run', file, '--json'], { cwd: dirname(file) }).toString());
+      assert.deepEqual(summary, cli, `${file}: the page's run differs from tractive run FILE`);
+    }
+    assert.match(await page.textContent('#kept-note'), /Kept from seed003_ramp\.toml: .*the inline cycle/);
+    await page.selectOption('#mode', 'quasi-static');
+    await backToBench();
     await page.selectOption('#cycle', 'ece15');
   });
 
