@@ -86,9 +86,22 @@ function scenario() {
   }
   const battery = $('battery').value;
   if (battery) v.battery = { preset: battery };
-  for (const key of ['cells_in_series', 'cell_capacity_ah']) {
+  for (const key of ['cells_in_series', 'cell_capacity_ah', 'initial_soc']) {
     const x = typed(key);
     if (x !== undefined) v.battery[key] = x;
+  }
+  // A motor given as a map or a loss model (not derived from a machine).
+  if (v.motor) {
+    for (const key of ['peak_power_kw', 'peak_torque_nm']) {
+      const x = typed(key);
+      if (x !== undefined) v.motor[key] = x;
+    }
+  }
+  const ratio = typed('gear_ratio');
+  if (ratio !== undefined) v.driveline = Object.assign({}, v.driveline, { gear_ratio: ratio });
+  if (v.cabin) {
+    const x = typed('set_point_c');
+    if (x !== undefined) v.cabin.set_point_c = x;
   }
   v.regen = Object.assign({}, v.regen, { enabled: $('regen').checked });
   const surface = $('surface').value;
@@ -110,7 +123,7 @@ function scenario() {
   // Start runs what `tractive run FILE` runs; the panel's fields win.
   const up = page.uploaded || {};
   const environment = structuredClone(up.environment || {});
-  for (const key of ['air_density_kg_m3', 'grade_pct']) {
+  for (const key of ['air_density_kg_m3', 'grade_pct', 'ambient_temp_c']) {
     const x = typed(key);
     if (x === undefined) delete environment[key]; else environment[key] = x;
   }
@@ -148,6 +161,16 @@ function fill(v) {
   for (const key of TYRE_GEOMETRY) $(key).value = t ? t[key] : '';
   syncTyres();
   $('aux_w').value = '';
+  $('initial_soc').value = v.battery.initial_soc ?? '';
+  for (const key of ['peak_power_kw', 'peak_torque_nm']) {
+    $(key).value = v.motor ? v.motor[key] : '';
+    $(key).disabled = !v.motor;
+  }
+  $('motor-note').textContent = v.motor ? '' : "This vehicle's motor is derived from its physical machine ([vehicle.machine]); edit the machine in a scenario file.";
+  $('gear_ratio').value = v.driveline.gear_ratio;
+  $('set_point_c').value = v.cabin ? v.cabin.set_point_c : '';
+  $('set_point_c').disabled = !v.cabin;
+  $('set_point_c').placeholder = v.cabin ? '' : 'no cabin model';
   $('preset-description').textContent = v.description || '';
   markStale();
 }
@@ -173,6 +196,12 @@ function fillBattery(b) {
 async function choosePreset(name) {
   const r = await api(`/api/vehicles/${encodeURIComponent(name)}`);
   if (!r.ok) return showError(r.body.error);
+  // Another vehicle: the uploaded file's name no longer describes the run
+  // (its environment and options stay, as listed).
+  if (page.uploaded) {
+    delete page.uploaded.name;
+    delete page.uploaded.description;
+  }
   fill(r.body);
   validateSoon();
 }
@@ -264,8 +293,9 @@ async function uploadToml(file) {
   const env = s.environment || {};
   $('air_density_kg_m3').value = env.air_density_kg_m3 ?? '';
   $('grade_pct').value = env.grade_pct ?? '';
+  $('ambient_temp_c').value = env.ambient_temp_c ?? '';
   // Say which of the file's keys the panel does not show but keeps.
-  const kept = Object.keys(env).filter((k) => !['air_density_kg_m3', 'grade_pct'].includes(k)).map((k) => `environment.${k}`)
+  const kept = Object.keys(env).filter((k) => !['air_density_kg_m3', 'grade_pct', 'ambient_temp_c'].includes(k)).map((k) => `environment.${k}`)
     .concat(Object.keys(s.options || {}).filter((k) => k !== 'mode').map((k) => `options.${k}`))
     .concat(typeof s.cycle === 'string' ? [] : ['the inline cycle']);
   $('kept-note').textContent = kept.length ? `Kept from ${file.name}: ${kept.join(', ')}.` : '';

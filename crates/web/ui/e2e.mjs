@@ -338,6 +338,48 @@ try {
     await page.selectOption('#cycle', 'ece15');
   });
 
+  await check('ambient, initial SOC, motor, gear ratio and the cabin are in the panel', async () => {
+    await page.click('#tab-run');
+    // The bench's motor comes from its machine: those fields are off.
+    assert.equal(await page.isDisabled('#peak_power_kw'), true);
+    assert.equal(await page.isDisabled('#set_point_c'), true);
+    await page.selectOption('#preset', 'nissan_leaf_2013');
+    await page.waitForFunction(() => document.getElementById('peak_power_kw').value === '80');
+    await page.fill('#air_density_kg_m3', '');
+    await page.selectOption('#cycle', 'udds');
+    const mild = await runToDone();
+    await page.fill('#ambient_temp_c', '-20');
+    await page.fill('#initial_soc', '0.8');
+    await page.fill('#gear_ratio', '9');
+    await page.fill('#peak_power_kw', '60');
+    const sent = await page.evaluate(() => scenario());
+    assert.equal(sent.environment.ambient_temp_c, -20);
+    assert.equal(sent.vehicle.battery.initial_soc, 0.8);
+    assert.equal(sent.vehicle.driveline.gear_ratio, 9);
+    assert.equal(sent.vehicle.motor.peak_power_kw, 60);
+    const cold = await runToDone();
+    assert.equal(cold.initial_soc, 0.8);
+    // Denser air at -20 C costs energy on the Leaf's physical road load.
+    assert.ok(cold.energy_wh_per_km > mild.energy_wh_per_km, `${cold.energy_wh_per_km} vs ${mild.energy_wh_per_km}`);
+    await page.fill('#peak_power_kw', '-5');
+    await page.waitForFunction(() => document.querySelector('#peak_power_kw.invalid'));
+    await page.fill('#peak_power_kw', '60');
+    await page.waitForFunction(() => !document.querySelector('.field-error'));
+    // A vehicle with a cabin takes its set-point.
+    await page.setInputFiles('#upload-toml', resolve(root, 'data/scenarios/tesla_cabin.toml'));
+    await page.waitForFunction(() => !document.getElementById('set_point_c').disabled);
+    await page.fill('#ambient_temp_c', '');
+    await page.fill('#ambient_temp_c', '-10');
+    await page.fill('#set_point_c', '21');
+    const warm = await runToDone(60000);
+    await page.fill('#set_point_c', '16');
+    const cool = await runToDone(60000);
+    assert.ok(cool.energy_wh_per_km < warm.energy_wh_per_km, 'a lower set-point in the cold takes less heating');
+    await page.fill('#ambient_temp_c', '');
+    await backToBench();
+    await page.selectOption('#cycle', 'ece15');
+  });
+
   await check('menus show readable names and keep the ids', async () => {
     const preset = await page.evaluate(() => { const o = document.getElementById('preset').selectedOptions[0]; return [o.value, o.textContent]; });
     assert.deepEqual(preset, ['bench_light_ev', 'Seed-004 teaching bench light EV']);
