@@ -353,6 +353,16 @@ const TEMPERATURES = {
 
 // The run's plots for the columns its stream has (temperatures when the
 // vehicle has a thermal network or a cabin).
+// With a kept reference run, each plot draws it first (grey, thin, under
+// the new run), its series named after it.
+function withReference(series) {
+  if (!page.pinned) return series;
+  const ref = series.map((s) => Object.assign({}, s, {
+    label: `${page.pinned.label}: ${s.label}`, stroke: '#b0b6bd', width: 1, spanGaps: true,
+  }));
+  return ref.concat(series.map((s) => Object.assign({}, s, { spanGaps: true })));
+}
+
 function runPlots(columns, span) {
   const el = $('plots');
   el.innerHTML = '';
@@ -360,10 +370,10 @@ function runPlots(columns, span) {
   page.plots = [
     // The reference dashed on top of what was achieved (drawn later), so it
     // shows where the two agree.
-    { cols: [2, 1], u: makePlot(el, 'Speed', [line('achieved, km/h', COLORS.main, 'kmh'), line('target, km/h', COLORS.target, 'kmh', [6, 4])], [{ scale: 'kmh', label: 'km/h' }], span) },
-    { cols: [3, 4], u: makePlot(el, 'Motor torque', [line('motor, N m', COLORS.torque, 'nm'), line(`${torqueLabel}, N m`, COLORS.target, 'nm', [6, 4])], [{ scale: 'nm', label: 'N m' }], span) },
-    { cols: [5, 6], u: makePlot(el, 'Battery', [line('power, kW', COLORS.power, 'kw'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'kw', label: 'kW' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }], span) },
-    { cols: [7, 8, 9], u: makePlot(el, 'Battery energy (cumulative)', [line('drawn, Wh', COLORS.drawn, 'wh'), line('recovered, Wh', COLORS.recovered, 'wh'), line('net, Wh', COLORS.net, 'wh', [3, 3])], [{ scale: 'wh', label: 'Wh' }], span) },
+    { ref: !!page.pinned, cols: [2, 1], u: makePlot(el, 'Speed', withReference([line('achieved, km/h', COLORS.main, 'kmh'), line('target, km/h', COLORS.target, 'kmh', [6, 4])]), [{ scale: 'kmh', label: 'km/h' }], span) },
+    { ref: !!page.pinned, cols: [3, 4], u: makePlot(el, 'Motor torque', withReference([line('motor, N m', COLORS.torque, 'nm'), line(`${torqueLabel}, N m`, COLORS.target, 'nm', [6, 4])]), [{ scale: 'nm', label: 'N m' }], span) },
+    { ref: !!page.pinned, cols: [5, 6], u: makePlot(el, 'Battery', withReference([line('power, kW', COLORS.power, 'kw'), line('SOC, %', COLORS.soc, 'pct')]), [{ scale: 'kw', label: 'kW' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }], span) },
+    { ref: !!page.pinned, cols: [7, 8, 9], u: makePlot(el, 'Battery energy (cumulative)', withReference([line('drawn, Wh', COLORS.drawn, 'wh'), line('recovered, Wh', COLORS.recovered, 'wh'), line('net, Wh', COLORS.net, 'wh', [3, 3])]), [{ scale: 'wh', label: 'Wh' }], span) },
   ];
   const temps = columns.map((c, i) => [c, i]).filter(([c]) => TEMPERATURES[c]);
   if (temps.length) {
@@ -374,14 +384,36 @@ function runPlots(columns, span) {
   }
 }
 
+// A plot's table of one run: its time, then the plot's columns. Column 9 of
+// the energy plot is the net energy, computed here; the temperatures'
+// indices are the stream's own (from 9 on).
+function plotTable(d, p, k) {
+  const net = d[7].map((x, i) => x - d[8][i]);
+  return [d[0]].concat(p.cols.map((c) => (k === 3 && c === 9 ? net : d[c])));
+}
+
 function redraw() {
   const d = page.run && page.run.data;
   if (!d) return;
-  const net = d[7].map((x, i) => x - d[8][i]);
-  // Column 9 of the energy plot is the net energy, computed here; the
-  // temperatures' indices are the stream's own (from 9 on).
-  const column = (c, plot) => (plot === 3 && c === 9 ? net : d[c]);
-  page.plots.forEach((p, k) => p.u.setData([d[0]].concat(p.cols.map((c) => column(c, k)))));
+  page.plots.forEach((p, k) => {
+    const table = plotTable(d, p, k);
+    // Two runs on one time axis (uPlot.join: the union of their times).
+    p.u.setData(p.ref ? uPlot.join([plotTable(page.pinned.data, p, k), table]) : table);
+  });
+}
+
+// Keep the finished run as the reference the next runs are drawn over.
+function pin() {
+  if (!page.run || !page.run.data) return;
+  page.pinned = { label: `run ${page.run.id}`, data: structuredClone(page.run.data), span: page.run.span };
+  $('pin-note').textContent = `Run ${page.run.id} is kept: the next runs are drawn over it (grey).`;
+  $('unpin').classList.remove('hidden');
+}
+
+function unpin() {
+  page.pinned = null;
+  $('pin-note').textContent = '';
+  $('unpin').classList.add('hidden');
 }
 
 window.addEventListener('resize', () => {
@@ -461,6 +493,7 @@ async function start() {
   $('cards').innerHTML = '';
   $('progress').value = 0;
   for (const a of [$('dl-csv'), $('dl-json')]) a.classList.add('hidden');
+  $('pin').disabled = true;
   $('cancel').disabled = false;
   $('plots').innerHTML = '';
   setRunState(`run ${id}: queued`);
@@ -471,8 +504,13 @@ async function start() {
     const m = JSON.parse(ev.data);
     if (!page.run.data) {
       page.run.data = m.columns.map(() => []);
-      // The time axis spans the whole cycle from the first rows on.
-      runPlots(m.columns, [m.start_s, m.end_s]);
+      // The time axis spans the whole cycle from the first rows on (and a
+      // kept reference's, when it is longer).
+      page.run.span = [m.start_s, m.end_s];
+      const span = page.pinned
+        ? [Math.min(m.start_s, page.pinned.span[0]), Math.max(m.end_s, page.pinned.span[1])]
+        : page.run.span;
+      runPlots(m.columns, span);
     }
     page.run.chunks += 1;
     for (const row of m.rows) row.forEach((x, c) => page.run.data[c].push(x));
@@ -492,6 +530,7 @@ async function start() {
     $('dl-csv').href = withToken(`/api/runs/${id}/timeseries.csv`);
     $('dl-json').href = withToken(`/api/runs/${id}/summary.json`);
     for (const a of [$('dl-csv'), $('dl-json')]) a.classList.remove('hidden');
+    $('pin').disabled = false;
     end(`run ${id}: done`);
   });
   source.addEventListener('failed', (ev) => end(`run ${id} failed: ${JSON.parse(ev.data).error.message}`));
@@ -659,6 +698,8 @@ async function init() {
   $('upload-toml').addEventListener('change', (e) => e.target.files[0] && uploadToml(e.target.files[0]));
   $('start').addEventListener('click', start);
   $('cancel').addEventListener('click', cancel);
+  $('pin').addEventListener('click', pin);
+  $('unpin').addEventListener('click', unpin);
   $('run-cases').addEventListener('click', () => runCases());
   $('run-cases-bench').addEventListener('click', () => runCases(''));
   $('upload-cases').addEventListener('change', async (e) => {

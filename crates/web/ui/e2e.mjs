@@ -380,6 +380,33 @@ try {
     await page.selectOption('#cycle', 'ece15');
   });
 
+  await check('a kept run is drawn under the next one', async () => {
+    await page.click('#tab-run');
+    await backToBench();
+    await page.selectOption('#cycle', 'ece15');
+    const first = await runToDone();
+    const firstSpeed = await page.evaluate(() => page.run.data[2].slice());
+    await page.click('#pin');
+    assert.match(await page.textContent('#pin-note'), /^Run \d+ is kept/);
+    await page.fill('#mass_kg', '400');
+    const second = await runToDone();
+    assert.ok(second.energy_wh_per_km > first.energy_wh_per_km);
+    const plot = await page.evaluate(() => {
+      const u = page.plots[0].u;
+      return { labels: u.series.map((s) => s.label), ref: u.data[1].slice(), now: u.data[3].slice() };
+    });
+    assert.equal(plot.labels.length, 5);
+    assert.match(plot.labels[1], /^run \d+: achieved, km\/h$/);
+    // The same times (one cycle): the reference column is the first run's speed.
+    assert.deepEqual(plot.ref, firstSpeed);
+    assert.equal(plot.now.length, firstSpeed.length);
+    await page.screenshot({ path: resolve(shots, 'overlay.png'), fullPage: true });
+    await page.click('#unpin');
+    await runToDone();
+    assert.equal(await page.evaluate(() => page.plots[0].u.series.length), 3);
+    await page.fill('#mass_kg', '250');
+  });
+
   await check('menus show readable names and keep the ids', async () => {
     const preset = await page.evaluate(() => { const o = document.getElementById('preset').selectedOptions[0]; return [o.value, o.textContent]; });
     assert.deepEqual(preset, ['bench_light_ev', 'Seed-004 teaching bench light EV']);
