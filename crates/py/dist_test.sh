@@ -38,7 +38,8 @@ check() { # label, what to install first (the build backend) or "", then what to
     python3 -m venv "$work/$label"
     [ -z "$first" ] || "$work/$label/bin/pip" install --quiet --no-index --find-links "$work/wheels" $first
     "$work/$label/bin/pip" install --quiet --no-cache-dir --no-index --find-links "$work/wheels" "$@"
-    (cd "$work" && TRACTIVE_EXAMPLE_OUT="$work/$label-figures" MPLBACKEND=Agg \
+    # From the repository root: the examples name its data by relative path.
+    (cd "$root" && TRACTIVE_EXAMPLE_OUT="$work/$label-figures" MPLBACKEND=Agg \
         "$work/$label/bin/python" - "$here/examples" "$version" <<'PY'
 import pathlib, runpy, sys
 import tractive
