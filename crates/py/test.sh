@@ -13,7 +13,7 @@ venv="${TRACTIVE_PY_VENV:-$root/.venv-py}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
-"$venv/bin/pip" install --quiet "maturin>=1.9,<2" numpy pandas pytest matplotlib "dask[distributed]"
+"$venv/bin/pip" install --quiet "maturin>=1.9,<2" numpy pandas pytest matplotlib "dask[distributed]" mypy
 cd "$root"
 cargo build --release --locked --quiet -p tractive-cli
 VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" \

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+import tractive
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
@@ -32,3 +34,21 @@ def test_studies_example_runs_every_study(capsys, monkeypatch):
     for word in ("0-100 km/h", "J1634 range", "LHS", "variance shares", "validate:",
                  "coast-down:", "motor losses:", "FASTSim Zoe", "GPS climb"):
         assert word in out, word
+
+
+def test_the_package_and_a_typed_use_of_it_type_check(tmp_path):
+    """mypy on the package (its native half through _tractive.pyi) and on
+    code that passes NumPy arrays where the API takes ArrayLike."""
+    api = pytest.importorskip("mypy.api")
+    user = tmp_path / "user.py"
+    user.write_text(
+        "import numpy as np\n"
+        "import tractive\n"
+        "c = tractive.Cycle.from_arrays(np.arange(10), np.ones(10))\n"
+        "r = tractive.run(cycle=c, vehicle__payload_kg=np.int64(100))\n"
+        "x: float = r.summary['energy_wh_per_km']\n"
+        "p = tractive.perf(grade_pct=np.float32(6))\n"
+    )
+    package = Path(tractive.__file__).parent
+    out, err, status = api.run(["--ignore-missing-imports", "--no-incremental", str(package), str(user)])
+    assert status == 0, out + err

@@ -34,7 +34,7 @@ import itertools
 import json
 import os
 from collections.abc import Mapping
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Union
+from typing import Any, Dict, Iterable, List, Optional, Sequence, SupportsFloat, SupportsInt, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -125,6 +125,10 @@ def _dumps(value: Any, what: str) -> str:
                      what) from None
 
 
+def _float_or_none(x: Optional[SupportsFloat]) -> Optional[float]:
+    return None if x is None else float(x)
+
+
 def _read_only(a: np.ndarray) -> np.ndarray:
     a.flags.writeable = False
     return a
@@ -175,14 +179,15 @@ class Cycle:
         return cls(_tractive.cycle_from_csv(p), ("csv", p))
 
     @classmethod
-    def from_gps(cls, path: Union[str, "os.PathLike[str]"], *, step_s: Optional[float] = None,
-                 position_noise_m: Optional[float] = None,
-                 elevation_noise_m: Optional[float] = None) -> "Cycle":
+    def from_gps(cls, path: Union[str, "os.PathLike[str]"], *, step_s: Optional[SupportsFloat] = None,
+                 position_noise_m: Optional[SupportsFloat] = None,
+                 elevation_noise_m: Optional[SupportsFloat] = None) -> "Cycle":
         """A GPS trace (GPX, or CSV with latitude and longitude) as a cycle with
         its grade, cleaned as ``tractive cycles import`` does; options not given
         take the CLI's defaults. ``report`` says what the cleaning found."""
         p = os.fspath(path)
-        native, report = _tractive.gps_cycle(p, step_s, position_noise_m, elevation_noise_m)
+        native, report = _tractive.gps_cycle(p, _float_or_none(step_s), _float_or_none(position_noise_m),
+                                             _float_or_none(elevation_noise_m))
         return cls(native, ("gps", p, step_s, position_noise_m, elevation_noise_m), report)
 
     @property
@@ -346,7 +351,7 @@ class TimeSeries(Mapping):
     force, motor speed and power, ...) are computed on first use."""
 
     def __init__(self, native: "_tractive.NativeTimeSeries"):
-        self._native = native
+        self._native: Optional["_tractive.NativeTimeSeries"] = native
         self._stored = _read_only(native.stored())
         self._extras = None  # (names, array, name -> index), read on first use
         self._columns: Optional[Dict[str, np.ndarray]] = None  # when unpickled
@@ -372,7 +377,7 @@ class TimeSeries(Mapping):
                 return self._columns[name]
         elif name in _STORED:
             return self._stored[:, _STORED[name]]
-        elif name in _DERIVED:
+        elif name in _DERIVED and self._native is not None:
             return _read_only(self._native.derived())[_DERIVED[name]]
         elif name in self._extra()[2]:
             _, array, at = self._extra()
@@ -472,21 +477,21 @@ class Scenario:
         r.files = written
         return r
 
-    def dyno(self, bench_inertia_kgm2: float = 0.0) -> Dict[str, np.ndarray]:
+    def dyno(self, bench_inertia_kgm2: SupportsFloat = 0.0) -> Dict[str, np.ndarray]:
         """What a servo dynamometer on the motor's shaft must follow to emulate
         the road (as ``tractive dyno``): ``time_s``, ``speed_reference_rpm``,
         ``motor_torque_nm``, ``bench_inertia_torque_nm``, ``load_torque_nm``,
         ``load_power_w``, leaving out the inertia physically on the bench."""
         return self._native.dyno(float(bench_inertia_kgm2))
 
-    def perf(self, grade_pct: float = 6.0, gradeability_speed_kmh: float = 50.0) -> Dict[str, Any]:
+    def perf(self, grade_pct: SupportsFloat = 6.0, gradeability_speed_kmh: SupportsFloat = 50.0) -> Dict[str, Any]:
         """Performance tests (as ``tractive perf --json``): 0-40/50/100 km/h,
         400 m, top speed flat and on ``grade_pct``, gradeability at
         ``gradeability_speed_kmh`` and from standstill, with the limiting
         component of each."""
         return _tractive.perf(self._native, float(grade_pct), float(gradeability_speed_kmh))
 
-    def range_test(self, sequence: Optional[str] = None, trace_miss_kmh: float = 3.2,
+    def range_test(self, sequence: Optional[str] = None, trace_miss_kmh: SupportsFloat = 3.2,
                    ambient_c: Optional[ArrayLike] = None) -> Any:
         """A range test (as ``tractive range --json``): the scenario's cycle (or
         ``sequence="j1634"``) repeated from a full battery until it is empty or
@@ -496,7 +501,7 @@ class Scenario:
         return _tractive.range_test(self._native, sequence, float(trace_miss_kmh), temps)
 
     def uncertainty(self, params: Optional[Mapping[str, Union[str, float]]] = None, *,
-                    input_noise: Union[None, str, float] = None, samples: int = 1000, seed: int = 1,
+                    input_noise: Union[None, str, SupportsFloat] = None, samples: SupportsInt = 1000, seed: SupportsInt = 1,
                     outputs: Optional[Sequence[str]] = None) -> List[Dict[str, Any]]:
         """Monte-Carlo uncertainty (as ``tractive uncertainty --json``): each
         key of ``params`` drawn with its relative one-sigma tolerance
@@ -509,7 +514,7 @@ class Scenario:
                                      list(outputs or []))
 
     def compare(self, measured: Union[str, "os.PathLike[str]"], maps: Mapping[str, str], *,
-                step_s: float = 1.0, pedals: bool = False) -> Dict[str, Any]:
+                step_s: SupportsFloat = 1.0, pedals: bool = False) -> Dict[str, Any]:
         """A measured log replayed (as ``tractive compare --json``): the vehicle
         follows the log's speed (or, with ``pedals``, its throttle and brake
         drive the dynamic mode). ``maps``: tractive column -> the log's column,
@@ -618,12 +623,12 @@ def _frame(keys: List[str], runs: List[List[Any]], fields: List[str], data: np.n
     return df
 
 
-def _run_plan(base: Scenario, keys: List[str], runs: List[List[Any]], threads: int = 0):
+def _run_plan(base: Scenario, keys: List[str], runs: List[List[Any]], threads: SupportsInt = 0):
     encoded = [[(k, _dumps(v, k)) for k, v in zip(keys, r)] for r in runs]
     return base._native.run_sets(encoded, threads)
 
 
-def dyno(scenario: ScenarioLike = None, *, bench_inertia_kgm2: float = 0.0,
+def dyno(scenario: ScenarioLike = None, *, bench_inertia_kgm2: SupportsFloat = 0.0,
          vehicle: Union[None, str, Vehicle] = None, cycle: Union[None, str, Cycle] = None,
          **keywords: Any) -> Dict[str, np.ndarray]:
     """The dynamometer's references for a scenario (see :meth:`Scenario.dyno`);
@@ -631,8 +636,8 @@ def dyno(scenario: ScenarioLike = None, *, bench_inertia_kgm2: float = 0.0,
     return load(scenario, vehicle=vehicle, cycle=cycle, **keywords).dyno(bench_inertia_kgm2)
 
 
-def perf(scenario: ScenarioLike = None, *, grade_pct: float = 6.0,
-         gradeability_speed_kmh: float = 50.0, vehicle: Union[None, str, Vehicle] = None,
+def perf(scenario: ScenarioLike = None, *, grade_pct: SupportsFloat = 6.0,
+         gradeability_speed_kmh: SupportsFloat = 50.0, vehicle: Union[None, str, Vehicle] = None,
          **keywords: Any) -> Dict[str, Any]:
     """Performance tests of a scenario's vehicle (see :meth:`Scenario.perf`);
     the scenario as for :func:`run`."""
@@ -640,7 +645,7 @@ def perf(scenario: ScenarioLike = None, *, grade_pct: float = 6.0,
 
 
 def range_test(scenario: ScenarioLike = None, *, sequence: Optional[str] = None,
-               trace_miss_kmh: float = 3.2, ambient_c: Optional[ArrayLike] = None,
+               trace_miss_kmh: SupportsFloat = 3.2, ambient_c: Optional[ArrayLike] = None,
                vehicle: Union[None, str, Vehicle] = None, cycle: Union[None, str, Cycle] = None,
                **keywords: Any) -> Any:
     """A range test (see :meth:`Scenario.range_test`); the scenario as for :func:`run`."""
@@ -649,7 +654,7 @@ def range_test(scenario: ScenarioLike = None, *, sequence: Optional[str] = None,
 
 
 def uncertainty(scenario: ScenarioLike = None, params: Optional[Mapping[str, Union[str, float]]] = None, *,
-                input_noise: Union[None, str, float] = None, samples: int = 1000, seed: int = 1,
+                input_noise: Union[None, str, SupportsFloat] = None, samples: SupportsInt = 1000, seed: SupportsInt = 1,
                 outputs: Optional[Sequence[str]] = None, vehicle: Union[None, str, Vehicle] = None,
                 cycle: Union[None, str, Cycle] = None, **keywords: Any) -> List[Dict[str, Any]]:
     """Monte-Carlo uncertainty (see :meth:`Scenario.uncertainty`); the scenario as for :func:`run`."""
@@ -658,7 +663,7 @@ def uncertainty(scenario: ScenarioLike = None, params: Optional[Mapping[str, Uni
 
 
 def compare(measured: Union[str, "os.PathLike[str]"], maps: Mapping[str, str],
-            scenario: ScenarioLike = None, *, step_s: float = 1.0, pedals: bool = False,
+            scenario: ScenarioLike = None, *, step_s: SupportsFloat = 1.0, pedals: bool = False,
             vehicle: Union[None, str, Vehicle] = None, **keywords: Any) -> Dict[str, Any]:
     """A measured log replayed on a scenario's vehicle (see :meth:`Scenario.compare`)."""
     return load(scenario, vehicle=vehicle, **keywords).compare(measured, maps, step_s=step_s, pedals=pedals)
@@ -666,7 +671,7 @@ def compare(measured: Union[str, "os.PathLike[str]"], maps: Mapping[str, str],
 
 def validate(data: Union[None, str, "os.PathLike[str]"] = None,
              powertrain: Union[None, str, "os.PathLike[str]"] = None, *,
-             charging_efficiency: Optional[float] = None) -> Dict[str, Any]:
+             charging_efficiency: Optional[SupportsFloat] = None) -> Dict[str, Any]:
     """Predicted against certified energy (as ``tractive validate --json``):
     each vehicle of ``data`` (default: the bundled EPA example) simulated on
     one powertrain assumption (default: the bundled generic one); ``rows``
@@ -676,9 +681,9 @@ def validate(data: Union[None, str, "os.PathLike[str]"] = None,
                               None if charging_efficiency is None else float(charging_efficiency))
 
 
-def fit_coastdown(log: Union[str, "os.PathLike[str]"], mass_kg: float, *, inertia_factor: float = 1.0,
-                  air_density: Optional[float] = None, ambient_c: float = 20.0, window_s: float = 5.0,
-                  min_speed_kmh: float = 15.0) -> Dict[str, Any]:
+def fit_coastdown(log: Union[str, "os.PathLike[str]"], mass_kg: SupportsFloat, *, inertia_factor: SupportsFloat = 1.0,
+                  air_density: Optional[SupportsFloat] = None, ambient_c: SupportsFloat = 20.0, window_s: SupportsFloat = 5.0,
+                  min_speed_kmh: SupportsFloat = 15.0) -> Dict[str, Any]:
     """Road load fitted to a coast-down log (as ``tractive fit coastdown
     --json``): A, B, C with their 95 % intervals, the equivalent CdA and
     rolling coefficient."""
@@ -738,10 +743,10 @@ def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None)
     return df
 
 
-def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: float, *,
-                initial_soc: Optional[float] = None, cells_in_series: int = 1,
-                cells_in_parallel: int = 1, min_rest_s: float = 300.0,
-                by_soc: bool = False, temperature_c: float = 25.0) -> Dict[str, Any]:
+def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: SupportsFloat, *,
+                initial_soc: Optional[SupportsFloat] = None, cells_in_series: SupportsInt = 1,
+                cells_in_parallel: SupportsInt = 1, min_rest_s: SupportsFloat = 300.0,
+                by_soc: bool = False, temperature_c: SupportsFloat = 25.0) -> Dict[str, Any]:
     """A Thevenin 2-RC cell fitted to a pulse-test log (as ``tractive fit
     battery``): a CSV with ``time_s``, ``current_a`` (positive discharging)
     and ``voltage_v``, or a Bitrode cycler export. Without ``initial_soc``
@@ -752,7 +757,7 @@ def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: float, *,
     ``samples``, ``evaluations`` and ``by_soc_band`` (the RMS error per
     tenth of SOC)."""
     section, cell, (rms, worst), (samples, evaluations), bands = _tractive.fit_battery(
-        os.fspath(log), float(capacity_ah), initial_soc, int(cells_in_series),
+        os.fspath(log), float(capacity_ah), None if initial_soc is None else float(initial_soc), int(cells_in_series),
         int(cells_in_parallel), float(min_rest_s), bool(by_soc), float(temperature_c))
     return {
         "section": section,
@@ -766,7 +771,7 @@ def fit_battery(log: Union[str, "os.PathLike[str]"], capacity_ah: float, *,
 
 
 def sweep(base: ScenarioLike, grid: Mapping[str, Any], *, method: str = "grid",
-          samples: int = 100, seed: int = 1, threads: int = 0):
+          samples: SupportsInt = 100, seed: SupportsInt = 1, threads: SupportsInt = 0):
     """Run variants in parallel in Rust, as ``tractive sweep``: with
     ``method="grid"`` every combination of the values in ``grid`` (dotted
     keys, the last varying fastest); with ``"random"`` or ``"lhs"`` (Latin
@@ -779,7 +784,7 @@ def sweep(base: ScenarioLike, grid: Mapping[str, Any], *, method: str = "grid",
     if method == "grid":
         runs = [list(r) for r in itertools.product(*(list(grid[k]) for k in keys))]
     else:
-        specs = []
+        specs: List[Any] = []
         for k in keys:
             v = grid[k]
             if isinstance(v, tuple) and len(v) == 2 and all(isinstance(x, (int, float, np.number)) for x in v):
@@ -788,12 +793,12 @@ def sweep(base: ScenarioLike, grid: Mapping[str, Any], *, method: str = "grid",
                 specs.append((k, [_dumps(x, k) for x in v], None))
         runs = [[json.loads(x) for x in r]
                 for r in _tractive.sample_plan(specs, method, int(samples), int(seed))]
-    fields, data, errors = _run_plan(sc, keys, runs, threads)
+    fields, data, errors = _run_plan(sc, keys, runs, int(threads))
     return _frame(keys, runs, fields, data, errors)
 
 
 def run_many(scenarios: Sequence[Union[Scenario, Mapping[str, Any]]], *, base: ScenarioLike = None,
-             threads: int = 0):
+             threads: SupportsInt = 0):
     """Run many variants in parallel: each a dict of dotted overrides on
     ``base`` (or a :class:`Scenario` loaded with overrides); a DataFrame of
     summaries, one row per item."""
@@ -816,7 +821,7 @@ def run_many(scenarios: Sequence[Union[Scenario, Mapping[str, Any]]], *, base: S
         for i, k in missing:
             dicts[i][k] = base_vals[k]
     runs = [[d[k] for k in keys] for d in dicts]
-    fields, data, errors = _run_plan(sc, keys, runs, threads)
+    fields, data, errors = _run_plan(sc, keys, runs, int(threads))
     return _frame(keys, runs, fields, data, errors)
 
 

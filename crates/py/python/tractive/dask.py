@@ -19,7 +19,7 @@ tractive installed), then ``Client("SCHEDULER:8786")``. The result equals
 from __future__ import annotations
 
 import itertools
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, List, Mapping
 
 from . import Scenario, ScenarioLike, _frame, _run_plan, load
 
@@ -38,7 +38,7 @@ def sweep(client, base: ScenarioLike, grid: Mapping[str, Iterable[Any]], *,
     futures = [client.submit(_run_plan, base_future, keys, chunk, threads, pure=False)
                for chunk in chunks]
     parts = client.gather(futures)
-    fields = next((f for f, _, _ in parts if f), [])
+    fields: List[str] = next((f for f, _, _ in parts if f), [])
     data = np.vstack([d for _, d, _ in parts]) if parts else np.empty((0, len(fields)))
     errors = [e for _, _, errs in parts for e in errs]
     return _frame(keys, runs, fields, data, errors)
