@@ -306,7 +306,7 @@ pub(crate) struct SweepArgs {
     #[arg(long = "set", value_name = "KEY=SPEC", required = true)]
     pub sets: Vec<String>,
     /// grid (every combination), random or lhs (Latin hypercube, with --samples).
-    #[arg(long, default_value = "grid", value_parser = ["grid", "random", "lhs"])]
+    #[arg(long, default_value = "grid", value_parser = clap::builder::PossibleValuesParser::new(tractive_studies::sweep::Sampling::NAMES))]
     pub method: String,
     #[arg(long, default_value_t = 100)]
     pub samples: usize,

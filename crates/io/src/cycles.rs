@@ -211,6 +211,20 @@ fn prefixed(file: &str, warnings: Vec<String>) -> Vec<String> {
 /// The names [`sequence`] knows.
 pub const SEQUENCES: &[&str] = &["j1634"];
 
+/// The cycles a range test repeats: the named sequence, or else `own`
+/// alone; an unknown name is refused with the names allowed.
+pub fn range_cycles(sequence_name: Option<&str>, own: &Cycle) -> Result<Vec<Cycle>, String> {
+    match sequence_name {
+        Some(name) => sequence(name).ok_or_else(|| {
+            format!(
+                "unknown sequence `{name}`; allowed: {}",
+                SEQUENCES.join(", ")
+            )
+        }),
+        None => Ok(vec![own.clone()]),
+    }
+}
+
 /// Named cycle sequences for range tests: `j1634` is an SAE J1634-style
 /// multi-cycle test, UDDS, HWFET, UDDS, UDDS, HWFET, UDDS and a 65 mph
 /// constant-speed phase (one hour at speed, from and back to rest).

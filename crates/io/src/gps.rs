@@ -795,6 +795,20 @@ pub fn cycle_from_text(
     to_cycle(file, name, &fixes, o)
 }
 
+/// A GPS trace file (GPX, or CSV with latitude and longitude) as a cycle
+/// named after the file's stem, read through the size-bounded reader.
+pub fn cycle_from_file(
+    path: &std::path::Path,
+    o: &GpsOptions,
+) -> Result<(Cycle, GpsReport), FileError> {
+    let text = crate::files::read_text(path)?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    cycle_from_text(&path.display().to_string(), &name, &text, o)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

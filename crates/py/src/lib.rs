@@ -142,9 +142,7 @@ impl NativeCycle {
 
     /// Statistics (as `tractive cycles show --json`).
     fn stats(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let v = serde_json::to_value(self.cycle.stats())
-            .map_err(|e| encode_error(py, "cycle statistics", e))?;
-        to_py(py, &v)
+        py_of(py, "cycle statistics", &self.cycle.stats())
     }
 }
 
@@ -560,44 +558,39 @@ fn sample_plan(
     seed: u64,
 ) -> PyResult<Vec<Vec<String>>> {
     let fail = |e| study_error(py, "sweep", e);
-    let sampling = match method {
-        "random" => sweep::Sampling::Random,
-        "lhs" => sweep::Sampling::LatinHypercube,
-        other => {
-            return Err(scenario_error(
-                py,
-                &IoError::at_field(
-                    "sweep",
-                    "method",
-                    format!("`{other}`: allowed \"grid\", \"random\" or \"lhs\""),
-                ),
-            ))
-        }
-    };
+    let sampling = sweep::Sampling::from_name(method).ok_or_else(|| {
+        scenario_error(
+            py,
+            &IoError::at_field(
+                "sweep",
+                "method",
+                format!("`{method}`: allowed \"grid\", \"random\" or \"lhs\""),
+            ),
+        )
+    })?;
     let mut planned = Vec::with_capacity(specs.len());
     for (key, values, between) in specs {
         let spec = match (values, between) {
-            (Some(values), None) => sweep::Spec::Values(
+            (Some(values), None) => Some(sweep::Spec::Values(
                 values
                     .iter()
                     .map(|j| json_to_toml(&key, j))
                     .collect::<Result<_, _>>()
                     .map_err(|e| scenario_error(py, &e))?,
-            ),
-            (None, Some((lo, hi))) if lo.is_finite() && hi.is_finite() && hi > lo => {
-                sweep::Spec::Between(lo, hi)
-            }
-            _ => {
-                return Err(scenario_error(
-                    py,
-                    &IoError::at_field(
-                        "sweep",
-                        &key,
-                        "give a list of values or a range (lo, hi) with finite lo < hi",
-                    ),
-                ))
-            }
-        };
+            )),
+            (None, Some((lo, hi))) => sweep::Spec::between(lo, hi),
+            _ => None,
+        }
+        .ok_or_else(|| {
+            scenario_error(
+                py,
+                &IoError::at_field(
+                    "sweep",
+                    &key,
+                    "give a list of values or a range (lo, hi) with finite lo < hi",
+                ),
+            )
+        })?;
         planned.push((key, spec));
     }
     let runs = sweep::plan(&planned, sampling, samples, seed).map_err(fail)?;
@@ -636,9 +629,12 @@ fn cases(
     let rows = py
         .detach(|| cases::run(&study))
         .map_err(|e| study_error(py, &study.name, e))?;
-    let rows = serde_json::to_value(&rows).map_err(|e| encode_error(py, &study.name, e))?;
     let reference = study.cases[study.reference].0.clone();
-    Ok((study.title().to_string(), reference, to_py(py, &rows)?))
+    Ok((
+        study.title().to_string(),
+        reference,
+        py_of(py, &study.name, &rows)?,
+    ))
 }
 
 /// What [`fit_battery`] gives Python: the section as TOML, the cell as JSON,

@@ -55,20 +55,8 @@ fn range_test(
     ambient_c: Option<Vec<f64>>,
 ) -> PyResult<Py<PyAny>> {
     let sc = &scenario.scenario;
-    let cycles = match sequence {
-        Some(name) => tractive_io::cycles::sequence(name).ok_or_else(|| {
-            let known = tractive_io::cycles::SEQUENCES.join(", ");
-            scenario_error(
-                py,
-                &IoError::at_field(
-                    &scenario.file,
-                    "sequence",
-                    format!("unknown sequence `{name}`; allowed: {known}"),
-                ),
-            )
-        })?,
-        None => vec![sc.cycle.clone()],
-    };
+    let cycles = tractive_io::cycles::range_cycles(sequence, &sc.cycle)
+        .map_err(|m| scenario_error(py, &IoError::at_field(&scenario.file, "sequence", m)))?;
     let parts: Vec<&tractive_core::Cycle> = cycles.iter().collect();
     match ambient_c {
         Some(ambient) => {
@@ -165,13 +153,7 @@ fn validate(
     let rows = py
         .detach(|| validate::run(&measurements, &assumption))
         .map_err(|e| study_error(py, &data_file, e))?;
-    let report = serde_json::json!({
-        "data": data_file,
-        "powertrain": pt_file,
-        "assumption": validate::describe(&assumption.vehicle),
-        "mean_absolute_error_pct": validate::mean_absolute_error_pct(&rows),
-        "rows": rows,
-    });
+    let report = validate::Report::new(&data_file, &pt_file, &assumption, rows);
     py_of(py, "validation", &report)
 }
 
@@ -226,17 +208,14 @@ fn fit_coastdown(
     let fail = |e: tractive_io::files::FileError| scenario_error(py, &e.into());
     let text = read(py, path)?;
     let log = coastdown::read_log(path, &text).map_err(fail)?;
-    let env = tractive_core::Environment {
-        ambient_temp_k: ambient_c + tractive_core::util::units::ZERO_CELSIUS_K,
-        ..Default::default()
-    };
-    let options = coastdown::CoastOptions {
+    let options = coastdown::CoastOptions::from_test(
         mass_kg,
         inertia_factor,
-        air_density: air_density.unwrap_or_else(|| env.air_density()),
+        air_density,
+        ambient_c,
         window_s,
-        min_speed_mps: min_speed_kmh / 3.6,
-    };
+        min_speed_kmh,
+    );
     let fit = coastdown::fit(path, &log, &options).map_err(fail)?;
     py_of(py, "coast-down fit", &fit)
 }
@@ -294,12 +273,7 @@ fn gps_cycle(
     options
         .validate()
         .map_err(|e| scenario_error(py, &IoError::at_field(path, &e.field, e.message)))?;
-    let text = read(py, path)?;
-    let name = Path::new(path)
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let (cycle, report) = gps::cycle_from_text(path, &name, &text, &options)
+    let (cycle, report) = gps::cycle_from_file(Path::new(path), &options)
         .map_err(|e| scenario_error(py, &e.into()))?;
     Ok((NativeCycle { cycle }, py_of(py, "GPS report", &report)?))
 }

@@ -78,6 +78,32 @@ pub struct CoastOptions {
     pub min_speed_mps: f64,
 }
 
+impl CoastOptions {
+    /// The options as a test report gives them (the CLI's and Python's
+    /// words): the air density, when not given, that of dry air at
+    /// `ambient_c` and sea-level pressure; the lowest speed in km/h.
+    pub fn from_test(
+        mass_kg: f64,
+        inertia_factor: f64,
+        air_density: Option<f64>,
+        ambient_c: f64,
+        window_s: f64,
+        min_speed_kmh: f64,
+    ) -> CoastOptions {
+        let air = tractive_core::Environment {
+            ambient_temp_k: ambient_c + tractive_core::util::units::ZERO_CELSIUS_K,
+            ..Default::default()
+        };
+        CoastOptions {
+            mass_kg,
+            inertia_factor,
+            air_density: air_density.unwrap_or_else(|| air.air_density()),
+            window_s,
+            min_speed_mps: min_speed_kmh / 3.6,
+        }
+    }
+}
+
 /// A fitted coefficient with its 95 % confidence half-width.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Estimate {

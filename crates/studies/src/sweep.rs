@@ -40,6 +40,28 @@ pub enum Sampling {
     LatinHypercube,
 }
 
+impl Spec {
+    /// A range lo..hi to sample in: both finite, hi above lo.
+    pub fn between(lo: f64, hi: f64) -> Option<Spec> {
+        (lo.is_finite() && hi.is_finite() && hi > lo).then_some(Spec::Between(lo, hi))
+    }
+}
+
+impl Sampling {
+    /// The names the CLI and Python give: `grid`, `random` or `lhs`.
+    pub const NAMES: &'static [&'static str] = &["grid", "random", "lhs"];
+
+    /// The sampling a name gives, or None for another name.
+    pub fn from_name(name: &str) -> Option<Sampling> {
+        match name {
+            "grid" => Some(Sampling::Grid),
+            "random" => Some(Sampling::Random),
+            "lhs" => Some(Sampling::LatinHypercube),
+            _ => None,
+        }
+    }
+}
+
 /// Parse `KEY=SPEC`.
 pub fn parse_set(arg: &str) -> Result<(String, Spec), StudyError> {
     let (key, spec) = arg.split_once('=').ok_or_else(|| {
@@ -65,12 +87,12 @@ pub fn parse_set(arg: &str) -> Result<(String, Spec), StudyError> {
     let spec = spec.trim();
     if let Some((lo, hi)) = spec.split_once("..") {
         let (lo, hi) = (num(lo)?, num(hi)?);
-        if hi <= lo {
-            return Err(StudyError::setting(format!(
+        let range = Spec::between(lo, hi).ok_or_else(|| {
+            StudyError::setting(format!(
                 "`{arg}`: the range's upper end must be above its lower end"
-            )));
-        }
-        return Ok((key, Spec::Between(lo, hi)));
+            ))
+        })?;
+        return Ok((key, range));
     }
     let parts: Vec<&str> = spec.split(':').collect();
     if parts.len() == 3 {

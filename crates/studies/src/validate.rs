@@ -405,6 +405,40 @@ pub fn mean_absolute_error_pct(rows: &[ValidationRow]) -> f64 {
     rows.iter().map(|r| r.error_pct.abs()).sum::<f64>() / rows.len().max(1) as f64
 }
 
+/// A validation as `tractive validate --json` (and Python) report it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Report {
+    /// The table's file (or the bundled example's label).
+    pub data: String,
+    /// The powertrain assumption's file (or the bundled one's label).
+    pub powertrain: String,
+    /// The assumption in one line ([`describe`]).
+    pub assumption: String,
+    /// Each vehicle and cycle, predicted against measured.
+    pub rows: Vec<ValidationRow>,
+    /// [`mean_absolute_error_pct`] of the rows.
+    pub mean_absolute_error_pct: f64,
+}
+
+impl Report {
+    /// The report of `rows`, simulated from the table `data` on the assumption
+    /// read from `powertrain`.
+    pub fn new(
+        data: &str,
+        powertrain: &str,
+        assumption: &Assumption,
+        rows: Vec<ValidationRow>,
+    ) -> Report {
+        Report {
+            data: data.to_string(),
+            powertrain: powertrain.to_string(),
+            assumption: describe(&assumption.vehicle),
+            mean_absolute_error_pct: mean_absolute_error_pct(&rows),
+            rows,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 
 use crate::args::{CyclesImportArgs, CyclesShowArgs};
-use crate::common::{flag, json_text, read_text};
+use crate::common::{flag, json_text};
 use crate::report::print_cycle_stats;
 use tractive_io::cycles;
 use tractive_io::output;
@@ -52,7 +52,7 @@ pub(crate) fn import(args: CyclesImportArgs, force: bool, out: &mut String) -> a
         elevation_noise_m,
     } = args;
     use tractive_io::gps;
-    let (display, text) = read_text(&file)?;
+    let display = file.display().to_string();
     let options = gps::GpsOptions {
         step_s: step,
         position_noise_m,
@@ -66,11 +66,7 @@ pub(crate) fn import(args: CyclesImportArgs, force: bool, out: &mut String) -> a
         }
         flag(e)
     })?;
-    let stem = file
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let (cycle, report) = gps::cycle_from_text(&display, &stem, &text, &options)?;
+    let (cycle, report) = gps::cycle_from_file(&file, &options)?;
     let d = tractive_core::cycle::cumulative_distance(cycle.time_s(), cycle.speed_mps());
     let mut cursor = 0;
     let rows: Vec<[f64; 3]> = (0..cycle.len())

@@ -177,18 +177,15 @@ pub(crate) fn coastdown(
     use tractive_studies::coastdown;
     let (display, text) = read_text(&log)?;
     let data = coastdown::read_log(&display, &text)?;
-    let env = tractive_core::Environment {
-        ambient_temp_k: ambient_c + tractive_core::util::units::ZERO_CELSIUS_K,
-        ..Default::default()
-    };
-    let rho = air_density.unwrap_or_else(|| env.air_density());
-    let options = coastdown::CoastOptions {
+    let options = coastdown::CoastOptions::from_test(
         mass_kg,
         inertia_factor,
-        air_density: rho,
+        air_density,
+        ambient_c,
         window_s,
-        min_speed_mps: min_speed_kmh / 3.6,
-    };
+        min_speed_kmh,
+    );
+    let rho = options.air_density;
     let f = coastdown::fit(&display, &data, &options)?;
     if json {
         out.push_str(&json_text(&f)?);

@@ -19,15 +19,8 @@ pub(crate) fn exec(args: RangeArgs, force: bool, out: &mut String) -> anyhow::Re
     } = args;
     tractive_core::procedures::range::check_trace_miss(trace_miss_kmh).map_err(flag)?;
     let sc = source.load(cycle)?;
-    let cycles = match &sequence {
-        Some(name) => cycles::sequence(name).ok_or_else(|| {
-            anyhow::anyhow!(
-                "--sequence: unknown sequence `{name}`; allowed: {}",
-                cycles::SEQUENCES.join(", ")
-            )
-        })?,
-        None => vec![sc.cycle.clone()],
-    };
+    let cycles = cycles::range_cycles(sequence.as_deref(), &sc.cycle)
+        .map_err(|m| anyhow::anyhow!("--sequence: {m}"))?;
     let parts: Vec<&tractive_core::Cycle> = cycles.iter().collect();
     if !ambient_c.is_empty() {
         let what = sequence.unwrap_or_else(|| sc.cycle.name.clone());

@@ -35,11 +35,13 @@ pub(crate) fn exec(args: SweepArgs, force: bool, out: &mut String) -> anyhow::Re
         .iter()
         .map(|a| tractive_studies::sweep::parse_set(a))
         .collect::<Result<Vec<_>, _>>()?;
-    let sampling = match method.as_str() {
-        "random" => tractive_studies::sweep::Sampling::Random,
-        "lhs" => tractive_studies::sweep::Sampling::LatinHypercube,
-        _ => tractive_studies::sweep::Sampling::Grid,
-    };
+    // clap allows only Sampling::NAMES.
+    let sampling = tractive_studies::sweep::Sampling::from_name(&method).ok_or_else(|| {
+        anyhow::anyhow!(
+            "--method {method}: allowed {}",
+            tractive_studies::sweep::Sampling::NAMES.join(", ")
+        )
+    })?;
     let runs = tractive_studies::sweep::plan(&specs, sampling, samples, seed)?;
     tractive_studies::sweep::check_keys(&base, &base_dir, &runs, "--set")?;
     if let Some(n) = threads {

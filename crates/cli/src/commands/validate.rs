@@ -25,7 +25,8 @@ pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> anyhow:
     let assumption = validate::Assumption::load(&pt_file, &pt_text)?;
     let measurements = validate::read(&data_file, &data_text, charging_efficiency)?;
     let rows = validate::run(&measurements, &assumption)?;
-    let mae = validate::mean_absolute_error_pct(&rows);
+    let report = validate::Report::new(&data_file, &pt_file, &assumption, rows);
+    let (rows, mae) = (&report.rows, report.mean_absolute_error_pct);
     if let Some(path) = &target {
         use tractive_io::output::{Cell, CsvText};
         let header = [
@@ -37,7 +38,7 @@ pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> anyhow:
             "max_speed_deficit_kmh",
         ];
         let mut table = CsvText::new(header, rows.len() * 80);
-        for r in &rows {
+        for r in rows {
             table.row([
                 Cell::Text(&r.vehicle),
                 Cell::Text(&r.cycle),
@@ -52,21 +53,11 @@ pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> anyhow:
         output::write_file(path, csv.as_bytes(), &output::Overwrite::new(force, inputs))?;
     }
     if json {
-        out.push_str(&json_text(&serde_json::json!({
-            "data": data_file,
-            "powertrain": pt_file,
-            "assumption": validate::describe(&assumption.vehicle),
-            "rows": rows,
-            "mean_absolute_error_pct": mae,
-        }))?);
+        out.push_str(&json_text(&report)?);
         return Ok(());
     }
     say!(out, "{data_file} on the powertrain assumption {pt_file}:");
-    say!(
-        out,
-        "  {} (the same for every row)",
-        validate::describe(&assumption.vehicle)
-    );
+    say!(out, "  {} (the same for every row)", report.assumption);
     if measurements
         .iter()
         .any(|m| m.column.to_ascii_lowercase().starts_with("ac_"))
@@ -98,7 +89,7 @@ pub(crate) fn exec(args: ValidateArgs, force: bool, out: &mut String) -> anyhow:
         "Wh/km",
         "%"
     );
-    for r in &rows {
+    for r in rows {
         let behind = if r.max_speed_deficit_kmh > 0.5 {
             format!(
                 "  (fell behind the trace by up to {:.1} km/h)",
