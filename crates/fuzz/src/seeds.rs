@@ -11,6 +11,7 @@ const SCENARIOS: &[&str] = &[
     include_str!("../../../data/scenarios/bench_ece15.toml"),
     include_str!("../../../data/scenarios/ecrafter_tyres.toml"),
     include_str!("../../../data/scenarios/seed002_hot_day.toml"),
+    include_str!("../../../data/scenarios/seed002_pitch.toml"),
     include_str!("../../../data/scenarios/seed003_ramp.toml"),
     include_str!("../../../data/scenarios/tesla_cabin.toml"),
     "vehicle = \"bench_light_ev\"\n[cycle]\nname = \"trip\"\ncsv = \"time_s,speed_kmh\\n0,0\\n10,36\\n20,0\\n\"\n",

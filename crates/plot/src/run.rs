@@ -261,6 +261,14 @@ pub fn figures(run: &RunData) -> Vec<Figure> {
                 "slip loss (W)",
                 named(&[("tyre_slip_loss_w", "", 1.0)], Style::Line),
             ),
+            // With a suspension: the body's pitch (seed 002 eq. 32).
+            panel(
+                "pitch (°, nose up)",
+                named(
+                    &[("pitch_rad", "", 180.0 / std::f64::consts::PI)],
+                    Style::Line,
+                ),
+            ),
         ],
     ));
 
@@ -634,6 +642,11 @@ mod tests {
         let p = panels(figs.iter().find(|f| f.name == "tyres").unwrap());
         assert_eq!(p.len(), 3);
         assert_eq!(p[0].y_label, "slip ratio (%)");
+        // A pitching body adds its angle.
+        run.columns.insert("pitch_rad".into(), vec![0.01; 5]);
+        let figs = figures(&run);
+        let p = panels(figs.iter().find(|f| f.name == "tyres").unwrap());
+        assert_eq!(p[3].y_label, "pitch (°, nose up)");
     }
 
     #[test]

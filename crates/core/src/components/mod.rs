@@ -10,6 +10,7 @@ pub mod machine;
 pub mod motor;
 pub mod regen;
 pub mod road_load;
+pub mod suspension;
 pub mod thermal;
 pub mod tyre;
 pub mod vehicle;

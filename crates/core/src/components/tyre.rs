@@ -14,6 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::components::suspension::{Pitch, SuspensionParams};
 use crate::util::check::{self, Checked, ParamError};
 use crate::util::units::G;
 
@@ -85,6 +86,10 @@ pub struct TyreParams {
     pub front_axle_to_cg_m: f64,
     /// The rear axle's distance from the centre of gravity, m.
     pub rear_axle_to_cg_m: f64,
+    /// The body's pitch on its suspension (absent: a rigid body, whose
+    /// axle loads shift at once).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suspension: Option<SuspensionParams>,
 }
 
 impl TyreParams {
@@ -107,6 +112,7 @@ impl TyreParams {
             cg_height_m,
             front_axle_to_cg_m,
             rear_axle_to_cg_m,
+            suspension: None,
         }
     }
 
@@ -133,7 +139,22 @@ impl TyreParams {
                 "the wheelbase (front_axle_to_cg_m + rear_axle_to_cg_m) must be at least 0.1 m",
             ));
         }
+        if let Some(s) = &self.suspension {
+            s.validate().map_err(|e| e.within("suspension"))?;
+        }
         Ok(())
+    }
+
+    /// The body's pitch mode on its suspension, for a vehicle of `mass_kg`.
+    pub fn pitch(&self, mass_kg: f64) -> Option<Pitch> {
+        self.suspension.as_ref().map(|s| {
+            s.pitch(
+                mass_kg,
+                self.cg_height_m,
+                self.front_axle_to_cg_m,
+                self.rear_axle_to_cg_m,
+            )
+        })
     }
 
     /// (B, C, D, E): the surface's, with any given here.
@@ -162,6 +183,7 @@ impl TyreParams {
             formula,
             peak_slip: formula.slip_for(d),
             static_share,
+            transfer_sign,
             transfer_per_n: transfer_sign * self.cg_height_m / wheelbase,
         }
     }
@@ -221,6 +243,9 @@ pub struct Tyres {
     pub peak_slip: f64,
     /// Driven axle's share of the weight on the level at rest.
     static_share: f64,
+    /// 1 for a driven rear axle (which a transfer to the rear loads), -1 for
+    /// a driven front one.
+    transfer_sign: f64,
     /// h / wheelbase, signed: the driven axle's load gained per newton of
     /// force at the centre of gravity (inertia, grade and drag).
     transfer_per_n: f64,
@@ -240,8 +265,23 @@ impl Tyres {
         drag_n: f64,
     ) -> f64 {
         let weight = mass_kg * G;
-        let shift = mass_kg * accel_mps2 + weight * sin + drag_n;
+        let shift = Self::force_at_cg_n(mass_kg, accel_mps2, sin, drag_n);
         (self.static_share * weight * cos + self.transfer_per_n * shift).max(0.0)
+    }
+
+    /// The force the body's acceleration, the grade and the drag ask at the
+    /// centre of gravity: m a + m g sin(beta) + F_drag, N (the tyres' net
+    /// force F_x of seed 002 eq. 26, whose moment h F_x moves the load).
+    #[inline]
+    pub fn force_at_cg_n(mass_kg: f64, accel_mps2: f64, sin: f64, drag_n: f64) -> f64 {
+        mass_kg * accel_mps2 + mass_kg * G * sin + drag_n
+    }
+
+    /// Normal load on the driven axle when the suspension has moved
+    /// `to_rear_n` onto the rear axle (a pitching body's, [`Pitch`]), N;
+    /// never negative.
+    pub fn driven_load_given(&self, mass_kg: f64, cos: f64, to_rear_n: f64) -> f64 {
+        (self.static_share * mass_kg * G * cos + self.transfer_sign * to_rear_n).max(0.0)
     }
 
     /// The slip ratio at which the driven axle carries `force_n` under the

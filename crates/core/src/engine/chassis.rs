@@ -7,6 +7,7 @@
 
 use crate::components::battery::BatteryState;
 use crate::components::environment::Environment;
+use crate::components::suspension::PitchState;
 use crate::components::thermal::{Air, ThermalParams, ThermalState, BATTERY};
 use crate::components::vehicle::VehicleParams;
 use crate::cycle::{Cycle, GradeProfile};
@@ -15,15 +16,16 @@ use crate::engine::accounting::{
 };
 use crate::engine::options::SimOptions;
 use crate::engine::results::{
-    Summary, ThermalRow, TimeSeries, CABIN_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
+    Summary, ThermalRow, TimeSeries, CABIN_COLUMNS, PITCH_COLUMNS, THERMAL_COLUMNS, TYRE_COLUMNS,
 };
 
 /// What an engine asks of the chassis at set-up.
 pub(crate) struct Setup<'a> {
     /// The thermal network the run steps (None: the engine leaves it out).
     pub thermal: Option<&'a ThermalParams>,
-    /// Whether the run records the tyres' columns.
+    /// Whether the run records the tyres' columns, and the pitch's after them.
     pub tyres: bool,
+    pub pitch: bool,
     /// The engine's own columns, first among the extra ones.
     pub engine_columns: &'a [&'static str],
     /// Rows to reserve for the time series.
@@ -80,6 +82,9 @@ impl<'a, const EXTRAS: bool> Chassis<'a, EXTRAS> {
         }
         if setup.tyres {
             extra.extend(TYRE_COLUMNS);
+            if setup.pitch {
+                extra.extend(PITCH_COLUMNS);
+            }
         }
         let ts = opts.record_timeseries.then(|| {
             TimeSeries::with_rows(setup.rows, setup.radius_m, setup.gear_ratio)
@@ -108,15 +113,15 @@ impl<'a, const EXTRAS: bool> Chassis<'a, EXTRAS> {
 
     /// The time series' first row: the initial state (`s`, on the road's
     /// first grade) at the first sample's speed, nothing flowing yet;
-    /// `engine_extra` the engine's own columns, `axle_load_n` the driven
-    /// axle's load at rest (with tyres).
+    /// `engine_extra` the engine's own columns, `tyres` the driven axle's
+    /// load at rest and the body's pitch (with tyres, and a suspension).
     pub fn record_initial(
         &self,
         log: &mut StepLog,
         s: &BatteryState,
         grade: f64,
         engine_extra: &[f64],
-        axle_load_n: Option<f64>,
+        tyres: Option<(f64, Option<PitchState>)>,
     ) {
         let (time, trace) = (self.cycle.time_s(), self.cycle.speed_mps());
         let Some(ts) = log.ts.as_mut() else { return };
@@ -140,8 +145,8 @@ impl<'a, const EXTRAS: bool> Chassis<'a, EXTRAS> {
         if let Some(row) = self.loads.initial_cabin_row() {
             ts.push_extra(&row);
         }
-        if let Some(load) = axle_load_n {
-            ts.push_extra(&[0.0, load, 0.0]);
+        if let Some((load, pitch)) = tyres {
+            log.record_tyres(0.0, load, 0.0, pitch);
         }
     }
 
@@ -252,8 +257,8 @@ pub(crate) struct StepLog {
 
 impl StepLog {
     /// One recorded step: added to the totals and, with its extra columns
-    /// (the engine's, the thermal network's, the cabin's, the tyres'), to
-    /// the time series.
+    /// (the engine's, the thermal network's, the cabin's), to the time
+    /// series; the tyres' follow ([`StepLog::record_tyres`]).
     #[inline(always)]
     pub fn record<const EXTRAS: bool>(
         &mut self,
@@ -261,7 +266,6 @@ impl StepLog {
         engine_extra: &[f64],
         thermal_row: Option<&ThermalRow>,
         cabin_row: Option<&[f64; CABIN_COLUMNS.len()]>,
-        tyre_row: Option<[f64; TYRE_COLUMNS.len()]>,
     ) {
         self.acc.add(r);
         if let Some(ts) = self.ts.as_mut() {
@@ -278,9 +282,19 @@ impl StepLog {
             if let Some(row) = cabin_row {
                 ts.push_extra(row);
             }
-            if let Some(row) = &tyre_row {
-                ts.push_extra(row);
-            }
+        }
+    }
+
+    /// The tyres' columns of the step just recorded, the last of its extra
+    /// ones: the slip ratio, the driven axle's load (N), the slip's loss (W)
+    /// and, on a suspension, the body's pitch. (A call of its own, behind
+    /// the engine's test for tyres: a run without them does no work for it.)
+    #[inline(always)]
+    pub fn record_tyres(&mut self, slip: f64, load_n: f64, slip_w: f64, pitch: Option<PitchState>) {
+        let Some(ts) = self.ts.as_mut() else { return };
+        ts.push_extra(&[slip, load_n, slip_w]);
+        if let Some(p) = pitch {
+            ts.push_extra(&[p.angle_rad, p.rate_rad_s]);
         }
     }
 }

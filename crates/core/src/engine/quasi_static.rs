@@ -19,6 +19,8 @@ use crate::components::driveline::{DrivelineFactors, Gear, Gearbox};
 use crate::components::environment::Environment;
 use crate::components::motor::inverter_dc_power;
 use crate::components::road_load::RoadLoadCoefficients;
+use crate::components::suspension::{BodyPitch, Pitch, Transfer};
+use crate::components::tyre::Tyres;
 use crate::components::vehicle::VehicleParams;
 use crate::cycle::Cycle;
 use crate::engine::accounting::StepRecord;
@@ -68,7 +70,11 @@ struct Plant<'a> {
     derate: Cell<f64>,
     /// Tyre slip and grip (`vehicle.tyres`), read only in the loop with the
     /// optional models.
-    tyres: Option<crate::components::tyre::Tyres>,
+    tyres: Option<Tyres>,
+    /// The body's pitch on its suspension (`vehicle.tyres.suspension`), and
+    /// the load it moves onto the rear over the step being taken.
+    pitch: Option<Pitch>,
+    transfer: Cell<Transfer>,
 }
 
 /// Kinematics of one step.
@@ -170,6 +176,25 @@ impl<'a> Plant<'a> {
             copper: Cell::new(1.0),
             derate: Cell::new(1.0),
             tyres: v.tyres.as_ref().map(|t| t.model()),
+            pitch: v.tyres.as_ref().and_then(|t| t.pitch(mass)),
+            transfer: Cell::new(Transfer {
+                per_n: 0.0,
+                offset_n: 0.0,
+            }),
+        }
+    }
+
+    /// The driven axle's load under acceleration `accel` against `drag_n`:
+    /// the rigid body's transfer, or the pitching body's over the step.
+    #[inline]
+    fn axle_load(&self, t: &Tyres, accel: f64, slope: Slope, drag_n: f64) -> f64 {
+        match &self.pitch {
+            None => t.driven_load_n(self.mass, accel, slope.cos, slope.sin, drag_n),
+            Some(_) => {
+                let tr = self.transfer.get();
+                let force = Tyres::force_at_cg_n(self.mass, accel, slope.sin, drag_n);
+                t.driven_load_given(self.mass, slope.cos, tr.per_n * force + tr.offset_n)
+            }
         }
     }
 
@@ -190,7 +215,7 @@ impl<'a> Plant<'a> {
             // the tyres carry their static load.
             let mut d = Demand::default();
             if let (true, Some(t)) = (X, &self.tyres) {
-                d.axle_load_n = t.driven_load_n(self.mass, 0.0, slope.cos, slope.sin, 0.0);
+                d.axle_load_n = self.axle_load(t, 0.0, slope, 0.0);
             }
             return d;
         }
@@ -219,7 +244,7 @@ impl<'a> Plant<'a> {
         };
         if let (true, Some(t)) = (X, &self.tyres) {
             let accel = (m.v1 - m.v0) * m.inv_duration;
-            d.axle_load_n = t.driven_load_n(self.mass, accel, slope.cos, slope.sin, aero);
+            d.axle_load_n = self.axle_load(t, accel, slope, aero);
             if total > 0.0 {
                 let weight = self.mass * G;
                 d.over_grip = (total - t.grip_n(d.axle_load_n)) / weight;
@@ -529,6 +554,7 @@ impl<'a> Plant<'a> {
         let (time, trace) = (cycle.time_s(), cycle.speed_mps());
         let n = time.len();
         let tyres = if EXTRAS { self.tyres.as_ref() } else { None };
+        let pitch = tyres.and(self.pitch.as_ref());
         let road = Road::new(env, cycle);
         let grade_profile = road.grade();
         let gearbox = if EXTRAS {
@@ -544,6 +570,7 @@ impl<'a> Plant<'a> {
             Setup {
                 thermal: if EXTRAS { v.thermal.as_ref() } else { None },
                 tyres: tyres.is_some(),
+                pitch: pitch.is_some(),
                 engine_columns: if gearbox.is_some() {
                     &GEARBOX_COLUMNS
                 } else {
@@ -560,10 +587,20 @@ impl<'a> Plant<'a> {
         };
         let m_eff_start = self.m_eff.get();
         let varying = EXTRAS && ch.loads.any();
-        // At the start: the static load on the first grade, no slip.
-        let axle_load = tyres.map(|t| {
-            let at = Slope::of(grade_profile.at(0.0, &mut 0));
-            t.driven_load_n(self.mass, 0.0, at.cos, at.sin, 0.0)
+        // At the start: the static load on the first grade, no slip, the
+        // body settled on its suspension.
+        let first_slope = Slope::of(grade_profile.at(0.0, &mut 0));
+        let mut body_pitch = pitch.map(|p| {
+            BodyPitch::settled(
+                *p,
+                Tyres::force_at_cg_n(self.mass, 0.0, first_slope.sin, 0.0),
+            )
+        });
+        let first_tyres = tyres.map(|t| {
+            (
+                t.driven_load_n(self.mass, 0.0, first_slope.cos, first_slope.sin, 0.0),
+                body_pitch.map(|b| b.state),
+            )
         });
         // The gear's columns (none without a gearbox).
         let gear_row = |plant: &Self| [plant.gear.get() as f64 + 1.0, plant.ratio.get()];
@@ -573,7 +610,7 @@ impl<'a> Plant<'a> {
             &state,
             grade_profile.at(0.0, &mut 0),
             if gearbox.is_some() { &first_gear } else { &[] },
-            axle_load,
+            first_tyres,
         );
         let mut grade_cursor = 0usize;
         // cos and sin of the road angle change only when the grade does.
@@ -608,6 +645,9 @@ impl<'a> Plant<'a> {
             } else {
                 None
             };
+            if let Some(body) = body_pitch.as_mut() {
+                self.transfer.set(body.begin(dt));
+            }
             let mut motion = Motion::full_step(speed, v_target, dt, inv_dt);
             if let Some(gb) = gearbox {
                 if self.shift(gb, &motion, slope) {
@@ -708,6 +748,15 @@ impl<'a> Plant<'a> {
                 dt,
             );
 
+            if let Some(body) = body_pitch.as_mut() {
+                // The force at the centre of gravity, held over the step.
+                body.end(Tyres::force_at_cg_n(
+                    self.mass,
+                    (motion.v1 - speed) * inv_dt,
+                    slope.sin,
+                    d.aero * share,
+                ));
+            }
             speed = motion.v1;
             distance += motion.distance;
             let gear_now;
@@ -767,8 +816,10 @@ impl<'a> Plant<'a> {
                 engine_extra,
                 thermal_row.as_ref(),
                 cabin_row.as_ref(),
-                tyres.map(|_| [slip, d.axle_load_n, p_slip]),
             );
+            if tyres.is_some() {
+                log.record_tyres(slip, d.axle_load_n, p_slip, body_pitch.map(|b| b.state));
+            }
         }
 
         // The inertial work of every step is exactly its change of kinetic

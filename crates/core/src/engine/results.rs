@@ -153,6 +153,11 @@ pub type ThermalRow = [f64; THERMAL_COLUMNS.len()];
 /// spends, means over the step.
 pub const TYRE_COLUMNS: [&str; 3] = ["slip_ratio", "driven_axle_load_n", "tyre_slip_loss_w"];
 
+/// Columns of the body's pitch on its suspension
+/// (`vehicle.tyres.suspension`), after the tyres': the angle (nose-up
+/// positive) and its rate at the step's end.
+pub const PITCH_COLUMNS: [&str; 2] = ["pitch_rad", "pitch_rate_rad_per_s"];
+
 /// Columns of the cabin model (`vehicle.cabin`): its temperature and the
 /// HVAC's electrical power, means over the step.
 pub const CABIN_COLUMNS: [&str; 3] = [

@@ -18,6 +18,8 @@ pub mod driver;
 use crate::components::driveline::Gear;
 use crate::components::environment::Environment;
 use crate::components::machine::{bldc, dc_drive, pmsm, Budget, Drive, MachineParams};
+use crate::components::suspension::BodyPitch;
+use crate::components::tyre::Tyres;
 use crate::components::vehicle::VehicleParams;
 use crate::cycle::Cycle;
 use crate::engine::accounting::StepRecord;
@@ -104,7 +106,9 @@ struct Body {
     driveline: crate::components::driveline::DrivelineFactors,
     road: crate::components::road_load::RoadLoadCoefficients,
     headwind: f64,
-    tyres: Option<crate::components::tyre::Tyres>,
+    tyres: Option<Tyres>,
+    /// The body's pitch on its suspension, with tyres.
+    pitch: Option<BodyPitch>,
 }
 
 /// How the driven tyres stand in a driver step (quasi-steady slip, taken
@@ -127,18 +131,30 @@ impl Contact {
         grip_n: f64::INFINITY,
     };
 
-    /// The tyres carrying the motor's wheel force `force_n` at acceleration
-    /// `accel` on a grade with (cos, sin) against `drag_n`.
-    fn of(
-        t: &crate::components::tyre::Tyres,
-        body: &Body,
-        force_n: f64,
-        accel: f64,
-        cos: f64,
-        sin: f64,
-        drag_n: f64,
-    ) -> Self {
-        let load_n = t.driven_load_n(body.mass, accel, cos, sin, drag_n);
+    /// The contact after a driver step of `dt` s that ended at speed `v`
+    /// having accelerated at `accel` on a grade with (cos, sin), the motor's
+    /// wheel force `force_n` at its end; the pitching body (if any) advanced
+    /// over it. (Out of line: the inner loop of a run on rigid wheels keeps
+    /// its size.)
+    #[inline(never)]
+    fn after(body: &mut Body, force_n: f64, [accel, v, cos, sin, dt]: [f64; 5]) -> Self {
+        let Some(t) = body.tyres else {
+            return Contact::RIGID;
+        };
+        let (_, drag, _) = body.resistance(v, cos, sin);
+        let load_n = match body.pitch.as_mut() {
+            None => t.driven_load_n(body.mass, accel, cos, sin, drag),
+            Some(p) => {
+                let force = Tyres::force_at_cg_n(body.mass, accel, sin, drag);
+                t.driven_load_given(body.mass, cos, p.advance(dt, force))
+            }
+        };
+        Contact::of(&t, force_n, load_n)
+    }
+
+    /// The tyres carrying the motor's wheel force `force_n` under the
+    /// driven axle's load `load_n`.
+    fn of(t: &Tyres, force_n: f64, load_n: f64) -> Self {
         let slip = t.slip_held(force_n, load_n);
         Contact {
             slip,
@@ -287,6 +303,11 @@ fn run<D: Drive>(
         road: v.road_load.coefficients(mass, env.air_density()),
         headwind: env.headwind_mps,
         tyres: v.tyres.as_ref().map(|t| t.model()),
+        pitch: v
+            .tyres
+            .as_ref()
+            .and_then(|t| t.pitch(mass))
+            .map(|p| BodyPitch::settled(p, 0.0)),
     };
     let driver_p = &opts.driver;
     let brake_max_n = driver_p.max_brake_decel_mps2 * mass;
@@ -328,6 +349,7 @@ fn run<D: Drive>(
         Setup {
             thermal: v.thermal.as_ref(),
             tyres: body.tyres.is_some(),
+            pitch: body.pitch.is_some(),
             engine_columns: &engine_columns,
             rows,
             radius_m: body.radius,
@@ -336,14 +358,23 @@ fn run<D: Drive>(
     );
     let mut grade_cursor = 0usize;
     // The driven tyres (rigid wheels without `vehicle.tyres`), from rest.
+    // The body settled on its suspension at rest on the first grade.
     let mut contact = match &body.tyres {
         Some(t) => {
             let g0 = grade_profile.at(0.0, &mut 0);
             let cos = 1.0 / (1.0 + g0 * g0).sqrt();
-            Contact::of(t, &body, 0.0, 0.0, cos, g0 * cos, 0.0)
+            Contact::of(t, 0.0, t.driven_load_n(body.mass, 0.0, cos, g0 * cos, 0.0))
         }
         None => Contact::RIGID,
     };
+    if let Some(p) = body.pitch {
+        let g0 = grade_profile.at(0.0, &mut 0);
+        let sin = g0 / (1.0 + g0 * g0).sqrt();
+        body.pitch = Some(BodyPitch::settled(
+            p.model,
+            Tyres::force_at_cg_n(body.mass, 0.0, sin, 0.0),
+        ));
+    }
     let mut first_row = vec![0.0; engine_columns.len()];
     if gears.is_some() {
         let at = first_row.len() - 2;
@@ -354,7 +385,9 @@ fn run<D: Drive>(
         &state,
         grade_profile.at(0.0, &mut 0),
         &first_row,
-        body.tyres.as_ref().map(|_| contact.load_n),
+        body.tyres
+            .as_ref()
+            .map(|_| (contact.load_n, body.pitch.map(|p| p.state))),
     );
     let first_ocv = ch.first_ocv_v;
     let mut driver = driver::Driver::default();
@@ -578,13 +611,12 @@ fn run<D: Drive>(
                 s.brake += brake * big;
                 indices.add(t_mid - time[0], target - 0.5 * (speed + v1), big);
                 accel = (v1 - speed) / big;
-                if let Some(t) = &body.tyres {
+                if body.tyres.is_some() {
                     // The contact for the next driver step, from this one's end.
                     if p1.beyond_grip {
                         limit = Limit::Traction;
                     }
-                    let (_, drag, _) = body.resistance(v1, cos, sin);
-                    contact = Contact::of(t, &body, p1.force, accel, cos, sin, drag);
+                    contact = Contact::after(&mut body, p1.force, [accel, v1, cos, sin, big]);
                     ch.tyre_totals.add(contact.slip, 0.0);
                 }
                 last_powers = Some(p1);
@@ -685,11 +717,14 @@ fn run<D: Drive>(
                 ][..engine_columns.len()],
                 thermal_row.as_ref(),
                 cabin_row.as_ref(),
-                body.tyres
-                    .as_ref()
-                    .map(|_| [contact.slip, contact.load_n, s.slip_j * inv_dt]),
             );
             if body.tyres.is_some() {
+                log.record_tyres(
+                    contact.slip,
+                    contact.load_n,
+                    s.slip_j * inv_dt,
+                    body.pitch.map(|p| p.state),
+                );
                 ch.tyre_totals.slip_loss_j += s.slip_j;
             }
         }
