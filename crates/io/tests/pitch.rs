@@ -155,3 +155,25 @@ fn the_pitch_columns_come_with_the_suspension_and_its_keys_are_checked() {
     let e = v.validate().unwrap_err();
     assert_eq!(e.field, "tyres.suspension.rear_rate_n_per_m");
 }
+
+/// The bundled seed-002 scenario: on the US06 the front-drive car pitches
+/// nose up launching and down braking, by under a degree either way (its
+/// +-2.5 m/s^2 over K = 190 kN m/rad), and the front axle gains load
+/// braking (the transfer toward the front) beyond its static share.
+#[test]
+fn the_bundled_seed002_scenario_pitches_both_ways_within_a_degree() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenarios/seed002_pitch.toml");
+    let sc = tractive_io::load_file(&path, &Default::default()).unwrap();
+    let r = sc.run().unwrap();
+    let pitch = col(&r, "pitch_rad");
+    let (lo, hi) = pitch
+        .iter()
+        .fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    assert!(hi.to_degrees() > 0.5 && hi.to_degrees() < 1.0, "{hi}");
+    assert!(lo.to_degrees() < -0.5 && lo.to_degrees() > -1.0, "{lo}");
+    let load = col(&r, "driven_axle_load_n");
+    let v = &sc.vehicle;
+    let static_front = v.total_mass_kg() * G * 1.5 / 2.7;
+    assert!(load.iter().any(|l| *l > 1.05 * static_front));
+}
