@@ -353,13 +353,15 @@ pub(crate) struct UncertaintyArgs {
 pub(crate) struct CasesArgs {
     /// Case-study TOML file (see the user guide).
     pub file: Option<PathBuf>,
-    /// A bundled case study instead: `bench` (the five seed-004 cases on ECE-15).
-    #[arg(long, value_parser = ["bench"])]
+    /// A bundled case study instead: `bench` (the five seed-004 cases on
+    /// ECE-15) or `roads` (seed 002's car on four roads).
+    #[arg(long, value_parser = ["bench", "roads"])]
     pub example: Option<String>,
     /// Write DIR/cases.csv.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Also draw the comparison chart into DIR/plots.
+    /// Also draw the comparison chart and every signal of the cases'
+    /// runs overlaid (DIR/plots/overlay_*) into DIR/plots.
     #[arg(long, requires = "out")]
     pub plot: bool,
     /// Print the rows as JSON.

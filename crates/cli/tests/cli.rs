@@ -403,6 +403,34 @@ fn cases_example_prints_and_writes_the_comparison() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Seed 002's four roads: the seed's figures printed beside the cases', and
+/// every signal overlaid for the four roads, one line per road per panel.
+#[test]
+fn cases_roads_prints_the_seeds_figures_and_draws_the_overlays() {
+    let dir = temp_dir("roads");
+    let o = tractive(&[
+        "cases",
+        "--example",
+        "roads",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plot",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("against the source") && out.contains("soc_drop_pct"),
+        "{out}"
+    );
+    for figure in ["speed", "battery", "motor", "cooling"] {
+        let svg = std::fs::read_to_string(dir.join(format!("plots/overlay_{figure}.svg"))).unwrap();
+        for road in ["crowded", "urban", "rural", "highway"] {
+            assert!(svg.contains(road), "{figure}: {road}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn range_reports_distance_and_why_it_ended() {
     let o = tractive(&["range", "--vehicle", "nissan_leaf_2013", "--json"]);

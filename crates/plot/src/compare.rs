@@ -2,7 +2,7 @@
 //! outputs against a swept parameter.
 
 use tractive_io::suggest;
-use tractive_studies::cases::CaseRow;
+use tractive_studies::cases::{CaseRow, Overlay, SIGNALS};
 
 use crate::figure::{label_for_key, BarPanel, Body, Figure, Panel, Series, Style};
 use crate::render::tick;
@@ -38,6 +38,63 @@ pub fn cases_figure(title: &str, rows: &[CaseRow]) -> Figure {
                 },
             ],
         },
+    }
+}
+
+/// Every signal of a case study's runs, one figure per group of
+/// [`tractive_studies::cases::SIGNALS`] (`overlay_speed`, `overlay_battery`,
+/// `overlay_motor`, `overlay_cooling`), each panel one signal with a line
+/// per case over its own time: seed 002's section 3 for its four roads.
+/// Signals no run has are left out, and figures with none.
+pub fn overlay_figures(title: &str, runs: &[Overlay]) -> Vec<Figure> {
+    let mut figures: Vec<Figure> = Vec::new();
+    for s in &SIGNALS {
+        let series: Vec<Series> = runs
+            .iter()
+            .filter_map(|r| {
+                let y = r.signals.get(s.key)?;
+                Some(Series {
+                    label: r.case.clone(),
+                    x: r.time_s.clone(),
+                    y: y.clone(),
+                    style: Style::Line,
+                })
+            })
+            .collect();
+        if series.is_empty() {
+            continue;
+        }
+        let name = format!("overlay_{}", s.figure);
+        let panel = Panel {
+            y_label: s.label.to_string(),
+            series,
+        };
+        match figures.iter_mut().find(|f| f.name == name) {
+            Some(Figure {
+                body: Body::Panels { panels, .. },
+                ..
+            }) => panels.push(panel),
+            _ => figures.push(Figure {
+                title: format!("{title}: {}", group_title(s.figure)),
+                name,
+                body: Body::Panels {
+                    x_label: "time (s)".to_string(),
+                    panels: vec![panel],
+                },
+            }),
+        }
+    }
+    figures
+}
+
+/// A signal group's heading.
+fn group_title(figure: &str) -> &str {
+    match figure {
+        "speed" => "speed, acceleration and distance",
+        "battery" => "battery",
+        "motor" => "motor",
+        "cooling" => "cooling and loads",
+        other => other,
     }
 }
 
@@ -404,6 +461,9 @@ mod tests {
             final_soc: 0.8,
             net_energy_change_pct: 0.0,
             max_speed_deficit_kmh: Some(0.0),
+            distance_km: 1.0,
+            soc_drop_pct: 0.2,
+            published: Default::default(),
         };
         let f = cases_figure("Cases", &[row]);
         let Body::Bars { categories, panels } = &f.body else {
@@ -412,5 +472,30 @@ mod tests {
         assert_eq!(categories, &["ref"]);
         assert_eq!(panels[0].bars[0].1, [2.0]);
         assert_eq!(panels[1].bars[0].1, [3.0]);
+    }
+
+    #[test]
+    fn overlays_draw_one_line_per_case_in_each_signals_panel() {
+        let run = |case: &str, n: usize| Overlay {
+            case: case.into(),
+            time_s: (0..n).map(|k| k as f64).collect(),
+            signals: [
+                ("speed_kmh", vec![1.0; n]),
+                ("coolant_temp_c", vec![30.0; n]),
+            ]
+            .into_iter()
+            .collect(),
+        };
+        let figs = overlay_figures("Roads", &[run("a", 3), run("b", 5)]);
+        let names: Vec<&str> = figs.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["overlay_speed", "overlay_cooling"]);
+        let Body::Panels { panels, .. } = &figs[0].body else {
+            panic!()
+        };
+        assert_eq!(panels.len(), 1);
+        assert_eq!(panels[0].y_label, "speed (km/h)");
+        let labels: Vec<&str> = panels[0].series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(labels, ["a", "b"]);
+        assert_eq!(panels[0].series[1].x.len(), 5);
     }
 }

@@ -156,6 +156,15 @@ pub fn cases_csv(path: &Path) -> Result<Vec<CaseRow>, FileError> {
     let soc = col("final_soc")?;
     let change = col("net_energy_change_pct")?;
     let deficit = optional("max_speed_deficit_kmh")?;
+    // Columns a file written before they were added lacks.
+    let newer = |name: &str| -> Result<Vec<f64>, FileError> {
+        match csv.find(&[name]) {
+            Some(c) => csv.column(c),
+            None => Ok(vec![f64::NAN; names.len()]),
+        }
+    };
+    let distance = newer("distance_km")?;
+    let soc_drop = newer("soc_drop_pct")?;
     Ok((0..names.len())
         .map(|k| CaseRow {
             case: names[k].to_string(),
@@ -168,6 +177,9 @@ pub fn cases_csv(path: &Path) -> Result<Vec<CaseRow>, FileError> {
             final_soc: soc[k],
             net_energy_change_pct: change[k],
             max_speed_deficit_kmh: deficit[k],
+            distance_km: distance[k],
+            soc_drop_pct: soc_drop[k],
+            published: Default::default(),
         })
         .collect())
 }

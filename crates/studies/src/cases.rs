@@ -15,8 +15,10 @@
 use crate::error::StudyError;
 use std::path::Path;
 
+use std::collections::BTreeMap;
+
 use serde::Serialize;
-use tractive_core::Summary;
+use tractive_core::{SimResult, Summary, TimeSeries};
 
 use tractive_io::files::FileAccess;
 use tractive_io::locate::{self, LocatedError, Segment};
@@ -24,6 +26,30 @@ use tractive_io::scenario::{self, set_path, Overrides, Scenario, ScenarioError};
 
 /// The bundled example: the five case studies of seed 004.
 pub const BENCH_EXAMPLE: &str = include_str!("../../../data/cases/bench_ece15.toml");
+
+/// The bundled example: seed 002's car on its four roads.
+pub const ROADS_EXAMPLE: &str = include_str!("../../../data/cases/seed002_roads.toml");
+
+/// The bundled case studies by name, with their text.
+pub const EXAMPLES: [(&str, &str); 2] = [("bench", BENCH_EXAMPLE), ("roads", ROADS_EXAMPLE)];
+
+/// A bundled case study by name (`bench`, `roads`).
+pub fn load_example(name: &str) -> Result<CaseStudy, ScenarioError> {
+    let (_, text) = EXAMPLES.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+        let names: Vec<&str> = EXAMPLES.iter().map(|(n, _)| *n).collect();
+        err(
+            "--example",
+            format!(
+                "no bundled case study `{name}`; {}",
+                tractive_io::suggest::hint(name, names.iter().copied(), 0.6, || format!(
+                    "the bundled ones are {}",
+                    names.join(", ")
+                ))
+            ),
+        )
+    })?;
+    load_str(&format!("<example {name}>"), text, Path::new("."))
+}
 
 /// A loaded case study: each case's scenario, ready to run.
 #[derive(Debug, Clone)]
@@ -36,6 +62,8 @@ pub struct CaseStudy {
     pub reference: usize,
     /// Each case's name and scenario.
     pub cases: Vec<(String, Scenario)>,
+    /// Each case's published figures (empty where the file gives none).
+    pub published: Vec<BTreeMap<String, f64>>,
 }
 
 /// One row of the comparison, in the units of seed 004 Table 5 (J, W).
@@ -61,6 +89,45 @@ pub struct CaseRow {
     pub net_energy_change_pct: f64,
     /// How far the vehicle fell below the trace at worst, km/h.
     pub max_speed_deficit_kmh: Option<f64>,
+    /// Distance driven, km.
+    pub distance_km: f64,
+    /// State of charge spent: initial less final, percentage points.
+    pub soc_drop_pct: f64,
+    /// The source's own figures for this case (its `published` table), by
+    /// the key of the figure they stand beside.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub published: BTreeMap<String, f64>,
+}
+
+/// The figures a case's `published` table may give: those of a row.
+pub const PUBLISHED_KEYS: [&str; 9] = [
+    "total_energy_j",
+    "recovered_energy_j",
+    "net_energy_j",
+    "max_power_w",
+    "friction_brake_energy_j",
+    "energy_wh_per_km",
+    "final_soc",
+    "distance_km",
+    "soc_drop_pct",
+];
+
+impl CaseRow {
+    /// The row's figure of a [`PUBLISHED_KEYS`] key.
+    pub fn figure(&self, key: &str) -> Option<f64> {
+        Some(match key {
+            "total_energy_j" => self.total_energy_j,
+            "recovered_energy_j" => self.recovered_energy_j,
+            "net_energy_j" => self.net_energy_j,
+            "max_power_w" => self.max_power_w,
+            "friction_brake_energy_j" => self.friction_brake_energy_j,
+            "energy_wh_per_km" => self.energy_wh_per_km?,
+            "final_soc" => self.final_soc,
+            "distance_km" => self.distance_km,
+            "soc_drop_pct" => self.soc_drop_pct,
+            _ => return None,
+        })
+    }
 }
 
 fn err(file: &str, message: String) -> ScenarioError {
@@ -160,6 +227,7 @@ pub fn load_str_in(
     };
     let known_cycle = scenario::KnownCycle::default();
     let mut cases = Vec::with_capacity(list.len());
+    let mut published = Vec::with_capacity(list.len());
     for (i, entry) in list.into_iter().enumerate() {
         let at_case = |rest: &[Segment], message: String| {
             let mut path = vec![key("case"), Segment::Index(i)];
@@ -194,16 +262,31 @@ pub fn load_str_in(
                 ))
             }
         }
+        let figures = match entry.remove("published") {
+            None => BTreeMap::new(),
+            Some(toml::Value::Table(t)) => published_figures(t, &|rest, m| {
+                let mut path = vec![key("published")];
+                path.extend_from_slice(rest);
+                at_case(&path, m)
+            })?,
+            Some(_) => {
+                return Err(at_case(
+                    &[key("published")],
+                    "`published` must be a table of figures, e.g. { soc_drop_pct = 0.5 }".into(),
+                ))
+            }
+        };
         if let Some(k) = entry.keys().next() {
             return Err(at_case(
                 &[key(k)],
-                format!("unknown key `{k}`; a case has `name` and `set`"),
+                format!("unknown key `{k}`; a case has `name`, `set` and `published`"),
             ));
         }
         let sc = loader
             .table(&label, table, base_dir, &known_cycle)
             .map_err(|e| locate_case_error(e, &label, text, i, &set_keys))?;
         cases.push((case_name, sc));
+        published.push(figures);
     }
     let reference = match reference_name {
         None => 0,
@@ -228,7 +311,34 @@ pub fn load_str_in(
         description,
         reference,
         cases,
+        published,
     })
+}
+
+/// A case's `published` table: finite numbers under [`PUBLISHED_KEYS`].
+fn published_figures(
+    table: toml::Table,
+    at: &dyn Fn(&[Segment], String) -> ScenarioError,
+) -> Result<BTreeMap<String, f64>, ScenarioError> {
+    let mut out = BTreeMap::new();
+    for (k, v) in table {
+        if !PUBLISHED_KEYS.contains(&k.as_str()) {
+            let hint = tractive_io::suggest::hint(&k, PUBLISHED_KEYS.iter().copied(), 0.7, || {
+                format!("a published figure is one of {}", PUBLISHED_KEYS.join(", "))
+            });
+            return Err(at(&[key(&k)], format!("unknown figure `{k}`; {hint}")));
+        }
+        let x = match v {
+            toml::Value::Float(x) => x,
+            toml::Value::Integer(i) => i as f64,
+            _ => return Err(at(&[key(&k)], format!("{k}: expected a number"))),
+        };
+        if !x.is_finite() {
+            return Err(at(&[key(&k)], format!("{k}: {x} is not a finite number")));
+        }
+        out.insert(k, x);
+    }
+    Ok(out)
 }
 
 /// A case's scenario error placed in the case-study text: at the `set` key
@@ -268,21 +378,31 @@ fn locate_case_error(
 
 /// Run every case and compare with the reference.
 pub fn run(study: &CaseStudy) -> Result<Vec<CaseRow>, StudyError> {
-    let summaries: Vec<Summary> = study
+    Ok(run_all(study)?.0)
+}
+
+/// [`run`], with each case's result (its time series for the overlays).
+pub fn run_all(study: &CaseStudy) -> Result<(Vec<CaseRow>, Vec<SimResult>), StudyError> {
+    let results: Vec<SimResult> = study
         .cases
         .iter()
         .map(|(name, sc)| {
             sc.run()
-                .map(|r| r.summary)
                 .map_err(|e| StudyError::run(format!("case '{name}'"), e))
         })
         .collect::<Result<_, _>>()?;
+    Ok((rows_of(study, &results), results))
+}
+
+fn rows_of(study: &CaseStudy, results: &[SimResult]) -> Vec<CaseRow> {
+    let summaries: Vec<&Summary> = results.iter().map(|r| &r.summary).collect();
     let reference_net = summaries[study.reference].battery_net_energy_kwh;
-    Ok(study
+    study
         .cases
         .iter()
         .zip(&summaries)
-        .map(|((name, _), s)| {
+        .zip(&study.published)
+        .map(|(((name, _), s), published)| {
             let j = |kwh: f64| kwh * 3.6e6;
             CaseRow {
                 case: name.clone(),
@@ -299,9 +419,12 @@ pub fn run(study: &CaseStudy) -> Result<Vec<CaseRow>, StudyError> {
                     0.0
                 },
                 max_speed_deficit_kmh: s.max_speed_deficit_kmh,
+                distance_km: s.distance_km,
+                soc_drop_pct: 100.0 * (s.initial_soc - s.final_soc),
+                published: published.clone(),
             }
         })
-        .collect())
+        .collect()
 }
 
 /// Case-study rows as CSV.
@@ -318,23 +441,228 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
         "final_soc",
         "net_energy_change_pct",
         "max_speed_deficit_kmh",
+        "distance_km",
+        "soc_drop_pct",
     ];
-    let mut out = CsvText::new(header, rows.len() * 160);
+    // The published figures any case gives, each beside the row's own.
+    let published: Vec<&str> = PUBLISHED_KEYS
+        .iter()
+        .copied()
+        .filter(|k| rows.iter().any(|r| r.published.contains_key(*k)))
+        .collect();
+    let names: Vec<String> = published.iter().map(|k| format!("published_{k}")).collect();
+    let header: Vec<&str> = header
+        .iter()
+        .copied()
+        .chain(names.iter().map(String::as_str))
+        .collect();
+    let mut out = CsvText::new(header, rows.len() * 200);
     // An empty cell where a figure does not apply.
     let cell = |x: Option<f64>| x.map_or(Cell::Empty, Cell::Num);
     for r in rows {
-        out.row([
-            Cell::Text(&r.case),
-            Cell::Num(r.total_energy_j),
-            Cell::Num(r.recovered_energy_j),
-            Cell::Num(r.net_energy_j),
-            Cell::Num(r.max_power_w),
-            Cell::Num(r.friction_brake_energy_j),
-            cell(r.energy_wh_per_km),
-            Cell::Num(r.final_soc),
-            Cell::Num(r.net_energy_change_pct),
-            cell(r.max_speed_deficit_kmh),
-        ]);
+        out.row(
+            [
+                Cell::Text(&r.case),
+                Cell::Num(r.total_energy_j),
+                Cell::Num(r.recovered_energy_j),
+                Cell::Num(r.net_energy_j),
+                Cell::Num(r.max_power_w),
+                Cell::Num(r.friction_brake_energy_j),
+                cell(r.energy_wh_per_km),
+                Cell::Num(r.final_soc),
+                Cell::Num(r.net_energy_change_pct),
+                cell(r.max_speed_deficit_kmh),
+                Cell::Num(r.distance_km),
+                Cell::Num(r.soc_drop_pct),
+            ]
+            .into_iter()
+            .chain(published.iter().map(|k| cell(r.published.get(*k).copied()))),
+        );
     }
     out.finish()
+}
+
+/// One signal the runs of a case study are overlaid by: seed 002's section
+/// 3 draws each of them for its four roads together.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Signal {
+    /// Its name in an [`Overlay`], with its unit.
+    pub key: &'static str,
+    /// The figure it is drawn in (`overlay_<figure>`).
+    pub figure: &'static str,
+    /// The panel's axis label, with its unit.
+    pub label: &'static str,
+    /// The time-series column it comes from.
+    pub column: &'static str,
+    /// The factor from the column's unit to the signal's.
+    pub factor: f64,
+    /// Summed over time (an energy from a power) rather than as recorded.
+    pub cumulative: bool,
+}
+
+const fn signal(
+    key: &'static str,
+    figure: &'static str,
+    label: &'static str,
+    column: &'static str,
+    factor: f64,
+) -> Signal {
+    Signal {
+        key,
+        figure,
+        label,
+        column,
+        factor,
+        cumulative: false,
+    }
+}
+
+/// The overlaid signals, figure by figure: speed, acceleration, distance;
+/// the battery's voltage, current, power, losses, energy and SOC; the
+/// motor's speed, torque and power; coolant and motor temperature.
+pub const SIGNALS: [Signal; 15] = [
+    signal("speed_kmh", "speed", "speed (km/h)", "speed_kmh", 1.0),
+    signal(
+        "acceleration_mps2",
+        "speed",
+        "acceleration (m/s²)",
+        "acceleration_mps2",
+        1.0,
+    ),
+    signal("distance_km", "speed", "distance (km)", "distance_m", 1e-3),
+    signal(
+        "battery_voltage_v",
+        "battery",
+        "voltage (V)",
+        "battery_voltage_v",
+        1.0,
+    ),
+    signal(
+        "battery_current_a",
+        "battery",
+        "current (A)",
+        "battery_current_a",
+        1.0,
+    ),
+    signal(
+        "battery_power_kw",
+        "battery",
+        "power (kW)",
+        "battery_power_w",
+        1e-3,
+    ),
+    signal(
+        "battery_loss_w",
+        "battery",
+        "losses (W)",
+        "battery_loss_w",
+        1.0,
+    ),
+    Signal {
+        cumulative: true,
+        ..signal(
+            "battery_energy_kwh",
+            "battery",
+            "net energy out (kWh)",
+            "battery_power_w",
+            1.0 / 3.6e6,
+        )
+    },
+    signal("soc_pct", "battery", "SOC (%)", "soc_pct", 1.0),
+    signal(
+        "motor_speed_rpm",
+        "motor",
+        "speed (rpm)",
+        "motor_speed_rpm",
+        1.0,
+    ),
+    signal(
+        "motor_torque_nm",
+        "motor",
+        "torque (N m)",
+        "motor_torque_nm",
+        1.0,
+    ),
+    signal(
+        "motor_power_kw",
+        "motor",
+        "mechanical power (kW)",
+        "motor_mech_power_w",
+        1e-3,
+    ),
+    signal(
+        "coolant_temp_c",
+        "cooling",
+        "coolant (°C)",
+        "coolant_temp_c",
+        1.0,
+    ),
+    signal("motor_temp_c", "cooling", "motor (°C)", "motor_temp_c", 1.0),
+    signal(
+        "aux_power_w",
+        "cooling",
+        "auxiliary loads (W)",
+        "aux_power_w",
+        1.0,
+    ),
+];
+
+/// A case's run as the overlays draw it: its times and each signal of
+/// [`SIGNALS`] the run has, thinned to at most a given number of points.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Overlay {
+    /// The case's name.
+    pub case: String,
+    /// s.
+    pub time_s: Vec<f64>,
+    /// By [`Signal::key`], in its unit.
+    pub signals: BTreeMap<&'static str, Vec<f64>>,
+}
+
+/// Each case's run as [`Overlay`]s, every `k`-th row (and the last) so
+/// that none has more than `max_points` points (at least 2).
+pub fn overlays(study: &CaseStudy, results: &[SimResult], max_points: usize) -> Vec<Overlay> {
+    study
+        .cases
+        .iter()
+        .zip(results)
+        .filter_map(|((name, _), r)| {
+            let ts = r.timeseries.as_ref()?;
+            Some(overlay_of(name, ts, max_points.max(2)))
+        })
+        .collect()
+}
+
+fn overlay_of(case: &str, ts: &TimeSeries, max_points: usize) -> Overlay {
+    let time = ts.column("time_s").unwrap_or_default();
+    let n = time.len();
+    let every = n.div_ceil(max_points).max(1);
+    let keep: Vec<usize> = (0..n).filter(|k| k % every == 0 || *k + 1 == n).collect();
+    let thin = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    let mut signals = BTreeMap::new();
+    for s in &SIGNALS {
+        let Some(column) = ts.column(s.column) else {
+            continue;
+        };
+        let values: Vec<f64> = if s.cumulative {
+            // Row k's value is the mean over the step ending at time[k].
+            let mut sum = 0.0;
+            (0..n)
+                .map(|k| {
+                    if k > 0 {
+                        sum += column[k] * (time[k] - time[k - 1]) * s.factor;
+                    }
+                    sum
+                })
+                .collect()
+        } else {
+            column.iter().map(|x| x * s.factor).collect()
+        };
+        signals.insert(s.key, thin(&values));
+    }
+    Overlay {
+        case: case.to_string(),
+        time_s: thin(&time),
+        signals,
+    }
 }

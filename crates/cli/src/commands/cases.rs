@@ -17,11 +17,7 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
     } = args;
     let study = match (&file, &example) {
         (Some(path), None) => tractive_studies::cases::load_file(path),
-        (None, Some(_)) => tractive_studies::cases::load_str(
-            "<example bench>",
-            tractive_studies::cases::BENCH_EXAMPLE,
-            std::path::Path::new("."),
-        ),
+        (None, Some(name)) => tractive_studies::cases::load_example(name),
         (Some(_), Some(_)) => {
             return Err(anyhow::anyhow!(
                 "give a case-study file or --example, not both"
@@ -29,11 +25,11 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
         }
         (None, None) => {
             return Err(anyhow::anyhow!(
-                "give a case-study file, or --example bench"
+                "give a case-study file, or --example bench (or roads)"
             ))
         }
     }?;
-    let rows = tractive_studies::cases::run(&study)?;
+    let (rows, results) = tractive_studies::cases::run_all(&study)?;
     if let Some(dir) = &out_dir {
         let inputs = file.iter().cloned().chain(
             study
@@ -47,8 +43,14 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
             tractive_studies::cases::cases_csv(&rows).as_bytes(),
         )?;
         if plot {
-            let figure = tractive_plot::compare::cases_figure(study.title(), &rows);
-            tractive_plot::write_into(&[figure], &mut set, "plots/", tractive_plot::Formats::BOTH)?;
+            let mut figures = vec![tractive_plot::compare::cases_figure(study.title(), &rows)];
+            // Every row of each run: the figures are drawn at full resolution.
+            let overlays = tractive_studies::cases::overlays(&study, &results, usize::MAX);
+            figures.extend(tractive_plot::compare::overlay_figures(
+                study.title(),
+                &overlays,
+            ));
+            tractive_plot::write_into(&figures, &mut set, "plots/", tractive_plot::Formats::BOTH)?;
         }
         let written = set.commit()?;
         let mut note = String::new();
@@ -62,14 +64,16 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
     say!(out, "{}", study.title());
     say!(
         out,
-        "{:<28} {:>12} {:>13} {:>12} {:>11} {:>10} {:>9}",
+        "{:<28} {:>12} {:>13} {:>12} {:>11} {:>10} {:>9} {:>8} {:>10}",
         "case",
         "total_J",
         "recovered_J",
         "net_J",
         "max_W",
         "change_%",
-        "Wh/km"
+        "Wh/km",
+        "km",
+        "SOC_drop_%"
     );
     for (k, r) in rows.iter().enumerate() {
         let mark = if k == study.reference {
@@ -79,15 +83,45 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
         };
         say!(
             out,
-            "{:<28} {:>12.0} {:>13.0} {:>12.0} {:>11.0} {:>+10.1} {:>9}{mark}",
+            "{:<28} {:>12.0} {:>13.0} {:>12.0} {:>11.0} {:>+10.1} {:>9} {:>8.2} {:>10.2}{mark}",
             r.case,
             r.total_energy_j,
             r.recovered_energy_j,
             r.net_energy_j,
             r.max_power_w,
             r.net_energy_change_pct,
-            or_na(r.energy_wh_per_km, |x| format!("{x:.2}"))
+            or_na(r.energy_wh_per_km, |x| format!("{x:.2}")),
+            r.distance_km,
+            r.soc_drop_pct
         );
+    }
+    // The source's own figures beside the cases'.
+    if rows.iter().any(|r| !r.published.is_empty()) {
+        say!(out, "");
+        say!(
+            out,
+            "{:<28} {:<24} {:>12} {:>12} {:>9}",
+            "against the source",
+            "figure",
+            "tractive",
+            "published",
+            "ratio"
+        );
+        for r in &rows {
+            for (key, published) in &r.published {
+                let ours = r.figure(key);
+                let ratio = ours.filter(|_| *published != 0.0).map(|x| x / published);
+                say!(
+                    out,
+                    "{:<28} {:<24} {:>12} {:>12.3} {:>9}",
+                    r.case,
+                    key,
+                    or_na(ours, |x| format!("{x:.3}")),
+                    published,
+                    or_na(ratio, |x| format!("{x:.2}"))
+                );
+            }
+        }
     }
     Ok(())
 }
