@@ -610,7 +610,8 @@ fn sample_plan(
 
 /// (name, description) of every bundled vehicle preset.
 /// A case study run side by side: (title, reference, rows as dicts).
-/// `kind`: "bench" (seed 004's bundled study), "path" or "toml".
+/// `kind`: "bench" (seed 004's bundled study), "example" (a bundled study
+/// by name), "path" or "toml".
 #[pyfunction]
 #[pyo3(signature = (kind, source=None))]
 fn cases(
@@ -620,7 +621,8 @@ fn cases(
 ) -> PyResult<(String, String, Py<PyAny>)> {
     use tractive_studies::cases;
     let study = match (kind, source) {
-        ("bench", _) => cases::load_str("<example bench>", cases::BENCH_EXAMPLE, Path::new(".")),
+        ("bench", _) => cases::load_example("bench"),
+        ("example", Some(name)) => cases::load_example(name),
         ("path", Some(path)) => cases::load_file(Path::new(path)),
         ("toml", Some(text)) => cases::load_str("<string>", text, Path::new(".")),
         _ => {

@@ -275,6 +275,18 @@ def test_cases_equal_the_cli_and_take_files_text_and_dicts():
         tractive.cases({"base": {"cycle": "ece15", "vehicle": "nope"}, "case": [{"name": "a"}]})
 
 
+def test_the_four_roads_of_seed_002_stand_beside_the_seeds_figures():
+    df = tractive.cases(example="roads")
+    assert list(df["case"]) == ["crowded", "urban", "rural", "highway"]
+    assert [p["soc_drop_pct"] for p in df["published"]] == [0.5, 1.4, 3.4, 7.1]
+    assert (df["soc_drop_pct"] > 0).all() and df["distance_km"].iloc[3] > 28.0
+    out = subprocess.run([str(CLI), "cases", "--example", "roads", "--json"], capture_output=True,
+                         text=True, check=True).stdout
+    assert [r["soc_drop_pct"] for r in json.loads(out)] == list(df["soc_drop_pct"])
+    with pytest.raises(tractive.ScenarioError, match="roads"):
+        tractive.cases(example="road")
+
+
 def test_dyno_equals_the_cli_profile(tmp_path):
     bench = str(ROOT / "data" / "scenarios" / "bench_ece15.toml")
     p = tractive.dyno(bench, bench_inertia_kgm2=0.05)

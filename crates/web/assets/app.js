@@ -37,6 +37,11 @@ async function api(path, options = {}) {
 }
 
 // A scenario or case study: JSON (an object, or text that is one) or TOML text.
+// Text from a study file (a case's name) placed in markup.
+function escapeHtml(text) {
+  return String(text).replace(/[&<>"']/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;', "'": '&#39;' })[c]);
+}
+
 function post(path, body) {
   const text = typeof body === 'string' ? body : JSON.stringify(body);
   const type = text.trimStart().startsWith('{') ? 'application/json' : 'application/toml';
@@ -563,15 +568,16 @@ function seedCases(base) {
   };
 }
 
-// The cases: seed 004's on the panel's vehicle (no argument), the bundled
-// study as published (''), or a case-study file's text.
-async function runCases(study) {
+// The cases: seed 004's on the panel's vehicle (no argument), a bundled
+// study ('' and its name: bench or roads), or a case-study file's text.
+async function runCases(study, example) {
   $('cases-state').textContent = 'running...';
   if (study === undefined && !(await validate())) {
     $('cases-state').textContent = 'fix the parameters first';
     return;
   }
-  const r = await post('/api/cases', study === undefined ? seedCases(scenario()) : study);
+  const path = example ? `/api/cases?example=${example}` : '/api/cases';
+  const r = await post(path, study === undefined ? seedCases(scenario()) : study);
   if (!r.ok) {
     $('cases-state').textContent = r.body.error.text || r.body.error.message;
     return;
@@ -586,17 +592,76 @@ function showCases(study) {
     ['case', 'case', null], ['total_energy_j', 'energy drawn, J', 0], ['recovered_energy_j', 'recovered, J', 0],
     ['net_energy_j', 'net, J', 0], ['max_power_w', 'max power, W', 0], ['energy_wh_per_km', 'Wh/km', 1],
     ['final_soc', 'final SOC, %', 2], ['net_energy_change_pct', 'net vs reference, %', 1],
+    ['distance_km', 'distance, km', 2], ['soc_drop_pct', 'SOC drained, %', 2],
   ];
+  // A source's own figures, where the study gives them, beside the case's.
+  const published = cols.filter(([key]) => study.rows.some((r) => r.published && key in r.published));
   const cell = (row, [key, , d]) => {
     const x = row[key];
-    if (d === null) return x;
-    return (key === 'final_soc' ? x * 100 : x).toFixed(d);
+    if (d === null) return escapeHtml(x);
+    const own = (key === 'final_soc' ? x * 100 : x).toFixed(d);
+    const theirs = row.published && row.published[key];
+    return published.some(([k]) => k === key) && theirs !== undefined ? `${own} (source ${theirs})` : own;
   };
   $('cases-table').innerHTML =
     `<thead><tr>${cols.map((c) => `<th>${c[1]}</th>`).join('')}</tr></thead><tbody>` +
     study.rows.map((row) => `<tr>${cols.map((c, i) => `<td class="${i ? 'num' : ''}">${cell(row, c)}</td>`).join('')}</tr>`).join('') +
     '</tbody>';
   $('cases-chart').innerHTML = barChart(study.rows);
+  showOverlays(study.overlays || []);
+}
+
+// The cases' runs overlaid, one signal at a time (every road's line in one chart).
+const OVERLAY_LABELS = {
+  speed_kmh: 'speed (km/h)', acceleration_mps2: 'acceleration (m/s²)', distance_km: 'distance (km)',
+  battery_voltage_v: 'battery voltage (V)', battery_current_a: 'battery current (A)',
+  battery_power_kw: 'battery power (kW)', battery_loss_w: 'battery losses (W)',
+  battery_energy_kwh: 'net energy out (kWh)', soc_pct: 'SOC (%)', motor_speed_rpm: 'motor speed (rpm)',
+  motor_torque_nm: 'motor torque (N m)', motor_power_kw: 'motor mechanical power (kW)',
+  coolant_temp_c: 'coolant (°C)', motor_temp_c: 'motor (°C)', aux_power_w: 'auxiliary loads (W)',
+};
+const OVERLAY_COLORS = ['#1f5fbf', '#d35400', '#2e8b57', '#c0392b', '#7b3fa0', '#888', '#222', '#b8860b'];
+
+function showOverlays(overlays) {
+  const select = $('cases-signal');
+  const keys = Object.keys(OVERLAY_LABELS).filter((k) => overlays.some((o) => k in o.signals));
+  $('cases-overlay-row').classList.toggle('hidden', keys.length === 0);
+  if (keys.length === 0) {
+    $('cases-overlay').innerHTML = '';
+    return;
+  }
+  const keep = keys.includes(select.value) ? select.value : keys[0];
+  select.innerHTML = keys.map((k) => `<option value="${k}">${OVERLAY_LABELS[k]}</option>`).join('');
+  select.value = keep;
+  const draw = () => { $('cases-overlay').innerHTML = overlayChart(overlays, select.value); };
+  select.onchange = draw;
+  draw();
+}
+
+// One signal of every case over its own time, as SVG polylines.
+function overlayChart(overlays, key) {
+  const W = 760, H = 300, left = 60, right = 10, top = 30, bottom = 40;
+  const runs = overlays.filter((o) => key in o.signals);
+  const xs = runs.flatMap((o) => o.time_s), ys = runs.flatMap((o) => o.signals[key]);
+  const [x0, x1] = [Math.min(...xs), Math.max(...xs, Math.min(...xs) + 1e-9)];
+  let [y0, y1] = [Math.min(...ys), Math.max(...ys)];
+  if (y1 - y0 < 1e-9) { y0 -= 1; y1 += 1; }
+  const px = (x) => left + (W - left - right) * (x - x0) / (x1 - x0);
+  const py = (y) => top + (H - top - bottom) * (y1 - y) / (y1 - y0);
+  const lines = runs.map((o, i) => {
+    const pts = o.time_s.map((t, k) => `${px(t).toFixed(1)},${py(o.signals[key][k]).toFixed(1)}`).join(' ');
+    return `<polyline fill="none" stroke="${OVERLAY_COLORS[i % OVERLAY_COLORS.length]}" stroke-width="1.2" points="${pts}"/>`;
+  }).join('');
+  const legend = runs.map((o, i) => `<text x="${left + 10 + 110 * i}" y="18" fill="${OVERLAY_COLORS[i % OVERLAY_COLORS.length]}">${escapeHtml(o.case)}</text>`).join('');
+  const ticks = [0, 0.25, 0.5, 0.75, 1].map((f) => {
+    const y = y0 + f * (y1 - y0), x = x0 + f * (x1 - x0);
+    return `<text x="${left - 6}" y="${py(y) + 4}" text-anchor="end">${+y.toPrecision(3)}</text>` +
+      `<text x="${px(x)}" y="${H - bottom + 16}" text-anchor="middle">${Math.round(x)}</text>`;
+  }).join('');
+  return `<svg viewBox="0 0 ${W} ${H}" width="100%" font-size="11" role="img" aria-label="${OVERLAY_LABELS[key]} by case">` +
+    `<rect x="${left}" y="${top}" width="${W - left - right}" height="${H - top - bottom}" fill="none" stroke="#ccc"/>` +
+    `${lines}${legend}${ticks}<text x="${(W + left) / 2}" y="${H - 4}" text-anchor="middle">time (s)</text>` +
+    `<text x="14" y="${(top + H - bottom) / 2}" transform="rotate(-90 14 ${(top + H - bottom) / 2})" text-anchor="middle">${OVERLAY_LABELS[key]}</text></svg>`;
 }
 
 // Grouped bars per case: energy drawn, recovered, net (kJ).
@@ -618,10 +683,10 @@ function barChart(rows) {
     series.forEach(([k, , color], j) => {
       const v = r[k] / 1000;
       const x = left + i * group + (j + 0.5) * bar;
-      svg += `<rect x="${x}" y="${Math.min(y(v), y(0))}" width="${bar * 0.9}" height="${Math.abs(y(v) - y(0))}" fill="${color}"><title>${r.case}: ${k.replace('_j', '')} ${v.toFixed(2)} kJ</title></rect>`;
+      svg += `<rect x="${x}" y="${Math.min(y(v), y(0))}" width="${bar * 0.9}" height="${Math.abs(y(v) - y(0))}" fill="${color}"><title>${escapeHtml(r.case)}: ${k.replace('_j', '')} ${v.toFixed(2)} kJ</title></rect>`;
     });
-    svg += `<text x="${left + (i + 0.5) * group}" y="${H - bottom + 16}" text-anchor="middle">${r.case.split(',')[0]}</text>`;
-    svg += `<text x="${left + (i + 0.5) * group}" y="${H - bottom + 30}" text-anchor="middle" fill="#666">${r.case.split(',').slice(1).join(',')}</text>`;
+    svg += `<text x="${left + (i + 0.5) * group}" y="${H - bottom + 16}" text-anchor="middle">${escapeHtml(r.case.split(',')[0])}</text>`;
+    svg += `<text x="${left + (i + 0.5) * group}" y="${H - bottom + 30}" text-anchor="middle" fill="#666">${escapeHtml(r.case.split(',').slice(1).join(','))}</text>`;
   });
   series.forEach(([, label, color], j) => {
     svg += `<rect x="${left + j * 110}" y="6" width="12" height="12" fill="${color}"/><text x="${left + j * 110 + 16}" y="16">${label}</text>`;
@@ -701,7 +766,8 @@ async function init() {
   $('pin').addEventListener('click', pin);
   $('unpin').addEventListener('click', unpin);
   $('run-cases').addEventListener('click', () => runCases());
-  $('run-cases-bench').addEventListener('click', () => runCases(''));
+  $('run-cases-bench').addEventListener('click', () => runCases('', 'bench'));
+  $('run-cases-roads').addEventListener('click', () => runCases('', 'roads'));
   $('upload-cases').addEventListener('change', async (e) => {
     if (e.target.files[0]) await runCases(await e.target.files[0].text());
     e.target.value = '';

@@ -892,21 +892,31 @@ async fn queued<T: Send + 'static>(
         .map_err(|_| error(StatusCode::INTERNAL_SERVER_ERROR, "the work stopped"))
 }
 
-/// A case study (TOML, or JSON of the same shape; an empty body: seed 004's
-/// five cases) run side by side: its title and rows.
+/// A case study (TOML, or JSON of the same shape; an empty body: a bundled
+/// one, `?example=bench` (seed 004's five cases, the default) or `roads`)
+/// run side by side: its title, rows and each case's run overlaid
+/// (`overlays`, at most 600 points a case).
 async fn case_study(
     State(state): State<Arc<AppState>>,
+    RawQuery(query): RawQuery,
     headers: HeaderMap,
     Text(body): Text,
 ) -> Response {
+    let example = match query.as_deref().unwrap_or("") {
+        "" => "bench".to_string(),
+        q => match q.strip_prefix("example=") {
+            Some(name) if !name.contains('&') => name.to_string(),
+            _ => {
+                return bad_request(format!(
+                    "the only query is `example=NAME` (bench or roads); got `{q}`"
+                ))
+            }
+        },
+    };
     let loading = state.clone();
     let study = off_workers(move || {
         let study = if body.trim().is_empty() {
-            tractive_studies::cases::load_str(
-                "<example bench>",
-                tractive_studies::cases::BENCH_EXAMPLE,
-                Path::new("."),
-            )
+            tractive_studies::cases::load_example(&example)
         } else {
             let loader = tractive_io::scenario::Loader {
                 access: loading.access.clone(),
@@ -938,7 +948,8 @@ async fn case_study(
     for (_, sc) in &study.cases {
         match check_size(&state.limits, sc) {
             Ok(c) => {
-                cost.bytes = cost.bytes.max(c.bytes);
+                // Every case's run is held until the overlays are drawn.
+                cost.bytes += c.bytes;
                 cost.cpu_s += c.cpu_s;
             }
             Err(r) => return r,
@@ -953,13 +964,22 @@ async fn case_study(
     let title = study.title().to_string();
     let reference = study.cases[study.reference].0.clone();
     match queued(&state, &headers, cost, move || {
-        tractive_studies::cases::run(&study)
+        tractive_studies::cases::run_all(&study).map(|(rows, results)| {
+            (
+                rows,
+                tractive_studies::cases::overlays(&study, &results, 600),
+            )
+        })
     })
     .await
     {
-        Ok(Ok(rows)) => {
-            Json(json!({ "title": title, "reference": reference, "rows": rows })).into_response()
-        }
+        Ok(Ok((rows, overlays))) => Json(json!({
+            "title": title,
+            "reference": reference,
+            "rows": rows,
+            "overlays": overlays,
+        }))
+        .into_response(),
         Ok(Err(e)) => bad_request(e.to_string()),
         Err(r) => r,
     }

@@ -382,6 +382,22 @@ fn json_scenarios_round_trip_and_cases_and_dyno_equal_the_engines() {
     }
     let (s, e) = http(addr, "POST", "/api/cases", "[base]\ncycle = \"ece15\"\n");
     assert_eq!(s, 400, "{e}");
+    // Seed 002's four roads by name, each run overlaid in at most 600 points.
+    let (s, body) = http(addr, "POST", "/api/cases?example=roads", "");
+    assert_eq!(s, 200, "{body}");
+    let v = json(&body);
+    let overlays = v["overlays"].as_array().unwrap();
+    assert_eq!(overlays.len(), 4);
+    for o in overlays {
+        let n = o["time_s"].as_array().unwrap().len();
+        assert!(n <= 600 && n > 100, "{n}");
+        assert_eq!(o["signals"]["soc_pct"].as_array().unwrap().len(), n);
+    }
+    assert_eq!(v["rows"][3]["published"]["soc_drop_pct"], 7.1);
+    let (s, e) = http(addr, "POST", "/api/cases?example=nope", "");
+    assert!(s == 400 && e.contains("roads"), "{e}");
+    let (s, e) = http(addr, "POST", "/api/cases?sample=roads", "");
+    assert!(s == 400 && e.contains("example=NAME"), "{e}");
 
     // The dynamometer's CSV as `tractive dyno` writes it.
     let (s, csv) = http(

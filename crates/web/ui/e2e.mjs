@@ -236,6 +236,15 @@ try {
     assert.equal(Number(first[2]), 0, 'no energy recovered with regeneration off');
     assert.equal(await page.locator('#cases-chart svg rect').count(), 5 * 3 + 3);
     await page.screenshot({ path: resolve(shots, 'cases.png'), fullPage: true });
+    // Seed 002's four roads: the seed's figures beside the cases', every
+    // signal overlaid, one line per road.
+    await page.click('#run-cases-roads');
+    await page.waitForFunction(() => document.getElementById('cases-title').textContent.includes('four roads'));
+    assert.equal(await page.locator('#cases-table tbody tr').count(), 4);
+    assert.ok((await page.locator('#cases-table').textContent()).includes('(source 7.1)'));
+    assert.equal(await page.locator('#cases-overlay svg polyline').count(), 4);
+    await page.selectOption('#cases-signal', 'coolant_temp_c');
+    assert.ok((await page.locator('#cases-overlay svg').getAttribute('aria-label')).startsWith('coolant'));
     // The same cases on the vehicle of the panel.
     await page.click('#run-cases');
     await page.waitForFunction(() => document.getElementById('cases-title').textContent.includes('udds'));

@@ -723,16 +723,21 @@ def plot(path: Union[str, "os.PathLike[str]"], out: Union[None, str, "os.PathLik
                           x, list(y or []), bool(force))
 
 
-def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None):
+def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None, *,
+          example: Optional[str] = None):
     """A case study run side by side (as ``tractive cases``): a pandas
-    DataFrame, one row per case (energies in J as seed 004's Table 5), with
-    ``.attrs["title"]`` and ``.attrs["reference"]``. ``study``: a case-study
-    file, its TOML text, a dict of the same shape, or None for seed 004's
-    five bench cases."""
+    DataFrame, one row per case (energies in J as seed 004's Table 5, the
+    distance in km, the SOC drained in points, and a case's ``published``
+    figures), with ``.attrs["title"]`` and ``.attrs["reference"]``.
+    ``study``: a case-study file, its TOML text, a dict of the same shape, or
+    None for a bundled study: ``example`` ``"bench"`` (seed 004's five bench
+    cases, the default) or ``"roads"`` (seed 002's car on four roads)."""
     import pandas as pd
 
+    if study is not None and example is not None:
+        raise ScenarioError("give a case study or example=, not both")
     if study is None:
-        title, reference, rows = _tractive.cases("bench")
+        title, reference, rows = _tractive.cases("example", example or "bench")
     elif isinstance(study, Mapping):
         toml_text = _tractive.vehicle_toml(_dumps(_without_nulls(dict(study)), "study"))
         title, reference, rows = _tractive.cases("toml", toml_text)
