@@ -399,8 +399,17 @@ pub(crate) struct PlotArgs {
     /// Where to write the figures (default: PATH/plots, or plots/ beside a file).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    #[arg(long, default_value = "both", value_parser = ["png", "svg", "both"])]
+    /// png, svg, pdf (comma-separated), both (png and svg) or all.
+    #[arg(long, default_value = "both")]
     pub format: String,
+    /// The figures' width on paper, cm (4 to 100): the layout is made that
+    /// wide at 96 px per inch, so its text keeps its size in print (about 9
+    /// to 12 pt). Default: 29 cm (1100 px).
+    #[arg(long, value_name = "CM")]
+    pub width_cm: Option<f64>,
+    /// PNG resolution, pixels per inch (50 to 1200; default 96).
+    #[arg(long)]
+    pub dpi: Option<f64>,
     /// Sweeps: the column along x (default: the first swept parameter).
     #[arg(long, value_name = "KEY")]
     pub x: Option<String>,

@@ -17,41 +17,61 @@ use std::path::{Path, PathBuf};
 
 pub use error::PlotError;
 pub use figure::Figure;
+pub use render::Page;
 use tractive_io::files::FileError;
 use tractive_io::output::{OutputDir, Overwrite};
 
 /// Which files to write per figure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Formats {
     /// Write `<name>.png`.
     pub png: bool,
     /// Write `<name>.svg`.
     pub svg: bool,
+    /// Write `<name>.pdf`.
+    pub pdf: bool,
+    /// How big, and the PNG's resolution.
+    pub page: Page,
 }
 
 impl Formats {
-    /// PNG and SVG.
+    /// PNG and SVG, at the default size.
     pub const BOTH: Formats = Formats {
         png: true,
         svg: true,
+        pdf: false,
+        page: Page::DEFAULT,
     };
 
-    /// `png`, `svg` or `both`.
+    /// A comma-separated list of `png`, `svg`, `pdf`, or `both` (PNG and
+    /// SVG) or `all`.
     pub fn parse(s: &str) -> Result<Formats, PlotError> {
-        match s {
-            "png" => Ok(Formats {
-                png: true,
-                svg: false,
-            }),
-            "svg" => Ok(Formats {
-                png: false,
-                svg: true,
-            }),
-            "both" => Ok(Formats::BOTH),
-            other => Err(PlotError::Request(format!(
-                "unknown plot format `{other}`; allowed: png, svg, both"
-            ))),
+        let mut f = Formats {
+            png: false,
+            svg: false,
+            pdf: false,
+            page: Page::DEFAULT,
+        };
+        for part in s.split(',').map(str::trim) {
+            match part {
+                "png" => f.png = true,
+                "svg" => f.svg = true,
+                "pdf" => f.pdf = true,
+                "both" => (f.png, f.svg) = (true, true),
+                "all" => (f.png, f.svg, f.pdf) = (true, true, true),
+                other => {
+                    return Err(PlotError::Request(format!(
+                        "unknown plot format `{other}`; allowed: png, svg, pdf (comma-separated), both, all"
+                    )))
+                }
+            }
         }
+        Ok(f)
+    }
+
+    /// These formats on `page`.
+    pub fn on(self, page: Page) -> Formats {
+        Formats { page, ..self }
     }
 }
 
@@ -109,13 +129,18 @@ pub fn write_into(
     formats: Formats,
 ) -> Result<(), PlotError> {
     for fig in figures {
+        let page = &formats.page;
         if formats.svg {
-            let text = render::svg(fig)?;
+            let text = render::svg(fig, page)?;
             out.write(&format!("{prefix}{}.svg", fig.name), text.as_bytes())?;
         }
         if formats.png {
-            let bytes = render::png(fig)?;
+            let bytes = render::png(fig, page)?;
             out.write(&format!("{prefix}{}.png", fig.name), &bytes)?;
+        }
+        if formats.pdf {
+            let bytes = render::pdf(fig, page)?;
+            out.write(&format!("{prefix}{}.pdf", fig.name), &bytes)?;
         }
     }
     Ok(())

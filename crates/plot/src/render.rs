@@ -14,10 +14,71 @@ use crate::figure::{BarPanel, Figure};
 use crate::figure::{Body, FlowPlot, MapPlot, Panel, Series, Style};
 
 const FONT: &str = "sans-serif";
-const WIDTH: u32 = 1100;
-/// Largest number of points drawn per line: four per horizontal pixel keeps
-/// every peak (see [`decimate`]) while bounding SVG size on long runs.
-const MAX_LINE_POINTS: usize = 4 * WIDTH as usize;
+/// The embedded font: plotters lays text out with it, resvg and svg2pdf draw it.
+const FONT_DATA: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
+const FONT_FAMILY: &str = "DejaVu Sans";
+/// The layout's width without a page size, px (29 cm at 96 px per inch).
+pub const DEFAULT_WIDTH_PX: u32 = 1100;
+/// Largest number of points drawn per line: four per horizontal pixel of the
+/// widest layout keeps every peak (see [`decimate`]) while bounding SVG size
+/// on long runs.
+const MAX_LINE_POINTS: usize = 4 * DEFAULT_WIDTH_PX as usize;
+/// CSS pixels per inch: an SVG's px, as resvg and svg2pdf read them.
+const PX_PER_INCH: f64 = 96.0;
+
+/// How big a figure is drawn: the layout's width (its text keeps its size in
+/// px, so a narrower layout has larger text relative to the figure), and the
+/// raster's resolution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Page {
+    /// The layout's width, px at 96 per inch.
+    pub width_px: u32,
+    /// PNG pixels per inch (96: one pixel per layout px).
+    pub dpi: f64,
+}
+
+impl Default for Page {
+    fn default() -> Self {
+        Page::DEFAULT
+    }
+}
+
+impl Page {
+    /// 1100 px wide at 96 dpi: the figures as they always were.
+    pub const DEFAULT: Page = Page {
+        width_px: DEFAULT_WIDTH_PX,
+        dpi: PX_PER_INCH,
+    };
+
+    /// A figure `width_cm` wide on paper (or as wide as today's without it)
+    /// at `dpi`: checked, 4 to 100 cm and 50 to 1200 dpi, so that no raster
+    /// is sized by an unchecked number.
+    pub fn new(width_cm: Option<f64>, dpi: Option<f64>) -> Result<Page, PlotError> {
+        let mut page = Page::default();
+        if let Some(cm) = width_cm {
+            if !(4.0..=100.0).contains(&cm) {
+                return Err(PlotError::Request(format!(
+                    "--width-cm {cm}: allowed 4 to 100 (the figure's width on paper, cm)"
+                )));
+            }
+            page.width_px = (cm / 2.54 * PX_PER_INCH).round() as u32;
+        }
+        if let Some(d) = dpi {
+            if !(50.0..=1200.0).contains(&d) {
+                return Err(PlotError::Request(format!(
+                    "--dpi {d}: allowed 50 to 1200 (PNG pixels per inch)"
+                )));
+            }
+            page.dpi = d;
+        }
+        Ok(page)
+    }
+
+    /// PNG pixels per layout px.
+    fn scale(&self) -> f64 {
+        self.dpi / PX_PER_INCH
+    }
+}
 
 /// Colours for series and bars in order (matplotlib's "tab10", colour-blind friendly enough).
 const PALETTE: [RGBColor; 10] = [
@@ -37,29 +98,51 @@ fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
-/// Pixel size of a figure.
-pub fn size(fig: &Figure) -> (u32, u32) {
+/// Layout size of a figure `width` px wide, px: its height follows its panels.
+pub fn size(fig: &Figure, width: u32) -> (u32, u32) {
     match &fig.body {
-        Body::Panels { panels, .. } => (WIDTH, 70 + 210 * panels.len().max(1) as u32),
-        Body::Map(_) => (WIDTH, 720),
-        Body::Bars { panels, .. } => (WIDTH, 90 + 300 * panels.len().max(1) as u32),
+        Body::Panels { panels, .. } => (width, 70 + 210 * panels.len().max(1) as u32),
+        Body::Map(_) => (width, (width * 720).div_ceil(DEFAULT_WIDTH_PX).max(480)),
+        Body::Bars { panels, .. } => (width, 90 + 300 * panels.len().max(1) as u32),
         Body::Flow(f) => {
             let (chart, legend) = flow_heights(f);
-            (WIDTH, 40 + chart + legend)
+            (width, 40 + chart + legend)
         }
     }
 }
 
-/// The figure as an SVG document.
-pub fn svg(fig: &Figure) -> Result<String, PlotError> {
+/// The figure as an SVG document, laid out as wide as `page` says.
+pub fn svg(fig: &Figure, page: &Page) -> Result<String, PlotError> {
     let mut text = String::new();
     {
-        let root = SVGBackend::with_string(&mut text, size(fig)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut text, size(fig, page.width_px)).into_drawing_area();
         draw(fig, &root)
             .and_then(|()| root.present().map_err(err))
             .map_err(|m| drawing(fig, m))?;
     }
     Ok(text)
+}
+
+/// An SVG of ours read back for drawing, with the embedded font as its sans-serif.
+fn tree_of(fig: &Figure, svg: &str) -> Result<resvg::usvg::Tree, PlotError> {
+    let mut options = resvg::usvg::Options::default();
+    let fonts = options.fontdb_mut();
+    fonts.load_font_data(FONT_DATA.to_vec());
+    fonts.set_sans_serif_family(FONT_FAMILY);
+    resvg::usvg::Tree::from_str(svg, &options).map_err(|e| drawing(fig, e))
+}
+
+/// The figure as a vector PDF, its page the layout's size at 96 px per inch.
+pub fn pdf(fig: &Figure, page: &Page) -> Result<Vec<u8>, PlotError> {
+    let tree = tree_of(fig, &svg(fig, page)?)?;
+    svg2pdf::to_pdf(
+        &tree,
+        svg2pdf::ConversionOptions::default(),
+        svg2pdf::PageOptions {
+            dpi: PX_PER_INCH as f32,
+        },
+    )
+    .map_err(|e| drawing(fig, e))
 }
 
 /// A drawing or encoding failure of `fig`.
@@ -70,18 +153,38 @@ fn drawing(fig: &Figure, message: impl std::fmt::Display) -> PlotError {
     }
 }
 
-/// The figure as a PNG file's bytes.
-pub fn png(fig: &Figure) -> Result<Vec<u8>, PlotError> {
-    let (w, h) = size(fig);
-    let mut rgb = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        draw(fig, &root)
-            .and_then(|()| root.present().map_err(err))
-            .map_err(|m| drawing(fig, m))?;
-    }
+/// The figure as a PNG file's bytes: its SVG drawn at `page`'s resolution.
+pub fn png(fig: &Figure, page: &Page) -> Result<Vec<u8>, PlotError> {
+    let tree = tree_of(fig, &svg(fig, page)?)?;
+    let (lw, lh) = size(fig, page.width_px);
+    let scale = page.scale();
+    let (w, h) = (
+        (lw as f64 * scale).round() as u32,
+        (lh as f64 * scale).round() as u32,
+    );
+    let mut pixmap =
+        resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| drawing(fig, "empty raster"))?;
+    pixmap.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::from_scale(scale as f32, scale as f32),
+        &mut pixmap.as_mut(),
+    );
+    // Opaque on white: the premultiplied RGBA is plain RGB.
+    let rgb: Vec<u8> = pixmap
+        .data()
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
     let mut bytes = Vec::new();
     let mut encoder = png::Encoder::new(&mut bytes, w, h);
+    // 96 px per inch unless asked otherwise: a word processor places it at its size.
+    let per_metre = (page.dpi / 0.0254).round() as u32;
+    encoder.set_pixel_dims(Some(png::PixelDimensions {
+        xppu: per_metre,
+        yppu: per_metre,
+        unit: png::Unit::Meter,
+    }));
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
     // Measured on the five run figures: Default and Best give the same size
@@ -98,11 +201,7 @@ fn register_embedded_font() {
     DONE.get_or_init(|| {
         // The bytes are a valid TrueType font checked in with the crate; a
         // failure here would show as missing text, which the tests would catch.
-        let _ = register_font(
-            FONT,
-            FontStyle::Normal,
-            include_bytes!("../fonts/DejaVuSans.ttf"),
-        );
+        let _ = register_font(FONT, FontStyle::Normal, FONT_DATA);
     });
 }
 
@@ -433,7 +532,7 @@ fn filled_to_edge(z: &[Vec<f64>], y: &[f64]) -> Vec<Vec<f64>> {
 }
 
 fn draw_map<DB: DrawingBackend>(area: &Area<DB>, m: &MapPlot) -> Result<(), String> {
-    let (main, bar) = area.split_horizontally(WIDTH as i32 - 120);
+    let (main, bar) = area.split_horizontally(area.dim_in_pixel().0 as i32 - 120);
     // The colour scale spans the upper nine tenths of the cells: the few cells
     // at a crawl or near zero torque, far below the rest, would otherwise
     // squeeze the region users read into one colour. Lower cells get the

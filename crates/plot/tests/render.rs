@@ -2,7 +2,7 @@
 //! their units, and the PNG is a real picture of the right size.
 
 use tractive_plot::figure::Body;
-use tractive_plot::{load, render, run};
+use tractive_plot::{load, render, run, Page};
 
 /// A real run of the teaching-bench EV on ECE-15, written and read back as
 /// `tractive run --out` and `tractive plot` do.
@@ -54,7 +54,7 @@ fn every_run_figure_renders_with_units_on_its_axes() {
         ["speed", "battery", "motor", "motor_map", "energy_flow"]
     );
     for fig in &figures {
-        let svg = render::svg(fig).unwrap();
+        let svg = render::svg(fig, &Page::DEFAULT).unwrap();
         assert!(svg.starts_with("<svg"), "{}", fig.name);
         let labels: Vec<String> = match &fig.body {
             Body::Panels { x_label, panels } => std::iter::once(x_label.clone())
@@ -74,9 +74,9 @@ fn every_run_figure_renders_with_units_on_its_axes() {
                 fig.name
             );
         }
-        let png = render::png(fig).unwrap();
+        let png = render::png(fig, &Page::DEFAULT).unwrap();
         let (w, h, rgb) = decode(&png);
-        assert_eq!((w, h), render::size(fig), "{}", fig.name);
+        assert_eq!((w, h), render::size(fig, 1100), "{}", fig.name);
         // A drawn figure, not a blank page: lines, text and fills cover a few
         // per cent of it at least, and more than one colour is used.
         let inked = rgb.chunks(3).filter(|p| p != &[255, 255, 255]).count();
@@ -101,10 +101,10 @@ fn png_text_uses_the_embedded_font() {
     // text is drawn, even on a machine without system fonts.
     let data = bench_run();
     let mut fig = run::energy_flow(&data).unwrap();
-    let with = decode(&render::png(&fig).unwrap()).2;
+    let with = decode(&render::png(&fig, &Page::DEFAULT).unwrap()).2;
     fig.title.clear();
-    let without = decode(&render::png(&fig).unwrap()).2;
-    let band = (render::size(&fig).0 * 3 * 30) as usize;
+    let without = decode(&render::png(&fig, &Page::DEFAULT).unwrap()).2;
+    let band = (render::size(&fig, 1100).0 * 3 * 30) as usize;
     assert_ne!(with[..band], without[..band]);
 }
 
@@ -134,5 +134,46 @@ fn the_operating_points_are_the_runs_motor_steps() {
             t >= m.lower[k].1 * 1.01 - 1e-9,
             "({w}, {t}) below the envelope"
         );
+    }
+}
+
+/// Report-grade output: 16 cm at 300 dpi is a 1890-pixel-wide PNG that says
+/// so in its header, laid out 605 px wide so its text keeps its size; the
+/// PDF is a vector page of the layout's size in points; out-of-range sizes
+/// are refused by name.
+#[test]
+fn a_page_size_and_dpi_give_the_png_and_pdf_asked_for() {
+    let data = bench_run();
+    let fig = run::figures(&data).into_iter().next().unwrap();
+    let page = Page::new(Some(16.0), Some(300.0)).unwrap();
+    assert_eq!(page.width_px, 605);
+    let png = render::png(&fig, &page).unwrap();
+    let (w, h, rgb) = decode(&png);
+    let (lw, lh) = render::size(&fig, 605);
+    assert_eq!(
+        (w, h),
+        (
+            (lw as f64 * 3.125).round() as u32,
+            (lh as f64 * 3.125).round() as u32
+        )
+    );
+    // Within the layout's whole pixel: 0.5 px at 96 per inch is 0.013 cm.
+    assert!((w as f64 / 300.0 * 2.54 - 16.0).abs() < 0.014);
+    assert!(rgb.chunks(3).filter(|p| p != &[255, 255, 255]).count() > (w * h / 50) as usize);
+    let info = png::Decoder::new(png.as_slice())
+        .read_info()
+        .unwrap()
+        .info()
+        .clone();
+    let dims = info.pixel_dims.unwrap();
+    assert_eq!(dims.xppu, (300.0f64 / 0.0254).round() as u32);
+    let pdf = render::pdf(&fig, &page).unwrap();
+    assert!(pdf.starts_with(b"%PDF-"));
+    // The page: 605 px at 96 per inch is 453.75 pt wide.
+    let text = String::from_utf8_lossy(&pdf);
+    assert!(text.contains("453.75"), "no 453.75 pt page width");
+    for bad in [Page::new(Some(1.0), None), Page::new(None, Some(1e6))] {
+        let e = bad.unwrap_err().to_string();
+        assert!(e.contains("allowed"), "{e}");
     }
 }

@@ -324,7 +324,8 @@ fn run_to(
 /// `tractive plot PATH [--out DIR] [--format png,svg]`: the figures of a run
 /// folder, a case study's cases.csv or a sweep's CSV; the paths written.
 #[pyfunction]
-#[pyo3(signature = (path, out, formats, x, y, force))]
+#[pyo3(signature = (path, out, formats, x, y, force, width_cm=None, dpi=None))]
+#[allow(clippy::too_many_arguments)]
 fn plot(
     py: Python<'_>,
     path: &str,
@@ -333,8 +334,12 @@ fn plot(
     x: Option<String>,
     y: Vec<String>,
     force: bool,
+    width_cm: Option<f64>,
+    dpi: Option<f64>,
 ) -> PyResult<Vec<String>> {
-    let formats = tractive_plot::Formats::parse(formats).map_err(|e| output_error(py, path, e))?;
+    let formats = tractive_plot::Page::new(width_cm, dpi)
+        .and_then(|page| Ok(tractive_plot::Formats::parse(formats)?.on(page)))
+        .map_err(|e| output_error(py, path, e))?;
     let source = Path::new(path);
     let request = tractive_plot::PlotRequest { x, y };
     let (figures, default_dir) = py

@@ -550,8 +550,26 @@ def test_plot_draws_the_clis_figures_of_runs_cases_and_sweeps(tmp_path):
                        capture_output=True, text=True)
     sweep_csv.write_text(p.stdout)
     assert tractive.plot(sweep_csv, tmp_path / "sweep-figs", format="png")
-    with pytest.raises(tractive.ScenarioError, match="allowed: png, svg, both"):
-        tractive.plot(tmp_path / "run", format="pdf")
+    with pytest.raises(tractive.ScenarioError, match="allowed: png, svg, pdf"):
+        tractive.plot(tmp_path / "run", format="jpeg")
+    # Report grade: a PDF and a 16 cm PNG at 300 dpi, as the CLI writes them.
+    paper = tractive.plot(tmp_path / "run", tmp_path / "paper", format="png,pdf", width_cm=16,
+                          dpi=300)
+    pdfs = [w for w in paper if w.endswith(".pdf")]
+    assert pdfs and open(pdfs[0], "rb").read(5) == b"%PDF-"
+    cli_paper = tmp_path / "cli-paper"
+    subprocess.run([str(CLI), "plot", str(tmp_path / "run"), "--out", str(cli_paper), "--format",
+                    "png,pdf", "--width-cm", "16", "--dpi", "300"], check=True, capture_output=True)
+    # The PNGs byte for byte (svg2pdf orders a PDF's glyph map by a hash, so
+    # two PDFs of one figure differ in that map's order).
+    for w in paper:
+        theirs = (cli_paper / os.path.basename(w)).read_bytes()
+        if w.endswith(".png"):
+            assert open(w, "rb").read() == theirs, w
+        else:
+            assert theirs[:5] == b"%PDF-" and b"453.75" in theirs
+    with pytest.raises(tractive.ScenarioError, match="allowed 50 to 1200"):
+        tractive.plot(tmp_path / "run", tmp_path / "x", dpi=5)
 
 
 def test_optimize_equals_the_cli_and_gives_tables_and_a_vehicle():

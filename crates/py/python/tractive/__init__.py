@@ -713,14 +713,19 @@ def import_fastsim(path: Union[str, "os.PathLike[str]"]) -> Dict[str, Any]:
 
 def plot(path: Union[str, "os.PathLike[str]"], out: Union[None, str, "os.PathLike[str]"] = None, *,
          format: str = "both", x: Optional[str] = None, y: Optional[Sequence[str]] = None,
-         force: bool = False) -> List[str]:
+         force: bool = False, width_cm: Optional[SupportsFloat] = None,
+         dpi: Optional[SupportsFloat] = None) -> List[str]:
     """tractive's own figures (as ``tractive plot``) of a run folder (from
     ``run(out=...)``), a case study's cases.csv or a sweep's CSV, written as
-    PNG and/or SVG (``format``: "png", "svg" or "both") into ``out``
-    (default: ``plots`` beside or inside ``path``); for a sweep, ``x`` is
-    the column along the x axis and ``y`` the outputs. The paths written."""
+    PNG, SVG and/or PDF (``format``: "png", "svg", "pdf" comma-separated, or
+    "both" for PNG and SVG, or "all") into ``out`` (default: ``plots``
+    beside or inside ``path``); for a sweep, ``x`` is the column along the x
+    axis and ``y`` the outputs. ``width_cm`` lays the figures out that wide
+    on paper (4 to 100 cm; their text keeps its size in print) and ``dpi``
+    sets the PNG's resolution (50 to 1200). The paths written."""
     return _tractive.plot(os.fspath(path), None if out is None else os.fspath(out), format,
-                          x, list(y or []), bool(force))
+                          x, list(y or []), bool(force),
+                          _float_or_none(width_cm), _float_or_none(dpi))
 
 
 def cases(study: Union[None, str, "os.PathLike[str]", Mapping[str, Any]] = None, *,

@@ -105,5 +105,6 @@ def run_to(
     scenario: NativeScenario, dir: str, plot: bool, force: bool
 ) -> Tuple[Dict[str, Any], Optional[NativeTimeSeries], List[str]]: ...
 def plot(
-    path: str, out: Optional[str], formats: str, x: Optional[str], y: List[str], force: bool
+    path: str, out: Optional[str], formats: str, x: Optional[str], y: List[str], force: bool,
+    width_cm: Optional[float] = None, dpi: Optional[float] = None,
 ) -> List[str]: ...
