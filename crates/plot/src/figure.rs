@@ -179,3 +179,100 @@ mod tests {
         assert_eq!(label_for_key("run"), "run");
     }
 }
+
+/// The line where a gridded value crosses `level`, as segments: marching
+/// squares over the cells between grid points (`z[j][i]` at (x[i], y[j])),
+/// each edge crossed where the linear interpolation meets the level; a cell
+/// with a missing corner (NaN) has none. A saddle (all four edges crossed)
+/// is split by the cell's mean.
+pub fn iso_segments(x: &[f64], y: &[f64], z: &[Vec<f64>], level: f64) -> Vec<[(f64, f64); 2]> {
+    let mut out = Vec::new();
+    let at = |a: (f64, f64, f64), b: (f64, f64, f64)| {
+        let t = (level - a.2) / (b.2 - a.2);
+        (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))
+    };
+    for j in 0..y.len().saturating_sub(1) {
+        for i in 0..x.len().saturating_sub(1) {
+            let (Some(r0), Some(r1)) = (z.get(j), z.get(j + 1)) else {
+                continue;
+            };
+            let corner = |row: &Vec<f64>, ii: usize, yy: f64| row.get(ii).map(|v| (x[ii], yy, *v));
+            // Counter-clockwise from the lower left.
+            let (Some(a), Some(b), Some(c), Some(d)) = (
+                corner(r0, i, y[j]),
+                corner(r0, i + 1, y[j]),
+                corner(r1, i + 1, y[j + 1]),
+                corner(r1, i, y[j + 1]),
+            ) else {
+                continue;
+            };
+            if [a, b, c, d].iter().any(|p| !p.2.is_finite()) {
+                continue;
+            }
+            let above = |p: (f64, f64, f64)| p.2 >= level;
+            let edges = [(a, b), (b, c), (c, d), (d, a)];
+            let crossings: Vec<(f64, f64)> = edges
+                .iter()
+                .filter(|(p, q)| above(*p) != above(*q))
+                .map(|(p, q)| at(*p, *q))
+                .collect();
+            match crossings.len() {
+                2 => out.push([crossings[0], crossings[1]]),
+                4 => {
+                    // Crossings on edges ab, bc, cd, da: join each to the
+                    // neighbour across the corner that lies on its side of the mean.
+                    let mean = (a.2 + b.2 + c.2 + d.2) / 4.0;
+                    if (mean >= level) == above(a) {
+                        out.push([crossings[0], crossings[1]]);
+                        out.push([crossings[2], crossings[3]]);
+                    } else {
+                        out.push([crossings[3], crossings[0]]);
+                        out.push([crossings[1], crossings[2]]);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+/// The efficiency levels worth a contour line on a map spanning `lo` to
+/// `hi` %: the usual ones of published motor maps that fall inside.
+pub fn iso_levels(lo: f64, hi: f64) -> Vec<f64> {
+    [
+        50.0, 60.0, 70.0, 80.0, 85.0, 88.0, 90.0, 92.0, 94.0, 95.0, 96.0, 97.0, 98.0,
+    ]
+    .into_iter()
+    .filter(|l| *l > lo && *l < hi)
+    .collect()
+}
+
+#[cfg(test)]
+mod iso_tests {
+    use super::*;
+
+    #[test]
+    fn a_plane_crosses_each_level_on_a_straight_line() {
+        // z = 10 x + y: the level 25 runs along x = (25 - y) / 10.
+        let x: Vec<f64> = (0..6).map(f64::from).collect();
+        let y: Vec<f64> = (0..4).map(f64::from).collect();
+        let z: Vec<Vec<f64>> = y
+            .iter()
+            .map(|yy| x.iter().map(|xx| 10.0 * xx + yy).collect())
+            .collect();
+        let segs = iso_segments(&x, &y, &z, 25.0);
+        assert_eq!(segs.len(), 3);
+        for s in &segs {
+            for (px, py) in s {
+                assert!((10.0 * px + py - 25.0).abs() < 1e-12);
+            }
+        }
+        // A missing corner drops its cell; a level outside the map has none.
+        let mut holed = z.clone();
+        holed[0][2] = f64::NAN;
+        assert_eq!(iso_segments(&x, &y, &holed, 25.0).len(), 2);
+        assert!(iso_segments(&x, &y, &z, 99.0).is_empty());
+        assert_eq!(iso_levels(86.0, 95.5), [88.0, 90.0, 92.0, 94.0, 95.0]);
+    }
+}

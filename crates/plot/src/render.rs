@@ -584,6 +584,48 @@ fn draw_map<DB: DrawingBackend>(area: &Area<DB>, m: &MapPlot) -> Result<(), Stri
         }
     }
     chart.draw_series(cells).map_err(err)?;
+    // Iso-efficiency lines at the usual levels, each labelled at its point
+    // nearest 60 % of the top torque, where the lines of a motor map stand
+    // apart (lines and labels outside the envelope are masked below).
+    let finite_max = finite.last().copied().unwrap_or(z_max);
+    // Labels' pixel positions: a label that would overlap another is left out.
+    let mut placed: Vec<(i32, i32)> = Vec::new();
+    for level in crate::figure::iso_levels(z_min, finite_max) {
+        let segments = crate::figure::iso_segments(&m.x, &m.y, &m.z, level);
+        let ink = BLACK.mix(0.55);
+        chart
+            .draw_series(
+                segments
+                    .iter()
+                    .map(|s| PathElement::new(s.to_vec(), ink.stroke_width(1))),
+            )
+            .map_err(err)?;
+        let label_torque = 0.6 * y_range.1;
+        let anchor = segments
+            .iter()
+            .flatten()
+            .filter(|p| p.1 > 0.0)
+            .min_by(|a, b| {
+                (a.1 - label_torque)
+                    .abs()
+                    .total_cmp(&(b.1 - label_torque).abs())
+            });
+        let clear = |at: (i32, i32)| {
+            placed
+                .iter()
+                .all(|p| (p.0 - at.0).abs() > 26 || (p.1 - at.1).abs() > 14)
+        };
+        if let Some(&(px, py)) = anchor.filter(|p| clear(chart.backend_coord(p))) {
+            placed.push(chart.backend_coord(&(px, py)));
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("{level}"),
+                    (px, py),
+                    (FONT, 12).into_font().color(&BLACK),
+                )))
+                .map_err(err)?;
+        }
+    }
     // White outside the envelope, then the envelope itself.
     for (edge, limit) in [(&m.upper, y_range.1), (&m.lower, y_range.0)] {
         if edge.is_empty() {

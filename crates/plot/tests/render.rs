@@ -74,6 +74,31 @@ fn every_run_figure_renders_with_units_on_its_axes() {
                 fig.name
             );
         }
+        if let Body::Map(m) = &fig.body {
+            // Iso-efficiency lines, labelled with their level.
+            let finite: Vec<f64> =
+                m.z.iter()
+                    .flatten()
+                    .copied()
+                    .filter(|v| v.is_finite())
+                    .collect();
+            let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            // (The lines start from the map's tenth percentile, as its colours do.)
+            let levels = tractive_plot::figure::iso_levels(lo, hi);
+            assert!(!levels.is_empty());
+            // A label inside the map, left of its colour bar (whose ticks
+            // are numbers too, at the right 120 px).
+            let in_map = levels.iter().any(|l| {
+                svg.match_indices(&format!(">\n{l}\n</text>"))
+                    .any(|(at, _)| {
+                        let start = svg[..at].rfind("<text x=\"").unwrap() + 9;
+                        let x: f64 = svg[start..].split('"').next().unwrap().parse().unwrap();
+                        x < 1100.0 - 120.0
+                    })
+            });
+            assert!(in_map, "no iso-efficiency label of {levels:?}");
+        }
         let png = render::png(fig, &Page::DEFAULT).unwrap();
         let (w, h, rgb) = decode(&png);
         assert_eq!((w, h), render::size(fig, 1100), "{}", fig.name);
