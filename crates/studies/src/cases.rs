@@ -430,20 +430,10 @@ fn rows_of(study: &CaseStudy, results: &[SimResult]) -> Vec<CaseRow> {
 /// Case-study rows as CSV.
 pub fn cases_csv(rows: &[CaseRow]) -> String {
     use tractive_io::output::{Cell, CsvText};
-    let header = [
-        "case",
-        "total_energy_j",
-        "recovered_energy_j",
-        "net_energy_j",
-        "max_power_w",
-        "friction_brake_energy_j",
-        "energy_wh_per_km",
-        "final_soc",
-        "net_energy_change_pct",
-        "max_speed_deficit_kmh",
-        "distance_km",
-        "soc_drop_pct",
-    ];
+    // The case, its figures (those a source may publish), then the comparisons.
+    let header = std::iter::once("case")
+        .chain(PUBLISHED_KEYS)
+        .chain(["net_energy_change_pct", "max_speed_deficit_kmh"]);
     // The published figures any case gives, each beside the row's own.
     let published: Vec<&str> = PUBLISHED_KEYS
         .iter()
@@ -451,32 +441,19 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
         .filter(|k| rows.iter().any(|r| r.published.contains_key(*k)))
         .collect();
     let names: Vec<String> = published.iter().map(|k| format!("published_{k}")).collect();
-    let header: Vec<&str> = header
-        .iter()
-        .copied()
-        .chain(names.iter().map(String::as_str))
-        .collect();
+    let header: Vec<&str> = header.chain(names.iter().map(String::as_str)).collect();
     let mut out = CsvText::new(header, rows.len() * 200);
     // An empty cell where a figure does not apply.
     let cell = |x: Option<f64>| x.map_or(Cell::Empty, Cell::Num);
     for r in rows {
         out.row(
-            [
-                Cell::Text(&r.case),
-                Cell::Num(r.total_energy_j),
-                Cell::Num(r.recovered_energy_j),
-                Cell::Num(r.net_energy_j),
-                Cell::Num(r.max_power_w),
-                Cell::Num(r.friction_brake_energy_j),
-                cell(r.energy_wh_per_km),
-                Cell::Num(r.final_soc),
-                Cell::Num(r.net_energy_change_pct),
-                cell(r.max_speed_deficit_kmh),
-                Cell::Num(r.distance_km),
-                Cell::Num(r.soc_drop_pct),
-            ]
-            .into_iter()
-            .chain(published.iter().map(|k| cell(r.published.get(*k).copied()))),
+            std::iter::once(Cell::Text(&r.case))
+                .chain(PUBLISHED_KEYS.iter().map(|k| cell(r.figure(k))))
+                .chain([
+                    Cell::Num(r.net_energy_change_pct),
+                    cell(r.max_speed_deficit_kmh),
+                ])
+                .chain(published.iter().map(|k| cell(r.published.get(*k).copied()))),
         );
     }
     out.finish()

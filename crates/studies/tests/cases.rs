@@ -109,7 +109,7 @@ fn the_four_roads_run_their_own_cycles_and_loads_beside_the_seeds_figures() {
         .lines()
         .next()
         .unwrap()
-        .ends_with("distance_km,soc_drop_pct,published_distance_km,published_soc_drop_pct"));
+        .ends_with("max_speed_deficit_kmh,published_distance_km,published_soc_drop_pct"));
     // The overlays: every signal, thinned to the points asked for.
     let overlays = cases::overlays(&study, &results, 200);
     assert_eq!(overlays.len(), 4);
