@@ -159,21 +159,27 @@ impl Pitch {
         let a = [[0.0, 1.0], [-w2, -two_zw]];
         let s = -0.5 * two_zw;
         let q2 = s * s - w2;
+        // e^(s t) cosh(q t) and e^(s t) sinh(q t) / q: overdamped, as the two
+        // decaying exponentials e^((s +- q) t) (s + q < 0), which neither
+        // overflow nor lose the slow one over a long step.
         let (ch, sh_over_q) = if q2 > 0.0 {
             let q = q2.sqrt();
-            ((q * dt).cosh(), (q * dt).sinh() / q)
-        } else if q2 < 0.0 {
-            let q = (-q2).sqrt();
-            ((q * dt).cos(), (q * dt).sin() / q)
+            let (slow, fast) = (((s + q) * dt).exp(), ((s - q) * dt).exp());
+            (0.5 * (slow + fast), 0.5 * (slow - fast) / q)
         } else {
-            (1.0, dt)
+            let decay = (s * dt).exp();
+            if q2 < 0.0 {
+                let q = (-q2).sqrt();
+                (decay * (q * dt).cos(), decay * (q * dt).sin() / q)
+            } else {
+                (decay, decay * dt)
+            }
         };
-        let decay = (s * dt).exp();
         let mut phi = [[0.0; 2]; 2];
         for (i, row) in phi.iter_mut().enumerate() {
             for (j, x) in row.iter_mut().enumerate() {
                 let eye = if i == j { 1.0 } else { 0.0 };
-                *x = decay * (ch * eye + sh_over_q * (a[i][j] - s * eye));
+                *x = ch * eye + sh_over_q * (a[i][j] - s * eye);
             }
         }
         // A^-1 = [[-2 zeta w, -1], [w^2, 0]] / w^2.
@@ -340,6 +346,27 @@ mod tests {
                     "{zeta} {dt}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn an_hour_long_step_settles_at_any_damping_without_overflow() {
+        // A cycle's step may be long (a parked hour): the response is the
+        // steady state, finite, whatever the damping.
+        for zeta in [0.01, 1.0, 5.0] {
+            let p = car(zeta);
+            let start = PitchState {
+                angle_rad: 0.01,
+                rate_rad_s: 0.5,
+            };
+            let s = p.over(3600.0).end(&p, start, 2000.0);
+            assert!(
+                (s.angle_rad - p.steady(2000.0).angle_rad).abs() < 1e-15,
+                "{zeta}"
+            );
+            assert!(s.rate_rad_s.abs() < 1e-15);
+            let m = p.over(3600.0).mean_state(&p, start, 2000.0);
+            assert!(m.angle_rad.is_finite() && m.rate_rad_s.is_finite());
         }
     }
 
