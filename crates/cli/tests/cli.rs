@@ -600,7 +600,14 @@ fn run_plot_and_plot_draw_the_figures() {
         "--plot",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let figures = ["speed", "battery", "motor", "motor_map", "energy_flow"];
+    let figures = [
+        "speed",
+        "battery",
+        "motor",
+        "motor_map",
+        "energy_flow",
+        "energy_sankey",
+    ];
     for name in figures {
         for ext in ["png", "svg"] {
             let path = dir.join("plots").join(format!("{name}.{ext}"));
@@ -638,6 +645,7 @@ fn run_plot_and_plot_draw_the_figures() {
             ".tractive-output.json",
             "battery.svg",
             "energy_flow.svg",
+            "energy_sankey.svg",
             "motor.svg",
             "motor_map.svg",
             "speed.svg"

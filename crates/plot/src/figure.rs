@@ -35,6 +35,9 @@ pub enum Body {
     },
     /// Horizontal stacked bars: where a quantity went, segment by segment.
     Flow(FlowPlot),
+    /// A Sankey diagram: a quantity passed from stage to stage, what each
+    /// stage loses peeling off, and what the last one delivers split at its end.
+    Sankey(SankeyPlot),
 }
 
 /// One panel of series over the figure's x axis.
@@ -112,6 +115,32 @@ pub struct FlowPlot {
     /// One bar per row: its name and its segments (name, value). Positive
     /// segments stack to the right of zero, negative ones to the left.
     pub rows: Vec<(String, Vec<(String, f64)>)>,
+}
+
+/// A flow through stages, left to right: `stages[k + 1].value` is
+/// `stages[k].value` less `stages[k].losses`, and the `sinks` split the last
+/// stage's value. Every value is positive or zero.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SankeyPlot {
+    /// The quantity's unit, e.g. `kWh`.
+    pub unit: String,
+    /// Left to right.
+    pub stages: Vec<SankeyStage>,
+    /// What the last stage delivers, top to bottom (name, value).
+    pub sinks: Vec<(String, f64)>,
+    /// A line under the diagram (what flowed back, say).
+    pub note: String,
+}
+
+/// One stage of a [`SankeyPlot`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SankeyStage {
+    /// What the flow is called here.
+    pub name: String,
+    /// What reaches it.
+    pub value: f64,
+    /// What leaves the flow here (name, value).
+    pub losses: Vec<(String, f64)>,
 }
 
 /// An axis label for a column or summary key whose name ends in its unit, e.g.

@@ -70,6 +70,14 @@ pub fn summary_into(run: &mut RunData, file: &str, json: &str) -> Result<(), Fil
             run.summary.insert(k.clone(), x);
         }
     }
+    // The tyres' slip loss, a flow of the balance, sits in their own object.
+    if let Some(x) = object
+        .get("tyres")
+        .and_then(|t| t.get("tyre_slip_loss_kwh"))
+        .and_then(|v| v.as_f64())
+    {
+        run.summary.insert("tyre_slip_loss_kwh".into(), x);
+    }
     if let Some(loads) = object
         .get("aux_energy_by_load_kwh")
         .and_then(|v| v.as_object())

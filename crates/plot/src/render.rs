@@ -11,7 +11,7 @@ use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle, RGBColor};
 
 use crate::figure::{BarPanel, Figure};
-use crate::figure::{Body, FlowPlot, MapPlot, Panel, Series, Style};
+use crate::figure::{Body, FlowPlot, MapPlot, Panel, SankeyPlot, Series, Style};
 
 const FONT: &str = "sans-serif";
 /// The embedded font: plotters lays text out with it, resvg and svg2pdf draw it.
@@ -108,6 +108,7 @@ pub fn size(fig: &Figure, width: u32) -> (u32, u32) {
             let (chart, legend) = flow_heights(f);
             (width, 40 + chart + legend)
         }
+        Body::Sankey(s) => (width, sankey_height(s)),
     }
 }
 
@@ -223,7 +224,121 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &Area<DB>) -> Result<(), String>
         Body::Map(m) => draw_map(&area, m),
         Body::Bars { categories, panels } => draw_bars(&area, categories, panels),
         Body::Flow(f) => draw_flow(&area, f),
+        Body::Sankey(s) => draw_sankey(&area, s),
     }
+}
+
+/// The Sankey's layout, px: the title, the stages' names, the widest band,
+/// the losses' columns and their labels (three rows), the note.
+const SANKEY_TOP: i32 = 70;
+const SANKEY_BAND: f64 = 220.0;
+const SANKEY_DROP: i32 = 90;
+const SANKEY_LABEL_ROWS: i32 = 3;
+
+fn sankey_height(s: &SankeyPlot) -> u32 {
+    // The sinks' labels may run below the band when many are thin.
+    let sink_rows = s.sinks.len() as i32 * 18;
+    let below_band = SANKEY_DROP + 18 * SANKEY_LABEL_ROWS + 40;
+    (40 + SANKEY_TOP + (SANKEY_BAND as i32 + below_band).max(sink_rows + 40)) as u32
+}
+
+fn draw_sankey<DB: DrawingBackend>(area: &Area<DB>, s: &SankeyPlot) -> Result<(), String> {
+    let (w, _) = area.dim_in_pixel();
+    let Some(first) = s.stages.first() else {
+        return Ok(());
+    };
+    let total = first.value.max(1e-12);
+    let thick = |v: f64| (v / total * SANKEY_BAND).max(0.0);
+    let font = |size: u32| (FONT, size).into_font().color(&BLACK);
+    let share = |v: f64| format!("{v:.3} {} ({:.1} %)", s.unit, 100.0 * v / total);
+    // The stages along x, the sinks' labels in the last 300 px.
+    let (left, right) = (30.0, w as f64 - 330.0);
+    let n = s.stages.len();
+    let x_of = |k: usize| left + (right - left) * k as f64 / (n.max(2) - 1) as f64;
+    let top = SANKEY_TOP as f64;
+    let band = RGBColor(120, 144, 176);
+    let drop_end = top + SANKEY_BAND + SANKEY_DROP as f64;
+    let mut loss_index = 0;
+    for (k, stage) in s.stages.iter().enumerate() {
+        let x = x_of(k);
+        area.draw(&Text::new(
+            stage.name.clone(),
+            (x as i32, SANKEY_TOP - 38),
+            font(14),
+        ))
+        .map_err(err)?;
+        area.draw(&Text::new(
+            format!("{:.3} {}", stage.value, s.unit),
+            (x as i32, SANKEY_TOP - 20),
+            font(12),
+        ))
+        .map_err(err)?;
+        // The band to the next stage carries what this one passes on.
+        let passed = stage.value - stage.losses.iter().map(|l| l.1).sum::<f64>();
+        let to = if k + 1 < n { x_of(k + 1) } else { right + 8.0 };
+        area.draw(&Rectangle::new(
+            [
+                (x as i32, SANKEY_TOP),
+                (to as i32, (top + thick(passed)) as i32),
+            ],
+            band.filled(),
+        ))
+        .map_err(err)?;
+        // Each loss turns down out of the band's lower edge, side by side.
+        let mut from_x = x;
+        let mut edge = top + thick(passed);
+        for (name, v) in &stage.losses {
+            let t = thick(*v).max(1.0);
+            let c = colour(loss_index);
+            area.draw(&Rectangle::new(
+                [
+                    (from_x as i32, edge as i32),
+                    ((from_x + t) as i32, drop_end as i32),
+                ],
+                c.filled(),
+            ))
+            .map_err(err)?;
+            let row = loss_index as i32 % SANKEY_LABEL_ROWS;
+            area.draw(&Text::new(
+                format!("{name}: {}", share(*v)),
+                (from_x as i32, drop_end as i32 + 6 + 18 * row),
+                font(12),
+            ))
+            .map_err(err)?;
+            edge += thick(*v);
+            from_x += t + 2.0;
+            loss_index += 1;
+        }
+    }
+    // The wheels' energy split at the end, each sink labelled beside it (labels
+    // kept 16 px apart when the sinks are thin).
+    let mut y = top;
+    let mut label_y = top;
+    for (i, (name, v)) in s.sinks.iter().enumerate() {
+        let t = thick(*v);
+        let c = colour(loss_index + i);
+        area.draw(&Rectangle::new(
+            [
+                ((right + 8.0) as i32, y as i32),
+                ((right + 30.0) as i32, (y + t).max(y + 1.0) as i32),
+            ],
+            c.filled(),
+        ))
+        .map_err(err)?;
+        label_y = label_y.max(y + 0.5 * t - 7.0);
+        area.draw(&Text::new(
+            format!("{name}: {}", share(*v)),
+            ((right + 38.0) as i32, label_y as i32),
+            font(12),
+        ))
+        .map_err(err)?;
+        label_y += 16.0;
+        y += t;
+    }
+    let (_, h) = area.dim_in_pixel();
+    area.draw(&Text::new(s.note.clone(), (30, h as i32 - 24), font(12)))
+        .map_err(err)?;
+    Ok(())
 }
 
 /// Range of finite values with a margin, never empty.

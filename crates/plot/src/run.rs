@@ -3,7 +3,9 @@
 
 use std::collections::BTreeMap;
 
-use crate::figure::{Body, Figure, FlowPlot, MapPlot, Panel, Series, Style};
+use crate::figure::{
+    Body, Figure, FlowPlot, MapPlot, Panel, SankeyPlot, SankeyStage, Series, Style,
+};
 
 /// What the run figures are drawn from: time-series columns by name (units in
 /// each name), the numeric summary, and the machine's map when known.
@@ -66,7 +68,10 @@ impl RunData {
 pub fn figures(run: &RunData) -> Vec<Figure> {
     let mut out = Vec::new();
     let Some(time) = run.column("time_s") else {
-        return energy_flow(run).into_iter().collect();
+        return energy_flow(run)
+            .into_iter()
+            .chain(energy_sankey(run))
+            .collect();
     };
     let line = |label: &str, y: Vec<f64>, style: Style| Series {
         label: label.to_string(),
@@ -318,6 +323,7 @@ pub fn figures(run: &RunData) -> Vec<Figure> {
 
     out.extend(operating_points(run));
     out.extend(energy_flow(run));
+    out.extend(energy_sankey(run));
     out
 }
 
@@ -429,6 +435,113 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
         body: Body::Flow(FlowPlot {
             value_label: "energy (kWh)".into(),
             rows,
+        }),
+    })
+}
+
+/// Where the energy drawn from the cells went, as a Sankey diagram: from the
+/// cells through the battery's terminals (the auxiliary loads leave there),
+/// the inverter, the motor and the shaft to the wheels, each stage's loss
+/// peeling off, and the wheels' energy split into rolling resistance,
+/// aerodynamic drag, the friction brakes and the change of kinetic and
+/// potential energy. Net over the run (the regenerated energy is netted out
+/// and noted). None where a flow runs backwards (the run charged the pack,
+/// or ended lower or faster than it began, so the road gave energy): the
+/// `energy_flow` bars show those.
+pub fn energy_sankey(run: &RunData) -> Option<Figure> {
+    let s = &run.summary;
+    let get = |k: &str| s.get(k).copied();
+    let by_load_total: f64 = run.aux_by_load.values().sum();
+    let aux = get("aux_energy_kwh")?;
+    let aux_losses: Vec<(String, f64)> = if run.aux_by_load.len() > 1
+        && (by_load_total - aux).abs() <= 1e-9 * by_load_total.abs().max(1.0)
+    {
+        run.aux_by_load
+            .iter()
+            .map(|(name, v)| (format!("aux: {name}"), *v))
+            .collect()
+    } else {
+        vec![("auxiliary loads".to_string(), aux)]
+    };
+    let chain: [(&str, Vec<(String, f64)>); 5] = [
+        (
+            "cells",
+            vec![("battery loss".into(), get("battery_loss_kwh")?)],
+        ),
+        ("battery terminals", aux_losses),
+        (
+            "inverter",
+            vec![("inverter loss".into(), get("inverter_loss_kwh")?)],
+        ),
+        (
+            "motor terminals",
+            vec![("motor loss".into(), get("motor_loss_kwh")?)],
+        ),
+        (
+            "shaft",
+            vec![("driveline loss".into(), get("driveline_loss_kwh")?)],
+        ),
+    ];
+    let sinks: Vec<(String, f64)> = [
+        ("rolling resistance", "rolling_resistance_energy_kwh"),
+        ("aerodynamic drag", "aero_drag_energy_kwh"),
+        ("friction brakes", "friction_brake_energy_kwh"),
+        ("tyre slip", "tyre_slip_loss_kwh"),
+        ("kinetic energy gained", "kinetic_energy_change_kwh"),
+        ("potential energy gained", "potential_energy_change_kwh"),
+    ]
+    .into_iter()
+    .filter_map(|(name, k)| Some((name.to_string(), get(k)?)))
+    .collect();
+    let at_wheels: f64 = sinks.iter().map(|x| x.1).sum();
+    let drawn = at_wheels
+        + chain
+            .iter()
+            .flat_map(|(_, l)| l.iter().map(|x| x.1))
+            .sum::<f64>();
+    // Rounding's sign is not a flow's direction.
+    let tiny = 1e-9 * drawn.abs().max(1e-9);
+    let all_forward = chain
+        .iter()
+        .flat_map(|(_, l)| l.iter().map(|x| x.1))
+        .chain(sinks.iter().map(|x| x.1))
+        .all(|v| v >= -tiny);
+    if drawn <= 0.0 || !all_forward {
+        return None;
+    }
+    let mut value = drawn;
+    let mut stages: Vec<SankeyStage> = Vec::new();
+    for (name, losses) in chain {
+        let losses: Vec<(String, f64)> = losses.into_iter().filter(|l| l.1 > tiny).collect();
+        let next = value - losses.iter().map(|l| l.1).sum::<f64>();
+        stages.push(SankeyStage {
+            name: name.to_string(),
+            value,
+            losses,
+        });
+        value = next;
+    }
+    stages.push(SankeyStage {
+        name: "wheels".to_string(),
+        value,
+        losses: Vec::new(),
+    });
+    let regen = get("regen_energy_kwh").unwrap_or(0.0);
+    let note = if regen > 0.0 {
+        format!(
+            "Shares of the energy from the cells, net over the run: the {regen:.3} kWh regenerated went back to the battery and is netted out of each flow."
+        )
+    } else {
+        "Shares of the energy from the cells, over the run.".to_string()
+    };
+    Some(Figure {
+        name: "energy_sankey".into(),
+        title: format!("Energy from the cells: {}", run.subtitle()),
+        body: Body::Sankey(SankeyPlot {
+            unit: "kWh".into(),
+            stages,
+            sinks: sinks.into_iter().filter(|x| x.1 > tiny).collect(),
+            note,
         }),
     })
 }
@@ -581,6 +694,47 @@ mod tests {
         assert!(flow.rows[0].0.contains("1.000 kWh"));
         assert!(flow.rows[1].0.contains("regenerated: 0.200 kWh"));
         assert_eq!(flow.value_label, "energy (kWh)");
+    }
+
+    #[test]
+    fn the_sankey_passes_each_stage_on_less_its_losses_and_ends_in_the_sinks() {
+        let mut run = sample();
+        // The sample's road gives 0.05 kWh back: a flow runs backwards.
+        assert!(energy_sankey(&run).is_none());
+        run.summary
+            .insert("potential_energy_change_kwh".into(), 0.05);
+        run.summary.insert("tyre_slip_loss_kwh".into(), 0.02);
+        let f = energy_sankey(&run).unwrap();
+        let Body::Sankey(s) = &f.body else { panic!() };
+        let names: Vec<&str> = s.stages.iter().map(|x| x.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "cells",
+                "battery terminals",
+                "inverter",
+                "motor terminals",
+                "shaft",
+                "wheels"
+            ]
+        );
+        // Everything the balance names, from the cells: 1.12 kWh.
+        assert!((s.stages[0].value - 1.12).abs() < 1e-12);
+        for w in s.stages.windows(2) {
+            let lost: f64 = w[0].losses.iter().map(|l| l.1).sum();
+            assert!((w[0].value - lost - w[1].value).abs() < 1e-12);
+        }
+        let sinks: f64 = s.sinks.iter().map(|x| x.1).sum();
+        assert!((sinks - s.stages[5].value).abs() < 1e-12);
+        // The zero driveline loss and kinetic change are left out.
+        assert!(s.stages[4].losses.is_empty());
+        assert!(!s.sinks.iter().any(|x| x.0.starts_with("kinetic")));
+        assert!(s.sinks.iter().any(|x| x.0 == "tyre slip"));
+        assert!(s.note.contains("0.200 kWh regenerated"));
+        // A run that charged the pack has none either.
+        run.summary
+            .insert("potential_energy_change_kwh".into(), -5.0);
+        assert!(energy_sankey(&run).is_none());
     }
 
     #[test]

@@ -51,7 +51,14 @@ fn every_run_figure_renders_with_units_on_its_axes() {
     let names: Vec<&str> = figures.iter().map(|f| f.name.as_str()).collect();
     assert_eq!(
         names,
-        ["speed", "battery", "motor", "motor_map", "energy_flow"]
+        [
+            "speed",
+            "battery",
+            "motor",
+            "motor_map",
+            "energy_flow",
+            "energy_sankey"
+        ]
     );
     for fig in &figures {
         let svg = render::svg(fig, &Page::DEFAULT).unwrap();
@@ -62,6 +69,7 @@ fn every_run_figure_renders_with_units_on_its_axes() {
                 .collect(),
             Body::Map(m) => vec![m.x_label.clone(), m.y_label.clone(), m.z_label.clone()],
             Body::Flow(f) => vec![f.value_label.clone()],
+            Body::Sankey(_) => vec![],
             Body::Bars { panels, .. } => panels.iter().map(|p| p.y_label.clone()).collect(),
         };
         for label in labels {
