@@ -384,10 +384,13 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
         ("potential_energy_change_kwh", "potential energy change"),
     ];
     let s = &run.summary;
+    // The tyres' slip, with tyres: a flow of the balance like the others.
+    let slip = s.get("tyre_slip_loss_kwh").copied();
     let drawn: f64 = SINKS
         .iter()
         .map(|(k, _)| s.get(*k).copied())
-        .sum::<Option<f64>>()?;
+        .sum::<Option<f64>>()?
+        + slip.unwrap_or(0.0);
     let share = |v: f64| {
         if drawn.abs() > 0.0 {
             format!(" ({:.1} %)", 100.0 * v / drawn)
@@ -408,6 +411,11 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
             }
         } else {
             parts.push((name.to_string(), s[k]));
+        }
+        if k == "driveline_loss_kwh" {
+            if let Some(v) = slip {
+                parts.push(("tyre slip".to_string(), v));
+            }
         }
     }
     let segments: Vec<(String, f64)> = parts
@@ -694,6 +702,21 @@ mod tests {
         assert!(flow.rows[0].0.contains("1.000 kWh"));
         assert!(flow.rows[1].0.contains("regenerated: 0.200 kWh"));
         assert_eq!(flow.value_label, "energy (kWh)");
+    }
+
+    #[test]
+    fn energy_flow_counts_the_tyres_slip_among_the_sinks() {
+        let mut run = sample();
+        run.summary.insert("tyre_slip_loss_kwh".into(), 0.02);
+        let f = energy_flow(&run).unwrap();
+        let Body::Flow(flow) = &f.body else { panic!() };
+        let drawn: f64 = flow.rows[0].1.iter().map(|s| s.1).sum();
+        assert!((drawn - 1.02).abs() < 1e-12);
+        assert!(flow.rows[0].0.contains("1.020 kWh"));
+        assert!(flow.rows[0]
+            .1
+            .iter()
+            .any(|s| s.0.starts_with("tyre slip: 0.020 kWh")));
     }
 
     #[test]
