@@ -398,17 +398,10 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
             String::new()
         }
     };
-    // The auxiliary energy by load when the summary has the split (and it
-    // adds up), so a heater or a pump shows by name.
-    let by_load_total: f64 = run.aux_by_load.values().sum();
-    let split_aux = run.aux_by_load.len() > 1
-        && (by_load_total - s["aux_energy_kwh"]).abs() <= 1e-9 * by_load_total.abs().max(1.0);
     let mut parts: Vec<(String, f64)> = Vec::new();
     for (k, name) in SINKS {
-        if k == "aux_energy_kwh" && split_aux {
-            for (load, v) in &run.aux_by_load {
-                parts.push((format!("aux: {load}"), *v));
-            }
+        if k == "aux_energy_kwh" {
+            parts.extend(aux_parts(run, s[k]));
         } else {
             parts.push((name.to_string(), s[k]));
         }
@@ -447,6 +440,22 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
     })
 }
 
+/// The auxiliary energy `aux_kwh` by load when the summary has the split
+/// (and it adds up), so a heater or a pump shows by name; else one part.
+fn aux_parts(run: &RunData, aux_kwh: f64) -> Vec<(String, f64)> {
+    let by_load_total: f64 = run.aux_by_load.values().sum();
+    if run.aux_by_load.len() > 1
+        && (by_load_total - aux_kwh).abs() <= 1e-9 * by_load_total.abs().max(1.0)
+    {
+        run.aux_by_load
+            .iter()
+            .map(|(name, v)| (format!("aux: {name}"), *v))
+            .collect()
+    } else {
+        vec![("auxiliary loads".to_string(), aux_kwh)]
+    }
+}
+
 /// Where the energy drawn from the cells went, as a Sankey diagram: from the
 /// cells through the battery's terminals (the auxiliary loads leave there),
 /// the inverter, the motor and the shaft to the wheels, each stage's loss
@@ -459,18 +468,7 @@ pub fn energy_flow(run: &RunData) -> Option<Figure> {
 pub fn energy_sankey(run: &RunData) -> Option<Figure> {
     let s = &run.summary;
     let get = |k: &str| s.get(k).copied();
-    let by_load_total: f64 = run.aux_by_load.values().sum();
-    let aux = get("aux_energy_kwh")?;
-    let aux_losses: Vec<(String, f64)> = if run.aux_by_load.len() > 1
-        && (by_load_total - aux).abs() <= 1e-9 * by_load_total.abs().max(1.0)
-    {
-        run.aux_by_load
-            .iter()
-            .map(|(name, v)| (format!("aux: {name}"), *v))
-            .collect()
-    } else {
-        vec![("auxiliary loads".to_string(), aux)]
-    };
+    let aux_losses = aux_parts(run, get("aux_energy_kwh")?);
     let chain: [(&str, Vec<(String, f64)>); 5] = [
         (
             "cells",
