@@ -3,6 +3,8 @@
 
 use std::collections::BTreeMap;
 
+use tractive_core::engine::results::cumulative;
+
 use crate::figure::{
     Body, Figure, FlowPlot, MapPlot, Panel, SankeyPlot, SankeyStage, Series, Style,
 };
@@ -138,16 +140,8 @@ pub fn figures(run: &RunData) -> Vec<Figure> {
             .collect()
     };
     let energy = run.column("battery_power_w").map(|p| {
-        // Row k's power is the mean over the step ending at time[k].
-        let mut e = Vec::with_capacity(p.len());
-        let mut acc = 0.0;
-        for k in 0..p.len() {
-            if k > 0 {
-                acc += p[k] * (time[k] - time[k - 1]) / 3.6e6;
-            }
-            e.push(acc);
-        }
-        line("", e, Style::Line)
+        let kwh = cumulative(time, p).iter().map(|j| j / 3.6e6).collect();
+        line("", kwh, Style::Line)
     });
     out.extend(time_figure(
         "battery",

@@ -18,6 +18,7 @@ use std::path::Path;
 use std::collections::BTreeMap;
 
 use serde::Serialize;
+use tractive_core::engine::results::cumulative;
 use tractive_core::{SimResult, Summary, TimeSeries};
 
 use tractive_io::files::FileAccess;
@@ -622,19 +623,13 @@ fn overlay_of(case: &str, ts: &TimeSeries, max_points: usize) -> Overlay {
             continue;
         };
         let values: Vec<f64> = if s.cumulative {
-            // Row k's value is the mean over the step ending at time[k].
-            let mut sum = 0.0;
-            (0..n)
-                .map(|k| {
-                    if k > 0 {
-                        sum += column[k] * (time[k] - time[k - 1]) * s.factor;
-                    }
-                    sum
-                })
-                .collect()
+            cumulative(&time, &column)
         } else {
-            column.iter().map(|x| x * s.factor).collect()
-        };
+            column
+        }
+        .iter()
+        .map(|x| x * s.factor)
+        .collect();
         signals.insert(s.key, thin(&values));
     }
     Overlay {

@@ -153,6 +153,23 @@ pub type ThermalRow = [f64; THERMAL_COLUMNS.len()];
 /// spends, means over the step.
 pub const TYRE_COLUMNS: [&str; 3] = ["slip_ratio", "driven_axle_load_n", "tyre_slip_loss_w"];
 
+/// The running integral of a column of step means (a power in W gives J)
+/// from the first row: row k holds the mean over the step ending at
+/// `time_s[k]`, so the sum of mean times step is exact at every row.
+pub fn cumulative(time_s: &[f64], step_means: &[f64]) -> Vec<f64> {
+    let mut sum = 0.0;
+    step_means
+        .iter()
+        .enumerate()
+        .map(|(k, x)| {
+            if k > 0 {
+                sum += x * (time_s[k] - time_s[k - 1]);
+            }
+            sum
+        })
+        .collect()
+}
+
 /// Columns of the body's pitch on its suspension
 /// (`vehicle.tyres.suspension`), after the tyres': the angle (nose-up
 /// positive) and its rate at the step's end.
