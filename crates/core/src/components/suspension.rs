@@ -32,6 +32,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::util::check::{self, Checked};
+use crate::util::units::G;
 
 /// `[vehicle.tyres.suspension]`: the axles' rates and the pitch mode's damping.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -243,11 +244,13 @@ pub struct BodyPitch {
 }
 
 impl BodyPitch {
-    /// Settled under the force `force_n` at the centre of gravity.
-    pub fn settled(model: Pitch, force_n: f64) -> Self {
+    /// At rest on a grade whose angle has sine `sin`: settled under the
+    /// weight's component along the road, which the brakes hold at the
+    /// ground (F_x = m g sin(beta)).
+    pub fn at_rest(model: Pitch, mass_kg: f64, sin: f64) -> Self {
         BodyPitch {
             model,
-            state: model.steady(force_n),
+            state: model.steady(mass_kg * G * sin),
             step: None,
         }
     }

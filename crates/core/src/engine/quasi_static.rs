@@ -590,12 +590,7 @@ impl<'a> Plant<'a> {
         // At the start: the static load on the first grade, no slip, the
         // body settled on its suspension.
         let first_slope = Slope::of(grade_profile.at(0.0, &mut 0));
-        let mut body_pitch = pitch.map(|p| {
-            BodyPitch::settled(
-                *p,
-                Tyres::force_at_cg_n(self.mass, 0.0, first_slope.sin, 0.0),
-            )
-        });
+        let mut body_pitch = pitch.map(|p| BodyPitch::at_rest(*p, self.mass, first_slope.sin));
         let first_tyres = tyres.map(|t| {
             (
                 t.driven_load_n(self.mass, 0.0, first_slope.cos, first_slope.sin, 0.0),

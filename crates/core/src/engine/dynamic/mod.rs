@@ -294,6 +294,14 @@ fn run<D: Drive>(
     };
     // The driver's last throttle: the gearbox's load for its schedule.
     let mut last_throttle = 0.0f64;
+    let road = Road::new(env, cycle);
+    let grade_profile = road.grade();
+    // The road's first grade, where the vehicle stands at the start.
+    let g0 = grade_profile.at(0.0, &mut 0);
+    let (cos0, sin0) = {
+        let cos = 1.0 / (1.0 + g0 * g0).sqrt();
+        (cos, g0 * cos)
+    };
     let mut body = Body {
         m_eff: m_eff0,
         mass,
@@ -303,11 +311,12 @@ fn run<D: Drive>(
         road: v.road_load.coefficients(mass, env.air_density()),
         headwind: env.headwind_mps,
         tyres: v.tyres.as_ref().map(|t| t.model()),
+        // The body settled on its suspension at rest on the first grade.
         pitch: v
             .tyres
             .as_ref()
             .and_then(|t| t.pitch(mass))
-            .map(|p| BodyPitch::settled(p, 0.0)),
+            .map(|p| BodyPitch::at_rest(p, mass, sin0)),
     };
     let driver_p = &opts.driver;
     let brake_max_n = driver_p.max_brake_decel_mps2 * mass;
@@ -339,8 +348,6 @@ fn run<D: Drive>(
     // The thermal network, stepped once per record step with the step's
     // mean losses; its temperatures at a step's start set the copper's
     // resistance, the torque derating and the pump and fan load.
-    let road = Road::new(env, cycle);
-    let grade_profile = road.grade();
     let (mut ch, mut log, mut state) = Chassis::<true>::new(
         v,
         env,
@@ -358,23 +365,10 @@ fn run<D: Drive>(
     );
     let mut grade_cursor = 0usize;
     // The driven tyres (rigid wheels without `vehicle.tyres`), from rest.
-    // The body settled on its suspension at rest on the first grade.
     let mut contact = match &body.tyres {
-        Some(t) => {
-            let g0 = grade_profile.at(0.0, &mut 0);
-            let cos = 1.0 / (1.0 + g0 * g0).sqrt();
-            Contact::of(t, 0.0, t.driven_load_n(body.mass, 0.0, cos, g0 * cos, 0.0))
-        }
+        Some(t) => Contact::of(t, 0.0, t.driven_load_n(body.mass, 0.0, cos0, sin0, 0.0)),
         None => Contact::RIGID,
     };
-    if let Some(p) = body.pitch {
-        let g0 = grade_profile.at(0.0, &mut 0);
-        let sin = g0 / (1.0 + g0 * g0).sqrt();
-        body.pitch = Some(BodyPitch::settled(
-            p.model,
-            Tyres::force_at_cg_n(body.mass, 0.0, sin, 0.0),
-        ));
-    }
     let mut first_row = vec![0.0; engine_columns.len()];
     if gears.is_some() {
         let at = first_row.len() - 2;
@@ -383,7 +377,7 @@ fn run<D: Drive>(
     ch.record_initial(
         &mut log,
         &state,
-        grade_profile.at(0.0, &mut 0),
+        g0,
         &first_row,
         body.tyres
             .as_ref()
