@@ -462,7 +462,7 @@ pub fn cases_csv(rows: &[CaseRow]) -> String {
 
 /// One signal the runs of a case study are overlaid by: seed 002's section
 /// 3 draws each of them for its four roads together.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Signal {
     /// Its name in an [`Overlay`], with its unit.
     pub key: &'static str,

@@ -608,38 +608,37 @@ function showCases(study) {
     study.rows.map((row) => `<tr>${cols.map((c, i) => `<td class="${i ? 'num' : ''}">${cell(row, c)}</td>`).join('')}</tr>`).join('') +
     '</tbody>';
   $('cases-chart').innerHTML = barChart(study.rows);
-  showOverlays(study.overlays || []);
+  showOverlays(study.overlays || [], study.signals || []);
 }
 
-// The cases' runs overlaid, one signal at a time (every road's line in one chart).
-const OVERLAY_LABELS = {
-  speed_kmh: 'speed (km/h)', acceleration_mps2: 'acceleration (m/s²)', distance_km: 'distance (km)',
-  battery_voltage_v: 'battery voltage (V)', battery_current_a: 'battery current (A)',
-  battery_power_kw: 'battery power (kW)', battery_loss_w: 'battery losses (W)',
-  battery_energy_kwh: 'net energy out (kWh)', soc_pct: 'SOC (%)', motor_speed_rpm: 'motor speed (rpm)',
-  motor_torque_nm: 'motor torque (N m)', motor_power_kw: 'motor mechanical power (kW)',
-  coolant_temp_c: 'coolant (°C)', motor_temp_c: 'motor (°C)', aux_power_w: 'auxiliary loads (W)',
-};
+// The cases' runs overlaid, one signal at a time (every road's line in one
+// chart); the signals, their figures and labels as the server lists them.
 const OVERLAY_COLORS = ['#1f5fbf', '#d35400', '#2e8b57', '#c0392b', '#7b3fa0', '#888', '#222', '#b8860b'];
 
-function showOverlays(overlays) {
+function showOverlays(overlays, signals) {
   const select = $('cases-signal');
-  const keys = Object.keys(OVERLAY_LABELS).filter((k) => overlays.some((o) => k in o.signals));
+  const shown = signals.filter((s) => overlays.some((o) => s.key in o.signals));
+  const keys = shown.map((s) => s.key);
+  const label = Object.fromEntries(shown.map((s) => [s.key, s.label]));
   $('cases-overlay-row').classList.toggle('hidden', keys.length === 0);
   if (keys.length === 0) {
     $('cases-overlay').innerHTML = '';
     return;
   }
   const keep = keys.includes(select.value) ? select.value : keys[0];
-  select.innerHTML = keys.map((k) => `<option value="${k}">${OVERLAY_LABELS[k]}</option>`).join('');
+  // One group per figure, as the CLI's overlay figures are split.
+  const figures = [...new Set(shown.map((s) => s.figure))];
+  select.innerHTML = figures.map((f) => `<optgroup label="${escapeHtml(f)}">` +
+    shown.filter((s) => s.figure === f).map((s) => `<option value="${s.key}">${escapeHtml(s.label)}</option>`).join('') +
+    '</optgroup>').join('');
   select.value = keep;
-  const draw = () => { $('cases-overlay').innerHTML = overlayChart(overlays, select.value); };
+  const draw = () => { $('cases-overlay').innerHTML = overlayChart(overlays, select.value, label[select.value]); };
   select.onchange = draw;
   draw();
 }
 
 // One signal of every case over its own time, as SVG polylines.
-function overlayChart(overlays, key) {
+function overlayChart(overlays, key, label) {
   const W = 760, H = 300, left = 60, right = 10, top = 30, bottom = 40;
   const runs = overlays.filter((o) => key in o.signals);
   const xs = runs.flatMap((o) => o.time_s), ys = runs.flatMap((o) => o.signals[key]);
@@ -658,10 +657,10 @@ function overlayChart(overlays, key) {
     return `<text x="${left - 6}" y="${py(y) + 4}" text-anchor="end">${+y.toPrecision(3)}</text>` +
       `<text x="${px(x)}" y="${H - bottom + 16}" text-anchor="middle">${Math.round(x)}</text>`;
   }).join('');
-  return `<svg viewBox="0 0 ${W} ${H}" width="100%" font-size="11" role="img" aria-label="${OVERLAY_LABELS[key]} by case">` +
+  return `<svg viewBox="0 0 ${W} ${H}" width="100%" font-size="11" role="img" aria-label="${escapeHtml(label)} by case">` +
     `<rect x="${left}" y="${top}" width="${W - left - right}" height="${H - top - bottom}" fill="none" stroke="#ccc"/>` +
     `${lines}${legend}${ticks}<text x="${(W + left) / 2}" y="${H - 4}" text-anchor="middle">time (s)</text>` +
-    `<text x="14" y="${(top + H - bottom) / 2}" transform="rotate(-90 14 ${(top + H - bottom) / 2})" text-anchor="middle">${OVERLAY_LABELS[key]}</text></svg>`;
+    `<text x="14" y="${(top + H - bottom) / 2}" transform="rotate(-90 14 ${(top + H - bottom) / 2})" text-anchor="middle">${escapeHtml(label)}</text></svg>`;
 }
 
 // Grouped bars per case: energy drawn, recovered, net (kJ).

@@ -978,6 +978,7 @@ async fn case_study(
             "reference": reference,
             "rows": rows,
             "overlays": overlays,
+            "signals": tractive_studies::cases::SIGNALS,
         }))
         .into_response(),
         Ok(Err(e)) => bad_request(e.to_string()),

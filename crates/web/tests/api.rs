@@ -394,6 +394,10 @@ fn json_scenarios_round_trip_and_cases_and_dyno_equal_the_engines() {
         assert_eq!(o["signals"]["soc_pct"].as_array().unwrap().len(), n);
     }
     assert_eq!(v["rows"][3]["published"]["soc_drop_pct"], 7.1);
+    // The signals as the page lists them: the figures' own.
+    let signals = v["signals"].as_array().unwrap();
+    assert_eq!(signals.len(), tractive_studies::cases::SIGNALS.len());
+    assert_eq!(signals[0]["label"], "speed (km/h)");
     let (s, e) = http(addr, "POST", "/api/cases?example=nope", "");
     assert!(s == 400 && e.contains("roads"), "{e}");
     let (s, e) = http(addr, "POST", "/api/cases?sample=roads", "");
