@@ -121,26 +121,29 @@ pub fn sources_of(path: &Path) -> Vec<PathBuf> {
     }
 }
 
-/// Write each figure into the set `out` as `<prefix><name>.png` and/or `.svg`.
+/// Write each figure into the set `out` as `<prefix><name>.svg`, `.png`
+/// and/or `.pdf`: laid out once as SVG, which the PNG and the PDF are
+/// drawn from.
 pub fn write_into(
     figures: &[Figure],
     out: &mut OutputDir,
     prefix: &str,
     formats: Formats,
 ) -> Result<(), PlotError> {
+    let page = &formats.page;
     for fig in figures {
-        let page = &formats.page;
+        let text = render::svg(fig, page)?;
         if formats.svg {
-            let text = render::svg(fig, page)?;
             out.write(&format!("{prefix}{}.svg", fig.name), text.as_bytes())?;
         }
-        if formats.png {
-            let bytes = render::png(fig, page)?;
-            out.write(&format!("{prefix}{}.png", fig.name), &bytes)?;
-        }
-        if formats.pdf {
-            let bytes = render::pdf(fig, page)?;
-            out.write(&format!("{prefix}{}.pdf", fig.name), &bytes)?;
+        if formats.png || formats.pdf {
+            let drawing = render::Drawing::of(fig, &text, page)?;
+            if formats.png {
+                out.write(&format!("{prefix}{}.png", fig.name), &drawing.png()?)?;
+            }
+            if formats.pdf {
+                out.write(&format!("{prefix}{}.pdf", fig.name), &drawing.pdf()?)?;
+            }
         }
     }
     Ok(())

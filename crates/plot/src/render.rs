@@ -124,26 +124,96 @@ pub fn svg(fig: &Figure, page: &Page) -> Result<String, PlotError> {
     Ok(text)
 }
 
-/// An SVG of ours read back for drawing, with the embedded font as its sans-serif.
-fn tree_of(fig: &Figure, svg: &str) -> Result<resvg::usvg::Tree, PlotError> {
-    let mut options = resvg::usvg::Options::default();
-    let fonts = options.fontdb_mut();
-    fonts.load_font_data(FONT_DATA.to_vec());
-    fonts.set_sans_serif_family(FONT_FAMILY);
-    resvg::usvg::Tree::from_str(svg, &options).map_err(|e| drawing(fig, e))
+/// A figure's SVG read back for drawing (as PNG or PDF), with the
+/// embedded font as its sans-serif.
+pub struct Drawing<'a> {
+    fig: &'a Figure,
+    page: Page,
+    tree: resvg::usvg::Tree,
+}
+
+impl<'a> Drawing<'a> {
+    /// `svg`, the figure's own SVG on `page` ([`svg`]).
+    pub fn of(fig: &'a Figure, svg: &str, page: &Page) -> Result<Self, PlotError> {
+        // The font, loaded once for every figure a process draws.
+        static FONTS: OnceLock<std::sync::Arc<resvg::usvg::fontdb::Database>> = OnceLock::new();
+        let fonts = FONTS.get_or_init(|| {
+            let mut db = resvg::usvg::fontdb::Database::new();
+            db.load_font_data(FONT_DATA.to_vec());
+            db.set_sans_serif_family(FONT_FAMILY);
+            std::sync::Arc::new(db)
+        });
+        let options = resvg::usvg::Options {
+            fontdb: fonts.clone(),
+            ..Default::default()
+        };
+        let tree = resvg::usvg::Tree::from_str(svg, &options).map_err(|e| drawing(fig, e))?;
+        Ok(Drawing {
+            fig,
+            page: *page,
+            tree,
+        })
+    }
+
+    /// As a vector PDF, its page the layout's size at 96 px per inch.
+    pub fn pdf(&self) -> Result<Vec<u8>, PlotError> {
+        let (fig, tree) = (self.fig, &self.tree);
+        svg2pdf::to_pdf(
+            tree,
+            svg2pdf::ConversionOptions::default(),
+            svg2pdf::PageOptions {
+                dpi: PX_PER_INCH as f32,
+            },
+        )
+        .map_err(|e| drawing(fig, e))
+    }
+    /// As a PNG file's bytes, at the page's resolution.
+    pub fn png(&self) -> Result<Vec<u8>, PlotError> {
+        let (fig, page, tree) = (self.fig, &self.page, &self.tree);
+        let (lw, lh) = size(fig, page.width_px);
+        let scale = page.scale();
+        let (w, h) = (
+            (lw as f64 * scale).round() as u32,
+            (lh as f64 * scale).round() as u32,
+        );
+        let mut pixmap =
+            resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| drawing(fig, "empty raster"))?;
+        pixmap.fill(resvg::tiny_skia::Color::WHITE);
+        resvg::render(
+            tree,
+            resvg::tiny_skia::Transform::from_scale(scale as f32, scale as f32),
+            &mut pixmap.as_mut(),
+        );
+        // Opaque on white: the premultiplied RGBA is plain RGB.
+        let rgb: Vec<u8> = pixmap
+            .data()
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        let mut bytes = Vec::new();
+        let mut encoder = png::Encoder::new(&mut bytes, w, h);
+        // 96 px per inch unless asked otherwise: a word processor places it at its size.
+        let per_metre = (page.dpi / 0.0254).round() as u32;
+        encoder.set_pixel_dims(Some(png::PixelDimensions {
+            xppu: per_metre,
+            yppu: per_metre,
+            unit: png::Unit::Meter,
+        }));
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        // Measured on the five run figures: Default and Best give the same size
+        // (512 kB in all) but Best takes 2.3 times as long; Fast, 2.4 times the size.
+        encoder.set_compression(png::Compression::Default);
+        let mut writer = encoder.write_header().map_err(|e| drawing(fig, e))?;
+        writer.write_image_data(&rgb).map_err(|e| drawing(fig, e))?;
+        writer.finish().map_err(|e| drawing(fig, e))?;
+        Ok(bytes)
+    }
 }
 
 /// The figure as a vector PDF, its page the layout's size at 96 px per inch.
 pub fn pdf(fig: &Figure, page: &Page) -> Result<Vec<u8>, PlotError> {
-    let tree = tree_of(fig, &svg(fig, page)?)?;
-    svg2pdf::to_pdf(
-        &tree,
-        svg2pdf::ConversionOptions::default(),
-        svg2pdf::PageOptions {
-            dpi: PX_PER_INCH as f32,
-        },
-    )
-    .map_err(|e| drawing(fig, e))
+    Drawing::of(fig, &svg(fig, page)?, page)?.pdf()
 }
 
 /// A drawing or encoding failure of `fig`.
@@ -156,45 +226,7 @@ fn drawing(fig: &Figure, message: impl std::fmt::Display) -> PlotError {
 
 /// The figure as a PNG file's bytes: its SVG drawn at `page`'s resolution.
 pub fn png(fig: &Figure, page: &Page) -> Result<Vec<u8>, PlotError> {
-    let tree = tree_of(fig, &svg(fig, page)?)?;
-    let (lw, lh) = size(fig, page.width_px);
-    let scale = page.scale();
-    let (w, h) = (
-        (lw as f64 * scale).round() as u32,
-        (lh as f64 * scale).round() as u32,
-    );
-    let mut pixmap =
-        resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| drawing(fig, "empty raster"))?;
-    pixmap.fill(resvg::tiny_skia::Color::WHITE);
-    resvg::render(
-        &tree,
-        resvg::tiny_skia::Transform::from_scale(scale as f32, scale as f32),
-        &mut pixmap.as_mut(),
-    );
-    // Opaque on white: the premultiplied RGBA is plain RGB.
-    let rgb: Vec<u8> = pixmap
-        .data()
-        .chunks_exact(4)
-        .flat_map(|p| [p[0], p[1], p[2]])
-        .collect();
-    let mut bytes = Vec::new();
-    let mut encoder = png::Encoder::new(&mut bytes, w, h);
-    // 96 px per inch unless asked otherwise: a word processor places it at its size.
-    let per_metre = (page.dpi / 0.0254).round() as u32;
-    encoder.set_pixel_dims(Some(png::PixelDimensions {
-        xppu: per_metre,
-        yppu: per_metre,
-        unit: png::Unit::Meter,
-    }));
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    // Measured on the five run figures: Default and Best give the same size
-    // (512 kB in all) but Best takes 2.3 times as long; Fast, 2.4 times the size.
-    encoder.set_compression(png::Compression::Default);
-    let mut writer = encoder.write_header().map_err(|e| drawing(fig, e))?;
-    writer.write_image_data(&rgb).map_err(|e| drawing(fig, e))?;
-    writer.finish().map_err(|e| drawing(fig, e))?;
-    Ok(bytes)
+    Drawing::of(fig, &svg(fig, page)?, page)?.png()
 }
 
 fn register_embedded_font() {
