@@ -201,6 +201,12 @@ impl DrivelineFactors {
         wheel_torque * k + self.coulomb_nm
     }
 
+    /// The driveline's Coulomb friction at the motor shaft, N m.
+    #[inline]
+    pub fn coulomb_nm(&self) -> f64 {
+        self.coulomb_nm
+    }
+
     /// Wheel torque delivered by a motor torque while the wheels turn (inverse of
     /// [`DrivelineFactors::motor_torque_for`]).
     #[inline]

@@ -431,6 +431,36 @@ impl MotorParams {
         t * w + self.losses.loss_with_copper(t, w, copper)
     }
 
+    /// The torque of `limit`'s sign nearest to `limit` whose DC power at
+    /// speed `w` stays within `-charge_w ..= discharge_w` (W, both >= 0):
+    /// `limit` itself when its power does, else found by bisection between
+    /// zero torque and `limit` (40 halvings: 1e-12 of the span), N m.
+    pub fn torque_within_dc_power(
+        &self,
+        limit: f64,
+        w: f64,
+        discharge_w: f64,
+        charge_w: f64,
+    ) -> f64 {
+        let ok = |t: f64| {
+            let p = self.dc_power(self.electrical_power(t, w));
+            (-charge_w..=discharge_w).contains(&p)
+        };
+        if ok(limit) {
+            return limit;
+        }
+        let (mut inside, mut outside) = (0.0, limit);
+        for _ in 0..40 {
+            let mid = 0.5 * (inside + outside);
+            if ok(mid) {
+                inside = mid;
+            } else {
+                outside = mid;
+            }
+        }
+        inside
+    }
+
     /// DC power drawn by the inverter for a given AC power (negative when generating).
     pub fn dc_power(&self, p_ac: f64) -> f64 {
         inverter_dc_power(

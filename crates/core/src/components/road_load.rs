@@ -61,6 +61,29 @@ pub struct RoadLoadCoefficients {
     pub f2_n_per_mps2: f64,
 }
 
+impl RoadLoadCoefficients {
+    /// Rolling resistance (with the linear term) at speed `v` on a slope
+    /// of cosine `cos`, N: the engines' and the bench's one formula.
+    #[inline]
+    pub fn rolling_n(&self, v: f64, cos: f64) -> f64 {
+        self.f0_n * cos + self.f1_n_per_mps * v
+    }
+
+    /// Aerodynamic drag at airspeed `air` (road speed plus headwind), N,
+    /// signed with the airspeed (a tailwind faster than the vehicle pushes).
+    #[inline]
+    pub fn aero_n(&self, air: f64) -> f64 {
+        self.f2_n_per_mps2 * air * air.abs()
+    }
+}
+
+/// The cosine and sine of a slope of `grade` (rise over run).
+#[inline]
+pub fn slope_of(grade: f64) -> (f64, f64) {
+    let cos = 1.0 / (1.0 + grade * grade).sqrt();
+    (cos, grade * cos)
+}
+
 impl RoadLoad {
     /// The coefficients in SI for a vehicle of `mass_kg` in air of
     /// `air_density` kg/m^3.

@@ -145,11 +145,8 @@ struct Slope {
 impl Slope {
     /// From a grade (rise over run).
     fn of(grade: f64) -> Self {
-        let cos = 1.0 / (1.0 + grade * grade).sqrt();
-        Slope {
-            cos,
-            sin: grade * cos,
-        }
+        let (cos, sin) = crate::components::road_load::slope_of(grade);
+        Slope { cos, sin }
     }
 }
 
@@ -201,9 +198,8 @@ impl<'a> Plant<'a> {
     /// Resistive forces at mean speed `v_avg` while moving.
     #[inline]
     fn resistance(&self, v_avg: f64, slope: Slope) -> (f64, f64, f64) {
-        let rolling = self.road.f0_n * slope.cos + self.road.f1_n_per_mps * v_avg;
-        let air = v_avg + self.headwind;
-        let aero = self.road.f2_n_per_mps2 * air * air.abs();
+        let rolling = self.road.rolling_n(v_avg, slope.cos);
+        let aero = self.road.aero_n(v_avg + self.headwind);
         let grade = self.mass * G * slope.sin;
         (rolling, aero, grade)
     }

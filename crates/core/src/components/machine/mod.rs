@@ -102,6 +102,16 @@ impl MachineParams {
         (0.5 * tau).min(0.5 / (2.0 * std::f64::consts::PI * loop_hz))
     }
 
+    /// The bandwidth of the loop that sets the torque (DC: the armature
+    /// current's; PMSM and BLDC: the phase currents'), Hz.
+    pub fn current_loop_hz(&self) -> f64 {
+        match self {
+            MachineParams::SeparatelyExcitedDc { chopper, .. } => chopper.armature_loop_hz,
+            MachineParams::Pmsm { inverter, .. } => inverter.current_loop_hz,
+            MachineParams::Bldc { inverter, .. } => inverter.current_loop_hz,
+        }
+    }
+
     /// The inner step used when the scenario gives none, s.
     pub fn default_inner_step_s(&self) -> f64 {
         match self {

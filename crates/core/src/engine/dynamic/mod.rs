@@ -171,14 +171,13 @@ impl Body {
     #[inline]
     fn resistance(&self, v: f64, cos: f64, sin: f64) -> (f64, f64, f64) {
         let rolling = if v > 0.0 {
-            self.road.f0_n * cos + self.road.f1_n_per_mps * v
+            self.road.rolling_n(v, cos)
         } else {
             0.0
         };
-        let air = v + self.headwind;
         (
             rolling,
-            self.road.f2_n_per_mps2 * air * air.abs(),
+            self.road.aero_n(v + self.headwind),
             self.mass * G * sin,
         )
     }
@@ -414,8 +413,7 @@ fn run<D: Drive>(
         for part in 0..parts {
             let t0 = time[k - 1] + part as f64 * dt;
             let g = grade_profile.at(distance, &mut grade_cursor);
-            let cos = 1.0 / (1.0 + g * g).sqrt();
-            let sin = g * cos;
+            let (cos, sin) = crate::components::road_load::slope_of(g);
             let now = pack.now(&state, dt);
             let limits = pack.limits(&now);
             let (mut aux_w, mut derate) = (aux_w, 1.0);

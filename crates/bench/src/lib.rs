@@ -1,0 +1,33 @@
+//! Seed 004's regenerative test bench, live: tractive as the bench's
+//! controller. [`control::run`] is the real-time road-load loop,
+//! [`protocol`] its datagrams, [`link`] how it reaches a bench (UDP, or a
+//! virtual bench in process), [`virtual_bench`] the hardware emulated with
+//! tractive's own models. docs/bench.md is the user's guide.
+
+pub mod control;
+pub mod link;
+pub mod protocol;
+pub mod road;
+pub mod virtual_bench;
+
+use thiserror::Error;
+
+/// A bench setting out of range, or a vehicle the bench cannot emulate.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("{key}: {message}")]
+pub struct BenchError {
+    /// The setting's name.
+    pub key: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl BenchError {
+    /// An error naming `key`.
+    pub fn setting(key: impl Into<String>, message: impl Into<String>) -> Self {
+        BenchError {
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+}

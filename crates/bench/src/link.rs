@@ -1,0 +1,204 @@
+//! How the loop reaches a bench: datagrams over UDP, or a virtual bench in
+//! the same process. The loop decodes and checks every datagram itself,
+//! so that a link only moves bytes (and a test's link can corrupt them).
+
+use std::collections::VecDeque;
+use std::io;
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::time::{Duration, Instant};
+
+use crate::protocol::{Command, Sequence, FLAG_STOP, MAX_DATAGRAM};
+use crate::virtual_bench::VirtualBench;
+
+/// A bidirectional datagram link to a bench.
+pub trait Link {
+    /// Send one datagram.
+    fn send(&mut self, datagram: &[u8]) -> io::Result<()>;
+    /// Wait up to `wait` for one datagram; its length in `buf`, or None
+    /// when none came. A datagram longer than `buf` arrives cut to its
+    /// length (and fails its length check).
+    fn receive(&mut self, buf: &mut [u8], wait: Duration) -> io::Result<Option<usize>>;
+}
+
+/// UDP to one bench: the socket is connected to the bench's address, so
+/// the kernel drops datagrams from anyone else.
+pub struct UdpLink {
+    socket: UdpSocket,
+    nonblocking: bool,
+}
+
+/// The first address `target` names (HOST:PORT).
+pub fn resolve(target: &str) -> io::Result<SocketAddr> {
+    target.to_socket_addrs()?.next().ok_or_else(|| {
+        io::Error::new(
+            io::ErrorKind::NotFound,
+            format!("{target} names no address"),
+        )
+    })
+}
+
+impl UdpLink {
+    /// A link from an ephemeral local port to `target`.
+    pub fn connect(target: SocketAddr) -> io::Result<Self> {
+        let local: SocketAddr = if target.is_ipv4() {
+            "0.0.0.0:0".parse().expect("an address")
+        } else {
+            "[::]:0".parse().expect("an address")
+        };
+        let socket = UdpSocket::bind(local)?;
+        socket.connect(target)?;
+        Ok(UdpLink {
+            socket,
+            nonblocking: false,
+        })
+    }
+}
+
+impl Link for UdpLink {
+    fn send(&mut self, datagram: &[u8]) -> io::Result<()> {
+        self.socket.send(datagram).map(|_| ())
+    }
+
+    fn receive(&mut self, buf: &mut [u8], wait: Duration) -> io::Result<Option<usize>> {
+        // A zero read timeout is refused by the OS: poll without blocking.
+        let nonblocking = wait.is_zero();
+        if nonblocking != self.nonblocking {
+            self.socket.set_nonblocking(nonblocking)?;
+            self.nonblocking = nonblocking;
+        }
+        if !nonblocking {
+            self.socket.set_read_timeout(Some(wait))?;
+        }
+        match self.socket.recv(buf) {
+            Ok(n) => Ok(Some(n)),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) =>
+            {
+                Ok(None)
+            }
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// A virtual bench in this process: each command is applied at once and
+/// its measurement queued for the next receive.
+pub struct LocalLink {
+    bench: VirtualBench,
+    pending: VecDeque<Vec<u8>>,
+    commands: Sequence,
+}
+
+impl LocalLink {
+    /// A link to `bench`.
+    pub fn new(bench: VirtualBench) -> Self {
+        LocalLink {
+            bench,
+            pending: VecDeque::new(),
+            commands: Sequence::default(),
+        }
+    }
+
+    /// The bench (to read its state after a run).
+    pub fn bench(&self) -> &VirtualBench {
+        &self.bench
+    }
+}
+
+impl Link for LocalLink {
+    fn send(&mut self, datagram: &[u8]) -> io::Result<()> {
+        // As the UDP server does: a bad or replayed command is dropped.
+        if let Ok(c) = Command::decode(datagram) {
+            if self.commands.accept(c.seq, c.time_us).is_ok() {
+                let m = self.bench.apply(&c);
+                self.pending.push_back(m.encode().to_vec());
+            }
+        }
+        Ok(())
+    }
+
+    fn receive(&mut self, buf: &mut [u8], _wait: Duration) -> io::Result<Option<usize>> {
+        Ok(self.pending.pop_front().map(|d| {
+            let n = d.len().min(buf.len());
+            buf[..n].copy_from_slice(&d[..n]);
+            n
+        }))
+    }
+}
+
+/// What a virtual bench's server did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ServeReport {
+    /// Commands applied.
+    pub commands: u64,
+    /// Datagrams dropped: malformed, replayed, or from another address
+    /// than the session's controller.
+    pub dropped: u64,
+    /// Why it stopped.
+    pub ended: String,
+}
+
+/// Serve `bench` on `socket`: the first valid command's sender is the
+/// session's controller; every valid command from it is applied and
+/// answered; the session ends on a stop command or after `idle` without
+/// one (a controller that went away).
+pub fn serve_udp(
+    socket: &UdpSocket,
+    mut bench: VirtualBench,
+    idle: Duration,
+) -> io::Result<ServeReport> {
+    socket.set_read_timeout(Some(idle))?;
+    let mut report = ServeReport::default();
+    let mut peer: Option<SocketAddr> = None;
+    let mut commands = Sequence::default();
+    let mut buf = [0u8; MAX_DATAGRAM + 1];
+    let mut last = Instant::now();
+    loop {
+        let (n, from) = match socket.recv_from(&mut buf) {
+            Ok(x) => x,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) =>
+            {
+                report.ended = format!("no command for {:.1} s", idle.as_secs_f64());
+                return Ok(report);
+            }
+            // An ICMP "port unreachable" from an earlier answer: the
+            // controller went away; keep waiting until idle.
+            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => {
+                if last.elapsed() > idle {
+                    report.ended = "the controller went away".into();
+                    return Ok(report);
+                }
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        if peer.is_some_and(|p| p != from) {
+            report.dropped += 1;
+            continue;
+        }
+        let Ok(c) = Command::decode(&buf[..n]) else {
+            report.dropped += 1;
+            continue;
+        };
+        if commands.accept(c.seq, c.time_us).is_err() {
+            report.dropped += 1;
+            continue;
+        }
+        peer = Some(from);
+        last = Instant::now();
+        let m = bench.apply(&c);
+        report.commands += 1;
+        socket.send_to(&m.encode(), from)?;
+        if c.flags & FLAG_STOP != 0 {
+            report.ended = "stopped by the controller".into();
+            return Ok(report);
+        }
+    }
+}
