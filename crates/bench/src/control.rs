@@ -478,7 +478,7 @@ pub fn run(
         step_s: 0.0,
         max_step_power_w: 0.0,
     };
-    let mut rows: Vec<[f64; 13]> = Vec::with_capacity(ticks + 1);
+    let mut rows: Vec<[f64; 13]> = Vec::with_capacity(ticks);
     let mut events = Vec::new();
     let mut seq: u32 = 0;
     let mut measurements = Sequence::default();
@@ -509,7 +509,7 @@ pub fn run(
         link.send(&c.encode())
     };
 
-    'ticks: for k in 0..=ticks {
+    'ticks: for k in 0..ticks {
         t = k as f64 * period;
         if config.pace == Pace::RealTime {
             let deadline = start + Duration::from_secs_f64(t);
@@ -541,6 +541,7 @@ pub fn run(
         } else {
             None
         };
+        let mut answered = waiting_for.is_none();
         loop {
             let wait = match waiting_for {
                 Some(_) => stale.saturating_sub(last_heard.elapsed()),
@@ -577,11 +578,19 @@ pub fn run(
             }
             last_heard = Instant::now();
             if waiting_for.is_some_and(|s| m.command_seq >= s) {
+                answered = true;
                 break;
             }
         }
         if trace.cursor != segment {
             totals.end_cycle_step();
+        }
+        if !answered {
+            fault = Some(Fault::LostLink(format!(
+                "no measurement answered command {seq} within {:.0} ms (stale_after_s) at loop time {t:.3} s",
+                config.stale_after_s * 1e3
+            )));
+            break;
         }
         if last_heard.elapsed() > stale {
             fault = Some(Fault::LostLink(format!(

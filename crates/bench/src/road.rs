@@ -355,8 +355,25 @@ mod tests {
         let mut e = RoadEmulation::new(&bench_vehicle(""), 0.0).unwrap();
         // Braking at 1 m/s^2 from 10 m/s, SOC 0.5: the machine takes it all
         // (the bench preset regenerates the full request above 10 km/h).
-        let (friction, regen) = e.friction_share(2.0, -0.2, 0.0, 0.5, 2.0 / 0.278);
+        let (friction, regen) = e.friction_share(5.0, -0.5, 0.0, 0.5, 5.0 / 0.278);
         assert_eq!((friction, regen), (0.0, true));
+        // Braking harder than the pack's 18 A charge limit lets the machine
+        // take: the machine takes BLEND_MARGIN of its capacity, the
+        // friction brakes the rest.
+        let w = 12.0 / 0.278;
+        let capacity = e.generating_capacity(w, 0.5);
+        let wheel = 0.278 * (0.01 * 200.0 * 9.80665 + 0.5 * 1.2 * 0.3 * 0.9 * 144.0 - 300.0);
+        assert!(capacity > 0.0 && capacity < -wheel, "{capacity}");
+        let (friction, _) = e.friction_share(12.0, -1.5, 0.0, 0.5, w);
+        assert!(
+            (friction - (-wheel - BLEND_MARGIN * capacity)).abs() < 1e-9,
+            "{friction}"
+        );
+        // Below 10 km/h regeneration fades (to none at 3 km/h): at 2 m/s
+        // (7.2 km/h) the machine takes 60 % of the request.
+        let wheel = 0.278 * (0.01 * 200.0 * 9.80665 + 0.5 * 1.2 * 0.3 * 0.9 * 4.0 - 40.0);
+        let (friction, _) = e.friction_share(2.0, -0.2, 0.0, 0.5, 2.0 / 0.278);
+        assert!((friction + 0.4 * wheel).abs() < 1e-9, "{friction}");
         // At SOC 0.9 (seed 004's gate) the friction brakes take it all.
         let (friction, regen) = e.friction_share(10.0, -1.0, 0.0, 0.9, 10.0 / 0.278);
         let wheel = 0.278 * (0.01 * 200.0 * 9.80665 + 0.5 * 1.2 * 0.3 * 0.9 * 100.0 - 200.0);

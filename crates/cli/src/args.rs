@@ -78,6 +78,15 @@ pub(crate) enum Command {
     /// shaft must follow to emulate the road for this vehicle and cycle (seed
     /// 004's bench), from a quasi-static run.
     Dyno(DynoArgs),
+    /// Seed 004's regenerative test bench, live: tractive as the bench's
+    /// real-time controller (the road load for the measured speed, the
+    /// drive's speed reference, safety ramps), a virtual bench to test it
+    /// against, and the five cases run live beside the offline ones
+    /// (docs/bench.md).
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
     /// A local web page and JSON API (127.0.0.1): set up a vehicle, run
     /// cycles and case studies, watch live plots (docs/web.md).
     Serve(ServeArgs),
@@ -143,6 +152,145 @@ pub(crate) enum FitCommand {
     /// time_s, current_a (positive discharging) and voltage_v, each row's current
     /// flowing over the interval ending at its time. Prints a scenario section.
     Battery(FitBatteryArgs),
+}
+
+#[derive(Subcommand)]
+pub(crate) enum BenchCommand {
+    /// Drive a bench at HOST:PORT over UDP in real time: every period the
+    /// load torque for the measured speed and the cycle's speed reference;
+    /// any fault ramps the load to zero and stops. Prints what was
+    /// measured; --out DIR writes the log and the summary.
+    Run(BenchRunArgs),
+    /// Serve a virtual bench on UDP: the scenario's vehicle's drive, pack
+    /// and a servo on one shaft, emulated, for `bench run` to drive exactly
+    /// as it would drive hardware. Serves one session, until the
+    /// controller's stop.
+    Virtual(BenchVirtualArgs),
+    /// A case study (default: seed 004's five cases) run live, each on a
+    /// virtual bench over the loopback, beside the offline cases.
+    Cases(BenchCasesArgs),
+}
+
+/// The loop's settings a user may change (`bench run`, `bench cases`).
+#[derive(clap::Args)]
+pub(crate) struct BenchLoopArgs {
+    /// Loop rate, Hz (100 to 1000 for a real bench).
+    #[arg(long, default_value_t = 200.0, value_name = "HZ")]
+    pub rate_hz: f64,
+    /// Where the emulated inertia takes its acceleration: `reference`
+    /// (the trace's; stable at any inertia ratio) or `measured` (the
+    /// measured speed's; needs a bench heavy enough for its drive, see
+    /// docs/bench.md).
+    #[arg(long, default_value = "reference", value_parser = ["reference", "measured"])]
+    pub inertia: String,
+    /// Inertia physically on the bench's shaft (rotors, coupling), kg m^2.
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        value_name = "KG_M2",
+        allow_hyphen_values = true
+    )]
+    pub bench_inertia_kgm2: f64,
+    /// The dynamometer's torque limit and the torque sensor's range, N m
+    /// (default: 1.5 times the motor's peak torque).
+    #[arg(long, value_name = "NM")]
+    pub max_torque_nm: Option<f64>,
+    /// The shaft's speed limit, rpm (default: the motor's top speed plus 10 %).
+    #[arg(long, value_name = "RPM")]
+    pub max_speed_rpm: Option<f64>,
+    /// No measurement for this long is a lost link, ms.
+    #[arg(long, default_value_t = 100.0, value_name = "MS")]
+    pub stale_ms: f64,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct BenchRunArgs {
+    /// The scenario and the vehicle that replaces its own.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
+    /// Use this bundled cycle or CSV file instead of the scenario's cycle.
+    #[arg(long)]
+    pub cycle: Option<String>,
+    /// The bench, HOST:PORT (its UDP port; docs/bench.md gives the datagrams).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub target: String,
+    /// The loop's settings.
+    #[command(flatten)]
+    pub settings: BenchLoopArgs,
+    /// Step as fast as the bench answers instead of in real time (a
+    /// virtual bench only: a real one would be driven faster than its
+    /// shaft can follow).
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Write DIR/bench_log.csv and DIR/bench_summary.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The virtual bench's hardware (`bench virtual`, `bench cases`).
+#[derive(clap::Args)]
+pub(crate) struct BenchHardwareArgs {
+    /// The speed encoder's noise (standard deviation), rpm.
+    #[arg(long, default_value_t = 0.0, value_name = "RPM")]
+    pub speed_noise_rpm: f64,
+    /// The torque sensor's noise (standard deviation), N m.
+    #[arg(long, default_value_t = 0.0, value_name = "NM")]
+    pub torque_noise_nm: f64,
+    /// How late every reading is, ms (at most 500).
+    #[arg(long, default_value_t = 0.0, value_name = "MS")]
+    pub delay_ms: f64,
+    /// The noise's seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct BenchVirtualArgs {
+    /// The scenario whose vehicle the bench carries.
+    #[command(flatten)]
+    pub source: ScenarioArgs,
+    /// The UDP address to serve on.
+    #[arg(long, default_value = "127.0.0.1:5120", value_name = "HOST:PORT")]
+    pub listen: String,
+    /// Inertia on the bench's shaft, kg m^2.
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        value_name = "KG_M2",
+        allow_hyphen_values = true
+    )]
+    pub bench_inertia_kgm2: f64,
+    /// The sensors.
+    #[command(flatten)]
+    pub hardware: BenchHardwareArgs,
+    /// End the session after this long without a command, s.
+    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    pub idle_s: f64,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct BenchCasesArgs {
+    /// Case-study TOML file (default: --example bench).
+    pub file: Option<PathBuf>,
+    /// A bundled case study instead.
+    #[arg(long, value_parser = ["bench", "roads"])]
+    pub example: Option<String>,
+    /// The loop's settings.
+    #[command(flatten)]
+    pub settings: BenchLoopArgs,
+    /// The virtual bench's sensors.
+    #[command(flatten)]
+    pub hardware: BenchHardwareArgs,
+    /// Run each case in real time (195 s per ECE-15 case) instead of as
+    /// fast as the virtual bench answers; reports the loop's timing.
+    #[arg(long)]
+    pub real_time: bool,
+    /// Print the rows as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Subcommand)]

@@ -85,6 +85,7 @@ fn run(cli: Cli, out: &mut String) -> anyhow::Result<()> {
         Command::Validate(args) => commands::validate::exec(args, force, out),
         Command::Dyno(args) => commands::dyno::exec(args, force, out),
         Command::Serve(args) => commands::serve::exec(args, force, out),
+        Command::Bench { command } => commands::bench::exec(command, force, out),
         Command::Tune(args) => commands::tune::exec(args, force, out),
         Command::Motor {
             command: MotorCommand::Map(args),

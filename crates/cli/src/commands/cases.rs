@@ -7,15 +7,17 @@ use crate::common::json_text;
 use crate::report::{or_na, say_written};
 use tractive_io::output;
 
-pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
-    let CasesArgs {
+/// The case study a file or `--example` names (or `default`, a bundled
+/// example, when neither is given).
+pub(crate) fn load_study(
+    file: Option<&std::path::Path>,
+    example: Option<&str>,
+    default: Option<&str>,
+) -> anyhow::Result<tractive_studies::cases::CaseStudy> {
+    Ok(match (
         file,
-        example,
-        out: out_dir,
-        plot,
-        json,
-    } = args;
-    let study = match (&file, &example) {
+        example.or(if file.is_none() { default } else { None }),
+    ) {
         (Some(path), None) => tractive_studies::cases::load_file(path),
         (None, Some(name)) => tractive_studies::cases::load_example(name),
         (Some(_), Some(_)) => {
@@ -28,7 +30,18 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
                 "give a case-study file, or --example bench (or roads)"
             ))
         }
-    }?;
+    }?)
+}
+
+pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
+    let CasesArgs {
+        file,
+        example,
+        out: out_dir,
+        plot,
+        json,
+    } = args;
+    let study = load_study(file.as_deref(), example.as_deref(), None)?;
     let (rows, results) = tractive_studies::cases::run_all(&study)?;
     if let Some(dir) = &out_dir {
         let inputs = file.iter().cloned().chain(

@@ -2,6 +2,7 @@
 //! prints into `out` and returns the error the binary reports.
 
 pub(crate) mod battery;
+pub(crate) mod bench;
 pub(crate) mod cases;
 pub(crate) mod compare;
 pub(crate) mod cycles;

@@ -1,0 +1,288 @@
+//! `tractive bench run | virtual | cases`.
+
+use std::fmt::Write as _;
+use std::net::UdpSocket;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use tractive_bench::control::{self, BenchSummary, InertiaFrom, LoopConfig, Pace};
+use tractive_bench::link::{resolve, serve_udp, UdpLink};
+use tractive_bench::virtual_bench::{VirtualBench, VirtualBenchParams};
+use tractive_core::util::units::RPM_PER_RAD_S;
+use tractive_io::output;
+
+use crate::args::{BenchCommand, BenchHardwareArgs, BenchLoopArgs};
+use crate::common::{json_text, policy};
+use crate::report::say_written;
+
+pub(crate) fn exec(command: BenchCommand, force: bool, out: &mut String) -> anyhow::Result<()> {
+    match command {
+        BenchCommand::Run(args) => run(args, force, out),
+        BenchCommand::Virtual(args) => serve(args, out),
+        BenchCommand::Cases(args) => cases(args, out),
+    }
+}
+
+/// The loop's settings for `sc` from the command line.
+fn loop_config(
+    sc: &tractive_io::Scenario,
+    a: &BenchLoopArgs,
+    pace: Pace,
+) -> anyhow::Result<LoopConfig> {
+    let mut cfg = LoopConfig::for_scenario(sc);
+    cfg.pace = pace;
+    cfg.rate_hz = a.rate_hz;
+    cfg.inertia_from = match a.inertia.as_str() {
+        "measured" => InertiaFrom::Measured,
+        _ => InertiaFrom::Reference,
+    };
+    cfg.bench_inertia_kg_m2 = a.bench_inertia_kgm2;
+    if let Some(t) = a.max_torque_nm {
+        cfg.max_torque_nm = t;
+    }
+    if let Some(rpm) = a.max_speed_rpm {
+        cfg.max_speed_rad_s = rpm / RPM_PER_RAD_S;
+    }
+    cfg.stale_after_s = a.stale_ms / 1e3;
+    cfg.validate().context("bench settings")?;
+    Ok(cfg)
+}
+
+fn hardware(a: &BenchHardwareArgs, bench_inertia_kg_m2: f64) -> anyhow::Result<VirtualBenchParams> {
+    let p = VirtualBenchParams {
+        bench_inertia_kg_m2,
+        speed_noise_rad_s: a.speed_noise_rpm / RPM_PER_RAD_S,
+        torque_noise_nm: a.torque_noise_nm,
+        delay_s: a.delay_ms / 1e3,
+        seed: a.seed,
+        ..VirtualBenchParams::default()
+    };
+    p.validate().context("virtual bench settings")?;
+    Ok(p)
+}
+
+/// Ctrl-C sets the flag (the loop then ramps down and stops the bench)
+/// instead of killing the process with the load applied.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, stop.clone());
+    stop
+}
+
+fn run(args: crate::args::BenchRunArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
+    let sc = args.source.load(args.cycle.clone())?;
+    let pace = if args.lockstep {
+        Pace::Lockstep
+    } else {
+        Pace::RealTime
+    };
+    let cfg = loop_config(&sc, &args.settings, pace)?;
+    let target = resolve(&args.target).with_context(|| format!("--target {}", args.target))?;
+    let mut link = UdpLink::connect(target).with_context(|| format!("a UDP link to {target}"))?;
+    let stop = interrupt_flag();
+    let run = control::run(&mut link, &sc, &cfg, Some(&stop))?;
+    if let Some(dir) = &args.out {
+        let mut set =
+            output::OutputDir::create(dir, &policy(force, args.source.scenario.as_deref(), &sc))?;
+        set.write("bench_log.csv", control::csv(&run).as_bytes())?;
+        set.write("bench_summary.json", json_text(&run.summary)?.as_bytes())?;
+        let mut note = String::new();
+        say_written(&mut note, &set.commit()?);
+        eprint!("{note}");
+    }
+    if args.json {
+        out.push_str(&json_text(&run.summary)?);
+    } else {
+        summary_text(out, &run.summary);
+    }
+    if let Some(f) = &run.summary.fault {
+        anyhow::bail!("the run stopped: {f}");
+    }
+    Ok(())
+}
+
+fn summary_text(out: &mut String, s: &BenchSummary) {
+    let j = |x: Option<f64>| x.map_or("not measured".to_string(), |v| format!("{v:.0} J"));
+    say!(
+        out,
+        "{} on {}, live at {} Hz ({:?} pace, inertia from the {:?})",
+        s.vehicle,
+        s.cycle,
+        s.config.rate_hz,
+        s.config.pace,
+        s.config.inertia_from
+    );
+    say!(
+        out,
+        "  {}",
+        if s.completed {
+            "completed".to_string()
+        } else {
+            format!(
+                "stopped: {}",
+                s.fault.as_ref().map(|f| f.to_string()).unwrap_or_default()
+            )
+        }
+    );
+    say!(
+        out,
+        "  ran {:.2} s, {} ticks, {:.3} km",
+        s.duration_s,
+        s.ticks,
+        s.distance_km
+    );
+    say!(
+        out,
+        "  battery: out {}, recovered {}, net {}",
+        j(s.total_energy_j),
+        j(s.recovered_energy_j),
+        j(s.net_energy_j)
+    );
+    if let (Some(p), Some(q)) = (s.max_power_w, s.max_power_per_cycle_step_w) {
+        say!(
+            out,
+            "  peak power {p:.0} W ({q:.0} W over one of the cycle's steps), final SOC {:.4}",
+            s.final_soc
+        );
+    }
+    say!(
+        out,
+        "  friction brakes {:.0} J; speed error max {:.2} rpm, RMS {:.3} rpm",
+        s.friction_brake_energy_j,
+        s.max_speed_error_rpm,
+        s.rms_speed_error_rpm
+    );
+    if let Some(t) = &s.timing {
+        say!(
+            out,
+            "  loop period p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; lateness p99 {:.3} ms; {} missed deadlines",
+            t.period_p50_ms, t.period_p99_ms, t.period_max_ms, t.late_p99_ms, t.missed_deadlines
+        );
+    }
+    for e in &s.events {
+        say!(out, "  {e}");
+    }
+}
+
+fn serve(args: crate::args::BenchVirtualArgs, out: &mut String) -> anyhow::Result<()> {
+    let sc = args.source.load(None)?;
+    let params = hardware(&args.hardware, args.bench_inertia_kgm2)?;
+    let bench = VirtualBench::new(&sc, &params).context("the virtual bench")?;
+    if !(0.1..=3600.0).contains(&args.idle_s) {
+        anyhow::bail!("--idle-s {}: allowed 0.1 to 3600", args.idle_s);
+    }
+    let socket =
+        UdpSocket::bind(&args.listen).with_context(|| format!("--listen {}", args.listen))?;
+    eprintln!(
+        "virtual bench for {} on udp://{}",
+        sc.vehicle.name,
+        socket.local_addr()?
+    );
+    let report = serve_udp(&socket, bench, Duration::from_secs_f64(args.idle_s))?;
+    say!(
+        out,
+        "served {} commands ({} datagrams dropped); {}",
+        report.commands,
+        report.dropped,
+        report.ended
+    );
+    Ok(())
+}
+
+/// One live case beside its offline row.
+#[derive(serde::Serialize)]
+struct LiveCase {
+    case: String,
+    live: BenchSummary,
+    offline: tractive_studies::cases::CaseRow,
+}
+
+fn cases(args: crate::args::BenchCasesArgs, out: &mut String) -> anyhow::Result<()> {
+    let study =
+        super::cases::load_study(args.file.as_deref(), args.example.as_deref(), Some("bench"))?;
+    let offline = tractive_studies::cases::run(&study)?;
+    let pace = if args.real_time {
+        Pace::RealTime
+    } else {
+        Pace::Lockstep
+    };
+    let stop = interrupt_flag();
+    let mut rows = Vec::new();
+    for ((name, sc), row) in study.cases.iter().zip(offline) {
+        let mut cfg = loop_config(sc, &args.settings, pace)?;
+        if pace == Pace::Lockstep {
+            // The loopback answers within microseconds; a loaded machine
+            // may still pause a thread for longer than a real bench's limit.
+            cfg.stale_after_s = cfg.stale_after_s.max(2.0);
+        }
+        let bench = VirtualBench::new(sc, &hardware(&args.hardware, cfg.bench_inertia_kg_m2)?)
+            .with_context(|| format!("case {name}: the virtual bench"))?;
+        let socket = UdpSocket::bind("127.0.0.1:0")?;
+        let addr = socket.local_addr()?;
+        let server = std::thread::spawn(move || serve_udp(&socket, bench, Duration::from_secs(5)));
+        let mut link = UdpLink::connect(addr)?;
+        let live = control::run(&mut link, sc, &cfg, Some(&stop))?;
+        server
+            .join()
+            .map_err(|_| anyhow::anyhow!("case {name}: the virtual bench's thread failed"))??;
+        rows.push(LiveCase {
+            case: name.clone(),
+            live: live.summary,
+            offline: row,
+        });
+    }
+    if args.json {
+        out.push_str(&json_text(&rows)?);
+        return Ok(());
+    }
+    say!(
+        out,
+        "{}: live on the virtual bench (loopback UDP) against offline",
+        study.title()
+    );
+    say!(
+        out,
+        "{:<28} {:>21} {:>21} {:>19} {:>19}  {}",
+        "case",
+        "total_J live/offline",
+        "recov_J live/offline",
+        "max_W live/offline",
+        "speed_err max/rms",
+        "ended"
+    );
+    for r in &rows {
+        let l = &r.live;
+        let pair = |a: Option<f64>, b: f64| {
+            a.map_or(format!("n/a / {b:.0}"), |a| format!("{a:.0} / {b:.0}"))
+        };
+        say!(
+            out,
+            "{:<28} {:>21} {:>21} {:>19} {:>19}  {}",
+            r.case,
+            pair(l.total_energy_j, r.offline.total_energy_j),
+            pair(l.recovered_energy_j, r.offline.recovered_energy_j),
+            pair(l.max_power_per_cycle_step_w, r.offline.max_power_w),
+            format!(
+                "{:.1} / {:.2} rpm",
+                l.max_speed_error_rpm, l.rms_speed_error_rpm
+            ),
+            l.fault
+                .as_ref()
+                .map_or("completed".to_string(), |f| f.to_string())
+        );
+        if let Some(t) = &l.timing {
+            say!(
+                out,
+                "{:<28} period p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms, {} missed",
+                "",
+                t.period_p50_ms,
+                t.period_p99_ms,
+                t.period_max_ms,
+                t.missed_deadlines
+            );
+        }
+    }
+    Ok(())
+}

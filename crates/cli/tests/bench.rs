@@ -1,0 +1,153 @@
+//! `tractive bench`: a virtual bench served by one process and driven by
+//! another over UDP, the five cases live, and bad settings refused.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+
+use common::*;
+
+#[test]
+fn bench_run_drives_a_virtual_bench_in_another_process() {
+    let mut server = Command::new(env!("CARGO_BIN_EXE_tractive"))
+        .args([
+            "bench",
+            "virtual",
+            "--vehicle",
+            "bench_light_ev",
+            "--listen",
+            "127.0.0.1:0",
+            "--idle-s",
+            "20",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The server says where it listens on its first line of stderr.
+    let mut line = String::new();
+    BufReader::new(server.stderr.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line.trim().rsplit("udp://").next().unwrap().to_string();
+    let dir = temp_dir("bench-run");
+    let o = tractive(&[
+        "bench",
+        "run",
+        &data("scenarios/bench_ece15.toml"),
+        "--target",
+        &addr,
+        "--lockstep",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("completed") && out.contains("stop sent"),
+        "{out}"
+    );
+    let served = server.wait_with_output().unwrap();
+    assert!(
+        stdout(&served).contains("stopped by the controller"),
+        "{}",
+        stdout(&served)
+    );
+    let log = std::fs::read_to_string(dir.join("bench_log.csv")).unwrap();
+    assert!(
+        log.starts_with("time_s,speed_reference_rpm,speed_rpm,"),
+        "{}",
+        &log[..80]
+    );
+    // ECE-15's 195 s at 200 Hz.
+    assert_eq!(log.lines().count(), 1 + 195 * 200 + 1);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("bench_summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["completed"], true);
+    assert!(summary["total_energy_j"].as_f64().unwrap() > 7e4);
+}
+
+#[test]
+fn bench_cases_prints_the_five_cases_live_beside_offline() {
+    let o = tractive(&["bench", "cases"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for case in [
+        "1 regen off",
+        "2 regen on, flat",
+        "3 regen on, uphill",
+        "4 regen on, downhill",
+        "5 regen on, flat, +50 kg",
+    ] {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(case))
+            .unwrap_or_else(|| panic!("{out}"));
+        assert!(line.ends_with("completed"), "{line}");
+    }
+}
+
+#[test]
+fn bench_settings_out_of_range_and_unreachable_targets_are_refused() {
+    let o = tractive(&[
+        "bench",
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--target",
+        "127.0.0.1:9",
+        "--rate-hz",
+        "5000",
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("rate_hz") && e.contains("allowed 10 to 2000"),
+        "{e}"
+    );
+    let o = tractive(&[
+        "bench",
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--target",
+        "no such host",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--target no such host"),
+        "{}",
+        stderr(&o)
+    );
+    // Nothing listens: the loop finds no measurement, ramps and stops.
+    let o = tractive(&[
+        "bench",
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--target",
+        "127.0.0.1:9",
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("lost link"), "{e}");
+    let o = tractive(&[
+        "bench",
+        "virtual",
+        "--vehicle",
+        "tesla_model3_rwd_gearbox_missing",
+    ]);
+    assert!(!o.status.success());
+    let o = tractive(&[
+        "bench",
+        "virtual",
+        "--delay-ms",
+        "900",
+        "--vehicle",
+        "bench_light_ev",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("delay_s"), "{}", stderr(&o));
+}
