@@ -1,28 +1,45 @@
 #!/usr/bin/env bash
-# The Python package as a user gets it: the source distribution and a
-# manylinux2014 wheel (glibc 2.17: RHEL 7/8, Ubuntu 18.04 and later; linked
-# with zig, from PyPI's ziglang), each installed into a fresh venv with no
-# package index (pip --no-index, cargo offline), then every example run.
-# Needs what crates/py/test.sh sets up (.venv-py with maturin). The
-# dependencies (numpy, pandas, matplotlib, maturin for the sdist) are
-# gathered into a local wheelhouse first, from pip's cache when it has them.
+# The Python package as a user gets it. The source distribution is built,
+# and from it alone, offline, pip builds the wheel through maturin's PEP 517
+# backend exactly as `pip install tractive-*.tar.gz` does (cargo offline,
+# from the crates already fetched for this workspace): a manylinux2014
+# wheel (glibc 2.17: RHEL 7/8, Ubuntu 18.04 and later; linked with zig,
+# from PyPI's ziglang). The wheel is installed into a fresh venv with no
+# package index and every example is run. Both carry the licences. The
+# wheel and the sdist are left in target/dist/ for
+#   TRACTIVE_PY_WHEEL=target/dist/tractive-*.whl bash crates/py/test.sh
+# (pytest on that very wheel; .ci/run does so): one build of the extension.
 #   bash crates/py/dist_test.sh
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-root="$(cd "$here/../.." && pwd)"
-venv="${TRACTIVE_PY_VENV:-$root/.venv-py}"
+source "$here/venv.sh"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$root"
+dist="$root/target/dist"
+rm -rf "$dist"
+mkdir -p "$dist"
 version=$(cargo metadata --no-deps --format-version 1 --locked \
     | "$venv/bin/python" -c 'import json,sys; print(next(p["version"] for p in json.load(sys.stdin)["packages"] if p["name"] == "tractive-py"))')
 
-"$venv/bin/maturin" sdist --out "$work/dist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
-"$venv/bin/pip" install --quiet ziglang
-PATH="$venv/bin:$PATH" "$venv/bin/maturin" build --release --locked --quiet --zig \
-    --compatibility manylinux2014 --out "$work/dist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
-sdist=$(ls "$work"/dist/tractive-*.tar.gz)
-wheel=$(ls "$work"/dist/tractive-*.whl)
+"$venv/bin/maturin" sdist --out "$dist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
+sdist=$(ls "$dist"/tractive-*.tar.gz)
+# What the fresh venvs may install: a local wheelhouse (from pip's cache
+# when it has them), no index.
+"$venv/bin/pip" download --quiet --dest "$work/wheels" "maturin>=1.9,<2" ziglang numpy pandas matplotlib
+
+# The wheel from the sdist alone. Its own build directory, emptied first:
+# cargo would take the workspace's artifacts as fresh, and the sdist's
+# files carry the archive's fixed time stamps, older than an earlier
+# build's artifacts.
+python3 -m venv "$work/build"
+"$work/build/bin/pip" install --quiet --no-index --find-links "$work/wheels" maturin ziglang
+rm -rf "$root/target/sdist"
+CARGO_NET_OFFLINE=true CARGO_TARGET_DIR="$root/target/sdist" PATH="$work/build/bin:$PATH" \
+    MATURIN_PEP517_ARGS="--locked --zig --compatibility manylinux2014" \
+    "$work/build/bin/pip" wheel --quiet --no-deps --no-build-isolation --no-index \
+    --wheel-dir "$dist" "$sdist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
+wheel=$(ls "$dist"/tractive-*.whl)
 in_wheel=$("$venv/bin/python" -m zipfile -l "$wheel")
 in_sdist=$(tar tzf "$sdist")
 for f in LICENSE-MIT LICENSE-APACHE NOTICE; do
@@ -30,17 +47,14 @@ for f in LICENSE-MIT LICENSE-APACHE NOTICE; do
     grep -qx "tractive-$version/$f" <<<"$in_sdist" || { echo "the sdist lacks $f"; exit 1; }
 done
 case "$wheel" in *manylinux2014_x86_64*) ;; *) echo "not a manylinux2014 wheel: $wheel"; exit 1 ;; esac
-echo "sdist and wheel built: $(basename "$sdist"), $(basename "$wheel"), licences in both"
-"$venv/bin/pip" download --quiet --dest "$work/wheels" "maturin>=1.9,<2" numpy pandas matplotlib
+echo "sdist built, and from it offline the wheel: $(basename "$sdist"), $(basename "$wheel"), licences in both"
 
-check() { # label, what to install first (the build backend) or "", then what to install
-    local label=$1 first=$2; shift 2
-    python3 -m venv "$work/$label"
-    [ -z "$first" ] || "$work/$label/bin/pip" install --quiet --no-index --find-links "$work/wheels" $first
-    "$work/$label/bin/pip" install --quiet --no-cache-dir --no-index --find-links "$work/wheels" "$@"
-    # From the repository root: the examples name its data by relative path.
-    (cd "$root" && TRACTIVE_EXAMPLE_OUT="$work/$label-figures" MPLBACKEND=Agg \
-        "$work/$label/bin/python" - "$here/examples" "$version" <<'PY'
+python3 -m venv "$work/fresh"
+"$work/fresh/bin/pip" install --quiet --no-cache-dir --no-index --find-links "$work/wheels" "$wheel" pandas matplotlib
+mkdir -p "$work/figures"
+# From the repository root: the examples name its data by relative path.
+(cd "$root" && TRACTIVE_EXAMPLE_OUT="$work/figures" MPLBACKEND=Agg \
+    "$work/fresh/bin/python" - "$here/examples" "$version" <<'PY'
 import pathlib, runpy, sys
 import tractive
 assert tractive.__version__ == sys.argv[2], (tractive.__version__, sys.argv[2])
@@ -48,17 +62,6 @@ for example in sorted(pathlib.Path(sys.argv[1]).glob("*.py")):
     runpy.run_path(str(example), run_name="__main__")
     print(f"ran {example.name}")
 PY
-    ) >"$work/$label.log" || { cat "$work/$label.log"; echo "$label: failed"; exit 1; }
-    echo "$label: installed offline, version $version, $(grep -c '^ran ' "$work/$label.log") examples ran"
-}
-mkdir -p "$work/wheel-figures" "$work/sdist-figures"
-check wheel "" "$wheel" pandas matplotlib
-# The sdist compiles the extension: cargo offline, from the crates already
-# fetched for this workspace, in a build directory of its own so that it
-# compiles from the sdist's files alone (cargo would take the workspace's
-# artifacts as fresh). Emptied first: the sdist's files carry the archive's
-# fixed time stamps, older than an earlier sdist build's artifacts, which
-# cargo would take as fresh too.
-rm -rf "$root/target/sdist"
-CARGO_NET_OFFLINE=true CARGO_TARGET_DIR="$root/target/sdist" PATH="$work/sdist/bin:$PATH" \
-    check sdist maturin pandas matplotlib "$sdist" --no-build-isolation
+) >"$work/fresh.log" || { cat "$work/fresh.log"; echo "the examples failed"; exit 1; }
+echo "the wheel installed offline into a fresh venv, version $version, $(grep -c '^ran ' "$work/fresh.log") examples ran"
+echo "left in target/dist: $(basename "$sdist"), $(basename "$wheel")"

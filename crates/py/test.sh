@@ -1,21 +1,22 @@
 #!/usr/bin/env bash
-# The Python package's tests: a venv (.venv-py at the repository root, made
-# once), the package built into it by maturin, the CLI it is compared with,
-# then pytest. Run from anywhere: bash crates/py/test.sh
+# The Python package's tests: a venv (.venv-py, crates/py/venv.sh), the
+# package in it, the CLI it is compared with, then pytest. Run from
+# anywhere: bash crates/py/test.sh
 #
-# One build: the extension is a member of the cargo workspace and builds into
-# the workspace's target/, so it reuses the release build of every crate it
-# shares with the CLI (core, io, studies and their dependencies).
+# The package: the wheel $TRACTIVE_PY_WHEEL names when set (CI tests the
+# very wheel crates/py/dist_test.sh built from the sdist: one build of the
+# extension for every Python check), else built into the venv by `maturin
+# develop`, which as a member of the cargo workspace reuses the release
+# build of every crate it shares with the CLI.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
-root="$(cd "$here/../.." && pwd)"
-venv="${TRACTIVE_PY_VENV:-$root/.venv-py}"
-if [ ! -x "$venv/bin/python" ]; then
-    python3 -m venv "$venv"
-fi
-"$venv/bin/pip" install --quiet "maturin>=1.9,<2" numpy pandas pytest matplotlib "dask[distributed]" mypy
+source "$here/venv.sh"
 cd "$root"
 cargo build --release --locked --quiet -p tractive-cli
-VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" \
-    "$venv/bin/maturin" develop --release --locked --quiet
+if [ -n "${TRACTIVE_PY_WHEEL:-}" ]; then
+    "$venv/bin/pip" install --quiet --force-reinstall --no-deps --no-index "$TRACTIVE_PY_WHEEL"
+else
+    VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" \
+        "$venv/bin/maturin" develop --release --locked --quiet
+fi
 "$venv/bin/python" -m pytest -q "$here/tests"

@@ -211,9 +211,13 @@ pub(crate) struct BenchRunArgs {
     /// Use this bundled cycle or CSV file instead of the scenario's cycle.
     #[arg(long)]
     pub cycle: Option<String>,
-    /// The bench, HOST:PORT (its UDP port; docs/bench.md gives the datagrams).
+    /// The bench, HOST:PORT: its UDP port (docs/bench.md gives the
+    /// datagrams) or, with --protocol modbus, its Modbus TCP port.
     #[arg(long, value_name = "HOST:PORT")]
     pub target: String,
+    /// How the bench is reached.
+    #[command(flatten)]
+    pub transport: BenchTransportArgs,
     /// The loop's settings.
     #[command(flatten)]
     pub settings: BenchLoopArgs,
@@ -228,6 +232,18 @@ pub(crate) struct BenchRunArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The transport (`bench run`, `bench virtual`).
+#[derive(clap::Args)]
+pub(crate) struct BenchTransportArgs {
+    /// `udp` (tractive's datagrams) or `modbus` (Modbus TCP through a register map).
+    #[arg(long, default_value = "udp", value_parser = ["udp", "modbus"])]
+    pub protocol: String,
+    /// The Modbus register map, TOML (default: the bundled example,
+    /// data/bench/registers_seed004.toml).
+    #[arg(long, value_name = "TOML")]
+    pub registers: Option<PathBuf>,
 }
 
 /// The virtual bench's hardware (`bench virtual`, `bench cases`).
@@ -252,9 +268,13 @@ pub(crate) struct BenchVirtualArgs {
     /// The scenario whose vehicle the bench carries.
     #[command(flatten)]
     pub source: ScenarioArgs,
-    /// The UDP address to serve on.
-    #[arg(long, default_value = "127.0.0.1:5120", value_name = "HOST:PORT")]
-    pub listen: String,
+    /// The address to serve on (default 127.0.0.1:5120 for UDP,
+    /// 127.0.0.1:5020 for Modbus TCP).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub listen: Option<String>,
+    /// How the bench is reached.
+    #[command(flatten)]
+    pub transport: BenchTransportArgs,
     /// Inertia on the bench's shaft, kg m^2.
     #[arg(
         long,

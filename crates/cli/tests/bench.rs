@@ -151,3 +151,121 @@ fn bench_settings_out_of_range_and_unreachable_targets_are_refused() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("delay_s"), "{}", stderr(&o));
 }
+
+#[test]
+fn bench_run_drives_a_virtual_bench_over_modbus_tcp() {
+    let dir = temp_dir("bench-modbus");
+    // A 14 s trip: up to 18 km/h in 4 s, 3 s at speed, braking in 6 s.
+    let rows: String = (0..=14)
+        .map(|t| {
+            let t = t as f64;
+            let v = (1.25 * t).min(5.0).min(5.0 * (13.0 - t) / 6.0).max(0.0);
+            format!("{t},{}\n", v * 3.6)
+        })
+        .collect();
+    let trip = dir.join("trip.csv");
+    std::fs::write(&trip, format!("time_s,speed_kmh\n{rows}")).unwrap();
+    let mut server = Command::new(env!("CARGO_BIN_EXE_tractive"))
+        .args([
+            "bench",
+            "virtual",
+            "--vehicle",
+            "bench_light_ev",
+            "--protocol",
+            "modbus",
+            "--listen",
+            "127.0.0.1:0",
+            "--idle-s",
+            "20",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(server.stderr.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line.trim().rsplit("modbus://").next().unwrap().to_string();
+    let o = tractive(&[
+        "bench",
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--cycle",
+        trip.to_str().unwrap(),
+        "--protocol",
+        "modbus",
+        "--target",
+        &addr,
+        "--rate-hz",
+        "100",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("completed"), "{}", stdout(&o));
+    let served = server.wait_with_output().unwrap();
+    assert!(
+        stdout(&served).contains("stopped by the controller"),
+        "{}",
+        stdout(&served)
+    );
+}
+
+#[test]
+fn bench_modbus_settings_are_checked() {
+    let o = tractive(&[
+        "bench",
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--target",
+        "127.0.0.1:9",
+        "--protocol",
+        "modbus",
+        "--lockstep",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--lockstep needs"), "{}", stderr(&o));
+    let dir = temp_dir("bench-map");
+    let map = dir.join("map.toml");
+    std::fs::write(
+        &map,
+        "[command]\nstart = 0\nspeed_reference_rpm = { offset = 0, type = \"i32\" }\nload_torque_nm = { offset = 1, type = \"i16\" }\n\
+         [measurement]\nstart = 0\ncounter = { offset = 0, type = \"u16\" }\nspeed_rpm = { offset = 1, type = \"i32\" }\ntorque_nm = { offset = 3, type = \"i16\" }\n",
+    )
+    .unwrap();
+    let o = tractive(&[
+        "bench",
+        "virtual",
+        "--vehicle",
+        "bench_light_ev",
+        "--protocol",
+        "modbus",
+        "--registers",
+        map.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("map.toml")
+            && e.contains(":4:")
+            && e.contains("overlaps command.speed_reference_rpm"),
+        "{e}"
+    );
+    let o = tractive(&[
+        "bench",
+        "run",
+        "--vehicle",
+        "bench_light_ev",
+        "--target",
+        "127.0.0.1:9",
+        "--registers",
+        map.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--registers is for --protocol modbus"),
+        "{}",
+        stderr(&o)
+    );
+}

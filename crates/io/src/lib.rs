@@ -15,6 +15,7 @@ pub mod machine;
 pub mod output;
 pub mod pedals;
 pub mod presets;
+pub mod register_map;
 pub mod scenario;
 pub mod suggest;
 pub mod table;

@@ -1,19 +1,21 @@
 //! `tractive bench run | virtual | cases`.
 
 use std::fmt::Write as _;
-use std::net::UdpSocket;
+use std::net::{TcpListener, UdpSocket};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context as _;
 use tractive_bench::control::{self, BenchSummary, InertiaFrom, LoopConfig, Pace};
-use tractive_bench::link::{resolve, serve_udp, UdpLink};
+use tractive_bench::link::{resolve, serve_udp, Link, UdpLink};
+use tractive_bench::modbus::{serve_modbus, ModbusLink};
 use tractive_bench::virtual_bench::{VirtualBench, VirtualBenchParams};
 use tractive_core::util::units::RPM_PER_RAD_S;
 use tractive_io::output;
+use tractive_io::register_map::RegisterMap;
 
-use crate::args::{BenchCommand, BenchHardwareArgs, BenchLoopArgs};
+use crate::args::{BenchCommand, BenchHardwareArgs, BenchLoopArgs, BenchTransportArgs};
 use crate::common::{json_text, policy};
 use crate::report::say_written;
 
@@ -71,6 +73,20 @@ fn interrupt_flag() -> Arc<AtomicBool> {
     stop
 }
 
+/// The register map `--registers` names, or the bundled example.
+fn register_map(t: &BenchTransportArgs) -> anyhow::Result<RegisterMap> {
+    Ok(match &t.registers {
+        Some(path) => {
+            let text = tractive_io::files::read_text(path)?;
+            RegisterMap::read(&path.display().to_string(), &text)?
+        }
+        None => RegisterMap::read(
+            "registers_seed004.toml",
+            tractive_io::register_map::SEED004_EXAMPLE,
+        )?,
+    })
+}
+
 fn run(args: crate::args::BenchRunArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let sc = args.source.load(args.cycle.clone())?;
     let pace = if args.lockstep {
@@ -80,9 +96,28 @@ fn run(args: crate::args::BenchRunArgs, force: bool, out: &mut String) -> anyhow
     };
     let cfg = loop_config(&sc, &args.settings, pace)?;
     let target = resolve(&args.target).with_context(|| format!("--target {}", args.target))?;
-    let mut link = UdpLink::connect(target).with_context(|| format!("a UDP link to {target}"))?;
+    let mut link: Box<dyn Link> = match args.transport.protocol.as_str() {
+        "modbus" => {
+            if args.lockstep {
+                anyhow::bail!("--lockstep needs the datagrams' time stamps; a Modbus bench runs on its own clock (use --protocol udp)");
+            }
+            let map = register_map(&args.transport)?;
+            // A request may take at most the loop's lost-link time.
+            let timeout = Duration::from_secs_f64(cfg.stale_after_s);
+            Box::new(
+                ModbusLink::connect(target, map, timeout)
+                    .with_context(|| format!("a Modbus TCP link to {target}"))?,
+            )
+        }
+        _ => {
+            if args.transport.registers.is_some() {
+                anyhow::bail!("--registers is for --protocol modbus");
+            }
+            Box::new(UdpLink::connect(target).with_context(|| format!("a UDP link to {target}"))?)
+        }
+    };
     let stop = interrupt_flag();
-    let run = control::run(&mut link, &sc, &cfg, Some(&stop))?;
+    let run = control::run(link.as_mut(), &sc, &cfg, Some(&stop))?;
     if let Some(dir) = &args.out {
         let mut set =
             output::OutputDir::create(dir, &policy(force, args.source.scenario.as_deref(), &sc))?;
@@ -173,14 +208,31 @@ fn serve(args: crate::args::BenchVirtualArgs, out: &mut String) -> anyhow::Resul
     if !(0.1..=3600.0).contains(&args.idle_s) {
         anyhow::bail!("--idle-s {}: allowed 0.1 to 3600", args.idle_s);
     }
-    let socket =
-        UdpSocket::bind(&args.listen).with_context(|| format!("--listen {}", args.listen))?;
-    eprintln!(
-        "virtual bench for {} on udp://{}",
-        sc.vehicle.name,
-        socket.local_addr()?
-    );
-    let report = serve_udp(&socket, bench, Duration::from_secs_f64(args.idle_s))?;
+    let idle = Duration::from_secs_f64(args.idle_s);
+    let report = match args.transport.protocol.as_str() {
+        "modbus" => {
+            let map = register_map(&args.transport)?;
+            let listen = args.listen.as_deref().unwrap_or("127.0.0.1:5020");
+            let listener =
+                TcpListener::bind(listen).with_context(|| format!("--listen {listen}"))?;
+            eprintln!(
+                "virtual bench for {} on modbus://{}",
+                sc.vehicle.name,
+                listener.local_addr()?
+            );
+            serve_modbus(listener, bench, map, idle)?
+        }
+        _ => {
+            let listen = args.listen.as_deref().unwrap_or("127.0.0.1:5120");
+            let socket = UdpSocket::bind(listen).with_context(|| format!("--listen {listen}"))?;
+            eprintln!(
+                "virtual bench for {} on udp://{}",
+                sc.vehicle.name,
+                socket.local_addr()?
+            );
+            serve_udp(&socket, bench, idle)?
+        }
+    };
     say!(
         out,
         "served {} commands ({} datagrams dropped); {}",
