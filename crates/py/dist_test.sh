@@ -28,7 +28,9 @@ sdist=$(ls "$dist"/tractive-*.tar.gz)
 # when it has them), no index.
 "$venv/bin/pip" download --quiet --dest "$work/wheels" "maturin>=1.9,<2" ziglang numpy pandas matplotlib
 
-# The wheel from the sdist alone. Its own build directory, emptied first:
+# The wheel from the sdist alone (no --locked: the sdist's lock file is the
+# workspace's, which names members the sdist leaves out; cargo trims it
+# offline, with every version as locked). Its own build directory, emptied first:
 # cargo would take the workspace's artifacts as fresh, and the sdist's
 # files carry the archive's fixed time stamps, older than an earlier
 # build's artifacts.
@@ -36,7 +38,7 @@ python3 -m venv "$work/build"
 "$work/build/bin/pip" install --quiet --no-index --find-links "$work/wheels" maturin ziglang
 rm -rf "$root/target/sdist"
 CARGO_NET_OFFLINE=true CARGO_TARGET_DIR="$root/target/sdist" PATH="$work/build/bin:$PATH" \
-    MATURIN_PEP517_ARGS="--locked --zig --compatibility manylinux2014" \
+    MATURIN_PEP517_ARGS="--zig --compatibility manylinux2014" \
     "$work/build/bin/pip" wheel --quiet --no-deps --no-build-isolation --no-index \
     --wheel-dir "$dist" "$sdist" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
 wheel=$(ls "$dist"/tractive-*.whl)

@@ -13,7 +13,8 @@ here="$(cd "$(dirname "$0")" && pwd)"
 source "$here/venv.sh"
 cd "$root"
 cargo build --release --locked --quiet -p tractive-cli
-if [ -n "${TRACTIVE_PY_WHEEL:-}" ]; then
+if [ -n "${TRACTIVE_PY_WHEEL+set}" ]; then
+    [ -f "$TRACTIVE_PY_WHEEL" ] || { echo "TRACTIVE_PY_WHEEL: no wheel at '$TRACTIVE_PY_WHEEL'"; exit 1; }
     "$venv/bin/pip" install --quiet --force-reinstall --no-deps --no-index "$TRACTIVE_PY_WHEEL"
 else
     VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" \

@@ -103,16 +103,7 @@ impl LoopConfig {
 
     /// Every value in its allowed range.
     pub fn validate(&self) -> Result<(), BenchError> {
-        let check = |name: &'static str, v: f64, lo: f64, hi: f64| {
-            if (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(BenchError::setting(
-                    name,
-                    format!("{v} is out of range; allowed {lo} to {hi}"),
-                ))
-            }
-        };
+        let check = BenchError::in_range;
         check("rate_hz", self.rate_hz, 10.0, 2000.0)?;
         let period = 1.0 / self.rate_hz;
         check("slope_window_s", self.slope_window_s, 2.0 * period, 1.0)?;

@@ -31,4 +31,16 @@ impl BenchError {
             message: message.into(),
         }
     }
+
+    /// `value` of setting `key` within `lo..=hi`, or the error that says so.
+    pub fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), BenchError> {
+        if (lo..=hi).contains(&value) {
+            Ok(())
+        } else {
+            Err(BenchError::setting(
+                key,
+                format!("{value} is out of range; allowed {lo} to {hi}"),
+            ))
+        }
+    }
 }

@@ -86,14 +86,12 @@ impl RoadEmulation {
     /// `bench_inertia_kg_m2` of its own. A vehicle with a gearbox or tyre
     /// slip is refused: the bench emulates one fixed ratio and rigid wheels.
     pub fn new(scenario: &Scenario, bench_inertia_kg_m2: f64) -> Result<Self, BenchError> {
-        if !(0.0..=MAX_BENCH_INERTIA_KG_M2).contains(&bench_inertia_kg_m2) {
-            return Err(BenchError::setting(
-                "bench_inertia_kg_m2",
-                format!(
-                    "{bench_inertia_kg_m2} is out of range; allowed 0 to {MAX_BENCH_INERTIA_KG_M2}"
-                ),
-            ));
-        }
+        BenchError::in_range(
+            "bench_inertia_kg_m2",
+            bench_inertia_kg_m2,
+            0.0,
+            MAX_BENCH_INERTIA_KG_M2,
+        )?;
         let v = &scenario.vehicle;
         if v.driveline.gearbox.is_some() {
             return Err(BenchError::setting(

@@ -13,7 +13,8 @@
 //!   vehicle's quasi-static motor (the machine's steady losses) and
 //!   inverter;
 //! - **the servo** applies the commanded load torque through its torque
-//!   loop (first order at `servo_loop_hz`);
+//!   loop (first order at `servo_loop_hz`), within its rating (twice the
+//!   traction motor's peak torque);
 //! - **the shaft** integrates `J dw/dt = T_motor - T_servo`;
 //! - **the battery** is the vehicle's pack model (the gel blocks of the
 //!   bench preset), stepped every millisecond with the drive's mean power;
@@ -84,16 +85,7 @@ impl Default for VirtualBenchParams {
 impl VirtualBenchParams {
     /// Every value in its allowed range.
     pub fn validate(&self) -> Result<(), BenchError> {
-        let check = |name: &'static str, v: f64, lo: f64, hi: f64| {
-            if (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(BenchError::setting(
-                    name,
-                    format!("{v} is out of range; allowed {lo} to {hi}"),
-                ))
-            }
-        };
+        let check = BenchError::in_range;
         check(
             "bench_inertia_kg_m2",
             self.bench_inertia_kg_m2,
@@ -165,6 +157,9 @@ pub struct VirtualBench {
     motor_torque: f64,
     servo_torque: f64,
     integral: f64,
+    /// The servo's torque rating and the drive's fastest reference.
+    servo_max_torque: f64,
+    max_reference: f64,
     /// The command in force.
     setpoint: Setpoint,
     last_command_s: f64,
@@ -227,6 +222,10 @@ impl VirtualBench {
             motor_torque: 0.0,
             servo_torque: 0.0,
             integral: 0.0,
+            // A servo sized for the bench: twice the traction motor's peak
+            // torque; references up to the motor's top speed plus 20 %.
+            servo_max_torque: 2.0 * v.motor.peak_torque_nm,
+            max_reference: 1.2 * v.motor.max_speed_rad_s,
             setpoint: Setpoint::default(),
             last_command_s: 0.0,
             load_torque: 0.0,
@@ -369,8 +368,14 @@ impl VirtualBench {
             self.load_torque = 0.0;
             0.0
         } else {
-            self.load_torque = command.load_torque_nm;
-            command.speed_reference_rad_s
+            // The servo's and the drive's ratings bound what a command can
+            // ask (whatever a hostile datagram holds).
+            self.load_torque = command
+                .load_torque_nm
+                .clamp(-self.servo_max_torque, self.servo_max_torque);
+            command
+                .speed_reference_rad_s
+                .clamp(-self.max_reference, self.max_reference)
         };
         self.setpoint = Setpoint {
             from: self.setpoint.at(self.time_s),

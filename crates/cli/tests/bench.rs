@@ -8,8 +8,9 @@ use std::process::{Command, Stdio};
 
 use common::*;
 
-#[test]
-fn bench_run_drives_a_virtual_bench_in_another_process() {
+/// `tractive bench virtual ARGS` for the bench preset on a free port, and
+/// the address it says it listens on (`SCHEME://ADDR`, its first line of stderr).
+fn virtual_bench(args: &[&str], scheme: &str) -> (std::process::Child, String) {
     let mut server = Command::new(env!("CARGO_BIN_EXE_tractive"))
         .args([
             "bench",
@@ -21,16 +22,27 @@ fn bench_run_drives_a_virtual_bench_in_another_process() {
             "--idle-s",
             "20",
         ])
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // The server says where it listens on its first line of stderr.
     let mut line = String::new();
     BufReader::new(server.stderr.take().unwrap())
         .read_line(&mut line)
         .unwrap();
-    let addr = line.trim().rsplit("udp://").next().unwrap().to_string();
+    let addr = line
+        .trim()
+        .rsplit(&format!("{scheme}://"))
+        .next()
+        .unwrap()
+        .to_string();
+    (server, addr)
+}
+
+#[test]
+fn bench_run_drives_a_virtual_bench_in_another_process() {
+    let (server, addr) = virtual_bench(&[], "udp");
     let dir = temp_dir("bench-run");
     let o = tractive(&[
         "bench",
@@ -165,28 +177,7 @@ fn bench_run_drives_a_virtual_bench_over_modbus_tcp() {
         .collect();
     let trip = dir.join("trip.csv");
     std::fs::write(&trip, format!("time_s,speed_kmh\n{rows}")).unwrap();
-    let mut server = Command::new(env!("CARGO_BIN_EXE_tractive"))
-        .args([
-            "bench",
-            "virtual",
-            "--vehicle",
-            "bench_light_ev",
-            "--protocol",
-            "modbus",
-            "--listen",
-            "127.0.0.1:0",
-            "--idle-s",
-            "20",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stderr.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line.trim().rsplit("modbus://").next().unwrap().to_string();
+    let (server, addr) = virtual_bench(&["--protocol", "modbus"], "modbus");
     let o = tractive(&[
         "bench",
         "run",

@@ -30,6 +30,7 @@ pub const TARGETS: &[(&str, Target)] = &[
     ("fastsim", fastsim),
     ("cases", cases),
     ("validation", validation),
+    ("bench", bench),
 ];
 
 /// The input as text (invalid UTF-8 goes through the same check every
@@ -291,4 +292,66 @@ pub fn validation(data: &[u8]) {
         return;
     };
     let _ = tractive_studies::validate::run(&rows[..rows.len().min(2)], &assumption);
+}
+
+/// The live bench's inputs, by the first byte: 0, a datagram from a bench
+/// (a measurement) or a controller (a command), and the command applied to
+/// a virtual bench; 1, a Modbus register map (TOML), then the rest of the
+/// bytes after its first blank line read as its measurement block and a
+/// command encoded back through it.
+pub fn bench(data: &[u8]) {
+    let Some((&kind, rest)) = data.split_first() else {
+        return;
+    };
+    match kind % 2 {
+        0 => {
+            if let Ok(m) = tractive_bench::protocol::Measurement::decode(rest) {
+                assert_eq!(
+                    tractive_bench::protocol::Measurement::decode(&m.encode()).map(|b| b.seq),
+                    Ok(m.seq)
+                );
+            }
+            if let Ok(c) = tractive_bench::protocol::Command::decode(rest) {
+                let sc = tractive_studies::cases::load_example("bench")
+                    .expect("the bundled example loads")
+                    .cases[1]
+                    .1
+                    .clone();
+                let p = tractive_bench::virtual_bench::VirtualBenchParams::default();
+                let mut b = tractive_bench::virtual_bench::VirtualBench::new(&sc, &p)
+                    .expect("the bench preset's bench");
+                let m = b.apply(&c);
+                assert!(
+                    m.speed_rad_s.is_finite() && m.torque_nm.is_finite(),
+                    "{m:?}"
+                );
+            }
+        }
+        _ => {
+            let Some(text) = text(rest) else {
+                return;
+            };
+            let (map_text, tail) = text.split_once("\n\n").unwrap_or((&text, ""));
+            let Ok(map) = tractive_io::register_map::RegisterMap::read("<fuzz>", map_text) else {
+                return;
+            };
+            let words: Vec<u16> = tail
+                .bytes()
+                .map(u16::from)
+                .chain(std::iter::repeat(0))
+                .take(map.measurement_len() as usize)
+                .collect();
+            let r = map.reading(&words);
+            let _ = map.reading_words(&r);
+            let c = tractive_io::register_map::CommandValues {
+                sequence: r.counter,
+                flags: 0,
+                speed_reference_rad_s: r.speed_rad_s,
+                load_torque_nm: r.torque_nm,
+            };
+            if let Ok(w) = map.command_words(&c) {
+                let _ = map.command_values(&w);
+            }
+        }
+    }
 }

@@ -115,6 +115,35 @@ pub fn of(name: &str) -> Vec<Vec<u8>> {
         "fastsim" => plain(FASTSIM),
         "cases" => plain(CASES),
         "validation" => plain(VALIDATION),
+        "bench" => bench_seeds(),
         _ => Vec::new(),
     }
+}
+
+/// A measurement and a command datagram, and the bundled register map.
+fn bench_seeds() -> Vec<Vec<u8>> {
+    use tractive_bench::protocol::{Command, Measurement};
+    let m = Measurement {
+        seq: 1,
+        time_us: 5_000,
+        flags: 0,
+        command_seq: 1,
+        speed_rad_s: 20.0,
+        torque_nm: 30.0,
+        current_a: 12.0,
+        voltage_v: 75.0,
+        soc: 0.85,
+    };
+    let c = Command {
+        seq: 2,
+        time_us: 10_000,
+        flags: 2,
+        speed_reference_rad_s: 21.0,
+        load_torque_nm: 28.0,
+    };
+    vec![
+        [&[0u8][..], &m.encode()].concat(),
+        [&[0u8][..], &c.encode()].concat(),
+        prefixed(1, tractive_io::register_map::SEED004_EXAMPLE),
+    ]
 }

@@ -49,6 +49,9 @@ def test_the_package_and_a_typed_use_of_it_type_check(tmp_path):
         "x: float = r.summary['energy_wh_per_km']\n"
         "p = tractive.perf(grade_pct=np.float32(6))\n"
     )
-    package = Path(tractive.__file__).parent
-    out, err, status = api.run(["--ignore-missing-imports", "--no-incremental", str(package), str(user)])
-    assert status == 0, out + err
+    # The package by name, as installed (a path inside site-packages would
+    # make mypy take site-packages for the user's own modules), then the
+    # user's code against it.
+    for target in (["-p", "tractive"], [str(user)]):
+        out, err, status = api.run(["--ignore-missing-imports", "--no-incremental", *target])
+        assert status == 0, out + err
