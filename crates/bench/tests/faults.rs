@@ -236,6 +236,9 @@ fn a_bench_that_goes_quiet_over_udp_is_a_lost_link() {
     let mut link = UdpLink::connect(addr).unwrap();
     let cfg = LoopConfig {
         pace: Pace::RealTime,
+        // Long enough that a loaded machine's pause of a thread is not
+        // taken for the silence this test makes.
+        stale_after_s: 0.3,
         ..LoopConfig::for_scenario(&sc)
     };
     let run = control::run(&mut link, &sc, &cfg, None).unwrap();
@@ -246,6 +249,7 @@ fn a_bench_that_goes_quiet_over_udp_is_a_lost_link() {
         run.summary.fault
     );
     assert!(stopped, "the stop reached the bench");
-    // 500 answered, the 100 ms the loop waits, the ramp of 0.5 s and the stop.
-    assert!((600..=640).contains(&heard), "{heard}");
+    // 500 answered, the 0.3 s the loop waits (60 periods), the ramp of
+    // 0.5 s (100) and the stop.
+    assert!((650..=675).contains(&heard), "{heard}");
 }

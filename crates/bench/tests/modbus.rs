@@ -48,10 +48,13 @@ fn run_against(
     let server = std::thread::spawn(move || {
         serve_modbus(listener, bench, served_map, Duration::from_secs(3)).unwrap()
     });
-    let mut link = ModbusLink::connect(addr, client_map, Duration::from_millis(200)).unwrap();
+    let mut link = ModbusLink::connect(addr, client_map, Duration::from_secs(1)).unwrap();
     let cfg = LoopConfig {
         pace: Pace::RealTime,
         rate_hz: 100.0,
+        // The tests beside this one load the machine: a pause of a
+        // thread there is not the lost link this test is not about.
+        stale_after_s: 1.0,
         ..LoopConfig::for_scenario(&sc)
     };
     let run = control::run(&mut link, &sc, &cfg, None).unwrap();

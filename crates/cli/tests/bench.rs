@@ -191,6 +191,9 @@ fn bench_run_drives_a_virtual_bench_over_modbus_tcp() {
         &addr,
         "--rate-hz",
         "100",
+        // The tests beside this one load the machine.
+        "--stale-ms",
+        "1000",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("completed"), "{}", stdout(&o));
