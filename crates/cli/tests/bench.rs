@@ -101,67 +101,43 @@ fn bench_cases_prints_the_five_cases_live_beside_offline() {
     }
 }
 
+/// `tractive ARGS` fails, and its stderr says each of `says`.
+fn refused(args: &[&str], says: &[&str]) {
+    let o = tractive(args);
+    assert!(!o.status.success(), "{args:?} succeeded");
+    let e = stderr(&o);
+    for s in says {
+        assert!(e.contains(s), "{args:?}: {e}");
+    }
+}
+
+const RUN: [&str; 4] = ["bench", "run", "--vehicle", "bench_light_ev"];
+
 #[test]
 fn bench_settings_out_of_range_and_unreachable_targets_are_refused() {
-    let o = tractive(&[
-        "bench",
-        "run",
-        "--vehicle",
-        "bench_light_ev",
-        "--target",
-        "127.0.0.1:9",
-        "--rate-hz",
-        "5000",
-    ]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(
-        e.contains("rate_hz") && e.contains("allowed 10 to 2000"),
-        "{e}"
+    let run = |more: &[&str], says: &[&str]| refused(&[&RUN[..], more].concat(), says);
+    run(
+        &["--target", "127.0.0.1:9", "--rate-hz", "5000"],
+        &["rate_hz", "allowed 10 to 2000"],
     );
-    let o = tractive(&[
-        "bench",
-        "run",
-        "--vehicle",
-        "bench_light_ev",
-        "--target",
-        "no such host",
-    ]);
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("--target no such host"),
-        "{}",
-        stderr(&o)
-    );
+    run(&["--target", "no such host"], &["--target no such host"]);
     // Nothing listens: the loop finds no measurement, ramps and stops.
-    let o = tractive(&[
-        "bench",
-        "run",
-        "--vehicle",
-        "bench_light_ev",
-        "--target",
-        "127.0.0.1:9",
-    ]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(e.contains("lost link"), "{e}");
-    let o = tractive(&[
-        "bench",
-        "virtual",
-        "--vehicle",
-        "tesla_model3_rwd_gearbox_missing",
-    ]);
-    assert!(!o.status.success());
-    let o = tractive(&[
-        "bench",
-        "virtual",
-        "--delay-ms",
-        "900",
-        "--vehicle",
-        "bench_light_ev",
-    ]);
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("delay_s"), "{}", stderr(&o));
+    run(&["--target", "127.0.0.1:9"], &["lost link"]);
+    refused(
+        &["bench", "virtual", "--vehicle", "no_such_preset"],
+        &["no_such_preset"],
+    );
+    refused(
+        &[
+            "bench",
+            "virtual",
+            "--delay-ms",
+            "900",
+            "--vehicle",
+            "bench_light_ev",
+        ],
+        &["delay_s"],
+    );
 }
 
 #[test]
@@ -207,19 +183,11 @@ fn bench_run_drives_a_virtual_bench_over_modbus_tcp() {
 
 #[test]
 fn bench_modbus_settings_are_checked() {
-    let o = tractive(&[
-        "bench",
-        "run",
-        "--vehicle",
-        "bench_light_ev",
-        "--target",
-        "127.0.0.1:9",
-        "--protocol",
-        "modbus",
-        "--lockstep",
-    ]);
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("--lockstep needs"), "{}", stderr(&o));
+    let target = ["--target", "127.0.0.1:9"];
+    refused(
+        &[&RUN[..], &target, &["--protocol", "modbus", "--lockstep"]].concat(),
+        &["--lockstep needs"],
+    );
     let dir = temp_dir("bench-map");
     let map = dir.join("map.toml");
     std::fs::write(
@@ -228,38 +196,22 @@ fn bench_modbus_settings_are_checked() {
          [measurement]\nstart = 0\ncounter = { offset = 0, type = \"u16\" }\nspeed_rpm = { offset = 1, type = \"i32\" }\ntorque_nm = { offset = 3, type = \"i16\" }\n",
     )
     .unwrap();
-    let o = tractive(&[
-        "bench",
-        "virtual",
-        "--vehicle",
-        "bench_light_ev",
-        "--protocol",
-        "modbus",
-        "--registers",
-        map.to_str().unwrap(),
-    ]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(
-        e.contains("map.toml")
-            && e.contains(":4:")
-            && e.contains("overlaps command.speed_reference_rpm"),
-        "{e}"
+    let map = map.to_str().unwrap();
+    refused(
+        &[
+            "bench",
+            "virtual",
+            "--vehicle",
+            "bench_light_ev",
+            "--protocol",
+            "modbus",
+            "--registers",
+            map,
+        ],
+        &["map.toml", ":4:", "overlaps command.speed_reference_rpm"],
     );
-    let o = tractive(&[
-        "bench",
-        "run",
-        "--vehicle",
-        "bench_light_ev",
-        "--target",
-        "127.0.0.1:9",
-        "--registers",
-        map.to_str().unwrap(),
-    ]);
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("--registers is for --protocol modbus"),
-        "{}",
-        stderr(&o)
+    refused(
+        &[&RUN[..], &target, &["--registers", map]].concat(),
+        &["--registers is for --protocol modbus"],
     );
 }
