@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use tractive_core::cycle::Cycle;
+use tractive_core::util::num::quantile_sorted;
 use tractive_io::Scenario;
 
 use crate::link::Link;
@@ -336,7 +337,7 @@ impl Totals {
             } else {
                 self.power_measured = false;
             }
-            if !m.current_a.is_nan() && m.soc.is_nan() {
+            if m.soc.is_nan() && m.current_a.is_finite() && prev.current_a.is_finite() {
                 self.soc -= 0.5 * dt * (prev.current_a + m.current_a) / self.capacity_c;
             }
         }
@@ -411,12 +412,12 @@ impl Ranges {
     }
 }
 
-/// Sorted copy's value at quantile `q`.
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
+/// Sleep until `deadline` (at once when it has passed).
+fn sleep_until(deadline: Instant) {
+    let now = Instant::now();
+    if deadline > now {
+        std::thread::sleep(deadline - now);
     }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Run the scenario's cycle on the bench behind `link`. `stop`, when set
@@ -504,10 +505,7 @@ pub fn run(
         t = k as f64 * period;
         if config.pace == Pace::RealTime {
             let deadline = start + Duration::from_secs_f64(t);
-            let now = Instant::now();
-            if deadline > now {
-                std::thread::sleep(deadline - now);
-            }
+            sleep_until(deadline);
             let woke = Instant::now();
             let late = woke.saturating_duration_since(deadline).as_secs_f64();
             lateness.push(late);
@@ -667,11 +665,7 @@ pub fn run(
         for j in 1..=steps {
             let tj = t + j as f64 * period;
             if config.pace == Pace::RealTime {
-                let deadline = ramp_start + Duration::from_secs_f64(j as f64 * period);
-                let now = Instant::now();
-                if deadline > now {
-                    std::thread::sleep(deadline - now);
-                }
+                sleep_until(ramp_start + Duration::from_secs_f64(j as f64 * period));
             }
             let share = 1.0 - j as f64 / steps as f64;
             // A link that cannot send any more ends the ramp; the bench's
@@ -707,10 +701,10 @@ pub fn run(
         periods.sort_by(f64::total_cmp);
         lateness.sort_by(f64::total_cmp);
         Timing {
-            period_p50_ms: quantile(&periods, 0.5) * 1e3,
-            period_p99_ms: quantile(&periods, 0.99) * 1e3,
+            period_p50_ms: quantile_sorted(&periods, 0.5) * 1e3,
+            period_p99_ms: quantile_sorted(&periods, 0.99) * 1e3,
             period_max_ms: periods.last().copied().unwrap_or(0.0) * 1e3,
-            late_p99_ms: quantile(&lateness, 0.99) * 1e3,
+            late_p99_ms: quantile_sorted(&lateness, 0.99) * 1e3,
             missed_deadlines: missed,
         }
     });

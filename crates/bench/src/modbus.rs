@@ -248,6 +248,14 @@ impl Served {
     }
 }
 
+/// The served bench, whether or not a request's handler panicked while
+/// holding it (its state is plain numbers: still usable).
+fn lock(served: &Mutex<Served>) -> std::sync::MutexGuard<'_, Served> {
+    served
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 #[derive(Clone)]
 struct Service(Arc<Mutex<Served>>);
 
@@ -258,11 +266,7 @@ impl tokio_modbus::server::Service for Service {
     type Future = std::future::Ready<Result<Response, ExceptionCode>>;
 
     fn call(&self, req: Self::Request) -> Self::Future {
-        let mut served = match self.0.lock() {
-            Ok(s) => s,
-            Err(poisoned) => poisoned.into_inner(),
-        };
-        std::future::ready(served.call(req))
+        std::future::ready(lock(&self.0).call(req))
     }
 }
 
@@ -313,10 +317,7 @@ pub fn serve_modbus(
         let done = async move {
             loop {
                 tokio::time::sleep(Duration::from_millis(20)).await;
-                let mut s = match watched.lock() {
-                    Ok(s) => s,
-                    Err(p) => p.into_inner(),
-                };
+                let mut s = lock(&watched);
                 if s.stopped {
                     return;
                 }
@@ -331,10 +332,7 @@ pub fn serve_modbus(
             .await
             .map(|_| ())
     })?;
-    let report = match served.lock() {
-        Ok(s) => s.report.clone(),
-        Err(p) => p.into_inner().report.clone(),
-    };
+    let report = lock(&served).report.clone();
     Ok(report)
 }
 

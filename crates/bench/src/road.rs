@@ -81,6 +81,25 @@ impl WheelForces {
     }
 }
 
+/// Whether a bench can emulate the scenario's vehicle: one fixed ratio
+/// (no gearbox) and rigid wheels (no tyre slip).
+pub fn check_emulable(scenario: &Scenario) -> Result<(), BenchError> {
+    let v = &scenario.vehicle;
+    if v.driveline.gearbox.is_some() {
+        return Err(BenchError::setting(
+            "vehicle.driveline.gearbox",
+            "the bench emulates a single fixed ratio; remove the gearbox (or emulate one gear by its overall ratio)",
+        ));
+    }
+    if v.tyres.is_some() {
+        return Err(BenchError::setting(
+            "vehicle.tyres",
+            "the bench emulates rigid wheels; remove [vehicle.tyres] (the shaft has no tyre to slip)",
+        ));
+    }
+    Ok(())
+}
+
 impl RoadEmulation {
     /// The scenario's vehicle and environment on a bench whose shaft has
     /// `bench_inertia_kg_m2` of its own. A vehicle with a gearbox or tyre
@@ -92,19 +111,8 @@ impl RoadEmulation {
             0.0,
             MAX_BENCH_INERTIA_KG_M2,
         )?;
+        check_emulable(scenario)?;
         let v = &scenario.vehicle;
-        if v.driveline.gearbox.is_some() {
-            return Err(BenchError::setting(
-                "vehicle.driveline.gearbox",
-                "the bench emulates a single fixed ratio; remove the gearbox (or emulate one gear by its overall ratio)",
-            ));
-        }
-        if v.tyres.is_some() {
-            return Err(BenchError::setting(
-                "vehicle.tyres",
-                "the bench emulates rigid wheels; remove [vehicle.tyres] (the shaft has no tyre to slip)",
-            ));
-        }
         let mass = v.total_mass_kg();
         let env = &scenario.environment;
         let grade = match env.grade_pct {

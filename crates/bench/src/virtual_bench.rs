@@ -31,7 +31,6 @@ use tractive_core::components::motor::MotorParams;
 use tractive_io::Scenario;
 
 use crate::protocol::{Command, Measurement, FLAG_STOP};
-use crate::road::RoadEmulation;
 use crate::BenchError;
 
 /// The drive's and the servo's step, s.
@@ -190,7 +189,7 @@ impl VirtualBench {
     pub fn new(scenario: &Scenario, p: &VirtualBenchParams) -> Result<Self, BenchError> {
         p.validate()?;
         let v = &scenario.vehicle;
-        RoadEmulation::new(scenario, p.bench_inertia_kg_m2)?;
+        crate::road::check_emulable(scenario)?;
         let ambient = scenario.environment.ambient_temp_k;
         let pack = v
             .battery

@@ -230,6 +230,26 @@ impl RegisterMap {
     /// space, its fields apart and their scales usable; the error's key
     /// path and message.
     fn validate(&self) -> Result<(), (String, String)> {
+        // The counter wraps at its register's size: unsigned, one count a step.
+        let c = &self.measurement.counter;
+        if !matches!(c.kind, RegisterType::U16 | RegisterType::U32) {
+            return Err((
+                "measurement.counter.type".into(),
+                format!(
+                    "{:?} is not allowed; a sample counter is u16 or u32",
+                    c.kind
+                ),
+            ));
+        }
+        if c.scale != 1.0 {
+            return Err((
+                "measurement.counter.scale".into(),
+                format!(
+                    "{} is not allowed; a sample counter counts samples, scale 1",
+                    c.scale
+                ),
+            ));
+        }
         for (block, start, fields, most) in [
             (
                 "command",
@@ -411,7 +431,7 @@ impl RegisterMap {
         let m = &self.measurement;
         let opt = |f: &Option<Field>| f.as_ref().map_or(f64::NAN, |f| self.get(words, f));
         Reading {
-            counter: (self.get(words, &m.counter) / m.counter.scale).round() as u32,
+            counter: self.get(words, &m.counter) as u32,
             speed_rad_s: self.get(words, &m.speed_rpm) / RPM_PER_RAD_S,
             torque_nm: self.get(words, &m.torque_nm),
             current_a: opt(&m.current_a),
@@ -430,7 +450,7 @@ impl RegisterMap {
             &mut words,
             "counter",
             &m.counter,
-            (r.counter as u64 % counter_range) as f64 * m.counter.scale,
+            (r.counter as u64 % counter_range) as f64,
         )?;
         self.put(
             &mut words,
@@ -550,6 +570,22 @@ mod tests {
             &base.replace("torque_nm = { offset = 3", "torque_nm = { offset = 125"),
             "measurement.torque_nm.offset",
             "125 registers",
+        );
+        bad(
+            &base.replace(
+                "counter = { offset = 0, type = \"u16\" }",
+                "counter = { offset = 0, type = \"i16\" }",
+            ),
+            "measurement.counter.type",
+            "u16 or u32",
+        );
+        bad(
+            &base.replace(
+                "counter = { offset = 0, type = \"u16\" }",
+                "counter = { offset = 0, type = \"u16\", scale = 2.0 }",
+            ),
+            "measurement.counter.scale",
+            "scale 1",
         );
         bad(
             &base.replace("start = 0\ncounter", "start = 65535\ncounter"),

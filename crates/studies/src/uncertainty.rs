@@ -361,7 +361,7 @@ pub fn run(
             let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (n - 1.0);
             let mut sorted = ys.clone();
             sorted.sort_by(f64::total_cmp);
-            let pct = |q: f64| sorted[((q * (n - 1.0)).round() as usize).min(sorted.len() - 1)];
+            let pct = |q: f64| tractive_core::util::num::quantile_sorted(&sorted, q);
             let mut shares: Vec<(String, f64)> = params
                 .iter()
                 .enumerate()

@@ -37,3 +37,12 @@ pub fn fmin(a: f64, b: f64) -> f64 {
         a
     }
 }
+
+/// The value at quantile `q` (0 to 1) of `sorted` (ascending), by the
+/// nearest rank; 0 for no values. Not for the per-step loop.
+pub fn quantile_sorted(sorted: &[f64], q: f64) -> f64 {
+    match sorted.len() {
+        0 => 0.0,
+        n => sorted[((q * (n - 1) as f64).round() as usize).min(n - 1)],
+    }
+}
