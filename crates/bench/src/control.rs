@@ -420,6 +420,28 @@ fn sleep_until(deadline: Instant) {
     }
 }
 
+/// What the loop has done when a period ends, for a live view of the run
+/// (the page's HMI): the period's row of the log and the link's health.
+#[derive(Debug, Clone, Copy)]
+pub struct Tick<'a> {
+    /// The period's row, [`COLUMNS`].
+    pub row: &'a [f64; 13],
+    /// Periods done, and in the whole cycle.
+    pub done: usize,
+    /// Periods the cycle takes at the loop's rate.
+    pub of: usize,
+    /// How late this period started, s (0 in lockstep).
+    pub late_s: f64,
+    /// Periods so far that started a whole period late.
+    pub missed_deadlines: usize,
+    /// Since the last measurement came, s.
+    pub heard_s: f64,
+    /// Energy measured out of and into the pack so far, J.
+    pub energy_out_j: f64,
+    /// See `energy_out_j`.
+    pub energy_in_j: f64,
+}
+
 /// Run the scenario's cycle on the bench behind `link`. `stop`, when set
 /// (Ctrl-C), ends the run as a fault does. The run never panics on what
 /// the bench sends; every fault ramps the load to zero and stops the bench.
@@ -428,6 +450,17 @@ pub fn run(
     scenario: &Scenario,
     config: &LoopConfig,
     stop: Option<&AtomicBool>,
+) -> Result<BenchRun, BenchError> {
+    run_watched(link, scenario, config, stop, &mut |_| {})
+}
+
+/// [`run`], calling `watch` at the end of every period.
+pub fn run_watched(
+    link: &mut dyn Link,
+    scenario: &Scenario,
+    config: &LoopConfig,
+    stop: Option<&AtomicBool>,
+    watch: &mut dyn FnMut(&Tick<'_>),
 ) -> Result<BenchRun, BenchError> {
     config.validate()?;
     let mut emulation = RoadEmulation::new(scenario, config.bench_inertia_kg_m2)?;
@@ -503,11 +536,12 @@ pub fn run(
 
     'ticks: for k in 0..ticks {
         t = k as f64 * period;
+        let mut late = 0.0;
         if config.pace == Pace::RealTime {
             let deadline = start + Duration::from_secs_f64(t);
             sleep_until(deadline);
             let woke = Instant::now();
-            let late = woke.saturating_duration_since(deadline).as_secs_f64();
+            late = woke.saturating_duration_since(deadline).as_secs_f64();
             lateness.push(late);
             if late >= period {
                 missed += 1;
@@ -654,6 +688,18 @@ pub fn run(
             if regen { 1.0 } else { 0.0 },
         ]);
         done = k + 1;
+        if let Some(row) = rows.last() {
+            watch(&Tick {
+                row,
+                done,
+                of: ticks,
+                late_s: late,
+                missed_deadlines: missed,
+                heard_s: last_heard.elapsed().as_secs_f64(),
+                energy_out_j: totals.out_j,
+                energy_in_j: totals.in_j,
+            });
+        }
     }
 
     if let Some(f) = &fault {

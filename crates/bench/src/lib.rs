@@ -1,9 +1,12 @@
 //! Seed 004's regenerative test bench, live: tractive as the bench's
 //! controller. [`control::run`] is the real-time road-load loop,
 //! [`protocol`] its datagrams, [`link`] how it reaches a bench (UDP, or a
-//! virtual bench in process), [`modbus`] Modbus TCP through a register map, [`virtual_bench`] the hardware emulated with
-//! tractive's own models. docs/bench.md is the user's guide.
+//! virtual bench in process), [`modbus`] Modbus TCP through a register
+//! map, [`virtual_bench`] the hardware emulated with tractive's own models,
+//! [`compare`] a live run beside the offline one. docs/bench.md is the
+//! user's guide.
 
+pub mod compare;
 pub mod control;
 pub mod link;
 pub mod modbus;

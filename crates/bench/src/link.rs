@@ -7,8 +7,56 @@ use std::io;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::time::{Duration, Instant};
 
+use tractive_io::register_map::RegisterMap;
+
+use crate::control::{LoopConfig, Pace};
+use crate::modbus::ModbusLink;
 use crate::protocol::{Command, Sequence, FLAG_STOP, MAX_DATAGRAM};
 use crate::virtual_bench::VirtualBench;
+use crate::BenchError;
+
+/// A bench the user named (`tractive bench run --target`, `tractive serve
+/// --bench-target`) and how to reach it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// tractive's datagrams over UDP ([`crate::protocol`]).
+    Udp(SocketAddr),
+    /// Modbus TCP through a register map.
+    Modbus(SocketAddr, RegisterMap),
+}
+
+impl Target {
+    /// A link to the bench for a loop run with `config`: a Modbus request
+    /// may take at most the loop's lost-link time, and a Modbus bench runs
+    /// on its own clock, so not in lockstep.
+    pub fn connect(&self, config: &LoopConfig) -> Result<Box<dyn Link + Send>, BenchError> {
+        let unreachable = |e: io::Error| BenchError::setting("target", format!("{self}: {e}"));
+        match self {
+            Target::Udp(addr) => Ok(Box::new(UdpLink::connect(*addr).map_err(unreachable)?)),
+            Target::Modbus(addr, map) => {
+                if config.pace == Pace::Lockstep {
+                    return Err(BenchError::setting(
+                        "pace",
+                        "lockstep needs the datagrams' time stamps; a Modbus bench runs on its own clock (use UDP)",
+                    ));
+                }
+                let timeout = Duration::from_secs_f64(config.stale_after_s);
+                Ok(Box::new(
+                    ModbusLink::connect(*addr, map.clone(), timeout).map_err(unreachable)?,
+                ))
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for Target {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Target::Udp(addr) => write!(f, "UDP {addr}"),
+            Target::Modbus(addr, _) => write!(f, "Modbus TCP {addr}"),
+        }
+    }
+}
 
 /// A bidirectional datagram link to a bench.
 pub trait Link {

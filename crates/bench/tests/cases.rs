@@ -162,3 +162,54 @@ fn inertia_from_the_measured_speed_needs_a_bench_heavy_enough_for_its_drive() {
     // A 5 kg m^2 flywheel: a ratio of 3, and the same case holds within 2 %.
     check(name, &measured(5.0), &offline[1], 0.02);
 }
+
+#[test]
+fn the_comparison_sets_each_figure_beside_the_offline_run_of_the_same_scenario() {
+    // Case 4, downhill: its net energy is small beside its energy out.
+    let study = tractive_studies::cases::load_example("bench").unwrap();
+    let (name, sc) = &study.cases[3];
+    let mut link = LocalLink::new(VirtualBench::new(sc, &VirtualBenchParams::default()).unwrap());
+    let live = control::run(&mut link, sc, &lockstep(sc), None)
+        .unwrap()
+        .summary;
+    let offline = tractive_bench::compare::offline(sc).unwrap();
+    assert_eq!(offline, sc.run().unwrap().summary);
+    let figures = tractive_bench::compare::compare(&live, &offline);
+    let keys: Vec<&str> = figures.iter().map(|f| f.key).collect();
+    assert_eq!(
+        keys,
+        [
+            "total_energy_j",
+            "recovered_energy_j",
+            "net_energy_j",
+            "max_power_w",
+            "friction_brake_energy_j",
+            "final_soc",
+            "distance_km"
+        ]
+    );
+    let out = offline.battery_energy_out_kwh * 3.6e6;
+    for f in &figures {
+        let basis = if f.key == "net_energy_j" {
+            out
+        } else {
+            f.offline
+        };
+        assert_eq!(f.basis, basis, "{name}: {}", f.key);
+        let live = f.live.unwrap();
+        assert_eq!(
+            f.difference_pct.unwrap(),
+            100.0 * (live - f.offline) / basis.abs()
+        );
+    }
+    assert_eq!(figures[0].live, live.total_energy_j);
+    assert_eq!(figures[3].live, live.max_power_per_cycle_step_w);
+    // A bench that measures no power has no energies to compare.
+    let unmeasured = BenchSummary {
+        total_energy_j: None,
+        ..live
+    };
+    let figures = tractive_bench::compare::compare(&unmeasured, &offline);
+    assert_eq!(figures[0].live, None);
+    assert_eq!(figures[0].difference_pct, None);
+}

@@ -695,6 +695,17 @@ pub(crate) struct ServeArgs {
     /// file and scenarios carry their data inline (docs/web.md).
     #[arg(long, value_name = "DIR")]
     pub data_dir: Option<PathBuf>,
+    /// A real bench the page's Bench tab may drive (HOST:PORT, as `bench
+    /// run --target`); without one the page drives only the virtual bench
+    /// in this process (docs/bench.md).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub bench_target: Option<String>,
+    /// The bench's protocol: `udp` or `modbus` (as `bench run --protocol`).
+    #[arg(long, default_value = "udp", value_parser = ["udp", "modbus"], requires = "bench_target")]
+    pub bench_protocol: String,
+    /// The Modbus bench's register map, TOML (as `bench run --registers`).
+    #[arg(long, value_name = "TOML", requires = "bench_target")]
+    pub bench_registers: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]

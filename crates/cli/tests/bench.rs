@@ -186,7 +186,7 @@ fn bench_modbus_settings_are_checked() {
     let target = ["--target", "127.0.0.1:9"];
     refused(
         &[&RUN[..], &target, &["--protocol", "modbus", "--lockstep"]].concat(),
-        &["--lockstep needs"],
+        &["pace: lockstep needs"],
     );
     let dir = temp_dir("bench-map");
     let map = dir.join("map.toml");

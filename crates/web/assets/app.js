@@ -1,7 +1,8 @@
 // tractive's page: a parameter panel that builds a scenario (JSON of the
 // scenario file's shape), checks it with the server as it is typed, runs it
 // with the plots filling in from the server's event stream, runs seed 004's
-// case studies and computes the dynamometer's references.
+// case studies, computes the dynamometer's references and drives the bench
+// live (the Bench tab, seed 004's HMI).
 'use strict';
 
 const $ = (id) => document.getElementById(id);
@@ -13,6 +14,7 @@ const page = {
   run: null, // { id, source, data, summary }
   plots: [],
   dyno: null,
+  bench: null, // { id, about, data, plots, source }
   validateTimer: 0,
   validateSeq: 0,
 };
@@ -422,7 +424,7 @@ function unpin() {
 }
 
 window.addEventListener('resize', () => {
-  for (const p of page.plots.concat(page.dyno ? page.dyno.plots : [])) {
+  for (const p of page.plots.concat(page.dyno ? page.dyno.plots : [], page.bench ? page.bench.plots : [])) {
     p.u.setSize({ width: plotWidth(p.u.root.parentElement), height: 220 });
   }
 });
@@ -637,30 +639,51 @@ function showOverlays(overlays, signals) {
   draw();
 }
 
-// One signal of every case over its own time, as SVG polylines.
+// One signal of every case over its own time.
 function overlayChart(overlays, key, label) {
+  const lines = overlays.filter((o) => key in o.signals).map((o, i) => ({
+    label: o.case, color: OVERLAY_COLORS[i % OVERLAY_COLORS.length], x: o.time_s, y: o.signals[key],
+  }));
+  return xyChart(lines, 'time (s)', label, `${label} by case`);
+}
+
+// Lines of (x, y) points as SVG polylines in one frame, each named in the
+// legend; points with a missing coordinate are left out.
+function xyChart(lines, xLabel, yLabel, aria) {
   const W = 760, H = 300, left = 60, right = 10, top = 30, bottom = 40;
-  const runs = overlays.filter((o) => key in o.signals);
-  const xs = runs.flatMap((o) => o.time_s), ys = runs.flatMap((o) => o.signals[key]);
-  const [x0, x1] = [Math.min(...xs), Math.max(...xs, Math.min(...xs) + 1e-9)];
+  const finite = (v) => v.filter((x) => x != null && Number.isFinite(x));
+  const xs = finite(lines.flatMap((l) => l.x)), ys = finite(lines.flatMap((l) => l.y));
+  if (xs.length === 0 || ys.length === 0) return '';
+  let [x0, x1] = [Math.min(...xs), Math.max(...xs)];
+  if (x1 - x0 < 1e-9) { x0 -= 1; x1 += 1; }
   let [y0, y1] = [Math.min(...ys), Math.max(...ys)];
   if (y1 - y0 < 1e-9) { y0 -= 1; y1 += 1; }
   const px = (x) => left + (W - left - right) * (x - x0) / (x1 - x0);
   const py = (y) => top + (H - top - bottom) * (y1 - y) / (y1 - y0);
-  const lines = runs.map((o, i) => {
-    const pts = o.time_s.map((t, k) => `${px(t).toFixed(1)},${py(o.signals[key][k]).toFixed(1)}`).join(' ');
-    return `<polyline fill="none" stroke="${OVERLAY_COLORS[i % OVERLAY_COLORS.length]}" stroke-width="1.2" points="${pts}"/>`;
+  const paths = lines.map((l) => {
+    const pts = l.x.map((x, k) => [x, l.y[k]]).filter(([x, y]) => x != null && y != null)
+      .map(([x, y]) => `${px(x).toFixed(1)},${py(y).toFixed(1)}`).join(' ');
+    return `<polyline fill="none" stroke="${l.color}" stroke-width="1.2" points="${pts}"${l.dash ? ` stroke-dasharray="${l.dash}"` : ''}/>`;
   }).join('');
-  const legend = runs.map((o, i) => `<text x="${left + 10 + 110 * i}" y="18" fill="${OVERLAY_COLORS[i % OVERLAY_COLORS.length]}">${escapeHtml(o.case)}</text>`).join('');
+  // Legend entries side by side, each as wide as its text (about 6.5 px a
+  // character at 11 px).
+  let at = left + 10;
+  const legend = lines.map((l) => {
+    const text = `<text x="${at}" y="18" fill="${l.color}">${escapeHtml(l.label)}</text>`;
+    at += 6.5 * l.label.length + 24;
+    return text;
+  }).join('');
+  // A tick within a billionth of the span of zero reads as 0.
+  const tick = (v, span) => +(Math.abs(v) < 1e-9 * span ? 0 : v).toPrecision(3);
   const ticks = [0, 0.25, 0.5, 0.75, 1].map((f) => {
     const y = y0 + f * (y1 - y0), x = x0 + f * (x1 - x0);
-    return `<text x="${left - 6}" y="${py(y) + 4}" text-anchor="end">${+y.toPrecision(3)}</text>` +
-      `<text x="${px(x)}" y="${H - bottom + 16}" text-anchor="middle">${Math.round(x)}</text>`;
+    return `<text x="${left - 6}" y="${py(y) + 4}" text-anchor="end">${tick(y, y1 - y0)}</text>` +
+      `<text x="${px(x)}" y="${H - bottom + 16}" text-anchor="middle">${tick(x, x1 - x0)}</text>`;
   }).join('');
-  return `<svg viewBox="0 0 ${W} ${H}" width="100%" font-size="11" role="img" aria-label="${escapeHtml(label)} by case">` +
+  return `<svg viewBox="0 0 ${W} ${H}" width="100%" font-size="11" role="img" aria-label="${escapeHtml(aria)}">` +
     `<rect x="${left}" y="${top}" width="${W - left - right}" height="${H - top - bottom}" fill="none" stroke="#ccc"/>` +
-    `${lines}${legend}${ticks}<text x="${(W + left) / 2}" y="${H - 4}" text-anchor="middle">time (s)</text>` +
-    `<text x="14" y="${(top + H - bottom) / 2}" transform="rotate(-90 14 ${(top + H - bottom) / 2})" text-anchor="middle">${escapeHtml(label)}</text></svg>`;
+    `${paths}${legend}${ticks}<text x="${(W + left) / 2}" y="${H - 4}" text-anchor="middle">${escapeHtml(xLabel)}</text>` +
+    `<text x="14" y="${(top + H - bottom) / 2}" transform="rotate(-90 14 ${(top + H - bottom) / 2})" text-anchor="middle">${escapeHtml(yLabel)}</text></svg>`;
 }
 
 // Grouped bars per case: energy drawn, recovered, net (kJ).
@@ -726,6 +749,145 @@ async function downloadDyno() {
   if (r.ok) download('dyno.csv', r.text, 'text/csv');
 }
 
+// ---- the live bench -------------------------------------------------------
+
+// The log's columns (tractive_bench::control::COLUMNS), by name.
+const BENCH = { time: 0, speedRef: 1, speed: 2, load: 4, friction: 5, torque: 6, current: 7, voltage: 8, power: 9, soc: 10 };
+
+// The bench's settings as the query POST /api/bench takes (the CLI's
+// names); empty fields keep the server's defaults.
+function benchQuery() {
+  const q = new URLSearchParams({ target: $('bench-target').value, rate_hz: $('bench-rate').value, inertia: $('bench-inertia-from').value });
+  const put = (id, key) => { const t = $(id).value.trim(); if (t !== '') q.set(key, t); };
+  put('bench-j', 'bench_inertia_kgm2');
+  put('bench-max-torque', 'max_torque_nm');
+  put('bench-max-speed', 'max_speed_rpm');
+  put('bench-stale', 'stale_ms');
+  if ($('bench-target').value === 'virtual') {
+    put('bench-speed-noise', 'speed_noise_rpm');
+    put('bench-torque-noise', 'torque_noise_nm');
+    put('bench-delay', 'delay_ms');
+    if ($('bench-lockstep').checked) q.set('pace', 'lockstep');
+  }
+  return `/api/bench?${q}`;
+}
+
+function syncBenchTarget() {
+  const virtual = $('bench-target').value === 'virtual';
+  $('bench-virtual-row').classList.toggle('hidden', !virtual);
+}
+
+function benchPlots(span) {
+  const el = $('bench-plots');
+  el.innerHTML = '';
+  return [
+    { cols: [BENCH.speed, BENCH.speedRef], u: makePlot(el, 'Shaft speed', [line('measured, rpm', COLORS.main, 'rpm'), line('reference, rpm', COLORS.target, 'rpm', [6, 4])], [{ scale: 'rpm', label: 'rpm' }], span) },
+    { cols: [BENCH.torque, BENCH.load, BENCH.friction], u: makePlot(el, 'Torque', [line('drive (measured), N m', COLORS.torque, 'nm'), line('load commanded, N m', COLORS.target, 'nm', [6, 4]), line('of it friction brakes, N m', COLORS.net, 'nm', [2, 2])], [{ scale: 'nm', label: 'N m' }], span) },
+    { cols: [BENCH.power, BENCH.soc], u: makePlot(el, 'Battery', [line('power, W', COLORS.power, 'w'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'w', label: 'W' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }], span) },
+  ];
+}
+
+function drawBench() {
+  const b = page.bench;
+  if (!b || !b.data) return;
+  const d = b.data;
+  const soc = d[BENCH.soc].map((x) => (x == null ? null : x * 100));
+  for (const p of b.plots) p.u.setData([d[0]].concat(p.cols.map((c) => (c === BENCH.soc ? soc : d[c]))));
+  // Seed 004's data page: the reference torque-speed (the load commanded
+  // at the speed reference) and the instantaneous one (the drive's
+  // measured torque at the measured speed).
+  $('bench-torque-speed').innerHTML = xyChart([
+    { label: 'reference (load at the speed reference)', color: COLORS.target, x: d[BENCH.speedRef], y: d[BENCH.load], dash: '6 4' },
+    { label: 'instantaneous (measured)', color: COLORS.torque, x: d[BENCH.speed], y: d[BENCH.torque] },
+  ], 'shaft speed (rpm)', 'torque (N m)', 'torque against speed');
+}
+
+function benchCards(m) {
+  const r = m.latest, f = (x, d) => (x == null ? '-' : Number(x).toFixed(d));
+  $('bench-cards').innerHTML = [
+    card('speed', `${f(r[BENCH.speed], 0)}`, `rpm (reference ${f(r[BENCH.speedRef], 0)})`),
+    card('drive torque', f(r[BENCH.torque], 1), `N m (load ${f(r[BENCH.load], 1)})`),
+    card('battery', `${f(r[BENCH.current], 1)} A`, `${f(r[BENCH.voltage], 1)} V`),
+    card('SOC', f(r[BENCH.soc] * 100, 1), '%'),
+    card('energy drawn', f(m.energy_out_j / 3600, 2), 'Wh'),
+    card('energy recovered', f(m.energy_in_j / 3600, 2), 'Wh'),
+  ].join('');
+  const rate = page.bench.about.rate_hz;
+  $('bench-health').textContent = `Link: last reading ${f(m.heard_ms, 1)} ms ago. Loop: ${m.done} of ${m.of} periods at ${rate} Hz` +
+    (page.bench.about.pace === 'lockstep' ? ' (lockstep: faster than real time)'
+      : `, worst lateness over the last second ${f(m.late_max_ms, 2)} ms, ${m.missed_deadlines} deadlines missed`) + '.';
+}
+
+// The live run's figures beside the offline run's, as seed 004's Table 5.
+function benchComparison(s) {
+  const f = (x, key) => (x == null ? 'not measured' : key === 'final_soc' ? `${(x * 100).toFixed(2)} %` : Number(x).toFixed(key === 'distance_km' ? 3 : 0));
+  const rows = (s.comparison || []).map((c) => `<tr><td>${escapeHtml(c.label)}</td><td class="num">${f(c.live, c.key)}</td><td class="num">${f(c.offline, c.key)}</td>` +
+    `<td class="num">${c.difference_pct == null ? '-' : `${c.difference_pct.toFixed(2)} %`}</td><td>${c.key}</td></tr>`).join('');
+  const note = s.summary.completed ? '' : `<caption class="note">The run stopped at ${s.summary.duration_s.toFixed(1)} s; the offline run covers the whole cycle.</caption>`;
+  $('bench-compare').innerHTML = s.comparison
+    ? `${note}<thead><tr><th>figure</th><th>live</th><th>offline</th><th>difference</th><th>key (J, W)</th></tr></thead><tbody>${rows}</tbody>`
+    : `<caption class="error">No offline run to compare: ${escapeHtml(s.comparison_error)}</caption>`;
+  $('bench-events').innerHTML = s.summary.events.map((e) => `<li>${escapeHtml(e)}</li>`).join('');
+}
+
+async function startBench() {
+  if (page.bench && page.bench.source) page.bench.source.close();
+  $('bench-state').textContent = 'starting';
+  if (!(await validate())) { $('bench-state').textContent = 'fix the parameters first'; return; }
+  const r = await post(benchQuery(), scenario());
+  if (!r.ok) { $('bench-state').textContent = r.body.error ? r.body.error.message : r.text; return; }
+  const { id, about } = r.body;
+  page.bench = { id, about, data: about.columns.map(() => []), plots: benchPlots([0, about.duration_s]) };
+  $('bench-of').textContent = `Session ${id}: ${about.vehicle} on ${about.cycle}, ${about.bench}, ${about.rate_hz} Hz, inertia from ${about.inertia_from}.`;
+  for (const el of ['bench-cards', 'bench-compare', 'bench-events', 'bench-torque-speed']) $(el).innerHTML = '';
+  for (const a of [$('bench-dl-csv'), $('bench-dl-json')]) a.classList.add('hidden');
+  $('bench-progress').value = 0;
+  $('bench-stop').disabled = false;
+  $('bench-start').disabled = true;
+  $('bench-state').textContent = `session ${id}: running`;
+  const source = new EventSource(withToken(`/api/bench/${id}/events`));
+  page.bench.source = source;
+  source.addEventListener('tick', (ev) => {
+    const m = JSON.parse(ev.data);
+    for (const row of m.rows) row.forEach((x, c) => page.bench.data[c].push(x));
+    $('bench-progress').value = m.fraction;
+    benchCards(m);
+    drawBench();
+  });
+  const end = (text) => {
+    source.close();
+    $('bench-stop').disabled = true;
+    $('bench-start').disabled = false;
+    $('bench-state').textContent = text;
+  };
+  source.addEventListener('done', (ev) => {
+    const s = JSON.parse(ev.data);
+    benchComparison(s);
+    $('bench-dl-csv').href = withToken(`/api/bench/${id}/log.csv`);
+    $('bench-dl-json').href = withToken(`/api/bench/${id}/summary.json`);
+    for (const a of [$('bench-dl-csv'), $('bench-dl-json')]) a.classList.remove('hidden');
+    const fault = s.summary.fault;
+    end(`session ${id}: ${fault ? (fault.kind === 'stopped' ? 'stopped by the user' : `stopped: ${fault.message}`) : 'completed'}`);
+  });
+  source.addEventListener('failed', (ev) => end(`session ${id} failed: ${JSON.parse(ev.data).error.message}`));
+  source.onerror = () => { if (source.readyState === EventSource.CLOSED) end(`session ${id}: connection lost (the bench keeps its own watchdog)`); };
+}
+
+async function stopBench() {
+  if (!page.bench) return;
+  $('bench-state').textContent = `session ${page.bench.id}: stopping (ramping the load down)`;
+  await api(`/api/bench/${page.bench.id}`, { method: 'DELETE' });
+}
+
+async function initBench() {
+  const r = await api('/api/bench');
+  $('bench-target').innerHTML = r.body.targets.map((t) => `<option value="${t.target}">${escapeHtml(t.label)}</option>`).join('');
+  syncBenchTarget();
+  $('bench-target').addEventListener('change', syncBenchTarget);
+  $('bench-start').addEventListener('click', startBench);
+  $('bench-stop').addEventListener('click', stopBench);
+}
+
 // ---- start ---------------------------------------------------------------
 
 function showView(name) {
@@ -774,6 +936,7 @@ async function init() {
   $('run-dyno').addEventListener('click', runDyno);
   $('dl-dyno').addEventListener('click', downloadDyno);
   for (const b of document.querySelectorAll('.tab')) b.addEventListener('click', () => showView(b.dataset.view));
+  await initBench();
   document.body.dataset.ready = 'yes';
 }
 

@@ -18,8 +18,10 @@
 //! (a body starting with `{`), as the page sends it.
 
 mod assets;
+mod bench;
 mod guard;
 mod live;
+mod query;
 mod queue;
 
 use std::collections::{BTreeMap, VecDeque};
@@ -42,6 +44,7 @@ use tractive_io::files::FileAccess;
 use guard::{Gate, Text};
 pub use guard::{CLIENT_HEADER, TOKEN_HEADER};
 pub use live::{Live, COLUMNS as LIVE_COLUMNS, POINTS as LIVE_POINTS};
+use query::Query;
 use queue::{Cost, Queue};
 
 /// What the server accepts.
@@ -107,6 +110,9 @@ pub struct Config {
     /// A folder whose files scenarios may name (`tractive serve --data-dir`);
     /// without one the server reads no file.
     pub data_dir: Option<PathBuf>,
+    /// A bench the page may drive (`tractive serve --bench-target`);
+    /// without one, the page drives only the virtual bench in the process.
+    pub bench_target: Option<tractive_bench::link::Target>,
 }
 
 /// The server, once it listens.
@@ -198,12 +204,20 @@ pub struct AppState {
     queue: Arc<Queue>,
     gate: Gate,
     access: FileAccess,
+    bench: bench::Bench,
 }
 
 impl AppState {
     /// For a server at `addr` with `token`, reading files as `access`
     /// allows; within a Tokio runtime (its blocking pool runs the jobs).
-    pub fn new(limits: Limits, addr: SocketAddr, token: String, access: FileAccess) -> Arc<Self> {
+    /// `bench_target`: a bench the page may drive besides the virtual one.
+    pub fn new(
+        limits: Limits,
+        addr: SocketAddr,
+        token: String,
+        access: FileAccess,
+        bench_target: Option<tractive_bench::link::Target>,
+    ) -> Arc<Self> {
         Arc::new(AppState {
             queue: Queue::new(&limits, tokio::runtime::Handle::current()),
             limits,
@@ -215,6 +229,7 @@ impl AppState {
             }),
             gate: Gate::new(addr, token),
             access,
+            bench: bench::Bench::new(bench_target),
         })
     }
 
@@ -280,6 +295,11 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/api/runs/{id}/timeseries.csv", get(run_timeseries))
         .route("/api/cases", post(case_study))
         .route("/api/dyno", post(dyno))
+        .route("/api/bench", get(bench::status).post(bench::start))
+        .route("/api/bench/{id}", axum::routing::delete(bench::stop))
+        .route("/api/bench/{id}/events", get(bench::events))
+        .route("/api/bench/{id}/log.csv", get(bench::log_csv))
+        .route("/api/bench/{id}/summary.json", get(bench::summary_json))
         .fallback(|| async {
             error(
                 StatusCode::NOT_FOUND,
@@ -334,7 +354,13 @@ pub async fn serve(config: Config, ready: impl FnOnce(&Ready)) -> Result<(), Ser
     let addr = listener.local_addr().map_err(listen)?;
     let token = guard::new_token().map_err(ServeError::Token)?;
     let limits = config.limits.clone();
-    let app = router(AppState::new(limits.clone(), addr, token.clone(), access));
+    let app = router(AppState::new(
+        limits.clone(),
+        addr,
+        token.clone(),
+        access,
+        config.bench_target.clone(),
+    ));
     ready(&Ready { addr, token });
     accept(listener, app, &limits).await
 }
@@ -993,47 +1019,12 @@ struct DynoQuery {
 }
 
 impl DynoQuery {
-    fn parse(query: Option<&str>) -> Result<DynoQuery, Response> {
-        let mut q = DynoQuery {
-            bench_inertia_kgm2: 0.0,
-            csv: false,
-        };
-        let mut seen = Vec::new();
-        for pair in query.unwrap_or("").split('&').filter(|p| !p.is_empty()) {
-            let (key, value) = pair.split_once('=').unwrap_or((pair, ""));
-            if seen.contains(&key) {
-                return Err(bad_request(format!("`{key}` is given twice")));
-            }
-            seen.push(key);
-            match key {
-                "bench_inertia_kgm2" => {
-                    q.bench_inertia_kgm2 = value.parse().map_err(|_| {
-                        bad_request(format!(
-                            "bench_inertia_kgm2: `{value}` is not a number (kg m^2)"
-                        ))
-                    })?
-                }
-                "format" => {
-                    q.csv = match value {
-                        "json" => false,
-                        "csv" => true,
-                        other => {
-                            return Err(bad_request(format!(
-                                "format: `{other}`; allowed: json, csv"
-                            )))
-                        }
-                    }
-                }
-                // The token may travel in the query too.
-                "token" => {}
-                other => {
-                    return Err(bad_request(format!(
-                        "unknown query key `{other}`; allowed: bench_inertia_kgm2, format"
-                    )))
-                }
-            }
-        }
-        Ok(q)
+    fn parse(raw: Option<&str>) -> Result<DynoQuery, Response> {
+        let q = Query::parse(raw, &["bench_inertia_kgm2", "format"])?;
+        Ok(DynoQuery {
+            bench_inertia_kgm2: q.number("bench_inertia_kgm2", "kg m^2")?.unwrap_or(0.0),
+            csv: q.choice("format", &["json", "csv"])? == Some("csv"),
+        })
     }
 }
 

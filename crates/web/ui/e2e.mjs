@@ -3,7 +3,8 @@
 // target/release/tractive), then: the page loads, the mass and the cycle are
 // changed and a run streams its plots and summary, a validation error shows
 // its message at its field, the scenario goes out and back as TOML, the case
-// studies and the dynamometer view give their tables and plots, a dynamic run
+// studies and the dynamometer view give their tables and plots, the bench tab
+// drives the virtual bench live (lockstep and real time, Stop), a dynamic run
 // streams in parts (its time axis fixed at the cycle's length) and can be
 // cancelled, results name their run and turn stale when the panel changes,
 // the menus show readable names, and the page fits a phone's width. Screenshots of the main views go to
@@ -276,6 +277,40 @@ try {
     await page.screenshot({ path: resolve(shots, 'dyno.png'), fullPage: true });
   });
 
+  await check('the bench tab runs seed 004 on the virtual bench and sets it beside the offline run', async () => {
+    await page.click('#tab-bench');
+    await page.selectOption('#cycle', 'ece15');
+    assert.deepEqual(await page.evaluate(() => [...document.querySelectorAll('#bench-target option')].map((o) => o.value)), ['virtual']);
+    await page.check('#bench-lockstep');
+    await page.click('#bench-start');
+    await page.waitForFunction(() => document.getElementById('bench-state').textContent.endsWith('completed'), null, { timeout: 60000 });
+    // Seed 004's Table 5 figures, live and offline, within the issue's 2 %.
+    const figures = await page.evaluate(() => [...document.querySelectorAll('#bench-compare tbody tr')].map((tr) => [tr.cells[4].textContent, tr.cells[3].textContent]));
+    assert.equal(figures.length, 7);
+    for (const [key, diff] of figures.slice(0, 4)) assert.ok(Math.abs(parseFloat(diff)) < 2, `${key}: ${diff}`);
+    assert.equal(await page.locator('#bench-plots .uplot').count(), 3);
+    // The torque-speed page: the reference and the instantaneous trace.
+    assert.equal(await page.locator('#bench-torque-speed polyline').count(), 2);
+    const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#bench-dl-csv')]);
+    const csv = readFileSync(await dl.path(), 'utf8').trim().split('\n');
+    assert.equal(csv[0], 'time_s,speed_reference_rpm,speed_rpm,acceleration_rad_per_s2,load_torque_nm,friction_torque_nm,torque_nm,current_a,voltage_v,battery_power_w,soc,distance_m,regen_allowed');
+    assert.equal(csv.length, 195 * 200 + 1 + 1);
+    await page.screenshot({ path: resolve(shots, 'bench.png'), fullPage: true });
+  });
+
+  await check('a real-time bench session shows its link and loop health and Stop ramps it down', async () => {
+    await page.uncheck('#bench-lockstep');
+    await page.click('#bench-start');
+    await page.waitForFunction(() => /of 39001 periods at 200 Hz, worst lateness/.test(document.getElementById('bench-health').textContent)
+      && document.getElementById('bench-progress').value > 0.005, null, { timeout: 20000 });
+    assert.ok(/last reading [0-9.]+ ms ago/.test(await page.textContent('#bench-health')));
+    await page.click('#bench-stop');
+    await page.waitForFunction(() => document.getElementById('bench-state').textContent.endsWith('stopped by the user'), null, { timeout: 10000 });
+    const events = await page.textContent('#bench-events');
+    assert.ok(events.includes('load ramped to zero over 0.5 s') && events.includes('stop sent'), events);
+    assert.ok((await page.textContent('#bench-compare')).includes('the offline run covers the whole cycle'));
+  });
+
   await check('a dynamic run streams in parts and can be cancelled', async () => {
     await page.click('#tab-run');
     await page.selectOption('#mode', 'dynamic');
@@ -430,7 +465,7 @@ try {
     await small.waitForSelector('body[data-ready=yes]');
     await small.click('#start');
     await small.waitForFunction(() => document.getElementById('run-state').textContent.endsWith('done'), null, { timeout: 30000 });
-    for (const view of ['run', 'cases', 'dyno']) {
+    for (const view of ['run', 'cases', 'dyno', 'bench']) {
       await small.click(`#tab-${view}`);
       const [scroll, client] = await small.evaluate(() => [document.documentElement.scrollWidth, document.documentElement.clientWidth]);
       assert.ok(scroll <= client, `${view}: the page is ${scroll} px wide on a ${client} px screen`);

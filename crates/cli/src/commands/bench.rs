@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use tractive_bench::control::{self, BenchSummary, InertiaFrom, LoopConfig, Pace};
-use tractive_bench::link::{resolve, serve_udp, Link, UdpLink};
-use tractive_bench::modbus::{serve_modbus, ModbusLink};
+use tractive_bench::link::{resolve, serve_udp, Target, UdpLink};
+use tractive_bench::modbus::serve_modbus;
 use tractive_bench::virtual_bench::{VirtualBench, VirtualBenchParams};
 use tractive_core::util::units::RPM_PER_RAD_S;
 use tractive_io::output;
@@ -87,6 +87,20 @@ fn register_map(t: &BenchTransportArgs) -> anyhow::Result<RegisterMap> {
     })
 }
 
+/// The bench `--target` and the transport flags name.
+pub(crate) fn target(address: &str, t: &BenchTransportArgs) -> anyhow::Result<Target> {
+    let addr = resolve(address).with_context(|| format!("--target {address}"))?;
+    Ok(match t.protocol.as_str() {
+        "modbus" => Target::Modbus(addr, register_map(t)?),
+        _ => {
+            if t.registers.is_some() {
+                anyhow::bail!("--registers is for --protocol modbus");
+            }
+            Target::Udp(addr)
+        }
+    })
+}
+
 fn run(args: crate::args::BenchRunArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
     let sc = args.source.load(args.cycle.clone())?;
     let pace = if args.lockstep {
@@ -95,27 +109,8 @@ fn run(args: crate::args::BenchRunArgs, force: bool, out: &mut String) -> anyhow
         Pace::RealTime
     };
     let cfg = loop_config(&sc, &args.settings, pace)?;
-    let target = resolve(&args.target).with_context(|| format!("--target {}", args.target))?;
-    let mut link: Box<dyn Link> = match args.transport.protocol.as_str() {
-        "modbus" => {
-            if args.lockstep {
-                anyhow::bail!("--lockstep needs the datagrams' time stamps; a Modbus bench runs on its own clock (use --protocol udp)");
-            }
-            let map = register_map(&args.transport)?;
-            // A request may take at most the loop's lost-link time.
-            let timeout = Duration::from_secs_f64(cfg.stale_after_s);
-            Box::new(
-                ModbusLink::connect(target, map, timeout)
-                    .with_context(|| format!("a Modbus TCP link to {target}"))?,
-            )
-        }
-        _ => {
-            if args.transport.registers.is_some() {
-                anyhow::bail!("--registers is for --protocol modbus");
-            }
-            Box::new(UdpLink::connect(target).with_context(|| format!("a UDP link to {target}"))?)
-        }
-    };
+    let target = target(&args.target, &args.transport)?;
+    let mut link = target.connect(&cfg)?;
     let stop = interrupt_flag();
     let run = control::run(link.as_mut(), &sc, &cfg, Some(&stop))?;
     if let Some(dir) = &args.out {

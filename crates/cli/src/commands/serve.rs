@@ -1,9 +1,25 @@
 //! `tractive serve`.
 
-use crate::args::ServeArgs;
+use anyhow::Context as _;
+
+use crate::args::{BenchTransportArgs, ServeArgs};
 
 pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> anyhow::Result<()> {
-    let ServeArgs { port, data_dir } = args;
+    let ServeArgs {
+        port,
+        data_dir,
+        bench_target,
+        bench_protocol,
+        bench_registers,
+    } = args;
+    let transport = BenchTransportArgs {
+        protocol: bench_protocol,
+        registers: bench_registers,
+    };
+    let bench_target = bench_target
+        .map(|t| super::bench::target(&t, &transport))
+        .transpose()
+        .context("--bench-target")?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -12,15 +28,20 @@ pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> anyhow::
         Some(d) => format!("files from {} only", d.display()),
         None => "no files (scenarios carry their data inline)".into(),
     };
+    let bench = match &bench_target {
+        Some(t) => format!("the virtual bench or {t} (Bench tab)"),
+        None => "the virtual bench only (Bench tab)".into(),
+    };
     let config = tractive_web::Config {
         port,
         data_dir,
+        bench_target: bench_target.clone(),
         ..Default::default()
     };
     Ok(runtime.block_on(tractive_web::serve(config, |ready| {
         eprintln!(
             "tractive serving on {} (the page; Ctrl-C stops it; see docs/web.md)\n  \
-                 reads {files}\n  API token for scripts: {} (header {})",
+                 reads {files}\n  drives {bench}\n  API token for scripts: {} (header {})",
             ready.url(),
             ready.token,
             tractive_web::TOKEN_HEADER

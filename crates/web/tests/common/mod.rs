@@ -93,13 +93,12 @@ pub fn raw_request(addr: SocketAddr, head: &str, body: &str) -> (u16, String) {
 /// A run's event stream to its end, as (event, data) pairs (asked over
 /// HTTP/1.0, so the body is not chunked).
 pub fn events(addr: SocketAddr, id: u64) -> Vec<(String, String)> {
-    let (status, body) = request(
-        addr,
-        "HTTP/1.0",
-        "GET",
-        &format!("/api/runs/{id}/events"),
-        "",
-    );
+    events_at(addr, &format!("/api/runs/{id}/events"))
+}
+
+/// The event stream at `path` to its end, as (event, data) pairs.
+pub fn events_at(addr: SocketAddr, path: &str) -> Vec<(String, String)> {
+    let (status, body) = request(addr, "HTTP/1.0", "GET", path, "");
     assert_eq!(status, 200, "{body}");
     body.split("\n\n")
         .filter_map(|block| {
