@@ -215,3 +215,66 @@ fn bench_modbus_settings_are_checked() {
         &["--registers is for --protocol modbus"],
     );
 }
+
+/// POST `body` to `path` on the server at `addr` with its token: the
+/// response's status line and body.
+fn post(addr: &str, token: &str, path: &str, body: &str) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    write!(
+        s,
+        "POST {path} HTTP/1.1\r\nHost: {addr}\r\nX-Tractive-Token: {token}\r\nContent-Type: application/toml\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut response = String::new();
+    s.read_to_string(&mut response).unwrap();
+    response
+}
+
+#[test]
+fn ctrl_c_on_the_server_stops_the_bench_the_page_drives_first() {
+    let (bench, bench_addr) = virtual_bench(&[], "udp");
+    let mut server = Command::new(env!("CARGO_BIN_EXE_tractive"))
+        .args(["serve", "--port", "0", "--bench-target", &bench_addr])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut said = BufReader::new(server.stderr.take().unwrap());
+    let (mut addr, mut token) = (String::new(), String::new());
+    while token.is_empty() {
+        let mut line = String::new();
+        assert!(said.read_line(&mut line).unwrap() > 0, "the server ended");
+        if let Some(url) = line.split("http://").nth(1) {
+            addr = url.split('/').next().unwrap().to_string();
+        }
+        if line.contains(&bench_addr) {
+            assert!(line.contains("drives the virtual bench or UDP"), "{line}");
+        }
+        if let Some(t) = line.split("token for scripts: ").nth(1) {
+            token = t.split_whitespace().next().unwrap().to_string();
+        }
+    }
+    let response = post(
+        &addr,
+        &token,
+        "/api/bench?target=hardware&rate_hz=100&stale_ms=1000",
+        "cycle = \"ece15\"\nvehicle = \"bench_light_ev\"\n",
+    );
+    assert!(response.starts_with("HTTP/1.1 202"), "{response}");
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let interrupted = Command::new("kill")
+        .args(["-INT", &server.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(interrupted.success());
+    assert!(server.wait().unwrap().success());
+    // The bench heard the ramp and the stop before the server went.
+    let served = bench.wait_with_output().unwrap();
+    assert!(
+        stdout(&served).contains("stopped by the controller"),
+        "{}",
+        stdout(&served)
+    );
+}

@@ -52,6 +52,21 @@ impl Bench {
         }
     }
 
+    /// Stop a running session and wait for its ramp and stop to go out
+    /// (at most a few seconds: the ramp is 0.5 s, a lost link ends sooner).
+    pub(crate) async fn stop_and_wait(&self) {
+        let Some(session) = self.session().clone() else {
+            return;
+        };
+        session.stop.store(true, Ordering::Relaxed);
+        for _ in 0..250 {
+            if session.view().end.is_some() {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
     fn session(&self) -> MutexGuard<'_, Option<Arc<Session>>> {
         // One assignment per update: consistent after a panic too.
         self.session.lock().unwrap_or_else(|e| e.into_inner())

@@ -342,6 +342,17 @@ pub enum ServeError {
 /// Serve on 127.0.0.1 until the process ends; `ready` gets the address
 /// bound and the token.
 pub async fn serve(config: Config, ready: impl FnOnce(&Ready)) -> Result<(), ServeError> {
+    serve_until(config, ready, std::future::pending()).await
+}
+
+/// [`serve`] until `shutdown` completes (the CLI's Ctrl-C); a bench session
+/// then running is stopped first, its load ramped to zero, so that leaving
+/// the server never leaves a bench loaded.
+pub async fn serve_until(
+    config: Config,
+    ready: impl FnOnce(&Ready),
+    shutdown: impl std::future::Future<Output = ()>,
+) -> Result<(), ServeError> {
     let port = config.port;
     let access = match &config.data_dir {
         Some(dir) => FileAccess::within(dir)?,
@@ -354,15 +365,22 @@ pub async fn serve(config: Config, ready: impl FnOnce(&Ready)) -> Result<(), Ser
     let addr = listener.local_addr().map_err(listen)?;
     let token = guard::new_token().map_err(ServeError::Token)?;
     let limits = config.limits.clone();
-    let app = router(AppState::new(
+    let state = AppState::new(
         limits.clone(),
         addr,
         token.clone(),
         access,
         config.bench_target.clone(),
-    ));
+    );
+    let app = router(state.clone());
     ready(&Ready { addr, token });
-    accept(listener, app, &limits).await
+    tokio::select! {
+        served = accept(listener, app, &limits) => served,
+        () = shutdown => {
+            state.bench.stop_and_wait().await;
+            Ok(())
+        }
+    }
 }
 
 /// Accept connections: at most `max_connections` at once (more are closed

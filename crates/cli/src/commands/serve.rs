@@ -38,13 +38,22 @@ pub(crate) fn exec(args: ServeArgs, _force: bool, _out: &mut String) -> anyhow::
         bench_target: bench_target.clone(),
         ..Default::default()
     };
-    Ok(runtime.block_on(tractive_web::serve(config, |ready| {
-        eprintln!(
-            "tractive serving on {} (the page; Ctrl-C stops it; see docs/web.md)\n  \
+    // Ctrl-C first stops a bench session the page runs (its load ramped
+    // to zero), then the server.
+    let interrupted = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    Ok(runtime.block_on(tractive_web::serve_until(
+        config,
+        |ready| {
+            eprintln!(
+                "tractive serving on {} (the page; Ctrl-C stops it; see docs/web.md)\n  \
                  reads {files}\n  drives {bench}\n  API token for scripts: {} (header {})",
-            ready.url(),
-            ready.token,
-            tractive_web::TOKEN_HEADER
-        );
-    }))?)
+                ready.url(),
+                ready.token,
+                tractive_web::TOKEN_HEADER
+            );
+        },
+        interrupted,
+    ))?)
 }
