@@ -8,7 +8,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tractive_core::cycle::Cycle;
 use tractive_core::util::num::quantile_sorted;
 use tractive_io::Scenario;
@@ -19,7 +19,7 @@ use crate::road::{RoadEmulation, SlopeFilter};
 use crate::BenchError;
 
 /// How the loop keeps time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Pace {
     /// Each period starts at its wall-clock deadline; the loop uses the
@@ -33,7 +33,7 @@ pub enum Pace {
 
 /// Where the emulated vehicle's inertia torque, `(J_vehicle - J_bench) dw/dt`,
 /// takes its acceleration from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InertiaFrom {
     /// The trace's acceleration (seed 004's own way): open loop, stable
@@ -105,10 +105,15 @@ impl LoopConfig {
     /// Every value in its allowed range.
     pub fn validate(&self) -> Result<(), BenchError> {
         let check = BenchError::in_range;
-        check("rate_hz", self.rate_hz, 10.0, 2000.0)?;
+        check("rate_hz", self.rate_hz, RATE_HZ.0, RATE_HZ.1)?;
         let period = 1.0 / self.rate_hz;
         check("slope_window_s", self.slope_window_s, 2.0 * period, 1.0)?;
-        check("stale_after_s", self.stale_after_s, 2.0 * period, 5.0)?;
+        check(
+            "stale_after_s",
+            self.stale_after_s,
+            2.0 * period,
+            MAX_STALE_AFTER_S,
+        )?;
         check("frozen_after_s", self.frozen_after_s, 2.0 * period, 10.0)?;
         check("ramp_s", self.ramp_s, 0.0, 5.0)?;
         check("max_torque_nm", self.max_torque_nm, 0.1, 1e5)?;
@@ -121,6 +126,13 @@ impl LoopConfig {
         )
     }
 }
+
+/// The loop rates allowed, Hz.
+pub const RATE_HZ: (f64, f64) = (10.0, 2000.0);
+
+/// The longest a measurement may be awaited before the link counts as
+/// lost, s (at least two periods).
+pub const MAX_STALE_AFTER_S: f64 = 5.0;
 
 /// Columns of a live run's log, in order.
 pub const COLUMNS: [&str; 13] = [

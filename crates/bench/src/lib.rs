@@ -6,12 +6,14 @@
 //! [`compare`] a live run beside the offline one. docs/bench.md is the
 //! user's guide.
 
+pub mod cases;
 pub mod compare;
 pub mod control;
 pub mod link;
 pub mod modbus;
 pub mod protocol;
 pub mod road;
+pub mod settings;
 pub mod virtual_bench;
 
 use thiserror::Error;

@@ -42,6 +42,10 @@ const BATTERY_STEPS: usize = 10;
 pub const MAX_ADVANCE_S: f64 = 1.0;
 /// The longest sensor delay, s.
 pub const MAX_DELAY_S: f64 = 0.5;
+/// The largest speed noise (one standard deviation), rad/s.
+pub const MAX_SPEED_NOISE_RAD_S: f64 = 10.0;
+/// The largest torque noise (one standard deviation), N m.
+pub const MAX_TORQUE_NOISE_NM: f64 = 100.0;
 
 /// How the virtual bench is built.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,8 +99,18 @@ impl VirtualBenchParams {
             check("speed_loop_hz", hz, 0.1, 2000.0)?;
         }
         check("servo_loop_hz", self.servo_loop_hz, 1.0, 2000.0)?;
-        check("speed_noise_rad_s", self.speed_noise_rad_s, 0.0, 10.0)?;
-        check("torque_noise_nm", self.torque_noise_nm, 0.0, 100.0)?;
+        check(
+            "speed_noise_rad_s",
+            self.speed_noise_rad_s,
+            0.0,
+            MAX_SPEED_NOISE_RAD_S,
+        )?;
+        check(
+            "torque_noise_nm",
+            self.torque_noise_nm,
+            0.0,
+            MAX_TORQUE_NOISE_NM,
+        )?;
         check("delay_s", self.delay_s, 0.0, MAX_DELAY_S)
     }
 }

@@ -136,7 +136,8 @@ fn bench_settings_out_of_range_and_unreachable_targets_are_refused() {
             "--vehicle",
             "bench_light_ev",
         ],
-        &["delay_s"],
+        // In the flag's own unit.
+        &["delay_ms: 900 is out of range; allowed 0 to 500"],
     );
 }
 

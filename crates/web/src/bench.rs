@@ -24,8 +24,8 @@ use serde_json::{json, Value};
 use tractive_bench::compare::{self, Figure};
 use tractive_bench::control::{self, BenchRun, InertiaFrom, LoopConfig, Pace, Tick, COLUMNS};
 use tractive_bench::link::{Link, LocalLink, Target};
+use tractive_bench::settings::BenchSettings;
 use tractive_bench::virtual_bench::{VirtualBench, VirtualBenchParams};
-use tractive_core::util::units::RPM_PER_RAD_S;
 
 use crate::guard::Text;
 use crate::query::Query;
@@ -155,83 +155,74 @@ impl View {
     }
 }
 
-/// The session's settings from the query: the loop's and the virtual
-/// bench's, by the CLI's names (`tractive bench run`, `bench virtual`).
+/// The session's settings from the query: `target` (`virtual` or
+/// `hardware`) and the bench's settings by the CLI's names
+/// ([`BenchSettings::KEYS`]).
 struct Settings {
-    hardware: bool,
     config: LoopConfig,
-    bench: VirtualBenchParams,
+    bench: OnBench,
+}
+
+/// Which bench a session runs on.
+enum OnBench {
+    /// The virtual bench in this process, with its hardware's settings.
+    Virtual(VirtualBenchParams),
+    /// The bench the command line named.
+    Hardware,
 }
 
 /// The largest seed a query's number carries exactly (2^53).
 const MAX_SEED: f64 = 9_007_199_254_740_992.0;
 
-const SETTINGS: [&str; 12] = [
-    "target",
-    "pace",
-    "rate_hz",
-    "inertia",
-    "bench_inertia_kgm2",
-    "max_torque_nm",
-    "max_speed_rpm",
-    "stale_ms",
-    "speed_noise_rpm",
-    "torque_noise_nm",
-    "delay_ms",
-    "seed",
-];
-
 impl Settings {
     fn parse(raw: Option<&str>, sc: &tractive_io::Scenario) -> Result<Settings, Response> {
-        let q = Query::parse(raw, &SETTINGS)?;
+        let mut keys = vec!["target"];
+        keys.extend(BenchSettings::KEYS);
+        let q = Query::parse(raw, &keys)?;
         let hardware = q.choice("target", &["virtual", "hardware"])? == Some("hardware");
-        let mut config = LoopConfig::for_scenario(sc);
-        config.pace = match q.choice("pace", &["real_time", "lockstep"])? {
-            Some("lockstep") => Pace::Lockstep,
-            _ => Pace::RealTime,
-        };
-        if let Some(r) = q.number("rate_hz", "Hz")? {
-            config.rate_hz = r;
-        }
-        config.inertia_from = match q.choice("inertia", &["reference", "measured"])? {
-            Some("measured") => InertiaFrom::Measured,
-            _ => InertiaFrom::Reference,
-        };
-        if let Some(j) = q.number("bench_inertia_kgm2", "kg m^2")? {
-            config.bench_inertia_kg_m2 = j;
-        }
-        if let Some(t) = q.number("max_torque_nm", "N m")? {
-            config.max_torque_nm = t;
-        }
-        if let Some(rpm) = q.number("max_speed_rpm", "rpm")? {
-            config.max_speed_rad_s = rpm / RPM_PER_RAD_S;
-        }
-        if let Some(ms) = q.number("stale_ms", "ms")? {
-            config.stale_after_s = ms / 1e3;
-        }
-        config.validate().map_err(|e| bad_request(e.to_string()))?;
-        let bench = VirtualBenchParams {
-            bench_inertia_kg_m2: config.bench_inertia_kg_m2,
-            speed_noise_rad_s: q.number("speed_noise_rpm", "rpm")?.unwrap_or(0.0) / RPM_PER_RAD_S,
-            torque_noise_nm: q.number("torque_noise_nm", "N m")?.unwrap_or(0.0),
-            delay_s: q.number("delay_ms", "ms")?.unwrap_or(0.0) / 1e3,
+        let settings = BenchSettings {
+            rate_hz: q.number("rate_hz", "Hz")?,
+            pace: q
+                .choice("pace", &["real_time", "lockstep"])?
+                .map(|p| match p {
+                    "lockstep" => Pace::Lockstep,
+                    _ => Pace::RealTime,
+                }),
+            inertia: q
+                .choice("inertia", &["reference", "measured"])?
+                .map(|i| match i {
+                    "measured" => InertiaFrom::Measured,
+                    _ => InertiaFrom::Reference,
+                }),
+            bench_inertia_kgm2: q.number("bench_inertia_kgm2", "kg m^2")?,
+            max_torque_nm: q.number("max_torque_nm", "N m")?,
+            max_speed_rpm: q.number("max_speed_rpm", "rpm")?,
+            stale_ms: q.number("stale_ms", "ms")?,
+            speed_noise_rpm: q.number("speed_noise_rpm", "rpm")?,
+            torque_noise_nm: q.number("torque_noise_nm", "N m")?,
+            delay_ms: q.number("delay_ms", "ms")?,
             seed: match q.number("seed", "a whole number")? {
-                None => VirtualBenchParams::default().seed,
-                Some(s) if (0.0..=MAX_SEED).contains(&s) && s.fract() == 0.0 => s as u64,
+                None => None,
+                Some(s) if (0.0..=MAX_SEED).contains(&s) && s.fract() == 0.0 => Some(s as u64),
                 Some(s) => {
                     return Err(bad_request(format!(
                         "seed: {s}; allowed: a whole number from 0 to {MAX_SEED}"
                     )))
                 }
             },
-            ..VirtualBenchParams::default()
         };
-        bench.validate().map_err(|e| bad_request(e.to_string()))?;
-        Ok(Settings {
-            hardware,
-            config,
-            bench,
-        })
+        let invalid = |e: tractive_bench::BenchError| bad_request(e.to_string());
+        let config = settings.loop_config(sc).map_err(invalid)?;
+        let bench = if hardware {
+            OnBench::Hardware
+        } else {
+            OnBench::Virtual(
+                settings
+                    .virtual_bench(config.bench_inertia_kg_m2)
+                    .map_err(invalid)?,
+            )
+        };
+        Ok(Settings { config, bench })
     }
 }
 
@@ -301,43 +292,36 @@ pub(crate) async fn start(
             state.limits.max_run_bytes / 1_000_000
         ));
     }
-    let link: Box<dyn Link + Send> = if settings.hardware {
-        let Some(target) = state.bench.target.clone() else {
-            return bad_request(
-                "target: hardware needs the server started with --bench-target HOST:PORT; allowed here: virtual",
-            );
-        };
-        if settings.config.pace == Pace::Lockstep {
-            return bad_request(
-                "pace: lockstep is for the virtual bench; a real bench runs in real_time",
-            );
-        }
-        // Connecting is quick (UDP) or bounded by the lost-link time (Modbus).
-        let config = settings.config.clone();
-        match tokio::task::spawn_blocking(move || target.connect(&config)).await {
-            Ok(Ok(link)) => link,
-            Ok(Err(e)) => return bad_request(e.to_string()),
-            Err(e) => {
-                return error(
-                    StatusCode::INTERNAL_SERVER_ERROR,
-                    format!("connecting stopped: {e}"),
-                )
+    let (link, bench_label): (Box<dyn Link + Send>, String) = match &settings.bench {
+        OnBench::Hardware => {
+            let Some(target) = state.bench.target.clone() else {
+                return bad_request(
+                    "target: hardware needs the server started with --bench-target HOST:PORT; allowed here: virtual",
+                );
+            };
+            if settings.config.pace == Pace::Lockstep {
+                return bad_request(
+                    "pace: lockstep is for the virtual bench; a real bench runs in real_time",
+                );
+            }
+            let label = target.to_string();
+            // Connecting is quick (UDP) or bounded by the lost-link time (Modbus).
+            let config = settings.config.clone();
+            match tokio::task::spawn_blocking(move || target.connect(&config)).await {
+                Ok(Ok(link)) => (link, label),
+                Ok(Err(e)) => return bad_request(e.to_string()),
+                Err(e) => {
+                    return error(
+                        StatusCode::INTERNAL_SERVER_ERROR,
+                        format!("connecting stopped: {e}"),
+                    )
+                }
             }
         }
-    } else {
-        match VirtualBench::new(&sc, &settings.bench) {
-            Ok(b) => Box::new(LocalLink::new(b)),
+        OnBench::Virtual(params) => match VirtualBench::new(&sc, params) {
+            Ok(b) => (Box::new(LocalLink::new(b)), "virtual bench".to_string()),
             Err(e) => return bad_request(e.to_string()),
-        }
-    };
-    let bench_label = if settings.hardware {
-        state
-            .bench
-            .target
-            .as_ref()
-            .map_or(String::new(), |t| t.to_string())
-    } else {
-        "virtual bench".to_string()
+        },
     };
     let config = settings.config;
     let session = {

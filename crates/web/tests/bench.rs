@@ -165,7 +165,14 @@ fn every_setting_is_checked_before_the_bench_moves() {
             "inertia: `guess`; allowed: reference, measured",
         ),
         ("pace=now", "pace: `now`; allowed: real_time, lockstep"),
-        ("bench_inertia_kgm2=-1", "bench_inertia_kg_m2"),
+        (
+            "bench_inertia_kgm2=-1",
+            "bench_inertia_kgm2: -1 is out of range",
+        ),
+        (
+            "delay_ms=900",
+            "delay_ms: 900 is out of range; allowed 0 to 500",
+        ),
         (
             "speed_noise_rpm=NaN",
             "speed_noise_rpm: `NaN` is not a number (rpm)",

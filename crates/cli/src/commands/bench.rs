@@ -8,10 +8,10 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use tractive_bench::control::{self, BenchSummary, InertiaFrom, LoopConfig, Pace};
-use tractive_bench::link::{resolve, serve_udp, Target, UdpLink};
+use tractive_bench::link::{resolve, serve_udp, Target};
 use tractive_bench::modbus::serve_modbus;
-use tractive_bench::virtual_bench::{VirtualBench, VirtualBenchParams};
-use tractive_core::util::units::RPM_PER_RAD_S;
+use tractive_bench::settings::BenchSettings;
+use tractive_bench::virtual_bench::VirtualBench;
 use tractive_io::output;
 use tractive_io::register_map::RegisterMap;
 
@@ -27,42 +27,41 @@ pub(crate) fn exec(command: BenchCommand, force: bool, out: &mut String) -> anyh
     }
 }
 
+/// The bench's settings the command line gives.
+fn settings(a: &BenchLoopArgs, pace: Pace) -> BenchSettings {
+    BenchSettings {
+        rate_hz: Some(a.rate_hz),
+        pace: Some(pace),
+        inertia: Some(match a.inertia.as_str() {
+            "measured" => InertiaFrom::Measured,
+            _ => InertiaFrom::Reference,
+        }),
+        bench_inertia_kgm2: Some(a.bench_inertia_kgm2),
+        max_torque_nm: a.max_torque_nm,
+        max_speed_rpm: a.max_speed_rpm,
+        stale_ms: Some(a.stale_ms),
+        ..BenchSettings::default()
+    }
+}
+
 /// The loop's settings for `sc` from the command line.
 fn loop_config(
     sc: &tractive_io::Scenario,
     a: &BenchLoopArgs,
     pace: Pace,
 ) -> anyhow::Result<LoopConfig> {
-    let mut cfg = LoopConfig::for_scenario(sc);
-    cfg.pace = pace;
-    cfg.rate_hz = a.rate_hz;
-    cfg.inertia_from = match a.inertia.as_str() {
-        "measured" => InertiaFrom::Measured,
-        _ => InertiaFrom::Reference,
-    };
-    cfg.bench_inertia_kg_m2 = a.bench_inertia_kgm2;
-    if let Some(t) = a.max_torque_nm {
-        cfg.max_torque_nm = t;
-    }
-    if let Some(rpm) = a.max_speed_rpm {
-        cfg.max_speed_rad_s = rpm / RPM_PER_RAD_S;
-    }
-    cfg.stale_after_s = a.stale_ms / 1e3;
-    cfg.validate().context("bench settings")?;
-    Ok(cfg)
+    settings(a, pace).loop_config(sc).context("bench settings")
 }
 
-fn hardware(a: &BenchHardwareArgs, bench_inertia_kg_m2: f64) -> anyhow::Result<VirtualBenchParams> {
-    let p = VirtualBenchParams {
-        bench_inertia_kg_m2,
-        speed_noise_rad_s: a.speed_noise_rpm / RPM_PER_RAD_S,
-        torque_noise_nm: a.torque_noise_nm,
-        delay_s: a.delay_ms / 1e3,
-        seed: a.seed,
-        ..VirtualBenchParams::default()
-    };
-    p.validate().context("virtual bench settings")?;
-    Ok(p)
+/// `base` with the virtual bench's hardware settings from the command line.
+fn with_hardware(a: &BenchHardwareArgs, base: BenchSettings) -> BenchSettings {
+    BenchSettings {
+        speed_noise_rpm: Some(a.speed_noise_rpm),
+        torque_noise_nm: Some(a.torque_noise_nm),
+        delay_ms: Some(a.delay_ms),
+        seed: Some(a.seed),
+        ..base
+    }
 }
 
 /// Ctrl-C sets the flag (the loop then ramps down and stops the bench)
@@ -198,7 +197,9 @@ fn summary_text(out: &mut String, s: &BenchSummary) {
 
 fn serve(args: crate::args::BenchVirtualArgs, out: &mut String) -> anyhow::Result<()> {
     let sc = args.source.load(None)?;
-    let params = hardware(&args.hardware, args.bench_inertia_kgm2)?;
+    let params = with_hardware(&args.hardware, BenchSettings::default())
+        .virtual_bench(args.bench_inertia_kgm2)
+        .context("virtual bench settings")?;
     let bench = VirtualBench::new(&sc, &params).context("the virtual bench")?;
     if !(0.1..=3600.0).contains(&args.idle_s) {
         anyhow::bail!("--idle-s {}: allowed 0.1 to 3600", args.idle_s);
@@ -238,48 +239,17 @@ fn serve(args: crate::args::BenchVirtualArgs, out: &mut String) -> anyhow::Resul
     Ok(())
 }
 
-/// One live case beside its offline row.
-#[derive(serde::Serialize)]
-struct LiveCase {
-    case: String,
-    live: BenchSummary,
-    offline: tractive_studies::cases::CaseRow,
-}
-
 fn cases(args: crate::args::BenchCasesArgs, out: &mut String) -> anyhow::Result<()> {
     let study =
         super::cases::load_study(args.file.as_deref(), args.example.as_deref(), Some("bench"))?;
-    let offline = tractive_studies::cases::run(&study)?;
     let pace = if args.real_time {
         Pace::RealTime
     } else {
         Pace::Lockstep
     };
+    let settings = with_hardware(&args.hardware, settings(&args.settings, pace));
     let stop = interrupt_flag();
-    let mut rows = Vec::new();
-    for ((name, sc), row) in study.cases.iter().zip(offline) {
-        let mut cfg = loop_config(sc, &args.settings, pace)?;
-        if pace == Pace::Lockstep {
-            // The loopback answers within microseconds; a loaded machine
-            // may still pause a thread for longer than a real bench's limit.
-            cfg.stale_after_s = cfg.stale_after_s.max(2.0);
-        }
-        let bench = VirtualBench::new(sc, &hardware(&args.hardware, cfg.bench_inertia_kg_m2)?)
-            .with_context(|| format!("case {name}: the virtual bench"))?;
-        let socket = UdpSocket::bind("127.0.0.1:0")?;
-        let addr = socket.local_addr()?;
-        let server = std::thread::spawn(move || serve_udp(&socket, bench, Duration::from_secs(5)));
-        let mut link = UdpLink::connect(addr)?;
-        let live = control::run(&mut link, sc, &cfg, Some(&stop))?;
-        server
-            .join()
-            .map_err(|_| anyhow::anyhow!("case {name}: the virtual bench's thread failed"))??;
-        rows.push(LiveCase {
-            case: name.clone(),
-            live: live.summary,
-            offline: row,
-        });
-    }
+    let rows = tractive_bench::cases::run(&study, &settings, Some(&stop))?;
     if args.json {
         out.push_str(&json_text(&rows)?);
         return Ok(());
