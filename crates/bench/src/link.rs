@@ -5,6 +5,7 @@
 use std::collections::VecDeque;
 use std::io;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use tractive_io::register_map::RegisterMap;
@@ -26,6 +27,30 @@ pub enum Target {
 }
 
 impl Target {
+    /// The bench at `address` (HOST:PORT) speaking `protocol` (`udp` or
+    /// `modbus`); a Modbus bench through the register map in the TOML file
+    /// `registers` (default: the bundled example of seed 004's bench).
+    pub fn named(
+        address: &str,
+        protocol: &str,
+        registers: Option<&Path>,
+    ) -> Result<Target, BenchError> {
+        let addr = resolve(address)
+            .map_err(|e| BenchError::setting("target", format!("{address}: {e}")))?;
+        match (protocol, registers) {
+            ("udp", None) => Ok(Target::Udp(addr)),
+            ("udp", Some(_)) => Err(BenchError::setting(
+                "registers",
+                "a register map is for the modbus protocol",
+            )),
+            ("modbus", path) => Ok(Target::Modbus(addr, read_register_map(path)?)),
+            (other, _) => Err(BenchError::setting(
+                "protocol",
+                format!("`{other}`; allowed: udp, modbus"),
+            )),
+        }
+    }
+
     /// A link to the bench for a loop run with `config`: a Modbus request
     /// may take at most the loop's lost-link time, and a Modbus bench runs
     /// on its own clock, so not in lockstep.
@@ -46,6 +71,24 @@ impl Target {
                 ))
             }
         }
+    }
+}
+
+/// The register map in the TOML file `path`, or the bundled example of
+/// seed 004's bench.
+pub fn read_register_map(path: Option<&Path>) -> Result<RegisterMap, BenchError> {
+    let refused = |e: String| BenchError::setting("registers", e);
+    match path {
+        Some(path) => {
+            let text = tractive_io::files::read_text(path).map_err(|e| refused(e.to_string()))?;
+            RegisterMap::read(&path.display().to_string(), &text)
+                .map_err(|e| refused(e.to_string()))
+        }
+        None => RegisterMap::read(
+            "registers_seed004.toml",
+            tractive_io::register_map::SEED004_EXAMPLE,
+        )
+        .map_err(|e| refused(e.to_string())),
     }
 }
 

@@ -213,7 +213,7 @@ fn bench_modbus_settings_are_checked() {
     );
     refused(
         &[&RUN[..], &target, &["--registers", map]].concat(),
-        &["--registers is for --protocol modbus"],
+        &["registers: a register map is for the modbus protocol"],
     );
 }
 

@@ -8,12 +8,11 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use tractive_bench::control::{self, BenchSummary, InertiaFrom, LoopConfig, Pace};
-use tractive_bench::link::{resolve, serve_udp, Target};
+use tractive_bench::link::{read_register_map, serve_udp, Target};
 use tractive_bench::modbus::serve_modbus;
 use tractive_bench::settings::BenchSettings;
 use tractive_bench::virtual_bench::VirtualBench;
 use tractive_io::output;
-use tractive_io::register_map::RegisterMap;
 
 use crate::args::{BenchCommand, BenchHardwareArgs, BenchLoopArgs, BenchTransportArgs};
 use crate::common::{json_text, policy};
@@ -72,32 +71,10 @@ fn interrupt_flag() -> Arc<AtomicBool> {
     stop
 }
 
-/// The register map `--registers` names, or the bundled example.
-fn register_map(t: &BenchTransportArgs) -> anyhow::Result<RegisterMap> {
-    Ok(match &t.registers {
-        Some(path) => {
-            let text = tractive_io::files::read_text(path)?;
-            RegisterMap::read(&path.display().to_string(), &text)?
-        }
-        None => RegisterMap::read(
-            "registers_seed004.toml",
-            tractive_io::register_map::SEED004_EXAMPLE,
-        )?,
-    })
-}
-
 /// The bench `--target` and the transport flags name.
 pub(crate) fn target(address: &str, t: &BenchTransportArgs) -> anyhow::Result<Target> {
-    let addr = resolve(address).with_context(|| format!("--target {address}"))?;
-    Ok(match t.protocol.as_str() {
-        "modbus" => Target::Modbus(addr, register_map(t)?),
-        _ => {
-            if t.registers.is_some() {
-                anyhow::bail!("--registers is for --protocol modbus");
-            }
-            Target::Udp(addr)
-        }
-    })
+    Target::named(address, &t.protocol, t.registers.as_deref())
+        .with_context(|| format!("--target {address}"))
 }
 
 fn run(args: crate::args::BenchRunArgs, force: bool, out: &mut String) -> anyhow::Result<()> {
@@ -207,7 +184,7 @@ fn serve(args: crate::args::BenchVirtualArgs, out: &mut String) -> anyhow::Resul
     let idle = Duration::from_secs_f64(args.idle_s);
     let report = match args.transport.protocol.as_str() {
         "modbus" => {
-            let map = register_map(&args.transport)?;
+            let map = read_register_map(args.transport.registers.as_deref())?;
             let listen = args.listen.as_deref().unwrap_or("127.0.0.1:5020");
             let listener =
                 TcpListener::bind(listen).with_context(|| format!("--listen {listen}"))?;
