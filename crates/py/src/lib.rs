@@ -15,6 +15,7 @@ use tractive_core::SimError;
 use tractive_io::scenario::{self, KnownCycle, ScenarioError as IoError};
 use tractive_studies::sweep;
 
+mod bench;
 mod optimize;
 mod studies;
 
@@ -609,18 +610,15 @@ fn sample_plan(
 }
 
 /// (name, description) of every bundled vehicle preset.
-/// A case study run side by side: (title, reference, rows as dicts).
-/// `kind`: "bench" (seed 004's bundled study), "example" (a bundled study
-/// by name), "path" or "toml".
-#[pyfunction]
-#[pyo3(signature = (kind, source=None))]
-fn cases(
+/// A case study from Python: `kind` "bench" (seed 004's bundled study),
+/// "example" (a bundled study by name), "path" or "toml".
+fn load_study(
     py: Python<'_>,
     kind: &str,
     source: Option<&str>,
-) -> PyResult<(String, String, Py<PyAny>)> {
+) -> PyResult<tractive_studies::cases::CaseStudy> {
     use tractive_studies::cases;
-    let study = match (kind, source) {
+    match (kind, source) {
         ("bench", _) => cases::load_example("bench"),
         ("example", Some(name)) => cases::load_example(name),
         ("path", Some(path)) => cases::load_file(Path::new(path)),
@@ -632,9 +630,20 @@ fn cases(
             ))
         }
     }
-    .map_err(|e| scenario_error(py, &e))?;
+    .map_err(|e| scenario_error(py, &e))
+}
+
+/// A case study run side by side: (title, reference, rows as dicts).
+#[pyfunction]
+#[pyo3(signature = (kind, source=None))]
+fn cases(
+    py: Python<'_>,
+    kind: &str,
+    source: Option<&str>,
+) -> PyResult<(String, String, Py<PyAny>)> {
+    let study = load_study(py, kind, source)?;
     let rows = py
-        .detach(|| cases::run(&study))
+        .detach(|| tractive_studies::cases::run(&study))
         .map_err(|e| study_error(py, &study.name, e))?;
     let reference = study.cases[study.reference].0.clone();
     Ok((
@@ -763,5 +772,6 @@ fn _tractive(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample_plan, m)?)?;
     studies::register(m)?;
     optimize::register(m)?;
+    bench::register(m)?;
     Ok(())
 }

@@ -617,3 +617,57 @@ def test_dask_optimize_equals_the_local_search():
     assert remote.evaluations.equals(local.evaluations)
     assert remote.front.equals(local.front)
     assert remote.summary == local.summary
+
+
+def test_bench_runs_the_virtual_bench_live_and_sets_it_beside_the_offline_run():
+    r = tractive.bench(vehicle="bench_light_ev", cycle="ece15", lockstep=True, rate_hz=np.int64(200))
+    s = r["summary"]
+    assert s["completed"] and s["ticks"] == 39001 and s["config"]["pace"] == "lockstep"
+    keys = [c["key"] for c in r["comparison"]]
+    assert keys[:4] == ["total_energy_j", "recovered_energy_j", "net_energy_j", "max_power_w"]
+    for c in r["comparison"][:4]:
+        assert abs(c["difference_pct"]) < 2.0, c
+    # The offline figure is the run's own.
+    offline = tractive.run(vehicle="bench_light_ev", cycle="ece15").summary
+    assert r["comparison"][0]["offline"] == offline["battery_energy_out_kwh"] * 3.6e6
+    log = r["log"]
+    assert list(log) == ["time_s", "speed_reference_rpm", "speed_rpm", "acceleration_rad_per_s2",
+                         "load_torque_nm", "friction_torque_nm", "torque_nm", "current_a", "voltage_v",
+                         "battery_power_w", "soc", "distance_m", "regen_allowed"]
+    assert len(log["time_s"]) == 39001 and log["time_s"][-1] == 195.0
+    with pytest.raises(ValueError):
+        log["speed_rpm"][0] = 1.0
+
+
+def test_bench_settings_are_checked_by_name_in_their_units():
+    with pytest.raises(tractive.ScenarioError) as e:
+        tractive.bench(vehicle="bench_light_ev", cycle="ece15", lockstep=True, delay_ms=900)
+    assert e.value.field == "delay_ms" and "allowed 0 to 500" in e.value.message
+    with pytest.raises(tractive.ScenarioError, match="unknown field `rate`"):
+        tractive.bench(vehicle="bench_light_ev", cycle="ece15", rate=100)
+    with pytest.raises(tractive.ScenarioError) as e:
+        tractive.bench(vehicle="bench_light_ev", cycle="ece15", target="127.0.0.1:9", protocol="can")
+    assert e.value.field == "protocol"
+    # Nothing answers at the target: the loop finds no measurement, ramps and stops.
+    r = tractive.bench(vehicle="bench_light_ev", cycle="ece15", target="127.0.0.1:9")
+    assert r["summary"]["fault"]["kind"] == "lost_link"
+
+
+def test_ctrl_c_ramps_a_live_run_down_and_stops_it():
+    import signal
+    import threading
+    threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+    r = tractive.bench(vehicle="bench_light_ev", cycle="ece15", rate_hz=100)
+    s = r["summary"]
+    assert s["fault"] == {"kind": "stopped"}
+    assert s["events"][1].endswith("load ramped to zero over 0.5 s") and s["events"][2].endswith("stop sent")
+    assert s["duration_s"] < 5.0
+
+
+def test_bench_cases_run_seed_004_live_beside_the_offline_cases():
+    rows = tractive.bench_cases(rate_hz=100)
+    assert [r["case"] for r in rows] == list(tractive.cases()["case"])
+    for r in rows:
+        assert r["live"]["completed"]
+        live, offline = r["live"]["total_energy_j"], r["offline"]["total_energy_j"]
+        assert abs(live - offline) / offline < 0.02, r["case"]

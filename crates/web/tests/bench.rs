@@ -20,6 +20,13 @@ const TRIP: &str = concat!(
     "0,0\\n1,3.6\\n2,7.2\\n3,10.8\\n4,14.4\\n5,18\\n6,21.6\\n7,25.2\\n8,28.8\\n9,32.4\\n10,36\\n11,32.4\\n12,28.8\\n13,25.2\\n14,21.6\\n15,18\\n16,14.4\\n17,10.8\\n18,7.2\\n19,3.6\\n20,0\\n\"\n"
 );
 
+/// POST `body` to `path`: a 400 whose message says `says`.
+fn refused(addr: std::net::SocketAddr, path: &str, body: &str, says: &str) {
+    let (status, answer) = http(addr, "POST", path, body);
+    assert_eq!(status, 400, "{path}: {answer}");
+    assert!(answer.contains(says), "{path}: {answer}");
+}
+
 /// The session's state once it is not running.
 fn finished(addr: std::net::SocketAddr, id: u64) -> serde_json::Value {
     let t0 = Instant::now();
@@ -180,31 +187,22 @@ fn every_setting_is_checked_before_the_bench_moves() {
         ("seed=1.5", "seed: 1.5; allowed: a whole number"),
         ("file=/etc/passwd", "unknown query key `file`"),
     ] {
-        let (status, body) = http(addr, "POST", &format!("/api/bench?{query}"), BENCH);
-        assert_eq!(status, 400, "{query}: {body}");
-        assert!(body.contains(message), "{query}: {body}");
+        refused(addr, &format!("/api/bench?{query}"), BENCH, message);
     }
     // The log the loop keeps is bounded by the server's budget for a run.
-    let (status, body) = http(
+    refused(
         addr,
-        "POST",
         "/api/bench?rate_hz=1000",
         "cycle = \"udds\"\nvehicle = \"bench_light_ev\"\n",
-    );
-    assert_eq!(status, 400, "{body}");
-    assert!(
-        body.contains("lower the rate or run `tractive bench run`"),
-        "{body}"
+        "lower the rate or run `tractive bench run`",
     );
     // A scenario's own errors are the CLI's.
-    let (status, body) = http(
+    refused(
         addr,
-        "POST",
         "/api/bench",
         "cycle = \"nowhere\"\nvehicle = \"bench_light_ev\"\n",
+        "nowhere",
     );
-    assert_eq!(status, 400, "{body}");
-    assert!(body.contains("nowhere"), "{body}");
     for path in ["/api/bench/1/events", "/api/bench/x/log.csv"] {
         let (status, body) = http(addr, "GET", path, "");
         assert_eq!(status, 404, "{path}: {body}");
@@ -233,16 +231,11 @@ fn a_bench_named_on_the_command_line_is_driven_over_udp_in_real_time() {
         .unwrap()
         .contains(&bench_addr.to_string()));
     // A real bench runs on its own clock.
-    let (status, body) = http(
+    refused(
         addr,
-        "POST",
         "/api/bench?target=hardware&pace=lockstep",
         TRIP,
-    );
-    assert_eq!(status, 400, "{body}");
-    assert!(
-        body.contains("pace: lockstep is for the virtual bench"),
-        "{body}"
+        "pace: lockstep is for the virtual bench",
     );
     // A loaded machine may pause a thread past a real bench's 100 ms.
     let (status, body) = http(

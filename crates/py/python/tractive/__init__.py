@@ -50,6 +50,8 @@ __all__ = [
     "run_many",
     "sweep",
     "cases",
+    "bench",
+    "bench_cases",
     "optimize",
     "Study",
     "OptimizeResult",
@@ -126,6 +128,12 @@ def _dumps(value: Any, what: str) -> str:
     except ValueError:
         raise _error(ScenarioError, f"{what}: NaN and infinity are not allowed; give a finite number",
                      what) from None
+
+
+def _bench_settings(settings: Mapping[str, Any]) -> str:
+    """The bench's settings given (None: the default) as JSON; the engine
+    checks each by name, in its unit."""
+    return _dumps({k: v for k, v in settings.items() if v is not None}, "bench settings")
 
 
 def _float_or_none(x: Optional[SupportsFloat]) -> Optional[float]:
@@ -487,6 +495,30 @@ class Scenario:
         ``load_power_w``, leaving out the inertia physically on the bench."""
         return self._native.dyno(float(bench_inertia_kgm2))
 
+    def bench(self, target: Optional[str] = None, *, protocol: str = "udp",
+              registers: Union[None, str, "os.PathLike[str]"] = None, lockstep: bool = False,
+              **settings: Any) -> Dict[str, Any]:
+        """The scenario live on seed 004's bench (as ``tractive bench run``):
+        the road-load loop drives the virtual bench in this process
+        (``target=None``; ``lockstep=True`` runs it faster than real time) or
+        the bench at ``target`` (``"HOST:PORT"``, ``protocol`` ``"udp"`` or
+        ``"modbus"`` with an optional ``registers`` map file). ``settings`` by
+        the CLI's names: ``rate_hz``, ``inertia`` (``"reference"`` or
+        ``"measured"``), ``bench_inertia_kgm2``, ``max_torque_nm``,
+        ``max_speed_rpm``, ``stale_ms``, and for the virtual bench
+        ``speed_noise_rpm``, ``torque_noise_nm``, ``delay_ms``, ``seed``.
+        Returns ``summary`` (as ``--json``), ``comparison`` (each figure of
+        seed 004's Table 5 beside the offline run of this scenario) and
+        ``log`` (the loop's columns as NumPy arrays). Ctrl-C ramps the load
+        down and stops; the summary then says ``stopped``."""
+        if lockstep:
+            settings["pace"] = "lockstep"
+        summary, comparison, log = _tractive.bench_run(
+            self._native, _bench_settings(settings), target, protocol,
+            None if registers is None else os.fspath(registers))
+        return {"summary": summary, "comparison": comparison,
+                "log": {k: _read_only(v) for k, v in log.items()}}
+
     def perf(self, grade_pct: SupportsFloat = 6.0, gradeability_speed_kmh: SupportsFloat = 50.0) -> Dict[str, Any]:
         """Performance tests (as ``tractive perf --json``): 0-40/50/100 km/h,
         400 m, top speed flat and on ``grade_pct``, gradeability at
@@ -637,6 +669,36 @@ def dyno(scenario: ScenarioLike = None, *, bench_inertia_kgm2: SupportsFloat = 0
     """The dynamometer's references for a scenario (see :meth:`Scenario.dyno`);
     the scenario as for :func:`run`."""
     return load(scenario, vehicle=vehicle, cycle=cycle, **keywords).dyno(bench_inertia_kgm2)
+
+
+def bench(scenario: ScenarioLike = None, target: Optional[str] = None, *, protocol: str = "udp",
+          registers: Union[None, str, "os.PathLike[str]"] = None, lockstep: bool = False,
+          vehicle: Union[None, str, Vehicle] = None, cycle: Union[None, str, Cycle] = None,
+          overrides: Optional[Mapping[str, Any]] = None, **settings: Any) -> Dict[str, Any]:
+    """A scenario live on seed 004's bench (see :meth:`Scenario.bench`); the
+    scenario as for :func:`run` (its overrides as ``overrides=``, the
+    keywords here being the bench's settings)."""
+    return load(scenario, vehicle=vehicle, cycle=cycle, overrides=overrides).bench(
+        target, protocol=protocol, registers=registers, lockstep=lockstep, **settings)
+
+
+def bench_cases(study: Union[None, str, "os.PathLike[str]"] = None, *, example: Optional[str] = None,
+                real_time: bool = False, **settings: Any) -> List[Dict[str, Any]]:
+    """A case study live (as ``tractive bench cases --json``): each case on its
+    own virtual bench over UDP on the loopback, faster than real time unless
+    ``real_time``, beside its offline row: a list of ``{"case", "live",
+    "offline"}``. ``study``: a case-study file or its TOML text, or None for
+    a bundled one (``example``, default ``"bench"``: seed 004's five cases).
+    ``settings`` as for :meth:`Scenario.bench`."""
+    if study is not None and example is not None:
+        raise ScenarioError("give a case study or example=, not both")
+    settings["pace"] = "real_time" if real_time else "lockstep"
+    chosen = _bench_settings(settings)
+    if study is None:
+        return _tractive.bench_cases("example", example or "bench", chosen)
+    text = os.fspath(study)
+    is_text = ("\n" in text or "=" in text) and not os.path.exists(text)
+    return _tractive.bench_cases("toml" if is_text else "path", text, chosen)
 
 
 def perf(scenario: ScenarioLike = None, *, grade_pct: SupportsFloat = 6.0,
