@@ -182,24 +182,19 @@ impl SixStepParams {
 }
 
 /// The six-step inverter and its machine at run time.
-pub(crate) struct BldcDrive<'a> {
+pub(crate) struct BldcDrive {
     /// The machine at its present copper temperature, and as given.
     m: BldcParams,
-    base: &'a BldcParams,
-    c: &'a SixStepParams,
+    base: BldcParams,
+    c: SixStepParams,
     calibration: Calibration,
     kp: f64,
     ki: f64,
     integral: f64,
 }
 
-impl<'a> BldcDrive<'a> {
-    pub fn new(
-        m: &'a BldcParams,
-        c: &'a SixStepParams,
-        supply_v: f64,
-        max_speed_rad_s: f64,
-    ) -> Self {
+impl BldcDrive {
+    pub fn new(m: &BldcParams, c: &SixStepParams, supply_v: f64, max_speed_rad_s: f64) -> Self {
         let envelope = |w: f64, sign: f64| m.shaft_envelope(c, w, supply_v, sign);
         // The reference is the line current itself (no field to choose).
         let calibration = Calibration::new(
@@ -213,8 +208,8 @@ impl<'a> BldcDrive<'a> {
         // The line circuit is 2 R and 2 (L - M): pole-zero cancellation.
         BldcDrive {
             m: m.clone(),
-            base: m,
-            c,
+            base: m.clone(),
+            c: c.clone(),
             calibration,
             kp: 2.0 * m.phase_inductance_h * wc,
             ki: 2.0 * m.phase_resistance_ohm * wc,
@@ -223,7 +218,7 @@ impl<'a> BldcDrive<'a> {
     }
 }
 
-impl Drive for BldcDrive<'_> {
+impl Drive for BldcDrive {
     const COLUMNS: [&'static str; 6] = [
         "line_current_a",
         "electrical_angle_rad",

@@ -118,11 +118,11 @@ impl ChopperParams {
 }
 
 /// The chopper and its machine at run time.
-pub(crate) struct DcDrive<'a> {
+pub(crate) struct DcDrive {
     /// The machine at its present copper temperature, and as given.
     m: DcMachineParams,
-    base: &'a DcMachineParams,
-    c: &'a ChopperParams,
+    base: DcMachineParams,
+    c: ChopperParams,
     /// Least-loss field current over (torque, speed), and the envelopes.
     calibration: Calibration,
     kp_a: f64,
@@ -138,12 +138,12 @@ pub(crate) struct DcDrive<'a> {
     rating: Option<(f64, f64)>,
 }
 
-impl<'a> DcDrive<'a> {
+impl DcDrive {
     /// The drive with its calibration computed for a supply of `supply_v`
     /// volts up to `max_speed_rad_s`.
     pub fn new(
-        m: &'a DcMachineParams,
-        c: &'a ChopperParams,
+        m: &DcMachineParams,
+        c: &ChopperParams,
         supply_v: f64,
         max_speed_rad_s: f64,
     ) -> Self {
@@ -161,8 +161,8 @@ impl<'a> DcDrive<'a> {
         let r_a = m.armature_resistance_ohm.at(0.0);
         DcDrive {
             m: m.clone(),
-            base: m,
-            c,
+            base: m.clone(),
+            c: c.clone(),
             calibration,
             // Pole-zero cancellation of each circuit's L/R: the closed loop is
             // first order at the chosen bandwidth.
@@ -216,7 +216,7 @@ fn pi_duty(
 /// current loop.
 const WEAKEN_BELOW_DUTY: f64 = 0.95;
 
-impl Drive for DcDrive<'_> {
+impl Drive for DcDrive {
     const COLUMNS: [&'static str; 6] = [
         "armature_current_a",
         "field_current_a",

@@ -9,6 +9,7 @@ pub mod bldc;
 pub mod dc_drive;
 pub mod dc_machine;
 pub mod pmsm;
+pub mod standalone;
 
 use serde::{Deserialize, Serialize};
 
@@ -21,6 +22,7 @@ use crate::util::interp::{UniformGrid, UniformTable};
 pub use bldc::{BldcParams, SixStepParams};
 pub use dc_drive::{ChopperParams, CurrentRating};
 pub use pmsm::{InverterParams, PmsmParams};
+pub use standalone::{DriveStep, MachineDrive};
 
 /// A physical machine with its controller, for the dynamic mode
 /// (`[vehicle.machine]`). The quasi-static mode uses `[vehicle.motor]`;

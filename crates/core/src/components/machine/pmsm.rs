@@ -266,11 +266,11 @@ impl InverterParams {
 const WEAKEN_ABOVE: f64 = 0.95;
 
 /// The inverter and its machine at run time.
-pub(crate) struct PmsmDrive<'a> {
+pub(crate) struct PmsmDrive {
     /// The machine at its present copper temperature, and as given.
     m: PmsmParams,
-    base: &'a PmsmParams,
-    c: &'a InverterParams,
+    base: PmsmParams,
+    c: InverterParams,
     /// The least-current d-axis current over (torque, speed), and the envelopes.
     calibration: Calibration,
     kp_d: f64,
@@ -286,13 +286,8 @@ pub(crate) struct PmsmDrive<'a> {
     inv_l: (f64, f64),
 }
 
-impl<'a> PmsmDrive<'a> {
-    pub fn new(
-        m: &'a PmsmParams,
-        c: &'a InverterParams,
-        supply_v: f64,
-        max_speed_rad_s: f64,
-    ) -> Self {
+impl PmsmDrive {
+    pub fn new(m: &PmsmParams, c: &InverterParams, supply_v: f64, max_speed_rad_s: f64) -> Self {
         let i_max = c.max_current_a;
         let v_max = supply_v * FRAC_1_SQRT_3;
         let envelope = |w: f64, sign: f64| m.shaft_envelope(c, w, v_max, sign);
@@ -308,8 +303,8 @@ impl<'a> PmsmDrive<'a> {
         let wc = 2.0 * std::f64::consts::PI * c.current_loop_hz;
         PmsmDrive {
             m: m.clone(),
-            base: m,
-            c,
+            base: m.clone(),
+            c: c.clone(),
             calibration,
             kp_d: m.d_inductance_h * wc,
             kp_q: m.q_inductance_h * wc,
@@ -324,7 +319,7 @@ impl<'a> PmsmDrive<'a> {
     }
 }
 
-impl Drive for PmsmDrive<'_> {
+impl Drive for PmsmDrive {
     const COLUMNS: [&'static str; 6] = [
         "d_current_a",
         "q_current_a",
