@@ -7,11 +7,14 @@
 //! - **the drive under test** follows its speed reference with a PI speed
 //!   loop (tuned for the bench's own shaft, by default at a fifth of its
 //!   current loop's bandwidth), its torque within the machine's
-//!   motoring and generating envelope and the battery's power limits,
-//!   reaching the asked torque through its current loop (first order at
-//!   the machine's `current_loop_hz`); its electrical power is the
-//!   vehicle's quasi-static motor (the machine's steady losses) and
-//!   inverter;
+//!   motoring and generating envelope and the battery's power limits; the
+//!   asked torque goes to the vehicle's physical machine behind its
+//!   converter (`[vehicle.machine]`: for the bench preset, the BLDC hub
+//!   motor behind its six-step inverter), stepped as the dynamic mode steps
+//!   it ([`MachineDrive`]: its current loop, its currents by RK4, its
+//!   copper, drag and converter losses in the power it draws). A vehicle
+//!   with a quasi-static motor only reaches its torque through a first-order
+//!   current loop (at 1 kHz), its power from the motor's steady losses;
 //! - **the servo** applies the commanded load torque through its torque
 //!   loop (first order at `servo_loop_hz`), within its rating (twice the
 //!   traction motor's peak torque);
@@ -27,6 +30,7 @@
 use std::collections::VecDeque;
 
 use tractive_core::components::battery::{AnyPack, BatteryState};
+use tractive_core::components::machine::MachineDrive;
 use tractive_core::components::motor::MotorParams;
 use tractive_io::Scenario;
 
@@ -180,6 +184,14 @@ pub struct VirtualBench {
     last_command: u32,
     /// The drive's torque limits for the present battery step (motoring >= 0, generating <= 0).
     limits: (f64, f64),
+    /// The pack's power limits for the present battery step: drawn, fed back, W.
+    budget: (f64, f64),
+    /// The vehicle's physical machine behind its converter, as the dynamic
+    /// mode steps it, in `substeps` steps of each drive step; without one
+    /// (a vehicle with a quasi-static motor only) the motor's steady losses
+    /// behind a first-order current loop.
+    machine: Option<MachineDrive>,
+    substeps: usize,
     /// Battery step accumulation: steps taken and the sum of DC power.
     steps: usize,
     dc_power_sum: f64,
@@ -244,6 +256,18 @@ impl VirtualBench {
             load_torque: 0.0,
             last_command: 0,
             limits: (0.0, 0.0),
+            budget: (0.0, 0.0),
+            machine: v.machine.as_ref().map(|m| {
+                MachineDrive::new(
+                    m,
+                    v.battery.ocv_at(v.battery.initial_soc),
+                    v.motor.max_speed_rad_s,
+                )
+            }),
+            // The machine's own inner step where it is shorter than the bench's.
+            substeps: v.machine.as_ref().map_or(1, |m| {
+                (STEP_S / m.max_inner_step_s()).ceil().max(1.0) as usize
+            }),
             steps: 0,
             dc_power_sum: 0.0,
             current_a: 0.0,
@@ -261,7 +285,7 @@ impl VirtualBench {
             noise: Box::new(tractive_studies::coastdown::gaussian(p.seed)),
             seq: 0,
         };
-        bench.limits = bench.torque_limits();
+        (bench.limits, bench.budget) = bench.torque_limits();
         bench.record();
         Ok(bench)
     }
@@ -286,16 +310,20 @@ impl VirtualBench {
         self.motor.dc_power(self.motor.electrical_power(t, w))
     }
 
-    /// The drive's torque limits at the present speed and battery state:
-    /// the machine's envelope, narrowed where the battery's power limits bind.
-    fn torque_limits(&self) -> (f64, f64) {
+    /// The drive's torque limits at the present speed and battery state
+    /// (the machine's envelope, narrowed where the battery's power limits
+    /// bind), and those power limits (drawn, fed back).
+    fn torque_limits(&self) -> ((f64, f64), (f64, f64)) {
         let w = self.speed.max(0.0);
         let now = self.pack.now(&self.battery, STEP_S * BATTERY_STEPS as f64);
         let lim = self.pack.limits(&now);
         let m = &self.motor;
         (
-            m.torque_within_dc_power(m.max_torque(w), w, lim.discharge_w, lim.charge_w),
-            m.torque_within_dc_power(-m.max_regen_torque(w), w, lim.discharge_w, lim.charge_w),
+            (
+                m.torque_within_dc_power(m.max_torque(w), w, lim.discharge_w, lim.charge_w),
+                m.torque_within_dc_power(-m.max_regen_torque(w), w, lim.discharge_w, lim.charge_w),
+            ),
+            (lim.discharge_w, lim.charge_w),
         )
     }
 
@@ -311,11 +339,35 @@ impl VirtualBench {
         if torque == asked || (asked > hi && error < 0.0) || (asked < lo && error > 0.0) {
             self.integral += self.ki * error * h;
         }
-        self.motor_torque += (torque - self.motor_torque) * self.current_lag;
+        let w = self.speed;
+        let dc_power = match &mut self.machine {
+            Some(drive) => {
+                let n = self.substeps;
+                let (mut t, mut p) = (0.0, 0.0);
+                for _ in 0..n {
+                    let s = drive.step(
+                        torque,
+                        w,
+                        self.voltage_v,
+                        self.budget.0,
+                        self.budget.1,
+                        h / n as f64,
+                    );
+                    t += s.shaft_torque_nm;
+                    p += s.dc_power_w;
+                }
+                self.motor_torque = t / n as f64;
+                p / n as f64
+            }
+            None => {
+                self.motor_torque += (torque - self.motor_torque) * self.current_lag;
+                self.dc_power(self.motor_torque, w.max(0.0))
+            }
+        };
         self.servo_torque += (self.load_torque - self.servo_torque) * self.servo_lag;
         self.speed += (self.motor_torque - self.servo_torque) * h / self.inertia;
         self.torque_int += self.motor_torque * h;
-        self.dc_power_sum += self.dc_power(self.motor_torque, self.speed.max(0.0));
+        self.dc_power_sum += dc_power;
         self.time_s += h;
         self.steps += 1;
         if self.steps == BATTERY_STEPS {
@@ -336,7 +388,7 @@ impl VirtualBench {
         self.voltage_int += op.terminal_v * dt;
         self.steps = 0;
         self.dc_power_sum = 0.0;
-        self.limits = self.torque_limits();
+        (self.limits, self.budget) = self.torque_limits();
         self.record();
     }
 

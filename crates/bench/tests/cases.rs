@@ -95,9 +95,13 @@ fn the_five_cases_live_agree_with_the_offline_cases_within_two_percent() {
         let live = live_over_udp(sc, &VirtualBenchParams::default(), &lockstep(sc));
         check(name, &live, row, 0.02);
         // Tracking: the drive follows the trace to a few rpm (the worst
-        // when a step of the trace's acceleration starts a ramp).
+        // when a step of the trace's acceleration starts a ramp). While
+        // braking, the shaft may run ahead by the brake assist's dead band
+        // before the emulated friction brakes act: the RMS stays within it.
+        let dead_band_rpm = tractive_bench::control::ASSIST_DEADBAND_RAD_S
+            * tractive_core::util::units::RPM_PER_RAD_S;
         assert!(
-            live.rms_speed_error_rpm < 1.0,
+            live.rms_speed_error_rpm < dead_band_rpm,
             "{name}: {}",
             live.rms_speed_error_rpm
         );
@@ -125,11 +129,17 @@ fn with_sensor_noise_and_delay_the_cases_hold_within_the_stated_band() {
     for ((name, sc), row) in study.cases.iter().zip(&offline) {
         let live = live_over_udp(sc, &noisy, &lockstep(sc));
         check(name, &live, row, BAND_WITH_NOISE);
+        // What the noise and the delay themselves move.
+        let clean = live_over_udp(sc, &VirtualBenchParams::default(), &lockstep(sc));
+        let (a, b) = (live.total_energy_j.unwrap(), clean.total_energy_j.unwrap());
+        assert!((a - b).abs() < NOISE_SHIFT * b, "{name}: {a} against {b}");
     }
 }
 
-/// docs/bench.md states this band for the noisy, delayed bench.
-const BAND_WITH_NOISE: f64 = 0.01;
+/// docs/bench.md states these bands for the noisy, delayed bench: against
+/// the offline case, and against the same bench without noise or delay.
+const BAND_WITH_NOISE: f64 = 0.02;
+const NOISE_SHIFT: f64 = 0.005;
 
 #[test]
 fn inertia_from_the_measured_speed_needs_a_bench_heavy_enough_for_its_drive() {
