@@ -16,71 +16,30 @@ use tractive_core::cycle::{MAX_SAMPLES, MAX_SPEED_MPS, MAX_STEP_S};
 use tractive_core::util::units::{kmh_to_mps, MPS_PER_MPH};
 use tractive_core::{Cycle, CycleStats};
 
-/// The cycles built into the binary: (name, CSV text). Copied from the
-/// project's `data/cycles` (see `data/cycles/SOURCES.md` for provenance).
-pub const BUNDLED: &[(&str, &str)] = &[
-    (
-        "artemis_motorway130",
-        include_str!("../../../data/cycles/artemis_motorway130.csv"),
-    ),
-    (
-        "artemis_motorway150",
-        include_str!("../../../data/cycles/artemis_motorway150.csv"),
-    ),
-    (
-        "artemis_rural",
-        include_str!("../../../data/cycles/artemis_rural.csv"),
-    ),
-    (
-        "artemis_urban",
-        include_str!("../../../data/cycles/artemis_urban.csv"),
-    ),
-    ("cltc_p", include_str!("../../../data/cycles/cltc_p.csv")),
-    ("ece15", include_str!("../../../data/cycles/ece15.csv")),
-    ("eudc", include_str!("../../../data/cycles/eudc.csv")),
-    ("ftp75", include_str!("../../../data/cycles/ftp75.csv")),
-    ("hd_udds", include_str!("../../../data/cycles/hd_udds.csv")),
-    ("hwfet", include_str!("../../../data/cycles/hwfet.csv")),
-    ("jc08", include_str!("../../../data/cycles/jc08.csv")),
-    ("jp10_15", include_str!("../../../data/cycles/jp10_15.csv")),
-    ("la92", include_str!("../../../data/cycles/la92.csv")),
-    ("nedc", include_str!("../../../data/cycles/nedc.csv")),
-    ("nycc", include_str!("../../../data/cycles/nycc.csv")),
-    ("sc03", include_str!("../../../data/cycles/sc03.csv")),
-    ("udds", include_str!("../../../data/cycles/udds.csv")),
-    ("us06", include_str!("../../../data/cycles/us06.csv")),
-    (
-        "wltc_class1",
-        include_str!("../../../data/cycles/wltc_class1.csv"),
-    ),
-    (
-        "wltc_class2",
-        include_str!("../../../data/cycles/wltc_class2.csv"),
-    ),
-    (
-        "wltc_class3a",
-        include_str!("../../../data/cycles/wltc_class3a.csv"),
-    ),
-    (
-        "wltc_class3b",
-        include_str!("../../../data/cycles/wltc_class3b.csv"),
-    ),
-];
+// The cycles built into the binary, as numbers (build.rs reads the
+// project's `data/cycles`; `data/cycles/SOURCES.md` gives their provenance).
+include!(concat!(env!("OUT_DIR"), "/bundled_cycles.rs"));
 
 /// A bundled cycle by name (case-insensitive; `-` and `_` are interchangeable).
 pub fn bundled(name: &str) -> Option<Cycle> {
     // Each bundled cycle is parsed once per process, on first use.
     static PARSED: std::sync::OnceLock<Vec<std::sync::OnceLock<Cycle>>> =
         std::sync::OnceLock::new();
-    let parsed =
-        PARSED.get_or_init(|| BUNDLED.iter().map(|_| std::sync::OnceLock::new()).collect());
+    let parsed = PARSED.get_or_init(|| {
+        BUNDLED_SAMPLES
+            .iter()
+            .map(|_| std::sync::OnceLock::new())
+            .collect()
+    });
     let key = name.trim().to_ascii_lowercase().replace('-', "_");
-    let i = BUNDLED.iter().position(|(n, _)| *n == key)?;
-    let (n, text) = BUNDLED[i];
+    let i = BUNDLED_SAMPLES.iter().position(|(n, _, _)| *n == key)?;
+    let (n, time, speed_kmh) = BUNDLED_SAMPLES[i];
     Some(
         parsed[i]
             .get_or_init(|| {
-                parse_csv(n, text)
+                // As the CSV parser builds it (km/h to m/s by the same function).
+                let speed = speed_kmh.iter().map(|&v| kmh_to_mps(v)).collect();
+                Cycle::new(n, time.to_vec(), speed)
                     .unwrap_or_else(|e| unreachable!("bundled cycle {n} is malformed: {e}"))
             })
             .clone(),
@@ -121,7 +80,7 @@ pub fn display_name(name: &str) -> Option<&'static str> {
 
 /// The names of the bundled cycles, in their listed order.
 pub fn bundled_names() -> impl Iterator<Item = &'static str> {
-    BUNDLED.iter().map(|(n, _)| *n)
+    BUNDLED_SAMPLES.iter().map(|(n, _, _)| *n)
 }
 
 /// A bundled cycle name, or else a CSV file (relative paths against `base_dir`).
@@ -506,6 +465,21 @@ fn parse_csv_named(name: &str, file: &str, text: &str) -> Result<Cycle, FileErro
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_bundled_cycle_is_its_csv_parsed_at_run_time_bit_for_bit() {
+        assert_eq!(BUNDLED_CSV.len(), BUNDLED_SAMPLES.len());
+        assert_eq!(BUNDLED_SAMPLES.len(), 22);
+        for (name, text) in BUNDLED_CSV {
+            let parsed = parse_csv(name, text).unwrap();
+            let built = bundled(name).unwrap();
+            assert_eq!(built.name, parsed.name);
+            let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(built.time_s()), bits(parsed.time_s()), "{name}");
+            assert_eq!(bits(built.speed_mps()), bits(parsed.speed_mps()), "{name}");
+            assert_eq!(built, parsed, "{name}");
+        }
+    }
 
     #[test]
     fn units_in_headers_are_honoured() {
