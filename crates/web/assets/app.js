@@ -803,7 +803,9 @@ function drawBench() {
 }
 
 function benchCards(m) {
-  const r = m.latest, f = (x, d) => (x == null ? '-' : Number(x).toFixed(d));
+  // A reading within half a last digit of zero shows as 0, not -0.
+  const f = (x, d) => (x == null ? '-' : (Math.abs(x) < 0.5 * 10 ** -d ? 0 : Number(x)).toFixed(d));
+  const r = m.latest;
   $('bench-cards').innerHTML = [
     card('speed', `${f(r[BENCH.speed], 0)}`, `rpm (reference ${f(r[BENCH.speedRef], 0)})`),
     card('drive torque', f(r[BENCH.torque], 1), `N m (load ${f(r[BENCH.load], 1)})`),
