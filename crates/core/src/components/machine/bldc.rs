@@ -339,28 +339,31 @@ impl Drive for BldcDrive {
     }
 }
 
+/// Seed 004's hub motor (data/machines/bench_bldc_hub.toml) without drag,
+/// for tests.
+#[cfg(test)]
+pub(crate) fn test_hub() -> BldcParams {
+    BldcParams {
+        phase_resistance_ohm: 0.05,
+        phase_inductance_h: 0.2e-3,
+        back_emf_v_s_per_rad: 0.39,
+        pole_pairs: 23,
+        inertia_kg_m2: 0.05,
+        max_speed_rad_s: None,
+        viscous_nm_per_rad_s: 0.0,
+        coulomb_nm: 0.0,
+        hysteresis_w_per_rad_s: 0.0,
+        eddy_w_per_rad_s2: 0.0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn hub() -> BldcParams {
-        BldcParams {
-            phase_resistance_ohm: 0.05,
-            phase_inductance_h: 0.2e-3,
-            back_emf_v_s_per_rad: 0.39,
-            pole_pairs: 23,
-            inertia_kg_m2: 0.05,
-            max_speed_rad_s: None,
-            viscous_nm_per_rad_s: 0.0,
-            coulomb_nm: 0.0,
-            hysteresis_w_per_rad_s: 0.0,
-            eddy_w_per_rad_s2: 0.0,
-        }
-    }
-
     #[test]
     fn converted_power_is_torque_times_speed_and_the_phases_sum_to_zero() {
-        let m = hub();
+        let m = test_hub();
         let (i, w) = (40.0, 60.0);
         // Eq. 5: P_e = 2 E_m I_m; eq. 6: T_e = P_e / w.
         let p_e = 2.0 * m.back_emf_v_s_per_rad * w * i;
@@ -378,7 +381,7 @@ mod tests {
 
     #[test]
     fn locked_rotor_line_current_rises_with_l_over_r() {
-        let m = hub();
+        let m = test_hub();
         let c = SixStepParams {
             max_current_a: 130.0,
             efficiency: 0.96,

@@ -112,20 +112,13 @@ mod tests {
     use super::super::{BldcParams, SixStepParams};
     use super::*;
 
-    /// Seed 004's hub motor (data/machines/bench_bldc_hub.toml) with a drag.
+    /// Seed 004's hub motor with a drag.
     fn hub() -> MachineParams {
         MachineParams::Bldc {
             bldc: BldcParams {
-                phase_resistance_ohm: 0.05,
-                phase_inductance_h: 0.2e-3,
-                back_emf_v_s_per_rad: 0.39,
-                pole_pairs: 23,
-                inertia_kg_m2: 0.05,
-                max_speed_rad_s: None,
                 viscous_nm_per_rad_s: 0.01,
                 coulomb_nm: 0.2,
-                hysteresis_w_per_rad_s: 0.0,
-                eddy_w_per_rad_s2: 0.0,
+                ..super::super::bldc::test_hub()
             },
             inverter: SixStepParams {
                 max_current_a: 130.0,
