@@ -379,6 +379,9 @@ pub(crate) struct RunArgs {
     /// Also draw the run's figures into DIR/plots (see `tractive plot`).
     #[arg(long, requires = "out")]
     pub plot: bool,
+    /// How `--plot` draws its figures.
+    #[command(flatten)]
+    pub figures: FigureArgs,
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -532,6 +535,9 @@ pub(crate) struct CasesArgs {
     /// runs overlaid (DIR/plots/overlay_*) into DIR/plots.
     #[arg(long, requires = "out")]
     pub plot: bool,
+    /// How `--plot` draws its figures.
+    #[command(flatten)]
+    pub figures: FigureArgs,
     /// Print the rows as JSON.
     #[arg(long)]
     pub json: bool,
@@ -555,9 +561,29 @@ pub(crate) struct OptimizeArgs {
     /// Also draw the front, margins, variables and progress into DIR/plots.
     #[arg(long, requires = "out")]
     pub plot: bool,
+    /// How `--plot` draws its figures.
+    #[command(flatten)]
+    pub figures: FigureArgs,
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// How figures are drawn: `tractive plot`, and every command's `--plot`.
+#[derive(clap::Args)]
+pub(crate) struct FigureArgs {
+    /// The figures' formats: png, svg, pdf (comma-separated), both (png and
+    /// svg, the default) or all.
+    #[arg(long, value_name = "FORMATS")]
+    pub format: Option<String>,
+    /// The figures' width on paper, cm (4 to 100): the layout is made that
+    /// wide at 96 px per inch, so its text keeps its size in print (about 9
+    /// to 12 pt). Default: 29 cm (1100 px).
+    #[arg(long, value_name = "CM")]
+    pub width_cm: Option<f64>,
+    /// PNG resolution, pixels per inch (50 to 1200; default 96).
+    #[arg(long)]
+    pub dpi: Option<f64>,
 }
 
 #[derive(clap::Args)]
@@ -567,17 +593,8 @@ pub(crate) struct PlotArgs {
     /// Where to write the figures (default: PATH/plots, or plots/ beside a file).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// png, svg, pdf (comma-separated), both (png and svg) or all.
-    #[arg(long, default_value = "both")]
-    pub format: String,
-    /// The figures' width on paper, cm (4 to 100): the layout is made that
-    /// wide at 96 px per inch, so its text keeps its size in print (about 9
-    /// to 12 pt). Default: 29 cm (1100 px).
-    #[arg(long, value_name = "CM")]
-    pub width_cm: Option<f64>,
-    /// PNG resolution, pixels per inch (50 to 1200; default 96).
-    #[arg(long)]
-    pub dpi: Option<f64>,
+    #[command(flatten)]
+    pub figures: FigureArgs,
     /// Sweeps: the column along x (default: the first swept parameter).
     #[arg(long, value_name = "KEY")]
     pub x: Option<String>,
@@ -611,6 +628,9 @@ pub(crate) struct CompareArgs {
     /// Also draw one overlay per signal into DIR/plots.
     #[arg(long, requires = "out")]
     pub plot: bool,
+    /// How `--plot` draws its figures.
+    #[command(flatten)]
+    pub figures: FigureArgs,
     #[arg(long)]
     pub json: bool,
 }
@@ -810,6 +830,9 @@ pub(crate) struct MotorMapArgs {
     /// Also draw the map with its envelope into DIR (motor_map.png and .svg).
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
+    /// How `--plot` draws its figures.
+    #[command(flatten)]
+    pub figures: FigureArgs,
 }
 
 #[derive(clap::Args)]

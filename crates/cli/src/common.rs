@@ -235,3 +235,26 @@ pub(crate) fn policy(
             .chain(sc.inputs.iter().cloned()),
     )
 }
+
+impl crate::args::FigureArgs {
+    /// The formats and page these flags ask for (png and svg at 29 cm by
+    /// default).
+    pub(crate) fn formats(&self) -> anyhow::Result<tractive_plot::Formats> {
+        Ok(
+            tractive_plot::Formats::parse(self.format.as_deref().unwrap_or("both"))?
+                .on(tractive_plot::Page::new(self.width_cm, self.dpi)?),
+        )
+    }
+
+    /// [`Self::formats`] when a command draws its figures (`plot`); without
+    /// it the flags have nothing to shape, and are refused.
+    pub(crate) fn for_plot(&self, plot: bool) -> anyhow::Result<Option<tractive_plot::Formats>> {
+        if plot {
+            return self.formats().map(Some);
+        }
+        if self.format.is_some() || self.width_cm.is_some() || self.dpi.is_some() {
+            anyhow::bail!("--format, --width-cm and --dpi shape the figures: add --plot");
+        }
+        Ok(None)
+    }
+}

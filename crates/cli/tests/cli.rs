@@ -2076,3 +2076,87 @@ fn a_run_error_is_said_once() {
         "{e}"
     );
 }
+
+#[test]
+fn plot_flags_shape_every_commands_figures() {
+    // run --plot as print wants it: PDF only, 16 cm wide.
+    let dir = temp_dir("run-pdf");
+    let o = tractive(&[
+        "run",
+        "--out",
+        dir.to_str().unwrap(),
+        "--plot",
+        "--format",
+        "pdf",
+        "--width-cm",
+        "16",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plots: Vec<String> = std::fs::read_dir(dir.join("plots"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !plots.is_empty() && plots.iter().all(|p| p.ends_with(".pdf")),
+        "{plots:?}"
+    );
+    // The same figure as `tractive plot DIR` with the same flags draws.
+    let again = temp_dir("run-pdf-plot");
+    let o = tractive(&[
+        "plot",
+        dir.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--format",
+        "pdf",
+        "--width-cm",
+        "16",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = |p: &std::path::Path| {
+        let pdf = std::fs::read(p).unwrap();
+        let text = String::from_utf8_lossy(&pdf).into_owned();
+        let at = text.find("/MediaBox").unwrap();
+        text[at..at + 40].to_string()
+    };
+    assert_eq!(
+        page(&dir.join("plots/speed.pdf")),
+        page(&again.join("speed.pdf"))
+    );
+    // cases --plot in SVG only.
+    let cases = temp_dir("cases-svg");
+    let o = tractive(&[
+        "cases",
+        "--example",
+        "bench",
+        "--out",
+        cases.to_str().unwrap(),
+        "--plot",
+        "--format",
+        "svg",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(cases.join("plots/cases.svg").exists());
+    assert!(!cases.join("plots/cases.png").exists());
+    // The flags without --plot have nothing to shape.
+    let o = tractive(&[
+        "run",
+        "--out",
+        temp_dir("run-noplot").to_str().unwrap(),
+        "--dpi",
+        "300",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("add --plot"), "{}", stderr(&o));
+    // And a bad value is the plot command's message.
+    let o = tractive(&[
+        "run",
+        "--out",
+        temp_dir("run-bad").to_str().unwrap(),
+        "--plot",
+        "--width-cm",
+        "2",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("width"), "{}", stderr(&o));
+}

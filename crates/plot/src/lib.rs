@@ -91,20 +91,20 @@ pub fn write(
 
 /// A run written as one set of files in `dir` (what `tractive run --out DIR`
 /// writes: summary.json, timeseries.csv, the motor's map) and, with
-/// `plot`, its figures in `DIR/plots`, drawn from the files just written
+/// `plot`, its figures in `DIR/plots` in those formats, drawn from the files just written
 /// (the same figures as `tractive plot DIR`); returns the paths written.
 pub fn write_run(
     dir: &Path,
     policy: &Overwrite,
     result: &tractive_core::SimResult,
     motor: &tractive_core::components::motor::MotorParams,
-    plot: bool,
+    plot: Option<Formats>,
 ) -> Result<Vec<PathBuf>, PlotError> {
     let mut set = OutputDir::create(dir, policy)?;
     tractive_io::output::write_run(&mut set, &result.summary, result.timeseries.as_ref(), motor)?;
-    if plot {
+    if let Some(formats) = plot {
         let (figures, _) = figures_for(set.path(), &PlotRequest::default())?;
-        write_into(&figures, &mut set, "plots/", Formats::BOTH)?;
+        write_into(&figures, &mut set, "plots/", formats)?;
     }
     Ok(set.commit()?)
 }

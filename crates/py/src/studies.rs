@@ -309,7 +309,8 @@ fn run_to(
     let policy = output::Overwrite::new(force, inputs);
     let written = py
         .detach(|| {
-            tractive_plot::write_run(Path::new(dir), &policy, &result, &sc.vehicle.motor, plot)
+            let formats = plot.then_some(tractive_plot::Formats::BOTH);
+            tractive_plot::write_run(Path::new(dir), &policy, &result, &sc.vehicle.motor, formats)
         })
         .map_err(|e| output_error(py, dir, e))?;
     let summary = super::summary_py(py, &result.summary)?;

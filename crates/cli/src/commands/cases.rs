@@ -39,8 +39,10 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
         example,
         out: out_dir,
         plot,
+        figures,
         json,
     } = args;
+    let plot = figures.for_plot(plot)?;
     let study = load_study(file.as_deref(), example.as_deref(), None)?;
     let (rows, results) = tractive_studies::cases::run_all(&study)?;
     if let Some(dir) = &out_dir {
@@ -55,7 +57,7 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
             "cases.csv",
             tractive_studies::cases::cases_csv(&rows).as_bytes(),
         )?;
-        if plot {
+        if let Some(formats) = plot {
             let mut figures = vec![tractive_plot::compare::cases_figure(study.title(), &rows)];
             // Every row of each run: the figures are drawn at full resolution.
             let overlays = tractive_studies::cases::overlays(&study, &results, usize::MAX);
@@ -63,7 +65,7 @@ pub(crate) fn exec(args: CasesArgs, force: bool, out: &mut String) -> anyhow::Re
                 study.title(),
                 &overlays,
             ));
-            tractive_plot::write_into(&figures, &mut set, "plots/", tractive_plot::Formats::BOTH)?;
+            tractive_plot::write_into(&figures, &mut set, "plots/", formats)?;
         }
         let written = set.commit()?;
         let mut note = String::new();

@@ -16,8 +16,10 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::
         pedals,
         out: out_dir,
         plot,
+        figures,
         json,
     } = args;
+    let plot = figures.for_plot(plot)?;
     use tractive_studies::compare;
     compare::check_step(step).map_err(flag)?;
     let maps: Vec<compare::Mapping> = maps
@@ -60,9 +62,9 @@ pub(crate) fn exec(args: CompareArgs, force: bool, out: &mut String) -> anyhow::
         let mut set = output::OutputDir::create(dir, &output::Overwrite::new(force, inputs))?;
         set.write("compare.csv", csv.as_bytes())?;
         set.write("compare.json", json_text(&stats)?.as_bytes())?;
-        if plot {
+        if let Some(formats) = plot {
             let figures = tractive_plot::compare::signals(&time, &stats);
-            tractive_plot::write_into(&figures, &mut set, "plots/", tractive_plot::Formats::BOTH)?;
+            tractive_plot::write_into(&figures, &mut set, "plots/", formats)?;
         }
         written = set.commit()?;
     }

@@ -15,7 +15,9 @@ pub(crate) fn map(args: MotorMapArgs, force: bool, out: &mut String) -> anyhow::
         torques,
         out: target,
         plot,
+        figures,
     } = args;
+    let formats = figures.for_plot(plot.is_some())?;
     let (display, text) = read_text(&machine)?;
     let file = tractive_io::machine::read(&display, &text)?;
     let grid = tractive_core::components::machine::MapGrid {
@@ -41,11 +43,11 @@ pub(crate) fn map(args: MotorMapArgs, force: bool, out: &mut String) -> anyhow::
         .map_err(|e| anyhow::anyhow!("{display}: {e}"))?;
     let section = machine_map_section(&display, &file, &map, &motor)?;
     let read = output::Overwrite::new(force, [machine.clone()]);
-    if let Some(dir) = &plot {
+    if let (Some(dir), Some(formats)) = (&plot, formats) {
         for f in tractive_plot::write(
             &[tractive_plot::run::machine_map(&display, &map)],
             dir,
-            tractive_plot::Formats::BOTH,
+            formats,
             &read,
         )? {
             eprintln!("wrote {}", f.display());

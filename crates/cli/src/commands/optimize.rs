@@ -16,8 +16,10 @@ pub(crate) fn exec(args: OptimizeArgs, force: bool, out: &mut String) -> anyhow:
         threads,
         out: out_dir,
         plot,
+        figures,
         json,
     } = args;
+    let plot = figures.for_plot(plot)?;
     let study = match (&file, &example) {
         (Some(path), None) => optimize::load_file(path)?,
         (None, Some(name)) => optimize::load_example(name)?,
@@ -65,10 +67,10 @@ pub(crate) fn exec(args: OptimizeArgs, force: bool, out: &mut String) -> anyhow:
             set.write("best_vehicle.toml", text.as_bytes())?;
         }
         set.write("summary.json", json_text(&summary)?.as_bytes())?;
-        if plot {
+        if let Some(formats) = plot {
             // Drawn from the files just written, as `tractive plot DIR` draws them.
             let figures = tractive_plot::optimize::figures(set.path())?;
-            tractive_plot::write_into(&figures, &mut set, "plots/", tractive_plot::Formats::BOTH)?;
+            tractive_plot::write_into(&figures, &mut set, "plots/", formats)?;
         }
         let written = set.commit()?;
         let mut note = String::new();

@@ -8,14 +8,11 @@ pub(crate) fn exec(args: PlotArgs, force: bool, out: &mut String) -> anyhow::Res
     let PlotArgs {
         path,
         out: out_dir,
-        format,
-        width_cm,
-        dpi,
+        figures,
         x,
         y,
     } = args;
-    let formats =
-        tractive_plot::Formats::parse(&format)?.on(tractive_plot::Page::new(width_cm, dpi)?);
+    let formats = figures.formats()?;
     let request = tractive_plot::PlotRequest { x, y };
     let (figures, default_dir) = tractive_plot::figures_for(&path, &request)?;
     let dir = out_dir.unwrap_or(default_dir);

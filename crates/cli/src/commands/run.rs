@@ -14,10 +14,12 @@ pub(crate) fn exec(args: RunArgs, force: bool, out: &mut String) -> anyhow::Resu
         cycle,
         out: out_dir,
         plot,
+        figures,
         json,
         mode,
         pedals,
     } = args;
+    let plot = figures.for_plot(plot)?;
     let overrides = Overrides {
         pedals: pedals.map(|p| p.display().to_string()),
         ..source.overrides(cycle)
