@@ -28,11 +28,13 @@ pub struct LiveCase {
 }
 
 /// Run every case of `study` live with `settings`; `stop` (Ctrl-C) ends
-/// the case running, as a fault does, and the rest are not run.
+/// the case running, as a fault does, and the rest are not run. `watch`
+/// sees every period of every case ([`control::run_watched`]).
 pub fn run(
     study: &CaseStudy,
     settings: &BenchSettings,
     stop: Option<&AtomicBool>,
+    watch: &mut dyn FnMut(&control::Tick<'_>),
 ) -> Result<Vec<LiveCase>, BenchError> {
     let offline = tractive_studies::cases::run(study)
         .map_err(|e| BenchError::setting("cases", e.to_string()))?;
@@ -53,7 +55,7 @@ pub fn run(
         let addr = socket.local_addr().map_err(|e| io("a loopback port", e))?;
         let server = std::thread::spawn(move || serve_udp(&socket, bench, Duration::from_secs(5)));
         let mut link = UdpLink::connect(addr).map_err(|e| io("the loopback link", e))?;
-        let live = control::run(&mut link, sc, &cfg, stop)?;
+        let live = control::run_watched(&mut link, sc, &cfg, stop, watch)?;
         server
             .join()
             .map_err(|_| {

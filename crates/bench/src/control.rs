@@ -89,7 +89,7 @@ impl LoopConfig {
     pub fn for_scenario(scenario: &Scenario) -> Self {
         let m = &scenario.vehicle.motor;
         LoopConfig {
-            rate_hz: 200.0,
+            rate_hz: DEFAULT_RATE_HZ,
             pace: Pace::RealTime,
             inertia_from: InertiaFrom::Reference,
             slope_window_s: 0.05,
@@ -126,6 +126,10 @@ impl LoopConfig {
         )
     }
 }
+
+/// The loop rate unless one is given, Hz: what a shared two-core PC holds
+/// (docs/bench.md's timing table).
+pub const DEFAULT_RATE_HZ: f64 = 200.0;
 
 /// The loop rates allowed, Hz.
 pub const RATE_HZ: (f64, f64) = (10.0, 2000.0);

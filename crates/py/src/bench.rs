@@ -1,8 +1,8 @@
 //! The live bench from Python: a scenario driven on the virtual bench in
 //! this process or on a bench at HOST:PORT (as `tractive bench run`), and a
-//! case study live (as `tractive bench cases`). Ctrl-C stops a run as the
-//! CLI's does: the load ramps to zero, the stop is sent, and the result
-//! says `stopped`.
+//! case study live (as `tractive bench cases`). Ctrl-C stops a run (and a
+//! case study's running case) as the CLI's does: the load ramps to zero,
+//! the stop is sent, and the result says `stopped`.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -99,7 +99,8 @@ fn bench_run(
     ))
 }
 
-/// `tractive bench cases --json`: each case live beside its offline row.
+/// `tractive bench cases --json`: each case live beside its offline row;
+/// Ctrl-C stops the case running (ramped down) and the rest are not run.
 #[pyfunction]
 #[pyo3(signature = (kind, source, settings))]
 fn bench_cases(
@@ -110,8 +111,20 @@ fn bench_cases(
 ) -> PyResult<Py<PyAny>> {
     let study = load_study(py, kind, source)?;
     let settings = settings_of(py, settings)?;
+    let stop = AtomicBool::new(false);
+    // Ten times a second of loop time at the cases' rate (every case runs
+    // at the one rate the settings give).
+    let rate = settings.rate_hz.unwrap_or(control::DEFAULT_RATE_HZ);
+    let every = ((rate / 10.0).round() as usize).max(1);
     let rows = py
-        .detach(|| tractive_bench::cases::run(&study, &settings, None))
+        .detach(|| {
+            tractive_bench::cases::run(
+                &study,
+                &settings,
+                Some(&stop),
+                &mut watch_interrupts(&stop, every),
+            )
+        })
         .map_err(|e| bench_error(py, &study.name, e))?;
     py_of(py, &study.name, &rows)
 }

@@ -671,3 +671,14 @@ def test_bench_cases_run_seed_004_live_beside_the_offline_cases():
         assert r["live"]["completed"]
         live, offline = r["live"]["total_energy_j"], r["offline"]["total_energy_j"]
         assert abs(live - offline) / offline < 0.02, r["case"]
+
+
+def test_ctrl_c_stops_a_live_case_study_in_its_running_case():
+    import signal
+    import threading
+    threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+    rows = tractive.bench_cases(real_time=True, rate_hz=100)
+    assert len(rows) == 1, [r["case"] for r in rows]
+    live = rows[0]["live"]
+    assert live["fault"] == {"kind": "stopped"} and live["duration_s"] < 5.0
+    assert live["events"][1].endswith("load ramped to zero over 0.5 s")

@@ -226,7 +226,7 @@ fn cases(args: crate::args::BenchCasesArgs, out: &mut String) -> anyhow::Result<
     };
     let settings = with_hardware(&args.hardware, settings(&args.settings, pace));
     let stop = interrupt_flag();
-    let rows = tractive_bench::cases::run(&study, &settings, Some(&stop))?;
+    let rows = tractive_bench::cases::run(&study, &settings, Some(&stop), &mut |_| {})?;
     if args.json {
         out.push_str(&json_text(&rows)?);
         return Ok(());

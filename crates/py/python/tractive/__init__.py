@@ -689,7 +689,9 @@ def bench_cases(study: Union[None, str, "os.PathLike[str]"] = None, *, example: 
     ``real_time``, beside its offline row: a list of ``{"case", "live",
     "offline"}``. ``study``: a case-study file or its TOML text, or None for
     a bundled one (``example``, default ``"bench"``: seed 004's five cases).
-    ``settings`` as for :meth:`Scenario.bench`."""
+    ``settings`` as for :meth:`Scenario.bench`. Ctrl-C ramps the running
+    case down and stops; the cases run so far are returned, the last one's
+    summary saying ``stopped``."""
     if study is not None and example is not None:
         raise ScenarioError("give a case study or example=, not both")
     settings["pace"] = "real_time" if real_time else "lockstep"
