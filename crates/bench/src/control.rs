@@ -31,6 +31,11 @@ pub enum Pace {
     Lockstep,
 }
 
+impl Pace {
+    /// Every pace by its name (as settings and summaries spell it).
+    pub const NAMES: [&'static str; 2] = ["real_time", "lockstep"];
+}
+
 /// Where the emulated vehicle's inertia torque, `(J_vehicle - J_bench) dw/dt`,
 /// takes its acceleration from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,6 +51,16 @@ pub enum InertiaFrom {
     /// drive's speed loop damps the shaft more than the emulated inertia
     /// excites it: about `K_p > (J_vehicle - J_bench) / window` (docs/bench.md).
     Measured,
+}
+
+impl InertiaFrom {
+    /// Every source by its name (as settings and summaries spell it).
+    pub const NAMES: [&'static str; 2] = ["reference", "measured"];
+}
+
+/// A setting's value by one of its [`Pace::NAMES`] or [`InertiaFrom::NAMES`].
+pub fn named<T: serde::de::DeserializeOwned>(name: &str) -> Option<T> {
+    serde_json::from_value(serde_json::Value::from(name)).ok()
 }
 
 /// The loop's settings.
@@ -117,7 +132,12 @@ impl LoopConfig {
         check("frozen_after_s", self.frozen_after_s, 2.0 * period, 10.0)?;
         check("ramp_s", self.ramp_s, 0.0, 5.0)?;
         check("max_torque_nm", self.max_torque_nm, 0.1, 1e5)?;
-        check("max_speed_rad_s", self.max_speed_rad_s, 0.1, 5e3)?;
+        check(
+            "max_speed_rad_s",
+            self.max_speed_rad_s,
+            MAX_SPEED_RAD_S.0,
+            MAX_SPEED_RAD_S.1,
+        )?;
         check(
             "bench_inertia_kg_m2",
             self.bench_inertia_kg_m2,
@@ -133,6 +153,9 @@ pub const DEFAULT_RATE_HZ: f64 = 200.0;
 
 /// The loop rates allowed, Hz.
 pub const RATE_HZ: (f64, f64) = (10.0, 2000.0);
+
+/// The speed limits allowed, rad/s.
+pub const MAX_SPEED_RAD_S: (f64, f64) = (0.1, 5e3);
 
 /// The longest a measurement may be awaited before the link counts as
 /// lost, s (at least two periods).

@@ -8,7 +8,7 @@ use serde::Deserialize;
 use tractive_core::util::units::RPM_PER_RAD_S;
 use tractive_io::Scenario;
 
-use crate::control::{InertiaFrom, LoopConfig, Pace, MAX_STALE_AFTER_S, RATE_HZ};
+use crate::control::{InertiaFrom, LoopConfig, Pace, MAX_SPEED_RAD_S, MAX_STALE_AFTER_S, RATE_HZ};
 use crate::road::MAX_BENCH_INERTIA_KG_M2;
 use crate::virtual_bench::{
     VirtualBenchParams, MAX_DELAY_S, MAX_SPEED_NOISE_RAD_S, MAX_TORQUE_NOISE_NM,
@@ -73,16 +73,14 @@ impl BenchSettings {
             check("bench_inertia_kgm2", j, 0.0, MAX_BENCH_INERTIA_KG_M2)?;
             c.bench_inertia_kg_m2 = j;
         }
-        if let Some(t) = self.max_torque_nm {
-            check("max_torque_nm", t, 0.1, 1e5)?;
-            c.max_torque_nm = t;
-        }
+        // Same name, same unit: LoopConfig::validate checks it.
+        c.max_torque_nm = self.max_torque_nm.unwrap_or(c.max_torque_nm);
         if let Some(rpm) = self.max_speed_rpm {
             check(
                 "max_speed_rpm",
                 rpm,
-                0.1 * RPM_PER_RAD_S,
-                5e3 * RPM_PER_RAD_S,
+                MAX_SPEED_RAD_S.0 * RPM_PER_RAD_S,
+                MAX_SPEED_RAD_S.1 * RPM_PER_RAD_S,
             )?;
             c.max_speed_rad_s = rpm / RPM_PER_RAD_S;
         }
@@ -190,6 +188,19 @@ mod tests {
     }
 
     #[test]
+    fn paces_and_inertia_sources_go_by_the_names_settings_give() {
+        use crate::control::named;
+        let paces: Vec<Pace> = Pace::NAMES.iter().map(|n| named(n).unwrap()).collect();
+        assert_eq!(paces, [Pace::RealTime, Pace::Lockstep]);
+        let sources: Vec<InertiaFrom> = InertiaFrom::NAMES
+            .iter()
+            .map(|n| named(n).unwrap())
+            .collect();
+        assert_eq!(sources, [InertiaFrom::Reference, InertiaFrom::Measured]);
+        assert_eq!(named::<Pace>("fast"), None);
+    }
+
+    #[test]
     fn a_setting_out_of_range_is_named_in_its_own_unit() {
         let sc = scenario();
         let base = LoopConfig::for_scenario(&sc);
@@ -250,6 +261,16 @@ mod tests {
         }
         let e = BenchSettings::default().virtual_bench(0.0).unwrap_err();
         assert_eq!(e.key, "bench_inertia_kgm2");
+        let e = BenchSettings {
+            max_torque_nm: Some(0.0),
+            ..Default::default()
+        }
+        .loop_config(&sc)
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "max_torque_nm: 0 is out of range; allowed 0.1 to 100000"
+        );
         // Unknown keys are refused by name.
         let e = serde_json::from_str::<BenchSettings>(r#"{"rate":100}"#).unwrap_err();
         assert!(e.to_string().contains("unknown field `rate`"), "{e}");

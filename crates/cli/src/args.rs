@@ -181,7 +181,7 @@ pub(crate) struct BenchLoopArgs {
     /// (the trace's; stable at any inertia ratio) or `measured` (the
     /// measured speed's; needs a bench heavy enough for its drive, see
     /// docs/bench.md).
-    #[arg(long, default_value = "reference", value_parser = ["reference", "measured"])]
+    #[arg(long, default_value = "reference", value_parser = tractive_bench::control::InertiaFrom::NAMES)]
     pub inertia: String,
     /// Inertia physically on the bench's shaft (rotors, coupling), kg m^2.
     #[arg(

@@ -14,7 +14,7 @@ const page = {
   run: null, // { id, source, data, summary }
   plots: [],
   dyno: null,
-  bench: null, // { id, about, data, plots, source }
+  bench: null, // { id, about, at (the drawn columns' places), data, plots, source }
   validateTimer: 0,
   validateSeq: 0,
 };
@@ -751,8 +751,16 @@ async function downloadDyno() {
 
 // ---- the live bench -------------------------------------------------------
 
-// The log's columns (tractive_bench::control::COLUMNS), by name.
-const BENCH = { time: 0, speedRef: 1, speed: 2, load: 4, friction: 5, torque: 6, current: 7, voltage: 8, power: 9, soc: 10 };
+// The log's columns the tab draws; their places come from the session's
+// `about.columns` (tractive_bench::control::COLUMNS).
+const BENCH_COLUMNS = {
+  time: 'time_s', speedRef: 'speed_reference_rpm', speed: 'speed_rpm', load: 'load_torque_nm', friction: 'friction_torque_nm',
+  torque: 'torque_nm', current: 'current_a', voltage: 'voltage_v', power: 'battery_power_w', soc: 'soc',
+};
+
+function benchIndices(columns) {
+  return Object.fromEntries(Object.entries(BENCH_COLUMNS).map(([k, name]) => [k, columns.indexOf(name)]));
+}
 
 // The bench's settings as the query POST /api/bench takes (the CLI's
 // names); empty fields keep the server's defaults.
@@ -777,40 +785,40 @@ function syncBenchTarget() {
   $('bench-virtual-row').classList.toggle('hidden', !virtual);
 }
 
-function benchPlots(span) {
+function benchPlots(span, at) {
   const el = $('bench-plots');
   el.innerHTML = '';
   return [
-    { cols: [BENCH.speed, BENCH.speedRef], u: makePlot(el, 'Shaft speed', [line('measured, rpm', COLORS.main, 'rpm'), line('reference, rpm', COLORS.target, 'rpm', [6, 4])], [{ scale: 'rpm', label: 'rpm' }], span) },
-    { cols: [BENCH.torque, BENCH.load, BENCH.friction], u: makePlot(el, 'Torque', [line('drive (measured), N m', COLORS.torque, 'nm'), line('load commanded, N m', COLORS.target, 'nm', [6, 4]), line('of it friction brakes, N m', COLORS.net, 'nm', [2, 2])], [{ scale: 'nm', label: 'N m' }], span) },
-    { cols: [BENCH.power, BENCH.soc], u: makePlot(el, 'Battery', [line('power, W', COLORS.power, 'w'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'w', label: 'W' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }], span) },
+    { cols: [at.speed, at.speedRef], u: makePlot(el, 'Shaft speed', [line('measured, rpm', COLORS.main, 'rpm'), line('reference, rpm', COLORS.target, 'rpm', [6, 4])], [{ scale: 'rpm', label: 'rpm' }], span) },
+    { cols: [at.torque, at.load, at.friction], u: makePlot(el, 'Torque', [line('drive (measured), N m', COLORS.torque, 'nm'), line('load commanded, N m', COLORS.target, 'nm', [6, 4]), line('of it friction brakes, N m', COLORS.net, 'nm', [2, 2])], [{ scale: 'nm', label: 'N m' }], span) },
+    { cols: [at.power, at.soc], u: makePlot(el, 'Battery', [line('power, W', COLORS.power, 'w'), line('SOC, %', COLORS.soc, 'pct')], [{ scale: 'w', label: 'W' }, { scale: 'pct', label: 'SOC, %', side: 1, grid: { show: false } }], span) },
   ];
 }
 
 function drawBench() {
   const b = page.bench;
   if (!b || !b.data) return;
-  const d = b.data;
-  const soc = d[BENCH.soc].map((x) => (x == null ? null : x * 100));
-  for (const p of b.plots) p.u.setData([d[0]].concat(p.cols.map((c) => (c === BENCH.soc ? soc : d[c]))));
+  const { data: d, at } = b;
+  const soc = d[at.soc].map((x) => (x == null ? null : x * 100));
+  for (const p of b.plots) p.u.setData([d[at.time]].concat(p.cols.map((c) => (c === at.soc ? soc : d[c]))));
   // Seed 004's data page: the reference torque-speed (the load commanded
   // at the speed reference) and the instantaneous one (the drive's
   // measured torque at the measured speed).
   $('bench-torque-speed').innerHTML = xyChart([
-    { label: 'reference (load at the speed reference)', color: COLORS.target, x: d[BENCH.speedRef], y: d[BENCH.load], dash: '6 4' },
-    { label: 'instantaneous (measured)', color: COLORS.torque, x: d[BENCH.speed], y: d[BENCH.torque] },
+    { label: 'reference (load at the speed reference)', color: COLORS.target, x: d[at.speedRef], y: d[at.load], dash: '6 4' },
+    { label: 'instantaneous (measured)', color: COLORS.torque, x: d[at.speed], y: d[at.torque] },
   ], 'shaft speed (rpm)', 'torque (N m)', 'torque against speed');
 }
 
 function benchCards(m) {
   // A reading within half a last digit of zero shows as 0, not -0.
   const f = (x, d) => (x == null ? '-' : (Math.abs(x) < 0.5 * 10 ** -d ? 0 : Number(x)).toFixed(d));
-  const r = m.latest;
+  const r = m.latest, at = page.bench.at;
   $('bench-cards').innerHTML = [
-    card('speed', `${f(r[BENCH.speed], 0)}`, `rpm (reference ${f(r[BENCH.speedRef], 0)})`),
-    card('drive torque', f(r[BENCH.torque], 1), `N m (load ${f(r[BENCH.load], 1)})`),
-    card('battery', `${f(r[BENCH.current], 1)} A`, `${f(r[BENCH.voltage], 1)} V`),
-    card('SOC', f(r[BENCH.soc] * 100, 1), '%'),
+    card('speed', `${f(r[at.speed], 0)}`, `rpm (reference ${f(r[at.speedRef], 0)})`),
+    card('drive torque', f(r[at.torque], 1), `N m (load ${f(r[at.load], 1)})`),
+    card('battery', `${f(r[at.current], 1)} A`, `${f(r[at.voltage], 1)} V`),
+    card('SOC', f(r[at.soc] * 100, 1), '%'),
     card('energy drawn', f(m.energy_out_j / 3600, 2), 'Wh'),
     card('energy recovered', f(m.energy_in_j / 3600, 2), 'Wh'),
   ].join('');
@@ -839,7 +847,8 @@ async function startBench() {
   const r = await post(benchQuery(), scenario());
   if (!r.ok) { $('bench-state').textContent = r.body.error ? r.body.error.message : r.text; return; }
   const { id, about } = r.body;
-  page.bench = { id, about, data: about.columns.map(() => []), plots: benchPlots([0, about.duration_s]) };
+  const at = benchIndices(about.columns);
+  page.bench = { id, about, at, data: about.columns.map(() => []), plots: benchPlots([0, about.duration_s], at) };
   $('bench-of').textContent = `Session ${id}: ${about.vehicle} on ${about.cycle}, ${about.bench}, ${about.rate_hz} Hz, inertia from ${about.inertia_from}.`;
   for (const el of ['bench-cards', 'bench-compare', 'bench-events', 'bench-torque-speed']) $(el).innerHTML = '';
   for (const a of [$('bench-dl-csv'), $('bench-dl-json')]) a.classList.add('hidden');

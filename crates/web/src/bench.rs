@@ -67,6 +67,23 @@ impl Bench {
         }
     }
 
+    /// The 409 a new session gets while one runs.
+    fn running(&self) -> Option<Response> {
+        Self::refuse_while_running(&self.session())
+    }
+
+    fn refuse_while_running(slot: &Option<Arc<Session>>) -> Option<Response> {
+        slot.as_ref().filter(|s| s.view().end.is_none()).map(|s| {
+            error(
+                StatusCode::CONFLICT,
+                format!(
+                    "bench session {} is running; stop it (DELETE /api/bench/{}) or let it finish first",
+                    s.id, s.id
+                ),
+            )
+        })
+    }
+
     fn session(&self) -> MutexGuard<'_, Option<Arc<Session>>> {
         // One assignment per update: consistent after a panic too.
         self.session.lock().unwrap_or_else(|e| e.into_inner())
@@ -182,18 +199,10 @@ impl Settings {
         let hardware = q.choice("target", &["virtual", "hardware"])? == Some("hardware");
         let settings = BenchSettings {
             rate_hz: q.number("rate_hz", "Hz")?,
-            pace: q
-                .choice("pace", &["real_time", "lockstep"])?
-                .map(|p| match p {
-                    "lockstep" => Pace::Lockstep,
-                    _ => Pace::RealTime,
-                }),
+            pace: q.choice("pace", &Pace::NAMES)?.and_then(control::named),
             inertia: q
-                .choice("inertia", &["reference", "measured"])?
-                .map(|i| match i {
-                    "measured" => InertiaFrom::Measured,
-                    _ => InertiaFrom::Reference,
-                }),
+                .choice("inertia", &InertiaFrom::NAMES)?
+                .and_then(control::named),
             bench_inertia_kgm2: q.number("bench_inertia_kgm2", "kg m^2")?,
             max_torque_nm: q.number("max_torque_nm", "N m")?,
             max_speed_rpm: q.number("max_speed_rpm", "rpm")?,
@@ -292,6 +301,11 @@ pub(crate) async fn start(
             state.limits.max_run_bytes / 1_000_000
         ));
     }
+    // One shaft: a running session is refused before a second link to its
+    // bench is opened (checked again below, where the new one takes the slot).
+    if let Some(r) = state.bench.running() {
+        return r;
+    }
     let (link, bench_label): (Box<dyn Link + Send>, String) = match &settings.bench {
         OnBench::Hardware => {
             let Some(target) = state.bench.target.clone() else {
@@ -326,14 +340,8 @@ pub(crate) async fn start(
     let config = settings.config;
     let session = {
         let mut slot = state.bench.session();
-        if let Some(s) = slot.as_ref().filter(|s| s.view().end.is_none()) {
-            return error(
-                StatusCode::CONFLICT,
-                format!(
-                    "bench session {} is running; stop it (DELETE /api/bench/{}) or let it finish first",
-                    s.id, s.id
-                ),
-            );
+        if let Some(r) = Bench::refuse_while_running(&slot) {
+            return r;
         }
         let id = slot.as_ref().map_or(1, |s| s.id + 1);
         let session = Arc::new(Session {
@@ -365,14 +373,15 @@ pub(crate) async fn start(
     let (id, about) = (session.id, session.about.clone());
     // Its own thread: the loop sleeps to its deadlines for the cycle's
     // whole length and must not wait behind the queue's runs.
+    let worker = session.clone();
     let spawned = std::thread::Builder::new()
         .name(format!("bench-{id}"))
-        .spawn(move || drive(&session, &sc, &config, link));
+        .spawn(move || drive(&worker, &sc, &config, link));
     if let Err(e) = spawned {
-        return error(
-            StatusCode::SERVICE_UNAVAILABLE,
-            format!("cannot start the bench's thread: {e}"),
-        );
+        let why = format!("cannot start the bench's thread: {e}");
+        // Ended, so that the next Start is not refused as "running".
+        session.view().end = Some(End::Failed(why.clone()));
+        return error(StatusCode::SERVICE_UNAVAILABLE, why);
     }
     (
         StatusCode::ACCEPTED,
@@ -406,7 +415,7 @@ fn drive(
     let mut view = session.view();
     // The newest row closes the plotted log.
     if let Some(last) = view.latest.map(|l| l.row) {
-        if view.rows.last() != Some(&last) {
+        if view.rows.last().map(|r| r[0]) != Some(last[0]) {
             view.rows.push(last);
         }
     }
@@ -482,33 +491,33 @@ pub(crate) async fn events(
             return None;
         }
         loop {
+            // Copied out under the lock, formatted after it: the loop takes
+            // that lock every period.
             let (tick, finished) = {
                 let v = c.session.view();
                 let finished = v.end.is_some();
                 let tick = v
                     .latest
                     .filter(|l| l.done > c.sent_done || (finished && v.rows.len() > c.sent_rows))
-                    .map(|l| {
-                        let rows = &v.rows[c.sent_rows..];
-                        let data = json!({
-                            "done": l.done,
-                            "of": l.of,
-                            "fraction": l.done as f64 / l.of.max(1) as f64,
-                            "latest": l.row,
-                            "heard_ms": l.heard_s * 1e3,
-                            "late_max_ms": v.late_max_s * 1e3,
-                            "missed_deadlines": l.missed_deadlines,
-                            "energy_out_j": l.energy_out_j,
-                            "energy_in_j": l.energy_in_j,
-                            "rows": rows,
-                        });
-                        (v.rows.len(), l.done, data.to_string())
-                    });
+                    .map(|l| (l, v.late_max_s, v.rows[c.sent_rows..].to_vec()));
                 (tick, finished)
             };
-            if let Some((rows, done, data)) = tick {
-                c.sent_rows = rows;
-                c.sent_done = done;
+            if let Some((l, late_max_s, rows)) = tick {
+                let data = json!({
+                    "done": l.done,
+                    "of": l.of,
+                    "fraction": l.done as f64 / l.of.max(1) as f64,
+                    "latest": l.row,
+                    "heard_ms": l.heard_s * 1e3,
+                    "late_max_ms": late_max_s * 1e3,
+                    "missed_deadlines": l.missed_deadlines,
+                    "energy_out_j": l.energy_out_j,
+                    "energy_in_j": l.energy_in_j,
+                    "rows": rows,
+                })
+                .to_string();
+                c.sent_rows += rows.len();
+                c.sent_done = l.done;
                 return Some((
                     Ok::<_, Infallible>(Event::default().event("tick").data(data)),
                     c,
@@ -558,9 +567,17 @@ pub(crate) async fn log_csv(
     State(state): State<Arc<AppState>>,
     UrlPath(id): UrlPath<String>,
 ) -> Response {
-    match finished(&state, &id) {
-        Ok((run, _)) => ([(header::CONTENT_TYPE, "text/csv")], control::csv(&run)).into_response(),
-        Err(r) => r,
+    let run = match finished(&state, &id) {
+        Ok((run, _)) => run,
+        Err(r) => return r,
+    };
+    // Up to the run budget's rows: formatted on the blocking pool.
+    match tokio::task::spawn_blocking(move || control::csv(&run)).await {
+        Ok(csv) => ([(header::CONTENT_TYPE, "text/csv")], csv).into_response(),
+        Err(e) => error(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("the log's CSV stopped: {e}"),
+        ),
     }
 }
 

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use tractive_bench::control::{self, BenchSummary, InertiaFrom, LoopConfig, Pace};
+use tractive_bench::control::{self, BenchSummary, LoopConfig, Pace};
 use tractive_bench::link::{read_register_map, serve_udp, Target};
 use tractive_bench::modbus::serve_modbus;
 use tractive_bench::settings::BenchSettings;
@@ -31,10 +31,7 @@ fn settings(a: &BenchLoopArgs, pace: Pace) -> BenchSettings {
     BenchSettings {
         rate_hz: Some(a.rate_hz),
         pace: Some(pace),
-        inertia: Some(match a.inertia.as_str() {
-            "measured" => InertiaFrom::Measured,
-            _ => InertiaFrom::Reference,
-        }),
+        inertia: control::named(&a.inertia),
         bench_inertia_kgm2: Some(a.bench_inertia_kgm2),
         max_torque_nm: a.max_torque_nm,
         max_speed_rpm: a.max_speed_rpm,
